@@ -1,0 +1,1 @@
+//! `codegen`: derived system → Rust source (placeholder).

@@ -1,0 +1,17 @@
+//! `model-dsl`: text → checked model → equations of motion.
+//!
+//! The phases, one module each, each consuming the previous phase's output type:
+//! `syntax` (lexer, parser, AST with spans) → `resolve` (names, units, dependency order) →
+//! `mechanics` (lowering into the expression pool, assumed-mode expansion of fields, the
+//! Lagrange–Maxwell derivation, the implicit first-order system) — with `expr` (the hash-consed
+//! expression pool and its algebra), `fields` (basis functions and their integrals), `units`
+//! and `diagnostics` serving them. This crate does no file or terminal IO and depends on no
+//! other crate of the workspace.
+
+pub mod diagnostics;
+pub mod expr;
+pub mod fields;
+pub mod mechanics;
+pub mod resolve;
+pub mod syntax;
+pub mod units;

@@ -1,0 +1,5 @@
+//! `lmc`: the command-line program (placeholder).
+
+fn main() {
+    println!("lmc: nothing here yet");
+}

@@ -1,0 +1,148 @@
+//! The contract between a model and the solver: [`DaeModel`].
+//!
+//! A model is a fully implicit system F(t, y, y′) = 0 of `n_states` equations in `n_states`
+//! unknowns. Generated code (from `codegen`) and hand-written models implement the same trait;
+//! the solver never knows where a model came from. This module must not know anything about the
+//! model language.
+//!
+//! Conventions (fixed vocabulary of the workspace): `t` time, `y` state, `yp` its time
+//! derivative y′, `c_j` the coefficient of ∂F/∂y′ in the iteration matrix
+//! G = ∂F/∂y + c_j·∂F/∂y′, `p` parameters. Every `_inplace`-style method writes into storage
+//! that the caller owns, so that the solver can size everything once and never allocate while
+//! stepping.
+//!
+//! API boundary: the trait is object safe (`&dyn DaeModel`, `Box<dyn DaeModel>` both work) and
+//! uses faer's `MatMut<f64>` for dense matrices. A model that exposes a [`Sparsity`] pattern
+//! lets the solver choose a sparse LU without any change to this trait.
+
+use faer::MatMut;
+
+/// Whether a state component appears differentiated in F.
+///
+/// The solver uses this for consistent initial values (the algebraic components of y(t₀) are
+/// solved for, as IDACalcIC does) and may exclude algebraic components from the local error
+/// test when asked to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateKind {
+    /// y′ᵢ appears in F: y′ᵢ(t₀) is computed from y(t₀).
+    Differential,
+    /// y′ᵢ does not appear in F: yᵢ(t₀) is computed from the other components.
+    Algebraic,
+}
+
+/// The non-zero pattern of the iteration matrix G = ∂F/∂y + c_j·∂F/∂y′, as (row, column)
+/// pairs in any order, without duplicates. Entries outside the pattern are structurally zero
+/// for every (t, y, y′, c_j).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Sparsity {
+    /// The dimension of the (square) iteration matrix.
+    pub n: usize,
+    /// The structurally non-zero entries (row, column).
+    pub entries: Vec<(usize, usize)>,
+}
+
+/// A fully implicit differential-algebraic system F(t, y, y′; p) = 0.
+///
+/// Only [`DaeModel::n_states`] and [`DaeModel::residual`] are required. A model that can supply
+/// the iteration matrix analytically overrides [`DaeModel::provides_jacobian`] to return `true`
+/// together with [`DaeModel::jacobian`]; otherwise the solver forms G by finite differences of
+/// the residual.
+pub trait DaeModel {
+    /// The number of states, equations and residual components.
+    fn n_states(&self) -> usize;
+
+    /// The name of state `state_idx` (for output headers and error messages).
+    fn state_name(&self, state_idx: usize) -> String {
+        format!("y[{state_idx}]")
+    }
+
+    /// The name of equation `eqn_idx` in the model's terms, e.g. "voltage equation of e_u".
+    fn equation_name(&self, eqn_idx: usize) -> String {
+        format!("F[{eqn_idx}]")
+    }
+
+    /// Whether state `state_idx` is differential or algebraic.
+    fn state_kind(&self, state_idx: usize) -> StateKind {
+        let _ = state_idx;
+        StateKind::Differential
+    }
+
+    /// The number of parameters.
+    fn n_params(&self) -> usize {
+        0
+    }
+
+    /// The name of parameter `param_idx`.
+    fn param_name(&self, param_idx: usize) -> String {
+        format!("p[{param_idx}]")
+    }
+
+    /// The current value of parameter `param_idx`.
+    fn param(&self, param_idx: usize) -> f64 {
+        let _ = param_idx;
+        f64::NAN
+    }
+
+    /// Sets parameter `param_idx`. Models without parameters ignore it.
+    fn set_param(&mut self, param_idx: usize, value: f64) {
+        let _ = (param_idx, value);
+    }
+
+    /// Writes the model's initial state y(t₀) and a first guess of y′(t₀) (zeros are a fine
+    /// guess: the solver makes them consistent). Both slices have length `n_states`.
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        let _ = t0;
+        y0.fill(0.0);
+        yp0.fill(0.0);
+    }
+
+    /// Evaluates F(t, y, y′) into `out` (length `n_states`). Must not allocate or panic; a
+    /// non-finite component signals a failed evaluation to the solver.
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]);
+
+    /// Whether [`DaeModel::jacobian`] is implemented.
+    fn provides_jacobian(&self) -> bool {
+        false
+    }
+
+    /// Writes the iteration matrix G = ∂F/∂y + c_j·∂F/∂y′ into `jac` (n × n, every entry
+    /// written, zeros included). Only called when [`DaeModel::provides_jacobian`] is true.
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
+        let _ = (t, y, yp, c_j, jac);
+    }
+
+    /// Writes ∂F/∂y and ∂F/∂y′ separately (each n × n, every entry written). Returns `false`
+    /// when the model does not provide them. Used by tools that inspect a model; the solver
+    /// needs only [`DaeModel::jacobian`].
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        dfdy: MatMut<'_, f64>,
+        dfdyp: MatMut<'_, f64>,
+    ) -> bool {
+        let _ = (t, y, yp, dfdy, dfdyp);
+        false
+    }
+
+    /// The structural non-zeros of G, when the model knows them.
+    fn sparsity(&self) -> Option<Sparsity> {
+        None
+    }
+
+    /// The number of named outputs.
+    fn n_outputs(&self) -> usize {
+        0
+    }
+
+    /// The name of output `output_idx`.
+    fn output_name(&self, output_idx: usize) -> String {
+        format!("out[{output_idx}]")
+    }
+
+    /// Evaluates the outputs at (t, y, y′) into `out` (length `n_outputs`).
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        let _ = (t, y, yp, out);
+    }
+}
