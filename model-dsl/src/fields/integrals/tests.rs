@@ -1,0 +1,185 @@
+//! Integrals against closed forms and independent high-precision references.
+
+use super::*;
+use crate::fields::{cantilever_beta, cantilever_sigma, gauss_legendre};
+
+fn cantilever(factors: &[(usize, u32)], xi_power: u32) -> f64 {
+    integral_of_product(Basis::Cantilever, factors, xi_power)
+}
+
+/// The largest relative error of the closed-form relations for mode pairs among `modes`; each
+/// error is measured against the natural scale of its integral (1 for ∫φφ, β⁴ for ∫φ''φ'', and
+/// for the orthogonality relations the quadrature's own scale ∫|integrand|). Off-diagonal
+/// orthogonality must also hold exactly after snapping (0.0).
+fn worst_closed_form_error(modes: &[usize]) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut check = |got: f64, expected: f64, scale: f64| {
+        worst = worst.max((got - expected).abs() / scale);
+    };
+    for &k in modes {
+        let beta_k = cantilever_beta(k);
+        let sigma_k = cantilever_sigma(k);
+        for &j in modes {
+            if k == j {
+                let b4 = beta_k.powi(4);
+                check(cantilever(&[(k, 0), (k, 0)], 0), 1.0, 1.0);
+                check(cantilever(&[(k, 2), (k, 2)], 0), b4, b4);
+                check(cantilever(&[(k, 0), (k, 4)], 0), b4, b4);
+                // ∫φ'φ''' = [φ'φ'']₀¹ − ∫φ''² = −β⁴.
+                check(cantilever(&[(k, 1), (k, 3)], 0), -b4, b4);
+                // ∫φ'² = βσ(βσ + 2) (verified against mpmath quadrature for k = 1, 2, 3, 5, 8).
+                let bs = beta_k * sigma_k;
+                check(
+                    cantilever(&[(k, 1), (k, 1)], 0),
+                    bs * (bs + 2.0),
+                    bs * (bs + 2.0),
+                );
+            } else {
+                for (factors, what) in [
+                    ([(k, 0), (j, 0)], "∫φₖφⱼ"),
+                    ([(k, 2), (j, 2)], "∫φₖ''φⱼ''"),
+                    ([(k, 0), (j, 4)], "∫φₖφⱼ''''"),
+                    ([(k, 1), (j, 3)], "∫φₖ'φⱼ'''"),
+                ] {
+                    let quadrature = cantilever_integral(&factors, 0);
+                    assert_eq!(
+                        quadrature.value, 0.0,
+                        "{what} for k = {k}, j = {j} not snapped"
+                    );
+                    // The snap hides rounding only: the raw value is far below the threshold.
+                    check(quadrature.unsnapped, 0.0, quadrature.scale);
+                }
+            }
+        }
+        // ∫φ = −φ'''(0)/β⁴ = 2σ/β, and ∫ξφ = φ''(0)/β⁴ = 2/β² (integrate φ'''' = β⁴φ by parts).
+        check(cantilever(&[(k, 0)], 0), 2.0 * sigma_k / beta_k, 1.0);
+        check(cantilever(&[(k, 0)], 1), 2.0 / (beta_k * beta_k), 1.0);
+    }
+    worst
+}
+
+#[test]
+fn cantilever_closed_forms_hold_for_the_first_eight_modes() {
+    let modes: Vec<usize> = (1..=8).collect();
+    let worst = worst_closed_form_error(&modes);
+    assert!(worst < 1e-12, "worst relative error {worst:e}");
+}
+
+#[test]
+fn cantilever_closed_forms_hold_for_high_modes() {
+    // The same 1e-12 holds (observed: 1.3e-15 with k = 63, 64 and 4.4e-16 at k = 32), although
+    // at k = 64 the rule has ~130 panels and cosh βξ reaches 1e86: the stable form loses nothing.
+    let worst = worst_closed_form_error(&[1, 7, 32, 63, 64]);
+    assert!(worst < 1e-12, "worst relative error {worst:e}");
+}
+
+/// One integral: the factors `(k, d)`, the power of ξ and the reference value.
+type Case = (&'static [(usize, u32)], u32, f64);
+
+#[test]
+#[allow(clippy::excessive_precision)]
+fn cantilever_products_match_high_precision_quadrature() {
+    // References: mpmath `quad` at 40 digits of the naive closed form, panels at multiples of 1/8,
+    // printed to 20 digits and kept as printed.
+    let cases: [Case; 7] = [
+        (&[(1, 0), (2, 1)], 0, -4.759_461_029_572_498_3),
+        (&[(1, 0), (2, 0), (3, 0)], 0, -0.452_051_584_169_649_55),
+        (
+            &[(1, 0), (1, 0), (1, 0), (1, 0)],
+            0,
+            2.348_656_620_533_704_6,
+        ),
+        (&[(1, 1), (1, 1), (2, 2)], 1, -47.445_898_714_423_952),
+        (&[(3, 0), (4, 0)], 2, -0.213_647_381_220_331_51),
+        (&[(1, 3), (2, 3)], 0, 571.745_569_450_135_21),
+        (&[(5, 0), (6, 2), (7, 1)], 3, -286.953_184_455_888_67),
+    ];
+    for (factors, xi_power, expected) in cases {
+        let got = cantilever(factors, xi_power);
+        let scale = cantilever_integral(factors, xi_power).scale;
+        assert!(
+            (got - expected).abs() < 1e-13 * scale,
+            "{factors:?}, ξ^{xi_power}: {got} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn no_factors_integrate_the_weight_alone() {
+    for basis in Basis::ALL {
+        assert_eq!(integral_of_product(basis, &[], 0), 1.0);
+        assert_eq!(integral_of_product(basis, &[], 3), 0.25);
+    }
+    assert_eq!(
+        integral_of_product_exact(Basis::Polynomial, &[], 4),
+        Some((1, 5))
+    );
+    assert_eq!(
+        integral_of_product_exact(Basis::Cantilever, &[(1, 0)], 0),
+        None
+    );
+}
+
+#[test]
+fn polynomial_integrals_are_exact() {
+    let exact = |factors: &[(usize, u32)], xi_power| {
+        integral_of_product_exact(Basis::Polynomial, factors, xi_power)
+    };
+    // ∫ξ²·ξ³ = 1/6; ∫(ξ²)''·(ξ³)'' = ∫2·6ξ = 6; ∫ξ·(ξ⁴)' = ∫4ξ⁴ = 4/5; ∫(ξ²)''' = 0.
+    assert_eq!(exact(&[(1, 0), (2, 0)], 0), Some((1, 6)));
+    assert_eq!(exact(&[(1, 2), (2, 2)], 0), Some((6, 1)));
+    assert_eq!(exact(&[(3, 1)], 1), Some((4, 5)));
+    assert_eq!(exact(&[(1, 3)], 0), Some((0, 1)));
+    // ∫(ξ³)''(ξ³)''(ξ⁴)' ξ² = ∫ 6ξ·6ξ·4ξ³·ξ² = 144/8 = 18.
+    assert_eq!(exact(&[(2, 2), (2, 2), (3, 1)], 2), Some((18, 1)));
+    assert_eq!(
+        integral_of_product(Basis::Polynomial, &[(1, 0), (2, 0)], 0),
+        1.0 / 6.0
+    );
+    assert_eq!(
+        integral_of_product(Basis::Polynomial, &[(1, 2), (2, 2)], 0),
+        6.0
+    );
+}
+
+#[test]
+fn polynomial_floating_point_agrees_with_exact_and_with_quadrature() {
+    // A Gauss rule with 64 points is exact for the degrees below (≤ 4·9 + 3 = 39 < 127).
+    let (nodes, weights) = gauss_legendre(64);
+    let mut checked = 0;
+    for k1 in 1..=8 {
+        for k2 in k1..=8 {
+            for d1 in 0..=4 {
+                for d2 in 0..=4 {
+                    for xi_power in [0, 1, 3] {
+                        let factors = [(k1, d1), (k2, d2), (1, 0)];
+                        let value = integral_of_product(Basis::Polynomial, &factors, xi_power);
+                        let (num, den) =
+                            integral_of_product_exact(Basis::Polynomial, &factors, xi_power)
+                                .expect("small products fit in i64");
+                        assert_eq!(value, num as f64 / den as f64, "{factors:?}");
+                        let quadrature: f64 = nodes
+                            .iter()
+                            .zip(&weights)
+                            .map(|(&xi, &w)| {
+                                w * xi.powi(xi_power as i32)
+                                    * factors
+                                        .iter()
+                                        .map(|&(k, d)| {
+                                            crate::fields::basis_value(Basis::Polynomial, k, d, xi)
+                                        })
+                                        .product::<f64>()
+                            })
+                            .sum();
+                        assert!(
+                            (quadrature - value).abs() <= 1e-14 * value.abs().max(1.0),
+                            "{factors:?}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 36 * 25 * 3);
+}
