@@ -20,6 +20,22 @@ fn worst_closed_form_error(modes: &[usize]) -> f64 {
         let beta_k = cantilever_beta(k);
         let sigma_k = cantilever_sigma(k);
         for &j in modes {
+            // Cross terms with one and two derivatives (the tables of Bishop & Johnson and of
+            // Blevins; each checked against mpmath quadrature for several (k, j) before use).
+            let (beta_j, sigma_j) = (cantilever_beta(j), cantilever_sigma(j));
+            let sign = if (k + j) % 2 == 0 { 1.0 } else { -1.0 };
+            let ratio2 = (beta_k / beta_j).powi(2);
+            let (first, second) = if k == j {
+                // ∫φφ' = φ(1)²/2 = 2 and ∫φφ'' = βσ(2 − βσ).
+                (2.0, beta_j * sigma_j * (2.0 - beta_j * sigma_j))
+            } else {
+                (
+                    4.0 / (ratio2 + sign),
+                    4.0 * (beta_j * sigma_j - beta_k * sigma_k) / (sign - ratio2),
+                )
+            };
+            check(cantilever(&[(k, 0), (j, 1)], 0), first, beta_j);
+            check(cantilever(&[(k, 0), (j, 2)], 0), second, beta_j * beta_j);
             if k == j {
                 let b4 = beta_k.powi(4);
                 check(cantilever(&[(k, 0), (k, 0)], 0), 1.0, 1.0);
@@ -67,8 +83,9 @@ fn cantilever_closed_forms_hold_for_the_first_eight_modes() {
 
 #[test]
 fn cantilever_closed_forms_hold_for_high_modes() {
-    // The same 1e-12 holds (observed: 1.3e-15 with k = 63, 64 and 4.4e-16 at k = 32), although
-    // at k = 64 the rule has ~130 panels and cosh βξ reaches 1e86: the stable form loses nothing.
+    // The same 1e-12 holds (observed worst: 4.4e-16 at k = 32 alone, 1.3e-15 at k = 64 alone,
+    // 4.6e-15 for the pairs of 63 and 64; 8e-16 over k = 1..8), although at k = 64 the rule has
+    // ~130 panels and cosh βξ reaches 1e86: the stable form loses nothing.
     let worst = worst_closed_form_error(&[1, 7, 32, 63, 64]);
     assert!(worst < 1e-12, "worst relative error {worst:e}");
 }
@@ -101,6 +118,37 @@ fn cantilever_products_match_high_precision_quadrature() {
             (got - expected).abs() < 1e-13 * scale,
             "{factors:?}, ξ^{xi_power}: {got} vs {expected}"
         );
+    }
+}
+
+#[test]
+fn sixty_four_mode_matrices_are_exactly_diagonal() {
+    // The modal mass matrix must come out as the identity and the stiffness as diag(β⁴) with every
+    // off-diagonal entry exactly zero, so that downstream code sees a diagonal structure.
+    let n = 64;
+    for i in 1..=n {
+        let beta4 = cantilever_beta(i).powi(4);
+        for j in i..=n {
+            let mass = cantilever(&[(i, 0), (j, 0)], 0);
+            let stiffness = cantilever(&[(i, 2), (j, 2)], 0);
+            if i == j {
+                assert!((mass - 1.0).abs() < 1e-14, "M[{i}][{i}] = {mass}");
+                assert!((stiffness / beta4 - 1.0).abs() < 1e-14, "K[{i}][{i}]");
+            } else {
+                assert_eq!((mass, stiffness), (0.0, 0.0), "({i}, {j})");
+            }
+        }
+    }
+}
+
+#[test]
+fn genuinely_non_zero_integrals_are_not_snapped() {
+    // ∫φₖφⱼ' and ∫φₖ'φⱼ' for k ≠ j are not orthogonality relations and must survive.
+    for k in 1..=8 {
+        for j in 1..=8 {
+            assert_ne!(cantilever(&[(k, 0), (j, 1)], 0), 0.0, "∫φ_{k}φ_{j}'");
+            assert_ne!(cantilever(&[(k, 1), (j, 1)], 0), 0.0, "∫φ_{k}'φ_{j}'");
+        }
     }
 }
 
