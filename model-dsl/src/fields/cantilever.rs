@@ -58,7 +58,8 @@ pub fn cantilever_beta(k: usize) -> f64 {
     let (mut lo, mut hi) = ((k_f - 1.0) * PI, k_f * PI);
     let lo_is_positive = g(lo) > 0.0;
     let mut beta = (k_f - 0.5) * PI;
-    // Newton converges in at most six steps from this start; the bound only guards the loop.
+    // Newton needs a handful of steps for k = 1 and one or two for large k, where the start is
+    // already within a few ulps of the root; the bound only guards the loop.
     for _ in 0..64 {
         let value = g(beta);
         if value == 0.0 {
