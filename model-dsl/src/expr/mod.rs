@@ -1,1 +1,247 @@
-//! Placeholder: filled in by its phase.
+//! The symbolic expression engine: a hash-consed pool of expressions with canonicalising
+//! constructors, structural differentiation, substitution, polynomial expansion, evaluation and
+//! printing.
+//!
+//! This module owns [`ExprPool`] and everything that reads or builds its nodes.
+//! It must not know about the model language's AST, units, fields or mechanics: symbols are
+//! plain [`SymId`]s with a display name, and what a symbol stands for (a parameter, a
+//! coordinate, its velocity, time) is the business of the modules that create them.
+//!
+//! # The pool and its invariants
+//!
+//! Every expression is an [`ExprId`] into one [`ExprPool`], a value owned by the caller (there is
+//! no global interner, so two models can be compiled in one process and tests cannot see each
+//! other's expressions).
+//! Nodes are hash-consed: interning a node equal to an existing one returns the existing id, so
+//! *structural equality is id equality* and common subexpressions are shared.
+//! Children are always interned before their parents, so a child's id is smaller than its
+//! parent's (checked with `debug_assert!` on insertion); ascending id order is therefore a
+//! valid children-before-parents order, which [`ExprPool::postorder`] and the passes use.
+//!
+//! # Canonical form
+//!
+//! Nodes are only built through the canonicalising constructors ([`ExprPool::sum`],
+//! [`ExprPool::product`], [`ExprPool::pow`], [`ExprPool::call`] and the shorthands), which
+//! maintain the following form; rebuilding a canonical node from its children returns the same
+//! id ([`ExprPool::rebuild`] checks this).
+//!
+//! - **Numbers** are exact [`Rational`]s or, for values not known exactly (quadrature results),
+//!   [`FloatBits`].
+//!   A float equal to an integer of magnitude at most 2⁵³ is stored as that integer, so a Float
+//!   node never holds an integer that a Rational could hold exactly.
+//!   Rational arithmetic that overflows `i64` falls back to floats.
+//!   `π` is a symbolic constant ([`Node::Pi`]), never folded into a number, so that equations
+//!   print as `2*pi/3`.
+//! - **Add**: nested sums are flattened; all numbers are folded into one constant term (exactly
+//!   for rationals, in float arithmetic as soon as a float takes part); like terms are collected,
+//!   a term being a numeric coefficient times a *rest* (`c·X + d·X = (c + d)·X`); zero terms
+//!   vanish; one remaining term is returned as itself.
+//!   Terms are sorted by the id of their rest, terms free of symbols (like `2*pi/3`) after the
+//!   others, and the numeric constant last; the order is deterministic for a deterministic
+//!   construction sequence and never depends on hash-map iteration.
+//! - **Mul**: nested products are flattened; numbers are folded into one coefficient, placed
+//!   first and omitted when it is one; a zero coefficient gives 0; powers of the same base are
+//!   collected (`X^a·X^b = X^(a + b)`, the exponents added with [`ExprPool::add`]); factors are
+//!   sorted by the id of their base, `π` first; one remaining factor is returned as itself.
+//!   Products are *not* distributed over sums (that is [`ExprPool::expand`]'s job), with one
+//!   exception: a number times a single sum is distributed (`-(x + 1) = -x - 1`,
+//!   `2·(x + y) = 2·x + 2·y`), so that `(x + 1) - (1 + x)` cancels to 0.
+//! - **Pow**: `x^0 = 1` (also for `x = 0`), `x^1 = x`, `0^c = 0` for a positive number `c`,
+//!   `1^y = 1`; a number to a numeric power is folded when the result is exact (rational base,
+//!   integer exponent, or an exact root such as `4^(1/2) = 2`) or when a float takes part;
+//!   `(x^a)^n = x^(a·n)` only for an integer `n` (`(x^2)^(1/2)` is `|x|`, not `x`);
+//!   `(a·b)^n = a^n·b^n` for an integer `n`, so that quotients such as `x/(2*y)` become
+//!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`).
+//! - **Call**: folded only at exact special values (`sin(0) = 0`, `cos(0) = 1`, `tan(0) = 0`,
+//!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`), for `abs`, `sign`, `step`, `min`, `max` of
+//!   numbers, and to a float for any function of float arguments with a finite result.
+//!   Arguments are never rewritten: `cos(theta - 2*pi/3)` stays as written.
+//! - `neg(a) = (-1)·a`, `sub(a, b) = a + (-1)·b`, `div(a, b) = a·b^(-1)`.
+//!
+//! Function semantics (in [`ExprPool::eval`], [`Tape`] and differentiation): `sign(x)` is
+//! `-1`, `0` or `1`; `step(x)` is the Heaviside function with `step(0) = 0`; `min` and `max`
+//! are binary.
+
+mod calculus;
+mod canon;
+mod eval;
+mod number;
+mod poly;
+mod pool;
+mod print;
+#[cfg(test)]
+mod tests;
+
+use std::fmt;
+
+pub use eval::Tape;
+pub use number::{FloatBits, Rational};
+pub use poly::NotPolynomial;
+pub use pool::ExprPool;
+
+/// An expression: an index into an [`ExprPool`].
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ExprId(u32);
+
+impl ExprId {
+    /// The position of the node in its pool.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl fmt::Debug for ExprId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "e{}", self.0)
+    }
+}
+
+/// A symbol (a parameter, a coordinate, a velocity, time ...): an index into the pool's symbol
+/// table.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct SymId(u32);
+
+impl SymId {
+    /// The position of the symbol in its pool's symbol table; values passed to
+    /// [`ExprPool::eval`] and [`Tape::eval`] are indexed by it.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl fmt::Debug for SymId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "s{}", self.0)
+    }
+}
+
+/// The elementary functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Func {
+    Sin,
+    Cos,
+    Tan,
+    Tanh,
+    Exp,
+    Ln,
+    Abs,
+    /// `-1`, `0` or `1`.
+    Sign,
+    /// Heaviside: `1` if the argument is positive, else `0`.
+    Step,
+    /// Binary minimum.
+    Min,
+    /// Binary maximum.
+    Max,
+}
+
+impl Func {
+    /// The function's name in the model language.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Tanh => "tanh",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Abs => "abs",
+            Func::Sign => "sign",
+            Func::Step => "step",
+            Func::Min => "min",
+            Func::Max => "max",
+        }
+    }
+
+    /// The function of that name, if any.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Func::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// Every function, in declaration order.
+    pub const ALL: [Func; 11] = [
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Tanh,
+        Func::Exp,
+        Func::Ln,
+        Func::Abs,
+        Func::Sign,
+        Func::Step,
+        Func::Min,
+        Func::Max,
+    ];
+
+    /// The number of arguments.
+    pub fn arity(self) -> usize {
+        match self {
+            Func::Min | Func::Max => 2,
+            _ => 1,
+        }
+    }
+
+    /// The function's value in `f64` arithmetic (`args.len() == self.arity()`).
+    pub fn apply(self, args: &[f64]) -> f64 {
+        let x = args[0];
+        match self {
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Tanh => x.tanh(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Abs => x.abs(),
+            Func::Sign => sign(x),
+            Func::Step => step(x),
+            Func::Min => x.min(args[1]),
+            Func::Max => x.max(args[1]),
+        }
+    }
+}
+
+/// `-1`, `0` or `1` (NaN for NaN), unlike `f64::signum`, which gives `1` for `0`.
+pub(crate) fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        x * 0.0
+    }
+}
+
+/// Heaviside step with `step(0) = 0`.
+pub(crate) fn step(x: f64) -> f64 {
+    if x > 0.0 { 1.0 } else { 0.0 }
+}
+
+/// One node of the pool; see the module doc for the canonical form each variant satisfies.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    Rational(Rational),
+    /// A finite `f64` not known exactly (from quadrature).
+    Float(FloatBits),
+    /// The constant π, kept symbolic.
+    Pi,
+    Sym(SymId),
+    /// At least two terms, flattened, in canonical order.
+    Add(Box<[ExprId]>),
+    /// At least two factors, flattened, in canonical order, a numeric coefficient first.
+    Mul(Box<[ExprId]>),
+    /// Base and exponent.
+    Pow(ExprId, ExprId),
+    Call(Func, Box<[ExprId]>),
+}
+
+impl Node {
+    /// The node's children, in order (for `Pow`: base, then exponent).
+    pub fn children(&self) -> impl Iterator<Item = ExprId> + '_ {
+        let (slice, pair): (&[ExprId], Option<[ExprId; 2]>) = match self {
+            Node::Add(c) | Node::Mul(c) | Node::Call(_, c) => (c, None),
+            Node::Pow(base, exponent) => (&[], Some([*base, *exponent])),
+            Node::Rational(_) | Node::Float(_) | Node::Pi | Node::Sym(_) => (&[], None),
+        };
+        slice.iter().copied().chain(pair.into_iter().flatten())
+    }
+}

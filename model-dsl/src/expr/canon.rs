@@ -1,0 +1,376 @@
+//! The canonicalising constructors: the only way nodes other than leaves enter the pool.
+//!
+//! This module owns the canonical form described in the `expr` module doc (flattening, constant
+//! folding, collection of like terms and powers, ordering); it knows nothing of calculus or
+//! printing.
+
+use super::number::{Num, Rational};
+use super::{ExprId, ExprPool, Func, Node};
+
+/// Bound on the merge rounds of `product`: merging powers can expose new mergeable factors (a
+/// collected power of a product is a product again), but only a few times in practice.
+const MAX_PRODUCT_ROUNDS: usize = 64;
+
+impl ExprPool {
+    /// `a + b`.
+    pub fn add(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.sum(&[a, b])
+    }
+
+    /// `a - b`.
+    pub fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let nb = self.neg(b);
+        self.sum(&[a, nb])
+    }
+
+    /// `-a`, that is `(-1)·a`.
+    pub fn neg(&mut self, a: ExprId) -> ExprId {
+        let m = self.minus_one;
+        self.product(&[m, a])
+    }
+
+    /// `a · b`.
+    pub fn mul(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.product(&[a, b])
+    }
+
+    /// `a / b`, that is `a·b^(-1)`.
+    pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let m = self.minus_one;
+        let inv = self.pow(b, m);
+        self.product(&[a, inv])
+    }
+
+    /// `base^n`.
+    pub fn powi(&mut self, base: ExprId, n: i64) -> ExprId {
+        let n = self.int(n);
+        self.pow(base, n)
+    }
+
+    /// `a^(1/2)`.
+    pub fn sqrt(&mut self, a: ExprId) -> ExprId {
+        let half = self.rational(1, 2);
+        self.pow(a, half)
+    }
+
+    /// `sin(a)`.
+    pub fn sin(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Sin, &[a])
+    }
+    /// `cos(a)`.
+    pub fn cos(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Cos, &[a])
+    }
+    /// `tan(a)`.
+    pub fn tan(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Tan, &[a])
+    }
+    /// `tanh(a)`.
+    pub fn tanh(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Tanh, &[a])
+    }
+    /// `exp(a)`.
+    pub fn exp(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Exp, &[a])
+    }
+    /// `ln(a)`.
+    pub fn ln(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Ln, &[a])
+    }
+    /// `abs(a)`.
+    pub fn abs(&mut self, a: ExprId) -> ExprId {
+        self.call(Func::Abs, &[a])
+    }
+
+    /// The sum of `terms` in canonical form (0 when empty).
+    ///
+    /// Cost O(k log k) in the number of terms after flattening: build long sums with one call,
+    /// not with repeated `add`, which is quadratic.
+    pub fn sum(&mut self, terms: &[ExprId]) -> ExprId {
+        match terms {
+            [] => return self.zero,
+            [t] => return *t,
+            _ => {}
+        }
+        let mut constant = Num::ZERO;
+        let mut parts: Vec<(ExprId, Num)> = Vec::with_capacity(terms.len());
+        for &t in terms {
+            if let Node::Add(children) = self.node(t) {
+                let children = children.clone();
+                for &c in children.iter() {
+                    self.push_term(c, &mut constant, &mut parts);
+                }
+            } else {
+                self.push_term(t, &mut constant, &mut parts);
+            }
+        }
+        // A stable sort keeps the float summation order of equal rests deterministic.
+        parts.sort_by_key(|&(rest, _)| (self.is_constant(rest), rest));
+        let mut out = Vec::with_capacity(parts.len() + 1);
+        let mut i = 0;
+        while i < parts.len() {
+            let rest = parts[i].0;
+            let mut coeff = parts[i].1;
+            let mut j = i + 1;
+            while j < parts.len() && parts[j].0 == rest {
+                coeff = coeff.add(parts[j].1);
+                j += 1;
+            }
+            if !coeff.is_zero() {
+                out.push(self.scale(coeff, rest));
+            }
+            i = j;
+        }
+        if !constant.is_zero() {
+            out.push(self.number(constant));
+        }
+        match out.len() {
+            0 => self.zero,
+            1 => out[0],
+            _ => self.intern(Node::Add(out.into_boxed_slice())),
+        }
+    }
+
+    fn push_term(&mut self, t: ExprId, constant: &mut Num, parts: &mut Vec<(ExprId, Num)>) {
+        if let Some(n) = self.as_num(t) {
+            *constant = constant.add(n);
+        } else {
+            let (coeff, rest) = self.split_coefficient(t);
+            parts.push((rest, coeff));
+        }
+    }
+
+    /// A term as (numeric coefficient, rest): `3·x·y` is `(3, x·y)`, `x` is `(1, x)`.
+    /// The rest of a canonical product is itself canonical (sorted, no coefficient).
+    pub(crate) fn split_coefficient(&mut self, t: ExprId) -> (Num, ExprId) {
+        if let Node::Mul(factors) = self.node(t)
+            && let Some(c) = self.as_num(factors[0])
+        {
+            let rest = match &factors[1..] {
+                [single] => *single,
+                more => {
+                    let more: Box<[ExprId]> = more.into();
+                    self.intern(Node::Mul(more))
+                }
+            };
+            return (c, rest);
+        }
+        (Num::ONE, t)
+    }
+
+    /// `coeff · rest` for a non-numeric `rest` without coefficient (as from `split_coefficient`).
+    fn scale(&mut self, coeff: Num, rest: ExprId) -> ExprId {
+        if coeff.is_one() {
+            return rest;
+        }
+        let c = self.number(coeff);
+        let factors: Box<[ExprId]> = match self.node(rest) {
+            Node::Mul(fs) => std::iter::once(c).chain(fs.iter().copied()).collect(),
+            _ => Box::new([c, rest]),
+        };
+        self.intern(Node::Mul(factors))
+    }
+
+    /// The sort key of a factor's base: π first, then by id.
+    fn base_key(&self, base: ExprId) -> (bool, ExprId) {
+        (!matches!(self.node(base), Node::Pi), base)
+    }
+
+    /// The product of `factors` in canonical form (1 when empty).
+    pub fn product(&mut self, factors: &[ExprId]) -> ExprId {
+        match factors {
+            [] => return self.one,
+            [f] => return *f,
+            _ => {}
+        }
+        let mut coeff = Num::ONE;
+        // (base, exponent, the factor itself)
+        let mut entries: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(factors.len());
+        let mut work: Vec<ExprId> = factors.to_vec();
+        for _ in 0..MAX_PRODUCT_ROUNDS {
+            while let Some(f) = work.pop() {
+                if let Some(n) = self.as_num(f) {
+                    coeff = coeff.mul(n);
+                    continue;
+                }
+                match self.node(f) {
+                    Node::Mul(children) => work.extend(children.iter().copied()),
+                    Node::Pow(base, exponent) => entries.push((*base, *exponent, f)),
+                    _ => entries.push((f, self.one, f)),
+                }
+            }
+            if coeff.is_zero() {
+                return self.zero;
+            }
+            entries.sort_by_key(|&(base, _, _)| self.base_key(base));
+            let mut kept = Vec::with_capacity(entries.len());
+            let mut i = 0;
+            while i < entries.len() {
+                let base = entries[i].0;
+                let mut j = i + 1;
+                while j < entries.len() && entries[j].0 == base {
+                    j += 1;
+                }
+                if j == i + 1 {
+                    kept.push(entries[i]);
+                } else {
+                    let exponents: Vec<ExprId> = entries[i..j].iter().map(|e| e.1).collect();
+                    let exponent = self.sum(&exponents);
+                    let merged = self.pow(base, exponent);
+                    work.push(merged);
+                }
+                i = j;
+            }
+            entries = kept;
+            if work.is_empty() {
+                break;
+            }
+        }
+        debug_assert!(work.is_empty(), "product merging did not settle");
+        // A number times one sum distributes (`-(x + 1) = -x - 1`), so that negated and scaled
+        // sums cancel in `sum`; products of several factors with a sum are left alone.
+        if let [(_, _, single)] = entries[..]
+            && !coeff.is_one()
+            && let Node::Add(terms) = self.node(single)
+        {
+            let terms = terms.clone();
+            let c = self.number(coeff);
+            let scaled: Vec<ExprId> = terms.iter().map(|&t| self.product(&[c, t])).collect();
+            return self.sum(&scaled);
+        }
+        let mut out: Vec<ExprId> = Vec::with_capacity(entries.len() + 1);
+        if !coeff.is_one() {
+            out.push(self.number(coeff));
+        }
+        out.extend(entries.iter().map(|e| e.2));
+        match out.len() {
+            0 => self.one,
+            1 => out[0],
+            _ => self.intern(Node::Mul(out.into_boxed_slice())),
+        }
+    }
+
+    /// `base^exponent` in canonical form.
+    pub fn pow(&mut self, base: ExprId, exponent: ExprId) -> ExprId {
+        let exponent_num = self.as_num(exponent);
+        if let Some(e) = exponent_num {
+            if e.is_zero() {
+                return self.one;
+            }
+            if e.is_one() {
+                return base;
+            }
+        }
+        if let Some(b) = self.as_num(base) {
+            if b.is_one() {
+                return self.one;
+            }
+            if let Some(e) = exponent_num {
+                if b.is_zero() && !e.is_negative() {
+                    return self.zero;
+                }
+                if let Some(value) = b.pow(e) {
+                    return self.number(value);
+                }
+            }
+        }
+        let integer_exponent = exponent_num.and_then(Num::as_integer).is_some();
+        if integer_exponent {
+            match self.node(base).clone() {
+                Node::Pow(inner_base, inner_exponent) => {
+                    let e = self.mul(inner_exponent, exponent);
+                    return self.pow(inner_base, e);
+                }
+                Node::Mul(factors) => {
+                    let powers: Vec<ExprId> =
+                        factors.iter().map(|&f| self.pow(f, exponent)).collect();
+                    return self.product(&powers);
+                }
+                _ => {}
+            }
+        }
+        self.intern(Node::Pow(base, exponent))
+    }
+
+    /// `f(args)` in canonical form (`args.len() == f.arity()`).
+    pub fn call(&mut self, f: Func, args: &[ExprId]) -> ExprId {
+        debug_assert_eq!(args.len(), f.arity(), "wrong number of arguments to {f:?}");
+        if let Some(folded) = self.fold_call(f, args) {
+            return folded;
+        }
+        self.intern(Node::Call(f, args.into()))
+    }
+
+    fn fold_call(&mut self, f: Func, args: &[ExprId]) -> Option<ExprId> {
+        let values: Vec<Num> = args
+            .iter()
+            .map(|&a| self.as_num(a))
+            .collect::<Option<_>>()?;
+        let exact = |r: Rational| Some(Num::Rat(r));
+        let value = match (f, values.as_slice()) {
+            (Func::Min, &[a, b]) => {
+                return Some(if b.cmp_value(a).is_lt() {
+                    args[1]
+                } else {
+                    args[0]
+                });
+            }
+            (Func::Max, &[a, b]) => {
+                return Some(if b.cmp_value(a).is_gt() {
+                    args[1]
+                } else {
+                    args[0]
+                });
+            }
+            (_, &[Num::Rat(r)]) => match f {
+                Func::Sin | Func::Tan | Func::Tanh if r.is_zero() => exact(Rational::ZERO),
+                Func::Cos | Func::Exp if r.is_zero() => exact(Rational::ONE),
+                Func::Ln if r.is_one() => exact(Rational::ZERO),
+                Func::Abs => exact(r.abs()),
+                Func::Sign => Rational::integer(r.num().signum()).map(Num::Rat),
+                Func::Step => exact(if r.num() > 0 {
+                    Rational::ONE
+                } else {
+                    Rational::ZERO
+                }),
+                _ => None,
+            },
+            (_, &[Num::Float(x)]) => {
+                let y = f.apply(&[x]);
+                y.is_finite().then(|| Num::from_f64(y))
+            }
+            _ => None,
+        }?;
+        Some(self.number(value))
+    }
+
+    /// Rebuilds every node of `e` through the constructors, children first.
+    ///
+    /// For a canonical expression (anything built by this pool) the result is `e` itself: this
+    /// is the idempotence check of the canonical form, used by the property tests.
+    pub fn rebuild(&mut self, e: ExprId) -> ExprId {
+        let order = self.postorder(&[e]);
+        let mut map = super::pool::FxHashMap::default();
+        for n in order {
+            let node = self.node(n).clone();
+            let children: Vec<ExprId> = node.children().map(|c| map[&c]).collect();
+            let rebuilt = self.with_children(&node, &children);
+            map.insert(n, rebuilt);
+        }
+        map[&e]
+    }
+
+    /// A node of the same kind as `node` with new `children`, through the constructors; leaves
+    /// are re-interned as they are.
+    pub(crate) fn with_children(&mut self, node: &Node, children: &[ExprId]) -> ExprId {
+        match node {
+            Node::Add(_) => self.sum(children),
+            Node::Mul(_) => self.product(children),
+            Node::Pow(_, _) => self.pow(children[0], children[1]),
+            Node::Call(f, _) => self.call(*f, children),
+            Node::Rational(_) | Node::Float(_) | Node::Pi | Node::Sym(_) => {
+                self.intern(node.clone())
+            }
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! Tests of the expression engine: unit identities, printing and property tests.
+
+mod parse;
+mod props;
+mod unit;

@@ -1,0 +1,224 @@
+//! Specific identities of the canonical form, derivatives and printing.
+
+use super::parse::parse;
+use crate::expr::{ExprPool, Func, Node, Rational, SymId, Tape};
+
+fn pool_xyz() -> (ExprPool, [SymId; 3]) {
+    let mut pool = ExprPool::new();
+    let x = pool.new_symbol("x");
+    let y = pool.new_symbol("y");
+    let z = pool.new_symbol("z");
+    (pool, [x, y, z])
+}
+
+/// Parses `text` with the test grammar (the symbols must exist).
+fn p(pool: &mut ExprPool, text: &str) -> crate::expr::ExprId {
+    parse(pool, text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn like_terms_and_powers_collect() {
+    let (mut pool, [x, ..]) = pool_xyz();
+    let x = pool.sym(x);
+    let xx = pool.add(x, x);
+    let two = pool.int(2);
+    assert_eq!(xx, pool.mul(two, x));
+    assert_eq!(pool.mul(x, x), pool.powi(x, 2));
+    assert_eq!(pool.div(x, x), pool.one());
+    let one = pool.one();
+    let a = pool.add(x, one);
+    let b = pool.add(one, x);
+    assert_eq!(a, b);
+    let d = pool.sub(a, b);
+    assert!(pool.is_zero(d));
+}
+
+#[test]
+fn rational_arithmetic_is_exact() {
+    let mut pool = ExprPool::new();
+    let half = pool.rational(1, 2);
+    let third = pool.rational(1, 3);
+    let s = pool.add(half, third);
+    assert_eq!(pool.as_rational(s), Rational::new(5, 6));
+    assert_eq!(pool.node(s), &Node::Rational(Rational::new(5, 6).unwrap()));
+    // 2^70 overflows i64 and falls back to a float.
+    let two = pool.int(2);
+    let big = pool.powi(two, 70);
+    assert_eq!(pool.const_value(big), Some(2f64.powi(70)));
+    assert!(matches!(pool.node(big), Node::Float(_)));
+    // Exact roots fold, others stay symbolic.
+    let four = pool.rational(9, 4);
+    let r = pool.sqrt(four);
+    assert_eq!(pool.as_rational(r), Rational::new(3, 2));
+    let s2 = pool.sqrt(two);
+    assert!(matches!(pool.node(s2), Node::Pow(..)));
+    assert_eq!(pool.mul(s2, s2), two);
+}
+
+#[test]
+fn floats_mix_with_rationals() {
+    let mut pool = ExprPool::new();
+    let a = pool.float(0.25);
+    let b = pool.rational(1, 2);
+    let s = pool.add(a, b);
+    assert_eq!(pool.as_rational(s), None);
+    assert_eq!(pool.const_value(s), Some(0.75));
+    assert_eq!(pool.float(3.0), pool.int(3));
+    assert_eq!(pool.float(-0.0), pool.zero());
+    let c = pool.float(0.5);
+    assert_eq!(pool.add(a, a), c);
+    // 0.25 · 4 lands on an integer and becomes exact.
+    let four = pool.int(4);
+    assert_eq!(pool.mul(a, four), pool.one());
+}
+
+#[test]
+fn quotients_cancel_and_powers_of_products_distribute() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let e = p(&mut pool, "(2*x*y)^2/(4*x)");
+    assert_eq!(e, p(&mut pool, "x*y^2"));
+    let e = p(&mut pool, "(x^2)^(1/2)");
+    assert!(matches!(pool.node(e), Node::Pow(..)), "not simplified to x");
+    let sx = pool.sym(x);
+    let sy = pool.sym(y);
+    let q = pool.div(sx, sy);
+    assert_eq!(pool.mul(q, sy), sx);
+}
+
+#[test]
+fn special_values_fold_and_arguments_stay() {
+    let (mut pool, [x, ..]) = pool_xyz();
+    let zero = pool.zero();
+    let one = pool.one();
+    assert_eq!(pool.sin(zero), zero);
+    assert_eq!(pool.cos(zero), one);
+    assert_eq!(pool.ln(one), zero);
+    assert_eq!(pool.exp(zero), one);
+    let m3 = pool.int(-3);
+    let three = pool.int(3);
+    assert_eq!(pool.abs(m3), three);
+    assert_eq!(pool.call(Func::Sign, &[m3]), pool.int(-1));
+    assert_eq!(pool.call(Func::Step, &[zero]), zero);
+    assert_eq!(pool.call(Func::Max, &[m3, three]), three);
+    // sin(1) is not folded: it is exact only symbolically.
+    let s1 = pool.sin(one);
+    assert!(matches!(pool.node(s1), Node::Call(..)));
+    let sx = pool.sym(x);
+    let e = p(&mut pool, "cos(x - 2*pi/3)");
+    let Node::Call(Func::Cos, args) = pool.node(e).clone() else {
+        panic!("not a cosine")
+    };
+    let shift = p(&mut pool, "2*pi/3");
+    assert_eq!(args[0], pool.sub(sx, shift));
+}
+
+#[test]
+fn derivative_of_sin_of_square() {
+    let (mut pool, [x, ..]) = pool_xyz();
+    let e = p(&mut pool, "sin(x^2)");
+    let d = pool.diff(e, x);
+    assert_eq!(d, p(&mut pool, "2*x*cos(x^2)"));
+    assert_eq!(pool.display(d).to_string(), "2*x*cos(x^2)");
+    // The memo makes a repeated derivative free and the second derivative is consistent.
+    let len = pool.len();
+    assert_eq!(pool.diff(e, x), d);
+    assert_eq!(pool.len(), len);
+    let dd = pool.diff(d, x);
+    assert_eq!(dd, p(&mut pool, "2*cos(x^2) - 4*x^2*sin(x^2)"));
+}
+
+#[test]
+fn derivative_rules() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let cases = [
+        ("x^x", "x^x*(ln(x) + 1)"),
+        ("x^y", "y*x^(y - 1)"),
+        ("tan(x)", "1 + tan(x)^2"),
+        ("tanh(2*x)", "2 - 2*tanh(2*x)^2"),
+        ("exp(x*y)", "y*exp(x*y)"),
+        ("ln(1 + x^2)", "2*x/(1 + x^2)"),
+        ("abs(x)", "sign(x)"),
+        ("step(x) + sign(x)", "0"),
+        ("min(x, y^2)", "step(y^2 - x)"),
+        ("max(x, 3*x)", "3 - 2*step(-2*x)"),
+        ("1/x", "-1/x^2"),
+        ("sqrt(x)", "1/(2*sqrt(x))"),
+    ];
+    for (e, d) in cases {
+        let e = p(&mut pool, e);
+        let d = p(&mut pool, d);
+        let got = pool.diff(e, x);
+        assert_eq!(
+            got,
+            d,
+            "d/dx {} = {}, expected {}",
+            pool.display(e),
+            pool.display(got),
+            pool.display(d)
+        );
+    }
+    let e = p(&mut pool, "x*y");
+    assert_eq!(pool.diff(e, y), pool.sym(x));
+}
+
+#[test]
+fn printing_is_clean() {
+    let mut pool = ExprPool::new();
+    let _theta = pool.new_symbol("theta");
+    let _x = pool.new_symbol("x");
+    let _y = pool.new_symbol("y");
+    let cases = [
+        ("sin(theta - 2*pi/3)", "sin(theta - 2*pi/3)"),
+        ("-x^2", "-x^2"),
+        ("(-x)^2", "x^2"),
+        ("x/(2*y)", "x/(2*y)"),
+        ("1/(x + 1)", "1/(x + 1)"),
+        ("x - y - 3/4", "x - y - 3/4"),
+        ("(x + y)^(3/2)", "(x + y)^(3/2)"),
+        ("x^y^2", "x^y^2"),
+        ("(x^y)^(1/2)", "sqrt(x^y)"),
+        ("2^(1/3)", "2^(1/3)"),
+        ("(1/2)^x", "(1/2)^x"),
+        ("(-1)^x", "(-1)^x"),
+        ("x^(-y)", "x^(-y)"),
+        ("1.5e-5*x", "1.5e-5*x"),
+        ("-0.25*x/y", "-0.25*x/y"),
+        ("min(x, -y)", "min(x, -y)"),
+        ("x*(y + 1)^2/x^3", "(y + 1)^2/x^2"),
+        ("1/sqrt(x)", "1/sqrt(x)"),
+        ("2 + 2*pi*x", "2*pi*x + 2"),
+    ];
+    for (text, printed) in cases {
+        let e = p(&mut pool, text);
+        assert_eq!(pool.display(e).to_string(), printed, "printing `{text}`");
+    }
+}
+
+#[test]
+fn substitution_is_simultaneous() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let e = p(&mut pool, "x^2 + sin(y)");
+    let sx = pool.sym(x);
+    let sy = pool.sym(y);
+    let map = [(x, sy), (y, sx)].into_iter().collect();
+    assert_eq!(pool.subst(e, &map), p(&mut pool, "y^2 + sin(x)"));
+    let two = pool.int(2);
+    let map = [(x, two)].into_iter().collect();
+    assert_eq!(pool.subst(e, &map), p(&mut pool, "4 + sin(y)"));
+}
+
+#[test]
+fn tape_evaluates_shared_roots() {
+    let (mut pool, _) = pool_xyz();
+    let a = p(&mut pool, "sqrt(1 + x^2)*y - 1/sqrt(1 + x^2)");
+    let b = p(&mut pool, "x^1.5 + y^y + min(x, y)");
+    let tape = Tape::new(&pool, &[a, b, a]);
+    let mut slots = vec![0.0; tape.n_slots()];
+    let mut out = [0.0; 3];
+    let values = [0.7, 1.3, 0.0];
+    tape.eval(&values, &mut slots, &mut out);
+    let r = (1.0f64 + 0.49).sqrt();
+    assert!((out[0] - (r * 1.3 - 1.0 / r)).abs() < 1e-14);
+    assert!((out[1] - (0.7f64.powf(1.5) + 1.3f64.powf(1.3) + 0.7)).abs() < 1e-14);
+    assert_eq!(out[0], out[2]);
+}
