@@ -1,1 +1,14 @@
-//! Placeholder: filled in by its phase.
+//! The derivation: a resolved model becomes a first-order implicit system.
+//!
+//! `lower` turns resolved expressions into pool expressions and expands fields in assumed
+//! modes; `lagrange` applies the Lagrange–Maxwell equations and lays out the states;
+//! `checks` verifies the physical consistency of the result; `print` shows the equations
+//! grouped the way papers write them. The output type is [`System`]. This module does no IO
+//! and knows nothing of the concrete syntax.
+
+mod system;
+
+pub use system::{
+    Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System,
+    SystemBug,
+};

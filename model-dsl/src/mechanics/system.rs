@@ -1,0 +1,239 @@
+//! The derived system: the output of the derivation and the input of code generation.
+//!
+//! A [`System`] is a first-order implicit system F(t, y, y′; p) = 0 whose residual components
+//! are expressions in one [`ExprPool`]. Every state owns two pool symbols, `y` (its value) and
+//! `yp` (its time derivative); every parameter owns one symbol; time is `time`. Nothing else
+//! may appear free in a residual, an output or an initial value (checked by [`System::verify`]).
+//!
+//! The structure of the Lagrange–Maxwell equations is kept visible: each dynamic equation
+//! records the coefficients of the rates it contains (a row of the mass/inductance matrix) and
+//! the remaining terms, so that printing can group the equations the way papers write them.
+//! This module knows nothing of the source syntax.
+
+use crate::expr::{ExprId, ExprPool, SymId};
+
+/// A derived system of equations, ready for code generation or interpretation.
+#[derive(Clone, Debug)]
+pub struct System {
+    /// The model's name (from `model NAME`), with the variant suffix when one was asked for.
+    pub name: String,
+    /// The model's description.
+    pub description: Option<String>,
+    /// The expression pool holding every expression of the system.
+    pub pool: ExprPool,
+    /// The symbol of time t.
+    pub time: SymId,
+    /// The parameters, in declaration order.
+    pub params: Vec<SysParam>,
+    /// The states, in the order of y.
+    pub states: Vec<SysState>,
+    /// The residual components, one per state, in the same order.
+    pub equations: Vec<SysEquation>,
+    /// The named outputs, user outputs first, then the energy audit.
+    pub outputs: Vec<SysOutput>,
+    /// The mode count of each field, when the model has fields (for variant names).
+    pub modes: Option<usize>,
+    /// The physical consistency checks made on the derived equations.
+    pub checks: Checks,
+}
+
+/// The physical consistency checks of a derived model (see `mechanics::checks`).
+#[derive(Clone, Debug, Default)]
+pub struct Checks {
+    /// The coordinates (by dynamic state name) of the mass/inductance matrix, in its order.
+    pub mass_coordinates: Vec<String>,
+    /// Pairs (r, s) whose coefficients M_rs and M_sr differ symbolically (empty when symmetric).
+    pub asymmetric_pairs: Vec<(String, String)>,
+    /// The eigenvalues of the mechanical block of M at the initial state, ascending.
+    pub mechanical_eigenvalues: Vec<f64>,
+    /// The eigenvalues of the electrical block (the inductance matrix) at the initial state.
+    pub electrical_eigenvalues: Vec<f64>,
+    /// The energy function E = Σ ṙ·∂L/∂ṙ − L, when the model has a Lagrangian.
+    pub energy: Option<ExprId>,
+    /// The supplied power P with dE/dt = P along solutions.
+    pub power: Option<ExprId>,
+    /// The natural frequencies (Hz) of the mechanical subsystem linearised at the initial
+    /// state, from M and K = ∂²V/∂q∂q (empty when there is no potential energy).
+    pub natural_frequencies_hz: Vec<f64>,
+}
+
+/// A parameter of the system.
+#[derive(Clone, Debug)]
+pub struct SysParam {
+    /// The name as written in the model file.
+    pub name: String,
+    /// The default value (SI).
+    pub value: f64,
+    /// The unit, rendered.
+    pub unit: String,
+    /// The description from the model file.
+    pub description: Option<String>,
+    /// The symbol standing for the parameter in the pool.
+    pub sym: SymId,
+}
+
+/// What a state stands for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StateRole {
+    /// The position of a mechanical (or modal) coordinate.
+    Position,
+    /// The velocity of a mechanical (or modal) coordinate.
+    Velocity,
+    /// An electrical charge that appears itself (a capacitor), so it stays a state.
+    Charge,
+    /// The current (rate of a charge coordinate).
+    Current,
+    /// A user-declared first-order state.
+    Extra,
+    /// A user-declared algebraic unknown.
+    Algebraic,
+    /// The supplied-work integral added by the compiler for the energy audit.
+    Work,
+}
+
+/// One component of y.
+#[derive(Clone, Debug)]
+pub struct SysState {
+    /// The state's name (`theta`, `der(theta)`, `w_1`, `der(e_u)`, ...).
+    pub name: String,
+    /// The coordinate or declaration it belongs to.
+    pub coordinate: String,
+    /// What it stands for.
+    pub role: StateRole,
+    /// The unit, rendered.
+    pub unit: String,
+    /// Whether y′ of this state appears in the residual (false for algebraic unknowns).
+    pub differential: bool,
+    /// The symbol of the state's value yᵢ.
+    pub y: SymId,
+    /// The symbol of the state's rate y′ᵢ.
+    pub yp: SymId,
+    /// The initial value y(t₀), an expression of the parameters.
+    pub init: ExprId,
+}
+
+/// Which kind of equation a residual component is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EquationKind {
+    /// r′ − ṙ = 0 for a coordinate's position (or a capacitor's charge).
+    Kinematic,
+    /// A Lagrange–Maxwell equation of a mechanical coordinate.
+    Motion,
+    /// A Lagrange–Maxwell equation of a modal coordinate of a field.
+    Modal,
+    /// A Lagrange–Maxwell equation of a charge coordinate (a voltage equation).
+    Voltage,
+    /// A user `equation` for an extra state or algebraic unknown.
+    User,
+    /// W′ − P = 0 for the supplied-work integral.
+    Work,
+}
+
+/// One residual component Fᵢ(t, y, y′) = 0.
+#[derive(Clone, Debug)]
+pub struct SysEquation {
+    /// A name in the model's terms, e.g. "voltage equation of e_u".
+    pub name: String,
+    /// What kind of equation it is.
+    pub kind: EquationKind,
+    /// The residual expression.
+    pub residual: ExprId,
+    /// For Lagrange–Maxwell equations: the coefficients of the rates, as (state index, coefficient),
+    /// so that `residual = Σ coefficient·y′[state] + rest − source`. Empty for other kinds.
+    pub rates: Vec<(usize, ExprId)>,
+    /// The remaining terms (without the rates and without the source).
+    pub rest: ExprId,
+    /// The generalised force or source voltage (right-hand side as printed).
+    pub source: ExprId,
+}
+
+/// A named output.
+#[derive(Clone, Debug)]
+pub struct SysOutput {
+    /// The output's name.
+    pub name: String,
+    /// The unit, rendered.
+    pub unit: String,
+    /// The description.
+    pub description: Option<String>,
+    /// The expression (of t, y, y′ and the parameters).
+    pub expr: ExprId,
+}
+
+/// A broken invariant of a [`System`]: always a bug in the compiler, never the model's fault.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SystemBug {
+    /// The number of equations differs from the number of states.
+    #[error("internal error: {states} states but {equations} equations")]
+    NotSquare {
+        /// The number of states.
+        states: usize,
+        /// The number of equations.
+        equations: usize,
+    },
+    /// An expression refers to a symbol that is not a state, parameter or time.
+    #[error("internal error: {what} refers to the stray symbol `{symbol}` ({id:?})")]
+    StraySymbol {
+        /// Which expression.
+        what: String,
+        /// The symbol's name.
+        symbol: String,
+        /// The symbol.
+        id: SymId,
+    },
+}
+
+impl System {
+    /// The index of the state with this name.
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
+    }
+
+    /// The index of the parameter with this name.
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+
+    /// Checks the invariants stated in the module documentation:
+    /// one residual per state, and no free symbol other than states, rates, parameters and time
+    /// (initial values: parameters only).
+    pub fn verify(&self) -> Result<(), SystemBug> {
+        if self.states.len() != self.equations.len() {
+            return Err(SystemBug::NotSquare {
+                states: self.states.len(),
+                equations: self.equations.len(),
+            });
+        }
+        let mut allowed = vec![false; self.pool.n_symbols()];
+        let mut param_only = vec![false; self.pool.n_symbols()];
+        allowed[self.time.index()] = true;
+        for p in &self.params {
+            allowed[p.sym.index()] = true;
+            param_only[p.sym.index()] = true;
+        }
+        for s in &self.states {
+            allowed[s.y.index()] = true;
+            allowed[s.yp.index()] = true;
+        }
+        let check = |what: String, e: ExprId, ok: &[bool]| -> Result<(), SystemBug> {
+            match self.pool.free_symbols(e).into_iter().find(|s| !ok[s.index()]) {
+                Some(id) => Err(SystemBug::StraySymbol {
+                    what,
+                    symbol: self.pool.symbol_name(id).to_string(),
+                    id,
+                }),
+                None => Ok(()),
+            }
+        };
+        for eq in &self.equations {
+            check(eq.name.clone(), eq.residual, &allowed)?;
+        }
+        for o in &self.outputs {
+            check(format!("output `{}`", o.name), o.expr, &allowed)?;
+        }
+        for s in &self.states {
+            check(format!("initial value of `{}`", s.name), s.init, &param_only)?;
+        }
+        Ok(())
+    }
+}
