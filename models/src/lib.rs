@@ -1,1 +1,3 @@
-//! The built-in models and the registry (placeholder).
+//! The built-in models and their registry, and the adapter that runs a model file through the
+//! interpreter.
+pub mod interpreted;

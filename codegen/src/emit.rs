@@ -1,0 +1,391 @@
+//! Lowering pool expressions to Rust expression tokens, with common-subexpression elimination.
+//!
+//! This module owns the translation of one function's worth of expressions (its *roots*) into
+//! `let` statements for shared subexpressions and one token stream per root. Every node that
+//! is reachable from the roots, is not a leaf and is used more than once becomes one
+//! `let t_<id> = …;`, computed once, in postorder (ascending id, the pool's children-first
+//! order). Because the pool is hash-consed, sharing is already explicit in the node ids: a
+//! term like `sin(theta)` that occurs in ten places is one node with ten uses.
+//!
+//! Number and operator spelling: integer powers are `powi`, x^(1/2) is `sqrt`, negative powers
+//! become divisions, exact decimal rationals are literals (`0.5`) and others quotients
+//! (`(1.0 / 3.0)`), floats are printed with round-trip precision, π is
+//! `::core::f64::consts::PI`, and `sign`/`step` are inline conditionals with the semantics of
+//! `model_dsl::expr::Func::apply`.
+//! This module does not know what the roots mean (residuals, Jacobian entries, outputs).
+
+use std::collections::BTreeMap;
+use std::str::FromStr;
+
+use model_dsl::expr::{ExprId, ExprPool, Func, Node, Rational, SymId};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+/// Operator precedence of an emitted expression, weakest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Prec {
+    /// `a + b`, `a - b`.
+    Sum,
+    /// `a * b`, `a / b`.
+    Product,
+    /// `-a`.
+    Unary,
+    /// Identifiers, literals, paths, method calls, parenthesised expressions.
+    Atom,
+}
+
+/// The lowered body of one function.
+pub(crate) struct Lowered {
+    /// The `let t_<id> = …;` statements, in evaluation order.
+    pub(crate) temporaries: Vec<TokenStream>,
+    /// One expression per root, in the order of the roots.
+    pub(crate) roots: Vec<TokenStream>,
+}
+
+/// Lowers `roots` with the symbols named by `symbols` (every free symbol of the roots must be
+/// there).
+pub(crate) fn lower(
+    pool: &ExprPool,
+    roots: &[ExprId],
+    symbols: &BTreeMap<SymId, Ident>,
+) -> Lowered {
+    let order = pool.postorder(roots);
+    let mut uses: BTreeMap<ExprId, usize> = BTreeMap::new();
+    for &n in &order {
+        let node = pool.node(n);
+        // `sign` and `step` mention their argument more than once in their inline form, so a
+        // compound argument is bound to a temporary like any shared node.
+        let weight = match node {
+            Node::Call(Func::Sign | Func::Step, _) => 2,
+            _ => 1,
+        };
+        for c in node.children() {
+            *uses.entry(c).or_default() += weight;
+        }
+    }
+    for &r in roots {
+        *uses.entry(r).or_default() += 1;
+    }
+    let mut emitter = Emitter {
+        pool,
+        symbols,
+        temporaries: BTreeMap::new(),
+    };
+    let mut temporaries = Vec::new();
+    for &n in &order {
+        if is_leaf(pool.node(n)) || uses.get(&n).copied().unwrap_or(0) < 2 {
+            continue;
+        }
+        let (value, _) = emitter.node(n);
+        let name = format_ident!("t_{}", n.index());
+        temporaries.push(quote! { let #name = #value; });
+        emitter.temporaries.insert(n, name);
+    }
+    let roots = roots.iter().map(|&r| emitter.expr(r).0).collect();
+    Lowered { temporaries, roots }
+}
+
+fn is_leaf(node: &Node) -> bool {
+    matches!(
+        node,
+        Node::Rational(_) | Node::Float(_) | Node::Pi | Node::Sym(_)
+    )
+}
+
+struct Emitter<'a> {
+    pool: &'a ExprPool,
+    symbols: &'a BTreeMap<SymId, Ident>,
+    temporaries: BTreeMap<ExprId, Ident>,
+}
+
+impl Emitter<'_> {
+    /// `e` as a reference to its temporary, or inline.
+    fn expr(&self, e: ExprId) -> (TokenStream, Prec) {
+        match self.temporaries.get(&e) {
+            Some(name) => (quote! { #name }, Prec::Atom),
+            None => self.node(e),
+        }
+    }
+
+    /// `e` wrapped in parentheses unless it binds at least as tightly as `prec`.
+    fn at_least(&self, e: ExprId, prec: Prec) -> TokenStream {
+        let (tokens, p) = self.expr(e);
+        if p >= prec {
+            tokens
+        } else {
+            quote! { (#tokens) }
+        }
+    }
+
+    /// `e` as the receiver of a method call: numbers get an `_f64` suffix so that the method
+    /// resolves (`2.0_f64.sqrt()`).
+    fn receiver(&self, e: ExprId) -> TokenStream {
+        let is_number = matches!(self.pool.node(e), Node::Rational(_) | Node::Float(_));
+        if is_number && !self.temporaries.contains_key(&e) {
+            let value = self.pool.const_value(e).expect("a number has a value");
+            let lit = Literal::from_str(&format!("{:?}_f64", value.abs()))
+                .expect("a float literal with a suffix is a literal");
+            return if value < 0.0 {
+                quote! { (-#lit) }
+            } else {
+                quote! { #lit }
+            };
+        }
+        self.at_least(e, Prec::Atom)
+    }
+
+    /// The node of `e` itself (never its temporary).
+    fn node(&self, e: ExprId) -> (TokenStream, Prec) {
+        match self.pool.node(e) {
+            Node::Rational(r) => rational(*r),
+            Node::Float(x) => float(x.value()),
+            Node::Pi => (quote! { ::core::f64::consts::PI }, Prec::Atom),
+            Node::Sym(s) => {
+                let name = self
+                    .symbols
+                    .get(s)
+                    .expect("every free symbol of a lowered expression has a name");
+                (quote! { #name }, Prec::Atom)
+            }
+            Node::Add(terms) => self.sum(terms),
+            Node::Mul(_) => {
+                let (negative, magnitude, prec) = self.signed_product(e);
+                if negative {
+                    (quote! { -#magnitude }, prec.min(Prec::Unary))
+                } else {
+                    (magnitude, prec)
+                }
+            }
+            Node::Pow(base, exponent) => self.power(*base, *exponent),
+            Node::Call(f, args) => self.call(*f, args),
+        }
+    }
+
+    fn sum(&self, terms: &[ExprId]) -> (TokenStream, Prec) {
+        let mut out = TokenStream::new();
+        for (i, &term) in terms.iter().enumerate() {
+            let (negative, magnitude) = self.signed_term(term);
+            match (i, negative) {
+                (0, false) => out.extend(magnitude),
+                (0, true) => out.extend(quote! { -#magnitude }),
+                (_, false) => out.extend(quote! { + #magnitude }),
+                (_, true) => out.extend(quote! { - #magnitude }),
+            }
+        }
+        (out, Prec::Sum)
+    }
+
+    /// A term of a sum as (is negative, its magnitude at product precedence or tighter), so
+    /// that `a + (-1)·b` prints as `a - b`.
+    fn signed_term(&self, term: ExprId) -> (bool, TokenStream) {
+        if !self.temporaries.contains_key(&term) {
+            match self.pool.node(term) {
+                Node::Mul(_) => {
+                    let (negative, magnitude, _) = self.signed_product(term);
+                    return (negative, magnitude);
+                }
+                Node::Rational(r) if r.is_negative() => return (true, rational(r.abs()).0),
+                Node::Float(x) if x.value() < 0.0 => return (true, float(-x.value()).0),
+                _ => {}
+            }
+        }
+        (false, self.at_least(term, Prec::Product))
+    }
+
+    /// A product as (is negative, its magnitude, the magnitude's precedence): the numeric
+    /// coefficient first, then the factors with non-negative powers, divided by those with
+    /// negative powers.
+    fn signed_product(&self, e: ExprId) -> (bool, TokenStream, Prec) {
+        let Node::Mul(factors) = self.pool.node(e) else {
+            unreachable!("signed_product is only called on products")
+        };
+        let mut negative = false;
+        let mut numerator: Vec<TokenStream> = Vec::new();
+        let mut denominator: Vec<TokenStream> = Vec::new();
+        for (i, &f) in factors.iter().enumerate() {
+            let coefficient = match self.pool.node(f) {
+                Node::Rational(r) if i == 0 => {
+                    negative = r.is_negative();
+                    // A coefficient of -1 is only the sign.
+                    Some((!r.abs().is_one()).then(|| rational(r.abs()).0))
+                }
+                Node::Float(x) if i == 0 => {
+                    negative = x.value() < 0.0;
+                    Some(Some(float(x.value().abs()).0))
+                }
+                _ => None,
+            };
+            if let Some(c) = coefficient {
+                numerator.extend(c);
+                continue;
+            }
+            if let Some(d) = self.reciprocal(f) {
+                denominator.push(d);
+            } else {
+                numerator.push(self.at_least(f, Prec::Unary));
+            }
+        }
+        let numerator = if numerator.is_empty() {
+            quote! { 1.0 }
+        } else {
+            join_product(numerator)
+        };
+        let tokens = match denominator.as_slice() {
+            [] => numerator,
+            [d] => quote! { #numerator / #d },
+            _ => {
+                let ds = join_product(denominator);
+                quote! { #numerator / (#ds) }
+            }
+        };
+        (negative, tokens, Prec::Product)
+    }
+
+    /// For a factor `b^(-n)` (an inline power with a negative rational exponent), the
+    /// denominator `b^n` as an expression of at least unary precedence.
+    fn reciprocal(&self, f: ExprId) -> Option<TokenStream> {
+        if self.temporaries.contains_key(&f) {
+            return None;
+        }
+        let Node::Pow(base, exponent) = self.pool.node(f) else {
+            return None;
+        };
+        let r = self.pool.as_rational(*exponent)?;
+        if !r.is_negative() {
+            return None;
+        }
+        Some(self.positive_power(*base, r.abs()))
+    }
+
+    /// `base^r` for a positive rational `r`, at atom precedence.
+    fn positive_power(&self, base: ExprId, r: Rational) -> TokenStream {
+        if r.is_one() {
+            return self.at_least(base, Prec::Unary);
+        }
+        let b = self.receiver(base);
+        if r.num() == 1 && r.den() == 2 {
+            return quote! { #b.sqrt() };
+        }
+        if let Some(n) = r.to_integer().and_then(|n| i32::try_from(n).ok()) {
+            let n = Literal::i32_unsuffixed(n);
+            return quote! { #b.powi(#n) };
+        }
+        let q = match rational(r) {
+            (_, Prec::Atom) if !r.is_integer() && !is_decimal(r) => {
+                let (num, den) = (float_literal(r.num() as f64), float_literal(r.den() as f64));
+                quote! { #num / #den }
+            }
+            (q, _) => q,
+        };
+        quote! { #b.powf(#q) }
+    }
+
+    fn power(&self, base: ExprId, exponent: ExprId) -> (TokenStream, Prec) {
+        match self.pool.as_rational(exponent) {
+            Some(r) if r.is_negative() => {
+                let d = self.positive_power(base, r.abs());
+                (quote! { 1.0 / #d }, Prec::Product)
+            }
+            Some(r) => (self.positive_power(base, r), Prec::Atom),
+            None => {
+                let b = self.receiver(base);
+                let x = self.expr(exponent).0;
+                (quote! { #b.powf(#x) }, Prec::Atom)
+            }
+        }
+    }
+
+    fn call(&self, f: Func, args: &[ExprId]) -> (TokenStream, Prec) {
+        let a = self.receiver(args[0]);
+        let tokens = match f {
+            Func::Sin => quote! { #a.sin() },
+            Func::Cos => quote! { #a.cos() },
+            Func::Tan => quote! { #a.tan() },
+            Func::Tanh => quote! { #a.tanh() },
+            Func::Exp => quote! { #a.exp() },
+            Func::Ln => quote! { #a.ln() },
+            Func::Abs => quote! { #a.abs() },
+            Func::Min | Func::Max => {
+                let b = self.expr(args[1]).0;
+                if f == Func::Min {
+                    quote! { #a.min(#b) }
+                } else {
+                    quote! { #a.max(#b) }
+                }
+            }
+            // `sign(0) = 0` and NaN stays NaN (`x * 0.0`), unlike `f64::signum`.
+            Func::Sign => quote! {
+                (if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { #a * 0.0 })
+            },
+            Func::Step => quote! { (if #a > 0.0 { 1.0 } else { 0.0 }) },
+        };
+        (tokens, Prec::Atom)
+    }
+}
+
+/// `a * b * …` from factors that bind at least as tightly as a product.
+fn join_product(factors: Vec<TokenStream>) -> TokenStream {
+    let mut out = TokenStream::new();
+    for (i, f) in factors.into_iter().enumerate() {
+        if i > 0 {
+            out.extend(quote! { * });
+        }
+        out.extend(f);
+    }
+    out
+}
+
+/// A non-negative float literal with round-trip precision (Rust's shortest representation).
+fn float_literal(x: f64) -> Literal {
+    debug_assert!(x >= 0.0 && x.is_finite());
+    let repr = format!("{x:?}");
+    Literal::from_str(&repr).expect("the Debug form of a finite f64 is a valid float literal")
+}
+
+/// A float as an expression.
+fn float(x: f64) -> (TokenStream, Prec) {
+    let lit = float_literal(x.abs());
+    if x < 0.0 {
+        (quote! { -#lit }, Prec::Unary)
+    } else {
+        (quote! { #lit }, Prec::Atom)
+    }
+}
+
+/// Whether `r` is a finite decimal fraction (its denominator has no prime factor but 2 and 5).
+fn is_decimal(r: Rational) -> bool {
+    let mut den = r.den();
+    while den % 2 == 0 {
+        den /= 2;
+    }
+    while den % 5 == 0 {
+        den /= 5;
+    }
+    den == 1
+}
+
+/// A rational as an expression: an integer or a finite decimal fraction as a literal,
+/// anything else as a parenthesised quotient (the same correctly rounded division that
+/// `Rational::to_f64` performs).
+fn rational(r: Rational) -> (TokenStream, Prec) {
+    if is_decimal(r) {
+        return float(r.to_f64());
+    }
+    let num = float_literal((r.num() as f64).abs());
+    let den = float_literal(r.den() as f64);
+    if r.is_negative() {
+        (quote! { -(#num / #den) }, Prec::Unary)
+    } else {
+        (quote! { (#num / #den) }, Prec::Atom)
+    }
+}
+
+/// A finite float as an expression (a literal, negated when negative).
+pub(crate) fn float_tokens(x: f64) -> TokenStream {
+    float(x).0
+}
+
+/// An identifier from a name that the `Namer` has made valid.
+pub(crate) fn ident(name: &str) -> Ident {
+    Ident::new(name, Span::call_site())
+}

@@ -1,0 +1,239 @@
+//! Evaluating a system without compiling it: the reference that generated code is tested
+//! against, and the slower path for model files that are not built in.
+//!
+//! This module owns [`Interpreter`], which compiles the residual, the symbolic Jacobians (the
+//! very expressions that `generate` emits, from `jacobian`), the outputs and the initial
+//! values into `model_dsl::expr::Tape`s and evaluates them on plain slices. It knows nothing
+//! of the runtime: matrices are row-major `&mut [f64]` buffers, and the adapter to
+//! `runtime::DaeModel` lives in the `models` crate.
+
+use model_dsl::expr::{ExprId, SymId, Tape};
+use model_dsl::mechanics::System;
+
+use crate::jacobian::{Entry, Jacobians};
+
+/// A system's residual, Jacobians, outputs and initial values, ready to evaluate.
+///
+/// Every evaluation takes the parameter values `p` explicitly (in the order of
+/// [`Interpreter::param_names`]), so one interpreter serves any parameter set. Evaluations
+/// allocate their scratch space (this is the slow path); they never panic on wrong slice
+/// lengths but fill the output with NaN.
+#[derive(Clone, Debug)]
+pub struct Interpreter {
+    name: String,
+    description: Option<String>,
+    state_names: Vec<String>,
+    equation_names: Vec<String>,
+    output_names: Vec<String>,
+    param_names: Vec<String>,
+    param_defaults: Vec<f64>,
+    differential: Vec<bool>,
+    /// The symbol layout: time, c_j, each parameter, each state's y and yp.
+    n_symbols: usize,
+    time: SymId,
+    c_j: SymId,
+    param_syms: Vec<SymId>,
+    y_syms: Vec<SymId>,
+    yp_syms: Vec<SymId>,
+    residual: Tape,
+    outputs: Tape,
+    init: Tape,
+    dfdy: (Vec<(usize, usize)>, Tape),
+    dfdyp: (Vec<(usize, usize)>, Tape),
+    iteration: (Vec<(usize, usize)>, Tape),
+}
+
+impl Interpreter {
+    /// Prepares the evaluation of `system` (differentiating it symbolically).
+    pub fn new(system: &System) -> Interpreter {
+        let jacobians = Jacobians::new(system);
+        let pool = &jacobians.pool;
+        let tape = |roots: &[ExprId]| Tape::new(pool, roots);
+        let entries = |list: &[Entry]| {
+            let pattern = list.iter().map(|e| (e.row, e.col)).collect();
+            let roots: Vec<ExprId> = list.iter().map(|e| e.expr).collect();
+            (pattern, Tape::new(pool, &roots))
+        };
+        let residuals: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
+        let outputs: Vec<ExprId> = system.outputs.iter().map(|o| o.expr).collect();
+        let inits: Vec<ExprId> = system.states.iter().map(|s| s.init).collect();
+        Interpreter {
+            name: system.name.clone(),
+            description: system.description.clone(),
+            state_names: system.states.iter().map(|s| s.name.clone()).collect(),
+            equation_names: system.equations.iter().map(|e| e.name.clone()).collect(),
+            output_names: system.outputs.iter().map(|o| o.name.clone()).collect(),
+            param_names: system.params.iter().map(|p| p.name.clone()).collect(),
+            param_defaults: system.params.iter().map(|p| p.value).collect(),
+            differential: system.states.iter().map(|s| s.differential).collect(),
+            n_symbols: pool.n_symbols(),
+            time: system.time,
+            c_j: jacobians.c_j,
+            param_syms: system.params.iter().map(|p| p.sym).collect(),
+            y_syms: system.states.iter().map(|s| s.y).collect(),
+            yp_syms: system.states.iter().map(|s| s.yp).collect(),
+            residual: tape(&residuals),
+            outputs: tape(&outputs),
+            init: tape(&inits),
+            dfdy: entries(&jacobians.dfdy),
+            dfdyp: entries(&jacobians.dfdyp),
+            iteration: entries(&jacobians.iteration),
+        }
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The model's description.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// The number of states (and equations).
+    pub fn n_states(&self) -> usize {
+        self.state_names.len()
+    }
+
+    /// The number of parameters.
+    pub fn n_params(&self) -> usize {
+        self.param_names.len()
+    }
+
+    /// The number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.output_names.len()
+    }
+
+    /// The states, in the order of y.
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+
+    /// The equations, in the order of the residual.
+    pub fn equation_names(&self) -> &[String] {
+        &self.equation_names
+    }
+
+    /// The outputs.
+    pub fn output_names(&self) -> &[String] {
+        &self.output_names
+    }
+
+    /// The parameters, in declaration order (the order of `p`).
+    pub fn param_names(&self) -> &[String] {
+        &self.param_names
+    }
+
+    /// The parameter values of the model file.
+    pub fn param_defaults(&self) -> &[f64] {
+        &self.param_defaults
+    }
+
+    /// Whether each state is differential (its rate appears in the residual).
+    pub fn differential(&self) -> &[bool] {
+        &self.differential
+    }
+
+    /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
+    pub fn sparsity(&self) -> &[(usize, usize)] {
+        &self.iteration.0
+    }
+
+    /// The symbol values for one evaluation, or `None` when a slice has the wrong length.
+    fn symbols(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64) -> Option<Vec<f64>> {
+        let n = self.n_states();
+        if y.len() != n || yp.len() != n || p.len() != self.n_params() {
+            return None;
+        }
+        let mut values = vec![0.0; self.n_symbols];
+        values[self.time.index()] = t;
+        values[self.c_j.index()] = c_j;
+        for (s, &v) in self.param_syms.iter().zip(p) {
+            values[s.index()] = v;
+        }
+        for (s, &v) in self.y_syms.iter().zip(y) {
+            values[s.index()] = v;
+        }
+        for (s, &v) in self.yp_syms.iter().zip(yp) {
+            values[s.index()] = v;
+        }
+        Some(values)
+    }
+
+    /// Evaluates F(t, y, y′; p) into `out` (length `n_states`).
+    pub fn residual(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
+        match self.symbols(t, y, yp, p, 0.0) {
+            Some(values) if out.len() == self.n_states() => run(&self.residual, &values, out),
+            _ => out.fill(f64::NAN),
+        }
+    }
+
+    /// Evaluates the outputs into `out` (length `n_outputs`).
+    pub fn outputs(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
+        match self.symbols(t, y, yp, p, 0.0) {
+            Some(values) if out.len() == self.n_outputs() => run(&self.outputs, &values, out),
+            _ => out.fill(f64::NAN),
+        }
+    }
+
+    /// Writes y(t₀) for the parameter values `p` into `y0` (length `n_states`).
+    pub fn initial_state(&self, p: &[f64], y0: &mut [f64]) {
+        let n = self.n_states();
+        let zeros = vec![0.0; n];
+        match self.symbols(0.0, &zeros, &zeros, p, 0.0) {
+            Some(values) if y0.len() == n => run(&self.init, &values, y0),
+            _ => y0.fill(f64::NAN),
+        }
+    }
+
+    /// Writes ∂F/∂y and ∂F/∂y′ as row-major n × n buffers (every entry written).
+    pub fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        p: &[f64],
+        dfdy: &mut [f64],
+        dfdyp: &mut [f64],
+    ) {
+        let n = self.n_states();
+        match self.symbols(t, y, yp, p, 0.0) {
+            Some(values) if dfdy.len() == n * n && dfdyp.len() == n * n => {
+                scatter(&self.dfdy, &values, n, dfdy);
+                scatter(&self.dfdyp, &values, n, dfdyp);
+            }
+            _ => {
+                dfdy.fill(f64::NAN);
+                dfdyp.fill(f64::NAN);
+            }
+        }
+    }
+
+    /// Writes G = ∂F/∂y + c_j·∂F/∂y′ as a row-major n × n buffer (every entry written).
+    pub fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64, g: &mut [f64]) {
+        let n = self.n_states();
+        match self.symbols(t, y, yp, p, c_j) {
+            Some(values) if g.len() == n * n => scatter(&self.iteration, &values, n, g),
+            _ => g.fill(f64::NAN),
+        }
+    }
+}
+
+fn run(tape: &Tape, values: &[f64], out: &mut [f64]) {
+    let mut slots = vec![0.0; tape.n_slots()];
+    tape.eval(values, &mut slots, out);
+}
+
+/// Evaluates the entries of a sparse pattern and writes them into a zeroed dense row-major
+/// matrix.
+fn scatter(entries: &(Vec<(usize, usize)>, Tape), values: &[f64], n: usize, out: &mut [f64]) {
+    let (pattern, tape) = entries;
+    let mut dense = vec![0.0; pattern.len()];
+    run(tape, values, &mut dense);
+    out.fill(0.0);
+    for (&(row, col), v) in pattern.iter().zip(dense) {
+        out[row * n + col] = v;
+    }
+}

@@ -1,0 +1,167 @@
+//! Running a model file that is not built in: [`InterpretedModel`] implements
+//! `runtime::DaeModel` over `codegen::interpret::Interpreter`.
+//!
+//! This is the slower path (every evaluation walks expression tapes and allocates scratch
+//! space), reported as such by `lmc`; it evaluates the same residual and symbolic Jacobians as
+//! the compiled code. This module knows nothing of the model language beyond the `System` it
+//! is given, and nothing of the solver beyond the `DaeModel` contract.
+
+use codegen::interpret::Interpreter;
+use faer::MatMut;
+use model_dsl::mechanics::System;
+use runtime::{DaeModel, Sparsity, StateKind};
+
+/// A model evaluated by the interpreter, with its own parameter values.
+#[derive(Clone, Debug)]
+pub struct InterpretedModel {
+    interpreter: Interpreter,
+    params: Vec<f64>,
+}
+
+impl InterpretedModel {
+    /// The model of `system`, with the parameter values of its model file.
+    pub fn new(system: &System) -> InterpretedModel {
+        let interpreter = Interpreter::new(system);
+        let params = interpreter.param_defaults().to_vec();
+        InterpretedModel {
+            interpreter,
+            params,
+        }
+    }
+
+    /// The interpreter behind the model.
+    pub fn interpreter(&self) -> &Interpreter {
+        &self.interpreter
+    }
+
+    /// The current parameter values, in declaration order.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+}
+
+/// Copies a row-major n × n buffer into a matrix of the same size.
+fn copy_into(dense: &[f64], n: usize, mut out: MatMut<'_, f64>) {
+    if out.nrows() != n || out.ncols() != n || dense.len() != n * n {
+        out.fill(f64::NAN);
+        return;
+    }
+    for row in 0..n {
+        for col in 0..n {
+            out[(row, col)] = dense[row * n + col];
+        }
+    }
+}
+
+impl DaeModel for InterpretedModel {
+    fn n_states(&self) -> usize {
+        self.interpreter.n_states()
+    }
+
+    fn state_name(&self, state_idx: usize) -> String {
+        self.interpreter
+            .state_names()
+            .get(state_idx)
+            .cloned()
+            .unwrap_or_else(|| format!("y[{state_idx}]"))
+    }
+
+    fn equation_name(&self, eqn_idx: usize) -> String {
+        self.interpreter
+            .equation_names()
+            .get(eqn_idx)
+            .cloned()
+            .unwrap_or_else(|| format!("F[{eqn_idx}]"))
+    }
+
+    fn state_kind(&self, state_idx: usize) -> StateKind {
+        match self.interpreter.differential().get(state_idx) {
+            Some(false) => StateKind::Algebraic,
+            _ => StateKind::Differential,
+        }
+    }
+
+    fn n_params(&self) -> usize {
+        self.params.len()
+    }
+
+    fn param_name(&self, param_idx: usize) -> String {
+        self.interpreter
+            .param_names()
+            .get(param_idx)
+            .cloned()
+            .unwrap_or_else(|| format!("p[{param_idx}]"))
+    }
+
+    fn param(&self, param_idx: usize) -> f64 {
+        self.params.get(param_idx).copied().unwrap_or(f64::NAN)
+    }
+
+    fn set_param(&mut self, param_idx: usize, value: f64) {
+        if let Some(p) = self.params.get_mut(param_idx) {
+            *p = value;
+        }
+    }
+
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        let _ = t0;
+        self.interpreter.initial_state(&self.params, y0);
+        yp0.fill(0.0);
+    }
+
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.interpreter.residual(t, y, yp, &self.params, out);
+    }
+
+    fn provides_jacobian(&self) -> bool {
+        true
+    }
+
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
+        let n = self.n_states();
+        let mut g = vec![0.0; n * n];
+        self.interpreter
+            .jacobian(t, y, yp, &self.params, c_j, &mut g);
+        copy_into(&g, n, jac);
+    }
+
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        dfdy: MatMut<'_, f64>,
+        dfdyp: MatMut<'_, f64>,
+    ) -> bool {
+        let n = self.n_states();
+        let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * n]);
+        self.interpreter
+            .jacobian_parts(t, y, yp, &self.params, &mut a, &mut b);
+        copy_into(&a, n, dfdy);
+        copy_into(&b, n, dfdyp);
+        true
+    }
+
+    fn sparsity(&self) -> Option<Sparsity> {
+        Some(Sparsity {
+            n: self.n_states(),
+            entries: self.interpreter.sparsity().to_vec(),
+        })
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.interpreter.n_outputs()
+    }
+
+    fn output_name(&self, output_idx: usize) -> String {
+        self.interpreter
+            .output_names()
+            .get(output_idx)
+            .cloned()
+            .unwrap_or_else(|| format!("out[{output_idx}]"))
+    }
+
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.interpreter.outputs(t, y, yp, &self.params, out);
+    }
+}

@@ -1,0 +1,187 @@
+//! Checks that a compiled model agrees with the interpreter and with finite differences.
+
+#![allow(dead_code)]
+
+use faer::Mat;
+use runtime::DaeModel;
+
+/// A small deterministic generator (SplitMix64, Steele, Lea and Flood 2014), so that the
+/// random points of every run are the same.
+pub(crate) struct SplitMix(u64);
+
+impl SplitMix {
+    pub(crate) fn new(seed: u64) -> SplitMix {
+        SplitMix(seed)
+    }
+
+    /// A uniform value in [-1, 1).
+    pub(crate) fn symmetric(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// `|a - b| ≤ tol·max(|a|, |b|, floor)`, with a message naming what differs.
+#[track_caller]
+pub(crate) fn assert_close(what: &str, a: f64, b: f64, tol: f64, floor: f64) {
+    let scale = a.abs().max(b.abs()).max(floor);
+    assert!(
+        (a - b).abs() <= tol * scale,
+        "{what}: {a:e} vs {b:e} (difference {:e}, allowed {:e})",
+        (a - b).abs(),
+        tol * scale
+    );
+}
+
+/// A random point (t, y, y′) around the model's initial state.
+pub(crate) fn random_point(model: &dyn DaeModel, rng: &mut SplitMix) -> (f64, Vec<f64>, Vec<f64>) {
+    let n = model.n_states();
+    let (mut y0, mut yp0) = (vec![0.0; n], vec![0.0; n]);
+    model.initial_state(0.0, &mut y0, &mut yp0);
+    let t = 0.5 * (1.0 + rng.symmetric());
+    let y = y0
+        .iter()
+        .map(|&v| v + 0.5 * rng.symmetric() * (1.0 + v.abs()))
+        .collect();
+    let yp = (0..n).map(|_| rng.symmetric()).collect();
+    (t, y, yp)
+}
+
+fn dense(m: &Mat<f64>) -> Vec<f64> {
+    let n = m.nrows();
+    let mut out = vec![0.0; n * n];
+    for row in 0..n {
+        for col in 0..m.ncols() {
+            out[row * n + col] = m[(row, col)];
+        }
+    }
+    out
+}
+
+/// Residual, Jacobian parts, iteration matrix and outputs of `compiled` equal those of
+/// `reference` (the interpreter) to `1e-12` relative at `n_points` seeded random points, and
+/// the Jacobians equal central finite differences of the compiled residual to `1e-6`.
+pub(crate) fn compare_with_reference(
+    name: &str,
+    compiled: &dyn DaeModel,
+    reference: &dyn DaeModel,
+    n_points: usize,
+    seed: u64,
+) {
+    let n = compiled.n_states();
+    assert_eq!(n, reference.n_states(), "{name}: state counts");
+    assert_eq!(
+        compiled.n_outputs(),
+        reference.n_outputs(),
+        "{name}: output counts"
+    );
+    assert!(compiled.provides_jacobian());
+    let mut rng = SplitMix::new(seed);
+    for point in 0..n_points {
+        let (t, y, yp) = random_point(compiled, &mut rng);
+        let c_j = 10.0 * (1.0 + rng.symmetric());
+        let (mut fa, mut fb) = (vec![0.0; n], vec![0.0; n]);
+        compiled.residual(t, &y, &yp, &mut fa);
+        reference.residual(t, &y, &yp, &mut fb);
+        for i in 0..n {
+            let what = format!(
+                "{name}: F[{i}] ({}) at point {point}",
+                compiled.equation_name(i)
+            );
+            assert_close(&what, fa[i], fb[i], 1e-12, 1e-300);
+        }
+        let m = compiled.n_outputs();
+        let (mut oa, mut ob) = (vec![0.0; m], vec![0.0; m]);
+        compiled.outputs(t, &y, &yp, &mut oa);
+        reference.outputs(t, &y, &yp, &mut ob);
+        for i in 0..m {
+            let what = format!(
+                "{name}: output {} at point {point}",
+                compiled.output_name(i)
+            );
+            assert_close(&what, oa[i], ob[i], 1e-12, 1e-300);
+        }
+        let mut parts = [
+            Mat::<f64>::zeros(n, n),
+            Mat::zeros(n, n),
+            Mat::zeros(n, n),
+            Mat::zeros(n, n),
+        ];
+        let [a_y, a_yp, b_y, b_yp] = &mut parts;
+        assert!(compiled.jacobian_parts(t, &y, &yp, a_y.as_mut(), a_yp.as_mut()));
+        assert!(reference.jacobian_parts(t, &y, &yp, b_y.as_mut(), b_yp.as_mut()));
+        let (mut ga, mut gb) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+        compiled.jacobian(t, &y, &yp, c_j, ga.as_mut());
+        reference.jacobian(t, &y, &yp, c_j, gb.as_mut());
+        let [a_y, a_yp, b_y, b_yp] = parts.map(|m| dense(&m));
+        let (ga, gb) = (dense(&ga), dense(&gb));
+        let pattern = compiled
+            .sparsity()
+            .expect("compiled models know their sparsity");
+        for i in 0..n {
+            for j in 0..n {
+                let k = i * n + j;
+                let at = format!("({i}, {j}) at point {point}");
+                assert_close(
+                    &format!("{name}: dF/dy {at}"),
+                    a_y[k],
+                    b_y[k],
+                    1e-12,
+                    1e-300,
+                );
+                assert_close(
+                    &format!("{name}: dF/dyp {at}"),
+                    a_yp[k],
+                    b_yp[k],
+                    1e-12,
+                    1e-300,
+                );
+                assert_close(&format!("{name}: G {at}"), ga[k], gb[k], 1e-12, 1e-300);
+                let g = a_y[k] + c_j * a_yp[k];
+                assert_close(
+                    &format!("{name}: G = dF/dy + c_j dF/dyp {at}"),
+                    ga[k],
+                    g,
+                    1e-12,
+                    1e-300,
+                );
+                if ga[k] != 0.0 || a_y[k] != 0.0 || a_yp[k] != 0.0 {
+                    assert!(
+                        pattern.entries.contains(&(i, j)),
+                        "{name}: ({i}, {j}) outside the sparsity pattern"
+                    );
+                }
+            }
+        }
+        // Central differences of the compiled residual, column by column.
+        for (j, rate) in (0..n).flat_map(|j| [(j, false), (j, true)]) {
+            let base = if rate { yp[j] } else { y[j] };
+            let h = 1e-6 * (1.0 + base.abs());
+            let (mut yh, mut yph) = (y.clone(), yp.clone());
+            let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+            let target = if rate { &mut yph } else { &mut yh };
+            target[j] = base + h;
+            compiled.residual(t, &yh, &yph, &mut plus);
+            let target = if rate { &mut yph } else { &mut yh };
+            target[j] = base - h;
+            compiled.residual(t, &yh, &yph, &mut minus);
+            let symbolic = if rate { &a_yp } else { &a_y };
+            for i in 0..n {
+                let fd = (plus[i] - minus[i]) / (2.0 * h);
+                let row_scale = (0..n)
+                    .map(|c| symbolic[i * n + c].abs())
+                    .fold(1.0, f64::max);
+                let what = format!(
+                    "{name}: finite difference of F[{i}] by {}{} at point {point}",
+                    compiled.state_name(j),
+                    if rate { "′" } else { "" }
+                );
+                assert_close(&what, symbolic[i * n + j], fd, 1e-6, row_scale);
+            }
+        }
+    }
+}

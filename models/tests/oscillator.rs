@@ -1,0 +1,68 @@
+//! The code generated for a hand-built oscillator (committed by the codegen tests as
+//! `codegen/tests/generated/oscillator.rs`) compiles, agrees with the interpreter and with
+//! finite differences, and matches a hand calculation.
+
+mod common;
+
+#[path = "../../codegen/tests/common/mod.rs"]
+mod systems;
+
+mod generated {
+    include!("../../codegen/tests/generated/oscillator.rs");
+}
+
+use generated::oscillator;
+use models::interpreted::InterpretedModel;
+use runtime::DaeModel;
+
+#[test]
+fn compiled_oscillator_agrees_with_the_interpreter() {
+    let compiled = oscillator::Model::new();
+    let reference = InterpretedModel::new(&systems::oscillator());
+    common::compare_with_reference("oscillator", &compiled, &reference, 100, 1);
+}
+
+#[test]
+fn compiled_oscillator_matches_a_hand_calculation() {
+    let model = oscillator::Model::new();
+    let (t, y, yp) = (0.7, [0.1, -0.4], [0.2, 1.5]);
+    let mut out = [0.0; 2];
+    model.residual(t, &y, &yp, &mut out);
+    let (m, c, k, f, w) = (2.0, 0.3, 50.0, 1.5, 3.0);
+    assert_eq!(out[0], yp[0] - y[1]);
+    let expected = m * yp[1] + c * y[1] + k * y[0] - f * (w * t).sin();
+    assert!(
+        (out[1] - expected).abs() < 1e-13,
+        "{} vs {expected}",
+        out[1]
+    );
+    let mut y0 = [0.0; 2];
+    let mut yp0 = [1.0; 2];
+    model.initial_state(0.0, &mut y0, &mut yp0);
+    assert_eq!(y0, [f / k, 0.0]);
+    assert_eq!(yp0, [0.0, 0.0]);
+}
+
+#[test]
+fn wrong_lengths_give_nan_not_a_panic() {
+    let model = oscillator::Model::new();
+    let mut out = [0.0; 2];
+    model.residual(0.0, &[1.0], &[0.0, 0.0], &mut out);
+    assert!(out.iter().all(|v| v.is_nan()));
+    let mut jac = faer::Mat::<f64>::zeros(3, 3);
+    model.jacobian(0.0, &[0.0; 2], &[0.0; 2], 1.0, jac.as_mut());
+    assert!(jac[(2, 2)].is_nan());
+}
+
+#[test]
+fn parameters_by_index() {
+    let mut model = oscillator::Model::new();
+    assert_eq!(model.n_params(), 5);
+    assert_eq!(model.param_name(3), "F");
+    assert_eq!(model.param(2), 50.0);
+    model.set_param(2, 60.0);
+    assert_eq!(model.params.k, 60.0);
+    assert!(model.param(9).is_nan());
+    assert_eq!(model.state_name(1), "der(x)");
+    assert_eq!(model.state_name(7), "y[7]");
+}
