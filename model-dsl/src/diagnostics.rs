@@ -1,1 +1,244 @@
-//! Placeholder: filled in by its phase.
+//! Diagnostics: the one error currency of `model-dsl` and its one renderer.
+//!
+//! Every phase (syntax, resolve, the derivation) reports user errors as [`Diagnostic`] values
+//! with byte-offset [`Span`]s into the model source; [`render`] turns them into plain text with
+//! `ariadne`, the only place in the workspace that knows about `ariadne`.
+//! This module knows nothing about the language: it does not look inside messages.
+//!
+//! Message style: lower-case, no trailing period, user identifiers in backticks.
+
+use std::fmt;
+
+/// A byte range `start..end` into the model source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct Span {
+    /// The first byte.
+    pub start: usize,
+    /// One past the last byte.
+    pub end: usize,
+}
+
+impl Span {
+    /// The span `start..end`.
+    pub fn new(start: usize, end: usize) -> Span {
+        Span { start, end }
+    }
+
+    /// The smallest span covering both `self` and `other`.
+    pub fn to(self, other: Span) -> Span {
+        Span {
+            start: self.start.min(other.start),
+            end: self.end.max(other.end),
+        }
+    }
+
+    /// The empty span at the end of `self`.
+    pub fn end_point(self) -> Span {
+        Span {
+            start: self.end,
+            end: self.end,
+        }
+    }
+}
+
+/// A labelled source location.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Label {
+    /// Where.
+    pub span: Span,
+    /// What is there (may be empty).
+    pub message: String,
+}
+
+impl Label {
+    /// A label at `span` saying `message`.
+    pub fn new(span: Span, message: impl Into<String>) -> Label {
+        Label {
+            span,
+            message: message.into(),
+        }
+    }
+}
+
+/// One user-facing error.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    /// The headline: lower-case, no trailing period, identifiers in backticks.
+    pub message: String,
+    /// The main location.
+    pub primary: Label,
+    /// Further locations (the first definition of a duplicate, the other members of a cycle).
+    pub secondary: Vec<Label>,
+    /// Explanations, each rendered on its own `note:` line.
+    pub notes: Vec<String>,
+    /// A suggestion, rendered as a `help:` line.
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    /// A diagnostic with a headline and a primary label.
+    pub fn error(message: impl Into<String>, span: Span, label: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            message: message.into(),
+            primary: Label::new(span, label),
+            secondary: Vec::new(),
+            notes: Vec::new(),
+            help: None,
+        }
+    }
+
+    /// Adds a secondary label.
+    pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.secondary.push(Label::new(span, message));
+        self
+    }
+
+    /// Adds a note.
+    pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
+        self.notes.push(note.into());
+        self
+    }
+
+    /// Sets the help line.
+    pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
+        self.help = Some(help.into());
+        self
+    }
+}
+
+/// All diagnostics of one model, as an error value.
+///
+/// `Display` gives the headlines only (one per line); use [`Diagnostics::render`] for the full
+/// report with source excerpts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    /// The full report, as [`render`] gives it.
+    pub fn render(&self, file_name: &str, source: &str) -> String {
+        render(&self.0, file_name, source)
+    }
+}
+
+impl fmt::Display for Diagnostics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, d) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "error: {}", d.message)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Diagnostics {}
+
+impl From<Vec<Diagnostic>> for Diagnostics {
+    fn from(diagnostics: Vec<Diagnostic>) -> Diagnostics {
+        Diagnostics(diagnostics)
+    }
+}
+
+/// Renders `diagnostics` against `source` as plain text without colour.
+///
+/// Each diagnostic shows `file:line:column`, an excerpt with the labels, its notes and help;
+/// the output ends with `found N errors` when there is more than one.
+/// The output is deterministic (no colour, no terminal width), fit for snapshots.
+pub fn render(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> String {
+    let mut out = String::new();
+    for diagnostic in diagnostics {
+        out.push_str(&render_one(diagnostic, file_name, source));
+    }
+    if diagnostics.len() > 1 {
+        out.push_str(&format!("found {} errors\n", diagnostics.len()));
+    }
+    out
+}
+
+/// Clamps a span into `source`, on character boundaries, so that `ariadne` never sees an
+/// invalid range (a derivation may hand us a span of a different source by mistake).
+fn clamp(span: Span, source: &str) -> std::ops::Range<usize> {
+    let mut start = span.start.min(source.len());
+    while !source.is_char_boundary(start) {
+        start -= 1;
+    }
+    let mut end = span.end.clamp(start, source.len());
+    while !source.is_char_boundary(end) {
+        end += 1;
+    }
+    start..end
+}
+
+fn render_one(diagnostic: &Diagnostic, file_name: &str, source: &str) -> String {
+    use ariadne::{Config, IndexType, Label as ALabel, Report, ReportKind, Source};
+
+    let name = file_name.to_string();
+    let config = Config::new()
+        .with_color(false)
+        .with_index_type(IndexType::Byte);
+    let primary = clamp(diagnostic.primary.span, source);
+    let mut builder = Report::build(ReportKind::Error, (name.clone(), primary.clone()))
+        .with_config(config)
+        .with_message(&diagnostic.message);
+    let mut label = ALabel::new((name.clone(), primary)).with_order(0);
+    if !diagnostic.primary.message.is_empty() {
+        label = label.with_message(&diagnostic.primary.message);
+    }
+    builder = builder.with_label(label);
+    for (i, secondary) in diagnostic.secondary.iter().enumerate() {
+        let mut label =
+            ALabel::new((name.clone(), clamp(secondary.span, source))).with_order(i as i32 + 1);
+        if !secondary.message.is_empty() {
+            label = label.with_message(&secondary.message);
+        }
+        builder = builder.with_label(label);
+    }
+    for note in &diagnostic.notes {
+        builder = builder.with_note(note);
+    }
+    if let Some(help) = &diagnostic.help {
+        builder = builder.with_help(help);
+    }
+    let mut buffer = Vec::new();
+    let written = builder
+        .finish()
+        .write((name, Source::from(source)), &mut buffer);
+    match written {
+        Ok(()) => String::from_utf8_lossy(&buffer).into_owned(),
+        // Writing into a `Vec` cannot fail; if `ariadne` still reports an error, fall back to
+        // the headline so that the user sees the message.
+        Err(_) => format!("error: {}\n", diagnostic.message),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_location_labels_notes_and_help() {
+        let source = "model m\nparam a = 1 [kg]\nlet b = a + c\n";
+        let at = source.find("c\n").expect("c is in the source");
+        let d = Diagnostic::error("unknown name `c`", Span::new(at, at + 1), "not defined")
+            .with_secondary(Span::new(14, 15), "`a` is defined here")
+            .with_note("a note")
+            .with_help("did you mean `a`?");
+        let text = render(&[d.clone(), d], "m.lm", source);
+        assert!(text.contains("m.lm:3:13"), "{text}");
+        assert!(text.contains("not defined"), "{text}");
+        assert!(text.contains("Note: a note"), "{text}");
+        assert!(text.contains("Help: did you mean `a`?"), "{text}");
+        assert!(text.ends_with("found 2 errors\n"), "{text}");
+        assert!(!text.contains('\u{1b}'), "no colour escapes: {text}");
+    }
+
+    #[test]
+    fn out_of_range_spans_do_not_panic() {
+        let d = Diagnostic::error("x", Span::new(100, 50), "");
+        let text = render(&[d], "m.lm", "abc θ");
+        assert!(text.contains("x"));
+        let d = Diagnostic::error("y", Span::new(5, 6), "inside θ");
+        let _ = render(&[d], "m.lm", "abc θ");
+    }
+}

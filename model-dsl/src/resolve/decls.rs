@@ -1,0 +1,1452 @@
+//! The statement-level passes of resolution: declarations, parameters, the let order, the
+//! statements' unit rules and the structural checks.
+
+use std::collections::BTreeSet;
+
+use super::expr::{BUILTIN_NAMES, Ctx, Facts};
+use super::model::*;
+use super::{Entry, Resolver, Symbol, suggest};
+use crate::diagnostics::{Diagnostic, Span};
+use crate::syntax::ast::{self, Expr, ExprKind, Ident, Stmt, StmtKind, UnitAnn};
+use crate::units::Unit;
+
+fn zero(span: Span, unit: Unit) -> RExpr {
+    RExpr {
+        kind: RExprKind::Num(0.0, "0".into()),
+        span,
+        unit,
+    }
+}
+
+fn text(s: &Option<ast::StrLit>) -> Option<String> {
+    s.as_ref().map(|s| s.value.clone())
+}
+
+fn reason(a: &Option<ast::AllowUnits>) -> Option<String> {
+    a.as_ref().map(|a| a.reason.value.clone())
+}
+
+fn unit_c() -> Unit {
+    Unit::symbol("C").expect("known unit")
+}
+
+/// Whether `e` is a number as written, possibly negated: as an initial value it is in the
+/// declared unit, like a parameter's value.
+fn is_number_literal(e: &RExpr) -> bool {
+    match &e.kind {
+        RExprKind::Num(..) => true,
+        RExprKind::Neg(inner) => is_number_literal(inner),
+        _ => false,
+    }
+}
+
+fn set_unit(e: &mut RExpr, unit: Unit) {
+    e.unit = unit;
+    for child in e.children_mut() {
+        set_unit(child, unit);
+    }
+}
+
+/// The value of a parameter: a constant expression of literals, `pi` and functions.
+fn evaluate(e: &Expr) -> Result<f64, Span> {
+    Ok(match &e.kind {
+        ExprKind::Number(text) => text.parse().map_err(|_| e.span)?,
+        ExprKind::Name(name) if name == "pi" => std::f64::consts::PI,
+        ExprKind::Name(_) | ExprKind::Integral { .. } => return Err(e.span),
+        ExprKind::Paren(inner) => evaluate(inner)?,
+        ExprKind::Neg(inner) => -evaluate(inner)?,
+        ExprKind::Binary(op, a, b) => {
+            let (a, b) = (evaluate(a)?, evaluate(b)?);
+            match op {
+                BinOp::Add => a + b,
+                BinOp::Sub => a - b,
+                BinOp::Mul => a * b,
+                BinOp::Div => a / b,
+                BinOp::Pow => a.powf(b),
+            }
+        }
+        ExprKind::Call { func, args } => {
+            let ExprKind::Name(name) = &func.strip_parens().kind else {
+                return Err(e.span);
+            };
+            let Some(builtin) = Builtin::from_name(name) else {
+                return Err(e.span);
+            };
+            if args.len() != builtin.arity() {
+                return Err(e.span);
+            }
+            let x = evaluate(&args[0])?;
+            let y = if args.len() > 1 {
+                evaluate(&args[1])?
+            } else {
+                0.0
+            };
+            match builtin {
+                Builtin::Sqrt => x.sqrt(),
+                Builtin::Exp => x.exp(),
+                Builtin::Ln => x.ln(),
+                Builtin::Sin => x.sin(),
+                Builtin::Cos => x.cos(),
+                Builtin::Tan => x.tan(),
+                Builtin::Tanh => x.tanh(),
+                Builtin::Abs => x.abs(),
+                Builtin::Min => x.min(y),
+                Builtin::Max => x.max(y),
+                Builtin::SmoothSign => (x / y).tanh(),
+            }
+        }
+    })
+}
+
+/// The let names an expression refers to.
+fn let_refs(e: &Expr, resolver: &Resolver, out: &mut BTreeSet<usize>) {
+    match &e.kind {
+        ExprKind::Name(name) => {
+            if let Some(Entry {
+                symbol: Symbol::Let(i),
+                ..
+            }) = resolver.symbols.get(name)
+            {
+                out.insert(*i);
+            }
+        }
+        ExprKind::Number(_) => {}
+        ExprKind::Neg(a) | ExprKind::Paren(a) => let_refs(a, resolver, out),
+        ExprKind::Binary(_, a, b) => {
+            let_refs(a, resolver, out);
+            let_refs(b, resolver, out);
+        }
+        ExprKind::Call { func, args } => {
+            let_refs(func, resolver, out);
+            args.iter().for_each(|a| let_refs(a, resolver, out));
+        }
+        ExprKind::Integral {
+            integrand, bounds, ..
+        } => {
+            let_refs(integrand, resolver, out);
+            if let Some((a, b)) = bounds {
+                let_refs(a, resolver, out);
+                let_refs(b, resolver, out);
+            }
+        }
+    }
+}
+
+/// Renumbers `Let` references from source order to dependency order.
+fn remap_lets(e: &mut RExpr, map: &[usize]) {
+    if let RExprKind::Let(i) = &mut e.kind {
+        *i = map[*i];
+    }
+    for child in e.children_mut() {
+        remap_lets(child, map);
+    }
+}
+
+/// The statements of one kind, with their AST pieces, collected in the declaration pass.
+struct LetStmt<'s> {
+    stmt: &'s Stmt,
+    name: &'s Ident,
+    unit: &'s Option<UnitAnn>,
+    expr: &'s Expr,
+    description: &'s Option<ast::StrLit>,
+    allow: &'s Option<ast::AllowUnits>,
+}
+
+impl Resolver {
+    fn declare(&mut self, name: &Ident, symbol: Symbol) {
+        if BUILTIN_NAMES.contains(&name.name.as_str()) || Builtin::from_name(&name.name).is_some() {
+            let what = match name.name.as_str() {
+                "t" => "the time",
+                "pi" => "the constant π",
+                _ => "a built-in function",
+            };
+            self.error(Diagnostic::error(
+                format!("`{}` is built in and cannot be redefined", name.name),
+                name.span,
+                format!("`{}` is {what}", name.name),
+            ));
+            // Still record it as poisoned so that uses do not add errors.
+            return;
+        }
+        if let Some(previous) = self.symbols.get(&name.name) {
+            if previous.symbol != Symbol::Poisoned && symbol != Symbol::Poisoned {
+                let previous_span = previous.span;
+                self.error(
+                    Diagnostic::error(
+                        format!("`{}` is defined twice", name.name),
+                        name.span,
+                        "defined again here",
+                    )
+                    .with_secondary(previous_span, "first defined here"),
+                );
+            }
+            return;
+        }
+        self.symbols.insert(
+            name.name.clone(),
+            Entry {
+                symbol,
+                span: name.span,
+            },
+        );
+    }
+
+    fn unit(&mut self, ann: &Option<UnitAnn>, default: Unit) -> Option<Unit> {
+        let Some(ann) = ann else { return Some(default) };
+        match Unit::parse(&ann.text) {
+            Ok(unit) => Some(unit),
+            Err(error) => {
+                let span = Span::new(
+                    ann.span.start + error.range.0,
+                    ann.span.start + error.range.1,
+                );
+                let mut diagnostic = Diagnostic::error(error.message.clone(), span, "in this unit");
+                if let Some(name) = error
+                    .message
+                    .strip_prefix("unknown unit `")
+                    .and_then(|s| s.strip_suffix('`'))
+                {
+                    if let Some(best) = suggest(name, Unit::symbols()) {
+                        diagnostic = diagnostic.with_help(format!("did you mean `{best}`?"));
+                    }
+                    diagnostic = diagnostic.with_note(
+                        "units are products of `kg m s A K mol cd rad N J W Pa V C Ohm Ω H Wb T Hz`, without prefixes: write `0.4 [m]`, not `400 [mm]`",
+                    );
+                }
+                self.error(diagnostic);
+                None
+            }
+        }
+    }
+
+    /// Checks an expression against a required unit; `None` when it failed (reported).
+    fn expect_unit(&mut self, e: &RExpr, unit: &Unit, what: &str) -> bool {
+        if Self::same_unit(e, unit) {
+            return true;
+        }
+        self.error(Diagnostic::error(
+            format!("{what} must have unit `{unit}`, found `{}`", e.unit),
+            e.span,
+            format!("this is `{}`", e.unit),
+        ));
+        false
+    }
+
+    pub(super) fn run(&mut self, model: &ast::Model, syntax_errors: bool) -> Option<ResolvedModel> {
+        let statements = &model.statements;
+        // The `model` statement.
+        let mut header: Option<(&Ident, Option<String>, Span)> = None;
+        for (position, stmt) in statements.iter().enumerate() {
+            if let StmtKind::Model { name, description } = &stmt.kind {
+                if let Some((_, _, first)) = header {
+                    self.error(
+                        Diagnostic::error("`model` is given twice", stmt.span, "second `model`")
+                            .with_secondary(first, "first `model`"),
+                    );
+                    continue;
+                }
+                if position > 0 {
+                    self.error(
+                        Diagnostic::error("`model` must be the first statement", stmt.span, "here")
+                            .with_secondary(statements[0].span, "the file starts here"),
+                    );
+                }
+                header = Some((name, text(description), stmt.span));
+            }
+        }
+        let model_failed = statements.iter().any(
+            |s| matches!(&s.kind, StmtKind::Error { keyword: Some(k), .. } if k.name == "model"),
+        );
+        if header.is_none() && !model_failed {
+            self.error(
+                Diagnostic::error(
+                    "missing `model` statement",
+                    Span::new(0, 0),
+                    "expected here",
+                )
+                .with_help("start the file with `model NAME \"description\"`"),
+            );
+        }
+
+        // Declarations, in source order.
+        let mut lets: Vec<LetStmt> = Vec::new();
+        let mut coord_stmts = Vec::new();
+        let mut field_stmts = Vec::new();
+        let mut state_stmts = Vec::new();
+        let mut algebraic_stmts = Vec::new();
+        let mut param_stmts = Vec::new();
+        for stmt in statements {
+            match &stmt.kind {
+                StmtKind::Param { name, .. } => {
+                    self.declare(name, Symbol::Param(param_stmts.len()));
+                    param_stmts.push(stmt);
+                }
+                StmtKind::Let {
+                    name,
+                    unit,
+                    expr,
+                    description,
+                    allow,
+                } => {
+                    self.declare(name, Symbol::Let(lets.len()));
+                    lets.push(LetStmt {
+                        stmt,
+                        name,
+                        unit,
+                        expr,
+                        description,
+                        allow,
+                    });
+                }
+                StmtKind::Coord { name, .. } | StmtKind::Charge { name, .. } => {
+                    self.declare(name, Symbol::Coord(coord_stmts.len()));
+                    coord_stmts.push(stmt);
+                }
+                StmtKind::Field { name, .. } => {
+                    self.declare(name, Symbol::Field(field_stmts.len()));
+                    field_stmts.push(stmt);
+                }
+                StmtKind::State { name, .. } => {
+                    self.declare(name, Symbol::State(state_stmts.len()));
+                    state_stmts.push(stmt);
+                }
+                StmtKind::Algebraic { name, .. } => {
+                    self.declare(name, Symbol::Algebraic(algebraic_stmts.len()));
+                    algebraic_stmts.push(stmt);
+                }
+                StmtKind::Error {
+                    declares: Some(name),
+                    ..
+                } => self.declare(name, Symbol::Poisoned),
+                StmtKind::Output { name, .. } => {
+                    if self.output_names.contains(&name.name) {
+                        let first = statements
+                            .iter()
+                            .find_map(|s| match &s.kind {
+                                StmtKind::Output { name: n, .. } if n.name == name.name => {
+                                    Some(n.span)
+                                }
+                                _ => None,
+                            })
+                            .unwrap_or(name.span);
+                        self.error(
+                            Diagnostic::error(
+                                format!("output `{}` is defined twice", name.name),
+                                name.span,
+                                "defined again here",
+                            )
+                            .with_secondary(first, "first defined here"),
+                        );
+                    } else {
+                        self.output_names.push(name.name.clone());
+                    }
+                }
+                _ => {}
+            }
+        }
+
+        // Parameters.
+        for stmt in &param_stmts {
+            let StmtKind::Param {
+                name,
+                value,
+                unit,
+                description,
+            } = &stmt.kind
+            else {
+                continue;
+            };
+            let unit = self.unit(unit, Unit::ONE);
+            let value = match evaluate(value) {
+                Ok(v) if v.is_finite() => v,
+                Ok(_) => {
+                    self.error(Diagnostic::error(
+                        format!("the value of `{}` is not a finite number", name.name),
+                        value.span,
+                        "evaluates to infinity or NaN",
+                    ));
+                    f64::NAN
+                }
+                Err(bad) => {
+                    self.error(
+                        Diagnostic::error(
+                            format!("the value of parameter `{}` must be a number", name.name),
+                            bad,
+                            "not a number",
+                        )
+                        .with_note(
+                            "a parameter's value may use numbers, `pi`, operators and functions",
+                        )
+                        .with_help(format!(
+                            "to derive `{}` from other quantities, write `let {} = ...`",
+                            name.name, name.name
+                        )),
+                    );
+                    f64::NAN
+                }
+            };
+            self.params.push(ParamDecl {
+                name: name.name.clone(),
+                value,
+                unit: unit.unwrap_or(Unit::ONE),
+                description: text(description),
+                span: stmt.span,
+            });
+        }
+
+        // Units of coordinates, states, algebraics and fields.
+        for stmt in &coord_stmts {
+            let unit = match &stmt.kind {
+                StmtKind::Coord { unit, .. } => self.unit(unit, Unit::ONE),
+                StmtKind::Charge { unit, name, .. } => {
+                    let parsed = self.unit(unit, unit_c());
+                    if parsed.is_some_and(|u| u != unit_c()) {
+                        let span = unit.as_ref().map_or(name.span, |u| u.span);
+                        self.error(
+                            Diagnostic::error(
+                                format!(
+                                    "a charge is in `C`, found `{}`",
+                                    parsed.unwrap_or(Unit::ONE)
+                                ),
+                                span,
+                                "not `C`",
+                            )
+                            .with_help("leave out the unit: a charge is always in coulomb"),
+                        );
+                    }
+                    Some(unit_c())
+                }
+                _ => None,
+            };
+            self.coord_units.push(unit);
+        }
+        for stmt in &state_stmts {
+            let StmtKind::State { unit, .. } = &stmt.kind else {
+                continue;
+            };
+            let unit = self.unit(unit, Unit::ONE);
+            self.state_units.push(unit);
+        }
+        for stmt in &algebraic_stmts {
+            let StmtKind::Algebraic { unit, .. } = &stmt.kind else {
+                continue;
+            };
+            let unit = self.unit(unit, Unit::ONE);
+            self.algebraic_units.push(unit);
+        }
+        for stmt in &field_stmts {
+            let StmtKind::Field {
+                name, var, unit, ..
+            } = &stmt.kind
+            else {
+                continue;
+            };
+            self.field_names.push(name.name.clone());
+            self.field_vars.push(var.name.clone());
+            let unit = self.unit(unit, Unit::ONE);
+            self.field_units.push(unit);
+            if let Some(entry) = self
+                .symbols
+                .get(&var.name)
+                .filter(|e| e.symbol != Symbol::Poisoned)
+            {
+                let span = entry.span;
+                self.error(
+                    Diagnostic::error(
+                        format!(
+                            "the spatial variable `{}` of field `{}` is already a name",
+                            var.name, name.name
+                        ),
+                        var.span,
+                        "spatial variable",
+                    )
+                    .with_secondary(span, "defined here")
+                    .with_help("rename one of them"),
+                );
+            } else if BUILTIN_NAMES.contains(&var.name.as_str()) {
+                self.error(Diagnostic::error(
+                    format!(
+                        "`{}` is built in and cannot be a spatial variable",
+                        var.name
+                    ),
+                    var.span,
+                    "spatial variable",
+                ));
+            }
+        }
+        let fields = self.fields(&field_stmts);
+
+        // Lets, in dependency order.
+        self.let_units = vec![None; lets.len()];
+        self.let_facts = vec![None; lets.len()];
+        self.lets_ready = true;
+        let order = self.let_order(&lets);
+        let mut resolved_lets: Vec<(usize, LetDecl)> = Vec::new();
+        for &i in &order {
+            let l = &lets[i];
+            let expr = self.expr(l.expr, Ctx::TOP);
+            let declared = match l.unit {
+                Some(_) => self.unit(l.unit, Unit::ONE),
+                None => None,
+            };
+            let Some(expr) = expr else { continue };
+            if let (Some(declared), None) = (declared, l.allow) {
+                let what = format!("`{}`", l.name.name);
+                self.expect_unit(&expr, &declared, &what);
+            }
+            let unit = declared.unwrap_or(expr.unit);
+            self.let_units[i] = Some(unit);
+            self.let_facts[i] = Some(self.facts(&expr));
+            resolved_lets.push((
+                i,
+                LetDecl {
+                    name: l.name.name.clone(),
+                    expr,
+                    unit,
+                    description: text(l.description),
+                    allow_units: reason(l.allow),
+                    span: l.stmt.span,
+                },
+            ));
+        }
+
+        let coords = self.coords(&coord_stmts, statements);
+        let states = self.extras(&state_stmts, "state");
+        let algebraics = self.extras(&algebraic_stmts, "algebraic");
+
+        // The physics statements.
+        let mut energies = Vec::new();
+        let mut forces = Vec::new();
+        let mut voltages = Vec::new();
+        let mut equations = Vec::new();
+        let mut outputs = Vec::new();
+        let mut variants: Option<((usize, usize), Span)> = None;
+        for stmt in statements {
+            match &stmt.kind {
+                StmtKind::Energy {
+                    kind, expr, allow, ..
+                } => {
+                    let Some(expr) = self.expr(expr, Ctx::TOP) else {
+                        continue;
+                    };
+                    if allow.is_none() {
+                        let (what, unit) = match kind {
+                            EnergyKind::Kinetic => ("a kinetic energy", "J"),
+                            EnergyKind::Potential => ("a potential energy", "J"),
+                            EnergyKind::Magnetic => ("a magnetic co-energy", "J"),
+                            EnergyKind::Electric => ("an electric energy", "J"),
+                            EnergyKind::Dissipation => ("a dissipation function", "W"),
+                        };
+                        self.expect_unit(&expr, &Unit::symbol(unit).expect("known unit"), what);
+                    }
+                    energies.push(EnergyTerm {
+                        kind: *kind,
+                        expr,
+                        allow_units: reason(allow),
+                        span: stmt.span,
+                    });
+                }
+                StmtKind::Force { coord, expr, allow } => {
+                    if let Some(g) = self.generalised(
+                        coord,
+                        expr,
+                        allow,
+                        CoordKind::Mechanical,
+                        &coords,
+                        stmt.span,
+                    ) {
+                        forces.push(g);
+                    }
+                }
+                StmtKind::Voltage {
+                    charge,
+                    expr,
+                    allow,
+                } => {
+                    if let Some(g) =
+                        self.generalised(charge, expr, allow, CoordKind::Charge, &coords, stmt.span)
+                    {
+                        voltages.push(g);
+                    }
+                }
+                StmtKind::Equation {
+                    label,
+                    lhs,
+                    rhs,
+                    allow,
+                } => {
+                    let (l, r) = (self.expr(lhs, Ctx::TOP), self.expr(rhs, Ctx::TOP));
+                    let (Some(l), Some(r)) = (l, r) else { continue };
+                    if allow.is_none()
+                        && !(Self::same_unit(&l, &r.unit) || Self::same_unit(&r, &l.unit))
+                    {
+                        self.error(
+                            Diagnostic::error(
+                                format!("the sides of an equation must have the same unit, found `{}` and `{}`", l.unit, r.unit),
+                                l.span,
+                                format!("this is `{}`", l.unit),
+                            )
+                            .with_secondary(r.span, format!("this is `{}`", r.unit)),
+                        );
+                    }
+                    equations.push(EquationDecl {
+                        label: label.as_ref().map(|l| l.name.clone()),
+                        lhs: l,
+                        rhs: r,
+                        allow_units: reason(allow),
+                        span: stmt.span,
+                    });
+                }
+                StmtKind::Output {
+                    name,
+                    expr,
+                    description,
+                    ..
+                } => {
+                    let Some(expr) = self.expr(expr, Ctx::TOP) else {
+                        continue;
+                    };
+                    outputs.push(OutputDecl {
+                        name: name.name.clone(),
+                        unit: expr.unit,
+                        expr,
+                        description: text(description),
+                        span: stmt.span,
+                    });
+                }
+                StmtKind::Variants { key, lower, upper } => {
+                    if let Some((_, first)) = variants {
+                        self.error(
+                            Diagnostic::error(
+                                "`variants` is given twice",
+                                stmt.span,
+                                "second `variants`",
+                            )
+                            .with_secondary(first, "first `variants`"),
+                        );
+                        continue;
+                    }
+                    if let Some(range) =
+                        self.variants(key, lower, upper, stmt.span, field_stmts.is_empty())
+                    {
+                        variants = Some((range, stmt.span));
+                    }
+                }
+                _ => {}
+            }
+        }
+
+        // Modal coordinate names `w_1 … w_N` are reserved.
+        let max_modes = fields
+            .iter()
+            .flatten()
+            .map(|f| f.modes)
+            .chain(variants.map(|((_, hi), _)| hi))
+            .max()
+            .unwrap_or(0);
+        for (f, stmt) in field_stmts.iter().enumerate() {
+            let StmtKind::Field { name, .. } = &stmt.kind else {
+                continue;
+            };
+            for k in 1..=max_modes {
+                let modal = format!("{}_{k}", name.name);
+                match self.symbols.get(&modal) {
+                    Some(entry) if entry.symbol != Symbol::Poisoned => {
+                        let span = entry.span;
+                        self.error(
+                            Diagnostic::error(
+                                format!(
+                                    "`{modal}` is the name of a modal coordinate of field `{}`",
+                                    name.name
+                                ),
+                                span,
+                                "defined here",
+                            )
+                            .with_secondary(name.span, "the field")
+                            .with_note(format!(
+                                "the modal coordinates of `{}` are `{}_1`, `{}_2`, ...",
+                                name.name, name.name, name.name
+                            )),
+                        );
+                    }
+                    Some(_) => {}
+                    None => {
+                        self.symbols.insert(
+                            modal,
+                            Entry {
+                                symbol: Symbol::Modal(f),
+                                span: name.span,
+                            },
+                        );
+                    }
+                }
+            }
+        }
+
+        if !syntax_errors {
+            self.structure(
+                &coords,
+                &fields,
+                &energies,
+                &states,
+                &algebraics,
+                &equations,
+                &state_stmts,
+                &algebraic_stmts,
+                statements,
+            );
+        }
+
+        if !self.diagnostics.is_empty() || syntax_errors {
+            return None;
+        }
+        let (name, description, _) = header?;
+        // Renumber lets to dependency order.
+        let mut map = vec![0; lets.len()];
+        for (position, (source_index, _)) in resolved_lets.iter().enumerate() {
+            map[*source_index] = position;
+        }
+        let mut model = ResolvedModel {
+            name: name.name.clone(),
+            description,
+            name_span: name.span,
+            params: std::mem::take(&mut self.params),
+            lets: resolved_lets.into_iter().map(|(_, l)| l).collect(),
+            coords: coords.into_iter().collect::<Option<_>>()?,
+            fields: fields.into_iter().collect::<Option<_>>()?,
+            states: states.into_iter().collect::<Option<_>>()?,
+            algebraics: algebraics.into_iter().collect::<Option<_>>()?,
+            equations,
+            energies,
+            forces,
+            voltages,
+            outputs,
+            variants: variants.map(|(range, _)| range),
+            variants_span: variants.map(|(_, span)| span),
+        };
+        model.for_each_expr_mut(|e| remap_lets(e, &map));
+        Some(model)
+    }
+
+    /// The lets in an order where each refers only to earlier ones; lets on a cycle are
+    /// reported (once per cycle, at every member) and left out.
+    fn let_order(&mut self, lets: &[LetStmt]) -> Vec<usize> {
+        let deps: Vec<BTreeSet<usize>> = lets
+            .iter()
+            .map(|l| {
+                let mut out = BTreeSet::new();
+                let_refs(l.expr, self, &mut out);
+                out
+            })
+            .collect();
+        // Depth-first search in source order; 0 = new, 1 = on the stack, 2 = done, 3 = cyclic.
+        let mut state = vec![0u8; lets.len()];
+        let mut order = Vec::new();
+        let mut cycles: Vec<Vec<usize>> = Vec::new();
+        fn visit(
+            i: usize,
+            deps: &[BTreeSet<usize>],
+            state: &mut [u8],
+            stack: &mut Vec<usize>,
+            order: &mut Vec<usize>,
+            cycles: &mut Vec<Vec<usize>>,
+        ) {
+            state[i] = 1;
+            stack.push(i);
+            for &j in &deps[i] {
+                match state[j] {
+                    0 => visit(j, deps, state, stack, order, cycles),
+                    1 => {
+                        let start = stack.iter().position(|&k| k == j).expect("on the stack");
+                        cycles.push(stack[start..].to_vec());
+                    }
+                    _ => {}
+                }
+            }
+            stack.pop();
+            state[i] = 2;
+            order.push(i);
+        }
+        let mut stack = Vec::new();
+        for i in 0..lets.len() {
+            if state[i] == 0 {
+                visit(i, &deps, &mut state, &mut stack, &mut order, &mut cycles);
+            }
+        }
+        // Everything that depends on a cycle is cyclic too (and reported only via the cycle).
+        let mut cyclic: BTreeSet<usize> = cycles.iter().flatten().copied().collect();
+        loop {
+            let before = cyclic.len();
+            for (i, d) in deps.iter().enumerate() {
+                if d.iter().any(|j| cyclic.contains(j)) {
+                    cyclic.insert(i);
+                }
+            }
+            if cyclic.len() == before {
+                break;
+            }
+        }
+        for cycle in cycles {
+            let names: Vec<String> = cycle
+                .iter()
+                .map(|&i| format!("`{}`", lets[i].name.name))
+                .collect();
+            let first = &lets[cycle[0]];
+            let path = format!("{} → {}", names.join(" → "), names[0]);
+            let message = if cycle.len() == 1 {
+                format!("`{}` is defined in terms of itself", first.name.name)
+            } else {
+                format!("cyclic definition: {path}")
+            };
+            let mut diagnostic = Diagnostic::error(
+                message,
+                first.name.span,
+                format!(
+                    "`{}` uses `{}`",
+                    first.name.name,
+                    lets[cycle[(1) % cycle.len()]].name.name
+                ),
+            );
+            for (k, &i) in cycle.iter().enumerate().skip(1) {
+                let next = cycle[(k + 1) % cycle.len()];
+                diagnostic = diagnostic.with_secondary(
+                    lets[i].name.span,
+                    format!("`{}` uses `{}`", lets[i].name.name, lets[next].name.name),
+                );
+            }
+            self.error(
+                diagnostic.with_note(
+                    "a `let` may use other lets in any order, but not itself through them",
+                ),
+            );
+        }
+        order.into_iter().filter(|i| !cyclic.contains(i)).collect()
+    }
+
+    fn fields(&mut self, field_stmts: &[&Stmt]) -> Vec<Option<FieldDecl>> {
+        let mut out = Vec::new();
+        for (f, stmt) in field_stmts.iter().enumerate() {
+            let StmtKind::Field {
+                name,
+                var,
+                lower,
+                upper,
+                basis,
+                description,
+                ..
+            } = &stmt.kind
+            else {
+                continue;
+            };
+            self.field_domain_spans.push(lower.span.to(upper.span));
+            self.lets_ready = false;
+            let lo = self.expr(lower, Ctx::constant("the domain of a field"));
+            let hi = self.expr(upper, Ctx::constant("the domain of a field"));
+            self.lets_ready = true;
+            let var_unit = match (&lo, &hi) {
+                (Some(lo), Some(hi)) => {
+                    if Self::same_unit(lo, &hi.unit) || Self::same_unit(hi, &lo.unit) {
+                        Some(if lo.is_zero_literal() {
+                            hi.unit
+                        } else {
+                            lo.unit
+                        })
+                    } else {
+                        self.error(
+                            Diagnostic::error(
+                                format!("the bounds of field `{}` have different units", name.name),
+                                lo.span,
+                                format!("this is `{}`", lo.unit),
+                            )
+                            .with_secondary(hi.span, format!("this is `{}`", hi.unit)),
+                        );
+                        None
+                    }
+                }
+                _ => None,
+            };
+            self.field_var_units.push(var_unit);
+            self.field_bounds.push(lo.clone().zip(hi.clone()));
+            let basis_modes = match basis {
+                None => {
+                    self.error(
+                        Diagnostic::error(
+                            format!("field `{}` has no basis", name.name),
+                            name.span,
+                            "needs a basis for the assumed-mode expansion",
+                        )
+                        .with_help(
+                            "add `basis cantilever modes 2` (or `basis polynomial modes N`)",
+                        ),
+                    );
+                    None
+                }
+                Some(clause) => {
+                    let basis = match clause.basis.name.as_str() {
+                        "cantilever" => Some(Basis::Cantilever),
+                        "polynomial" => Some(Basis::Polynomial),
+                        other => {
+                            let mut d = Diagnostic::error(
+                                format!("unknown basis `{other}`"),
+                                clause.basis.span,
+                                "not a basis",
+                            )
+                            .with_note("the bases are `cantilever` and `polynomial`");
+                            if let Some(best) =
+                                suggest(other, ["cantilever", "polynomial"].into_iter())
+                            {
+                                d = d.with_help(format!("did you mean `{best}`?"));
+                            }
+                            self.error(d);
+                            None
+                        }
+                    };
+                    let modes = self.mode_count(&clause.modes, "the number of modes");
+                    basis.zip(modes)
+                }
+            };
+            let _ = f;
+            out.push(match (lo, hi, var_unit, basis_modes, self.field_units[f]) {
+                (Some(lower), Some(upper), Some(var_unit), Some((basis, modes)), Some(unit)) => {
+                    Some(FieldDecl {
+                        name: name.name.clone(),
+                        var: var.name.clone(),
+                        lower,
+                        upper,
+                        unit,
+                        var_unit,
+                        basis,
+                        modes,
+                        description: text(description),
+                        span: stmt.span,
+                    })
+                }
+                _ => None,
+            });
+        }
+        out
+    }
+
+    /// A positive whole number written as a literal.
+    fn mode_count(&mut self, e: &Expr, what: &str) -> Option<usize> {
+        match &e.strip_parens().kind {
+            ExprKind::Number(text) => match text.parse::<usize>() {
+                Ok(n) if (1..=64).contains(&n) => Some(n),
+                _ => {
+                    self.error(Diagnostic::error(
+                        format!("{what} must be a whole number from 1 to 64, found `{text}`"),
+                        e.span,
+                        "not a valid count",
+                    ));
+                    None
+                }
+            },
+            _ => {
+                self.error(Diagnostic::error(
+                    format!("{what} must be a whole number"),
+                    e.span,
+                    "not a number literal",
+                ));
+                None
+            }
+        }
+    }
+
+    fn variants(
+        &mut self,
+        key: &Ident,
+        lower: &Expr,
+        upper: &Expr,
+        span: Span,
+        no_fields: bool,
+    ) -> Option<(usize, usize)> {
+        if key.name != "modes" {
+            let mut d = Diagnostic::error(
+                format!("unknown variant key `{}`", key.name),
+                key.span,
+                "cannot vary",
+            )
+            .with_note("only the number of modes can vary: `variants modes = 1 .. 6`");
+            if let Some(best) = suggest(&key.name, ["modes"].into_iter()) {
+                d = d.with_help(format!("did you mean `{best}`?"));
+            }
+            self.error(d);
+            return None;
+        }
+        let lo = self.mode_count(lower, "the lowest mode count");
+        let hi = self.mode_count(upper, "the highest mode count");
+        let (lo, hi) = (lo?, hi?);
+        if lo > hi {
+            self.error(
+                Diagnostic::error(
+                    format!("empty range of variants: {lo} .. {hi}"),
+                    lower.span.to(upper.span),
+                    "the lower bound exceeds the upper",
+                )
+                .with_help(format!("write `{hi} .. {lo}`")),
+            );
+            return None;
+        }
+        if no_fields {
+            self.error(
+                Diagnostic::error("`variants modes` needs a field", span, "no field to vary")
+                    .with_note("the variants differ in the number of modes of the model's fields"),
+            );
+            return None;
+        }
+        Some((lo, hi))
+    }
+
+    fn coords(&mut self, coord_stmts: &[&Stmt], statements: &[Stmt]) -> Vec<Option<CoordDecl>> {
+        let mut rates: Vec<Option<(RExpr, Span)>> = vec![None; coord_stmts.len()];
+        for stmt in statements {
+            let StmtKind::Initial { target, value } = &stmt.kind else {
+                continue;
+            };
+            let coord = match &target.strip_parens().kind {
+                ExprKind::Call { func, args }
+                    if matches!(&func.kind, ExprKind::Name(n) if n == "der") && args.len() == 1 =>
+                {
+                    match &args[0].strip_parens().kind {
+                        ExprKind::Name(n) => Some(n.clone()),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+            let Some(coord) = coord else {
+                self.error(
+                    Diagnostic::error("`initial` sets the initial rate of a coordinate", target.span, "expected `der(NAME)`")
+                        .with_help("write `initial der(theta) = ...`; initial values go in the declaration: `coord theta = ...`"),
+                );
+                continue;
+            };
+            let i = match self.symbols.get(&coord).map(|e| e.symbol) {
+                Some(Symbol::Coord(i)) => i,
+                Some(Symbol::Poisoned) => continue,
+                Some(_) => {
+                    self.error(Diagnostic::error(
+                        format!("`initial der({coord})`: `{coord}` is not a coordinate or charge"),
+                        target.span,
+                        "not a coordinate",
+                    ).with_note("initial rates are given for `coord` and `charge` only; a `state` has its initial value in its declaration"));
+                    continue;
+                }
+                None => {
+                    let candidates: Vec<String> = self.symbols.keys().cloned().collect();
+                    let mut d = Diagnostic::error(
+                        format!("unknown name `{coord}`"),
+                        target.span,
+                        "not defined",
+                    );
+                    if let Some(best) = suggest(&coord, candidates.iter().map(String::as_str)) {
+                        d = d.with_help(format!("did you mean `{best}`?"));
+                    }
+                    self.error(d);
+                    continue;
+                }
+            };
+            let Some(mut value) = self.expr(value, Ctx::constant("an initial value")) else {
+                continue;
+            };
+            if let Some(unit) = self.coord_units[i] {
+                let rate = unit.div(&Unit::symbol("s").expect("base unit"));
+                if is_number_literal(&value) {
+                    set_unit(&mut value, rate);
+                } else if !self.expect_unit(
+                    &value,
+                    &rate,
+                    &format!("the initial rate of `{coord}`"),
+                ) {
+                    continue;
+                }
+            }
+            if let Some((_, first)) = &rates[i] {
+                let first = *first;
+                self.error(
+                    Diagnostic::error(
+                        format!("the initial rate of `{coord}` is given twice"),
+                        stmt.span,
+                        "again here",
+                    )
+                    .with_secondary(first, "first given here"),
+                );
+                continue;
+            }
+            rates[i] = Some((value, stmt.span));
+        }
+        let mut out = Vec::new();
+        for (i, stmt) in coord_stmts.iter().enumerate() {
+            let (name, init, description, kind) = match &stmt.kind {
+                StmtKind::Coord {
+                    name,
+                    init,
+                    description,
+                    ..
+                } => (name, init, description, CoordKind::Mechanical),
+                StmtKind::Charge {
+                    name,
+                    init,
+                    description,
+                    ..
+                } => (name, init, description, CoordKind::Charge),
+                _ => continue,
+            };
+            let Some(unit) = self.coord_units[i] else {
+                out.push(None);
+                continue;
+            };
+            let init = self.initial(init, unit, &name.name, name.span);
+            let rate_unit = unit.div(&Unit::symbol("s").expect("base unit"));
+            let init_rate = rates[i]
+                .take()
+                .map_or_else(|| zero(name.span, rate_unit), |(e, _)| e);
+            out.push(init.map(|init| CoordDecl {
+                name: name.name.clone(),
+                kind,
+                unit,
+                init,
+                init_rate,
+                description: text(description),
+                span: stmt.span,
+            }));
+        }
+        out
+    }
+
+    fn initial(
+        &mut self,
+        init: &Option<Expr>,
+        unit: Unit,
+        name: &str,
+        span: Span,
+    ) -> Option<RExpr> {
+        match init {
+            None => Some(zero(span, unit)),
+            Some(e) => {
+                let mut value = self.expr(e, Ctx::constant("an initial value"))?;
+                if is_number_literal(&value) {
+                    set_unit(&mut value, unit);
+                    return Some(value);
+                }
+                self.expect_unit(&value, &unit, &format!("the initial value of `{name}`"))
+                    .then_some(value)
+            }
+        }
+    }
+
+    fn extras(&mut self, stmts: &[&Stmt], which: &str) -> Vec<Option<ExtraDecl>> {
+        let mut out = Vec::new();
+        for (i, stmt) in stmts.iter().enumerate() {
+            let (StmtKind::State {
+                name,
+                init,
+                description,
+                ..
+            }
+            | StmtKind::Algebraic {
+                name,
+                init,
+                description,
+                ..
+            }) = &stmt.kind
+            else {
+                continue;
+            };
+            let unit = if which == "state" {
+                self.state_units[i]
+            } else {
+                self.algebraic_units[i]
+            };
+            let Some(unit) = unit else {
+                out.push(None);
+                continue;
+            };
+            let init = self.initial(init, unit, &name.name, name.span);
+            out.push(init.map(|init| ExtraDecl {
+                name: name.name.clone(),
+                unit,
+                init,
+                description: text(description),
+                span: stmt.span,
+            }));
+        }
+        out
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn generalised(
+        &mut self,
+        target: &Ident,
+        expr: &Expr,
+        allow: &Option<ast::AllowUnits>,
+        kind: CoordKind,
+        coords: &[Option<CoordDecl>],
+        span: Span,
+    ) -> Option<Generalised> {
+        let (statement, wanted) = match kind {
+            CoordKind::Mechanical => ("force", "a mechanical coordinate (`coord`)"),
+            CoordKind::Charge => ("voltage", "a charge"),
+        };
+        let resolved = self.expr(expr, Ctx::TOP);
+        let i = match self.symbols.get(&target.name).map(|e| e.symbol) {
+            Some(Symbol::Coord(i)) => i,
+            Some(Symbol::Poisoned) => return None,
+            Some(symbol) => {
+                let what = match symbol {
+                    Symbol::Param(_) => "a parameter",
+                    Symbol::Let(_) => "a let",
+                    Symbol::State(_) => "a state",
+                    Symbol::Algebraic(_) => "an algebraic variable",
+                    Symbol::Field(_) => "a field",
+                    Symbol::Modal(_) => "a modal coordinate",
+                    _ => "not a coordinate",
+                };
+                let mut d = Diagnostic::error(
+                    format!(
+                        "`{statement}` acts on {wanted}, but `{}` is {what}",
+                        target.name
+                    ),
+                    target.span,
+                    what,
+                );
+                if matches!(symbol, Symbol::Field(_) | Symbol::Modal(_)) {
+                    d = d.with_note("distributed forces on a field are not supported; write their work or dissipation with `integral`");
+                }
+                self.error(d);
+                return None;
+            }
+            None => {
+                let candidates: Vec<String> = self
+                    .symbols
+                    .iter()
+                    .filter(|(_, e)| matches!(e.symbol, Symbol::Coord(_)))
+                    .map(|(n, _)| n.clone())
+                    .collect();
+                let mut d = Diagnostic::error(
+                    format!("unknown coordinate `{}`", target.name),
+                    target.span,
+                    "not defined",
+                );
+                if let Some(best) = suggest(&target.name, candidates.iter().map(String::as_str)) {
+                    d = d.with_help(format!("did you mean `{best}`?"));
+                }
+                self.error(d);
+                return None;
+            }
+        };
+        let actual_kind = coords.get(i).and_then(Option::as_ref).map(|c| c.kind);
+        let declared_charge = self.coord_units[i] == Some(unit_c()) && actual_kind.is_none();
+        let actual_kind = actual_kind.unwrap_or(if declared_charge {
+            CoordKind::Charge
+        } else {
+            CoordKind::Mechanical
+        });
+        if actual_kind != kind {
+            let d = match kind {
+                CoordKind::Mechanical => Diagnostic::error(
+                    format!(
+                        "`force` acts on a mechanical coordinate, but `{}` is a charge",
+                        target.name
+                    ),
+                    target.span,
+                    "a charge",
+                )
+                .with_help(format!(
+                    "a source in the circuit of `{}` is written `voltage {} = ...`",
+                    target.name, target.name
+                )),
+                CoordKind::Charge => Diagnostic::error(
+                    format!(
+                        "`voltage` acts on a charge, but `{}` is a mechanical coordinate",
+                        target.name
+                    ),
+                    target.span,
+                    "a mechanical coordinate",
+                )
+                .with_help(format!(
+                    "a generalised force on `{}` is written `force {} = ...`",
+                    target.name, target.name
+                )),
+            };
+            self.error(d);
+            return None;
+        }
+        let resolved = resolved?;
+        if allow.is_none() {
+            let coord_unit = self.coord_units[i]?;
+            let (wanted, what) = match kind {
+                CoordKind::Mechanical => (
+                    Unit::symbol("J").expect("known unit").div(&coord_unit),
+                    format!("a force on `{}`", target.name),
+                ),
+                CoordKind::Charge => (
+                    Unit::symbol("V").expect("known unit"),
+                    format!("a voltage on `{}`", target.name),
+                ),
+            };
+            if !Self::same_unit(&resolved, &wanted) {
+                let mut d = Diagnostic::error(
+                    format!(
+                        "{what} must have unit `{wanted}`, found `{}`",
+                        resolved.unit
+                    ),
+                    resolved.span,
+                    format!("this is `{}`", resolved.unit),
+                );
+                if kind == CoordKind::Mechanical {
+                    d = d.with_note(if coord_unit.is_dimensionless() {
+                        format!("`{}` is dimensionless (an angle), so its generalised force is a torque, in `J` = `N*m`", target.name)
+                    } else {
+                        format!("the generalised force on a coordinate in `{coord_unit}` is in `J` per `{coord_unit}`")
+                    });
+                    d = d.with_help("convert it (a force through a lever arm or a screw is the force times the arm), or waive the check with `allow units \"reason\"`");
+                }
+                self.error(d);
+                return None;
+            }
+        }
+        Some(Generalised {
+            coord: i,
+            expr: resolved,
+            allow_units: reason(allow),
+            span,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn structure(
+        &mut self,
+        coords: &[Option<CoordDecl>],
+        fields: &[Option<FieldDecl>],
+        energies: &[EnergyTerm],
+        states: &[Option<ExtraDecl>],
+        algebraics: &[Option<ExtraDecl>],
+        equations: &[EquationDecl],
+        state_stmts: &[&Stmt],
+        algebraic_stmts: &[&Stmt],
+        statements: &[Stmt],
+    ) {
+        // Every coordinate and field must appear in an energy or the dissipation function,
+        // otherwise its Lagrange equation is empty. The check is skipped when an energy
+        // statement failed, to avoid a cascade.
+        let energy_count = statements
+            .iter()
+            .filter(|s| matches!(s.kind, StmtKind::Energy { .. }))
+            .count();
+        if energy_count == energies.len() {
+            let mut facts = Facts::default();
+            for term in energies {
+                let f = self.facts(&term.expr);
+                facts.coords.extend(f.coords);
+                facts.fields.extend(f.fields);
+            }
+            for (i, coord) in coords.iter().enumerate() {
+                let Some(coord) = coord else { continue };
+                if facts.coords.contains(&i) {
+                    continue;
+                }
+                let what = if coord.kind == CoordKind::Charge {
+                    "charge"
+                } else {
+                    "coordinate"
+                };
+                let name = &coord.name;
+                self.error(
+                    Diagnostic::error(format!("{what} `{name}` has no equation"), coord.span, format!("`{name}` is declared here"))
+                        .with_note(format!("`{name}` appears in no energy and no dissipation function, so its Lagrange equation is empty"))
+                        .with_help(format!("add a term with `{name}` or `der({name})` to `kinetic`, `potential`, `magnetic`, `electric` or `dissipation`, or remove it")),
+                );
+            }
+            for (f, field) in fields.iter().enumerate() {
+                let Some(field) = field else { continue };
+                if !facts.fields.contains(&f) {
+                    let name = &field.name;
+                    self.error(
+                        Diagnostic::error(format!("field `{name}` has no equation"), field.span, format!("`{name}` is declared here"))
+                            .with_note(format!("`{name}` appears in no energy and no dissipation function"))
+                            .with_help(format!("add its kinetic energy, e.g. `kinetic = 1/2*integral(rho*A*der({name})^2, {})`", field.var)),
+                    );
+                }
+            }
+        }
+        let unknowns = states.len() + algebraics.len();
+        if equations.len() != unknowns
+            && equations.len()
+                == statements
+                    .iter()
+                    .filter(|s| matches!(s.kind, StmtKind::Equation { .. }))
+                    .count()
+        {
+            let plural =
+                |n: usize, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "s" });
+            let mut d = Diagnostic::error(
+                format!(
+                    "{} for {} (`state` and `algebraic`)",
+                    plural(equations.len(), "`equation`"),
+                    plural(unknowns, "extra unknown"),
+                ),
+                equations.last().map_or_else(
+                    || {
+                        state_stmts
+                            .iter()
+                            .chain(algebraic_stmts)
+                            .next()
+                            .map_or(Span::default(), |s| s.span)
+                    },
+                    |e| e.span,
+                ),
+                if equations.len() > unknowns {
+                    "one equation too many"
+                } else {
+                    "more unknowns than equations"
+                },
+            );
+            for s in state_stmts.iter().chain(algebraic_stmts) {
+                d = d.with_secondary(s.span, "an unknown");
+            }
+            for e in equations.iter().rev().skip(1) {
+                d = d.with_secondary(e.span, "an equation");
+            }
+            if equations.len() > unknowns {
+                d.primary.message = "an equation without its unknown".into();
+            }
+            self.error(
+                d.with_note("each `state` and each `algebraic` needs exactly one `equation`"),
+            );
+        }
+    }
+}
+
+impl ResolvedModel {
+    /// Applies `f` to every top-level expression of the model.
+    pub(crate) fn for_each_expr_mut(&mut self, mut f: impl FnMut(&mut RExpr)) {
+        for l in &mut self.lets {
+            f(&mut l.expr);
+        }
+        for c in &mut self.coords {
+            f(&mut c.init);
+            f(&mut c.init_rate);
+        }
+        for field in &mut self.fields {
+            f(&mut field.lower);
+            f(&mut field.upper);
+        }
+        for e in self.states.iter_mut().chain(&mut self.algebraics) {
+            f(&mut e.init);
+        }
+        for e in &mut self.equations {
+            f(&mut e.lhs);
+            f(&mut e.rhs);
+        }
+        for e in &mut self.energies {
+            f(&mut e.expr);
+        }
+        for g in self.forces.iter_mut().chain(&mut self.voltages) {
+            f(&mut g.expr);
+        }
+        for o in &mut self.outputs {
+            f(&mut o.expr);
+        }
+    }
+}

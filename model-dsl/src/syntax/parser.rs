@@ -1,0 +1,704 @@
+//! The recursive-descent parser: tokens → [`ast::Model`], never failing.
+//!
+//! Each statement is parsed on its own; on an error the parser reports it, skips to the end of
+//! the statement and goes on, so one run reports every syntax error of a file.
+//! It knows the statement grammar of `docs/language.md` but nothing about what names mean.
+
+use super::ast::{
+    AllowUnits, BasisClause, BinOp, EnergyKind, Expr, ExprKind, Ident, Model, Stmt, StmtKind,
+    StrLit, UnitAnn,
+};
+use super::lexer::{Token, TokenKind};
+use super::{KEYWORDS, STATEMENT_KEYWORDS};
+use crate::diagnostics::{Diagnostic, Span};
+use crate::resolve::suggest;
+
+/// How deeply expressions may nest before the parser gives up (a guard against stack
+/// exhaustion on absurd inputs, far above anything a model writes).
+const MAX_DEPTH: usize = 200;
+
+pub(crate) struct Parser<'a> {
+    source: &'a str,
+    tokens: Vec<Token>,
+    pos: usize,
+    depth: usize,
+    /// The name the current statement declares, once parsed (for [`StmtKind::Error`]).
+    declares: Option<Ident>,
+    pub(crate) diagnostics: Vec<Diagnostic>,
+}
+
+type PResult<T> = Result<T, Diagnostic>;
+
+impl<'a> Parser<'a> {
+    pub(crate) fn new(source: &'a str, tokens: Vec<Token>) -> Parser<'a> {
+        Parser {
+            source,
+            tokens,
+            pos: 0,
+            depth: 0,
+            declares: None,
+            diagnostics: Vec::new(),
+        }
+    }
+
+    fn peek(&self) -> &TokenKind {
+        &self.tokens[self.pos.min(self.tokens.len() - 1)].kind
+    }
+
+    fn peek_at(&self, offset: usize) -> &TokenKind {
+        &self.tokens[(self.pos + offset).min(self.tokens.len() - 1)].kind
+    }
+
+    fn span(&self) -> Span {
+        self.tokens[self.pos.min(self.tokens.len() - 1)].span
+    }
+
+    /// The end of the previous token (where a statement or expression ends).
+    fn prev_end(&self) -> usize {
+        if self.pos == 0 {
+            0
+        } else {
+            self.tokens[self.pos - 1].span.end
+        }
+    }
+
+    fn bump(&mut self) -> Token {
+        let token = self.tokens[self.pos.min(self.tokens.len() - 1)].clone();
+        if self.pos < self.tokens.len() - 1 {
+            self.pos += 1;
+        }
+        token
+    }
+
+    fn at(&self, kind: &TokenKind) -> bool {
+        self.peek() == kind
+    }
+
+    fn at_word(&self, word: &str) -> bool {
+        matches!(self.peek(), TokenKind::Ident(name) if name == word)
+    }
+
+    fn unexpected(&self, expected: &str) -> Diagnostic {
+        let found = self.peek().describe();
+        Diagnostic::error(
+            format!("expected {expected}, found {found}"),
+            self.span(),
+            format!("expected {expected}"),
+        )
+    }
+
+    fn expect(&mut self, kind: &TokenKind, expected: &str) -> PResult<Span> {
+        if self.at(kind) {
+            Ok(self.bump().span)
+        } else {
+            Err(self.unexpected(expected))
+        }
+    }
+
+    /// A name being declared or referred to by a statement: keywords are refused.
+    fn name(&mut self, what: &str) -> PResult<Ident> {
+        match self.peek().clone() {
+            TokenKind::Ident(name) if KEYWORDS.contains(&name.as_str()) => Err(Diagnostic::error(
+                format!("`{name}` is a keyword and cannot be used as a name"),
+                self.span(),
+                format!("expected {what}"),
+            )),
+            TokenKind::Ident(name) => {
+                let span = self.bump().span;
+                Ok(Ident { name, span })
+            }
+            _ => Err(self.unexpected(what)),
+        }
+    }
+
+    fn declared_name(&mut self, what: &str) -> PResult<Ident> {
+        let name = self.name(what)?;
+        self.declares = Some(name.clone());
+        Ok(name)
+    }
+
+    pub(crate) fn model(&mut self) -> Model {
+        let mut statements = Vec::new();
+        while !self.at(&TokenKind::Eof) {
+            if self.at(&TokenKind::Newline) {
+                self.bump();
+                continue;
+            }
+            let start = self.span().start;
+            let keyword = match self.peek() {
+                TokenKind::Ident(name) => Some(Ident {
+                    name: name.clone(),
+                    span: self.span(),
+                }),
+                _ => None,
+            };
+            self.declares = None;
+            let kind = match self.statement() {
+                Ok(kind) => match self.peek() {
+                    TokenKind::Newline | TokenKind::Eof => kind,
+                    _ => {
+                        let diagnostic = self.unexpected("the end of the statement");
+                        self.diagnostics.push(diagnostic);
+                        self.skip_statement();
+                        kind
+                    }
+                },
+                Err(diagnostic) => {
+                    self.diagnostics.push(diagnostic);
+                    self.skip_statement();
+                    StmtKind::Error {
+                        keyword,
+                        declares: self.declares.take(),
+                    }
+                }
+            };
+            let end = self.prev_end().max(start);
+            statements.push(Stmt {
+                kind,
+                span: Span::new(start, end),
+            });
+            if self.at(&TokenKind::Newline) {
+                self.bump();
+            }
+        }
+        Model { statements }
+    }
+
+    /// Skips to the end of the statement, after a reported error.
+    fn skip_statement(&mut self) {
+        while !matches!(self.peek(), TokenKind::Newline | TokenKind::Eof) {
+            self.bump();
+        }
+    }
+
+    fn statement(&mut self) -> PResult<StmtKind> {
+        let TokenKind::Ident(word) = self.peek().clone() else {
+            return Err(self.unexpected("a statement"));
+        };
+        let keyword_span = self.span();
+        let energy = |kind| Some(kind);
+        let energy_kind = match word.as_str() {
+            "kinetic" => energy(EnergyKind::Kinetic),
+            "potential" => energy(EnergyKind::Potential),
+            "magnetic" => energy(EnergyKind::Magnetic),
+            "electric" => energy(EnergyKind::Electric),
+            "dissipation" => energy(EnergyKind::Dissipation),
+            _ => None,
+        };
+        if let Some(kind) = energy_kind {
+            self.bump();
+            self.expect(&TokenKind::Eq, &format!("`=` after `{word}`"))?;
+            let expr = self.expr()?;
+            let allow = self.allow_units()?;
+            return Ok(StmtKind::Energy {
+                kind,
+                keyword: keyword_span,
+                expr,
+                allow,
+            });
+        }
+        match word.as_str() {
+            "model" => {
+                self.bump();
+                let name = self.name("the model's name")?;
+                let description = self.description();
+                Ok(StmtKind::Model { name, description })
+            }
+            "param" => {
+                self.bump();
+                let name = self.declared_name("a parameter name")?;
+                self.expect(&TokenKind::Eq, "`=` and the parameter's value")?;
+                let value = self.expr()?;
+                let unit = self.unit()?;
+                let description = self.description();
+                Ok(StmtKind::Param {
+                    name,
+                    value,
+                    unit,
+                    description,
+                })
+            }
+            "let" => {
+                self.bump();
+                let name = self.declared_name("a name")?;
+                let unit = self.unit()?;
+                self.expect(&TokenKind::Eq, "`=`")?;
+                let expr = self.expr()?;
+                let (description, allow) = self.description_and_allow()?;
+                Ok(StmtKind::Let {
+                    name,
+                    unit,
+                    expr,
+                    description,
+                    allow,
+                })
+            }
+            "coord" | "charge" | "state" | "algebraic" => {
+                self.bump();
+                let what = match word.as_str() {
+                    "coord" => "a coordinate name",
+                    "charge" => "a charge name",
+                    "state" => "a state name",
+                    _ => "a variable name",
+                };
+                let name = self.declared_name(what)?;
+                let unit = self.unit()?;
+                let init = if self.at(&TokenKind::Eq) {
+                    self.bump();
+                    Some(self.expr()?)
+                } else {
+                    None
+                };
+                let description = self.description();
+                Ok(match word.as_str() {
+                    "coord" => StmtKind::Coord {
+                        name,
+                        unit,
+                        init,
+                        description,
+                    },
+                    "charge" => StmtKind::Charge {
+                        name,
+                        unit,
+                        init,
+                        description,
+                    },
+                    "state" => StmtKind::State {
+                        name,
+                        unit,
+                        init,
+                        description,
+                    },
+                    _ => StmtKind::Algebraic {
+                        name,
+                        unit,
+                        init,
+                        description,
+                    },
+                })
+            }
+            "field" => {
+                self.bump();
+                self.field()
+            }
+            "initial" => {
+                self.bump();
+                let target = self.expr()?;
+                self.expect(&TokenKind::Eq, "`=` and the initial value")?;
+                let value = self.expr()?;
+                Ok(StmtKind::Initial { target, value })
+            }
+            "force" | "voltage" => {
+                self.bump();
+                let what = if word == "force" {
+                    "a coordinate name"
+                } else {
+                    "a charge name"
+                };
+                let target = self.name(what)?;
+                self.expect(&TokenKind::Eq, "`=`")?;
+                let expr = self.expr()?;
+                let allow = self.allow_units()?;
+                Ok(if word == "force" {
+                    StmtKind::Force {
+                        coord: target,
+                        expr,
+                        allow,
+                    }
+                } else {
+                    StmtKind::Voltage {
+                        charge: target,
+                        expr,
+                        allow,
+                    }
+                })
+            }
+            "equation" => {
+                self.bump();
+                let label = if matches!(self.peek(), TokenKind::Ident(_))
+                    && self.peek_at(1) == &TokenKind::Colon
+                {
+                    let label = self.name("a label")?;
+                    self.bump();
+                    Some(label)
+                } else {
+                    None
+                };
+                let lhs = self.expr()?;
+                self.expect(&TokenKind::Eq, "`=` between the two sides of the equation")?;
+                let rhs = self.expr()?;
+                let allow = self.allow_units()?;
+                Ok(StmtKind::Equation {
+                    label,
+                    lhs,
+                    rhs,
+                    allow,
+                })
+            }
+            "output" => {
+                self.bump();
+                let name = self.name("an output name")?;
+                self.expect(&TokenKind::Eq, "`=`")?;
+                let expr = self.expr()?;
+                let (description, allow) = self.description_and_allow()?;
+                Ok(StmtKind::Output {
+                    name,
+                    expr,
+                    description,
+                    allow,
+                })
+            }
+            "variants" => {
+                self.bump();
+                let key = self.name("`modes`")?;
+                self.expect(&TokenKind::Eq, "`=`")?;
+                let lower = self.expr()?;
+                self.expect(
+                    &TokenKind::DotDot,
+                    "`..` between the lowest and highest mode count",
+                )?;
+                let upper = self.expr()?;
+                Ok(StmtKind::Variants { key, lower, upper })
+            }
+            _ => {
+                let mut diagnostic = self.unexpected("a statement");
+                diagnostic.primary.message = "a statement starts with a keyword".into();
+                if let Some(keyword) = suggest(&word, STATEMENT_KEYWORDS.iter().copied()) {
+                    diagnostic = diagnostic.with_help(format!("did you mean `{keyword}`?"));
+                } else if self.peek_at(1) == &TokenKind::Eq {
+                    diagnostic = diagnostic.with_help(format!(
+                        "to define a quantity, write `let {word} = ...` or `param {word} = ...`"
+                    ));
+                }
+                Err(diagnostic)
+            }
+        }
+    }
+
+    fn field(&mut self) -> PResult<StmtKind> {
+        let name = self.declared_name("a field name")?;
+        self.expect(
+            &TokenKind::LParen,
+            "`(` and the field's domain, as in `w(x in 0 .. L)`",
+        )?;
+        let var = self.name("the field's spatial variable")?;
+        if !self.at_word("in") {
+            return Err(self.unexpected("`in`, as in `w(x in 0 .. L)`"));
+        }
+        self.bump();
+        let lower = self.expr()?;
+        self.expect(&TokenKind::DotDot, "`..` between the domain's bounds")?;
+        let upper = self.expr()?;
+        self.expect(&TokenKind::RParen, "`)` after the field's domain")?;
+        let unit = self.unit()?;
+        let basis = if self.at_word("basis") {
+            let start = self.bump().span;
+            let basis = self.name("a basis name (`cantilever` or `polynomial`)")?;
+            if !self.at_word("modes") {
+                return Err(self.unexpected("`modes` and the number of modes"));
+            }
+            self.bump();
+            let modes = self.expr()?;
+            Some(BasisClause {
+                basis,
+                span: start.to(modes.span),
+                modes,
+            })
+        } else {
+            None
+        };
+        let description = self.description();
+        Ok(StmtKind::Field {
+            name,
+            var,
+            lower,
+            upper,
+            unit,
+            basis,
+            description,
+        })
+    }
+
+    fn description(&mut self) -> Option<StrLit> {
+        match self.peek().clone() {
+            TokenKind::Str(value) => Some(StrLit {
+                value,
+                span: self.bump().span,
+            }),
+            _ => None,
+        }
+    }
+
+    /// A description and an `allow units` clause, in either order.
+    fn description_and_allow(&mut self) -> PResult<(Option<StrLit>, Option<AllowUnits>)> {
+        let mut description = self.description();
+        let allow = self.allow_units()?;
+        if description.is_none() {
+            description = self.description();
+        }
+        Ok((description, allow))
+    }
+
+    fn allow_units(&mut self) -> PResult<Option<AllowUnits>> {
+        if !self.at_word("allow") {
+            return Ok(None);
+        }
+        let start = self.bump().span;
+        if !self.at_word("units") {
+            return Err(self.unexpected("`units` after `allow`"));
+        }
+        self.bump();
+        let Some(reason) = self.description() else {
+            return Err(self
+                .unexpected("the reason as a string")
+                .with_help("say why the units may disagree: `allow units \"reason\"`"));
+        };
+        Ok(Some(AllowUnits {
+            span: start.to(reason.span),
+            reason,
+        }))
+    }
+
+    fn unit(&mut self) -> PResult<Option<UnitAnn>> {
+        if !self.at(&TokenKind::LBracket) {
+            return Ok(None);
+        }
+        let open = self.bump().span;
+        while !matches!(
+            self.peek(),
+            TokenKind::RBracket | TokenKind::Newline | TokenKind::Eof
+        ) {
+            self.bump();
+        }
+        if !self.at(&TokenKind::RBracket) {
+            return Err(Diagnostic::error(
+                "unclosed unit: expected `]`",
+                open.to(Span::new(self.prev_end(), self.prev_end())),
+                "this `[` is not closed",
+            ));
+        }
+        let close = self.bump().span;
+        let span = Span::new(open.end, close.start);
+        let text = self.source[span.start..span.end].to_string();
+        Ok(Some(UnitAnn { text, span }))
+    }
+
+    pub(crate) fn expr(&mut self) -> PResult<Expr> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            self.depth -= 1;
+            return Err(Diagnostic::error(
+                "expression nested too deeply",
+                self.span(),
+                "here",
+            ));
+        }
+        let result = self.additive();
+        self.depth -= 1;
+        result
+    }
+
+    fn binary(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+        let span = lhs.span.to(rhs.span);
+        Expr {
+            kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
+            span,
+        }
+    }
+
+    fn additive(&mut self) -> PResult<Expr> {
+        let mut lhs = self.multiplicative()?;
+        loop {
+            let op = match self.peek() {
+                TokenKind::Plus => BinOp::Add,
+                TokenKind::Minus => BinOp::Sub,
+                _ => return Ok(lhs),
+            };
+            self.bump();
+            let rhs = self.multiplicative()?;
+            lhs = Self::binary(op, lhs, rhs);
+        }
+    }
+
+    fn multiplicative(&mut self) -> PResult<Expr> {
+        let mut lhs = self.unary()?;
+        loop {
+            let op = match self.peek() {
+                TokenKind::Star => BinOp::Mul,
+                TokenKind::Slash => BinOp::Div,
+                _ => return Ok(lhs),
+            };
+            self.bump();
+            let rhs = self.unary()?;
+            lhs = Self::binary(op, lhs, rhs);
+        }
+    }
+
+    fn unary(&mut self) -> PResult<Expr> {
+        if self.at(&TokenKind::Minus) {
+            let start = self.bump().span;
+            self.depth += 1;
+            if self.depth > MAX_DEPTH {
+                self.depth -= 1;
+                return Err(Diagnostic::error(
+                    "expression nested too deeply",
+                    start,
+                    "here",
+                ));
+            }
+            let inner = self.unary();
+            self.depth -= 1;
+            let inner = inner?;
+            let span = start.to(inner.span);
+            return Ok(Expr {
+                kind: ExprKind::Neg(Box::new(inner)),
+                span,
+            });
+        }
+        self.power()
+    }
+
+    fn power(&mut self) -> PResult<Expr> {
+        let base = self.postfix()?;
+        if !self.at(&TokenKind::Caret) {
+            return Ok(base);
+        }
+        self.bump();
+        // The exponent is a unary expression, so `a^-b` works and `a^b^c` is `a^(b^c)`.
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            self.depth -= 1;
+            return Err(Diagnostic::error(
+                "expression nested too deeply",
+                self.span(),
+                "here",
+            ));
+        }
+        let exponent = self.unary();
+        self.depth -= 1;
+        Ok(Self::binary(BinOp::Pow, base, exponent?))
+    }
+
+    fn postfix(&mut self) -> PResult<Expr> {
+        let mut expr = self.primary()?;
+        while self.at(&TokenKind::LParen) {
+            let open = self.bump().span;
+            let mut args = Vec::new();
+            if !self.at(&TokenKind::RParen) {
+                loop {
+                    args.push(self.expr()?);
+                    if self.at(&TokenKind::Comma) {
+                        self.bump();
+                    } else {
+                        break;
+                    }
+                }
+            }
+            let close = self.close_paren(open)?;
+            let span = expr.span.to(close);
+            expr = Expr {
+                kind: ExprKind::Call {
+                    func: Box::new(expr),
+                    args,
+                },
+                span,
+            };
+        }
+        Ok(expr)
+    }
+
+    fn close_paren(&mut self, open: Span) -> PResult<Span> {
+        if self.at(&TokenKind::RParen) {
+            return Ok(self.bump().span);
+        }
+        let mut diagnostic = self.unexpected("`)`");
+        if matches!(self.peek(), TokenKind::Newline | TokenKind::Eof) {
+            diagnostic = Diagnostic::error("unclosed `(`", open, "this `(` is not closed")
+                .with_secondary(self.span(), "expected `)` here");
+        } else {
+            diagnostic = diagnostic.with_secondary(open, "to close this `(`");
+        }
+        Err(diagnostic)
+    }
+
+    fn primary(&mut self) -> PResult<Expr> {
+        let span = self.span();
+        match self.peek().clone() {
+            TokenKind::Number(text) => {
+                self.bump();
+                Ok(Expr {
+                    kind: ExprKind::Number(text),
+                    span,
+                })
+            }
+            TokenKind::Ident(name)
+                if name == "integral" && self.peek_at(1) == &TokenKind::LParen =>
+            {
+                self.bump();
+                self.integral(span)
+            }
+            TokenKind::Ident(name) if KEYWORDS.contains(&name.as_str()) => Err(Diagnostic::error(
+                format!("expected an expression, found keyword `{name}`"),
+                span,
+                "a keyword cannot be used in an expression",
+            )),
+            TokenKind::Ident(name) => {
+                self.bump();
+                Ok(Expr {
+                    kind: ExprKind::Name(name),
+                    span,
+                })
+            }
+            TokenKind::LParen => {
+                self.bump();
+                let inner = self.expr()?;
+                let close = self.close_paren(span)?;
+                Ok(Expr {
+                    kind: ExprKind::Paren(Box::new(inner)),
+                    span: span.to(close),
+                })
+            }
+            TokenKind::Plus => Err(self
+                .unexpected("an expression")
+                .with_help("there is no unary `+`: leave it out")),
+            _ => Err(self.unexpected("an expression")),
+        }
+    }
+
+    fn integral(&mut self, start: Span) -> PResult<Expr> {
+        let open = self.bump().span;
+        let integrand = self.expr()?;
+        self.expect(&TokenKind::Comma, "`,` and the integration variable")?;
+        let var = self.name("the integration variable")?;
+        let bounds = if self.at(&TokenKind::Eq) {
+            self.bump();
+            let lower = self.expr()?;
+            self.expect(&TokenKind::DotDot, "`..` between the bounds")?;
+            let upper = self.expr()?;
+            Some((Box::new(lower), Box::new(upper)))
+        } else {
+            None
+        };
+        let close = self.close_paren(open)?;
+        Ok(Expr {
+            kind: ExprKind::Integral {
+                integrand: Box::new(integrand),
+                var,
+                bounds,
+            },
+            span: start.to(close),
+        })
+    }
+
+    /// After a lone expression: anything but the end is an error.
+    pub(crate) fn finish_expr(&mut self) -> PResult<()> {
+        while self.at(&TokenKind::Newline) {
+            self.bump();
+        }
+        if self.at(&TokenKind::Eof) {
+            Ok(())
+        } else {
+            Err(self.unexpected("the end of the expression"))
+        }
+    }
+}

@@ -1,0 +1,50 @@
+//! Data-driven tests of the front end: every `tests/data/ok/*.lm` checks, and its resolved
+//! summary is snapshotted; every `tests/data/bad/*.lm` fails, and its fully rendered
+//! diagnostics are snapshotted.
+
+use model_dsl::diagnostics::render;
+use model_dsl::resolve::check;
+
+#[test]
+fn ok_models_check() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let name = path
+            .file_name()
+            .expect("a file")
+            .to_string_lossy()
+            .into_owned();
+        match check(&source) {
+            Ok(model) => insta::assert_snapshot!(model.summary()),
+            Err(diagnostics) => panic!("{}", render(&diagnostics, &name, &source)),
+        }
+    });
+}
+
+#[test]
+fn bad_models_report_their_errors() {
+    insta::glob!("data/bad/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let name = path
+            .file_name()
+            .expect("a file")
+            .to_string_lossy()
+            .into_owned();
+        match check(&source) {
+            Ok(model) => panic!("{name} should not check:\n{}", model.summary()),
+            Err(diagnostics) => insta::assert_snapshot!(render(&diagnostics, &name, &source)),
+        }
+    });
+}
+
+/// `check` must not panic on any prefix of a valid model (a cheap stand-in for fuzzing: the
+/// prefixes cut statements, strings, brackets and multi-line expressions at every point).
+#[test]
+fn check_never_panics_on_prefixes() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        for (end, _) in source.char_indices() {
+            let _ = check(&source[..end]);
+        }
+    });
+}
