@@ -181,16 +181,18 @@ fn render_one(diagnostic: &Diagnostic, file_name: &str, source: &str) -> String 
     let mut builder = Report::build(ReportKind::Error, (name.clone(), primary.clone()))
         .with_config(config)
         .with_message(&diagnostic.message);
-    let mut label = ALabel::new((name.clone(), primary)).with_order(0);
-    if !diagnostic.primary.message.is_empty() {
-        label = label.with_message(&diagnostic.primary.message);
+    // `ariadne` starts a new excerpt whenever a label's line precedes the previous label's (in
+    // label order), so the labels go in by position: one excerpt per diagnostic.
+    let mut labels: Vec<(std::ops::Range<usize>, &str)> =
+        vec![(primary, diagnostic.primary.message.as_str())];
+    for secondary in &diagnostic.secondary {
+        labels.push((clamp(secondary.span, source), secondary.message.as_str()));
     }
-    builder = builder.with_label(label);
-    for (i, secondary) in diagnostic.secondary.iter().enumerate() {
-        let mut label =
-            ALabel::new((name.clone(), clamp(secondary.span, source))).with_order(i as i32 + 1);
-        if !secondary.message.is_empty() {
-            label = label.with_message(&secondary.message);
+    labels.sort_by_key(|(range, _)| (range.start, range.end));
+    for (order, (range, message)) in labels.into_iter().enumerate() {
+        let mut label = ALabel::new((name.clone(), range)).with_order(order as i32);
+        if !message.is_empty() {
+            label = label.with_message(message);
         }
         builder = builder.with_label(label);
     }

@@ -92,7 +92,7 @@ impl Rational {
     }
 
     /// `-self`.
-    pub fn neg(self) -> Rational {
+    pub fn negated(self) -> Rational {
         Rational {
             num: -self.num,
             den: self.den,
@@ -207,7 +207,7 @@ impl Unit {
 
     /// `self / other`.
     pub fn div(&self, other: &Unit) -> Unit {
-        self.combine(other, Rational::ONE.neg())
+        self.combine(other, Rational::ONE.negated())
     }
 
     fn combine(&self, other: &Unit, sign: Rational) -> Unit {
@@ -452,7 +452,7 @@ impl fmt::Display for Unit {
             .iter()
             .zip(self.exps)
             .filter(|(_, e)| e.num() < 0)
-            .map(|(s, e)| factor(s, e.neg()))
+            .map(|(s, e)| factor(s, e.negated()))
             .collect();
         let top = if numerator.is_empty() {
             "1".to_string()

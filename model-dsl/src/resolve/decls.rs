@@ -206,6 +206,18 @@ impl Resolver {
                     .strip_prefix("unknown unit `")
                     .and_then(|s| s.strip_suffix('`'))
                 {
+                    let prefixed = ["k", "M", "G", "m", "u", "µ", "n", "p", "c", "d"]
+                        .iter()
+                        .find_map(|p| {
+                            name.strip_prefix(p)
+                                .filter(|rest| Unit::symbol(rest).is_some())
+                        });
+                    if let Some(base) = prefixed {
+                        self.error(diagnostic.with_help(format!(
+                            "unit prefixes are not supported: write the value in `{base}` (`0.4 [m]`, not `400 [mm]`)"
+                        )));
+                        return None;
+                    }
                     if let Some(best) = suggest(name, Unit::symbols()) {
                         diagnostic = diagnostic.with_help(format!("did you mean `{best}`?"));
                     }
@@ -521,6 +533,7 @@ impl Resolver {
         let mut equations = Vec::new();
         let mut outputs = Vec::new();
         let mut variants: Option<((usize, usize), Span)> = None;
+        let mut variants_seen: Option<Span> = None;
         for stmt in statements {
             match &stmt.kind {
                 StmtKind::Energy {
@@ -615,7 +628,7 @@ impl Resolver {
                     });
                 }
                 StmtKind::Variants { key, lower, upper } => {
-                    if let Some((_, first)) = variants {
+                    if let Some(first) = variants_seen {
                         self.error(
                             Diagnostic::error(
                                 "`variants` is given twice",
@@ -626,6 +639,7 @@ impl Resolver {
                         );
                         continue;
                     }
+                    variants_seen = Some(stmt.span);
                     if let Some(range) =
                         self.variants(key, lower, upper, stmt.span, field_stmts.is_empty())
                     {

@@ -73,7 +73,7 @@ pub(super) const BUILTIN_NAMES: &[&str] = &["t", "pi", "der", "dx"];
 fn constant_rational(e: &RExpr) -> Option<Rational> {
     match &e.kind {
         RExprKind::Num(_, text) => Rational::from_decimal(text),
-        RExprKind::Neg(inner) => constant_rational(inner).map(Rational::neg),
+        RExprKind::Neg(inner) => constant_rational(inner).map(Rational::negated),
         RExprKind::Binary(BinOp::Div, a, b) => {
             constant_rational(a)?.checked_div(constant_rational(b)?)
         }
@@ -84,7 +84,7 @@ fn constant_rational(e: &RExpr) -> Option<Rational> {
             constant_rational(a)?.checked_add(constant_rational(b)?)
         }
         RExprKind::Binary(BinOp::Sub, a, b) => {
-            constant_rational(a)?.checked_add(constant_rational(b)?.neg())
+            constant_rational(a)?.checked_add(constant_rational(b)?.negated())
         }
         _ => None,
     }

@@ -78,8 +78,9 @@ pub fn parse_expr(source: &str) -> Result<ast::Expr, Vec<Diagnostic>> {
         return Err(diagnostics);
     }
     let mut parser = parser::Parser::new(source, tokens);
-    let expr = parser.expr().and_then(|e| parser.finish_expr().map(|()| e));
-    expr.map_err(|d| vec![d])
+    let expr = parser.expr().map_err(|d| vec![d])?;
+    parser.finish_expr().map_err(|d| vec![d])?;
+    Ok(expr)
 }
 
 #[cfg(test)]

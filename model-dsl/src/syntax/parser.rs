@@ -27,8 +27,12 @@ pub(crate) struct Parser<'a> {
     pub(crate) diagnostics: Vec<Diagnostic>,
 }
 
+/// A parse step's result. The error is a full `Diagnostic` (not boxed, despite its size): it
+/// is built at most once per statement, on the cold path, and boxing would only add noise.
+#[allow(clippy::result_large_err)]
 type PResult<T> = Result<T, Diagnostic>;
 
+#[allow(clippy::result_large_err)]
 impl<'a> Parser<'a> {
     pub(crate) fn new(source: &'a str, tokens: Vec<Token>) -> Parser<'a> {
         Parser {
@@ -136,11 +140,37 @@ impl<'a> Parser<'a> {
             let kind = match self.statement() {
                 Ok(kind) => match self.peek() {
                     TokenKind::Newline | TokenKind::Eof => kind,
-                    _ => {
-                        let diagnostic = self.unexpected("the end of the statement");
+                    next => {
+                        let mut diagnostic = self.unexpected("the end of the statement");
+                        match next {
+                            TokenKind::Ident(_) | TokenKind::Number(_) | TokenKind::LParen => {
+                                diagnostic = diagnostic.with_help(
+                                    "is an operator missing? a product is written `a*b`",
+                                );
+                            }
+                            TokenKind::LBracket => {
+                                diagnostic = diagnostic.with_help(
+                                    "units in brackets belong to declarations; an initial value \
+                                     that is a bare number is in the declared unit",
+                                );
+                            }
+                            _ => {}
+                        }
                         self.diagnostics.push(diagnostic);
                         self.skip_statement();
-                        kind
+                        // The statement is dropped, not kept truncated: its meaning is unknown
+                        // and checking the truncated form would only add misleading errors.
+                        let declares = match &kind {
+                            StmtKind::Param { name, .. }
+                            | StmtKind::Let { name, .. }
+                            | StmtKind::Coord { name, .. }
+                            | StmtKind::Charge { name, .. }
+                            | StmtKind::Field { name, .. }
+                            | StmtKind::State { name, .. }
+                            | StmtKind::Algebraic { name, .. } => Some(name.clone()),
+                            _ => None,
+                        };
+                        StmtKind::Error { keyword, declares }
                     }
                 },
                 Err(diagnostic) => {
