@@ -15,3 +15,17 @@ pub mod mechanics;
 pub mod resolve;
 pub mod syntax;
 pub mod units;
+
+pub use mechanics::{DeriveOptions, System};
+
+/// Parses, checks and derives a model file's text: the whole front end in one call.
+///
+/// Every error of the file is returned (as diagnostics with spans into `source`); render them
+/// with [`diagnostics::render`].
+pub fn compile(
+    source: &str,
+    options: &DeriveOptions,
+) -> Result<System, Vec<diagnostics::Diagnostic>> {
+    let model = resolve::check(source)?;
+    mechanics::derive(&model, options)
+}

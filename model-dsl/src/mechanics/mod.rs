@@ -6,9 +6,14 @@
 //! grouped the way papers write them. The output type is [`System`]. This module does no IO
 //! and knows nothing of the concrete syntax.
 
+mod checks;
+mod lagrange;
+mod lower;
+mod print;
 mod system;
 
+pub use lagrange::{DeriveOptions, derive};
+pub use print::{equations_latex, equations_text, latex_name};
 pub use system::{
-    Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System,
-    SystemBug,
+    Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System, SystemBug,
 };

@@ -216,7 +216,12 @@ impl System {
             allowed[s.yp.index()] = true;
         }
         let check = |what: String, e: ExprId, ok: &[bool]| -> Result<(), SystemBug> {
-            match self.pool.free_symbols(e).into_iter().find(|s| !ok[s.index()]) {
+            match self
+                .pool
+                .free_symbols(e)
+                .into_iter()
+                .find(|s| !ok[s.index()])
+            {
                 Some(id) => Err(SystemBug::StraySymbol {
                     what,
                     symbol: self.pool.symbol_name(id).to_string(),
@@ -232,7 +237,11 @@ impl System {
             check(format!("output `{}`", o.name), o.expr, &allowed)?;
         }
         for s in &self.states {
-            check(format!("initial value of `{}`", s.name), s.init, &param_only)?;
+            check(
+                format!("initial value of `{}`", s.name),
+                s.init,
+                &param_only,
+            )?;
         }
         Ok(())
     }

@@ -1,0 +1,166 @@
+//! Physical consistency checks on a derived system.
+//!
+//! The mass/inductance matrix M (the coefficients of the second rates in the Lagrange–Maxwell
+//! equations) must be symmetric, since M_rs = ∂²L/∂ṙ∂ṡ, and positive definite at the initial
+//! state, or the equations cannot be solved for the rates. Symmetry is checked symbolically
+//! (hash-consing makes it an id comparison), definiteness numerically with nalgebra's
+//! symmetric eigen-decomposition at the parameters' default values.
+
+use nalgebra::DMatrix;
+
+use crate::diagnostics::{Diagnostic, Label};
+use crate::mechanics::lagrange::coordinate_span;
+use crate::mechanics::system::{EquationKind, System};
+use crate::resolve::ResolvedModel;
+
+/// Fills `system.checks` with the symmetry and definiteness of M; a singular or indefinite M
+/// at the initial state is an error naming the coordinates involved.
+pub(crate) fn mass_matrix_checks(
+    system: &mut System,
+    model: &ResolvedModel,
+) -> Result<(), Vec<Diagnostic>> {
+    let rows: Vec<usize> = system
+        .equations
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| {
+            matches!(
+                e.kind,
+                EquationKind::Motion | EquationKind::Modal | EquationKind::Voltage
+            )
+        })
+        .map(|(i, _)| i)
+        .collect();
+    let n = rows.len();
+    let position: Vec<Option<usize>> = (0..system.states.len())
+        .map(|s| rows.iter().position(|&r| r == s))
+        .collect();
+    let values = initial_values(system);
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    let mut symbolic = vec![vec![None; n]; n];
+    for (i, &r) in rows.iter().enumerate() {
+        for &(state, coef) in &system.equations[r].rates {
+            if let Some(j) = position[state] {
+                symbolic[i][j] = Some(coef);
+                m[(i, j)] = system.pool.eval(coef, &values);
+            }
+        }
+    }
+    let names: Vec<String> = rows
+        .iter()
+        .map(|&r| system.states[r].coordinate.clone())
+        .collect();
+    let mut asymmetric = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            if symbolic[i][j] != symbolic[j][i] {
+                let difference = match (symbolic[i][j], symbolic[j][i]) {
+                    (Some(a), Some(b)) => {
+                        let d = system.pool.sub(a, b);
+                        let d = system.pool.expand(d);
+                        system.pool.is_zero(d)
+                    }
+                    _ => false,
+                };
+                if !difference {
+                    asymmetric.push((names[i].clone(), names[j].clone()));
+                }
+            }
+        }
+    }
+    system.checks.mass_coordinates = names.clone();
+    system.checks.asymmetric_pairs = asymmetric;
+
+    let mut diagnostics = Vec::new();
+    let blocks: [(bool, &str); 2] = [(false, "mass"), (true, "inductance")];
+    for (electrical, what) in blocks {
+        let idx: Vec<usize> = (0..n)
+            .filter(|&i| (system.equations[rows[i]].kind == EquationKind::Voltage) == electrical)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let block = DMatrix::from_fn(idx.len(), idx.len(), |a, b| {
+            0.5 * (m[(idx[a], idx[b])] + m[(idx[b], idx[a])])
+        });
+        if !block.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let eigen = block.clone().symmetric_eigen();
+        let mut order: Vec<usize> = (0..idx.len()).collect();
+        order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
+        let eigenvalues: Vec<f64> = order.iter().map(|&k| eigen.eigenvalues[k]).collect();
+        let largest = eigenvalues.iter().fold(0.0f64, |a, &v| a.max(v.abs()));
+        let smallest = eigenvalues[0];
+        if smallest <= 1e-12 * largest.max(f64::MIN_POSITIVE) {
+            let vector = eigen.eigenvectors.column(order[0]);
+            let involved: Vec<String> = (0..idx.len())
+                .filter(|&a| vector[a].abs() > 0.2)
+                .map(|a| names[idx[a]].clone())
+                .collect();
+            let list = involved
+                .iter()
+                .map(|c| format!("`{c}`"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let span = involved
+                .first()
+                .and_then(|c| coordinate_span(model, c))
+                .unwrap_or(model.name_span);
+            let secondary = involved
+                .iter()
+                .skip(1)
+                .filter_map(|c| coordinate_span(model, c))
+                .map(|span| Label {
+                    span,
+                    message: "also involved".to_string(),
+                })
+                .collect();
+            diagnostics.push(Diagnostic {
+                message: format!(
+                    "the {what} matrix is {} at the initial state",
+                    if smallest < 0.0 { "not positive definite" } else { "singular" }
+                ),
+                primary: Label {
+                    span,
+                    message: format!("involves {list}"),
+                },
+                secondary,
+                notes: vec![format!(
+                    "its smallest eigenvalue is {smallest:e} (largest {largest:e}): the rates of {list} cannot be solved for"
+                )],
+                help: Some(format!(
+                    "give {list} a kinetic (or magnetic) energy that is quadratic in its rate"
+                )),
+            });
+        }
+        if electrical {
+            system.checks.electrical_eigenvalues = eigenvalues;
+        } else {
+            system.checks.mechanical_eigenvalues = eigenvalues;
+        }
+    }
+    if diagnostics.is_empty() {
+        Ok(())
+    } else {
+        Err(diagnostics)
+    }
+}
+
+/// Symbol values at the initial state: parameters at their defaults, states at their initial
+/// values, rates and time zero.
+pub(crate) fn initial_values(system: &System) -> Vec<f64> {
+    let mut values = vec![0.0; system.pool.n_symbols()];
+    for p in &system.params {
+        values[p.sym.index()] = p.value;
+    }
+    let inits: Vec<f64> = system
+        .states
+        .iter()
+        .map(|s| system.pool.eval(s.init, &values))
+        .collect();
+    for (s, v) in system.states.iter().zip(inits) {
+        values[s.y.index()] = v;
+    }
+    values
+}

@@ -1,0 +1,541 @@
+//! The Lagrange–Maxwell derivation: from a lowered model to the first-order implicit system.
+//!
+//! For every generalised coordinate r (mechanical, modal or charge),
+//! d/dt(∂L/∂ṙ) − ∂L/∂r + ∂F/∂ṙ = Q_r, with L = T − V + W_m − W_e, F the Rayleigh dissipation
+//! function and Q_r the generalised force (the source voltage for a charge). The equation is
+//! affine in the second rates r̈; their coefficients form a row of the mass/inductance matrix.
+//!
+//! The first-order form: a mechanical or modal coordinate contributes its position and its
+//! velocity (kinematic equation r′ − ṙ = 0 and the equation of motion); a charge that appears
+//! only through its current (a cyclic coordinate) contributes the current alone, while a
+//! charge that appears itself (a capacitor) stays a state with its kinematic equation. User
+//! `state`s and `algebraic`s follow with their `equation`s, and the compiler adds the supplied
+//! work W (W′ = P) so that the energy balance can be audited: E − E(0) − W = 0 along solutions,
+//! with E = Σ ṙ·∂L/∂ṙ − L and P = Σ Q_r·ṙ − Σ ṙ·∂F/∂ṙ − ∂L/∂t.
+
+use std::collections::BTreeMap;
+
+use crate::diagnostics::{Diagnostic, Label, Span};
+use crate::expr::{ExprId, SymId};
+use crate::mechanics::lower::{CoordClass, Lowering};
+use crate::mechanics::system::{
+    Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System,
+};
+use crate::resolve::{EnergyKind, ResolvedModel};
+
+/// Choices made when deriving a model.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct DeriveOptions {
+    /// Replaces the mode count of every field (a build variant).
+    pub modes: Option<usize>,
+    /// Leaves out the supplied-work state and the energy-audit outputs.
+    pub no_audit: bool,
+}
+
+/// One Lagrange–Maxwell equation before it becomes a residual.
+struct CoordEquation {
+    equation: ExprId,
+    source: ExprId,
+}
+
+/// Derives the equations of motion of a resolved model.
+pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
+    let mut low = Lowering::new(model, options.modes);
+
+    // The energies and the dissipation function.
+    let mut kinds: BTreeMap<u8, Vec<ExprId>> = BTreeMap::new();
+    for term in &model.energies {
+        let e = low.lower(&term.expr);
+        let key = match term.kind {
+            EnergyKind::Kinetic => 0,
+            EnergyKind::Potential => 1,
+            EnergyKind::Magnetic => 2,
+            EnergyKind::Electric => 3,
+            EnergyKind::Dissipation => 4,
+        };
+        kinds.entry(key).or_default().push(e);
+    }
+    let mut total = |low: &mut Lowering<'_>, key: u8| -> ExprId {
+        let terms = kinds.remove(&key).unwrap_or_default();
+        low.pool.sum(&terms)
+    };
+    let kinetic = total(&mut low, 0);
+    let potential = total(&mut low, 1);
+    let magnetic = total(&mut low, 2);
+    let electric = total(&mut low, 3);
+    let dissipation = total(&mut low, 4);
+    let lagrangian = {
+        let p = &mut low.pool;
+        let a = p.sub(kinetic, potential);
+        let b = p.add(a, magnetic);
+        p.sub(b, electric)
+    };
+    let has_lagrangian = !model.energies.is_empty();
+
+    // Generalised forces and voltages, per coordinate.
+    let n_coords = low.coords.len();
+    let mut sources: Vec<Vec<ExprId>> = vec![Vec::new(); n_coords];
+    for g in model.forces.iter().chain(model.voltages.iter()) {
+        let e = low.lower(&g.expr);
+        let c = low.coord_of_decl[g.coord];
+        sources[c].push(e);
+    }
+    let sources: Vec<ExprId> = sources.iter().map(|s| low.pool.sum(s)).collect();
+
+    // User equations and outputs are lowered before the cyclic test, which must see them.
+    let user_equations: Vec<ExprId> = model
+        .equations
+        .iter()
+        .map(|eq| {
+            let lhs = low.lower(&eq.lhs);
+            let rhs = low.lower(&eq.rhs);
+            low.pool.sub(lhs, rhs)
+        })
+        .collect();
+    let user_outputs: Vec<ExprId> = model.outputs.iter().map(|o| low.lower(&o.expr)).collect();
+
+    // The Lagrange–Maxwell equation of every coordinate.
+    let mut coord_equations = Vec::with_capacity(n_coords);
+    for (c, &source) in sources.iter().enumerate() {
+        let (pos, vel) = (low.coords[c].pos, low.coords[c].vel);
+        let momentum = low.pool.diff(lagrangian, vel);
+        let d_momentum = low.time_derivative(momentum);
+        let d_pos = low.pool.diff(lagrangian, pos);
+        let d_diss = low.pool.diff(dissipation, vel);
+        let p = &mut low.pool;
+        let a = p.sub(d_momentum, d_pos);
+        let b = p.add(a, d_diss);
+        let equation = p.sub(b, source);
+        coord_equations.push(CoordEquation { equation, source });
+    }
+
+    // A charge is cyclic when the charge itself appears nowhere.
+    let mut everything: Vec<ExprId> = vec![lagrangian, dissipation];
+    everything.extend(&sources);
+    everything.extend(&user_equations);
+    everything.extend(&user_outputs);
+    everything.extend(coord_equations.iter().map(|c| c.equation));
+    let cyclic: Vec<bool> = (0..n_coords)
+        .map(|c| {
+            low.coords[c].kind == CoordClass::Charge
+                && !everything
+                    .iter()
+                    .any(|&e| low.pool.depends_on(e, low.coords[c].pos))
+        })
+        .collect();
+
+    // Diagnose coordinates whose equation is empty (they appear in nothing).
+    let mut diagnostics = std::mem::take(&mut low.diagnostics);
+    for (c, ce) in coord_equations.iter().enumerate() {
+        if low.pool.is_zero(ce.equation) {
+            let coord = &low.coords[c];
+            diagnostics.push(Diagnostic {
+                message: format!("coordinate `{}` has no equation", coord.name),
+                primary: Label {
+                    span: coord.span,
+                    message: "its Lagrange–Maxwell equation is identically zero".to_string(),
+                },
+                secondary: Vec::new(),
+                notes: vec![
+                    "the coordinate appears in no energy, dissipation function, force or voltage"
+                        .to_string(),
+                ],
+                help: Some("remove it, or give it an energy term".to_string()),
+            });
+        }
+    }
+
+    // The states, in the order: positions, velocities, capacitor charges, currents, user
+    // states, algebraic unknowns, supplied work.
+    let mut states: Vec<SysState> = Vec::new();
+    let mut equations: Vec<SysEquation> = Vec::new();
+    let mut init_map: BTreeMap<SymId, ExprId> = BTreeMap::new();
+    let mechanical: Vec<usize> = (0..n_coords)
+        .filter(|&c| low.coords[c].kind != CoordClass::Charge)
+        .collect();
+    let charges: Vec<usize> = (0..n_coords)
+        .filter(|&c| low.coords[c].kind == CoordClass::Charge)
+        .collect();
+    let mut velocity_state = vec![usize::MAX; n_coords];
+
+    // Initial values of declared coordinates (modal coordinates start at zero).
+    let mut init_pos = vec![None; n_coords];
+    let mut init_vel = vec![None; n_coords];
+    for (i, decl) in model.coords.iter().enumerate() {
+        let c = low.coord_of_decl[i];
+        init_pos[c] = Some(low.lower(&decl.init));
+        init_vel[c] = Some(low.lower(&decl.init_rate));
+    }
+    let zero = low.pool.zero();
+
+    let kinematic = |low: &mut Lowering<'_>,
+                     c: usize,
+                     role: StateRole,
+                     states: &mut Vec<SysState>,
+                     equations: &mut Vec<SysEquation>,
+                     init: ExprId| {
+        let coord = low.coords[c].clone();
+        let yp = low.pool.new_symbol(&format!("{}'", coord.name));
+        let yp_e = low.pool.sym(yp);
+        let vel = low.pool.sym(coord.vel);
+        let residual = low.pool.sub(yp_e, vel);
+        states.push(SysState {
+            name: coord.name.clone(),
+            coordinate: coord.name.clone(),
+            role,
+            unit: coord.unit.clone(),
+            differential: true,
+            y: coord.pos,
+            yp,
+            init,
+        });
+        let zero = low.pool.zero();
+        equations.push(SysEquation {
+            name: format!("kinematic equation of {}", coord.name),
+            kind: EquationKind::Kinematic,
+            residual,
+            rates: vec![(states.len() - 1, low.pool.one())],
+            rest: low.pool.neg(vel),
+            source: zero,
+        });
+    };
+
+    for &c in &mechanical {
+        let init = init_pos[c].unwrap_or(zero);
+        init_map.insert(low.coords[c].pos, init);
+        kinematic(
+            &mut low,
+            c,
+            StateRole::Position,
+            &mut states,
+            &mut equations,
+            init,
+        );
+    }
+    let mut dynamic_rows: Vec<(usize, usize)> = Vec::new(); // (equation index, coordinate)
+    let mut push_dynamic = |low: &mut Lowering<'_>,
+                            c: usize,
+                            role: StateRole,
+                            states: &mut Vec<SysState>,
+                            equations: &mut Vec<SysEquation>,
+                            init_map: &mut BTreeMap<SymId, ExprId>,
+                            velocity_state: &mut Vec<usize>,
+                            init: ExprId| {
+        let coord = low.coords[c].clone();
+        let unit = match coord.kind {
+            CoordClass::Charge => "A".to_string(),
+            _ => rate_unit(&coord.unit),
+        };
+        velocity_state[c] = states.len();
+        init_map.insert(coord.vel, init);
+        states.push(SysState {
+            name: format!("der({})", coord.name),
+            coordinate: coord.name.clone(),
+            role,
+            unit,
+            differential: true,
+            y: coord.vel,
+            yp: coord.acc,
+            init,
+        });
+        let (kind, name) = match coord.kind {
+            CoordClass::Mechanical => (
+                EquationKind::Motion,
+                format!("equation of motion of {}", coord.name),
+            ),
+            CoordClass::Modal => (
+                EquationKind::Modal,
+                format!("modal equation of {}", coord.name),
+            ),
+            CoordClass::Charge => (
+                EquationKind::Voltage,
+                format!("voltage equation of {}", coord.name),
+            ),
+        };
+        dynamic_rows.push((equations.len(), c));
+        let zero = low.pool.zero();
+        equations.push(SysEquation {
+            name,
+            kind,
+            residual: zero,
+            rates: Vec::new(),
+            rest: zero,
+            source: zero,
+        });
+    };
+    for &c in &mechanical {
+        let init = init_vel[c].unwrap_or(zero);
+        push_dynamic(
+            &mut low,
+            c,
+            StateRole::Velocity,
+            &mut states,
+            &mut equations,
+            &mut init_map,
+            &mut velocity_state,
+            init,
+        );
+    }
+    for &c in &charges {
+        if !cyclic[c] {
+            let init = init_pos[c].unwrap_or(zero);
+            init_map.insert(low.coords[c].pos, init);
+            kinematic(
+                &mut low,
+                c,
+                StateRole::Charge,
+                &mut states,
+                &mut equations,
+                init,
+            );
+        }
+    }
+    for &c in &charges {
+        let init = init_vel[c].unwrap_or(zero);
+        push_dynamic(
+            &mut low,
+            c,
+            StateRole::Current,
+            &mut states,
+            &mut equations,
+            &mut init_map,
+            &mut velocity_state,
+            init,
+        );
+    }
+
+    // Fill in the dynamic equations: residual, rate coefficients, remaining terms.
+    let accelerations: BTreeMap<SymId, ExprId> =
+        (0..n_coords).map(|c| (low.coords[c].acc, zero)).collect();
+    for &(eq_idx, c) in &dynamic_rows {
+        let ce = &coord_equations[c];
+        let mut rates = Vec::new();
+        for (s, &state) in velocity_state.iter().enumerate() {
+            let coef = low.pool.diff(ce.equation, low.coords[s].acc);
+            if !low.pool.is_zero(coef) {
+                rates.push((state, coef));
+            }
+        }
+        let without_rates = low.pool.subst(ce.equation, &accelerations);
+        let rest = low.pool.add(without_rates, ce.source);
+        let eq = &mut equations[eq_idx];
+        eq.residual = ce.equation;
+        eq.rates = rates;
+        eq.rest = rest;
+        eq.source = ce.source;
+    }
+
+    // User states, algebraic unknowns and their equations.
+    for (i, decl) in model.states.iter().enumerate() {
+        let init = low.lower(&decl.init);
+        let (y, yp) = low.extras[i];
+        init_map.insert(y, init);
+        states.push(SysState {
+            name: decl.name.clone(),
+            coordinate: decl.name.clone(),
+            role: StateRole::Extra,
+            unit: decl.unit.to_string(),
+            differential: true,
+            y,
+            yp,
+            init,
+        });
+    }
+    for (i, decl) in model.algebraics.iter().enumerate() {
+        let init = low.lower(&decl.init);
+        let y = low.algebraics[i];
+        let yp = low.pool.new_symbol(&format!("{}'", decl.name));
+        init_map.insert(y, init);
+        states.push(SysState {
+            name: decl.name.clone(),
+            coordinate: decl.name.clone(),
+            role: StateRole::Algebraic,
+            unit: decl.unit.to_string(),
+            differential: false,
+            y,
+            yp,
+            init,
+        });
+    }
+    for (i, (decl, &residual)) in model.equations.iter().zip(&user_equations).enumerate() {
+        let name = match &decl.label {
+            Some(label) => format!("equation {label}"),
+            None => format!("equation {}", i + 1),
+        };
+        equations.push(SysEquation {
+            name,
+            kind: EquationKind::User,
+            residual,
+            rates: Vec::new(),
+            rest: residual,
+            source: zero,
+        });
+    }
+
+    // The energy function, the supplied power, and the work state.
+    let mut outputs: Vec<SysOutput> = model
+        .outputs
+        .iter()
+        .zip(&user_outputs)
+        .map(|(o, &expr)| SysOutput {
+            name: o.name.clone(),
+            unit: o.unit.to_string(),
+            description: o.description.clone(),
+            expr,
+        })
+        .collect();
+    let mut checks = Checks::default();
+    if has_lagrangian && !options.no_audit {
+        let mut energy_terms = Vec::new();
+        let mut power_terms = Vec::new();
+        for (c, &source) in sources.iter().enumerate() {
+            let vel = low.coords[c].vel;
+            let v = low.pool.sym(vel);
+            let momentum = low.pool.diff(lagrangian, vel);
+            energy_terms.push(low.pool.mul(v, momentum));
+            power_terms.push(low.pool.mul(source, v));
+            let d_diss = low.pool.diff(dissipation, vel);
+            let loss = low.pool.mul(v, d_diss);
+            power_terms.push(low.pool.neg(loss));
+        }
+        let explicit_time = low.pool.diff(lagrangian, low.time);
+        power_terms.push(low.pool.neg(explicit_time));
+        let sum_vp = low.pool.sum(&energy_terms);
+        let energy = low.pool.sub(sum_vp, lagrangian);
+        let power = low.pool.sum(&power_terms);
+        let energy0 = low.pool.subst(energy, &init_map);
+
+        let work = low.pool.new_symbol("W_supplied");
+        let work_rate = low.pool.new_symbol("W_supplied'");
+        let w = low.pool.sym(work);
+        let wp = low.pool.sym(work_rate);
+        let residual = low.pool.sub(wp, power);
+        states.push(SysState {
+            name: "W_supplied".to_string(),
+            coordinate: "energy audit".to_string(),
+            role: StateRole::Work,
+            unit: "J".to_string(),
+            differential: true,
+            y: work,
+            yp: work_rate,
+            init: zero,
+        });
+        let one = low.pool.one();
+        equations.push(SysEquation {
+            name: "supplied work".to_string(),
+            kind: EquationKind::Work,
+            residual,
+            rates: vec![(states.len() - 1, one)],
+            rest: low.pool.neg(power),
+            source: zero,
+        });
+        let drift = {
+            let p = &mut low.pool;
+            let a = p.sub(energy, energy0);
+            p.sub(a, w)
+        };
+        outputs.push(SysOutput {
+            name: "energy".to_string(),
+            unit: "J".to_string(),
+            description: Some("E = Σ ṙ·∂L/∂ṙ − L".to_string()),
+            expr: energy,
+        });
+        outputs.push(SysOutput {
+            name: "power".to_string(),
+            unit: "W".to_string(),
+            description: Some(
+                "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P".to_string(),
+            ),
+            expr: power,
+        });
+        outputs.push(SysOutput {
+            name: "energy_audit".to_string(),
+            unit: "J".to_string(),
+            description: Some("E(t) − E(0) − ∫ P dt, zero along exact solutions".to_string()),
+            expr: drift,
+        });
+        checks.energy = Some(energy);
+        checks.power = Some(power);
+    }
+
+    if diagnostics.is_empty() {
+        let n_states = states.len();
+        let n_equations = equations.len();
+        if n_states != n_equations {
+            diagnostics.push(Diagnostic {
+                message: format!("the model has {n_states} unknowns but {n_equations} equations"),
+                primary: Label {
+                    span: model.name_span,
+                    message: "in this model".to_string(),
+                },
+                secondary: Vec::new(),
+                notes: Vec::new(),
+                help: Some("give every `state` and `algebraic` one `equation`".to_string()),
+            });
+        }
+    }
+    if !diagnostics.is_empty() {
+        return Err(diagnostics);
+    }
+
+    let params = model
+        .params
+        .iter()
+        .zip(&low.params)
+        .map(|(p, &sym)| SysParam {
+            name: p.name.clone(),
+            value: p.value,
+            unit: p.unit.to_string(),
+            description: p.description.clone(),
+            sym,
+        })
+        .collect();
+    let modes = low.modes();
+    let mut system = System {
+        name: match options.modes {
+            Some(n) if modes.is_some() => format!("{}_m{n}", model.name),
+            _ => model.name.clone(),
+        },
+        description: model.description.clone(),
+        time: low.time,
+        params,
+        states,
+        equations,
+        outputs,
+        modes,
+        checks,
+        pool: low.pool,
+    };
+    crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
+    Ok(system)
+}
+
+/// The unit of a rate: `rad` → `rad/s`, `m` → `m/s`.
+fn rate_unit(unit: &str) -> String {
+    if unit.is_empty() || unit == "1" {
+        "1/s".to_string()
+    } else if unit.contains('/') || unit.contains(' ') {
+        format!("({unit})/s")
+    } else {
+        format!("{unit}/s")
+    }
+}
+
+/// Where in the source a coordinate is declared (for diagnostics of later phases).
+pub(crate) fn coordinate_span(model: &ResolvedModel, name: &str) -> Option<Span> {
+    model
+        .coords
+        .iter()
+        .find(|c| c.name == name)
+        .map(|c| c.span)
+        .or_else(|| {
+            model
+                .fields
+                .iter()
+                .find(|f| {
+                    name.strip_prefix(f.name.as_str())
+                        .is_some_and(|r| r.starts_with('_'))
+                })
+                .map(|f| f.span)
+        })
+}
