@@ -7,7 +7,7 @@ use model_dsl::resolve::check;
 
 #[test]
 fn ok_models_check() {
-    insta::glob!("data/ok/*.lm", |path| {
+    insta::glob!("../../models", "*.lm", |path| {
         let source = std::fs::read_to_string(path).expect("readable test file");
         let name = path
             .file_name()
@@ -41,7 +41,7 @@ fn bad_models_report_their_errors() {
 /// prefixes cut statements, strings, brackets and multi-line expressions at every point).
 #[test]
 fn check_never_panics_on_prefixes() {
-    insta::glob!("data/ok/*.lm", |path| {
+    insta::glob!("../../models", "*.lm", |path| {
         let source = std::fs::read_to_string(path).expect("readable test file");
         for (end, _) in source.char_indices() {
             let _ = check(&source[..end]);
