@@ -1,1 +1,2 @@
 //! The built-in models and the registry (placeholder).
+pub mod report;
