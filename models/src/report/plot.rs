@@ -194,7 +194,7 @@ fn draw(
     if !series.is_empty() {
         chart
             .configure_series_labels()
-            .position(legend_corner(series, &x_range, &y_range))
+            .position(legend_corner(series, hlines, &x_range, &y_range))
             .margin(12)
             .legend_area_size(30)
             .label_font((FONT, 18))
@@ -272,8 +272,11 @@ fn widen((lo, hi): (f64, f64), fraction: f64) -> Range<f64> {
 
 /// The corner of the plot whose legend-sized box holds the fewest samples, preferring the
 /// upper right, then the lower right, upper left and lower left on ties.
+/// A reference label (at the right edge, just above its line) inside a right-hand box counts
+/// as much as a whole series, because the legend would hide it.
 fn legend_corner(
     series: &[Series],
+    hlines: &[(f64, String)],
     x_range: &Range<f64>,
     y_range: &Range<f64>,
 ) -> SeriesLabelPosition {
@@ -310,6 +313,24 @@ fn legend_corner(
                 in_x && in_y
             })
             .count();
+        let label_weight = series.iter().map(|s| s.t.len()).max().unwrap_or(0).max(1);
+        let hidden_labels = if right {
+            hlines
+                .iter()
+                .filter(|(value, _)| {
+                    // The label spans about 20 px, 4 % of the height, above its line.
+                    let fy = (value - y_range.start) / y_span;
+                    if upper {
+                        fy + 0.04 >= 1.0 - height
+                    } else {
+                        fy <= height
+                    }
+                })
+                .count()
+        } else {
+            0
+        };
+        let count = count + hidden_labels * label_weight;
         if count < best.1 {
             best = (position, count);
         }
@@ -449,7 +470,7 @@ mod tests {
         let rising = vec![Series::new("rising", t.clone(), t.clone())];
         let x = 0.0..99.0;
         assert!(matches!(
-            legend_corner(&rising, &x, &(0.0..99.0)),
+            legend_corner(&rising, &[], &x, &(0.0..99.0)),
             SeriesLabelPosition::LowerRight
         ));
         let falling = vec![Series::new(
@@ -458,16 +479,54 @@ mod tests {
             t.iter().map(|v| -v).collect(),
         )];
         assert!(matches!(
-            legend_corner(&falling, &x, &(-99.0..0.0)),
+            legend_corner(&falling, &[], &x, &(-99.0..0.0)),
             SeriesLabelPosition::UpperRight
         ));
         // Fig. 3's shape: the upper right holds the highest steady line, the lower right only
         // the first instants of the rise.
         let (x, y) = data_ranges(&series, &sync_lines()).expect("ranges");
         assert!(matches!(
-            legend_corner(&series, &x, &y),
+            legend_corner(&series, &sync_lines(), &x, &y),
             SeriesLabelPosition::LowerRight
         ));
+    }
+
+    #[test]
+    fn legend_keeps_clear_of_reference_labels() {
+        // A falling line leaves the upper right and lower left free; a reference label near
+        // the top takes the upper right.
+        let t: Vec<f64> = (0..100).map(|i| i as f64).collect();
+        let falling = vec![Series::new(
+            "falling",
+            t.clone(),
+            t.iter().map(|v| -v).collect(),
+        )];
+        let (x, y) = (0.0..99.0, -99.0..0.0);
+        let label = [(-2.0, "top".to_string())];
+        assert!(matches!(
+            legend_corner(&falling, &label, &x, &y),
+            SeriesLabelPosition::LowerLeft
+        ));
+    }
+
+    #[test]
+    fn plot_lines_writes_the_file() {
+        let dir = std::env::temp_dir().join(format!("lmc-report-plot-{}", std::process::id()));
+        let path = dir.join("fig3-speed.svg");
+        let series = synthetic_speed_series();
+        plot_lines(
+            &path,
+            "Rotor speed",
+            "time [s]",
+            "speed [r/min]",
+            &series,
+            &sync_lines(),
+        )
+        .expect("plot_lines");
+        let svg = std::fs::read_to_string(&path).expect("read");
+        let _ = std::fs::remove_dir_all(&dir);
+        roxmltree::Document::parse(&svg).expect("well-formed");
+        assert!(svg.ends_with("</svg>\n"), "{}", &svg[svg.len() - 20..]);
     }
 
     #[test]
