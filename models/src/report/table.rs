@@ -13,12 +13,12 @@ use super::metrics::StepMetrics;
 /// The published overshoots for one supply frequency.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperReference {
-    /// Supply frequency f [Hz].
+    /// Supply frequency f (Hz).
     pub f_hz: f64,
-    /// Mp from the paper's Table 2 [%].
+    /// Mp from the paper's Table 2 (%).
     pub paper_mp_percent: f64,
-    /// Mp of the independent reference implementation (`shared/frms/README.md`: N = 2, Radau
-    /// at rtol 1e-10) [%].
+    /// Mp of the independent reference implementation (%), from `shared/frms/README.md`
+    /// (N = 2 beam modes, Radau at rtol 1e-10).
     pub reference_mp_percent: f64,
 }
 
@@ -51,25 +51,25 @@ pub const PAPER_TABLE2: [PaperReference; 4] = [
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperRow {
-    /// Supply frequency f [Hz].
+    /// Supply frequency f (Hz).
     pub f_hz: f64,
-    /// Mean speed over the steady window [r/min].
+    /// Mean speed over the steady window (r/min).
     pub steady_rpm: f64,
-    /// Synchronous speed 60f/p [r/min].
+    /// Synchronous speed 60f/p (r/min).
     pub sync_rpm: f64,
-    /// Peak speed [r/min].
+    /// Peak speed (r/min).
     pub peak_rpm: f64,
-    /// Time of the peak speed [s].
+    /// Time of the peak speed (s).
     pub peak_time_s: f64,
-    /// Mp = (peak − 60f/p)/(60f/p)·100, eq. (21) of the paper [%].
+    /// Mp = (peak − 60f/p)/(60f/p)·100, eq. (21) of the paper (%).
     pub mp_percent: f64,
-    /// Mp from the paper's Table 2 [%].
+    /// Mp from the paper's Table 2 (%).
     pub paper_mp_percent: f64,
-    /// Mp of the independent reference implementation [%].
+    /// Mp of the independent reference implementation (%).
     pub reference_mp_percent: f64,
-    /// `mp_percent − paper_mp_percent` [percentage points].
+    /// `mp_percent − paper_mp_percent` (percentage points).
     pub difference_to_paper_pp: f64,
-    /// The last time the speed is outside the ±2 % band around 60f/p [s]; `null` when it is
+    /// The last time the speed is outside the ±2 % band around 60f/p (s); `null` when it is
     /// still outside at the end of the run.
     pub settling_time_s: Option<f64>,
 }
@@ -91,12 +91,6 @@ impl PaperRow {
             settling_time_s: metrics.settling_time,
         }
     }
-}
-
-/// How a column is aligned; numbers are right-aligned so that their decimal points line up.
-#[derive(Clone, Copy)]
-enum Align {
-    Right,
 }
 
 /// The column headers, with units, in table order.
@@ -134,18 +128,15 @@ fn cells(row: &PaperRow) -> [String; 10] {
     ]
 }
 
-const ALIGNMENT: [Align; 10] = [Align::Right; 10];
-
-/// Table 2 as a Markdown table, one line per row, headers with units, numbers right-aligned.
+/// Table 2 as a Markdown table, one line per row, headers with units, every column
+/// right-aligned so that the decimal points of a column line up.
 ///
 /// `Δ to paper [pp]` is our Mp minus the paper's, in percentage points, with its sign.
 /// `settling ±2 % [s]` assumes the rows were measured with a 2 % band, as Table 2 is defined.
 pub fn table2_markdown(rows: &[PaperRow]) -> String {
     let mut out = String::new();
     out.push_str(&markdown_line(HEADERS.iter().map(|h| h.to_string())));
-    out.push_str(&markdown_line(ALIGNMENT.iter().map(|align| match align {
-        Align::Right => "---:".to_string(),
-    })));
+    out.push_str(&markdown_line(HEADERS.iter().map(|_| "---:".to_string())));
     for row in rows {
         out.push_str(&markdown_line(cells(row).into_iter()));
     }
@@ -163,7 +154,8 @@ fn markdown_line(cells: impl Iterator<Item = String>) -> String {
     line
 }
 
-/// Table 2 as aligned plain text for the terminal: a header line, a rule, one line per row.
+/// Table 2 as aligned plain text for the terminal: a header line, a rule, one line per row,
+/// every column right-aligned.
 pub fn table2_text(rows: &[PaperRow]) -> String {
     let body: Vec<[String; 10]> = rows.iter().map(cells).collect();
     // Widths count characters, not bytes, because of `Δ` and `±`.
@@ -179,13 +171,9 @@ pub fn table2_text(rows: &[PaperRow]) -> String {
             if index > 0 {
                 text.push_str("  ");
             }
-            let pad = width - cell.chars().count();
-            match ALIGNMENT[index] {
-                Align::Right => {
-                    text.extend(std::iter::repeat_n(' ', pad));
-                    text.push_str(cell);
-                }
-            }
+            // Right-aligned, like the Markdown table.
+            text.extend(std::iter::repeat_n(' ', width - cell.chars().count()));
+            text.push_str(cell);
         }
         text.push('\n');
         text
