@@ -61,7 +61,7 @@ fn series_color(index: usize) -> RGBColor {
 /// `hlines` are horizontal reference lines, drawn dashed in grey across the plot with their
 /// label right-aligned just above the line at the right edge.
 /// The legend lists the series names in order and goes into the corner of the plot that
-/// covers the fewest samples.
+/// covers the fewest samples and no reference label.
 pub fn plot_lines(
     path: &Path,
     title: &str,
@@ -70,24 +70,32 @@ pub fn plot_lines(
     series: &[Series],
     hlines: &[(f64, String)],
 ) -> Result<(), ReportError> {
-    let svg = render_svg(title, x_label, y_label, series, hlines).map_err(|message| {
-        ReportError::Plot {
-            path: path.to_path_buf(),
-            message,
-        }
+    let figure = Figure {
+        title,
+        x_label,
+        y_label,
+        series,
+        hlines,
+    };
+    let svg = render_svg(&figure).map_err(|message| ReportError::Plot {
+        path: path.to_path_buf(),
+        message,
     })?;
     write_text(path, &svg)
 }
 
+/// What [`plot_lines`] draws, gathered so that the drawing functions take one argument.
+struct Figure<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+    hlines: &'a [(f64, String)],
+}
+
 /// The figure as an SVG document, or the reason it cannot be drawn.
-fn render_svg(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    hlines: &[(f64, String)],
-) -> Result<String, String> {
-    for s in series {
+fn render_svg(figure: &Figure<'_>) -> Result<String, String> {
+    for s in figure.series {
         if s.t.len() != s.y.len() {
             return Err(format!(
                 "series `{}` has {} times but {} values",
@@ -97,30 +105,29 @@ fn render_svg(
             ));
         }
     }
-    let (x_range, y_range) = data_ranges(series, hlines)?;
+    let (x_range, y_range) = data_ranges(figure.series, figure.hlines)?;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        draw(
-            &root, title, x_label, y_label, series, hlines, x_range, y_range,
-        )
-        .map_err(|error| error.to_string())?;
+        draw(&root, figure, x_range, y_range).map_err(|error| error.to_string())?;
         root.present().map_err(|error| error.to_string())?;
     }
     Ok(svg)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn draw(
     root: &DrawingArea<SVGBackend<'_>, Shift>,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    hlines: &[(f64, String)],
+    figure: &Figure<'_>,
     x_range: Range<f64>,
     y_range: Range<f64>,
 ) -> Result<(), DrawingAreaErrorKind<<SVGBackend<'static> as DrawingBackend>::ErrorType>> {
+    let Figure {
+        title,
+        x_label,
+        y_label,
+        series,
+        hlines,
+    } = *figure;
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, (FONT, 26))
@@ -363,6 +370,22 @@ mod tests {
             .collect()
     }
 
+    fn render(
+        title: &str,
+        x_label: &str,
+        y_label: &str,
+        series: &[Series],
+        hlines: &[(f64, String)],
+    ) -> Result<String, String> {
+        render_svg(&Figure {
+            title,
+            x_label,
+            y_label,
+            series,
+            hlines,
+        })
+    }
+
     fn sync_lines() -> Vec<(f64, String)> {
         [300.0, 450.0, 600.0, 750.0]
             .iter()
@@ -385,7 +408,7 @@ mod tests {
     #[test]
     fn svg_is_xml_with_every_series_label_and_reference_line() {
         let series = synthetic_speed_series();
-        let svg = render_svg(
+        let svg = render(
             "Rotor speed",
             "time [s]",
             "speed [r/min]",
@@ -400,7 +423,7 @@ mod tests {
                 .iter()
                 .map(|s| s.minus(s.name.clone(), s.step_metrics(0.0, (0.4, 0.5), 0.02).steady))
                 .collect();
-            let svg = render_svg(
+            let svg = render(
                 "Speed fluctuation around the steady speed",
                 "time [s]",
                 "speed − steady speed [r/min]",
@@ -544,7 +567,7 @@ mod tests {
             t: vec![0.0, 1.0],
             y: vec![1.0],
         }];
-        let error = render_svg("t", "x", "y", &uneven, &[]).expect_err("uneven");
+        let error = render("t", "x", "y", &uneven, &[]).expect_err("uneven");
         assert_eq!(error, "series `uneven` has 2 times but 1 values");
     }
 
