@@ -416,6 +416,8 @@ mod tests {
             &sync_lines(),
         )
         .expect("render");
+        // Opt-in: REPORT_SAMPLE_DIR=/some/dir writes this figure and a Fig. 4-like one there,
+        // for looking at them (`rsvg-convert sample.svg -o sample.png`).
         if let Some(dir) = std::env::var_os("REPORT_SAMPLE_DIR") {
             let dir = std::path::Path::new(&dir);
             std::fs::write(dir.join("sample.svg"), &svg).expect("sample");
