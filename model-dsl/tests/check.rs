@@ -48,3 +48,20 @@ fn check_never_panics_on_prefixes() {
         }
     });
 }
+
+/// `check` must not panic when single characters of a valid model are replaced by characters
+/// that break its structure (brackets, quotes, operators, a name, a digit, a line break).
+#[test]
+fn check_never_panics_on_mutations() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let boundaries: Vec<usize> = source.char_indices().map(|(i, _)| i).collect();
+        for (k, &start) in boundaries.iter().enumerate().step_by(13) {
+            let end = boundaries.get(k + 1).copied().unwrap_or(source.len());
+            for replacement in ["(", "]", "\"", "^", "=", "x", "0", "\n", ""] {
+                let mutated = format!("{}{replacement}{}", &source[..start], &source[end..]);
+                let _ = check(&mutated);
+            }
+        }
+    });
+}

@@ -148,3 +148,134 @@ mod tests {
         assert_eq!(suggest("zzz", names.into_iter()), None);
     }
 }
+
+#[cfg(test)]
+mod resolution_tests {
+    use super::*;
+
+    fn ok(source: &str) -> ResolvedModel {
+        match check(source) {
+            Ok(model) => model,
+            Err(d) => panic!("{}", crate::diagnostics::render(&d, "test.lm", source)),
+        }
+    }
+
+    fn errors(source: &str) -> Vec<String> {
+        match check(source) {
+            Ok(model) => panic!("should fail:\n{}", model.summary()),
+            Err(d) => d.into_iter().map(|d| d.message).collect(),
+        }
+    }
+
+    const HEAD: &str = "model m\nparam k = 2 [N/m]\nparam mass = 1 [kg]\ncoord x [m] = 0.1\n";
+
+    #[test]
+    fn lets_are_put_in_dependency_order_and_references_renumbered() {
+        let model = ok(&format!(
+            "{HEAD}let a = 2*b\nlet b = 1/2*k*x^2\npotential = a\nkinetic = 1/2*mass*der(x)^2\n"
+        ));
+        let names: Vec<&str> = model.lets.iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(names, ["b", "a"]);
+        let RExprKind::Binary(BinOp::Mul, _, b) = &model.lets[1].expr.kind else {
+            panic!("{:?}", model.lets[1].expr)
+        };
+        assert_eq!(b.kind, RExprKind::Let(0));
+        assert_eq!(model.energies[0].expr.kind, RExprKind::Let(1));
+        assert_eq!(model.lets[1].unit, Unit::symbol("J").expect("known"));
+    }
+
+    #[test]
+    fn every_node_carries_its_unit() {
+        let model = ok(
+            "model beam\nparam L = 1 [m]\nparam EI = 2 [N*m^2]\nparam rho_A = 1 [kg/m]\n\
+             field w(x in 0 .. L) [m] basis polynomial modes 3\n\
+             kinetic = 1/2*integral(rho_A*der(w)^2, x)\n\
+             potential = 1/2*integral(EI*dx(w, 2)^2, x = 0 .. L)\n\
+             output tip = dx(w)(L)\n",
+        );
+        let RExprKind::Binary(_, _, integral) = &model.energies[1].expr.kind else {
+            panic!()
+        };
+        let RExprKind::Integral(integrand, 0) = &integral.kind else {
+            panic!("{integral:?}")
+        };
+        assert_eq!(integral.unit, Unit::symbol("J").expect("known"));
+        let RExprKind::Binary(_, _, square) = &integrand.kind else {
+            panic!()
+        };
+        let RExprKind::Binary(BinOp::Pow, dx, _) = &square.kind else {
+            panic!("{square:?}")
+        };
+        assert!(matches!(dx.kind, RExprKind::Dx(_, 2)));
+        assert_eq!(dx.unit, Unit::parse("1/m").expect("valid"));
+        let tip = &model.outputs[0].expr;
+        assert!(matches!(&tip.kind, RExprKind::At(term, point)
+            if matches!(term.kind, RExprKind::Dx(_, 1)) && point.kind == RExprKind::Param(0)));
+        assert_eq!(tip.unit, Unit::ONE);
+    }
+
+    #[test]
+    fn the_literal_zero_takes_any_unit() {
+        ok(&format!(
+            "{HEAD}potential = 1/2*k*(x - 0)^2 + 0\nkinetic = 1/2*mass*der(x)^2\n"
+        ));
+        assert_eq!(
+            errors(&format!(
+                "{HEAD}potential = 1/2*k*(x - 1)^2\nkinetic = 1/2*mass*der(x)^2\n"
+            )),
+            ["cannot subtract `1` from `m`"]
+        );
+    }
+
+    #[test]
+    fn initial_values_take_the_declared_unit_only_as_bare_numbers() {
+        let model = ok(&format!(
+            "{HEAD}initial der(x) = -0.5\nkinetic = 1/2*mass*der(x)^2\npotential = 1/2*k*x^2\n"
+        ));
+        assert_eq!(
+            model.coords[0].init_rate.unit,
+            Unit::parse("m/s").expect("valid")
+        );
+        assert_eq!(model.coords[0].init.unit, Unit::parse("m").expect("valid"));
+        assert_eq!(
+            errors(&format!(
+                "{HEAD}initial der(x) = k\nkinetic = 1/2*mass*der(x)^2\npotential = 1/2*k*x^2\n"
+            )),
+            ["the initial rate of `x` must have unit `m/s`, found `kg/s^2`"]
+        );
+    }
+
+    #[test]
+    fn allow_units_waives_and_records() {
+        let model = ok(&format!(
+            "{HEAD}kinetic = 1/2*mass*der(x)^2\npotential = k*x allow units \"a test\"\n"
+        ));
+        assert_eq!(model.energies[1].allow_units.as_deref(), Some("a test"));
+    }
+
+    #[test]
+    fn did_you_mean_and_outputs_namespace() {
+        let source = format!(
+            "{HEAD}kinetic = 1/2*mass*der(x)^2\npotential = 1/2*k*x^2 + 0*xx + 0*energy\n\
+             output energy = 1/2*k*x^2\n"
+        );
+        let Err(d) = check(&source) else {
+            panic!("should fail")
+        };
+        assert_eq!(d[0].message, "unknown name `xx`");
+        assert_eq!(d[0].help.as_deref(), Some("did you mean `x`?"));
+        assert_eq!(d[1].message, "unknown name `energy`");
+        assert_eq!(
+            d[1].notes,
+            ["`energy` is an output; outputs cannot be used in expressions"]
+        );
+    }
+
+    #[test]
+    fn parameters_are_evaluated() {
+        let model = ok("model m\nparam a = -2*pi/4 [rad]\nparam b = sqrt(16)\nparam c = 1e-3\n");
+        assert_eq!(model.params[0].value, -std::f64::consts::FRAC_PI_2);
+        assert_eq!(model.params[1].value, 4.0);
+        assert_eq!(model.params[2].value, 1e-3);
+    }
+}

@@ -10,6 +10,7 @@ mod lexer;
 mod parser;
 
 use crate::diagnostics::Diagnostic;
+pub use crate::diagnostics::Span;
 
 /// The words that start statements; they cannot be used as names.
 pub(crate) const STATEMENT_KEYWORDS: &[&str] = &[
