@@ -7,6 +7,7 @@
 //! coordinate in some energy). It knows nothing about the expression pool or the derivation:
 //! its output is plain trees of [`RExpr`] with indices into the model's lists.
 
+mod checks;
 mod decls;
 mod expr;
 mod model;

@@ -149,10 +149,21 @@ impl<'a> Parser<'a> {
                                 );
                             }
                             TokenKind::LBracket => {
-                                diagnostic = diagnostic.with_help(
-                                    "units in brackets belong to declarations; an initial value \
-                                     that is a bare number is in the declared unit",
+                                let initial = matches!(
+                                    kind,
+                                    StmtKind::Coord { .. }
+                                        | StmtKind::Charge { .. }
+                                        | StmtKind::State { .. }
+                                        | StmtKind::Algebraic { .. }
+                                        | StmtKind::Initial { .. }
                                 );
+                                diagnostic = diagnostic.with_help(if initial {
+                                    "an initial value that is a bare number is in the declared \
+                                     unit: leave out the brackets"
+                                } else {
+                                    "units in brackets belong to declarations: name the \
+                                     quantity with `param NAME = VALUE [UNIT]`"
+                                });
                             }
                             _ => {}
                         }
@@ -395,6 +406,24 @@ impl<'a> Parser<'a> {
                 diagnostic.primary.message = "a statement starts with a keyword".into();
                 if let Some(keyword) = suggest(&word, STATEMENT_KEYWORDS.iter().copied()) {
                     diagnostic = diagnostic.with_help(format!("did you mean `{keyword}`?"));
+                    // `parm m = 1`: the misspelt statement still declares `m`, so that its uses
+                    // do not cascade into "unknown name" errors.
+                    let declaring = [
+                        "param",
+                        "let",
+                        "coord",
+                        "charge",
+                        "field",
+                        "state",
+                        "algebraic",
+                    ];
+                    if let (true, TokenKind::Ident(name)) = (
+                        declaring.contains(&keyword.as_str()),
+                        self.peek_at(1).clone(),
+                    ) {
+                        let span = self.tokens[(self.pos + 1).min(self.tokens.len() - 1)].span;
+                        self.declares = Some(Ident { name, span });
+                    }
                 } else if self.peek_at(1) == &TokenKind::Eq {
                     diagnostic = diagnostic.with_help(format!(
                         "to define a quantity, write `let {word} = ...` or `param {word} = ...`"

@@ -1,0 +1,614 @@
+//! The per-statement checks of resolution: field declarations, coordinates and their initial
+//! values, extra unknowns, generalised forces and voltages, `variants`, and the structural
+//! rules that need the whole model (every coordinate in an energy, one equation per unknown).
+
+use super::decls::{is_number_literal, reason, set_unit, text, unit_c, zero};
+use super::expr::{Ctx, Facts};
+use super::model::*;
+use super::{Resolver, Symbol, suggest};
+use crate::diagnostics::{Diagnostic, Span};
+use crate::syntax::ast::{self, Expr, ExprKind, Ident, Stmt, StmtKind};
+use crate::units::Unit;
+
+impl Resolver {
+    pub(super) fn fields(&mut self, field_stmts: &[&Stmt]) -> Vec<Option<FieldDecl>> {
+        let mut out = Vec::new();
+        for (f, stmt) in field_stmts.iter().enumerate() {
+            let StmtKind::Field {
+                name,
+                var,
+                lower,
+                upper,
+                basis,
+                description,
+                ..
+            } = &stmt.kind
+            else {
+                continue;
+            };
+            self.field_domain_spans.push(lower.span.to(upper.span));
+            self.lets_ready = false;
+            let lo = self.expr(lower, Ctx::constant("the domain of a field"));
+            let hi = self.expr(upper, Ctx::constant("the domain of a field"));
+            self.lets_ready = true;
+            let var_unit = match (&lo, &hi) {
+                (Some(lo), Some(hi)) => {
+                    if Self::same_unit(lo, &hi.unit) || Self::same_unit(hi, &lo.unit) {
+                        Some(if lo.is_zero_literal() {
+                            hi.unit
+                        } else {
+                            lo.unit
+                        })
+                    } else {
+                        self.error(
+                            Diagnostic::error(
+                                format!("the bounds of field `{}` have different units", name.name),
+                                lo.span,
+                                format!("this is `{}`", lo.unit),
+                            )
+                            .with_secondary(hi.span, format!("this is `{}`", hi.unit)),
+                        );
+                        None
+                    }
+                }
+                _ => None,
+            };
+            self.field_var_units.push(var_unit);
+            self.field_bounds.push(lo.clone().zip(hi.clone()));
+            let basis_modes = match basis {
+                None => {
+                    self.error(
+                        Diagnostic::error(
+                            format!("field `{}` has no basis", name.name),
+                            name.span,
+                            "needs a basis for the assumed-mode expansion",
+                        )
+                        .with_help(
+                            "add `basis cantilever modes 2` (or `basis polynomial modes N`)",
+                        ),
+                    );
+                    None
+                }
+                Some(clause) => {
+                    let basis = match clause.basis.name.as_str() {
+                        "cantilever" => Some(Basis::Cantilever),
+                        "polynomial" => Some(Basis::Polynomial),
+                        other => {
+                            let mut d = Diagnostic::error(
+                                format!("unknown basis `{other}`"),
+                                clause.basis.span,
+                                "not a basis",
+                            )
+                            .with_note("the bases are `cantilever` and `polynomial`");
+                            if let Some(best) =
+                                suggest(other, ["cantilever", "polynomial"].into_iter())
+                            {
+                                d = d.with_help(format!("did you mean `{best}`?"));
+                            }
+                            self.error(d);
+                            None
+                        }
+                    };
+                    let modes = self.mode_count(&clause.modes, "the number of modes");
+                    basis.zip(modes)
+                }
+            };
+            let _ = f;
+            out.push(match (lo, hi, var_unit, basis_modes, self.field_units[f]) {
+                (Some(lower), Some(upper), Some(var_unit), Some((basis, modes)), Some(unit)) => {
+                    Some(FieldDecl {
+                        name: name.name.clone(),
+                        var: var.name.clone(),
+                        lower,
+                        upper,
+                        unit,
+                        var_unit,
+                        basis,
+                        modes,
+                        description: text(description),
+                        span: stmt.span,
+                    })
+                }
+                _ => None,
+            });
+        }
+        out
+    }
+
+    /// A positive whole number written as a literal.
+    fn mode_count(&mut self, e: &Expr, what: &str) -> Option<usize> {
+        match &e.strip_parens().kind {
+            ExprKind::Number(text) => match text.parse::<usize>() {
+                Ok(n) if (1..=64).contains(&n) => Some(n),
+                _ => {
+                    self.error(Diagnostic::error(
+                        format!("{what} must be a whole number from 1 to 64, found `{text}`"),
+                        e.span,
+                        "not a valid count",
+                    ));
+                    None
+                }
+            },
+            _ => {
+                self.error(Diagnostic::error(
+                    format!("{what} must be a whole number"),
+                    e.span,
+                    "not a number literal",
+                ));
+                None
+            }
+        }
+    }
+
+    pub(super) fn variants(
+        &mut self,
+        key: &Ident,
+        lower: &Expr,
+        upper: &Expr,
+        span: Span,
+        no_fields: bool,
+    ) -> Option<(usize, usize)> {
+        if key.name != "modes" {
+            let mut d = Diagnostic::error(
+                format!("unknown variant key `{}`", key.name),
+                key.span,
+                "cannot vary",
+            )
+            .with_note("only the number of modes can vary: `variants modes = 1 .. 6`");
+            if let Some(best) = suggest(&key.name, ["modes"].into_iter()) {
+                d = d.with_help(format!("did you mean `{best}`?"));
+            }
+            self.error(d);
+            return None;
+        }
+        let lo = self.mode_count(lower, "the lowest mode count");
+        let hi = self.mode_count(upper, "the highest mode count");
+        let (lo, hi) = (lo?, hi?);
+        if lo > hi {
+            self.error(
+                Diagnostic::error(
+                    format!("empty range of variants: {lo} .. {hi}"),
+                    lower.span.to(upper.span),
+                    "the lower bound exceeds the upper",
+                )
+                .with_help(format!("write `{hi} .. {lo}`")),
+            );
+            return None;
+        }
+        if no_fields {
+            self.error(
+                Diagnostic::error("`variants modes` needs a field", span, "no field to vary")
+                    .with_note("the variants differ in the number of modes of the model's fields"),
+            );
+            return None;
+        }
+        Some((lo, hi))
+    }
+
+    pub(super) fn coords(
+        &mut self,
+        coord_stmts: &[&Stmt],
+        statements: &[Stmt],
+    ) -> Vec<Option<CoordDecl>> {
+        let mut rates: Vec<Option<(RExpr, Span)>> = vec![None; coord_stmts.len()];
+        for stmt in statements {
+            let StmtKind::Initial { target, value } = &stmt.kind else {
+                continue;
+            };
+            let coord = match &target.strip_parens().kind {
+                ExprKind::Call { func, args }
+                    if matches!(&func.kind, ExprKind::Name(n) if n == "der") && args.len() == 1 =>
+                {
+                    match &args[0].strip_parens().kind {
+                        ExprKind::Name(n) => Some(n.clone()),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+            let Some(coord) = coord else {
+                self.error(
+                    Diagnostic::error("`initial` sets the initial rate of a coordinate", target.span, "expected `der(NAME)`")
+                        .with_help(match &target.strip_parens().kind {
+                            ExprKind::Name(n) => format!("write `initial der({n}) = ...` for its rate; its initial value goes in its declaration, `coord {n} = ...`"),
+                            _ => "write `initial der(NAME) = ...`; initial values go in the declaration, `coord NAME = ...`".to_string(),
+                        }),
+                );
+                continue;
+            };
+            let i = match self.symbols.get(&coord).map(|e| e.symbol) {
+                Some(Symbol::Coord(i)) => i,
+                Some(Symbol::Poisoned) => continue,
+                Some(_) => {
+                    self.error(Diagnostic::error(
+                        format!("`initial der({coord})`: `{coord}` is not a coordinate or charge"),
+                        target.span,
+                        "not a coordinate",
+                    ).with_note("initial rates are given for `coord` and `charge` only; a `state` has its initial value in its declaration"));
+                    continue;
+                }
+                None => {
+                    let candidates: Vec<String> = self.symbols.keys().cloned().collect();
+                    let mut d = Diagnostic::error(
+                        format!("unknown name `{coord}`"),
+                        target.span,
+                        "not defined",
+                    );
+                    if let Some(best) = suggest(&coord, candidates.iter().map(String::as_str)) {
+                        d = d.with_help(format!("did you mean `{best}`?"));
+                    }
+                    self.error(d);
+                    continue;
+                }
+            };
+            let Some(mut value) = self.expr(value, Ctx::constant("an initial value")) else {
+                continue;
+            };
+            if let Some(unit) = self.coord_units[i] {
+                let rate = unit.div(&Unit::symbol("s").expect("base unit"));
+                if is_number_literal(&value) {
+                    set_unit(&mut value, rate);
+                } else if !self.expect_unit(
+                    &value,
+                    &rate,
+                    &format!("the initial rate of `{coord}`"),
+                ) {
+                    continue;
+                }
+            }
+            if let Some((_, first)) = &rates[i] {
+                let first = *first;
+                self.error(
+                    Diagnostic::error(
+                        format!("the initial rate of `{coord}` is given twice"),
+                        stmt.span,
+                        "again here",
+                    )
+                    .with_secondary(first, "first given here"),
+                );
+                continue;
+            }
+            rates[i] = Some((value, stmt.span));
+        }
+        let mut out = Vec::new();
+        for (i, stmt) in coord_stmts.iter().enumerate() {
+            let (name, init, description, kind) = match &stmt.kind {
+                StmtKind::Coord {
+                    name,
+                    init,
+                    description,
+                    ..
+                } => (name, init, description, CoordKind::Mechanical),
+                StmtKind::Charge {
+                    name,
+                    init,
+                    description,
+                    ..
+                } => (name, init, description, CoordKind::Charge),
+                _ => continue,
+            };
+            let Some(unit) = self.coord_units[i] else {
+                out.push(None);
+                continue;
+            };
+            let init = self.initial(init, unit, &name.name, name.span);
+            let rate_unit = unit.div(&Unit::symbol("s").expect("base unit"));
+            let init_rate = rates[i]
+                .take()
+                .map_or_else(|| zero(name.span, rate_unit), |(e, _)| e);
+            out.push(init.map(|init| CoordDecl {
+                name: name.name.clone(),
+                kind,
+                unit,
+                init,
+                init_rate,
+                description: text(description),
+                span: stmt.span,
+            }));
+        }
+        out
+    }
+
+    fn initial(
+        &mut self,
+        init: &Option<Expr>,
+        unit: Unit,
+        name: &str,
+        span: Span,
+    ) -> Option<RExpr> {
+        match init {
+            None => Some(zero(span, unit)),
+            Some(e) => {
+                let mut value = self.expr(e, Ctx::constant("an initial value"))?;
+                if is_number_literal(&value) {
+                    set_unit(&mut value, unit);
+                    return Some(value);
+                }
+                self.expect_unit(&value, &unit, &format!("the initial value of `{name}`"))
+                    .then_some(value)
+            }
+        }
+    }
+
+    pub(super) fn extras(&mut self, stmts: &[&Stmt], which: &str) -> Vec<Option<ExtraDecl>> {
+        let mut out = Vec::new();
+        for (i, stmt) in stmts.iter().enumerate() {
+            let (StmtKind::State {
+                name,
+                init,
+                description,
+                ..
+            }
+            | StmtKind::Algebraic {
+                name,
+                init,
+                description,
+                ..
+            }) = &stmt.kind
+            else {
+                continue;
+            };
+            let unit = if which == "state" {
+                self.state_units[i]
+            } else {
+                self.algebraic_units[i]
+            };
+            let Some(unit) = unit else {
+                out.push(None);
+                continue;
+            };
+            let init = self.initial(init, unit, &name.name, name.span);
+            out.push(init.map(|init| ExtraDecl {
+                name: name.name.clone(),
+                unit,
+                init,
+                description: text(description),
+                span: stmt.span,
+            }));
+        }
+        out
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn generalised(
+        &mut self,
+        target: &Ident,
+        expr: &Expr,
+        allow: &Option<ast::AllowUnits>,
+        kind: CoordKind,
+        coords: &[Option<CoordDecl>],
+        span: Span,
+    ) -> Option<Generalised> {
+        let (statement, wanted) = match kind {
+            CoordKind::Mechanical => ("force", "a mechanical coordinate (`coord`)"),
+            CoordKind::Charge => ("voltage", "a charge"),
+        };
+        let resolved = self.expr(expr, Ctx::TOP);
+        let i = match self.symbols.get(&target.name).map(|e| e.symbol) {
+            Some(Symbol::Coord(i)) => i,
+            Some(Symbol::Poisoned) => return None,
+            Some(symbol) => {
+                let what = match symbol {
+                    Symbol::Param(_) => "a parameter",
+                    Symbol::Let(_) => "a let",
+                    Symbol::State(_) => "a state",
+                    Symbol::Algebraic(_) => "an algebraic variable",
+                    Symbol::Field(_) => "a field",
+                    Symbol::Modal(_) => "a modal coordinate",
+                    _ => "not a coordinate",
+                };
+                let mut d = Diagnostic::error(
+                    format!(
+                        "`{statement}` acts on {wanted}, but `{}` is {what}",
+                        target.name
+                    ),
+                    target.span,
+                    what,
+                );
+                if matches!(symbol, Symbol::Field(_) | Symbol::Modal(_)) {
+                    d = d.with_note("distributed forces on a field are not supported; write their work or dissipation with `integral`");
+                }
+                self.error(d);
+                return None;
+            }
+            None => {
+                let candidates: Vec<String> = self
+                    .symbols
+                    .iter()
+                    .filter(|(_, e)| matches!(e.symbol, Symbol::Coord(_)))
+                    .map(|(n, _)| n.clone())
+                    .collect();
+                let mut d = Diagnostic::error(
+                    format!("unknown coordinate `{}`", target.name),
+                    target.span,
+                    "not defined",
+                );
+                if let Some(best) = suggest(&target.name, candidates.iter().map(String::as_str)) {
+                    d = d.with_help(format!("did you mean `{best}`?"));
+                }
+                self.error(d);
+                return None;
+            }
+        };
+        let actual_kind = coords.get(i).and_then(Option::as_ref).map(|c| c.kind);
+        let declared_charge = self.coord_units[i] == Some(unit_c()) && actual_kind.is_none();
+        let actual_kind = actual_kind.unwrap_or(if declared_charge {
+            CoordKind::Charge
+        } else {
+            CoordKind::Mechanical
+        });
+        if actual_kind != kind {
+            let d = match kind {
+                CoordKind::Mechanical => Diagnostic::error(
+                    format!(
+                        "`force` acts on a mechanical coordinate, but `{}` is a charge",
+                        target.name
+                    ),
+                    target.span,
+                    "a charge",
+                )
+                .with_help(format!(
+                    "a source in the circuit of `{}` is written `voltage {} = ...`",
+                    target.name, target.name
+                )),
+                CoordKind::Charge => Diagnostic::error(
+                    format!(
+                        "`voltage` acts on a charge, but `{}` is a mechanical coordinate",
+                        target.name
+                    ),
+                    target.span,
+                    "a mechanical coordinate",
+                )
+                .with_help(format!(
+                    "a generalised force on `{}` is written `force {} = ...`",
+                    target.name, target.name
+                )),
+            };
+            self.error(d);
+            return None;
+        }
+        let resolved = resolved?;
+        if allow.is_none() {
+            let coord_unit = self.coord_units[i]?;
+            let (wanted, what) = match kind {
+                CoordKind::Mechanical => (
+                    Unit::symbol("J").expect("known unit").div(&coord_unit),
+                    format!("a force on `{}`", target.name),
+                ),
+                CoordKind::Charge => (
+                    Unit::symbol("V").expect("known unit"),
+                    format!("a voltage on `{}`", target.name),
+                ),
+            };
+            if !Self::same_unit(&resolved, &wanted) {
+                let mut d = Diagnostic::error(
+                    format!(
+                        "{what} must have unit `{wanted}`, found `{}`",
+                        resolved.unit
+                    ),
+                    resolved.span,
+                    format!("this is `{}`", resolved.unit),
+                );
+                if kind == CoordKind::Mechanical {
+                    d = d.with_note(if coord_unit.is_dimensionless() {
+                        format!("`{}` is dimensionless (an angle), so its generalised force is a torque, in `J` = `N*m`", target.name)
+                    } else {
+                        format!("the generalised force on a coordinate in `{coord_unit}` is in `J` per `{coord_unit}`")
+                    });
+                    d = d.with_help("convert it (a force through a lever arm or a screw is the force times the arm), or waive the check with `allow units \"reason\"`");
+                }
+                self.error(d);
+                return None;
+            }
+        }
+        Some(Generalised {
+            coord: i,
+            expr: resolved,
+            allow_units: reason(allow),
+            span,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn structure(
+        &mut self,
+        coords: &[Option<CoordDecl>],
+        fields: &[Option<FieldDecl>],
+        energies: &[EnergyTerm],
+        states: &[Option<ExtraDecl>],
+        algebraics: &[Option<ExtraDecl>],
+        equations: &[EquationDecl],
+        state_stmts: &[&Stmt],
+        algebraic_stmts: &[&Stmt],
+        statements: &[Stmt],
+    ) {
+        // Every coordinate and field must appear in an energy or the dissipation function,
+        // otherwise its Lagrange equation is empty. The check is skipped when an energy
+        // statement failed, to avoid a cascade.
+        let energy_count = statements
+            .iter()
+            .filter(|s| matches!(s.kind, StmtKind::Energy { .. }))
+            .count();
+        if energy_count == energies.len() {
+            let mut facts = Facts::default();
+            for term in energies {
+                let f = self.facts(&term.expr);
+                facts.coords.extend(f.coords);
+                facts.fields.extend(f.fields);
+            }
+            for (i, coord) in coords.iter().enumerate() {
+                let Some(coord) = coord else { continue };
+                if facts.coords.contains(&i) {
+                    continue;
+                }
+                let what = if coord.kind == CoordKind::Charge {
+                    "charge"
+                } else {
+                    "coordinate"
+                };
+                let name = &coord.name;
+                self.error(
+                    Diagnostic::error(format!("{what} `{name}` has no equation"), coord.span, format!("`{name}` is declared here"))
+                        .with_note(format!("`{name}` appears in no energy and no dissipation function, so its Lagrange equation is empty"))
+                        .with_help(format!("add a term with `{name}` or `der({name})` to `kinetic`, `potential`, `magnetic`, `electric` or `dissipation`, or remove it")),
+                );
+            }
+            for (f, field) in fields.iter().enumerate() {
+                let Some(field) = field else { continue };
+                if !facts.fields.contains(&f) {
+                    let name = &field.name;
+                    self.error(
+                        Diagnostic::error(format!("field `{name}` has no equation"), field.span, format!("`{name}` is declared here"))
+                            .with_note(format!("`{name}` appears in no energy and no dissipation function"))
+                            .with_help(format!("add its kinetic energy, e.g. `kinetic = 1/2*integral(rho*A*der({name})^2, {})`", field.var)),
+                    );
+                }
+            }
+        }
+        let unknowns = states.len() + algebraics.len();
+        if equations.len() != unknowns
+            && equations.len()
+                == statements
+                    .iter()
+                    .filter(|s| matches!(s.kind, StmtKind::Equation { .. }))
+                    .count()
+        {
+            let plural =
+                |n: usize, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "s" });
+            let mut d = Diagnostic::error(
+                format!(
+                    "{} for {} (`state` and `algebraic`)",
+                    plural(equations.len(), "`equation`"),
+                    plural(unknowns, "extra unknown"),
+                ),
+                equations.last().map_or_else(
+                    || {
+                        state_stmts
+                            .iter()
+                            .chain(algebraic_stmts)
+                            .next()
+                            .map_or(Span::default(), |s| s.span)
+                    },
+                    |e| e.span,
+                ),
+                if equations.len() > unknowns {
+                    "one equation too many"
+                } else {
+                    "more unknowns than equations"
+                },
+            );
+            for s in state_stmts.iter().chain(algebraic_stmts) {
+                d = d.with_secondary(s.span, "an unknown");
+            }
+            for e in equations.iter().rev().skip(1) {
+                d = d.with_secondary(e.span, "an equation");
+            }
+            if equations.len() > unknowns {
+                d.primary.message = "an equation without its unknown".into();
+            }
+            self.error(
+                d.with_note("each `state` and each `algebraic` needs exactly one `equation`"),
+            );
+        }
+    }
+}
