@@ -65,3 +65,26 @@ fn check_never_panics_on_mutations() {
         }
     });
 }
+
+/// The resolved model's printer writes expressions that parse back to the same text (so its
+/// brackets are where the tree needs them, and the output is valid source).
+#[test]
+fn printed_expressions_parse_back() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let model = check(&source).expect("an ok model");
+        let mut exprs: Vec<&model_dsl::resolve::RExpr> = Vec::new();
+        exprs.extend(model.lets.iter().map(|l| &l.expr));
+        exprs.extend(model.energies.iter().map(|e| &e.expr));
+        exprs.extend(model.forces.iter().chain(&model.voltages).map(|g| &g.expr));
+        exprs.extend(model.equations.iter().flat_map(|e| [&e.lhs, &e.rhs]));
+        exprs.extend(model.outputs.iter().map(|o| &o.expr));
+        assert!(!exprs.is_empty());
+        for e in exprs {
+            let printed = model.expr_to_string(e);
+            let parsed = model_dsl::syntax::parse_expr(&printed)
+                .unwrap_or_else(|d| panic!("`{printed}` does not parse: {d:?}"));
+            assert_eq!(parsed.to_string(), printed);
+        }
+    });
+}

@@ -36,6 +36,11 @@ pub fn check(source: &str) -> Result<ResolvedModel, Vec<Diagnostic>> {
     diagnostics.sort_by_key(|d| d.primary.span.start);
     match model {
         Some(model) if diagnostics.is_empty() => Ok(model),
+        None if diagnostics.is_empty() => Err(vec![Diagnostic::error(
+            "internal error: resolution failed without a diagnostic (a bug in `model-dsl`)",
+            Span::new(0, 0),
+            "",
+        )]),
         _ => Err(diagnostics),
     }
 }
