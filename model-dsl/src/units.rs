@@ -108,6 +108,10 @@ impl Rational {
         let (int_part, frac_part) = mantissa.split_once('.').unwrap_or((mantissa, ""));
         let digits = format!("{int_part}{frac_part}");
         let mut num: i64 = digits.parse().ok()?;
+        if num == 0 {
+            // Also keeps `0e2000000000` from looping over its exponent.
+            return Some(Rational::ZERO);
+        }
         let mut den: i64 = 1;
         let shift = exponent - frac_part.len() as i32;
         for _ in 0..shift.unsigned_abs() {
@@ -571,5 +575,8 @@ mod tests {
         );
         assert_eq!(Rational::from_decimal("1e-3"), Rational::new(1, 1000));
         assert_eq!(Rational::from_decimal("12"), Some(Rational::int(12)));
+        assert_eq!(Rational::from_decimal("0e2000000000"), Some(Rational::ZERO));
+        assert_eq!(Rational::from_decimal("1e2000000000"), None);
+        assert_eq!(Rational::from_decimal("1e-2000000000"), None);
     }
 }

@@ -285,3 +285,32 @@ mod resolution_tests {
         assert_eq!(model.params[2].value, 1e-3);
     }
 }
+
+#[cfg(test)]
+mod limit_tests {
+    use super::*;
+
+    /// The deepest trees the parser lets through (nested to its depth limit, with its maximum
+    /// number of operators) must resolve without exhausting a test thread's stack.
+    #[test]
+    fn the_largest_accepted_expressions_resolve() {
+        let chain = vec!["x"; 1000].join(" - ");
+        let nested = format!("{}x{}", "(".repeat(190), ")".repeat(190));
+        for body in [chain, nested] {
+            let source = format!("model m\ncoord x\nlet a = {body}\nkinetic = a*0\n");
+            let result = check(&source);
+            let messages: Vec<String> = result
+                .err()
+                .unwrap_or_default()
+                .into_iter()
+                .map(|d| d.message)
+                .collect();
+            assert!(
+                messages
+                    .iter()
+                    .all(|m| m.starts_with("a kinetic energy must have unit")),
+                "{messages:?}"
+            );
+        }
+    }
+}

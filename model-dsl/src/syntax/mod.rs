@@ -192,5 +192,11 @@ mod tests {
         assert_eq!(errors[0].message, "expression nested too deeply");
         let text = format!("{}1", "-".repeat(5000));
         assert!(parse_expr(&text).is_err());
+        let text = vec!["x"; 5000].join(" + ");
+        let errors = parse_expr(&text).expect_err("too long");
+        assert_eq!(
+            errors[0].message,
+            "expression too long: more than 1000 operators"
+        );
     }
 }

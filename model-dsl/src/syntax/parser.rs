@@ -17,11 +17,18 @@ use crate::resolve::suggest;
 /// exhaustion on absurd inputs, far above anything a model writes).
 const MAX_DEPTH: usize = 200;
 
+/// How many operators one statement may have. With [`MAX_DEPTH`] it bounds the depth of every
+/// tree, so that the recursive passes after parsing cannot exhaust the stack; real energies
+/// have a few dozen.
+const MAX_OPERATIONS: usize = 1000;
+
 pub(crate) struct Parser<'a> {
     source: &'a str,
     tokens: Vec<Token>,
     pos: usize,
     depth: usize,
+    /// The operators in the current statement, bounded by [`MAX_OPERATIONS`].
+    operations: usize,
     /// The name the current statement declares, once parsed (for [`StmtKind::Error`]).
     declares: Option<Ident>,
     pub(crate) diagnostics: Vec<Diagnostic>,
@@ -40,6 +47,7 @@ impl<'a> Parser<'a> {
             tokens,
             pos: 0,
             depth: 0,
+            operations: 0,
             declares: None,
             diagnostics: Vec::new(),
         }
@@ -137,6 +145,7 @@ impl<'a> Parser<'a> {
                 _ => None,
             };
             self.declares = None;
+            self.operations = 0;
             let kind = match self.statement() {
                 Ok(kind) => match self.peek() {
                     TokenKind::Newline | TokenKind::Eof => kind,
@@ -557,12 +566,21 @@ impl<'a> Parser<'a> {
         result
     }
 
-    fn binary(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+    fn binary(&mut self, op: BinOp, lhs: Expr, rhs: Expr) -> PResult<Expr> {
+        self.operations += 1;
         let span = lhs.span.to(rhs.span);
-        Expr {
+        if self.operations > MAX_OPERATIONS {
+            return Err(Diagnostic::error(
+                format!("expression too long: more than {MAX_OPERATIONS} operators"),
+                span,
+                "in this statement",
+            )
+            .with_help("split it into named parts with `let`"));
+        }
+        Ok(Expr {
             kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
             span,
-        }
+        })
     }
 
     fn additive(&mut self) -> PResult<Expr> {
@@ -575,7 +593,7 @@ impl<'a> Parser<'a> {
             };
             self.bump();
             let rhs = self.multiplicative()?;
-            lhs = Self::binary(op, lhs, rhs);
+            lhs = self.binary(op, lhs, rhs)?;
         }
     }
 
@@ -589,7 +607,7 @@ impl<'a> Parser<'a> {
             };
             self.bump();
             let rhs = self.unary()?;
-            lhs = Self::binary(op, lhs, rhs);
+            lhs = self.binary(op, lhs, rhs)?;
         }
     }
 
@@ -635,7 +653,7 @@ impl<'a> Parser<'a> {
         }
         let exponent = self.unary();
         self.depth -= 1;
-        Ok(Self::binary(BinOp::Pow, base, exponent?))
+        self.binary(BinOp::Pow, base, exponent?)
     }
 
     fn postfix(&mut self) -> PResult<Expr> {
