@@ -305,12 +305,7 @@ mod limit_tests {
                 .into_iter()
                 .map(|d| d.message)
                 .collect();
-            assert!(
-                messages
-                    .iter()
-                    .all(|m| m.starts_with("a kinetic energy must have unit")),
-                "{messages:?}"
-            );
+            assert_eq!(messages, ["a kinetic energy must have unit `J`, found `1`"]);
         }
     }
 }
