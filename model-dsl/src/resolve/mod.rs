@@ -278,6 +278,19 @@ mod resolution_tests {
     }
 
     #[test]
+    fn unicode_names_and_operator_aliases() {
+        let model = ok(
+            "model m\nparam ψ_f = 0.3 [Wb]\nparam J = 1 [kg·m^2]\ncharge e\ncoord θ [rad]\n\
+             kinetic = 1/2·J×der(θ)^2\nmagnetic = ψ_f·der(e)·cos(θ − 2·π/3)\n",
+        );
+        assert_eq!(model.coords[1].name, "θ");
+        assert_eq!(
+            model.expr_to_string(&model.energies[1].expr),
+            "ψ_f * der(e) * cos(θ - 2 * pi / 3)"
+        );
+    }
+
+    #[test]
     fn parameters_are_evaluated() {
         let model = ok("model m\nparam a = -2*pi/4 [rad]\nparam b = sqrt(16)\nparam c = 1e-3\n");
         assert_eq!(model.params[0].value, -std::f64::consts::FRAC_PI_2);
