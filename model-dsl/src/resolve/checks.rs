@@ -565,6 +565,49 @@ impl Resolver {
                 }
             }
         }
+        // Every state needs its rate and every algebraic its value from the equations; the
+        // check is skipped when an equation failed, to avoid a cascade.
+        let equation_count = statements
+            .iter()
+            .filter(|s| matches!(s.kind, StmtKind::Equation { .. }))
+            .count();
+        if equation_count == equations.len() {
+            let mut facts = Facts::default();
+            for e in equations {
+                let (l, r) = (self.facts(&e.lhs), self.facts(&e.rhs));
+                facts.merge(&l);
+                facts.merge(&r);
+            }
+            for (i, state) in states.iter().enumerate() {
+                let Some(state) = state else { continue };
+                if !facts.der_states.contains(&i) {
+                    let name = &state.name;
+                    self.error(
+                        Diagnostic::error(
+                            format!("state `{name}` has no `der({name})` in any equation"),
+                            state.span,
+                            format!("`{name}` is declared here"),
+                        )
+                        .with_note("the equations must determine the rate of a state; a variable without a rate is algebraic")
+                        .with_help(format!("write its equation with `der({name})`, or declare it `algebraic`")),
+                    );
+                }
+            }
+            for (i, algebraic) in algebraics.iter().enumerate() {
+                let Some(algebraic) = algebraic else { continue };
+                if !facts.algebraics.contains(&i) {
+                    let name = &algebraic.name;
+                    self.error(
+                        Diagnostic::error(
+                            format!("algebraic `{name}` appears in no equation"),
+                            algebraic.span,
+                            format!("`{name}` is declared here"),
+                        )
+                        .with_help(format!("add an `equation` that determines `{name}`")),
+                    );
+                }
+            }
+        }
         let unknowns = states.len() + algebraics.len();
         if equations.len() != unknowns
             && equations.len()

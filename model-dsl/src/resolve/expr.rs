@@ -50,15 +50,22 @@ pub(super) struct Facts {
     pub(super) dynamic: bool,
     pub(super) coords: BTreeSet<usize>,
     pub(super) fields: BTreeSet<usize>,
+    pub(super) states: BTreeSet<usize>,
+    pub(super) algebraics: BTreeSet<usize>,
+    /// The states under a `der`.
+    pub(super) der_states: BTreeSet<usize>,
 }
 
 impl Facts {
-    fn merge(&mut self, other: &Facts) {
+    pub(super) fn merge(&mut self, other: &Facts) {
         self.der |= other.der;
         self.algebraic |= other.algebraic;
         self.dynamic |= other.dynamic;
         self.coords.extend(other.coords.iter().copied());
         self.fields.extend(other.fields.iter().copied());
+        self.states.extend(other.states.iter().copied());
+        self.algebraics.extend(other.algebraics.iter().copied());
+        self.der_states.extend(other.der_states.iter().copied());
     }
 }
 
@@ -172,16 +179,25 @@ impl Resolver {
                 facts.dynamic = true;
                 facts.coords.insert(*i);
             }
-            RExprKind::State(_) | RExprKind::Time => facts.dynamic = true,
-            RExprKind::Algebraic(_) => {
+            RExprKind::State(i) => {
+                facts.dynamic = true;
+                facts.states.insert(*i);
+            }
+            RExprKind::Time => facts.dynamic = true,
+            RExprKind::Algebraic(i) => {
                 facts.dynamic = true;
                 facts.algebraic = true;
+                facts.algebraics.insert(*i);
             }
             RExprKind::Field(f) => {
                 facts.dynamic = true;
                 facts.fields.insert(*f);
             }
-            RExprKind::Der(_) => facts.der = true,
+            RExprKind::Der(inner) => {
+                facts.der = true;
+                let inner = self.facts(inner);
+                facts.der_states.extend(inner.states);
+            }
             _ => {}
         }
         for child in e.children() {
