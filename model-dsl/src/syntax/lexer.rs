@@ -86,9 +86,10 @@ pub(crate) struct Token {
 /// Splits `source` into tokens, ending with one [`TokenKind::Eof`]; lexical errors are
 /// reported and the offending characters skipped.
 pub(crate) fn lex(source: &str) -> (Vec<Token>, Vec<Diagnostic>) {
+    // A byte-order mark, as some editors write, is not part of the text.
     let mut lexer = Lexer {
         source,
-        pos: 0,
+        pos: if source.starts_with('\u{feff}') { 3 } else { 0 },
         tokens: Vec::new(),
         diagnostics: Vec::new(),
         depth: 0,
@@ -503,6 +504,11 @@ mod tests {
                 Eof
             ]
         );
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped() {
+        assert_eq!(kinds("\u{feff}a"), vec![id("a"), Newline, Eof]);
     }
 
     #[test]
