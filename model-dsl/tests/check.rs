@@ -48,3 +48,43 @@ fn check_never_panics_on_prefixes() {
         }
     });
 }
+
+/// `check` must not panic when single characters of a valid model are replaced by characters
+/// that break its structure (brackets, quotes, operators, a name, a digit, a line break).
+#[test]
+fn check_never_panics_on_mutations() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let boundaries: Vec<usize> = source.char_indices().map(|(i, _)| i).collect();
+        for (k, &start) in boundaries.iter().enumerate().step_by(13) {
+            let end = boundaries.get(k + 1).copied().unwrap_or(source.len());
+            for replacement in ["(", "]", "\"", "^", "=", "x", "0", "\n", ""] {
+                let mutated = format!("{}{replacement}{}", &source[..start], &source[end..]);
+                let _ = check(&mutated);
+            }
+        }
+    });
+}
+
+/// The resolved model's printer writes expressions that parse back to the same text (so its
+/// brackets are where the tree needs them, and the output is valid source).
+#[test]
+fn printed_expressions_parse_back() {
+    insta::glob!("data/ok/*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("readable test file");
+        let model = check(&source).expect("an ok model");
+        let mut exprs: Vec<&model_dsl::resolve::RExpr> = Vec::new();
+        exprs.extend(model.lets.iter().map(|l| &l.expr));
+        exprs.extend(model.energies.iter().map(|e| &e.expr));
+        exprs.extend(model.forces.iter().chain(&model.voltages).map(|g| &g.expr));
+        exprs.extend(model.equations.iter().flat_map(|e| [&e.lhs, &e.rhs]));
+        exprs.extend(model.outputs.iter().map(|o| &o.expr));
+        assert!(!exprs.is_empty());
+        for e in exprs {
+            let printed = model.expr_to_string(e);
+            let parsed = model_dsl::syntax::parse_expr(&printed)
+                .unwrap_or_else(|d| panic!("`{printed}` does not parse: {d:?}"));
+            assert_eq!(parsed.to_string(), printed);
+        }
+    });
+}
