@@ -53,7 +53,7 @@ fn check_never_panics_on_prefixes() {
 /// that break its structure (brackets, quotes, operators, a name, a digit, a line break).
 #[test]
 fn check_never_panics_on_mutations() {
-    insta::glob!("data/ok/*.lm", |path| {
+    insta::glob!("../../models", "*.lm", |path| {
         let source = std::fs::read_to_string(path).expect("readable test file");
         let boundaries: Vec<usize> = source.char_indices().map(|(i, _)| i).collect();
         for (k, &start) in boundaries.iter().enumerate().step_by(13) {
@@ -70,7 +70,7 @@ fn check_never_panics_on_mutations() {
 /// brackets are where the tree needs them, and the output is valid source).
 #[test]
 fn printed_expressions_parse_back() {
-    insta::glob!("data/ok/*.lm", |path| {
+    insta::glob!("../../models", "*.lm", |path| {
         let source = std::fs::read_to_string(path).expect("readable test file");
         let model = check(&source).expect("an ok model");
         let mut exprs: Vec<&model_dsl::resolve::RExpr> = Vec::new();

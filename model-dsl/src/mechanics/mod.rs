@@ -11,9 +11,11 @@ mod lagrange;
 mod lower;
 mod print;
 mod system;
+mod text;
 
 pub use lagrange::{DeriveOptions, derive};
 pub use print::{equations_latex, equations_text, latex_name};
 pub use system::{
     Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System, SystemBug,
 };
+pub use text::{expr_from_text, lower_ast};

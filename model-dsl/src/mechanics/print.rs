@@ -177,6 +177,10 @@ fn is_atomic(text: &str) -> bool {
 pub fn latex_name(name: &str) -> String {
     let mut dots = 0;
     let mut inner = name;
+    while let Some(rest) = inner.strip_suffix('\'') {
+        dots += 1;
+        inner = rest;
+    }
     while let Some(rest) = inner.strip_prefix("der(").and_then(|r| r.strip_suffix(')')) {
         dots += 1;
         inner = rest;

@@ -1,0 +1,376 @@
+//! The derivation checked against equations written by hand.
+//!
+//! Each test transcribes a model's equations of motion independently (from the paper, or by
+//! hand from the model's Lagrangian) and checks that the compiler's residual is the same
+//! expression: symbolically (the expanded difference is zero in the pool) and numerically at
+//! 100 random points. Every model's derived equations are also snapshotted as text and LaTeX.
+
+use std::collections::BTreeMap;
+
+use model_dsl::expr::{ExprId, ExprPool};
+use model_dsl::fields::{self, Basis};
+use model_dsl::mechanics::{self, lower_ast};
+use model_dsl::{DeriveOptions, System};
+
+fn compile(name: &str) -> System {
+    let path = format!("{}/../models/{name}.lm", env!("CARGO_MANIFEST_DIR"));
+    let source = std::fs::read_to_string(&path).expect("model file");
+    match model_dsl::compile(&source, &DeriveOptions::default()) {
+        Ok(system) => system,
+        Err(d) => panic!("{}", model_dsl::diagnostics::render(&d, &path, &source)),
+    }
+}
+
+/// Lowers hand-written text against the system's names plus named numeric constants.
+fn hand(system: &mut System, text: &str, constants: &BTreeMap<&str, f64>) -> ExprId {
+    let ast = model_dsl::syntax::parse_expr(text).expect("hand equation parses");
+    let System {
+        pool,
+        params,
+        states,
+        time,
+        ..
+    } = system;
+    let mut lookup = |name: &str, pool: &mut ExprPool| -> Option<ExprId> {
+        if name == "t" {
+            return Some(pool.sym(*time));
+        }
+        if let Some(&v) = constants.get(name) {
+            return Some(pool.float(v));
+        }
+        if let Some(p) = params.iter().find(|p| p.name == name) {
+            return Some(pool.sym(p.sym));
+        }
+        if let Some(s) = states.iter().find(|s| s.name == name) {
+            return Some(pool.sym(s.y));
+        }
+        let inner = name.strip_prefix("der(")?.strip_suffix(')')?;
+        let s = states.iter().find(|s| s.name == inner)?;
+        Some(pool.sym(s.yp))
+    };
+    lower_ast(pool, &ast, &mut lookup).unwrap_or_else(|e| panic!("{e} in `{text}`"))
+}
+
+/// A deterministic generator (SplitMix64), so that failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// Symbol values at a random point: parameters within ±50 % of their defaults, states and
+/// rates in [−1, 1], time in [0, 1].
+fn random_point(system: &System, rng: &mut Rng) -> Vec<f64> {
+    let mut values = vec![0.0; system.pool.n_symbols()];
+    values[system.time.index()] = rng.uniform(0.0, 1.0);
+    for p in &system.params {
+        values[p.sym.index()] = p.value * rng.uniform(0.5, 1.5);
+    }
+    for s in &system.states {
+        values[s.y.index()] = rng.uniform(-1.0, 1.0);
+        values[s.yp.index()] = rng.uniform(-1.0, 1.0);
+    }
+    values
+}
+
+/// The residual of the equation named `name` equals `expected`: symbolically, and at 100
+/// random points.
+fn assert_same(system: &mut System, name: &str, expected: ExprId) {
+    let eq = system
+        .equations
+        .iter()
+        .find(|e| e.name == name)
+        .unwrap_or_else(|| panic!("no equation `{name}`"))
+        .residual;
+    let difference = system.pool.sub(eq, expected);
+    let expanded = system.pool.expand(difference);
+    assert!(
+        system.pool.is_zero(expanded),
+        "{name}: the derived and the hand-written equation differ by {}",
+        system.pool.display(expanded)
+    );
+    assert_numerically_same(system, name, eq, expected, 1e-12);
+}
+
+fn assert_numerically_same(system: &System, name: &str, a: ExprId, b: ExprId, tol: f64) {
+    let mut rng = Rng(0x5EED);
+    for _ in 0..100 {
+        let values = random_point(system, &mut rng);
+        let (va, vb) = (system.pool.eval(a, &values), system.pool.eval(b, &values));
+        let scale = va.abs().max(vb.abs()).max(1e-300);
+        assert!(
+            (va - vb).abs() <= tol * scale,
+            "{name}: {va} (derived) vs {vb} (by hand)"
+        );
+    }
+}
+
+/// The paper's voltage equations (17)–(19) and mechanical equation (20), transcribed with
+/// the residual convention "left side − right side", plus the beam's modal equations.
+fn paper_equations() -> Vec<(&'static str, String)> {
+    let eq17 = "L_u*der(der(e_u)) + M*der(der(e_v)) + M*der(der(e_w)) \
+                - der(theta)*psi_f*sin(theta) + R_u*der(e_u) - U*sin(2*pi*f*t)";
+    let eq18 = "L_v*der(der(e_v)) + M*der(der(e_u)) + M*der(der(e_w)) \
+                - der(theta)*psi_f*sin(theta - 2*pi/3) + R_v*der(e_v) - U*sin(2*pi*f*t - 2*pi/3)";
+    let eq19 = "L_w*der(der(e_w)) + M*der(der(e_v)) + M*der(der(e_u)) \
+                - der(theta)*psi_f*sin(theta + 2*pi/3) + R_w*der(e_w) - U*sin(2*pi*f*t - 4*pi/3)";
+    // Eq. (20) with ∫ρA ∂²w/∂t² dx = ρ·A·L·Σ I_k q̈_k and ∂²w/∂t²|_L = Σ P_k q̈_k.
+    let eq20 = "(J_R + pi*rho_b*D^4*L_b/32 + 1/4*D^2*m_s + 1/4*D^2*rho*b*h*L + 1/4*D^2*m_e)*der(der(theta)) \
+                + D/2*rho*b*h*L*(I_1*der(der(w_1)) + I_2*der(der(w_2))) \
+                + D/2*m_e*(P_1*der(der(w_1)) + P_2*der(der(w_2))) \
+                + der(e_u)*psi_f*sin(theta) + der(e_v)*psi_f*sin(theta - 2/3*pi) \
+                + der(e_w)*psi_f*sin(theta + 2/3*pi) + (B_1 + B_e)*der(theta) + mu*m_s*g";
+    // The modal equations: Σⱼ (ρAL·δₖⱼ + m_e·Pₖ·Pⱼ) q̈ⱼ + (D/2)(ρAL·Iₖ + m_e·Pₖ) θ̈ + (EI/L³)·Kₖ·qₖ = 0.
+    let modal = |k: usize| {
+        let j = 3 - k;
+        format!(
+            "(rho*b*h*L + m_e*P_{k}*P_{k})*der(der(w_{k})) + m_e*P_{k}*P_{j}*der(der(w_{j})) \
+             + D/2*(rho*b*h*L*I_{k} + m_e*P_{k})*der(der(theta)) + E*b*h^3/12/L^3*K_{k}*w_{k}"
+        )
+    };
+    vec![
+        ("voltage equation of e_u", eq17.to_string()),
+        ("voltage equation of e_v", eq18.to_string()),
+        ("voltage equation of e_w", eq19.to_string()),
+        ("equation of motion of theta", eq20.to_string()),
+        ("modal equation of w_1", modal(1)),
+        ("modal equation of w_2", modal(2)),
+    ]
+}
+
+#[test]
+fn frms_paper_gives_the_papers_equations_17_to_20() {
+    let mut system = compile("frms_paper");
+    // Symbolically: the modal integrals as the compiler computes them.
+    let mut computed = BTreeMap::new();
+    let names = [("I_1", "P_1", "K_1"), ("I_2", "P_2", "K_2")];
+    for (k, (i, p, kk)) in names.iter().enumerate() {
+        let k = k + 1;
+        computed.insert(
+            *i,
+            fields::integral_of_product(Basis::Cantilever, &[(k, 0)], 0),
+        );
+        computed.insert(
+            *p,
+            fields::basis_value(Basis::Cantilever, k, 0, 1.0).round(),
+        );
+        computed.insert(
+            *kk,
+            fields::integral_of_product(Basis::Cantilever, &[(k, 2), (k, 2)], 0),
+        );
+    }
+    for (name, text) in paper_equations() {
+        let expected = hand(&mut system, &text, &computed);
+        assert_same(&mut system, name, expected);
+    }
+    // Numerically: the closed forms ∫φₖ = 2σₖ/βₖ, φₖ(1) = 2(−1)^(k+1), ∫φₖ''² = βₖ⁴.
+    let mut closed = BTreeMap::new();
+    for (k, (i, p, kk)) in names.iter().enumerate() {
+        let k = k + 1;
+        let beta = fields::cantilever_beta(k);
+        closed.insert(*i, 2.0 * fields::cantilever_sigma(k) / beta);
+        closed.insert(*p, if k % 2 == 1 { 2.0 } else { -2.0 });
+        closed.insert(*kk, beta.powi(4));
+    }
+    for (name, text) in paper_equations() {
+        let expected = hand(&mut system, &text, &closed);
+        let derived = system
+            .equations
+            .iter()
+            .find(|e| e.name == name)
+            .expect("equation")
+            .residual;
+        assert_numerically_same(&system, name, derived, expected, 1e-11);
+    }
+}
+
+#[test]
+fn cart_pendulum_has_a_configuration_dependent_mass_matrix() {
+    let mut system = compile("cart_pendulum");
+    let none = BTreeMap::new();
+    let x = hand(
+        &mut system,
+        "(M + m)*der(der(x)) + m*l*cos(phi)*der(der(phi)) - m*l*sin(phi)*der(phi)^2 \
+         + c*der(x) - F0*sin(2*pi*f*t)",
+        &none,
+    );
+    assert_same(&mut system, "equation of motion of x", x);
+    let phi = hand(
+        &mut system,
+        "m*l^2*der(der(phi)) + m*l*cos(phi)*der(der(x)) + m*g*l*sin(phi) + d*der(phi)",
+        &none,
+    );
+    assert_same(&mut system, "equation of motion of phi", phi);
+}
+
+#[test]
+fn solenoid_force_comes_from_the_position_dependent_inductance() {
+    let mut system = compile("solenoid");
+    let none = BTreeMap::new();
+    // L(x) = L0/(1 + x/a): d/dt(L i) = L i' + L'(x) ẋ i, and the force −½ L'(x) i².
+    let x = hand(
+        &mut system,
+        "m*der(der(x)) + k*(x - x0) - m*g + 1/2*L0/(a*(1 + x/a)^2)*der(q)^2 + c*der(x)",
+        &none,
+    );
+    assert_same(&mut system, "equation of motion of x", x);
+    let q = hand(
+        &mut system,
+        "L0/(1 + x/a)*der(der(q)) - L0/(a*(1 + x/a)^2)*der(x)*der(q) + R*der(q) - U0",
+        &none,
+    );
+    assert_same(&mut system, "voltage equation of q", q);
+}
+
+#[test]
+fn rlc_keeps_the_capacitor_charge_as_a_state() {
+    let mut system = compile("rlc");
+    assert!(system.state_index("q").is_some(), "the charge is a state");
+    let none = BTreeMap::new();
+    let q = hand(
+        &mut system,
+        "Lc*der(der(q)) + R*der(q) + q/C - U*sin(2*pi*f*t)",
+        &none,
+    );
+    assert_same(&mut system, "voltage equation of q", q);
+}
+
+#[test]
+fn dc_motor_arm_couples_through_the_co_energy() {
+    let mut system = compile("dc_motor_arm");
+    assert!(
+        system.state_index("q").is_none(),
+        "the armature charge is cyclic: only its current is a state"
+    );
+    let none = BTreeMap::new();
+    let theta = hand(
+        &mut system,
+        "(J_m + m*l^2/3)*der(der(theta)) + m*g*l/2*sin(theta) + b*der(theta) - K*der(q)",
+        &none,
+    );
+    assert_same(&mut system, "equation of motion of theta", theta);
+    let q = hand(
+        &mut system,
+        "L_a*der(der(q)) + K*der(theta) + R_a*der(q) - U",
+        &none,
+    );
+    assert_same(&mut system, "voltage equation of q", q);
+}
+
+/// dE/dt = P along solutions: with the rates solved from the equations of motion at random
+/// states, the chain-rule derivative of E equals the supplied power.
+#[test]
+fn energy_balance_holds_along_the_equations_of_motion() {
+    for name in [
+        "frms_paper",
+        "frms",
+        "cart_pendulum",
+        "solenoid",
+        "rlc",
+        "dc_motor_arm",
+    ] {
+        let mut system = compile(name);
+        let energy = system.checks.energy.expect("energy");
+        let power = system.checks.power.expect("power");
+        // dE/dt = Σ ∂E/∂yᵢ·y′ᵢ + ∂E/∂t.
+        let mut terms = vec![system.pool.diff(energy, system.time)];
+        for s in system.states.clone() {
+            let d = system.pool.diff(energy, s.y);
+            let r = system.pool.sym(s.yp);
+            terms.push(system.pool.mul(d, r));
+        }
+        let de_dt = system.pool.sum(&terms);
+        let mut rng = Rng(7);
+        let n = system.states.len();
+        for _ in 0..20 {
+            let mut values = random_point(&system, &mut rng);
+            // Solve F(t, y, y′) = 0 for y′ (F is affine in y′ for these models).
+            let yp_syms: Vec<_> = system.states.iter().map(|s| s.yp).collect();
+            for s in &yp_syms {
+                values[s.index()] = 0.0;
+            }
+            let f0: Vec<f64> = system
+                .equations
+                .iter()
+                .map(|e| system.pool.eval(e.residual, &values))
+                .collect();
+            let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
+            for j in 0..n {
+                values[yp_syms[j].index()] = 1.0;
+                for (i, e) in system.equations.iter().enumerate() {
+                    jac[(i, j)] = system.pool.eval(e.residual, &values) - f0[i];
+                }
+                values[yp_syms[j].index()] = 0.0;
+            }
+            let rhs = -nalgebra::DVector::from_vec(f0);
+            let yp = jac.lu().solve(&rhs).expect("nonsingular ∂F/∂y′");
+            for j in 0..n {
+                values[yp_syms[j].index()] = yp[j];
+            }
+            let (lhs, rhs) = (
+                system.pool.eval(de_dt, &values),
+                system.pool.eval(power, &values),
+            );
+            // The terms of dE/dt cancel (the stiff beam's Σ K q q̇ against the inertia terms),
+            // so the rounding scale is the sum of their magnitudes.
+            let scale: f64 = terms
+                .iter()
+                .map(|&t| system.pool.eval(t, &values).abs())
+                .sum::<f64>()
+                .max(1e-12);
+            assert!(
+                (lhs - rhs).abs() <= 1e-8 * scale,
+                "{name}: dE/dt = {lhs} but P = {rhs}"
+            );
+        }
+    }
+}
+
+#[test]
+fn mass_matrices_are_symmetric_and_positive_definite() {
+    for name in [
+        "frms_paper",
+        "frms",
+        "cart_pendulum",
+        "solenoid",
+        "rlc",
+        "dc_motor_arm",
+        "pi_motor",
+    ] {
+        let system = compile(name);
+        assert!(system.checks.asymmetric_pairs.is_empty(), "{name}");
+        let all = system
+            .checks
+            .mechanical_eigenvalues
+            .iter()
+            .chain(&system.checks.electrical_eigenvalues);
+        for &v in all {
+            assert!(v > 0.0, "{name}: eigenvalue {v}");
+        }
+        system.verify().expect("system invariants");
+    }
+}
+
+#[test]
+fn derived_equations_snapshots() {
+    insta::glob!("../../models", "*.lm", |path| {
+        let source = std::fs::read_to_string(path).expect("model file");
+        let system =
+            model_dsl::compile(&source, &DeriveOptions::default()).expect("shipped models derive");
+        let text = format!(
+            "{}\n{}",
+            mechanics::equations_text(&system),
+            mechanics::equations_latex(&system)
+        );
+        insta::assert_snapshot!(text);
+    });
+}
