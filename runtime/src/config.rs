@@ -1,0 +1,165 @@
+//! Solver configuration: [`BdfConfig`] and [`Atol`], plain data with documented defaults.
+//!
+//! This module owns only the knobs and their validation against a model's size; it must not
+//! know how the solver uses them.
+
+use crate::error::SolveError;
+
+/// The absolute tolerance: one value for every component, or one per component.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Atol {
+    /// The same atol for every component.
+    Scalar(f64),
+    /// atol_i per component (length `n_states`).
+    Vector(Vec<f64>),
+}
+
+/// The configuration of the BDF solver. Every field is public plain data; start from
+/// [`BdfConfig::default`] and override what you need.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BdfConfig {
+    /// Relative tolerance (default 1e-6). Must be positive.
+    pub rtol: f64,
+    /// Absolute tolerance (default `Atol::Scalar(1e-6)`). Every entry must be positive.
+    pub atol: Atol,
+    /// The highest BDF order used, 1..=5 (default 5).
+    pub max_order: usize,
+    /// Pins the order: the solver rises to this order during start-up and never changes it
+    /// afterwards (default `None`, free order selection). Used to measure the convergence order
+    /// of each formula.
+    pub fixed_order: Option<usize>,
+    /// A constant step size without local error control (default `None`). Meant for
+    /// verification (measuring convergence orders), not for production: the order still rises
+    /// from 1 during start-up, the local error test never rejects a step, and only Newton
+    /// failures shrink the step.
+    pub fixed_step: Option<f64>,
+    /// The largest step size magnitude (default `f64::INFINITY`).
+    pub max_step: f64,
+    /// The first step size; `None` (default) chooses it from the problem as IDA does:
+    /// h₀ = 0.001 |t_out − t₀|, reduced so that h₀ ‖y′(t₀)‖ ≤ 0.5.
+    pub initial_step: Option<f64>,
+    /// The maximum number of internal steps over the solver's lifetime (default 100 000).
+    pub max_steps: usize,
+    /// A time the solver never steps past (default `None`).
+    pub stop_time: Option<f64>,
+    /// Leave algebraic components out of the local error test (default `false`, as IDA's
+    /// `IDASetSuppressAlg`).
+    pub suppress_algebraic: bool,
+    /// Make the initial values consistent before the first step (default `true`).
+    pub calc_ic: bool,
+    /// [`crate::solve`]: record every internal step in the [`crate::Solution`], besides the
+    /// requested output times (default `false`).
+    pub record_every_step: bool,
+    /// [`crate::solve`]: record y′ beside y (default `false`).
+    pub record_yp: bool,
+    /// [`crate::solve`]: record the model's outputs (default `false`).
+    pub record_outputs: bool,
+    /// Root finding: stop the integration at the first root (default `false`: roots are only
+    /// recorded and integration continues).
+    pub stop_at_root: bool,
+    /// The maximum number of Newton iterations per step attempt (default 4, IDA's `MAXIT`).
+    pub max_newton_iters: usize,
+    /// The maximum number of Newton convergence failures within one step (default 10, IDA's
+    /// `maxncf`).
+    pub max_convergence_failures: usize,
+    /// The maximum number of error-test failures within one step (default 10, IDA's `maxnef`).
+    pub max_error_test_failures: usize,
+}
+
+impl Default for BdfConfig {
+    fn default() -> Self {
+        Self {
+            rtol: 1e-6,
+            atol: Atol::Scalar(1e-6),
+            max_order: 5,
+            fixed_order: None,
+            fixed_step: None,
+            max_step: f64::INFINITY,
+            initial_step: None,
+            max_steps: 100_000,
+            stop_time: None,
+            suppress_algebraic: false,
+            calc_ic: true,
+            record_every_step: false,
+            record_yp: false,
+            record_outputs: false,
+            stop_at_root: false,
+            max_newton_iters: 4,
+            max_convergence_failures: 10,
+            max_error_test_failures: 10,
+        }
+    }
+}
+
+impl BdfConfig {
+    /// Checks the configuration against a model with `n_states` components and returns the
+    /// per-component absolute tolerances.
+    pub(crate) fn validate(&self, n_states: usize) -> Result<Vec<f64>, SolveError> {
+        if !(self.rtol > 0.0 && self.rtol.is_finite()) {
+            return Err(SolveError::InvalidTolerance {
+                what: "rtol",
+                index: None,
+                value: self.rtol,
+            });
+        }
+        let atol = match &self.atol {
+            Atol::Scalar(a) => vec![*a; n_states],
+            Atol::Vector(v) => {
+                if v.len() != n_states {
+                    return Err(SolveError::LengthMismatch {
+                        what: "atol",
+                        expected: n_states,
+                        found: v.len(),
+                    });
+                }
+                v.clone()
+            }
+        };
+        if let Some((idx, &a)) = atol
+            .iter()
+            .enumerate()
+            .find(|(_, a)| !(**a > 0.0 && a.is_finite()))
+        {
+            return Err(SolveError::InvalidTolerance {
+                what: "atol",
+                index: Some(idx),
+                value: a,
+            });
+        }
+        let order_ok = |k: usize| (1..=5).contains(&k);
+        if !order_ok(self.max_order) {
+            return Err(SolveError::InvalidOrder {
+                what: "max_order",
+                value: self.max_order,
+            });
+        }
+        if let Some(k) = self.fixed_order
+            && !order_ok(k)
+        {
+            return Err(SolveError::InvalidOrder {
+                what: "fixed_order",
+                value: k,
+            });
+        }
+        if !(self.max_step > 0.0) {
+            return Err(SolveError::InvalidStep {
+                what: "max_step",
+                value: self.max_step,
+            });
+        }
+        for (what, value) in [("initial_step", self.initial_step), ("fixed_step", self.fixed_step)] {
+            if let Some(h) = value
+                && !(h > 0.0 && h.is_finite())
+            {
+                return Err(SolveError::InvalidStep { what, value: h });
+            }
+        }
+        if self.max_newton_iters == 0 {
+            return Err(SolveError::InvalidOrder {
+                what: "max_newton_iters",
+                value: 0,
+            });
+        }
+        Ok(atol)
+    }
+}

@@ -1,0 +1,236 @@
+//! Consistent initial values, as IDACalcIC with `IDA_YA_YDP_INIT` (Brown, Hindmarsh & Petzold,
+//! "Consistent initial condition calculation for differential-algebraic systems", SIAM J. Sci.
+//! Comput. 19(5), 1998): given y(t₀), find y′ᵢ(t₀) for every differential component and yᵢ(t₀)
+//! for every algebraic one such that F(t₀, y, y′) = 0.
+//!
+//! The unknowns u mix y′ (differential columns) and y (algebraic columns); the Newton matrix
+//! has column j equal to ∂F/∂y′_j or ∂F/∂y_j accordingly. With an analytic model Jacobian these
+//! columns come from two evaluations of G(c) = ∂F/∂y + c ∂F/∂y′ (c = 0 and c = 1, exact because
+//! G is affine in c); otherwise from difference quotients in u. The iteration is damped by a
+//! backtracking line search on the merit ‖J⁻¹F‖ (IDA's `IDALineSrch` uses the same merit) and
+//! has converged when the Newton step is below 0.0033 in the weighted norm (IDA's `epsiccon` =
+//! 0.01 · epsNewt). Allocation here is fine: this runs once, before stepping.
+//!
+//! This module must not know about the BDF history beyond writing φ₀ = y(t₀) and y′(t₀).
+
+use faer::Mat;
+
+use crate::error::{EquationResidual, SolveError};
+use crate::model::DaeModel;
+use crate::newton::first_non_finite;
+use crate::solver::{Solver, UROUND, wrms};
+
+/// The convergence limit of the Newton step (IDA `epsiccon` = 0.01 · 0.33).
+const EPS_IC: f64 = 0.0033;
+/// Newton iterations before giving up (IDA's `maxnit` is 4 per Jacobian and `maxnj` 4
+/// Jacobians; we re-form the matrix every iteration, so allow their product).
+const MAX_IC_ITERS: usize = 16;
+/// The smallest damping factor of the line search.
+const MIN_LAMBDA: f64 = 1e-5;
+
+impl<M: DaeModel + ?Sized> Solver<'_, M> {
+    /// Makes (φ₀, `yp_init`) consistent at t₀.
+    pub(crate) fn calc_ic(&mut self) -> Result<(), SolveError> {
+        let n = self.n;
+        let t0 = self.t0;
+        let mut y = self.phi[..n].to_vec();
+        let mut yp = self.yp_init.clone();
+        let mut res = vec![0.0; n];
+        let mut step = vec![0.0; n];
+        let mut y_try = vec![0.0; n];
+        let mut yp_try = vec![0.0; n];
+        let mut res_try = vec![0.0; n];
+        // Weights of the unknowns: the usual weights for y, and the same form relative to y′
+        // itself for the y′ unknowns.
+        let weights: Vec<f64> = (0..n)
+            .map(|i| {
+                if self.differential[i] {
+                    1.0 / (self.config.rtol * yp[i].abs() + self.atol[i])
+                } else {
+                    self.ewt[i]
+                }
+            })
+            .collect();
+        let mut parts = self
+            .model
+            .provides_jacobian()
+            .then(|| Mat::<f64>::zeros(n, n));
+
+        self.ic_residual(t0, &y, &yp, &mut res)?;
+        for iteration in 1..=MAX_IC_ITERS {
+            self.ic_matrix(t0, &y, &yp, &res, &weights, parts.as_mut())?;
+            step.copy_from_slice(&res);
+            self.lin.solve_in_place(&mut step);
+            let merit = wrms(&step, &weights);
+            if merit <= EPS_IC * 1e-3 {
+                // Already consistent to round-off.
+                self.accept_ic(&y, &yp, &step);
+                return Ok(());
+            }
+            let mut lambda = 1.0;
+            loop {
+                for i in 0..n {
+                    y_try[i] = y[i];
+                    yp_try[i] = yp[i];
+                    if self.differential[i] {
+                        yp_try[i] -= lambda * step[i];
+                    } else {
+                        y_try[i] -= lambda * step[i];
+                    }
+                }
+                self.model.residual(t0, &y_try, &yp_try, &mut res_try);
+                self.stats.ic_residual_evals += 1;
+                if first_non_finite(&res_try).is_none() {
+                    // The merit at the trial point, with the current factorisation.
+                    let mut next = res_try.clone();
+                    self.lin.solve_in_place(&mut next);
+                    let merit_try = wrms(&next, &weights);
+                    if merit_try <= (1.0 - 1e-4 * lambda) * merit {
+                        y.copy_from_slice(&y_try);
+                        yp.copy_from_slice(&yp_try);
+                        res.copy_from_slice(&res_try);
+                        if merit_try <= EPS_IC {
+                            // Apply the (cheap, already computed) next correction too.
+                            self.accept_ic(&y, &yp, &next);
+                            return Ok(());
+                        }
+                        break;
+                    }
+                }
+                lambda *= 0.5;
+                if lambda < MIN_LAMBDA {
+                    return Err(self.inconsistent(t0, iteration, &res));
+                }
+            }
+        }
+        Err(self.inconsistent(t0, MAX_IC_ITERS, &res))
+    }
+
+    /// Writes u − correction into the solver's initial values.
+    fn accept_ic(&mut self, y: &[f64], yp: &[f64], correction: &[f64]) {
+        let n = self.n;
+        for i in 0..n {
+            if self.differential[i] {
+                self.phi[i] = y[i];
+                self.yp_init[i] = yp[i] - correction[i];
+            } else {
+                self.phi[i] = y[i] - correction[i];
+                self.yp_init[i] = yp[i];
+            }
+        }
+    }
+
+    fn ic_residual(
+        &mut self,
+        t0: f64,
+        y: &[f64],
+        yp: &[f64],
+        res: &mut [f64],
+    ) -> Result<(), SolveError> {
+        self.model.residual(t0, y, yp, res);
+        self.stats.ic_residual_evals += 1;
+        if let Some(eqn_idx) = first_non_finite(res) {
+            return Err(SolveError::NonFiniteInitialResidual {
+                t: t0,
+                eqn_idx,
+                equation: self.model.equation_name(eqn_idx),
+                value: res[eqn_idx],
+            });
+        }
+        Ok(())
+    }
+
+    /// Forms and factorises the initial-value Newton matrix into the solver's LU.
+    fn ic_matrix(
+        &mut self,
+        t0: f64,
+        y: &[f64],
+        yp: &[f64],
+        res: &[f64],
+        weights: &[f64],
+        parts: Option<&mut Mat<f64>>,
+    ) -> Result<(), SolveError> {
+        let n = self.n;
+        if let Some(g1) = parts {
+            // G(0) = ∂F/∂y into the LU storage, G(1) = ∂F/∂y + ∂F/∂y′ into `g1`; the y′
+            // columns are their difference.
+            self.model.jacobian(t0, y, yp, 0.0, self.lin.matrix_mut());
+            self.model.jacobian(t0, y, yp, 1.0, g1.as_mut());
+            for j in 0..n {
+                if self.differential[j] {
+                    let g1_col = g1.col_as_slice(j);
+                    for (c, g) in self.lin.column_mut(j).iter_mut().zip(g1_col) {
+                        *c = g - *c;
+                    }
+                }
+            }
+        } else {
+            let srur = UROUND.sqrt();
+            let mut y_pert = y.to_vec();
+            let mut yp_pert = yp.to_vec();
+            let mut res_pert = vec![0.0; n];
+            // Increments as IDA's difference quotients, max(√u |u_j|, 1/w_j); a y′ unknown
+            // also at least √u ‖F‖∞, because F is of the size of y′ near the guess and a
+            // smaller change would drown in the rounding of F.
+            let res_max = res.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
+            for j in 0..n {
+                let base = if self.differential[j] { yp[j] } else { y[j] };
+                let mut inc = (srur * base.abs()).max(1.0 / weights[j]);
+                if self.differential[j] {
+                    inc = inc.max(srur * res_max);
+                }
+                let inc = (base + inc) - base;
+                if self.differential[j] {
+                    yp_pert[j] = yp[j] + inc;
+                } else {
+                    y_pert[j] = y[j] + inc;
+                }
+                self.model.residual(t0, &y_pert, &yp_pert, &mut res_pert);
+                self.stats.ic_residual_evals += 1;
+                y_pert[j] = y[j];
+                yp_pert[j] = yp[j];
+                if let Some(eqn_idx) = first_non_finite(&res_pert) {
+                    return Err(SolveError::NonFiniteInitialResidual {
+                        t: t0,
+                        eqn_idx,
+                        equation: self.model.equation_name(eqn_idx),
+                        value: res_pert[eqn_idx],
+                    });
+                }
+                for ((c, r), r0) in self.lin.column_mut(j).iter_mut().zip(&res_pert).zip(res) {
+                    *c = (r - r0) / inc;
+                }
+            }
+        }
+        self.lin.factor().map_err(|pivot| SolveError::SingularInitialMatrix {
+            t: t0,
+            state_idx: pivot.column,
+            state: self.model.state_name(pivot.column),
+            eqn_idx: pivot.pivot_row,
+            equation: self.model.equation_name(pivot.pivot_row),
+        })
+    }
+
+    /// The error for a failed initial-value iteration: the equations whose residual is within
+    /// a factor 1000 of the largest, largest first, at most five.
+    fn inconsistent(&self, t0: f64, iterations: usize, res: &[f64]) -> SolveError {
+        let largest = res.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
+        let mut idx: Vec<usize> = (0..res.len())
+            .filter(|&i| res[i].abs() >= 1e-3 * largest && res[i] != 0.0)
+            .collect();
+        idx.sort_by(|&a, &b| res[b].abs().total_cmp(&res[a].abs()).then(a.cmp(&b)));
+        idx.truncate(5);
+        SolveError::InconsistentInitialValues {
+            t: t0,
+            iterations,
+            equations: idx
+                .into_iter()
+                .map(|eqn_idx| EquationResidual {
+                    eqn_idx,
+                    equation: self.model.equation_name(eqn_idx),
+                    residual: res[eqn_idx],
+                })
+                .collect(),
+        }
+    }
+}

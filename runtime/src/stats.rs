@@ -1,0 +1,65 @@
+//! [`Statistics`]: the solver's work counters, named and counted as IDA reports them.
+//!
+//! This module only stores and prints numbers; the solver increments them.
+
+use std::fmt;
+
+/// Work counters of one solver, cumulative since it was created (or re-initialised).
+///
+/// The names follow IDA's `IDAGetIntegratorStats` and linear-solver statistics: `steps` is
+/// `nst`, `residual_evals` is `nre` (corrector iterations only, like IDA), `jac_residual_evals`
+/// is `nreLS` (residual evaluations spent on difference-quotient Jacobians), `jacobian_evals`
+/// is `nje`, `lu_factorizations` is `nsetups`, `newton_iters` is `nni`, `newton_conv_fails` is
+/// `ncfn` and `error_test_fails` is `netf`. Residual evaluations of the consistent-initial-value
+/// computation are counted apart, in `ic_residual_evals`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Statistics {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Residual evaluations in the corrector (IDA `nre`).
+    pub residual_evals: usize,
+    /// Residual evaluations for finite-difference Jacobians (IDA `nreLS`).
+    pub jac_residual_evals: usize,
+    /// Residual evaluations of the initial-value computation.
+    pub ic_residual_evals: usize,
+    /// Iteration-matrix evaluations (analytic or finite-difference).
+    pub jacobian_evals: usize,
+    /// LU factorisations of the iteration matrix.
+    pub lu_factorizations: usize,
+    /// Newton iterations (linear solves) in the corrector.
+    pub newton_iters: usize,
+    /// Failed Newton iterations (each leads to a retry with a fresh matrix or a smaller step).
+    pub newton_conv_fails: usize,
+    /// Failed local error tests.
+    pub error_test_fails: usize,
+    /// The order of the last accepted step (0 before the first step).
+    pub last_order: usize,
+    /// The size of the last accepted step (0 before the first step).
+    pub last_step: f64,
+    /// The step size the solver will try next.
+    pub next_step: f64,
+    /// `order_histogram[k - 1]` counts the accepted steps taken with order k.
+    pub order_histogram: [usize; 5],
+}
+
+impl fmt::Display for Statistics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "steps                      {}", self.steps)?;
+        writeln!(f, "residual evaluations       {}", self.residual_evals)?;
+        writeln!(f, "  for FD Jacobians         {}", self.jac_residual_evals)?;
+        writeln!(f, "  for initial values       {}", self.ic_residual_evals)?;
+        writeln!(f, "Jacobian evaluations       {}", self.jacobian_evals)?;
+        writeln!(f, "LU factorisations          {}", self.lu_factorizations)?;
+        writeln!(f, "Newton iterations          {}", self.newton_iters)?;
+        writeln!(f, "Newton convergence fails   {}", self.newton_conv_fails)?;
+        writeln!(f, "error test fails           {}", self.error_test_fails)?;
+        writeln!(f, "last order                 {}", self.last_order)?;
+        writeln!(f, "last step                  {:e}", self.last_step)?;
+        writeln!(f, "next step                  {:e}", self.next_step)?;
+        write!(f, "order histogram (1..5)    ")?;
+        for count in self.order_histogram {
+            write!(f, " {count}")?;
+        }
+        Ok(())
+    }
+}

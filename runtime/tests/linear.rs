@@ -1,0 +1,227 @@
+//! Linear problems with closed-form solutions: accuracy of a stiff 10-state system, the
+//! observed convergence order of every BDF order, and the interpolated output.
+
+mod common;
+
+use faer::MatMut;
+use runtime::{Atol, BdfConfig, DaeModel, Solver, solve};
+
+/// z′ = S A S⁻¹ z with A block diagonal of five damped rotations [[−a, w], [−w, −a]] and
+/// S = I + ½ (superdiagonal): a coupled, stiff (a up to 1000) 10-state system whose solution
+/// is z(t) = S y(t) with y_k(t) = e^{−a t} (c cos wt + s sin wt, −c sin wt + s cos wt).
+struct Linear10 {
+    m: [[f64; 10]; 10],
+    s: [[f64; 10]; 10],
+}
+
+const DECAY: [f64; 5] = [0.1, 1.0, 10.0, 100.0, 1000.0];
+const FREQ: [f64; 5] = [1.0, 2.0, 3.0, 0.5, 5.0];
+
+impl Linear10 {
+    fn new() -> Self {
+        let mut a = [[0.0; 10]; 10];
+        for k in 0..5 {
+            let (i, j) = (2 * k, 2 * k + 1);
+            a[i][i] = -DECAY[k];
+            a[j][j] = -DECAY[k];
+            a[i][j] = FREQ[k];
+            a[j][i] = -FREQ[k];
+        }
+        let mut s = [[0.0; 10]; 10];
+        let mut s_inv = [[0.0; 10]; 10];
+        for i in 0..10 {
+            s[i][i] = 1.0;
+            if i + 1 < 10 {
+                s[i][i + 1] = 0.5;
+            }
+            // (I + ½N)⁻¹ = Σ_k (−½)^k N^k.
+            for j in i..10 {
+                s_inv[i][j] = (-0.5_f64).powi((j - i) as i32);
+            }
+        }
+        let mut m = [[0.0; 10]; 10];
+        for i in 0..10 {
+            for j in 0..10 {
+                let mut sum = 0.0;
+                for k in 0..10 {
+                    for l in 0..10 {
+                        sum += s[i][k] * a[k][l] * s_inv[l][j];
+                    }
+                }
+                m[i][j] = sum;
+            }
+        }
+        Self { m, s }
+    }
+
+    fn exact(&self, t: f64) -> [f64; 10] {
+        let mut y = [0.0; 10];
+        for k in 0..5 {
+            let e = (-DECAY[k] * t).exp();
+            let (c, s) = ((FREQ[k] * t).cos(), (FREQ[k] * t).sin());
+            // y_k(0) = (1, 0).
+            y[2 * k] = e * c;
+            y[2 * k + 1] = -e * s;
+        }
+        let mut z = [0.0; 10];
+        for i in 0..10 {
+            z[i] = (0..10).map(|j| self.s[i][j] * y[j]).sum();
+        }
+        z
+    }
+}
+
+impl DaeModel for Linear10 {
+    fn n_states(&self) -> usize {
+        10
+    }
+    fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        y0.copy_from_slice(&self.exact(0.0));
+        yp0.fill(0.0);
+    }
+    fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        for i in 0..10 {
+            out[i] = yp[i] - (0..10).map(|j| self.m[i][j] * y[j]).sum::<f64>();
+        }
+    }
+    fn provides_jacobian(&self) -> bool {
+        true
+    }
+    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+        for i in 0..10 {
+            for j in 0..10 {
+                jac[(i, j)] = -self.m[i][j] + if i == j { c_j } else { 0.0 };
+            }
+        }
+    }
+}
+
+fn max_abs_error(y: &[f64], exact: &[f64]) -> f64 {
+    y.iter()
+        .zip(exact)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn stiff_linear_system_matches_the_closed_form_at_output_times() {
+    let model = Linear10::new();
+    let outputs: Vec<f64> = (1..=20).map(|i| 0.5 * i as f64).collect();
+    for rtol in [1e-5, 1e-8] {
+        let config = BdfConfig {
+            rtol,
+            atol: Atol::Scalar(rtol * 1e-2),
+            ..BdfConfig::default()
+        };
+        let solution = solve(&model, 0.0, 10.0, &outputs, &config).expect("solves");
+        assert_eq!(solution.t.len(), 21, "t0 and the 20 output times");
+        let mut worst = 0.0_f64;
+        for (t, y) in solution.t.iter().zip(&solution.y) {
+            worst = worst.max(max_abs_error(y, &model.exact(*t)));
+        }
+        // The solution is O(1): the global error stays within a small multiple of rtol.
+        assert!(worst < 20.0 * rtol, "rtol {rtol:e}: max error {worst:e}");
+        // Output times come from interpolation, not from steps landing on them.
+        assert!(solution.statistics.steps > 20);
+    }
+}
+
+#[test]
+fn the_same_problem_without_a_jacobian_uses_difference_quotients() {
+    let model = common::NoJacobian(Linear10::new());
+    let config = BdfConfig {
+        rtol: 1e-7,
+        atol: Atol::Scalar(1e-9),
+        ..BdfConfig::default()
+    };
+    let solution = solve(&model, 0.0, 5.0, &[], &config).expect("solves");
+    let y = solution.y.last().expect("end point");
+    assert!(max_abs_error(y, &model.0.exact(5.0)) < 2e-6);
+    let stats = &solution.statistics;
+    assert_eq!(stats.jac_residual_evals, 10 * stats.jacobian_evals);
+}
+
+/// y′ = −10 (y − sin t) + cos t, y(0) = 0, exact y = sin t, with a fixed step and a pinned
+/// order k: the global error at t = 5 must fall like h^k. The start-up steps (orders 1..k) make
+/// errors of lower order, but the problem damps them by e^(−10 t), so at t = 5 only the order-k
+/// error remains. The observed order log₂(e(h)/e(h/2)) must be within ±0.3 of k.
+#[test]
+fn fixed_order_runs_converge_at_their_order() {
+    struct Forced;
+    impl DaeModel for Forced {
+        fn n_states(&self) -> usize {
+            1
+        }
+        fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+            out[0] = yp[0] + 10.0 * (y[0] - t.sin()) - t.cos();
+        }
+        fn provides_jacobian(&self) -> bool {
+            true
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+            jac[(0, 0)] = 10.0 + c_j;
+        }
+    }
+    let t_end: f64 = 5.0;
+    let mut report = String::new();
+    // Step sizes per order: small enough to be asymptotic, large enough that the error stays
+    // far above round-off.
+    let steps = [0.01, 0.02, 0.04, 0.025, 0.05];
+    for order in 1..=5 {
+        let run = |h: f64| {
+            let config = BdfConfig {
+                // Tight weights so that the Newton iteration's own error is negligible.
+                rtol: 1e-13,
+                atol: Atol::Scalar(1e-13),
+                fixed_order: Some(order),
+                fixed_step: Some(h),
+                // Land on t_end: interpolating back would add the interpolant's own
+                // O(h^(k+1)) error, of comparable size here.
+                stop_time: Some(t_end),
+                ..BdfConfig::default()
+            };
+            let solution = solve(&Forced, 0.0, t_end, &[], &config).expect("solves");
+            let stats = &solution.statistics;
+            assert_eq!(stats.order_histogram[order..].iter().sum::<usize>(), 0);
+            // The order rises by one per step from the second step on.
+            assert!(stats.order_histogram[order - 1] + order >= stats.steps);
+            (solution.y.last().expect("end")[0] - t_end.sin()).abs()
+        };
+        let h = steps[order - 1];
+        let (e1, e2) = (run(h), run(h / 2.0));
+        let observed = (e1 / e2).log2();
+        report.push_str(&format!("order {order}: h {h} e {e1:.3e} -> {e2:.3e}, observed {observed:.2}\n"));
+        assert!(
+            (observed - order as f64).abs() <= 0.3,
+            "order {order}: observed {observed:.3}\n{report}"
+        );
+    }
+}
+
+#[test]
+fn step_to_returns_interpolated_values_and_keeps_going() {
+    let model = Linear10::new();
+    let config = BdfConfig {
+        rtol: 1e-8,
+        atol: Atol::Scalar(1e-10),
+        ..BdfConfig::default()
+    };
+    let mut solver = Solver::new(&model, 0.0, &config).expect("set up");
+    let mut y = vec![0.0; 10];
+    let mut yp = vec![0.0; 10];
+    for i in 1..=10 {
+        let t = 0.3 * i as f64;
+        solver.step_to(t).expect("steps");
+        assert_eq!(solver.t(), t);
+        assert!(solver.t_internal() >= t);
+        assert!(max_abs_error(solver.y(), &model.exact(t)) < 1e-6);
+        // The interpolant's derivative satisfies the ODE to the same accuracy.
+        solver.interpolate(t, &mut y, &mut yp).expect("inside the last step");
+        let mut res = vec![0.0; 10];
+        model.residual(t, &y, &yp, &mut res);
+        assert!(res.iter().all(|r| r.abs() < 1e-4), "residual {res:?}");
+    }
+    // Interpolating far behind the last step is refused.
+    let err = solver.interpolate(0.1, &mut y, &mut yp).expect_err("outside");
+    assert!(err.to_string().starts_with("cannot interpolate at t = 0.1"), "{err}");
+}

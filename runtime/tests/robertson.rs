@@ -1,0 +1,40 @@
+//! Robertson's problem as an ODE and as an index-1 DAE, on [0, 1e5] and on the Test Set's
+//! [0, 1e11], at three tolerances, against references and SUNDIALS IDA's work counts.
+
+mod common;
+
+use common::{Problem, robertson, run, table};
+
+fn check(problem: &Problem) {
+    let mut rows = Vec::new();
+    for rtol in [1e-4, 1e-6, 1e-8] {
+        let (stats, error) = run(problem, rtol);
+        assert!(
+            error <= 10.0 * rtol,
+            "{} at rtol {rtol:e}: error {error:e}\n{stats}",
+            problem.name
+        );
+        rows.push((rtol, stats, error));
+    }
+    insta::assert_snapshot!(problem.name, table(problem, &rows));
+}
+
+#[test]
+fn robertson_ode_to_1e5() {
+    check(&robertson(false, false));
+}
+
+#[test]
+fn robertson_dae_to_1e5() {
+    check(&robertson(true, false));
+}
+
+#[test]
+fn robertson_ode_to_1e11() {
+    check(&robertson(false, true));
+}
+
+#[test]
+fn robertson_dae_to_1e11() {
+    check(&robertson(true, true));
+}
