@@ -3,8 +3,8 @@
 //!
 //! After every step (or up to the requested output time inside it) the functions are evaluated
 //! at the end of the interval [t_lo, t_hi]; a sign change (or an exact zero) of an active
-//! function starts an Illinois-modified secant iteration (Dowell & Jarratt 1971; as in
-//! IDA/LSODAR) on the interpolant until the bracket is shorter than
+//! function starts an Illinois-modified secant iteration (Hiebert & Shampine, "Implicitly
+//! defined output points for solutions of ODEs", Sandia report SAND80-0180, 1980; as in IDA) on the interpolant until the bracket is shorter than
 //! 100 u (|t_n| + |h|). The reported time is the bracket end past the crossing, so that the
 //! function has changed sign (or is zero) there. Functions that are exactly zero at t_lo are
 //! inactive until they become non-zero, so a root is never reported twice. This module knows

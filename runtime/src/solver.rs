@@ -736,6 +736,8 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         saved_t: f64,
     ) -> Result<(), SolveError> {
         let (t, h, order) = (saved_t, self.hh, self.kk);
+        // Any failure ends the start-up phase of order raising and step doubling.
+        self.phase_one = true;
         let component = failure.component();
         let equation = |model: &M| model.equation_name(component);
         match failure {
@@ -864,15 +866,18 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                     *w = e - p;
                 }
                 err_kp1 = wrms(&self.work, &self.ewt_err) / (kk + 2) as f64;
+                // Compare the error norms scaled by (order + 1), as IDA does.
+                let terr_k = (kk + 1) as f64 * self.err_k;
+                let terr_kp1 = (kk + 2) as f64 * err_kp1;
                 action = if kk == 1 {
-                    if err_kp1 >= 0.5 * self.err_k {
+                    if terr_kp1 >= 0.5 * terr_k {
                         Action::Maintain
                     } else {
                         Action::Raise
                     }
-                } else if self.err_km1 <= self.err_k.min(err_kp1) {
+                } else if kk as f64 * self.err_km1 <= terr_k.min(terr_kp1) {
                     Action::Lower
-                } else if err_kp1 >= self.err_k {
+                } else if terr_kp1 >= terr_k {
                     Action::Maintain
                 } else {
                     Action::Raise

@@ -3,21 +3,7 @@
 
 mod common;
 
-use common::{Problem, robertson, run, table};
-
-fn check(problem: &Problem) {
-    let mut rows = Vec::new();
-    for rtol in [1e-4, 1e-6, 1e-8] {
-        let (stats, error) = run(problem, rtol);
-        assert!(
-            error <= 10.0 * rtol,
-            "{} at rtol {rtol:e}: error {error:e}\n{stats}",
-            problem.name
-        );
-        rows.push((rtol, stats, error));
-    }
-    insta::assert_snapshot!(problem.name, table(problem, &rows));
-}
+use common::{check, robertson};
 
 #[test]
 fn robertson_ode_to_1e5() {

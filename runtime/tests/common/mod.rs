@@ -460,3 +460,29 @@ pub fn table(problem: &Problem, rows: &[(f64, Statistics, f64)]) -> String {
     }
     text
 }
+
+/// Runs a problem at rtol 1e-4, 1e-6, 1e-8, asserts the accuracy and snapshots the table.
+///
+/// The accuracy criterion is error ≤ 10 rtol. Van der Pol at rtol 1e-4 and 1e-8 and HIRES at
+/// 1e-4 are missed by SUNDIALS IDA itself (1.17e-3, 1.09e-7, 1.31e-3); there the bound is 1.5
+/// times IDA's own achieved error ("as accurate as IDA, up to the noise of a different rounding
+/// history"), so that the exception cannot hide a real regression.
+pub fn check(problem: &Problem) {
+    let mut rows = Vec::new();
+    for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
+        let (stats, error) = run(problem, rtol);
+        let ida_error = problem.ida.map_or(0.0, |ida| ida[pos].5);
+        let bound = if ida_error > 10.0 * rtol {
+            1.5 * ida_error
+        } else {
+            10.0 * rtol
+        };
+        assert!(
+            error <= bound,
+            "{} at rtol {rtol:e}: error {error:e} > {bound:e}\n{stats}",
+            problem.name
+        );
+        rows.push((rtol, stats, error));
+    }
+    insta::assert_snapshot!(problem.name, table(problem, &rows));
+}
