@@ -141,13 +141,16 @@ impl BdfConfig {
                 value: k,
             });
         }
-        if !(self.max_step > 0.0) {
+        if self.max_step.is_nan() || self.max_step <= 0.0 {
             return Err(SolveError::InvalidStep {
                 what: "max_step",
                 value: self.max_step,
             });
         }
-        for (what, value) in [("initial_step", self.initial_step), ("fixed_step", self.fixed_step)] {
+        for (what, value) in [
+            ("initial_step", self.initial_step),
+            ("fixed_step", self.fixed_step),
+        ] {
             if let Some(h) = value
                 && !(h > 0.0 && h.is_finite())
             {

@@ -117,7 +117,9 @@ pub enum SolveError {
     },
     /// The initial-value iteration matrix is singular: the equations cannot determine y′ of the
     /// differential and y of the algebraic components.
-    #[error("cannot make the initial values consistent at t = {t}: the matrix of ∂F/∂y′ (differential columns) and ∂F/∂y (algebraic columns) is singular at column {state_idx} (`{state}`), pivot row {eqn_idx} (`{equation}`)")]
+    #[error(
+        "cannot make the initial values consistent at t = {t}: the matrix of ∂F/∂y′ (differential columns) and ∂F/∂y (algebraic columns) is singular at column {state_idx} (`{state}`), pivot row {eqn_idx} (`{equation}`)"
+    )]
     SingularInitialMatrix {
         /// The time.
         t: f64,
@@ -131,7 +133,10 @@ pub enum SolveError {
         equation: String,
     },
     /// The consistent-initial-value iteration did not converge.
-    #[error("cannot make the initial values consistent at t = {t} after {iterations} iterations; inconsistent equations: {}", list_equations(equations))]
+    #[error(
+        "cannot make the initial values consistent at t = {t} after {iterations} iterations; inconsistent equations: {}",
+        list_equations(equations)
+    )]
     InconsistentInitialValues {
         /// The time.
         t: f64,
@@ -141,7 +146,9 @@ pub enum SolveError {
         equations: Vec<EquationResidual>,
     },
     /// The step size fell below the round-off limit of t.
-    #[error("step size {h:e} too small at t = {t} (order {order}); worst component {component} (`{equation}`)")]
+    #[error(
+        "step size {h:e} too small at t = {t} (order {order}); worst component {component} (`{equation}`)"
+    )]
     StepSizeTooSmall {
         /// The time.
         t: f64,
@@ -155,7 +162,9 @@ pub enum SolveError {
         equation: String,
     },
     /// The Newton iteration failed to converge repeatedly within one step.
-    #[error("Newton iteration failed to converge {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)")]
+    #[error(
+        "Newton iteration failed to converge {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)"
+    )]
     ConvergenceFailures {
         /// The time.
         t: f64,
@@ -171,7 +180,9 @@ pub enum SolveError {
         equation: String,
     },
     /// The local error test failed repeatedly within one step.
-    #[error("error test failed {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)")]
+    #[error(
+        "error test failed {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)"
+    )]
     ErrorTestFailures {
         /// The time.
         t: f64,
@@ -187,7 +198,9 @@ pub enum SolveError {
         equation: String,
     },
     /// The residual was repeatedly not finite.
-    #[error("residual of equation {component} (`{equation}`) is not finite at t = {t}, h = {h:e} (order {order})")]
+    #[error(
+        "residual of equation {component} (`{equation}`) is not finite at t = {t}, h = {h:e} (order {order})"
+    )]
     NonFiniteResidual {
         /// The time of the failed evaluation.
         t: f64,
@@ -201,7 +214,9 @@ pub enum SolveError {
         equation: String,
     },
     /// The iteration matrix was repeatedly singular.
-    #[error("iteration matrix singular at t = {t}, h = {h:e} (order {order}): zero pivot in column {component} (`{state}`), pivot row `{equation}`")]
+    #[error(
+        "iteration matrix singular at t = {t}, h = {h:e} (order {order}): zero pivot in column {component} (`{state}`), pivot row `{equation}`"
+    )]
     SingularMatrix {
         /// The time.
         t: f64,

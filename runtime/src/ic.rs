@@ -202,13 +202,15 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 }
             }
         }
-        self.lin.factor().map_err(|pivot| SolveError::SingularInitialMatrix {
-            t: t0,
-            state_idx: pivot.column,
-            state: self.model.state_name(pivot.column),
-            eqn_idx: pivot.pivot_row,
-            equation: self.model.equation_name(pivot.pivot_row),
-        })
+        self.lin
+            .factor()
+            .map_err(|pivot| SolveError::SingularInitialMatrix {
+                t: t0,
+                state_idx: pivot.column,
+                state: self.model.state_name(pivot.column),
+                eqn_idx: pivot.pivot_row,
+                equation: self.model.equation_name(pivot.pivot_row),
+            })
     }
 
     /// The error for a failed initial-value iteration: the equations whose residual is within

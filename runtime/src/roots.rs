@@ -48,10 +48,7 @@ pub struct RootFunctions<'a> {
 impl<'a> RootFunctions<'a> {
     /// `n_roots` functions evaluated together by `func(t, y, yp, g_out)`; both crossing
     /// directions are reported.
-    pub fn new(
-        n_roots: usize,
-        func: impl Fn(f64, &[f64], &[f64], &mut [f64]) + 'a,
-    ) -> Self {
+    pub fn new(n_roots: usize, func: impl Fn(f64, &[f64], &[f64], &mut [f64]) + 'a) -> Self {
         Self {
             n_roots,
             func: Box::new(func),
@@ -119,14 +116,14 @@ impl<'a> RootState<'a> {
         let mut imax = None;
         let mut maxfrac = 0.0;
         let mut zroot = false;
-        for r in 0..g.len() {
+        for (r, &gr) in g.iter().enumerate() {
             if !self.active[r] || !self.wanted(r, self.g_lo[r]) {
                 continue;
             }
-            if g[r] == 0.0 {
+            if gr == 0.0 {
                 zroot = true;
-            } else if self.g_lo[r] * g[r] < 0.0 {
-                let gfrac = (g[r] / (g[r] - self.g_lo[r])).abs();
+            } else if self.g_lo[r] * gr < 0.0 {
+                let gfrac = (gr / (gr - self.g_lo[r])).abs();
                 if gfrac > maxfrac || imax.is_none() {
                     maxfrac = gfrac;
                     imax = Some(r);
@@ -154,7 +151,10 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
 
     /// Searches [t_lo, t_hi] (inside the last step) for roots. Returns an outcome only when
     /// stopping at roots; otherwise events are recorded and the search continues to t_hi.
-    pub(crate) fn find_roots(&mut self, t_hi: f64) -> Result<Option<StepOutcome>, crate::SolveError> {
+    pub(crate) fn find_roots(
+        &mut self,
+        t_hi: f64,
+    ) -> Result<Option<StepOutcome>, crate::SolveError> {
         let Some(state) = self.roots.as_mut() else {
             return Ok(None);
         };
@@ -174,14 +174,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 return Ok(None);
             }
             match root_search(
-                state,
-                &self.phi,
-                &self.psi,
-                self.n,
-                self.kused,
-                self.tn,
-                t_hi,
-                ttol,
+                state, &self.phi, &self.psi, self.n, self.kused, self.tn, t_hi, ttol,
             ) {
                 None => return Ok(None),
                 Some(t_root) => {

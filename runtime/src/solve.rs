@@ -132,7 +132,10 @@ fn run<'m>(
                 targets.next();
             }
             solution.record(model, &config, t_now, solver.y(), solver.yp());
-            let stopped = matches!(outcome, StepOutcome::Root { .. } | StepOutcome::StopTime { .. });
+            let stopped = matches!(
+                outcome,
+                StepOutcome::Root { .. } | StepOutcome::StopTime { .. }
+            );
             if stopped || t_now >= t_end {
                 break;
             }
@@ -141,7 +144,10 @@ fn run<'m>(
         for t_out in targets {
             let outcome = solver.step_to(t_out)?;
             solution.record(model, &config, solver.t(), solver.y(), solver.yp());
-            if matches!(outcome, StepOutcome::Root { .. } | StepOutcome::StopTime { .. }) {
+            if matches!(
+                outcome,
+                StepOutcome::Root { .. } | StepOutcome::StopTime { .. }
+            ) {
                 break;
             }
         }

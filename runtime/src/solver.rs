@@ -318,11 +318,13 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
     }
 
     /// The solution y at [`Solver::t`].
+    #[allow(clippy::misnamed_getters)] // `yy` is the Newton iterate; the output is `y_out`.
     pub fn y(&self) -> &[f64] {
         &self.y_out
     }
 
     /// The derivative y′ at [`Solver::t`].
+    #[allow(clippy::misnamed_getters)] // `yp` is the Newton iterate; the output is `yp_out`.
     pub fn yp(&self) -> &[f64] {
         &self.yp_out
     }
@@ -911,7 +913,10 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         if kused < MAX_ORDER {
             self.phi[(kused + 1) * n..(kused + 2) * n].copy_from_slice(&self.ee);
         }
-        for (p, e) in self.phi[kused * n..(kused + 1) * n].iter_mut().zip(&self.ee) {
+        for (p, e) in self.phi[kused * n..(kused + 1) * n]
+            .iter_mut()
+            .zip(&self.ee)
+        {
             *p += e;
         }
         for j in (0..kused).rev() {

@@ -1,6 +1,9 @@
 //! Linear problems with closed-form solutions: accuracy of a stiff 10-state system, the
 //! observed convergence order of every BDF order, and the interpolated output.
 
+// Dense matrix arithmetic reads more clearly with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use faer::MatMut;
@@ -190,7 +193,9 @@ fn fixed_order_runs_converge_at_their_order() {
         let h = steps[order - 1];
         let (e1, e2) = (run(h), run(h / 2.0));
         let observed = (e1 / e2).log2();
-        report.push_str(&format!("order {order}: h {h} e {e1:.3e} -> {e2:.3e}, observed {observed:.2}\n"));
+        report.push_str(&format!(
+            "order {order}: h {h} e {e1:.3e} -> {e2:.3e}, observed {observed:.2}\n"
+        ));
         assert!(
             (observed - order as f64).abs() <= 0.3,
             "order {order}: observed {observed:.3}\n{report}"
@@ -216,12 +221,19 @@ fn step_to_returns_interpolated_values_and_keeps_going() {
         assert!(solver.t_internal() >= t);
         assert!(max_abs_error(solver.y(), &model.exact(t)) < 1e-6);
         // The interpolant's derivative satisfies the ODE to the same accuracy.
-        solver.interpolate(t, &mut y, &mut yp).expect("inside the last step");
+        solver
+            .interpolate(t, &mut y, &mut yp)
+            .expect("inside the last step");
         let mut res = vec![0.0; 10];
         model.residual(t, &y, &yp, &mut res);
         assert!(res.iter().all(|r| r.abs() < 1e-4), "residual {res:?}");
     }
     // Interpolating far behind the last step is refused.
-    let err = solver.interpolate(0.1, &mut y, &mut yp).expect_err("outside");
-    assert!(err.to_string().starts_with("cannot interpolate at t = 0.1"), "{err}");
+    let err = solver
+        .interpolate(0.1, &mut y, &mut yp)
+        .expect_err("outside");
+    assert!(
+        err.to_string().starts_with("cannot interpolate at t = 0.1"),
+        "{err}"
+    );
 }

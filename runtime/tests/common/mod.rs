@@ -3,7 +3,8 @@
 //! vdpol.f, hires.f, chemakzo.f) written as residuals F = M y′ − f(t, y) with analytic
 //! iteration matrices, plus their reference solutions and SUNDIALS IDA's statistics from
 //! `/work/shared/peers/sundials-statistics.md`.
-#![allow(dead_code, unreachable_pub)]
+// Each test binary uses a different subset; reference values keep the published digits verbatim.
+#![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
 use faer::MatMut;
 use runtime::{Atol, BdfConfig, DaeModel, StateKind, Statistics};
@@ -26,7 +27,15 @@ impl DaeModel for Robertson {
         }
     }
     fn equation_name(&self, eqn_idx: usize) -> String {
-        ["rate of y1", "rate of y2", if self.dae { "conservation" } else { "rate of y3" }][eqn_idx]
+        [
+            "rate of y1",
+            "rate of y2",
+            if self.dae {
+                "conservation"
+            } else {
+                "rate of y3"
+            },
+        ][eqn_idx]
             .to_string()
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
@@ -282,6 +291,9 @@ impl<M: DaeModel> DaeModel for NoJacobian<M> {
     }
 }
 
+/// One row of IDA's statistics: (steps, nre, nje, nlu, netf, error).
+pub type IdaRow = (usize, usize, usize, usize, usize, f64);
+
 /// A standard problem: model, interval, tolerance scale, reference and IDA's statistics.
 pub struct Problem {
     pub name: &'static str,
@@ -290,8 +302,8 @@ pub struct Problem {
     /// atol_i = rtol · scale_i.
     pub scale: Vec<f64>,
     pub reference: Vec<f64>,
-    /// SUNDIALS IDA 6.4.1 at rtol 1e-4, 1e-6, 1e-8: (steps, nre, nje, nlu, netf, error).
-    pub ida: Option<[(usize, usize, usize, usize, usize, f64); 3]>,
+    /// SUNDIALS IDA 6.4.1 at rtol 1e-4, 1e-6, 1e-8.
+    pub ida: Option<[IdaRow; 3]>,
 }
 
 /// Robertson at t = 1e5: not published in the Test Set; see `rober_1e5.rs` for how it was
@@ -300,7 +312,11 @@ pub const ROBER_1E5: [f64; 3] = ROBER_1E5_VALUES;
 include!("rober_1e5.rs");
 
 /// Robertson at t = 1e11 (Test Set rober.f, `solut`).
-pub const ROBER_1E11: [f64; 3] = [0.2083340149701255e-07, 0.8333360770334713e-13, 0.9999999791665050];
+pub const ROBER_1E11: [f64; 3] = [
+    0.2083340149701255e-07,
+    0.8333360770334713e-13,
+    0.9999999791665050,
+];
 
 pub fn robertson(dae: bool, long: bool) -> Problem {
     let name = match (dae, long) {
@@ -336,7 +352,11 @@ pub fn robertson(dae: bool, long: bool) -> Problem {
         model: Box::new(Robertson { dae }),
         t_end: if long { 1e11 } else { 1e5 },
         scale: vec![1e-4, 1e-10, 1e-2],
-        reference: if long { ROBER_1E11.to_vec() } else { ROBER_1E5.to_vec() },
+        reference: if long {
+            ROBER_1E11.to_vec()
+        } else {
+            ROBER_1E5.to_vec()
+        },
         ida: Some(ida),
     }
 }

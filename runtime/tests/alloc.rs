@@ -1,0 +1,122 @@
+//! No allocation while stepping: after `Solver::new` every work array exists, and `step_to`,
+//! `step` and `interpolate` must not touch the heap. The counting allocator is global, so this
+//! file holds a single test and runs alone in its own test binary.
+
+mod common;
+
+use std::alloc::System;
+
+use faer::MatMut;
+use runtime::{Atol, BdfConfig, DaeModel, Solver, StepOutcome};
+use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// A 10-state stiff linear chain y_i′ = −(i + 1)^2 y_i + y_{i−1}.
+struct Chain {
+    jacobian: bool,
+}
+
+impl DaeModel for Chain {
+    fn n_states(&self) -> usize {
+        10
+    }
+    fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        y0.fill(1.0);
+        yp0.fill(0.0);
+    }
+    fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        for i in 0..10 {
+            let k = ((i + 1) * (i + 1)) as f64;
+            let coupling = if i > 0 { y[i - 1] } else { 0.0 };
+            out[i] = yp[i] + k * y[i] - coupling;
+        }
+    }
+    fn provides_jacobian(&self) -> bool {
+        self.jacobian
+    }
+    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+        for i in 0..10 {
+            for j in 0..10 {
+                jac[(i, j)] = 0.0;
+            }
+            jac[(i, i)] = c_j + ((i + 1) * (i + 1)) as f64;
+            if i > 0 {
+                jac[(i, i - 1)] = -1.0;
+            }
+        }
+    }
+}
+
+/// Sets the solver up (allowed to allocate), then counts allocations while it steps.
+fn allocations_while_stepping(
+    model: &dyn DaeModel,
+    config: &BdfConfig,
+    outputs: &[f64],
+) -> (usize, usize) {
+    let n = model.n_states();
+    let mut solver = Solver::new(model, 0.0, config).expect("set up");
+    let mut y = vec![0.0; n];
+    let mut yp = vec![0.0; n];
+    let region = Region::new(GLOBAL);
+    let mut steps_seen = 0;
+    for &t in outputs {
+        let outcome = solver.step_to(t).expect("steps");
+        assert_eq!(outcome, StepOutcome::Reached { t });
+        solver
+            .interpolate(t, &mut y, &mut yp)
+            .expect("inside the last step");
+    }
+    // A few single steps too.
+    let t_end = outputs.last().copied().unwrap_or(1.0) * 10.0;
+    for _ in 0..20 {
+        if let StepOutcome::InternalStep { .. } = solver.step(t_end).expect("steps") {
+            steps_seen += 1;
+        }
+    }
+    let change = region.change();
+    assert_eq!(steps_seen, 20);
+    assert!(solver.statistics().steps > 50, "the run must actually step");
+    (change.allocations, change.reallocations)
+}
+
+#[test]
+fn stepping_does_not_allocate() {
+    // Control: the counter does see an allocation made inside a region.
+    let region = Region::new(GLOBAL);
+    drop(std::hint::black_box(vec![0_u8; 16]));
+    assert!(
+        region.change().allocations >= 1,
+        "the counting allocator is installed"
+    );
+
+    let rober = common::Robertson { dae: false };
+    let rober_dae = common::Robertson { dae: true };
+    let config = BdfConfig {
+        rtol: 1e-6,
+        atol: Atol::Vector(vec![1e-10, 1e-16, 1e-8]),
+        ..BdfConfig::default()
+    };
+    let outputs = [1e-3, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5];
+    assert_eq!(
+        allocations_while_stepping(&rober, &config, &outputs),
+        (0, 0),
+        "Robertson ODE"
+    );
+    assert_eq!(
+        allocations_while_stepping(&rober_dae, &config, &outputs),
+        (0, 0),
+        "Robertson DAE"
+    );
+    let chain_config = BdfConfig::default();
+    let chain_outputs = [0.01, 0.1, 0.5, 1.0, 2.0, 5.0];
+    for jacobian in [true, false] {
+        let chain = Chain { jacobian };
+        assert_eq!(
+            allocations_while_stepping(&chain, &chain_config, &chain_outputs),
+            (0, 0),
+            "10-state chain, analytic Jacobian: {jacobian}"
+        );
+    }
+}
