@@ -1,3 +1,4 @@
-//! The built-in models and their registry, and the adapter that runs a model file through the
-//! interpreter.
+//! The built-in models and their registry, the adapter that runs a model file through the
+//! interpreter, and the reports.
 pub mod interpreted;
+pub mod report;
