@@ -37,7 +37,9 @@ pub(crate) fn assert_close(what: &str, a: f64, b: f64, tol: f64, floor: f64) {
     );
 }
 
-/// A random point (t, y, y′) around the model's initial state.
+/// A random point (t, y, y′) around the model's initial state: each component within half
+/// its own magnitude (or within ±0.5 when it starts at zero), so that a millimetre gap stays a
+/// millimetre gap and does not cross a pole of the model.
 pub(crate) fn random_point(model: &dyn DaeModel, rng: &mut SplitMix) -> (f64, Vec<f64>, Vec<f64>) {
     let n = model.n_states();
     let (mut y0, mut yp0) = (vec![0.0; n], vec![0.0; n]);
@@ -45,7 +47,7 @@ pub(crate) fn random_point(model: &dyn DaeModel, rng: &mut SplitMix) -> (f64, Ve
     let t = 0.5 * (1.0 + rng.symmetric());
     let y = y0
         .iter()
-        .map(|&v| v + 0.5 * rng.symmetric() * (1.0 + v.abs()))
+        .map(|&v| v + 0.5 * rng.symmetric() * if v == 0.0 { 1.0 } else { v.abs() })
         .collect();
     let yp = (0..n).map(|_| rng.symmetric()).collect();
     (t, y, yp)
@@ -157,10 +159,14 @@ pub(crate) fn compare_with_reference(
                 }
             }
         }
-        // Central differences of the compiled residual, column by column.
+        // Central differences of the compiled residual, column by column, with the step
+        // ε^(1/3)·max(|x|, 10⁻³) that balances truncation and rounding error (Nocedal and Wright,
+        // Numerical Optimization, §8.1). The comparison allows 1e-6 relative to the row's
+        // largest entry plus the rounding floor of the quotient, 4ε·max|F(x ± h)|/h: a
+        // difference quotient cannot be more accurate than that.
         for (j, rate) in (0..n).flat_map(|j| [(j, false), (j, true)]) {
             let base = if rate { yp[j] } else { y[j] };
-            let h = 1e-6 * (1.0 + base.abs());
+            let h = f64::EPSILON.cbrt() * base.abs().max(1e-3);
             let (mut yh, mut yph) = (y.clone(), yp.clone());
             let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
             let target = if rate { &mut yph } else { &mut yh };
@@ -175,12 +181,19 @@ pub(crate) fn compare_with_reference(
                 let row_scale = (0..n)
                     .map(|c| symbolic[i * n + c].abs())
                     .fold(1.0, f64::max);
+                let rounding = 4.0 * f64::EPSILON * plus[i].abs().max(minus[i].abs()) / h;
                 let what = format!(
                     "{name}: finite difference of F[{i}] by {}{} at point {point}",
                     compiled.state_name(j),
                     if rate { "′" } else { "" }
                 );
-                assert_close(&what, symbolic[i * n + j], fd, 1e-6, row_scale);
+                let allowed = 1e-6 * row_scale + rounding;
+                let difference = (symbolic[i * n + j] - fd).abs();
+                assert!(
+                    difference <= allowed,
+                    "{what}: {:e} vs {fd:e} (difference {difference:e}, allowed {allowed:e})",
+                    symbolic[i * n + j]
+                );
             }
         }
     }

@@ -1,0 +1,92 @@
+//! Every built-in model: the compiled residual, Jacobians and outputs agree with the
+//! interpreter on the same model source (to 1e-12 relative, 100 seeded random points) and the
+//! Jacobians with central finite differences of the compiled residual (to 1e-6).
+
+mod common;
+
+use model_dsl::DeriveOptions;
+use models::interpreted::InterpretedModel;
+use models::registry;
+
+/// The interpreter over the registry entry's own embedded source, with its mode count.
+fn interpreted(entry: &registry::BuiltinModel) -> InterpretedModel {
+    let options = DeriveOptions {
+        modes: entry.modes,
+        ..DeriveOptions::default()
+    };
+    let system = model_dsl::compile(entry.source, &options)
+        .unwrap_or_else(|_| panic!("the built-in `{}` compiles", entry.name));
+    assert_eq!(system.name, entry.name);
+    InterpretedModel::new(&system)
+}
+
+#[test]
+fn every_builtin_agrees_with_the_interpreter_and_finite_differences() {
+    assert!(registry::builtin_names().len() >= 7);
+    for (seed, entry) in registry::builtin_models().iter().enumerate() {
+        let compiled = (entry.make)();
+        assert_eq!(compiled.n_states(), entry.n_states);
+        let reference = interpreted(entry);
+        common::compare_with_reference(
+            entry.name,
+            compiled.as_ref(),
+            &reference,
+            100,
+            seed as u64 + 1,
+        );
+    }
+}
+
+#[test]
+fn names_and_selection() {
+    let names = registry::builtin_names();
+    for expected in [
+        "cart_pendulum",
+        "dc_motor_arm",
+        "frms",
+        "frms_paper",
+        "pi_motor",
+        "rlc",
+        "solenoid",
+    ] {
+        assert!(
+            names.contains(&expected),
+            "{expected} missing from {names:?}"
+        );
+    }
+    let frms3 = registry::select("frms", Some(3)).expect("frms has a 3-mode variant");
+    assert_eq!(frms3.name, "frms_m3");
+    assert_eq!(frms3.model, "frms");
+    assert!(registry::builtin("frms_m3").is_some());
+    assert!(registry::builtin("nope").is_none());
+    let error = registry::select("nope", None).expect_err("unknown model");
+    assert_eq!(
+        error.to_string(),
+        "unknown model `nope`; built-in models: cart_pendulum, dc_motor_arm, frms, frms_paper, pi_motor, rlc, solenoid"
+    );
+    let error = registry::select("frms", Some(9)).expect_err("no 9-mode variant");
+    assert_eq!(
+        error.to_string(),
+        "model `frms` has no variant with 9 modes; valid --modes: 1, 2, 3, 4, 5, 6"
+    );
+    let error = registry::select("rlc", Some(2)).expect_err("rlc has no fields");
+    assert!(
+        error
+            .to_string()
+            .starts_with("model `rlc` has no variant with 2 modes; it has no `variants`")
+    );
+}
+
+#[test]
+fn the_comparison_detects_a_parameter_off_by_one_part_in_a_billion() {
+    use runtime::DaeModel;
+    let entry = registry::builtin_info("rlc").expect("rlc is built in");
+    let compiled = (entry.make)();
+    let mut reference = interpreted(entry);
+    let resistance = reference.param(0);
+    reference.set_param(0, resistance * (1.0 + 1e-9));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        common::compare_with_reference("rlc", compiled.as_ref(), &reference, 10, 1);
+    }));
+    assert!(result.is_err(), "a changed resistance must be noticed");
+}
