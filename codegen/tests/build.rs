@@ -1,0 +1,93 @@
+//! `codegen::build::compile_models` on temporary folders: a new model file becomes a
+//! generated module and a registry entry; a model error fails with the rendered diagnostic.
+
+use std::fs;
+use std::path::PathBuf;
+
+use codegen::build::{BuildError, compile_models};
+
+/// A fresh, empty folder under cargo's temporary folder for integration tests.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(dir.join("models")).expect("the temporary folder can be made");
+    dir
+}
+
+const PENDULUM: &str = r#"model pendulum "a damped pendulum"
+
+param m = 0.5 [kg] "bob mass"
+param l = 0.3 [m] "length"
+param g = 9.81 [m/s^2] "gravity"
+param d = 0.01 [N*m*s/rad] "pivot friction"
+
+coord phi [rad] = 0.2 "angle from the downward vertical"
+
+kinetic = 1/2*m*l^2*der(phi)^2
+potential = -m*g*l*cos(phi)
+dissipation = 1/2*d*der(phi)^2
+"#;
+
+#[test]
+fn a_new_model_file_becomes_a_module_and_a_registry_entry() {
+    let dir = fresh_dir("new_model");
+    let models = dir.join("models");
+    let out = dir.join("out");
+    fs::write(models.join("rlc.lm"), include_str!("../../models/rlc.lm")).expect("write");
+    let before = compile_models(&models, &out).expect("rlc compiles");
+    assert_eq!(before.models.len(), 1);
+    assert!(!fs::read_to_string(&before.registry).expect("registry").contains("pendulum"));
+
+    fs::write(models.join("pendulum.lm"), PENDULUM).expect("write");
+    fs::write(models.join("notes.txt"), "not a model").expect("write");
+    let after = compile_models(&models, &out).expect("both compile");
+    let names: Vec<&str> = after.models.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["pendulum", "rlc"]);
+    let pendulum = &after.models[0];
+    assert_eq!(pendulum.display_path, "models/pendulum.lm");
+    assert_eq!(pendulum.description, "a damped pendulum");
+    assert_eq!(pendulum.generated, out.join("pendulum.rs"));
+    let code = fs::read_to_string(&pendulum.generated).expect("generated file");
+    assert!(code.starts_with("// The model `pendulum`, compiled from `models/pendulum.lm`."));
+    assert!(code.contains("pub mod pendulum {"));
+    let registry = fs::read_to_string(&after.registry).expect("registry");
+    assert!(registry.contains("name: \"pendulum\","), "{registry}");
+    assert!(registry.contains("::std::boxed::Box::new(pendulum::Model::new())"));
+    assert!(registry.contains("\"pendulum\",\n    \"rlc\",\n];"), "{registry}");
+    // No temporary file is left behind by the atomic writes.
+    let leftovers: Vec<_> = fs::read_dir(&out)
+        .expect("out")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn a_model_error_fails_with_the_rendered_diagnostic() {
+    let dir = fresh_dir("bad_model");
+    let models = dir.join("models");
+    fs::write(models.join("pendulum.lm"), PENDULUM).expect("write");
+    let bad = PENDULUM.replace("m*g*l*cos(phi)", "m*gg*l*cos(phi)");
+    fs::write(models.join("wrong.lm"), bad).expect("write");
+    let error = compile_models(&models, &dir.join("out")).expect_err("the bad file fails");
+    let BuildError::Models(failures) = &error else {
+        panic!("expected a model error, got {error:?}");
+    };
+    assert_eq!(failures.len(), 1);
+    assert_eq!(failures[0].path, models.join("wrong.lm"));
+    let expected = "\
+Error: unknown name `gg`
+    ╭─[ models/wrong.lm:11:16 ]
+    │
+ 11 │ potential = -m*gg*l*cos(phi)
+    │                ─┬  
+    │                 ╰── not defined
+    │ 
+    │ Help: did you mean `g`?
+────╯
+";
+    assert_eq!(error.to_string(), expected);
+    // Nothing was written for the good file either: a failed build leaves no half registry.
+    assert!(!dir.join("out").exists());
+}
