@@ -1,5 +1,389 @@
-//! `lmc`: the command-line program (placeholder).
+//! `lmc`: the command-line program of the model compiler.
+//!
+//! A thin edge: argument parsing (clap), file IO, and error reporting (anyhow) live here and
+//! nowhere else; each subcommand is one function that takes its parsed arguments and returns
+//! `anyhow::Result<()>`. Built-in models (compiled by `build.rs`, found in
+//! `models::registry`) are selected by name; a path to a `.lm` file runs through the
+//! interpreter (`models::interpreted`), which is slower and says so.
+//! To add a subcommand: a variant of `Command` with its `Args` struct, and one function.
 
-fn main() {
-    println!("lmc: nothing here yet");
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use model_dsl::mechanics::{System, equations_latex, equations_text};
+use model_dsl::{DeriveOptions, diagnostics};
+use models::interpreted::InterpretedModel;
+use models::registry::{self, BuiltinModel};
+use runtime::{DaeModel, StateKind};
+
+/// The Lagrange–Maxwell model compiler: derive, check, inspect and evaluate models.
+#[derive(Parser, Debug)]
+#[command(
+    name = "lmc",
+    version,
+    about = "The Lagrange–Maxwell model compiler: derive, check, inspect and evaluate models",
+    after_help = "Examples:\n  lmc list\n  lmc equations frms_paper --latex\n  lmc check models/rlc.lm\n  \
+                  lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the built-in models with their description and state count.
+    #[command(after_help = "Example:\n  lmc list")]
+    List,
+    /// Print the derived equations of a model.
+    #[command(
+        after_help = "Examples:\n  lmc equations frms_paper\n  lmc equations frms --modes 3 \
+                            --latex\n  lmc equations my_model.lm"
+    )]
+    Equations(EquationsArgs),
+    /// Parse, unit-check and derive a model file; print its equations and consistency checks.
+    #[command(after_help = "Example:\n  lmc check models/rlc.lm")]
+    Check(CheckArgs),
+    /// Evaluate the residual F(t, y, y′) and its Jacobians at a point, as JSON.
+    #[command(
+        after_help = "Examples:\n  lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  \
+                      lmc residual my_model.lm --t 0 --y -1,0 --yp 0,0"
+    )]
+    Residual(ResidualArgs),
+    /// List the states of a model with their kind and initial value.
+    #[command(after_help = "Examples:\n  lmc states cart_pendulum\n  lmc states frms --modes 2")]
+    States(StatesArgs),
+}
+
+/// Which model: a built-in name or a path to a `.lm` file.
+#[derive(Args, Debug)]
+struct ModelArg {
+    /// A built-in model name (see `lmc list`) or the path of a `.lm` file.
+    model: String,
+    /// The number of modes of each field (a built-in variant `<model>_m<N>`, or a file derived
+    /// with that many modes).
+    #[arg(long)]
+    modes: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+struct EquationsArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Print LaTeX (an `align*` environment) instead of text.
+    #[arg(long)]
+    latex: bool,
+}
+
+#[derive(Args, Debug)]
+struct CheckArgs {
+    /// The model file.
+    file: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct ResidualArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// The time t.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    t: f64,
+    /// The state y, comma-separated, in the order of `lmc states`.
+    #[arg(long, allow_hyphen_values = true)]
+    y: String,
+    /// The rates y′, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    yp: String,
+    /// Set a parameter, `name=value` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+struct StatesArgs {
+    #[command(flatten)]
+    model: ModelArg,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::List => list(),
+        Command::Equations(args) => equations(&args),
+        Command::Check(args) => check(&args),
+        Command::Residual(args) => residual(&args),
+        Command::States(args) => states(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            let message = format!("{error:#}");
+            eprintln!("error: {}", message.trim_end());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Where a model comes from.
+enum Source {
+    /// A built-in model (compiled code).
+    Builtin(&'static BuiltinModel),
+    /// A model file (interpreted).
+    File { path: PathBuf, text: String },
+}
+
+/// Whether `arg` names a file rather than a built-in model.
+fn is_path(arg: &str) -> bool {
+    arg.ends_with(".lm") || arg.contains('/') || arg.contains('\\')
+}
+
+fn find(model: &ModelArg) -> Result<Source> {
+    if is_path(&model.model) {
+        let path = PathBuf::from(&model.model);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read `{}`", path.display()))?;
+        return Ok(Source::File { path, text });
+    }
+    Ok(Source::Builtin(registry::select(
+        &model.model,
+        model.modes,
+    )?))
+}
+
+/// Derives a model's system: a built-in from its embedded source (with its variant's mode
+/// count), a file with the `--modes` asked for.
+fn derive(source: &Source, modes: Option<usize>) -> Result<System> {
+    let (name, text, modes) = match source {
+        Source::Builtin(entry) => (entry.source_path.to_owned(), entry.source, entry.modes),
+        Source::File { path, text } => (path.display().to_string(), text.as_str(), modes),
+    };
+    compile(&name, text, modes)
+}
+
+fn compile(file_name: &str, text: &str, modes: Option<usize>) -> Result<System> {
+    let options = DeriveOptions {
+        modes,
+        ..DeriveOptions::default()
+    };
+    model_dsl::compile(text, &options)
+        .map_err(|d| anyhow::anyhow!("{}", diagnostics::render(&d, file_name, text)))
+}
+
+/// A runnable model: compiled code for a built-in, the interpreter for a file.
+fn instantiate(source: &Source, modes: Option<usize>) -> Result<Box<dyn DaeModel + Send>> {
+    match source {
+        Source::Builtin(entry) => Ok((entry.make)()),
+        Source::File { path, .. } => {
+            let system = derive(source, modes)?;
+            eprintln!(
+                "note: `{}` runs in the interpreter, the slower path (built-in models run compiled code)",
+                path.display()
+            );
+            Ok(Box::new(InterpretedModel::new(&system)))
+        }
+    }
+}
+
+fn list() -> Result<()> {
+    let models = registry::builtin_models();
+    let width = models.iter().map(|m| m.name.len()).max().unwrap_or(0);
+    for m in models.iter().filter(|m| m.modes.is_none()) {
+        let variants: Vec<usize> = models
+            .iter()
+            .filter(|v| v.model == m.name)
+            .filter_map(|v| v.modes)
+            .collect();
+        let note = match (variants.first(), variants.last()) {
+            (Some(lo), Some(hi)) => format!(" (--modes {lo}..{hi})"),
+            _ => String::new(),
+        };
+        println!(
+            "{:width$}  {:>3} states  {}{note}",
+            m.name, m.n_states, m.description
+        );
+    }
+    Ok(())
+}
+
+fn equations(args: &EquationsArgs) -> Result<()> {
+    let source = find(&args.model)?;
+    let system = derive(&source, args.model.modes)?;
+    if args.latex {
+        print!("{}", equations_latex(&system));
+    } else {
+        print!("{}", equations_text(&system));
+    }
+    Ok(())
+}
+
+fn check(args: &CheckArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&args.file)
+        .with_context(|| format!("cannot read `{}`", args.file.display()))?;
+    let system = compile(&args.file.display().to_string(), &text, None)?;
+    print!("{}", equations_text(&system));
+    println!();
+    print!("{}", checks_text(&system));
+    Ok(())
+}
+
+/// The consistency checks of a derived system, one per line.
+fn checks_text(system: &System) -> String {
+    let checks = &system.checks;
+    let list = |v: &[f64]| {
+        let items: Vec<String> = v.iter().map(|x| format!("{x:.6e}")).collect();
+        format!("[{}]", items.join(", "))
+    };
+    let mut out = String::from("checks:\n");
+    out.push_str(&format!(
+        "  mass matrix coordinates: {}\n",
+        checks.mass_coordinates.join(", ")
+    ));
+    if checks.asymmetric_pairs.is_empty() {
+        out.push_str("  mass matrix symmetric: yes\n");
+    } else {
+        let pairs: Vec<String> = checks
+            .asymmetric_pairs
+            .iter()
+            .map(|(r, s)| format!("({r}, {s})"))
+            .collect();
+        out.push_str(&format!(
+            "  mass matrix symmetric: NO, differs at {}\n",
+            pairs.join(", ")
+        ));
+    }
+    let positive = |v: &[f64]| v.iter().all(|&x| x > 0.0);
+    for (name, values) in [
+        ("mechanical", &checks.mechanical_eigenvalues),
+        ("electrical", &checks.electrical_eigenvalues),
+    ] {
+        if !values.is_empty() {
+            let verdict = if positive(values) {
+                "positive definite"
+            } else {
+                "NOT positive definite"
+            };
+            out.push_str(&format!(
+                "  {name} block eigenvalues: {} ({verdict})\n",
+                list(values)
+            ));
+        }
+    }
+    if !checks.natural_frequencies_hz.is_empty() {
+        out.push_str(&format!(
+            "  natural frequencies [Hz]: {}\n",
+            list(&checks.natural_frequencies_hz)
+        ));
+    }
+    let show = |e: Option<model_dsl::expr::ExprId>| {
+        e.map_or_else(|| "-".to_owned(), |e| system.pool.display(e).to_string())
+    };
+    out.push_str(&format!("  energy E = {}\n", show(checks.energy)));
+    out.push_str(&format!("  power dE/dt = {}\n", show(checks.power)));
+    out
+}
+
+/// The JSON printed by `lmc residual`.
+#[derive(serde::Serialize)]
+struct ResidualJson {
+    states: Vec<String>,
+    residual: Vec<f64>,
+    #[serde(rename = "dF_dy")]
+    df_dy: Vec<Vec<f64>>,
+    #[serde(rename = "dF_dyp")]
+    df_dyp: Vec<Vec<f64>>,
+}
+
+fn residual(args: &ResidualArgs) -> Result<()> {
+    let source = find(&args.model)?;
+    let mut model = instantiate(&source, args.model.modes)?;
+    let n = model.n_states();
+    let states: Vec<String> = (0..n).map(|i| model.state_name(i)).collect();
+    let y = parse_vector("--y", &args.y, &states)?;
+    let yp = parse_vector("--yp", &args.yp, &states)?;
+    for assignment in &args.set {
+        set_param(model.as_mut(), assignment)?;
+    }
+    let mut f = vec![0.0; n];
+    model.residual(args.t, &y, &yp, &mut f);
+    let (mut dfdy, mut dfdyp) = (faer::Mat::<f64>::zeros(n, n), faer::Mat::<f64>::zeros(n, n));
+    if !model.jacobian_parts(args.t, &y, &yp, dfdy.as_mut(), dfdyp.as_mut()) {
+        bail!("the model does not provide its Jacobians");
+    }
+    let rows = |m: &faer::Mat<f64>| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| m[(i, j)]).collect())
+            .collect()
+    };
+    let json = ResidualJson {
+        states,
+        residual: f,
+        df_dy: rows(&dfdy),
+        df_dyp: rows(&dfdyp),
+    };
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(())
+}
+
+/// Parses `v1,v2,…` with exactly one value per state.
+fn parse_vector(flag: &str, text: &str, states: &[String]) -> Result<Vec<f64>> {
+    let values: Vec<f64> = if text.trim().is_empty() {
+        Vec::new()
+    } else {
+        text.split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("{flag}: `{}` is not a number", v.trim()))
+            })
+            .collect::<Result<_>>()?
+    };
+    if values.len() != states.len() {
+        bail!(
+            "{flag} needs {} values (states: {}), got {}",
+            states.len(),
+            states.join(", "),
+            values.len()
+        );
+    }
+    Ok(values)
+}
+
+/// Applies `name=value` to the model's parameter of that name.
+fn set_param(model: &mut dyn DaeModel, assignment: &str) -> Result<()> {
+    let Some((name, value)) = assignment.split_once('=') else {
+        bail!("--set needs NAME=VALUE, got `{assignment}`");
+    };
+    let (name, value) = (name.trim(), value.trim());
+    let value: f64 = value
+        .parse()
+        .with_context(|| format!("--set {name}: `{value}` is not a number"))?;
+    let names: Vec<String> = (0..model.n_params()).map(|i| model.param_name(i)).collect();
+    let Some(idx) = names.iter().position(|p| p == name) else {
+        bail!(
+            "unknown parameter `{name}`; parameters: {}",
+            names.join(", ")
+        );
+    };
+    model.set_param(idx, value);
+    Ok(())
+}
+
+fn states(args: &StatesArgs) -> Result<()> {
+    let source = find(&args.model)?;
+    let model = instantiate(&source, args.model.modes)?;
+    let n = model.n_states();
+    let (mut y0, mut yp0) = (vec![0.0; n], vec![0.0; n]);
+    model.initial_state(0.0, &mut y0, &mut yp0);
+    let names: Vec<String> = (0..n).map(|i| model.state_name(i)).collect();
+    let width = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+    for (i, name) in names.iter().enumerate() {
+        let kind = match model.state_kind(i) {
+            StateKind::Differential => "differential",
+            StateKind::Algebraic => "algebraic",
+        };
+        println!("{i:>3}  {name:width$}  {kind:12}  y0 = {}", y0[i]);
+    }
+    Ok(())
 }
