@@ -36,7 +36,11 @@ fn a_new_model_file_becomes_a_module_and_a_registry_entry() {
     fs::write(models.join("rlc.lm"), include_str!("../../models/rlc.lm")).expect("write");
     let before = compile_models(&models, &out).expect("rlc compiles");
     assert_eq!(before.models.len(), 1);
-    assert!(!fs::read_to_string(&before.registry).expect("registry").contains("pendulum"));
+    assert!(
+        !fs::read_to_string(&before.registry)
+            .expect("registry")
+            .contains("pendulum")
+    );
 
     fs::write(models.join("pendulum.lm"), PENDULUM).expect("write");
     fs::write(models.join("notes.txt"), "not a model").expect("write");
@@ -53,7 +57,10 @@ fn a_new_model_file_becomes_a_module_and_a_registry_entry() {
     let registry = fs::read_to_string(&after.registry).expect("registry");
     assert!(registry.contains("name: \"pendulum\","), "{registry}");
     assert!(registry.contains("::std::boxed::Box::new(pendulum::Model::new())"));
-    assert!(registry.contains("\"pendulum\",\n    \"rlc\",\n];"), "{registry}");
+    assert!(
+        registry.contains("\"pendulum\",\n    \"rlc\",\n];"),
+        "{registry}"
+    );
     // No temporary file is left behind by the atomic writes.
     let leftovers: Vec<_> = fs::read_dir(&out)
         .expect("out")
