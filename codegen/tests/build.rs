@@ -98,3 +98,21 @@ Error: unknown name `gg`
     // Nothing was written for the good file either: a failed build leaves no half registry.
     assert!(!dir.join("out").exists());
 }
+
+#[test]
+fn the_dump_folder_gets_a_copy_of_every_generated_file() {
+    let dir = fresh_dir("dump");
+    let models = dir.join("models");
+    fs::write(models.join("pendulum.lm"), PENDULUM).expect("write");
+    let options = codegen::build::BuildOptions {
+        dump_dir: Some(dir.join("dump")),
+    };
+    let report =
+        codegen::build::compile_models_with(&models, &dir.join("out"), &options).expect("compiles");
+    for file in ["pendulum.rs", "registry.rs"] {
+        let built = fs::read_to_string(dir.join("out").join(file)).expect("built file");
+        let dumped = fs::read_to_string(dir.join("dump").join(file)).expect("dumped file");
+        assert_eq!(built, dumped, "{file}");
+    }
+    assert_eq!(report.inputs, [models.join("pendulum.lm")]);
+}

@@ -51,3 +51,34 @@ fn oscillator_code_has_banner_comments_and_cse() {
     assert!(code.contains("k.powf(1.0 / 3.0)"));
     assert!(!code.contains("__lmc_comment"));
 }
+
+#[test]
+fn odd_user_names_become_valid_distinct_identifiers() {
+    let mut system = common::oscillator();
+    for (param, name) in system
+        .params
+        .iter_mut()
+        .zip(["type", "θ", "t", "self", "J_R"])
+    {
+        param.name = name.to_owned();
+    }
+    system.states[0].name = "fn".to_owned();
+    let code = generate(&system, &GenerateOptions::default()).expect("odd names generate");
+    for expected in [
+        "pub type_: f64,",
+        "pub theta: f64,",
+        "pub t: f64,",
+        "pub self_: f64,",
+        "pub J_R: f64,",
+        "/// mass [kg] (`type` in the model)",
+        // The parameter `t` must not shadow time `t` inside the functions.
+        "let t_v2 = self.params.t;",
+        "let y_fn = y[0];",
+        "out[1] = type_ * yp_der_x + theta * y_der_x + t_v2 * y_fn\n",
+        "- self_ * (J_R * t).sin();",
+        "pub const PARAM_NAMES: &[&str] = &[\"type\", \"θ\", \"t\", \"self\", \"J_R\"];",
+        "// The model `oscillator`, compiled from an in-memory model.",
+    ] {
+        assert!(code.contains(expected), "missing {expected:?} in\n{code}");
+    }
+}
