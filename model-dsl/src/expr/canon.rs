@@ -95,13 +95,25 @@ impl ExprPool {
         let mut constant = Num::ZERO;
         let mut parts: Vec<(ExprId, Num)> = Vec::with_capacity(terms.len());
         for &t in terms {
-            if let Node::Add(children) = self.node(t) {
+            let (scale, inner) = match self.node(t) {
+                Node::Add(_) => (Num::ONE, t),
+                // A number times a sum, as a term of a sum, is flattened too: `-(x + 1)` is
+                // kept as a product on its own, but `y - (x + 1)` is `y - x - 1`.
+                Node::Mul(fs) if fs.len() == 2 && matches!(self.node(fs[1]), Node::Add(_)) => {
+                    match self.as_num(fs[0]) {
+                        Some(c) => (c, fs[1]),
+                        None => (Num::ONE, t),
+                    }
+                }
+                _ => (Num::ONE, t),
+            };
+            if let Node::Add(children) = self.node(inner) {
                 let children = children.clone();
                 for &c in children.iter() {
-                    self.push_term(c, &mut constant, &mut parts);
+                    self.push_term(c, scale, &mut constant, &mut parts);
                 }
             } else {
-                self.push_term(t, &mut constant, &mut parts);
+                self.push_term(t, Num::ONE, &mut constant, &mut parts);
             }
         }
         // A stable sort keeps the float summation order of equal rests deterministic.
@@ -131,12 +143,18 @@ impl ExprPool {
         }
     }
 
-    fn push_term(&mut self, t: ExprId, constant: &mut Num, parts: &mut Vec<(ExprId, Num)>) {
+    fn push_term(
+        &mut self,
+        t: ExprId,
+        scale: Num,
+        constant: &mut Num,
+        parts: &mut Vec<(ExprId, Num)>,
+    ) {
         if let Some(n) = self.as_num(t) {
-            *constant = constant.add(n);
+            *constant = constant.add(scale.mul(n));
         } else {
             let (coeff, rest) = self.split_coefficient(t);
-            parts.push((rest, coeff));
+            parts.push((rest, scale.mul(coeff)));
         }
     }
 
@@ -227,17 +245,6 @@ impl ExprPool {
             }
         }
         debug_assert!(work.is_empty(), "product merging did not settle");
-        // A number times one sum distributes (`-(x + 1) = -x - 1`), so that negated and scaled
-        // sums cancel in `sum`; products of several factors with a sum are left alone.
-        if let [(_, _, single)] = entries[..]
-            && !coeff.is_one()
-            && let Node::Add(terms) = self.node(single)
-        {
-            let terms = terms.clone();
-            let c = self.number(coeff);
-            let scaled: Vec<ExprId> = terms.iter().map(|&t| self.product(&[c, t])).collect();
-            return self.sum(&scaled);
-        }
         let mut out: Vec<ExprId> = Vec::with_capacity(entries.len() + 1);
         if !coeff.is_one() {
             out.push(self.number(coeff));

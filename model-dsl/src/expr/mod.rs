@@ -32,7 +32,7 @@
 //!   Rational arithmetic that overflows `i64` falls back to floats.
 //!   `π` is a symbolic constant ([`Node::Pi`]), never folded into a number, so that equations
 //!   print as `2*pi/3`.
-//! - **Add**: nested sums are flattened; all numbers are folded into one constant term (exactly
+//! - **Add**: nested sums (and numbers times sums, see Mul) are flattened; all numbers are folded into one constant term (exactly
 //!   for rationals, in float arithmetic as soon as a float takes part); like terms are collected,
 //!   a term being a numeric coefficient times a *rest* (`c·X + d·X = (c + d)·X`); zero terms
 //!   vanish; one remaining term is returned as itself.
@@ -43,9 +43,11 @@
 //!   first and omitted when it is one; a zero coefficient gives 0; powers of the same base are
 //!   collected (`X^a·X^b = X^(a + b)`, the exponents added with [`ExprPool::add`]); factors are
 //!   sorted by the id of their base, `π` first; one remaining factor is returned as itself.
-//!   Products are *not* distributed over sums (that is [`ExprPool::expand`]'s job), with one
-//!   exception: a number times a single sum is distributed (`-(x + 1) = -x - 1`,
-//!   `2·(x + y) = 2·x + 2·y`), so that `(x + 1) - (1 + x)` cancels to 0.
+//!   Products are *not* distributed over sums (that is [`ExprPool::expand`]'s job), so
+//!   `-(x + 1)` and `2·(x + y)` are products; but as a *term of a sum*, a number times a sum is
+//!   flattened like a sum (`y - (x + 1) = y - x - 1`), so that `(x + 1) - (1 + x)` cancels to 0.
+//!   (Distributing in `product` instead would make it non-associative:
+//!   `(2·(x + 1))·y^(-1)` and `2·((x + 1)·y^(-1))` would differ.)
 //! - **Pow**: `x^0 = 1` (also for `x = 0`), `x^1 = x`, `0^c = 0` for a positive number `c`,
 //!   `1^y = 1`; a number to a numeric power is folded when the result is exact (rational base,
 //!   integer exponent, or an exact root such as `4^(1/2) = 2`) or when a float takes part;

@@ -1,1 +1,282 @@
+//! Property tests over random expressions in three symbols.
+//!
+//! Expressions are generated as plain recipes and built through the pool's constructors.
+//! Recipes avoid the domains where functions are undefined: logarithms, square roots, negative
+//! and fractional powers and denominators only ever see `1 + a²`, `exp` sees `tanh(a)` and `tan`
+//! sees `a/(1 + a²)` (at most ½ in magnitude), so every recipe is finite at every point.
 
+use proptest::prelude::*;
+
+use super::parse::parse;
+use crate::expr::{ExprId, ExprPool, Func, Node, SymId, Tape};
+
+#[derive(Clone, Debug)]
+enum Recipe {
+    Sym(usize),
+    Int(i64),
+    Rational(i64, i64),
+    Float(f64),
+    Pi,
+    Add(Box<Recipe>, Box<Recipe>),
+    Sub(Box<Recipe>, Box<Recipe>),
+    Mul(Box<Recipe>, Box<Recipe>),
+    Neg(Box<Recipe>),
+    /// `a / (1 + b²)`.
+    Div(Box<Recipe>, Box<Recipe>),
+    /// `a^n`, `0 ≤ n ≤ 3`.
+    Powi(Box<Recipe>, i64),
+    /// `(1 + a²)^(p/q)` for a possibly negative, fractional exponent.
+    SafePow(Box<Recipe>, i64, i64),
+    /// `f(safe(a))` with the argument made safe for `f`.
+    Call(Func, Box<Recipe>),
+    Call2(Func, Box<Recipe>, Box<Recipe>),
+}
+
+fn leaf() -> impl Strategy<Value = Recipe> {
+    prop_oneof![
+        4 => (0..3usize).prop_map(Recipe::Sym),
+        2 => (-3i64..=3).prop_map(Recipe::Int),
+        1 => (-5i64..=5, 1i64..=4).prop_map(|(n, d)| Recipe::Rational(n, d)),
+        1 => (-2.0f64..2.0).prop_map(Recipe::Float),
+        1 => Just(Recipe::Pi),
+    ]
+}
+
+fn recipe(polynomial: bool) -> impl Strategy<Value = Recipe> {
+    let leaves = if polynomial {
+        prop_oneof![4 => (0..3usize).prop_map(Recipe::Sym), 2 => (-3i64..=3).prop_map(Recipe::Int), 1 => (-5i64..=5, 1i64..=4).prop_map(|(n, d)| Recipe::Rational(n, d))].boxed()
+    } else {
+        leaf().boxed()
+    };
+    leaves.prop_recursive(4, 24, 2, move |inner| {
+        let b = |r: Recipe| Box::new(r);
+        let poly = prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Add(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Sub(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Mul(b(x), b(y))),
+            inner.clone().prop_map(move |x| Recipe::Neg(b(x))),
+            (inner.clone(), 0i64..=3).prop_map(move |(x, n)| Recipe::Powi(b(x), n)),
+        ];
+        if polynomial {
+            return poly.boxed();
+        }
+        let funcs = prop_oneof![
+            Just(Func::Sin),
+            Just(Func::Cos),
+            Just(Func::Tan),
+            Just(Func::Tanh),
+            Just(Func::Exp),
+            Just(Func::Ln),
+            Just(Func::Abs),
+            Just(Func::Sign),
+            Just(Func::Step),
+        ];
+        prop_oneof![
+            5 => poly,
+            1 => (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Div(b(x), b(y))),
+            1 => (inner.clone(), -3i64..=3, 1i64..=3)
+                .prop_map(move |(x, p, q)| Recipe::SafePow(b(x), p, q)),
+            2 => (funcs, inner.clone()).prop_map(move |(f, x)| Recipe::Call(f, b(x))),
+            1 => (prop_oneof![Just(Func::Min), Just(Func::Max)], inner.clone(), inner)
+                .prop_map(move |(f, x, y)| Recipe::Call2(f, b(x), b(y))),
+        ]
+        .boxed()
+    })
+}
+
+fn one_plus_square(pool: &mut ExprPool, a: ExprId) -> ExprId {
+    let one = pool.one();
+    let sq = pool.powi(a, 2);
+    pool.add(one, sq)
+}
+
+fn build(pool: &mut ExprPool, syms: &[SymId; 3], r: &Recipe) -> ExprId {
+    match r {
+        Recipe::Sym(i) => pool.sym(syms[*i]),
+        Recipe::Int(n) => pool.int(*n),
+        Recipe::Rational(n, d) => pool.rational(*n, *d),
+        Recipe::Float(x) => pool.float(*x),
+        Recipe::Pi => pool.pi(),
+        Recipe::Add(a, b) | Recipe::Sub(a, b) | Recipe::Mul(a, b) => {
+            let (a, b2) = (build(pool, syms, a), build(pool, syms, b));
+            match r {
+                Recipe::Add(..) => pool.add(a, b2),
+                Recipe::Sub(..) => pool.sub(a, b2),
+                _ => pool.mul(a, b2),
+            }
+        }
+        Recipe::Neg(a) => {
+            let a = build(pool, syms, a);
+            pool.neg(a)
+        }
+        Recipe::Div(a, b) => {
+            let a = build(pool, syms, a);
+            let b = build(pool, syms, b);
+            let d = one_plus_square(pool, b);
+            pool.div(a, d)
+        }
+        Recipe::Powi(a, n) => {
+            let a = build(pool, syms, a);
+            pool.powi(a, *n)
+        }
+        Recipe::SafePow(a, p, q) => {
+            let a = build(pool, syms, a);
+            let base = one_plus_square(pool, a);
+            let e = pool.rational(*p, *q);
+            pool.pow(base, e)
+        }
+        Recipe::Call(f, a) => {
+            let a = build(pool, syms, a);
+            let arg = match f {
+                Func::Ln => one_plus_square(pool, a),
+                Func::Exp => pool.tanh(a),
+                Func::Tan => {
+                    let d = one_plus_square(pool, a);
+                    pool.div(a, d)
+                }
+                _ => a,
+            };
+            pool.call(*f, &[arg])
+        }
+        Recipe::Call2(f, a, b) => {
+            let a = build(pool, syms, a);
+            let b = build(pool, syms, b);
+            pool.call(*f, &[a, b])
+        }
+    }
+}
+
+fn setup() -> (ExprPool, [SymId; 3]) {
+    let mut pool = ExprPool::new();
+    let syms = [
+        pool.new_symbol("x"),
+        pool.new_symbol("y"),
+        pool.new_symbol("z"),
+    ];
+    (pool, syms)
+}
+
+fn point() -> impl Strategy<Value = [f64; 3]> {
+    [-2.0f64..2.0, -2.0f64..2.0, -2.0f64..2.0]
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
+}
+
+proptest! {
+
+    /// The symbolic derivative agrees with a central finite difference.
+    ///
+    /// The difference quotient is only trusted where it is well conditioned: it must agree with
+    /// the quotient of twice the step (else the point is near a kink of `abs`, `min`, `step`
+    /// ..., or the truncation error is large) and be finite; other points are skipped.
+    #[test]
+    fn diff_matches_finite_differences(r in recipe(false), at in point(), which in 0..3usize) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let d = pool.diff(e, syms[which]);
+        let f = |x: f64| {
+            let mut v = at;
+            v[which] = x;
+            pool.eval(e, &v)
+        };
+        let x = at[which];
+        let h = 1e-5 * (1.0 + x.abs());
+        let fd = (f(x + h) - f(x - h)) / (2.0 * h);
+        let fd2 = (f(x + 2.0 * h) - f(x - 2.0 * h)) / (4.0 * h);
+        let scale = 1.0 + f(x).abs();
+        if !fd.is_finite() || !fd2.is_finite() || (fd - fd2).abs() > 1e-6 * (scale + fd.abs()) {
+            return Ok(());
+        }
+        let exact = pool.eval(d, &at);
+        prop_assert!(
+            (exact - fd).abs() <= 1e-5 * (scale + fd.abs()),
+            "d/d{} {} = {} = {exact}, finite difference {fd}",
+            pool.symbol_name(syms[which]), pool.display(e), pool.display(d)
+        );
+    }
+
+    /// Rebuilding a canonical expression through the constructors changes nothing.
+    #[test]
+    fn canonical_form_is_idempotent(r in recipe(false)) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        prop_assert_eq!(pool.rebuild(e), e, "{}", pool.display(e));
+        let d = pool.diff(e, syms[0]);
+        prop_assert_eq!(pool.rebuild(d), d, "{}", pool.display(d));
+    }
+
+    /// Printing and parsing back gives the same expression, so printing is a fixed point.
+    #[test]
+    fn print_parse_round_trip(r in recipe(false)) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let text = pool.display(e).to_string();
+        let back = parse(&mut pool, &text);
+        prop_assert_eq!(back.clone(), Ok(e), "`{}` parsed to `{}`", text,
+            back.map(|b| pool.display(b).to_string()).unwrap_or_default());
+    }
+
+    /// The tape and the direct interpreter agree.
+    #[test]
+    fn tape_matches_eval(r in recipe(false), s in recipe(false), at in point()) {
+        let (mut pool, syms) = setup();
+        let a = build(&mut pool, &syms, &r);
+        let b = build(&mut pool, &syms, &s);
+        let d = pool.diff(a, syms[1]);
+        let roots = [a, b, d];
+        let tape = Tape::new(&pool, &roots);
+        let mut slots = vec![0.0; tape.n_slots()];
+        let mut out = [0.0; 3];
+        tape.eval(&at, &mut slots, &mut out);
+        for (root, value) in roots.iter().zip(out) {
+            let direct = pool.eval(*root, &at);
+            prop_assert!(close(direct, value, 1e-12) || (direct.is_nan() && value.is_nan()),
+                "{}: eval {direct}, tape {value}", pool.display(*root));
+        }
+    }
+
+    /// Expansion preserves the value of any expression.
+    #[test]
+    fn expand_preserves_value(r in recipe(false), at in point()) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let x = pool.expand(e);
+        let (a, b) = (pool.eval(e, &at), pool.eval(x, &at));
+        prop_assert!(close(a, b, 1e-9), "{} = {a}, expanded {} = {b}", pool.display(e), pool.display(x));
+        prop_assert_eq!(pool.expand(x), x, "expansion is idempotent");
+    }
+
+    /// A polynomial expands into a sum of monomials, which `polynomial_terms` reproduces.
+    #[test]
+    fn polynomial_terms_reconstruct(r in recipe(true), at in point()) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let x = pool.expand(e);
+        let terms = pool.polynomial_terms(e, &syms);
+        prop_assert!(terms.is_ok(), "{} is a polynomial", pool.display(e));
+        let terms = terms.expect("checked");
+        let mut total = 0.0;
+        let mut rebuilt = Vec::new();
+        for (exps, c) in &terms {
+            prop_assert!(pool.is_constant(*c), "coefficient {} is free of the symbols", pool.display(*c));
+            let v: f64 = exps.iter().zip(at).map(|(&k, x)| x.powi(k as i32)).product();
+            total += pool.const_value(*c).expect("constant") * v;
+            let mut factors = vec![*c];
+            for (&k, &s) in exps.iter().zip(&syms) {
+                let s = pool.sym(s);
+                factors.push(pool.powi(s, i64::from(k)));
+            }
+            rebuilt.push(pool.product(&factors));
+        }
+        let direct = pool.eval(e, &at);
+        prop_assert!(close(direct, total, 1e-9), "{}: {direct} vs terms {total}", pool.display(e));
+        let rebuilt = pool.sum(&rebuilt);
+        prop_assert_eq!(rebuilt, x, "the terms sum to the expansion");
+        for t in match pool.node(x) { Node::Add(ts) => ts.to_vec(), _ => vec![x] } {
+            prop_assert!(!pool.postorder(&[t]).iter().any(|&n| matches!(pool.node(n), Node::Add(_))),
+                "expanded term {} contains no sum", pool.display(t));
+        }
+    }
+}

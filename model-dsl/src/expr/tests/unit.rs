@@ -134,7 +134,7 @@ fn derivative_rules() {
         ("x^x", "x^x*(ln(x) + 1)"),
         ("x^y", "y*x^(y - 1)"),
         ("tan(x)", "1 + tan(x)^2"),
-        ("tanh(2*x)", "2 - 2*tanh(2*x)^2"),
+        ("tanh(2*x)", "2*(1 - tanh(2*x)^2)"),
         ("exp(x*y)", "y*exp(x*y)"),
         ("ln(1 + x^2)", "2*x/(1 + x^2)"),
         ("abs(x)", "sign(x)"),
@@ -221,4 +221,25 @@ fn tape_evaluates_shared_roots() {
     assert!((out[0] - (r * 1.3 - 1.0 / r)).abs() < 1e-14);
     assert!((out[1] - (0.7f64.powf(1.5) + 1.3f64.powf(1.3) + 0.7)).abs() < 1e-14);
     assert_eq!(out[0], out[2]);
+}
+
+#[test]
+fn latex_snapshot() {
+    let mut pool = ExprPool::new();
+    for name in ["J", "omega", "psi_f", "i_q", "theta", "k", "x", "c"] {
+        pool.new_symbol(name);
+    }
+    let text = "1/2*J*omega^2 + 3/2*psi_f*i_q*cos(theta - 2*pi/3) - k*x^2/(2*(1 + x^2)) \
+                + sqrt(1 + x^2) - 1.3e-5*abs(omega)*sign(omega) + min(x, 0)^(3/2) + 2^x*3^c \
+                + exp(-x)/sqrt(x)";
+    let e = p(&mut pool, text);
+    let name = |s: SymId| match pool.symbol_name(s) {
+        "omega" => "\\omega".to_owned(),
+        "theta" => "\\theta".to_owned(),
+        "psi_f" => "\\psi_{f}".to_owned(),
+        "i_q" => "i_{q}".to_owned(),
+        other => other.to_owned(),
+    };
+    let latex = pool.latex(e, &name);
+    insta::assert_snapshot!(format!("{}\n\n{latex}", pool.display(e)));
 }
