@@ -335,10 +335,13 @@ impl Num {
         match (self, exponent) {
             (Num::Rat(base), Num::Rat(e)) => {
                 if let Some(n) = e.to_integer() {
-                    return Some(match base.checked_powi(n) {
-                        Some(r) => Num::Rat(r),
-                        None => Num::from_f64(base.to_f64().powf(n as f64)),
-                    });
+                    return match base.checked_powi(n) {
+                        Some(r) => Some(Num::Rat(r)),
+                        None => {
+                            let x = base.to_f64().powf(n as f64);
+                            x.is_finite().then(|| Num::from_f64(x))
+                        }
+                    };
                 }
                 let root = base.exact_root(e.den())?;
                 root.checked_powi(e.num()).map(Num::Rat)

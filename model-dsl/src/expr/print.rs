@@ -115,6 +115,21 @@ impl ExprPool {
         Some(q)
     }
 
+    /// The order in which a sum's terms are printed: the canonical order, except that a sum
+    /// starting with a negative term starts with its first positive term instead (`1 - z`, not
+    /// `-z + 1`); re-parsing sorts the terms back into canonical order.
+    fn print_order(&self, terms: &[ExprId]) -> Vec<ExprId> {
+        let negative = |t: ExprId| self.quotient(t).is_some_and(|q| q.negative);
+        let mut order = terms.to_vec();
+        if negative(order[0])
+            && let Some(first_positive) = order.iter().position(|&t| !negative(t))
+        {
+            let t = order.remove(first_positive);
+            order.insert(0, t);
+        }
+        order
+    }
+
     fn prec(&self, e: ExprId) -> Prec {
         if let Some(q) = self.quotient(e) {
             return if q.n_num() > 1 || q.n_den() > 0 {
@@ -154,7 +169,7 @@ impl ExprPool {
             Node::Sym(s) => out.write_str(self.symbol_name(*s)),
             Node::Pi => out.write_str("pi"),
             Node::Add(terms) => {
-                for (i, &t) in terms.iter().enumerate() {
+                for (i, t) in self.print_order(terms).into_iter().enumerate() {
                     match self.quotient(t) {
                         Some(mut q) if i > 0 && q.negative => {
                             out.write_str(" - ")?;
@@ -293,7 +308,7 @@ impl ExprPool {
             Node::Sym(s) => out.push_str(&name(*s)),
             Node::Pi => out.push_str("\\pi"),
             Node::Add(terms) => {
-                for (i, &t) in terms.iter().enumerate() {
+                for (i, t) in self.print_order(terms).into_iter().enumerate() {
                     match self.quotient(t) {
                         Some(mut q) if i > 0 && q.negative => {
                             out.push_str(" - ");

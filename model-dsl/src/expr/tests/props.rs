@@ -42,46 +42,59 @@ fn leaf() -> impl Strategy<Value = Recipe> {
     ]
 }
 
-fn recipe(polynomial: bool) -> impl Strategy<Value = Recipe> {
+/// Random recipes of depth at most 6; an inner node is four to five times as likely as a leaf, so
+/// typical expressions have a few dozen nodes.
+fn recipe(polynomial: bool) -> BoxedStrategy<Recipe> {
+    recipe_at(6, polynomial)
+}
+
+fn recipe_at(depth: u32, polynomial: bool) -> BoxedStrategy<Recipe> {
     let leaves = if polynomial {
-        prop_oneof![4 => (0..3usize).prop_map(Recipe::Sym), 2 => (-3i64..=3).prop_map(Recipe::Int), 1 => (-5i64..=5, 1i64..=4).prop_map(|(n, d)| Recipe::Rational(n, d))].boxed()
+        prop_oneof![
+            4 => (0..3usize).prop_map(Recipe::Sym),
+            2 => (-3i64..=3).prop_map(Recipe::Int),
+            1 => (-5i64..=5, 1i64..=4).prop_map(|(n, d)| Recipe::Rational(n, d)),
+        ]
+        .boxed()
     } else {
         leaf().boxed()
     };
-    leaves.prop_recursive(4, 24, 2, move |inner| {
-        let b = |r: Recipe| Box::new(r);
-        let poly = prop_oneof![
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Add(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Sub(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Mul(b(x), b(y))),
-            inner.clone().prop_map(move |x| Recipe::Neg(b(x))),
-            (inner.clone(), 0i64..=3).prop_map(move |(x, n)| Recipe::Powi(b(x), n)),
-        ];
-        if polynomial {
-            return poly.boxed();
-        }
-        let funcs = prop_oneof![
-            Just(Func::Sin),
-            Just(Func::Cos),
-            Just(Func::Tan),
-            Just(Func::Tanh),
-            Just(Func::Exp),
-            Just(Func::Ln),
-            Just(Func::Abs),
-            Just(Func::Sign),
-            Just(Func::Step),
-        ];
-        prop_oneof![
-            5 => poly,
-            1 => (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Div(b(x), b(y))),
-            1 => (inner.clone(), -3i64..=3, 1i64..=3)
-                .prop_map(move |(x, p, q)| Recipe::SafePow(b(x), p, q)),
-            2 => (funcs, inner.clone()).prop_map(move |(f, x)| Recipe::Call(f, b(x))),
-            1 => (prop_oneof![Just(Func::Min), Just(Func::Max)], inner.clone(), inner)
-                .prop_map(move |(f, x, y)| Recipe::Call2(f, b(x), b(y))),
-        ]
-        .boxed()
-    })
+    if depth == 0 {
+        return leaves;
+    }
+    let inner = recipe_at(depth - 1, polynomial);
+    let b = |r: Recipe| Box::new(r);
+    let poly = prop_oneof![
+        (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Add(b(x), b(y))),
+        (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Sub(b(x), b(y))),
+        (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Mul(b(x), b(y))),
+        inner.clone().prop_map(move |x| Recipe::Neg(b(x))),
+        (inner.clone(), 0i64..=3).prop_map(move |(x, n)| Recipe::Powi(b(x), n)),
+    ];
+    if polynomial {
+        return prop_oneof![1 => leaves, 4 => poly].boxed();
+    }
+    let funcs = prop_oneof![
+        Just(Func::Sin),
+        Just(Func::Cos),
+        Just(Func::Tan),
+        Just(Func::Tanh),
+        Just(Func::Exp),
+        Just(Func::Ln),
+        Just(Func::Abs),
+        Just(Func::Sign),
+        Just(Func::Step),
+    ];
+    let ops = prop_oneof![
+        5 => poly,
+        1 => (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::Div(b(x), b(y))),
+        1 => (inner.clone(), -3i64..=3, 1i64..=3)
+            .prop_map(move |(x, p, q)| Recipe::SafePow(b(x), p, q)),
+        2 => (funcs, inner.clone()).prop_map(move |(f, x)| Recipe::Call(f, b(x))),
+        1 => (prop_oneof![Just(Func::Min), Just(Func::Max)], inner.clone(), inner)
+            .prop_map(move |(f, x, y)| Recipe::Call2(f, b(x), b(y))),
+    ];
+    prop_oneof![1 => leaves, 5 => ops].boxed()
 }
 
 fn one_plus_square(pool: &mut ExprPool, a: ExprId) -> ExprId {
@@ -159,6 +172,28 @@ fn setup() -> (ExprPool, [SymId; 3]) {
 fn point() -> impl Strategy<Value = [f64; 3]> {
     [-2.0f64..2.0, -2.0f64..2.0, -2.0f64..2.0]
 }
+
+/// An upper bound on the number of terms `expand(e)` produces; random nests of cubes of sums
+/// expand into millions of terms, so the expansion tests skip expressions above a limit.
+fn expanded_terms_bound(pool: &ExprPool, e: ExprId) -> f64 {
+    let mut bound: std::collections::HashMap<ExprId, f64> = std::collections::HashMap::new();
+    for n in pool.postorder(&[e]) {
+        let b = |c: &ExprId| bound[c];
+        let value = match pool.node(n) {
+            Node::Add(ts) => ts.iter().map(b).sum(),
+            Node::Mul(fs) => fs.iter().map(b).product(),
+            Node::Pow(base, exponent) => match pool.as_rational(*exponent) {
+                Some(r) if r.is_integer() && r.num() > 1 => b(base).powi(r.num() as i32),
+                _ => 1.0,
+            },
+            _ => 1.0,
+        };
+        bound.insert(n, value);
+    }
+    bound[&e]
+}
+
+const MAX_EXPANDED_TERMS: f64 = 2000.0;
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
@@ -242,6 +277,9 @@ proptest! {
     fn expand_preserves_value(r in recipe(false), at in point()) {
         let (mut pool, syms) = setup();
         let e = build(&mut pool, &syms, &r);
+        if expanded_terms_bound(&pool, e) > MAX_EXPANDED_TERMS {
+            return Ok(());
+        }
         let x = pool.expand(e);
         let (a, b) = (pool.eval(e, &at), pool.eval(x, &at));
         prop_assert!(close(a, b, 1e-9), "{} = {a}, expanded {} = {b}", pool.display(e), pool.display(x));
@@ -253,6 +291,9 @@ proptest! {
     fn polynomial_terms_reconstruct(r in recipe(true), at in point()) {
         let (mut pool, syms) = setup();
         let e = build(&mut pool, &syms, &r);
+        if expanded_terms_bound(&pool, e) > MAX_EXPANDED_TERMS {
+            return Ok(());
+        }
         let x = pool.expand(e);
         let terms = pool.polynomial_terms(e, &syms);
         prop_assert!(terms.is_ok(), "{} is a polynomial", pool.display(e));

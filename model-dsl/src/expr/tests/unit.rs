@@ -243,3 +243,113 @@ fn latex_snapshot() {
     let latex = pool.latex(e, &name);
     insta::assert_snapshot!(format!("{}\n\n{latex}", pool.display(e)));
 }
+
+#[test]
+fn expansion_and_polynomial_terms() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let e = p(&mut pool, "(x + 1)^2*(y - 1) + z*(x - y)");
+    let expanded = pool.expand(e);
+    assert_eq!(
+        pool.display(expanded).to_string(),
+        "y - 2*x - x^2 + x^2*y + 2*x*y + x*z - y*z - 1"
+    );
+    let terms = pool
+        .polynomial_terms(e, &[x, y])
+        .expect("a polynomial in x and y");
+    let shown: Vec<String> = terms
+        .iter()
+        .map(|(exps, c)| format!("{exps:?}: {}", pool.display(*c)))
+        .collect();
+    assert_eq!(
+        shown,
+        [
+            "[0, 0]: -1",
+            "[0, 1]: 1 - z",
+            "[1, 0]: z - 2",
+            "[1, 1]: 2",
+            "[2, 0]: -1",
+            "[2, 1]: 1"
+        ]
+    );
+    // Function calls are atoms of the expansion: their arguments are left alone, and a call is
+    // a coefficient when free of the variables.
+    let e = p(&mut pool, "(sin(z*(z + 1)) + x)^2");
+    let terms = pool.polynomial_terms(e, &[x]).expect("a polynomial in x");
+    assert_eq!(terms.len(), 3);
+    assert_eq!(terms[0].1, p(&mut pool, "sin(z*(z + 1))^2"));
+}
+
+#[test]
+fn non_polynomials_name_the_offending_factor() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    for (text, offending) in [
+        ("y*sin(x) + 1", "sin(x)"),
+        ("y/(1 + x)", "1/(1 + x)"),
+        ("x^(1/2)*y", "sqrt(x)"),
+        ("y^x", "y^x"),
+        ("1/x", "1/x"),
+    ] {
+        let e = p(&mut pool, text);
+        let offending = p(&mut pool, offending);
+        assert_eq!(
+            pool.polynomial_terms(e, &[x]),
+            Err(crate::expr::NotPolynomial { offending })
+        );
+    }
+    let e = p(&mut pool, "y^x");
+    assert!(pool.polynomial_terms(e, &[y]).is_err(), "symbolic exponent");
+    let e = p(&mut pool, "y^2/(1 + x)");
+    assert!(pool.polynomial_terms(e, &[y]).is_ok(), "x is a coefficient");
+}
+
+#[test]
+fn symbol_sets_span_many_words() {
+    let mut pool = ExprPool::new();
+    let syms: Vec<SymId> = (0..200)
+        .map(|i| pool.new_symbol(&format!("s{i}")))
+        .collect();
+    let a = pool.sym(syms[3]);
+    let b = pool.sym(syms[130]);
+    let c = pool.sym(syms[199]);
+    let ab = pool.mul(a, b);
+    let e = pool.add(ab, c);
+    assert!(pool.depends_on(e, syms[130]) && pool.depends_on(e, syms[3]));
+    assert!(!pool.depends_on(e, syms[64]) && !pool.depends_on(ab, syms[199]));
+    let free: Vec<SymId> = pool.free_symbols(e).into_iter().collect();
+    assert_eq!(free, [syms[3], syms[130], syms[199]]);
+    assert_eq!(
+        format!("{:?} {:?}", syms[130], e),
+        format!("s130 e{}", e.index())
+    );
+    assert_eq!(pool.diff(e, syms[130]), a);
+    let pi = pool.pi();
+    let two = pool.int(2);
+    let k = pool.product(&[two, pi]);
+    assert!(pool.is_constant(k) && !pool.is_constant(e));
+    assert_eq!(pool.const_value(k), Some(2.0 * std::f64::consts::PI));
+    assert_eq!(pool.const_value(e), None);
+}
+
+#[test]
+fn numbers_print_and_reparse() {
+    let (mut pool, _) = pool_xyz();
+    for (x, printed) in [
+        (1e20, "1e20"),
+        (-1.5e-300, "-1.5e-300"),
+        (0.1, "0.1"),
+        (3.0, "3"),
+    ] {
+        let e = pool.float(x);
+        let text = pool.display(e).to_string();
+        assert_eq!(text, printed);
+        assert_eq!(parse(&mut pool, &text), Ok(e));
+    }
+    let e = pool.rational(-3, 4);
+    assert_eq!(pool.display(e).to_string(), "-3/4");
+    let ten = pool.int(10);
+    let huge = pool.powi(ten, 400);
+    assert!(
+        matches!(pool.node(huge), Node::Pow(..)),
+        "10^400 overflows a float: kept symbolic"
+    );
+}
