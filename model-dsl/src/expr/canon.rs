@@ -309,6 +309,11 @@ impl ExprPool {
     }
 
     fn fold_call(&mut self, f: Func, args: &[ExprId]) -> Option<ExprId> {
+        if let (Func::Min | Func::Max, [a, b]) = (f, args)
+            && a == b
+        {
+            return Some(*a);
+        }
         let values: Vec<Num> = args
             .iter()
             .map(|&a| self.as_num(a))

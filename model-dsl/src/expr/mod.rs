@@ -56,9 +56,31 @@
 //!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`).
 //! - **Call**: folded only at exact special values (`sin(0) = 0`, `cos(0) = 1`, `tan(0) = 0`,
 //!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`), for `abs`, `sign`, `step`, `min`, `max` of
-//!   numbers, and to a float for any function of float arguments with a finite result.
+//!   numbers, `min(a, a) = max(a, a) = a`, and to a float for any function of float
+//!   arguments with a finite result.
 //!   Arguments are never rewritten: `cos(theta - 2*pi/3)` stays as written.
 //! - `neg(a) = (-1)·a`, `sub(a, b) = a + (-1)·b`, `div(a, b) = a·b^(-1)`.
+//!
+//! # Example
+//!
+//! ```
+//! use model_dsl::expr::ExprPool;
+//!
+//! let mut pool = ExprPool::new();
+//! let theta = pool.new_symbol("theta");
+//! let t = pool.sym(theta);
+//! let two_thirds_pi = {
+//!     let pi = pool.pi();
+//!     let c = pool.rational(2, 3);
+//!     pool.mul(c, pi)
+//! };
+//! let shifted = pool.sub(t, two_thirds_pi);
+//! let e = pool.sin(shifted);
+//! assert_eq!(pool.display(e).to_string(), "sin(theta - 2*pi/3)");
+//! let d = pool.diff(e, theta);
+//! assert_eq!(pool.display(d).to_string(), "cos(theta - 2*pi/3)");
+//! assert!((pool.eval(d, &[0.0]) - (-0.5)).abs() < 1e-15);
+//! ```
 //!
 //! Function semantics (in [`ExprPool::eval`], [`Tape`] and differentiation): `sign(x)` is
 //! `-1`, `0` or `1`; `step(x)` is the Heaviside function with `step(0) = 0`; `min` and `max`

@@ -338,8 +338,10 @@ impl Num {
                     return match base.checked_powi(n) {
                         Some(r) => Some(Num::Rat(r)),
                         None => {
+                            // Keep the power symbolic rather than fold an overflow to
+                            // infinity or an underflow to an exact zero.
                             let x = base.to_f64().powf(n as f64);
-                            x.is_finite().then(|| Num::from_f64(x))
+                            (x.is_finite() && x != 0.0).then(|| Num::from_f64(x))
                         }
                     };
                 }

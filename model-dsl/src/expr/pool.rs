@@ -138,6 +138,11 @@ impl ExprPool {
         self.symbol_names.len()
     }
 
+    /// Every symbol, in creation order (ascending index).
+    pub fn symbols(&self) -> impl Iterator<Item = SymId> + use<> {
+        (0..self.symbol_names.len() as u32).map(SymId)
+    }
+
     /// The expression consisting of the symbol `s`.
     pub fn sym(&mut self, s: SymId) -> ExprId {
         debug_assert!(

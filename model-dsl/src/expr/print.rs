@@ -56,7 +56,7 @@ fn is_half(n: Num) -> bool {
 }
 
 impl ExprPool {
-    /// A numeric exponent, if `e` is a number.
+    /// `e` arranged as `±num/den` if it is a number, a product or a negative numeric power.
     fn quotient(&self, e: ExprId) -> Option<Quotient> {
         let mut q = Quotient {
             negative: false,

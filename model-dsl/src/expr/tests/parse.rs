@@ -146,8 +146,9 @@ impl Parser<'_> {
             if name == "pi" {
                 return Ok(self.pool.pi());
             }
-            let s = (0..self.pool.n_symbols())
-                .map(|i| crate::expr::SymId(i as u32))
+            let s = self
+                .pool
+                .symbols()
                 .find(|&s| self.pool.symbol_name(s) == name)
                 .ok_or(format!("unknown symbol `{name}`"))?;
             return Ok(self.pool.sym(s));

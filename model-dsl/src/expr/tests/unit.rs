@@ -100,6 +100,8 @@ fn special_values_fold_and_arguments_stay() {
     assert_eq!(pool.call(Func::Sign, &[m3]), pool.int(-1));
     assert_eq!(pool.call(Func::Step, &[zero]), zero);
     assert_eq!(pool.call(Func::Max, &[m3, three]), three);
+    let sx0 = pool.sym(x);
+    assert_eq!(pool.call(Func::Min, &[sx0, sx0]), sx0);
     // sin(1) is not folded: it is exact only symbolically.
     let s1 = pool.sin(one);
     assert!(matches!(pool.node(s1), Node::Call(..)));
