@@ -195,6 +195,16 @@ fn expanded_terms_bound(pool: &ExprPool, e: ExprId) -> f64 {
 
 const MAX_EXPANDED_TERMS: f64 = 2000.0;
 
+/// The largest magnitude of any subexpression of `e` at `at`.
+fn largest_intermediate(pool: &ExprPool, e: ExprId, at: &[f64]) -> f64 {
+    let nodes = pool.postorder(&[e]);
+    let tape = Tape::new(pool, &nodes);
+    let mut slots = vec![0.0; tape.n_slots()];
+    let mut out = vec![0.0; nodes.len()];
+    tape.eval(at, &mut slots, &mut out);
+    out.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
 }
@@ -242,6 +252,30 @@ proptest! {
         prop_assert_eq!(pool.rebuild(d), d, "{}", pool.display(d));
     }
 
+    /// Substituting `x := g, y := x` evaluates like evaluating at the substituted point, and
+    /// the result is canonical.
+    #[test]
+    fn subst_matches_evaluation(r in recipe(false), g in recipe(false), at in point()) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let g = build(&mut pool, &syms, &g);
+        let sx = pool.sym(syms[0]);
+        let map = [(syms[0], g), (syms[1], sx)].into_iter().collect();
+        let substituted = pool.subst(e, &map);
+        prop_assert_eq!(pool.rebuild(substituted), substituted);
+        let moved = [pool.eval(g, &at), at[0], at[2]];
+        // Rounding differs between the two evaluation orders; where intermediate values are
+        // huge (a sine of 10¹², say), that difference is no longer small, so skip.
+        if largest_intermediate(&pool, substituted, &at) > 1e4
+            || largest_intermediate(&pool, e, &moved) > 1e4
+        {
+            return Ok(());
+        }
+        let (a, b) = (pool.eval(substituted, &at), pool.eval(e, &moved));
+        prop_assert!(close(a, b, 1e-9) || (a.is_nan() && b.is_nan()),
+            "{} at x = {}, y = x: {a} vs {b}", pool.display(e), pool.display(g));
+    }
+
     /// Printing and parsing back gives the same expression, so printing is a fixed point.
     #[test]
     fn print_parse_round_trip(r in recipe(false)) {
@@ -282,7 +316,12 @@ proptest! {
         }
         let x = pool.expand(e);
         let (a, b) = (pool.eval(e, &at), pool.eval(x, &at));
-        prop_assert!(close(a, b, 1e-9), "{} = {a}, expanded {} = {b}", pool.display(e), pool.display(x));
+        // The expanded sum may cancel heavily: compare relative to its terms' magnitudes.
+        let magnitude: f64 = match pool.node(x) {
+            Node::Add(ts) => ts.iter().map(|&t| pool.eval(t, &at).abs()).sum(),
+            _ => b.abs(),
+        };
+        prop_assert!((a - b).abs() <= 1e-9 * (1.0 + magnitude), "{} = {a}, expanded {} = {b}", pool.display(e), pool.display(x));
         prop_assert_eq!(pool.expand(x), x, "expansion is idempotent");
     }
 
@@ -299,11 +338,14 @@ proptest! {
         prop_assert!(terms.is_ok(), "{} is a polynomial", pool.display(e));
         let terms = terms.expect("checked");
         let mut total = 0.0;
+        let mut magnitude = 0.0;
         let mut rebuilt = Vec::new();
         for (exps, c) in &terms {
             prop_assert!(pool.is_constant(*c), "coefficient {} is free of the symbols", pool.display(*c));
             let v: f64 = exps.iter().zip(at).map(|(&k, x)| x.powi(k as i32)).product();
-            total += pool.const_value(*c).expect("constant") * v;
+            let term = pool.const_value(*c).expect("constant") * v;
+            total += term;
+            magnitude += term.abs();
             let mut factors = vec![*c];
             for (&k, &s) in exps.iter().zip(&syms) {
                 let s = pool.sym(s);
@@ -312,7 +354,11 @@ proptest! {
             rebuilt.push(pool.product(&factors));
         }
         let direct = pool.eval(e, &at);
-        prop_assert!(close(direct, total, 1e-9), "{}: {direct} vs terms {total}", pool.display(e));
+        prop_assert!(
+            (direct - total).abs() <= 1e-9 * (1.0 + magnitude),
+            "{}: {direct} vs terms {total}",
+            pool.display(e)
+        );
         let rebuilt = pool.sum(&rebuilt);
         prop_assert_eq!(rebuilt, x, "the terms sum to the expansion");
         for t in match pool.node(x) { Node::Add(ts) => ts.to_vec(), _ => vec![x] } {
