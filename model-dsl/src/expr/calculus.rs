@@ -174,17 +174,20 @@ impl ExprPool {
     /// not itself substituted into). Memoised within the call; subtrees that mention none of
     /// the symbols are kept as they are.
     pub fn subst(&mut self, e: ExprId, map: &BTreeMap<SymId, ExprId>) -> ExprId {
+        self.subst_all(&[e], map)[0]
+    }
+
+    /// [`subst`](Self::subst) applied to several roots, sharing the work on common
+    /// subexpressions.
+    pub fn subst_all(&mut self, roots: &[ExprId], map: &BTreeMap<SymId, ExprId>) -> Vec<ExprId> {
         let Some(max) = map.keys().next_back() else {
-            return e;
+            return roots.to_vec();
         };
         let mut keys = vec![0u64; max.index() / 64 + 1];
         for s in map.keys() {
             keys[s.index() / 64] |= 1 << (s.index() % 64);
         }
-        if !self.mentions_any(e, &keys) {
-            return e;
-        }
-        let todo = self.collect_sorted(&[e], |n| self.mentions_any(n, &keys));
+        let todo = self.collect_sorted(roots, |n| self.mentions_any(n, &keys));
         let mut done: FxHashMap<ExprId, ExprId> = FxHashMap::default();
         for n in todo {
             let node = self.node(n).clone();
@@ -200,6 +203,9 @@ impl ExprPool {
             };
             done.insert(n, result);
         }
-        done[&e]
+        roots
+            .iter()
+            .map(|r| done.get(r).copied().unwrap_or(*r))
+            .collect()
     }
 }

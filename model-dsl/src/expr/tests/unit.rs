@@ -207,6 +207,12 @@ fn substitution_is_simultaneous() {
     let two = pool.int(2);
     let map = [(x, two)].into_iter().collect();
     assert_eq!(pool.subst(e, &map), p(&mut pool, "4 + sin(y)"));
+    let f = p(&mut pool, "sin(y)*x");
+    let both = pool.subst_all(&[e, f, sy], &map);
+    assert_eq!(
+        both,
+        [p(&mut pool, "4 + sin(y)"), p(&mut pool, "2*sin(y)"), sy]
+    );
 }
 
 #[test]
