@@ -32,7 +32,7 @@
 //!   Rational arithmetic that overflows `i64` falls back to floats.
 //!   `π` is a symbolic constant ([`Node::Pi`]), never folded into a number, so that equations
 //!   print as `2*pi/3`.
-//! - **Add**: nested sums are flattened; all numbers are folded into one constant term (exactly
+//! - **Add**: nested sums (and numbers times sums, see Mul) are flattened; all numbers are folded into one constant term (exactly
 //!   for rationals, in float arithmetic as soon as a float takes part); like terms are collected,
 //!   a term being a numeric coefficient times a *rest* (`c·X + d·X = (c + d)·X`); zero terms
 //!   vanish; one remaining term is returned as itself.
@@ -43,9 +43,11 @@
 //!   first and omitted when it is one; a zero coefficient gives 0; powers of the same base are
 //!   collected (`X^a·X^b = X^(a + b)`, the exponents added with [`ExprPool::add`]); factors are
 //!   sorted by the id of their base, `π` first; one remaining factor is returned as itself.
-//!   Products are *not* distributed over sums (that is [`ExprPool::expand`]'s job), with one
-//!   exception: a number times a single sum is distributed (`-(x + 1) = -x - 1`,
-//!   `2·(x + y) = 2·x + 2·y`), so that `(x + 1) - (1 + x)` cancels to 0.
+//!   Products are *not* distributed over sums (that is [`ExprPool::expand`]'s job), so
+//!   `-(x + 1)` and `2·(x + y)` are products; but as a *term of a sum*, a number times a sum is
+//!   flattened like a sum (`y - (x + 1) = y - x - 1`), so that `(x + 1) - (1 + x)` cancels to 0.
+//!   (Distributing in `product` instead would make it non-associative:
+//!   `(2·(x + 1))·y^(-1)` and `2·((x + 1)·y^(-1))` would differ.)
 //! - **Pow**: `x^0 = 1` (also for `x = 0`), `x^1 = x`, `0^c = 0` for a positive number `c`,
 //!   `1^y = 1`; a number to a numeric power is folded when the result is exact (rational base,
 //!   integer exponent, or an exact root such as `4^(1/2) = 2`) or when a float takes part;
@@ -54,9 +56,31 @@
 //!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`).
 //! - **Call**: folded only at exact special values (`sin(0) = 0`, `cos(0) = 1`, `tan(0) = 0`,
 //!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`), for `abs`, `sign`, `step`, `min`, `max` of
-//!   numbers, and to a float for any function of float arguments with a finite result.
+//!   numbers, `min(a, a) = max(a, a) = a`, and to a float for any function of float
+//!   arguments with a finite result.
 //!   Arguments are never rewritten: `cos(theta - 2*pi/3)` stays as written.
 //! - `neg(a) = (-1)·a`, `sub(a, b) = a + (-1)·b`, `div(a, b) = a·b^(-1)`.
+//!
+//! # Example
+//!
+//! ```
+//! use model_dsl::expr::ExprPool;
+//!
+//! let mut pool = ExprPool::new();
+//! let theta = pool.new_symbol("theta");
+//! let t = pool.sym(theta);
+//! let two_thirds_pi = {
+//!     let pi = pool.pi();
+//!     let c = pool.rational(2, 3);
+//!     pool.mul(c, pi)
+//! };
+//! let shifted = pool.sub(t, two_thirds_pi);
+//! let e = pool.sin(shifted);
+//! assert_eq!(pool.display(e).to_string(), "sin(theta - 2*pi/3)");
+//! let d = pool.diff(e, theta);
+//! assert_eq!(pool.display(d).to_string(), "cos(theta - 2*pi/3)");
+//! assert!((pool.eval(d, &[0.0]) - (-0.5)).abs() < 1e-15);
+//! ```
 //!
 //! Function semantics (in [`ExprPool::eval`], [`Tape`] and differentiation): `sign(x)` is
 //! `-1`, `0` or `1`; `step(x)` is the Heaviside function with `step(0) = 0`; `min` and `max`

@@ -100,6 +100,8 @@ fn special_values_fold_and_arguments_stay() {
     assert_eq!(pool.call(Func::Sign, &[m3]), pool.int(-1));
     assert_eq!(pool.call(Func::Step, &[zero]), zero);
     assert_eq!(pool.call(Func::Max, &[m3, three]), three);
+    let sx0 = pool.sym(x);
+    assert_eq!(pool.call(Func::Min, &[sx0, sx0]), sx0);
     // sin(1) is not folded: it is exact only symbolically.
     let s1 = pool.sin(one);
     assert!(matches!(pool.node(s1), Node::Call(..)));
@@ -134,7 +136,7 @@ fn derivative_rules() {
         ("x^x", "x^x*(ln(x) + 1)"),
         ("x^y", "y*x^(y - 1)"),
         ("tan(x)", "1 + tan(x)^2"),
-        ("tanh(2*x)", "2 - 2*tanh(2*x)^2"),
+        ("tanh(2*x)", "2*(1 - tanh(2*x)^2)"),
         ("exp(x*y)", "y*exp(x*y)"),
         ("ln(1 + x^2)", "2*x/(1 + x^2)"),
         ("abs(x)", "sign(x)"),
@@ -205,6 +207,12 @@ fn substitution_is_simultaneous() {
     let two = pool.int(2);
     let map = [(x, two)].into_iter().collect();
     assert_eq!(pool.subst(e, &map), p(&mut pool, "4 + sin(y)"));
+    let f = p(&mut pool, "sin(y)*x");
+    let both = pool.subst_all(&[e, f, sy], &map);
+    assert_eq!(
+        both,
+        [p(&mut pool, "4 + sin(y)"), p(&mut pool, "2*sin(y)"), sy]
+    );
 }
 
 #[test]
@@ -221,4 +229,135 @@ fn tape_evaluates_shared_roots() {
     assert!((out[0] - (r * 1.3 - 1.0 / r)).abs() < 1e-14);
     assert!((out[1] - (0.7f64.powf(1.5) + 1.3f64.powf(1.3) + 0.7)).abs() < 1e-14);
     assert_eq!(out[0], out[2]);
+}
+
+#[test]
+fn latex_snapshot() {
+    let mut pool = ExprPool::new();
+    for name in ["J", "omega", "psi_f", "i_q", "theta", "k", "x", "c"] {
+        pool.new_symbol(name);
+    }
+    let text = "1/2*J*omega^2 + 3/2*psi_f*i_q*cos(theta - 2*pi/3) - k*x^2/(2*(1 + x^2)) \
+                + sqrt(1 + x^2) - 1.3e-5*abs(omega)*sign(omega) + min(x, 0)^(3/2) + 2^x*3^c \
+                + exp(-x)/sqrt(x)";
+    let e = p(&mut pool, text);
+    let name = |s: SymId| match pool.symbol_name(s) {
+        "omega" => "\\omega".to_owned(),
+        "theta" => "\\theta".to_owned(),
+        "psi_f" => "\\psi_{f}".to_owned(),
+        "i_q" => "i_{q}".to_owned(),
+        other => other.to_owned(),
+    };
+    let latex = pool.latex(e, &name);
+    insta::assert_snapshot!(format!("{}\n\n{latex}", pool.display(e)));
+}
+
+#[test]
+fn expansion_and_polynomial_terms() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let e = p(&mut pool, "(x + 1)^2*(y - 1) + z*(x - y)");
+    let expanded = pool.expand(e);
+    assert_eq!(
+        pool.display(expanded).to_string(),
+        "y - 2*x - x^2 + x^2*y + 2*x*y + x*z - y*z - 1"
+    );
+    let terms = pool
+        .polynomial_terms(e, &[x, y])
+        .expect("a polynomial in x and y");
+    let shown: Vec<String> = terms
+        .iter()
+        .map(|(exps, c)| format!("{exps:?}: {}", pool.display(*c)))
+        .collect();
+    assert_eq!(
+        shown,
+        [
+            "[0, 0]: -1",
+            "[0, 1]: 1 - z",
+            "[1, 0]: z - 2",
+            "[1, 1]: 2",
+            "[2, 0]: -1",
+            "[2, 1]: 1"
+        ]
+    );
+    // Function calls are atoms of the expansion: their arguments are left alone, and a call is
+    // a coefficient when free of the variables.
+    let e = p(&mut pool, "(sin(z*(z + 1)) + x)^2");
+    let terms = pool.polynomial_terms(e, &[x]).expect("a polynomial in x");
+    assert_eq!(terms.len(), 3);
+    assert_eq!(terms[0].1, p(&mut pool, "sin(z*(z + 1))^2"));
+}
+
+#[test]
+fn non_polynomials_name_the_offending_factor() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    for (text, offending) in [
+        ("y*sin(x) + 1", "sin(x)"),
+        ("y/(1 + x)", "1/(1 + x)"),
+        ("x^(1/2)*y", "sqrt(x)"),
+        ("y^x", "y^x"),
+        ("1/x", "1/x"),
+    ] {
+        let e = p(&mut pool, text);
+        let offending = p(&mut pool, offending);
+        assert_eq!(
+            pool.polynomial_terms(e, &[x]),
+            Err(crate::expr::NotPolynomial { offending })
+        );
+    }
+    let e = p(&mut pool, "y^x");
+    assert!(pool.polynomial_terms(e, &[y]).is_err(), "symbolic exponent");
+    let e = p(&mut pool, "y^2/(1 + x)");
+    assert!(pool.polynomial_terms(e, &[y]).is_ok(), "x is a coefficient");
+}
+
+#[test]
+fn symbol_sets_span_many_words() {
+    let mut pool = ExprPool::new();
+    let syms: Vec<SymId> = (0..200)
+        .map(|i| pool.new_symbol(&format!("s{i}")))
+        .collect();
+    let a = pool.sym(syms[3]);
+    let b = pool.sym(syms[130]);
+    let c = pool.sym(syms[199]);
+    let ab = pool.mul(a, b);
+    let e = pool.add(ab, c);
+    assert!(pool.depends_on(e, syms[130]) && pool.depends_on(e, syms[3]));
+    assert!(!pool.depends_on(e, syms[64]) && !pool.depends_on(ab, syms[199]));
+    let free: Vec<SymId> = pool.free_symbols(e).into_iter().collect();
+    assert_eq!(free, [syms[3], syms[130], syms[199]]);
+    assert_eq!(
+        format!("{:?} {:?}", syms[130], e),
+        format!("s130 e{}", e.index())
+    );
+    assert_eq!(pool.diff(e, syms[130]), a);
+    let pi = pool.pi();
+    let two = pool.int(2);
+    let k = pool.product(&[two, pi]);
+    assert!(pool.is_constant(k) && !pool.is_constant(e));
+    assert_eq!(pool.const_value(k), Some(2.0 * std::f64::consts::PI));
+    assert_eq!(pool.const_value(e), None);
+}
+
+#[test]
+fn numbers_print_and_reparse() {
+    let (mut pool, _) = pool_xyz();
+    for (x, printed) in [
+        (1e20, "1e20"),
+        (-1.5e-300, "-1.5e-300"),
+        (0.1, "0.1"),
+        (3.0, "3"),
+    ] {
+        let e = pool.float(x);
+        let text = pool.display(e).to_string();
+        assert_eq!(text, printed);
+        assert_eq!(parse(&mut pool, &text), Ok(e));
+    }
+    let e = pool.rational(-3, 4);
+    assert_eq!(pool.display(e).to_string(), "-3/4");
+    let ten = pool.int(10);
+    let huge = pool.powi(ten, 400);
+    assert!(
+        matches!(pool.node(huge), Node::Pow(..)),
+        "10^400 overflows a float: kept symbolic"
+    );
 }
