@@ -18,9 +18,10 @@
 //! y⁽⁰⁾ = Σ_{j≤k} φ_j, y′⁽⁰⁾ = Σ_{1≤j≤k} γ_j φ_j and into the corrector formula
 //! y′_n = y′⁽⁰⁾ + c_j (y_n − y⁽⁰⁾).
 //!
-//! **The meaning of c_j.** In FLC form the corrector's leading coefficient is
-//! c_j = −α_s / h_n with α_s = −Σ_{j=1}^{k} 1/j, i.e. c_j = α_s/h in the guide's sign
-//! convention: it depends only on the order and the current step, not on the past step ratios.
+//! **The meaning of c_j.** In FLC form the corrector's leading coefficient depends only on the
+//! order k and the current step h_n, not on the past step ratios: with the guide's
+//! α_s = −Σ_{j=1}^{k} 1/j, c_j = −α_s/h_n = (1 + 1/2 + … + 1/k)/h_n (the guide writes the
+//! same quantity as α_s/h_n with the opposite sign convention for α_s).
 //! Each step solves G(y_n) = F(t_n, y_n, y′⁽⁰⁾ + c_j (y_n − y⁽⁰⁾)) = 0 by a modified Newton
 //! iteration with the iteration matrix ∂F/∂y + c_j ∂F/∂y′ (the convention of
 //! [`DaeModel::jacobian`]). The matrix and its LU factorisation are kept while c_j stays within
@@ -41,7 +42,42 @@
 //! y′ᵢ(t₀) is the unknown, for every [`StateKind::Algebraic`] component yᵢ(t₀) is; a damped
 //! Newton iteration solves F(t₀, y, y′) = 0 for them.
 //!
-//! Module map: `config` (plain data configuration), `solver` (the stepper and its state),
+//! # Use
+//!
+//! ```
+//! use runtime::{Atol, BdfConfig, DaeModel, Solver, StepOutcome};
+//!
+//! /// y′ = −y as the residual F = y′ + y.
+//! struct Decay;
+//! impl DaeModel for Decay {
+//!     fn n_states(&self) -> usize { 1 }
+//!     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+//!         y0[0] = 1.0;
+//!         yp0[0] = 0.0; // made consistent (−1) by the solver
+//!     }
+//!     fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+//!         out[0] = yp[0] + y[0];
+//!     }
+//! }
+//!
+//! let config = BdfConfig { rtol: 1e-8, atol: Atol::Scalar(1e-10), ..BdfConfig::default() };
+//! // All at once:
+//! let solution = runtime::solve(&Decay, 0.0, 1.0, &[0.5], &config)?;
+//! assert_eq!(solution.t, [0.0, 0.5, 1.0]);
+//! assert!((solution.y[2][0] - (-1.0_f64).exp()).abs() < 1e-7);
+//! // Or step-wise, e.g. to drive a progress bar:
+//! let mut solver = Solver::new(&Decay, 0.0, &config)?;
+//! for i in 1..=10 {
+//!     let t = 0.1 * i as f64;
+//!     assert_eq!(solver.step_to(t)?, StepOutcome::Reached { t });
+//!     assert!((solver.y()[0] - (-t).exp()).abs() < 1e-7);
+//! }
+//! println!("{}", solver.statistics());
+//! # Ok::<(), runtime::SolveError>(())
+//! ```
+//!
+//! Module map: `config` (plain data configuration), `solver` (the solver's state, its public
+//! driver and the interpolant), `step` (coefficients, error test, step and order selection),
 //! `newton` (corrector iteration and iteration matrix), `linear` (the LU behind it), `ic`
 //! (consistent initial values), `roots` (event location), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
@@ -56,6 +92,7 @@ mod roots;
 mod solve;
 mod solver;
 mod stats;
+mod step;
 
 pub use config::{Atol, BdfConfig};
 pub use error::{EquationResidual, SolveError};

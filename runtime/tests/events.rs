@@ -419,6 +419,38 @@ fn step_to_reports_the_stop_time() {
     );
     assert_eq!(solver.t_internal(), 0.3);
     assert!((solver.y()[0] - (-0.3_f64).exp()).abs() < 1e-5);
+    // A later stop time lets the integration continue.
+    solver.set_stop_time(Some(0.8)).expect("ahead");
+    assert_eq!(
+        solver.step_to(1.0).expect("steps"),
+        StepOutcome::StopTime { t: 0.8 }
+    );
+    assert!(
+        solver.set_stop_time(Some(0.5)).is_err(),
+        "behind the solver"
+    );
+    solver.set_stop_time(None).expect("removed");
+    assert_eq!(
+        solver.step_to(1.0).expect("steps"),
+        StepOutcome::Reached { t: 1.0 }
+    );
+}
+
+#[test]
+fn suppressing_algebraic_components_in_the_error_test_keeps_the_dae_accurate() {
+    let problem = common::robertson(true, false);
+    let mut config = common::config_for(&problem, 1e-6);
+    config.suppress_algebraic = true;
+    let solution = solve(problem.model.as_ref(), 0.0, problem.t_end, &[], &config).expect("solves");
+    let error = common::mixed_error(
+        solution.y.last().expect("end"),
+        &problem.reference,
+        &problem.scale,
+    );
+    assert!(error < 1e-5, "error {error:e}");
+    // The algebraic y3 still satisfies the constraint.
+    let y = solution.y.last().expect("end");
+    assert!((y[0] + y[1] + y[2] - 1.0).abs() < 1e-12);
 }
 
 #[test]
