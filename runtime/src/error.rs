@@ -163,7 +163,7 @@ pub enum SolveError {
     },
     /// The Newton iteration failed to converge repeatedly within one step.
     #[error(
-        "Newton iteration failed to converge {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)"
+        "Newton iteration did not converge at t = {t} ({failures} failed attempts, last h = {h:e}, order {order}); worst component {component} (`{equation}`)"
     )]
     ConvergenceFailures {
         /// The time.
@@ -181,7 +181,7 @@ pub enum SolveError {
     },
     /// The local error test failed repeatedly within one step.
     #[error(
-        "error test failed {failures} times at t = {t}, h = {h:e} (order {order}); worst component {component} (`{equation}`)"
+        "local error test failed at t = {t} ({failures} failed attempts, last h = {h:e}, order {order}); worst component {component} (`{equation}`)"
     )]
     ErrorTestFailures {
         /// The time.

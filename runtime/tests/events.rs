@@ -489,3 +489,82 @@ fn outputs_and_derivatives_are_recorded_when_asked() {
         assert!((y[0] + yp[0]).abs() < 1e-6 && (out[0] - (y[0] + yp[0])).abs() < 1e-15);
     }
 }
+
+#[test]
+fn repeated_error_test_failures_are_reported() {
+    // A first step of 1 on y′ = −y at rtol 1e-10 cannot pass the error test.
+    let model = Closure::new(&[1.0], |_t, y, yp, out| out[0] = yp[0] + y[0]);
+    let config = BdfConfig {
+        initial_step: Some(1.0),
+        max_error_test_failures: 1,
+        ..tight()
+    };
+    let err = solve(&model, 0.0, 10.0, &[], &config).expect_err("fails");
+    assert_eq!(
+        err.to_string(),
+        "local error test failed at t = 0 (1 failed attempts, last h = 1e0, order 1); worst component \
+         0 (`F[0]`)"
+    );
+}
+
+#[test]
+fn repeated_newton_failures_are_reported() {
+    // One Newton iteration per attempt cannot converge on y′ = −y³ from y = 10 with h = 1.
+    let model = Closure::new(&[10.0], |_t, y, yp, out| {
+        out[0] = yp[0] + y[0] * y[0] * y[0]
+    });
+    let config = BdfConfig {
+        initial_step: Some(1.0),
+        max_newton_iters: 1,
+        max_convergence_failures: 1,
+        calc_ic: true,
+        ..tight()
+    };
+    let err = solve(&model, 0.0, 10.0, &[], &config).expect_err("fails");
+    let SolveError::ConvergenceFailures {
+        t,
+        h,
+        order,
+        failures,
+        component,
+        ref equation,
+    } = err
+    else {
+        panic!("{err:?}");
+    };
+    assert_eq!((t, order, failures, component), (0.0, 1, 1, 0));
+    assert_eq!(equation, "F[0]");
+    assert!(h > 0.0 && h <= 1.0);
+    assert!(
+        err.to_string().starts_with(
+            "Newton iteration did not converge at t = 0 (1 failed attempts, last h = "
+        )
+    );
+}
+
+#[test]
+fn a_step_below_the_round_off_of_t_is_reported() {
+    // At t = 1e10 a step can shrink only to about 1e-5 before t + h rounds to t; the residual
+    // fails for every t past t0, so the step is cut until that limit.
+    let t0 = 1e10;
+    let model = Closure::new(&[1.0], move |t, y, yp, out| {
+        out[0] = if t > t0 { f64::NAN } else { yp[0] + y[0] };
+    });
+    let config = BdfConfig {
+        initial_step: Some(1e-3),
+        ..BdfConfig::default()
+    };
+    let err = solve(&model, t0, t0 + 1.0, &[], &config).expect_err("fails");
+    let SolveError::StepSizeTooSmall { t, h, order, .. } = err else {
+        panic!("{err:?}");
+    };
+    assert_eq!((t, order), (t0, 1));
+    assert!(h <= 10.0 * f64::EPSILON * t0, "h = {h:e}");
+    assert!(
+        err.to_string().starts_with("step size ")
+            && err
+                .to_string()
+                .contains(" too small at t = 10000000000 (order 1)"),
+        "{err}"
+    );
+}
