@@ -24,3 +24,30 @@ fn robertson_ode_to_1e11() {
 fn robertson_dae_to_1e11() {
     check(&robertson(true, true));
 }
+
+/// Without the model's Jacobian the iteration matrix comes from difference quotients
+/// (IDA's increments); the accuracy bound holds and the step count stays within a quarter of the
+/// analytic run's (the step-size controller reacts to the small Jacobian differences, so the
+/// counts are close but not equal).
+#[test]
+fn robertson_with_difference_quotient_jacobians() {
+    for dae in [false, true] {
+        let analytic = robertson(dae, false);
+        let dq = common::Problem {
+            model: Box::new(common::NoJacobian(common::Robertson { dae })),
+            ..robertson(dae, false)
+        };
+        let rtol = 1e-6;
+        let (stats_a, _) = common::run(&analytic, rtol);
+        let (stats_dq, error) = common::run(&dq, rtol);
+        assert!(error <= 10.0 * rtol, "dae {dae}: error {error:e}");
+        assert_eq!(stats_dq.jac_residual_evals, 3 * stats_dq.jacobian_evals);
+        let ratio = stats_dq.steps as f64 / stats_a.steps as f64;
+        assert!(
+            (0.75..=1.25).contains(&ratio),
+            "dae {dae}: steps {} vs {}",
+            stats_dq.steps,
+            stats_a.steps
+        );
+    }
+}
