@@ -14,6 +14,19 @@ pub enum Atol {
     Vector(Vec<f64>),
 }
 
+/// Which LU factorises the iteration matrix.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LinearSolverKind {
+    /// Sparse when the model reports a [`crate::Sparsity`] pattern and has at least 64 states,
+    /// dense otherwise (the default).
+    #[default]
+    Auto,
+    /// Always the dense LU.
+    Dense,
+    /// The sparse LU whenever the model reports a usable pattern (dense otherwise).
+    Sparse,
+}
+
 /// The configuration of the BDF solver. Every field is public plain data; start from
 /// [`BdfConfig::default`] and override what you need.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +70,8 @@ pub struct BdfConfig {
     /// Root finding: stop the integration at the first root (default `false`: roots are only
     /// recorded and integration continues).
     pub stop_at_root: bool,
+    /// The linear solver (default [`LinearSolverKind::Auto`]).
+    pub linear_solver: LinearSolverKind,
     /// The maximum number of Newton iterations per step attempt (default 4, IDA's `MAXIT`).
     pub max_newton_iters: usize,
     /// The maximum number of Newton convergence failures within one step (default 10, IDA's
@@ -84,6 +99,7 @@ impl Default for BdfConfig {
             record_yp: false,
             record_outputs: false,
             stop_at_root: false,
+            linear_solver: LinearSolverKind::Auto,
             max_newton_iters: 4,
             max_convergence_failures: 10,
             max_error_test_failures: 10,

@@ -94,7 +94,7 @@ mod solver;
 mod stats;
 mod step;
 
-pub use config::{Atol, BdfConfig};
+pub use config::{Atol, BdfConfig, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use model::{DaeModel, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};

@@ -8,7 +8,7 @@
 //! This module must not know how a model is written or how Jacobians are obtained; it talks to
 //! the model only through [`DaeModel`].
 
-use crate::config::BdfConfig;
+use crate::config::{BdfConfig, LinearSolverKind};
 use crate::error::SolveError;
 use crate::linear::LinearSolver;
 use crate::model::{DaeModel, StateKind};
@@ -19,6 +19,9 @@ use crate::stats::Statistics;
 pub(crate) const MAX_ORDER: usize = 5;
 /// The number of history vectors φ₀ … φ₅.
 const N_PHI: usize = MAX_ORDER + 1;
+/// [`LinearSolverKind::Auto`] picks the sparse LU from this many states on (when the model
+/// has a pattern): below it the dense LU's lower overhead wins.
+const SPARSE_AUTO_MIN_STATES: usize = 64;
 /// The unit round-off of f64.
 pub(crate) const UROUND: f64 = f64::EPSILON;
 
@@ -191,6 +194,16 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             .map(|i| model.state_kind(i) == StateKind::Differential)
             .collect();
         let max_order = config.fixed_order.unwrap_or(config.max_order);
+        let want_sparse = match config.linear_solver {
+            LinearSolverKind::Dense => false,
+            LinearSolverKind::Sparse => true,
+            LinearSolverKind::Auto => n >= SPARSE_AUTO_MIN_STATES,
+        };
+        let lin = want_sparse
+            .then(|| model.sparsity())
+            .flatten()
+            .and_then(|pattern| LinearSolver::sparse(n, &pattern))
+            .unwrap_or_else(|| LinearSolver::dense(n));
         let mut solver = Self {
             model,
             config: config.clone(),
@@ -235,7 +248,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             ee: vec![0.0; n],
             delta: vec![0.0; n],
             work: vec![0.0; n],
-            lin: LinearSolver::dense(n),
+            lin,
             stats: Statistics::default(),
             t_out: t0,
             y_out: vec![0.0; n],
@@ -354,6 +367,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
     /// The step size the solver will try next.
     pub fn step_size(&self) -> f64 {
         self.hh
+    }
+
+    /// Whether the iteration matrix is factorised by the sparse LU.
+    pub fn uses_sparse_lu(&self) -> bool {
+        self.lin.is_sparse()
     }
 
     /// The work counters.

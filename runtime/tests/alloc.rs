@@ -109,6 +109,23 @@ fn stepping_does_not_allocate() {
         (0, 0),
         "Robertson DAE"
     );
+    // The sparse LU reuses its factor storage once the first factorisation (made while setting
+    // up, for the initial values) has sized it.
+    let heat = common::Heat { n: 100 };
+    let sparse = BdfConfig {
+        linear_solver: runtime::LinearSolverKind::Sparse,
+        ..BdfConfig::default()
+    };
+    assert!(
+        Solver::new(&heat, 0.0, &sparse)
+            .expect("set up")
+            .uses_sparse_lu()
+    );
+    assert_eq!(
+        allocations_while_stepping(&heat, &sparse, &[1e-4, 1e-3, 0.01, 0.1]),
+        (0, 0),
+        "heat equation, sparse LU"
+    );
     let chain_config = BdfConfig::default();
     let chain_outputs = [0.01, 0.1, 0.5, 1.0, 2.0, 5.0];
     for jacobian in [true, false] {

@@ -7,7 +7,7 @@
 mod common;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Solver, solve};
+use runtime::{Atol, BdfConfig, DaeModel, LinearSolverKind, Solver, solve};
 
 /// z′ = S A S⁻¹ z with A block diagonal of five damped rotations [[−a, w], [−w, −a]] and
 /// S = I + ½ (superdiagonal): a coupled, stiff (a up to 1000) 10-state system whose solution
@@ -235,5 +235,39 @@ fn step_to_returns_interpolated_values_and_keeps_going() {
     assert!(
         err.to_string().starts_with("cannot interpolate at t = 0.1"),
         "{err}"
+    );
+}
+
+#[test]
+fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
+    let model = common::Heat { n: 100 };
+    let run = |kind: LinearSolverKind| {
+        let config = BdfConfig {
+            rtol: 1e-7,
+            atol: Atol::Scalar(1e-9),
+            linear_solver: kind,
+            ..BdfConfig::default()
+        };
+        let solver = Solver::new(&model, 0.0, &config).expect("set up");
+        let sparse = solver.uses_sparse_lu();
+        let solution = solve(&model, 0.0, 0.1, &[0.05], &config).expect("solves");
+        (sparse, solution)
+    };
+    let (dense_used_sparse, dense) = run(LinearSolverKind::Dense);
+    let (auto_used_sparse, sparse) = run(LinearSolverKind::Auto);
+    assert!(
+        !dense_used_sparse && auto_used_sparse,
+        "n = 100 with a pattern picks sparse"
+    );
+    for (t, (yd, ys)) in dense.t.iter().zip(dense.y.iter().zip(&sparse.y)) {
+        let exact = model.exact(*t);
+        assert!(max_abs_error(ys, &exact) < 1e-5, "t = {t}");
+        // Same method, different pivoting: the two runs agree far below the tolerance.
+        assert!(max_abs_error(ys, yd) < 1e-9, "t = {t}");
+    }
+    let (sd, ss) = (&dense.statistics, &sparse.statistics);
+    assert_eq!(
+        (sd.steps, sd.lu_factorizations),
+        (ss.steps, ss.lu_factorizations)
     );
 }

@@ -7,7 +7,7 @@
 #![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, StateKind, Statistics};
+use runtime::{Atol, BdfConfig, DaeModel, Sparsity, StateKind, Statistics};
 
 /// Robertson's chemical kinetics, as an ODE or (with `dae`) with the third equation replaced
 /// by the conservation law y1 + y2 + y3 − 1 = 0.
@@ -505,4 +505,69 @@ pub fn check(problem: &Problem) {
         rows.push((rtol, stats, error));
     }
     insta::assert_snapshot!(problem.name, table(problem, &rows));
+}
+
+/// The heat equation u_t = u_xx on (0, 1) with u = 0 at both ends, by central differences on
+/// `n` interior points: y_i′ = (y_{i−1} − 2 y_i + y_{i+1})/Δx². From y_i(0) = sin(π x_i) the
+/// semi-discrete solution is exactly y_i(t) = e^{λ t} sin(π x_i), λ = −(4/Δx²) sin²(π Δx / 2).
+/// Tridiagonal, with its sparsity pattern, for the sparse LU.
+pub struct Heat {
+    pub n: usize,
+}
+
+impl Heat {
+    fn dx(&self) -> f64 {
+        1.0 / (self.n + 1) as f64
+    }
+    pub fn exact(&self, t: f64) -> Vec<f64> {
+        let dx = self.dx();
+        let lambda = -(4.0 / (dx * dx)) * (std::f64::consts::PI * dx / 2.0).sin().powi(2);
+        (1..=self.n)
+            .map(|i| (lambda * t).exp() * (std::f64::consts::PI * i as f64 * dx).sin())
+            .collect()
+    }
+}
+
+impl DaeModel for Heat {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+    fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        y0.copy_from_slice(&self.exact(0.0));
+        yp0.fill(0.0);
+    }
+    fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        let k = 1.0 / (self.dx() * self.dx());
+        for i in 0..self.n {
+            let left = if i > 0 { y[i - 1] } else { 0.0 };
+            let right = if i + 1 < self.n { y[i + 1] } else { 0.0 };
+            out[i] = yp[i] - k * (left - 2.0 * y[i] + right);
+        }
+    }
+    fn provides_jacobian(&self) -> bool {
+        true
+    }
+    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+        let k = 1.0 / (self.dx() * self.dx());
+        for j in 0..self.n {
+            for i in 0..self.n {
+                jac[(i, j)] = if i == j {
+                    c_j + 2.0 * k
+                } else if i.abs_diff(j) == 1 {
+                    -k
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    fn sparsity(&self) -> Option<Sparsity> {
+        let mut entries = Vec::new();
+        for i in 0..self.n {
+            for j in i.saturating_sub(1)..(i + 2).min(self.n) {
+                entries.push((i, j));
+            }
+        }
+        Some(Sparsity { n: self.n, entries })
+    }
 }
