@@ -78,7 +78,8 @@
 //!
 //! Module map: `config` (plain data configuration), `solver` (the solver's state, its public
 //! driver and the interpolant), `step` (coefficients, error test, step and order selection),
-//! `newton` (corrector iteration and iteration matrix), `linear` (the LU behind it), `ic`
+//! `newton` (corrector iteration and iteration matrix), `linear` (the dense or sparse LU behind
+//! it, see [`LinearSolverKind`]), `ic`
 //! (consistent initial values), `roots` (event location), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
 
