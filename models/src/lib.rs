@@ -1,2 +1,4 @@
 //! The built-in models and the registry (placeholder).
 pub mod report;
+pub mod run;
+pub mod sweep;

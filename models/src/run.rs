@@ -1,0 +1,529 @@
+//! The simulation driver: one model, one set of [`RunSettings`], one sampled [`RunResult`].
+//!
+//! This module owns the validation of run settings (tolerances, end time, sampling interval,
+//! parameter overrides by name), the stepping of [`runtime::Solver`] from output time to output
+//! time, the recording of every state and output at those times, and the two files of a run: the
+//! CSV of samples and the JSON of statistics and settings beside it.
+//! It works on any `&mut dyn DaeModel` (compiled or interpreted) and must not know where the
+//! model came from, the command line, or what the columns mean physically.
+//!
+//! Output times are `k·every` for k = 0, 1, … up to `t_end` (and `t_end` itself when it is not
+//! on that grid). The solver serves them from its interpolating polynomial (it never shortens a
+//! step to land on one), so dense sampling costs no extra steps.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use runtime::{Atol, BdfConfig, DaeModel, SolveError, Solver, Statistics};
+use serde::{Serialize, Serializer};
+
+use crate::report::{self, ReportError};
+
+/// The largest number of output samples one run may record: beyond it a run would hold
+/// gigabytes, which is never what a user asking for a CSV wants.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// What to simulate and how accurately. Start from [`RunSettings::default`] and override.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSettings {
+    /// The model's name, for the JSON file and error messages.
+    pub model_name: String,
+    /// The end of the simulated interval [0, t_end] (s). Must be positive and finite.
+    pub t_end: f64,
+    /// The solver's relative tolerance. Must be positive and finite.
+    pub rtol: f64,
+    /// The solver's absolute tolerance for every state without an entry in `atol_states`.
+    pub atol: f64,
+    /// Per-state absolute tolerances by state name, overriding `atol`.
+    pub atol_states: Vec<(String, f64)>,
+    /// The output sampling interval (s, default 1e-4).
+    pub every: f64,
+    /// Parameter overrides by name, applied in order before the run (`--set name=value`).
+    pub sets: Vec<(String, f64)>,
+    /// The solver's limit on internal steps.
+    pub max_steps: usize,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        RunSettings {
+            model_name: "model".to_string(),
+            t_end: 1.0,
+            rtol: 1e-6,
+            atol: 1e-8,
+            atol_states: Vec::new(),
+            every: 1e-4,
+            sets: Vec::new(),
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+/// Why a run could not be made; every variant speaks in the model's terms.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A numeric setting is out of range.
+    #[error("invalid {what}: {value:e} ({requirement})")]
+    InvalidSetting {
+        /// The setting (`rtol`, `t_end`, ...).
+        what: String,
+        /// The value given.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// `--set` names a parameter the model does not have.
+    #[error("model `{model}` has no parameter `{name}`; its parameters are: {}", valid.join(", "))]
+    UnknownParameter {
+        /// The model.
+        model: String,
+        /// The name given.
+        name: String,
+        /// The model's parameter names, in declaration order.
+        valid: Vec<String>,
+    },
+    /// `--set` gives a parameter a non-finite value.
+    #[error("parameter `{name}` of model `{model}` must be finite, got {value}")]
+    NonFiniteParameter {
+        /// The model.
+        model: String,
+        /// The parameter.
+        name: String,
+        /// The value given.
+        value: f64,
+    },
+    /// A per-state tolerance names a state the model does not have.
+    #[error("model `{model}` has no state `{name}`; its states are: {}", valid.join(", "))]
+    UnknownState {
+        /// The model.
+        model: String,
+        /// The name given.
+        name: String,
+        /// The model's state names.
+        valid: Vec<String>,
+    },
+    /// The run would record more than [`MAX_SAMPLES`] samples.
+    #[error(
+        "t_end = {t_end} with every = {every} asks for {samples} samples, more than {MAX_SAMPLES}; choose a larger sampling interval"
+    )]
+    TooManySamples {
+        /// The end time.
+        t_end: f64,
+        /// The sampling interval.
+        every: f64,
+        /// The number of samples asked for.
+        samples: f64,
+    },
+    /// The solver failed; `source` names the equation or component in the model's terms.
+    #[error("simulation of `{model}` failed (reached t = {t_reached}): {source}")]
+    Solve {
+        /// The model.
+        model: String,
+        /// The last output time recorded before the failure.
+        t_reached: f64,
+        /// The solver's error.
+        source: SolveError,
+    },
+    /// Writing a result file failed.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+}
+
+/// The recorded result of one run: samples, statistics and the settings that made them.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The settings of the run.
+    pub settings: RunSettings,
+    /// Every parameter of the model with the value used (after `sets`), in declaration order.
+    pub params: Vec<(String, f64)>,
+    /// The state names, in the order of y.
+    pub state_names: Vec<String>,
+    /// The output names.
+    pub output_names: Vec<String>,
+    /// The sample times.
+    pub t: Vec<f64>,
+    /// y at each sample time.
+    pub y: Vec<Vec<f64>>,
+    /// The outputs at each sample time.
+    pub outputs: Vec<Vec<f64>>,
+    /// The solver's counters at the end of the run.
+    pub statistics: Statistics,
+    /// The wall-clock time of the integration (without writing files).
+    pub wall_time: Duration,
+}
+
+/// The solver statistics as JSON (the runtime's type has no serde dependency).
+#[derive(Clone, Debug, Serialize)]
+pub struct StatisticsJson {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Residual evaluations in the corrector.
+    pub residual_evals: usize,
+    /// Residual evaluations for finite-difference Jacobians.
+    pub jac_residual_evals: usize,
+    /// Residual evaluations of the initial-value computation.
+    pub ic_residual_evals: usize,
+    /// Iteration-matrix evaluations.
+    pub jacobian_evals: usize,
+    /// LU factorisations.
+    pub lu_factorizations: usize,
+    /// Newton iterations.
+    pub newton_iters: usize,
+    /// Newton convergence failures.
+    pub newton_conv_fails: usize,
+    /// Local error test failures.
+    pub error_test_fails: usize,
+    /// The order of the last step.
+    pub last_order: usize,
+    /// The size of the last step.
+    pub last_step: f64,
+    /// Accepted steps per order 1..=5.
+    pub order_histogram: [usize; 5],
+}
+
+impl From<&Statistics> for StatisticsJson {
+    fn from(s: &Statistics) -> Self {
+        StatisticsJson {
+            steps: s.steps,
+            residual_evals: s.residual_evals,
+            jac_residual_evals: s.jac_residual_evals,
+            ic_residual_evals: s.ic_residual_evals,
+            jacobian_evals: s.jacobian_evals,
+            lu_factorizations: s.lu_factorizations,
+            newton_iters: s.newton_iters,
+            newton_conv_fails: s.newton_conv_fails,
+            error_test_fails: s.error_test_fails,
+            last_order: s.last_order,
+            last_step: s.last_step,
+            order_histogram: s.order_histogram,
+        }
+    }
+}
+
+/// Name–value pairs serialised as a JSON object in their given order.
+#[derive(Clone, Debug)]
+pub struct OrderedValues(pub Vec<(String, f64)>);
+
+impl Serialize for OrderedValues {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(self.0.iter().map(|(name, value)| (name, value)))
+    }
+}
+
+/// The content of the JSON file beside a run's CSV.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    /// The model's name.
+    pub model: String,
+    /// Every parameter with the value used.
+    pub parameters: OrderedValues,
+    /// The parameter overrides given.
+    pub sets: OrderedValues,
+    /// The relative tolerance.
+    pub rtol: f64,
+    /// The absolute tolerance.
+    pub atol: f64,
+    /// Per-state absolute tolerances.
+    pub atol_states: OrderedValues,
+    /// The end time (s).
+    pub t_end: f64,
+    /// The sampling interval (s).
+    pub every: f64,
+    /// The number of samples (CSV rows).
+    pub samples: usize,
+    /// The CSV's columns.
+    pub columns: Vec<String>,
+    /// The wall-clock time of the integration (s).
+    pub wall_time_s: f64,
+    /// The solver's counters.
+    pub statistics: StatisticsJson,
+}
+
+impl RunResult {
+    /// The CSV header: `t`, the state names, the output names.
+    pub fn header(&self) -> Vec<String> {
+        std::iter::once("t".to_string())
+            .chain(self.state_names.iter().cloned())
+            .chain(self.output_names.iter().cloned())
+            .collect()
+    }
+
+    /// One row per sample in the order of [`RunResult::header`].
+    pub fn rows(&self) -> impl Iterator<Item = Vec<f64>> + '_ {
+        (0..self.t.len()).map(|k| {
+            let mut row = Vec::with_capacity(1 + self.state_names.len() + self.output_names.len());
+            row.push(self.t[k]);
+            row.extend_from_slice(&self.y[k]);
+            row.extend_from_slice(&self.outputs[k]);
+            row
+        })
+    }
+
+    /// The samples of the state or output called `name` (states first, as in the header).
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        if let Some(idx) = self.state_names.iter().position(|n| n == name) {
+            return Some(self.y.iter().map(|y| y[idx]).collect());
+        }
+        let idx = self.output_names.iter().position(|n| n == name)?;
+        Some(self.outputs.iter().map(|o| o[idx]).collect())
+    }
+
+    /// The names [`RunResult::column`] accepts.
+    pub fn column_names(&self) -> Vec<String> {
+        self.state_names
+            .iter()
+            .chain(&self.output_names)
+            .cloned()
+            .collect()
+    }
+
+    /// The value of parameter `name` used in the run.
+    pub fn param(&self, name: &str) -> Option<f64> {
+        self.params.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+    }
+
+    /// What the JSON file beside the CSV holds.
+    pub fn summary(&self) -> RunSummary {
+        RunSummary {
+            model: self.settings.model_name.clone(),
+            parameters: OrderedValues(self.params.clone()),
+            sets: OrderedValues(self.settings.sets.clone()),
+            rtol: self.settings.rtol,
+            atol: self.settings.atol,
+            atol_states: OrderedValues(self.settings.atol_states.clone()),
+            t_end: self.settings.t_end,
+            every: self.settings.every,
+            samples: self.t.len(),
+            columns: self.header(),
+            wall_time_s: self.wall_time.as_secs_f64(),
+            statistics: StatisticsJson::from(&self.statistics),
+        }
+    }
+
+    /// Writes the samples to `path` as CSV and the [`RunSummary`] to the same path with the
+    /// extension `json`, both atomically; returns the JSON file's path.
+    pub fn write_csv(&self, path: &Path) -> Result<PathBuf, RunError> {
+        report::write_csv(path, &self.header(), self.rows())?;
+        let json_path = json_path_beside(path);
+        report::write_json(&json_path, &self.summary())?;
+        Ok(json_path)
+    }
+}
+
+/// `dir/name.csv` → `dir/name.json`.
+pub fn json_path_beside(csv_path: &Path) -> PathBuf {
+    csv_path.with_extension("json")
+}
+
+/// The parameter names of a model, in declaration order.
+pub fn param_names(model: &dyn DaeModel) -> Vec<String> {
+    (0..model.n_params()).map(|i| model.param_name(i)).collect()
+}
+
+/// The index of the parameter `name`, or the error listing the valid names.
+pub fn find_param(model: &dyn DaeModel, model_name: &str, name: &str) -> Result<usize, RunError> {
+    (0..model.n_params())
+        .find(|&i| model.param_name(i) == name)
+        .ok_or_else(|| RunError::UnknownParameter {
+            model: model_name.to_string(),
+            name: name.to_string(),
+            valid: param_names(model),
+        })
+}
+
+fn positive_finite(what: &str, value: f64) -> Result<(), RunError> {
+    if value > 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(RunError::InvalidSetting {
+            what: what.to_string(),
+            value,
+            requirement: "must be positive and finite",
+        })
+    }
+}
+
+/// The output times 0, every, 2·every, … ≤ t_end, and t_end. Times are computed as k·every
+/// rather than by accumulation, so that the grid does not drift by round-off.
+fn output_times(t_end: f64, every: f64) -> Result<Vec<f64>, RunError> {
+    let samples = (t_end / every).floor() + 2.0;
+    if samples > MAX_SAMPLES as f64 {
+        return Err(RunError::TooManySamples {
+            t_end,
+            every,
+            samples,
+        });
+    }
+    // A grid point within a millionth of a step of t_end is t_end itself: 0.5/1e-4 is not an
+    // integer in binary, and without the slack a sample would duplicate t_end.
+    let slack = 1e-6 * every;
+    let mut times = Vec::with_capacity(samples as usize);
+    let mut k = 0_u64;
+    loop {
+        let t = k as f64 * every;
+        if t >= t_end - slack {
+            break;
+        }
+        times.push(t);
+        k += 1;
+    }
+    times.push(t_end);
+    Ok(times)
+}
+
+/// Checks `settings` against `model` and applies its parameter overrides; returns the per-state
+/// absolute tolerances.
+fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>, RunError> {
+    positive_finite("t_end", settings.t_end)?;
+    positive_finite("rtol", settings.rtol)?;
+    positive_finite("atol", settings.atol)?;
+    positive_finite("every", settings.every)?;
+    if settings.max_steps == 0 {
+        return Err(RunError::InvalidSetting {
+            what: "max_steps".to_string(),
+            value: 0.0,
+            requirement: "must be positive",
+        });
+    }
+    let name = &settings.model_name;
+    let mut atol = vec![settings.atol; model.n_states()];
+    for (state, value) in &settings.atol_states {
+        let idx = (0..model.n_states())
+            .find(|&i| model.state_name(i) == *state)
+            .ok_or_else(|| RunError::UnknownState {
+                model: name.clone(),
+                name: state.clone(),
+                valid: (0..model.n_states()).map(|i| model.state_name(i)).collect(),
+            })?;
+        positive_finite(&format!("atol of `{state}`"), *value)?;
+        atol[idx] = *value;
+    }
+    // Every override is checked before any is applied, so that a failed call leaves the
+    // model as it was.
+    let mut resolved = Vec::with_capacity(settings.sets.len());
+    for (param, value) in &settings.sets {
+        let idx = find_param(model, name, param)?;
+        if !value.is_finite() {
+            return Err(RunError::NonFiniteParameter {
+                model: name.clone(),
+                name: param.clone(),
+                value: *value,
+            });
+        }
+        resolved.push((idx, *value));
+    }
+    for (idx, value) in resolved {
+        model.set_param(idx, value);
+    }
+    Ok(atol)
+}
+
+/// Simulates `model` over [0, t_end] from its initial state with `settings`, recording every
+/// state and output at the output times.
+///
+/// `progress`, when given, is called with the fraction of [0, t_end] done (0 to 1), at most
+/// about a thousand times per run.
+/// The parameter overrides stay applied to `model` afterwards.
+pub fn simulate(
+    model: &mut dyn DaeModel,
+    settings: &RunSettings,
+    progress: Option<&dyn Fn(f64)>,
+) -> Result<RunResult, RunError> {
+    let atol = prepare(model, settings)?;
+    let times = output_times(settings.t_end, settings.every)?;
+    let model: &dyn DaeModel = model;
+    let config = BdfConfig {
+        rtol: settings.rtol,
+        atol: Atol::Vector(atol),
+        max_steps: settings.max_steps,
+        ..BdfConfig::default()
+    };
+    let model_name = settings.model_name.clone();
+    let solve_error = |t_reached: f64, source: SolveError| RunError::Solve {
+        model: model_name.clone(),
+        t_reached,
+        source,
+    };
+    let n_outputs = model.n_outputs();
+    let started = Instant::now();
+    let mut solver = Solver::new(model, 0.0, &config).map_err(|e| solve_error(0.0, e))?;
+    let mut result_t = Vec::with_capacity(times.len());
+    let mut result_y = Vec::with_capacity(times.len());
+    let mut result_out = Vec::with_capacity(times.len());
+    let stride = (times.len() / 1000).max(1);
+    for (k, &t_out) in times.iter().enumerate() {
+        let t_reached = result_t.last().copied().unwrap_or(0.0);
+        solver
+            .step_to(t_out)
+            .map_err(|e| solve_error(t_reached, e))?;
+        // No stop time and no roots are configured, so the solver reaches every t_out.
+        let t = solver.t();
+        let mut out = vec![0.0; n_outputs];
+        model.outputs(t, solver.y(), solver.yp(), &mut out);
+        result_t.push(t);
+        result_y.push(solver.y().to_vec());
+        result_out.push(out);
+        if let Some(report) = progress
+            && (k % stride == 0 || k + 1 == times.len())
+        {
+            report(t / settings.t_end);
+        }
+    }
+    let wall_time = started.elapsed();
+    Ok(RunResult {
+        settings: settings.clone(),
+        params: (0..model.n_params())
+            .map(|i| (model.param_name(i), model.param(i)))
+            .collect(),
+        state_names: (0..model.n_states()).map(|i| model.state_name(i)).collect(),
+        output_names: (0..n_outputs).map(|i| model.output_name(i)).collect(),
+        t: result_t,
+        y: result_y,
+        outputs: result_out,
+        statistics: solver.statistics().clone(),
+        wall_time,
+    })
+}
+
+/// A short text summary of a run for the terminal: samples, final output values, statistics.
+pub fn summary_text(result: &RunResult) -> String {
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "{}: {} samples over [0, {}] s in {:.3} s",
+        result.settings.model_name,
+        result.t.len(),
+        result.settings.t_end,
+        result.wall_time.as_secs_f64()
+    );
+    if let Some(last) = result.outputs.last() {
+        for (name, value) in result.output_names.iter().zip(last) {
+            let _ = writeln!(text, "  {name:<24} {value:.6e} (final)");
+        }
+    }
+    let _ = writeln!(text, "{}", result.statistics);
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_times_cover_the_interval_without_duplicating_the_end() {
+        let times = output_times(0.5, 1e-4).expect("a small grid");
+        assert_eq!(times.len(), 5001);
+        assert_eq!(times[0], 0.0);
+        assert_eq!(times[5000], 0.5);
+        assert!(times.windows(2).all(|w| w[1] > w[0]));
+        let uneven = output_times(0.25, 0.1).expect("a small grid");
+        assert_eq!(uneven, vec![0.0, 0.1, 0.2, 0.25]);
+    }
+
+    #[test]
+    fn a_huge_grid_is_refused() {
+        let err = output_times(1e4, 1e-4).expect_err("1e8 samples");
+        assert!(matches!(err, RunError::TooManySamples { .. }), "{err}");
+    }
+}
