@@ -3,3 +3,4 @@ pub mod report;
 pub mod run;
 pub mod sweep;
 pub mod paper;
+pub mod cli;

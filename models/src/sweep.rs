@@ -324,6 +324,9 @@ pub struct SweepOutcome {
 pub struct SweepControl<'a> {
     /// When set, cases not yet started are skipped (finished ones stay in the journal).
     pub cancel: Option<&'a AtomicBool>,
+    /// Called once before the cases run, with the grid's size and the number of cases taken
+    /// from the journal.
+    pub on_start: Option<&'a (dyn Fn(usize, usize) + Sync)>,
     /// Called after every finished case (from the worker thread that ran it).
     pub on_case: Option<&'a (dyn Fn(&CaseRecord) + Sync)>,
 }
@@ -589,6 +592,9 @@ pub fn run_sweep<E: std::fmt::Display>(
         .filter(|case| !done.iter().any(|r| r.case == *case))
         .map(|case| (case, make_model().map_err(|e| e.to_string())))
         .collect();
+    if let Some(on_start) = control.on_start {
+        on_start(cases.len(), resumed);
+    }
     let file = Mutex::new(file);
     let new_records: Vec<Option<CaseRecord>> = pending
         .into_par_iter()

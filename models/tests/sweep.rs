@@ -118,6 +118,7 @@ fn an_interrupted_sweep_resumes_without_recomputing() {
     let control = SweepControl {
         cancel: Some(&cancel),
         on_case: Some(&on_case),
+        ..SweepControl::default()
     };
     let first = pool
         .install(|| run_sweep(&counting, &spec, &out, control))
