@@ -340,7 +340,15 @@ pub fn summary_text(result: &PaperResult) -> String {
     let _ = writeln!(
         text,
         "{:>6} {:>7} {:>8} {:>8} {:>8} {:>9} {:>12} {:>12} {:>10}",
-        "f [Hz]", "steps", "res.ev", "jac.ev", "newton", "err.fail", "max|audit|", "W_supplied", "audit/W"
+        "f [Hz]",
+        "steps",
+        "res.ev",
+        "jac.ev",
+        "newton",
+        "err.fail",
+        "max|audit|",
+        "W_supplied",
+        "audit/W"
     );
     for run in &result.runs {
         let s = &run.statistics;

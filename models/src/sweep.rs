@@ -447,8 +447,9 @@ fn open_journal(
             keep_bytes = complete.len() as u64;
             let mut lines = complete.lines();
             if let Some(first) = lines.next() {
-                let found: JournalHeader = serde_json::from_str(first)
-                    .map_err(|e| bad(format!("the first line is not a sweep journal header: {e}")))?;
+                let found: JournalHeader = serde_json::from_str(first).map_err(|e| {
+                    bad(format!("the first line is not a sweep journal header: {e}"))
+                })?;
                 if found != *header {
                     return Err(SweepError::ForeignJournal {
                         path: path.to_path_buf(),
@@ -496,9 +497,12 @@ fn finite(value: f64) -> Option<f64> {
     value.is_finite().then_some(value)
 }
 
+/// A model for one case, or why it could not be made.
+type MadeModel = Result<Box<dyn DaeModel + Send>, String>;
+
 /// Runs one case and measures it; never fails (a failure is the record's status).
 fn run_case(
-    model: Result<Box<dyn DaeModel + Send>, String>,
+    model: MadeModel,
     spec: &SweepSpec,
     metric: &str,
     case: usize,
@@ -588,7 +592,7 @@ pub fn run_sweep<E: std::fmt::Display>(
     };
     let (file, done) = open_journal(&journal, &header, &cases)?;
     let resumed = done.len();
-    let pending: Vec<(usize, Result<Box<dyn DaeModel + Send>, String>)> = (0..cases.len())
+    let pending: Vec<(usize, MadeModel)> = (0..cases.len())
         .filter(|case| !done.iter().any(|r| r.case == *case))
         .map(|case| (case, make_model().map_err(|e| e.to_string())))
         .collect();
@@ -680,7 +684,11 @@ pub fn table_header(vary: &[Vary]) -> Vec<String> {
     header
 }
 
-fn write_table_csv(path: &Path, spec: &SweepSpec, records: &[CaseRecord]) -> Result<(), SweepError> {
+fn write_table_csv(
+    path: &Path,
+    spec: &SweepSpec,
+    records: &[CaseRecord],
+) -> Result<(), SweepError> {
     let csv_error = |source| ReportError::Csv {
         path: path.to_path_buf(),
         source,
@@ -731,12 +739,10 @@ fn write_table_csv(path: &Path, spec: &SweepSpec, records: &[CaseRecord]) -> Res
         row.push(r.error.clone().unwrap_or_default());
         writer.write_record(&row).map_err(csv_error)?;
     }
-    let file = writer
-        .into_inner()
-        .map_err(|error| ReportError::Io {
-            path: path.to_path_buf(),
-            source: error.into_error(),
-        })?;
+    let file = writer.into_inner().map_err(|error| ReportError::Io {
+        path: path.to_path_buf(),
+        source: error.into_error(),
+    })?;
     file.commit()?;
     Ok(())
 }
@@ -766,13 +772,19 @@ mod tests {
             err("f=1:2:1"),
             "`f=1:2:1`: the count `1` of `start:stop:count` must be an integer >= 2"
         );
-        assert_eq!(err("f=1:2"), "`f=1:2`: expected `name=v1,v2,...` or `name=start:stop:count`");
+        assert_eq!(
+            err("f=1:2"),
+            "`f=1:2`: expected `name=v1,v2,...` or `name=start:stop:count`"
+        );
         assert_eq!(err("f=20,20"), "`f=20,20`: the value 20 is listed twice");
         assert_eq!(
             err("f=3:3:4"),
             "`f=3:3:4`: the range is empty (start = stop); give the value as `name=v`"
         );
-        assert_eq!(err("=3"), "`=3`: expected `name=v1,v2,...` or `name=start:stop:count`");
+        assert_eq!(
+            err("=3"),
+            "`=3`: expected `name=v1,v2,...` or `name=start:stop:count`"
+        );
         assert_eq!(err("f=inf"), "`f=inf`: `inf` is not a finite number");
     }
 

@@ -26,7 +26,10 @@ fn parse(args: &[&str]) -> Result<Command, clap::Error> {
     Lmc::try_parse_from(std::iter::once("lmc").chain(args.iter().copied())).map(|l| l.command)
 }
 
-fn resolve(name: &str, _modes: Option<usize>) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)> {
+fn resolve(
+    name: &str,
+    _modes: Option<usize>,
+) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)> {
     match name {
         "lag" => Ok((Box::new(Lag::default()), "lag".to_string(), false)),
         other => anyhow::bail!("unknown model `{other}`"),
@@ -99,12 +102,14 @@ fn simulate_refuses_an_unknown_plot_output_before_running() {
 fn bad_arguments_give_one_line_errors() {
     let err = parse(&["simulate", "lag", "--set", "tau"]).expect_err("no value");
     assert!(
-        err.to_string().contains("invalid value 'tau' for '--set <NAME=VALUE>': `tau`: expected `name=value`"),
+        err.to_string()
+            .contains("invalid value 'tau' for '--set <NAME=VALUE>': `tau`: expected `name=value`"),
         "{err}"
     );
     let err = parse(&["sweep", "lag", "--vary", "tau=1:2"]).expect_err("bad range");
     assert!(
-        err.to_string().contains("`tau=1:2`: expected `name=v1,v2,...` or `name=start:stop:count`"),
+        err.to_string()
+            .contains("`tau=1:2`: expected `name=v1,v2,...` or `name=start:stop:count`"),
         "{err}"
     );
     let err = parse(&["sweep", "lag"]).expect_err("--vary is required");
@@ -112,11 +117,15 @@ fn bad_arguments_give_one_line_errors() {
     let err = parse(&["simulate", "lag", "--plot-outputs", "y"]).expect_err("needs --plot");
     assert!(err.to_string().contains("--plot <FILE.svg>"), "{err}");
     // Negative numbers are values, not flags.
-    let Command::Simulate(args) = parse(&["simulate", "lag", "--rtol", "-1"]).expect("parses") else {
+    let Command::Simulate(args) = parse(&["simulate", "lag", "--rtol", "-1"]).expect("parses")
+    else {
         panic!("not simulate");
     };
     let err = run_simulate(&args, &resolve).expect_err("negative rtol");
-    assert_eq!(err.to_string(), "invalid rtol: -1e0 (must be positive and finite)");
+    assert_eq!(
+        err.to_string(),
+        "invalid rtol: -1e0 (must be positive and finite)"
+    );
 }
 
 #[test]
@@ -125,7 +134,10 @@ fn every_command_has_an_example_in_its_help() {
     for name in ["simulate", "sweep", "paper"] {
         let sub = command.find_subcommand_mut(name).expect(name);
         let help = sub.render_long_help().to_string();
-        assert!(help.contains(&format!("Example:\n  lmc {name}")), "{name}:\n{help}");
+        assert!(
+            help.contains(&format!("Example:\n  lmc {name}")),
+            "{name}:\n{help}"
+        );
     }
     let Command::Paper(paper) = parse(&["paper"]).expect("defaults") else {
         panic!("not paper");

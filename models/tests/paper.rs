@@ -23,7 +23,13 @@ fn long_polylines(document: &roxmltree::Document<'_>, min_points: usize) -> usiz
     document
         .descendants()
         .filter(|n| n.has_tag_name("polyline"))
-        .filter(|n| n.attribute("points").unwrap_or("").split_whitespace().count() >= min_points)
+        .filter(|n| {
+            n.attribute("points")
+                .unwrap_or("")
+                .split_whitespace()
+                .count()
+                >= min_points
+        })
         .count()
 }
 
@@ -41,7 +47,12 @@ fn the_paper_is_reproduced() {
         let sync = 60.0 * reference.f_hz / 4.0;
         assert_eq!(row.sync_rpm, sync);
         let steady_error = (row.steady_rpm - sync).abs() / sync;
-        assert!(steady_error < 5e-3, "f = {}: steady {} vs {sync}", row.f_hz, row.steady_rpm);
+        assert!(
+            steady_error < 5e-3,
+            "f = {}: steady {} vs {sync}",
+            row.f_hz,
+            row.steady_rpm
+        );
         let mp_error = row.mp_percent - reference.reference_mp_percent;
         assert!(
             mp_error.abs() < 1.0,
@@ -53,7 +64,12 @@ fn the_paper_is_reproduced() {
     }
     for run in &result.runs {
         assert!(run.energy.supplied_j > 0.0, "{:?}", run.energy);
-        assert!(run.energy.relative < 1e-4, "f = {}: {:?}", run.f_hz, run.energy);
+        assert!(
+            run.energy.relative < 1e-4,
+            "f = {}: {:?}",
+            run.f_hz,
+            run.energy
+        );
         assert!(run.statistics.steps > 0);
     }
 
@@ -75,7 +91,12 @@ fn the_paper_is_reproduced() {
     let listed: Vec<String> = result
         .files
         .iter()
-        .map(|p| p.file_name().expect("a file").to_string_lossy().into_owned())
+        .map(|p| {
+            p.file_name()
+                .expect("a file")
+                .to_string_lossy()
+                .into_owned()
+        })
         .collect();
     let mut sorted_listed = listed.clone();
     sorted_listed.sort();
@@ -92,10 +113,24 @@ fn the_paper_is_reproduced() {
     ] {
         let svg = std::fs::read_to_string(dir.path().join(file)).expect("the figure exists");
         let document = roxmltree::Document::parse(&svg).expect("the SVG parses");
-        assert_eq!(long_polylines(&document, 5001), 4, "{file}: four series of 5001 samples");
+        assert_eq!(
+            long_polylines(&document, 5001),
+            4,
+            "{file}: four series of 5001 samples"
+        );
         let texts = svg_texts(&document);
-        for label in ["time t [s]", y_label, "f = 20 Hz", "f = 30 Hz", "f = 40 Hz", "f = 50 Hz"] {
-            assert!(texts.iter().any(|t| t == label), "{file}: no `{label}` in {texts:?}");
+        for label in [
+            "time t [s]",
+            y_label,
+            "f = 20 Hz",
+            "f = 30 Hz",
+            "f = 40 Hz",
+            "f = 50 Hz",
+        ] {
+            assert!(
+                texts.iter().any(|t| t == label),
+                "{file}: no `{label}` in {texts:?}"
+            );
         }
     }
     let svg3 = std::fs::read_to_string(dir.path().join("fig3-speed.svg")).expect("fig 3");

@@ -54,7 +54,11 @@ fn csv_header_and_samples_match_the_closed_form() {
         let [y, integral] = exact.exact(t);
         // rtol 1e-8 keeps the global error of this stable problem within ~1e-6 of the scale 3.
         assert!((row[1] - y).abs() < 1e-6, "y({t}) = {} vs {y}", row[1]);
-        assert!((row[2] - integral).abs() < 1e-6, "∫y({t}) = {} vs {integral}", row[2]);
+        assert!(
+            (row[2] - integral).abs() < 1e-6,
+            "∫y({t}) = {} vs {integral}",
+            row[2]
+        );
         assert_eq!(row[3], 2.0 * row[1]);
         assert_eq!(row[4], 3.0 - row[1]);
         rows += 1;
@@ -76,7 +80,12 @@ fn csv_header_and_samples_match_the_closed_form() {
     assert!(steps > 10);
     // Output times are served by interpolation: far fewer steps than samples would be
     // impossible otherwise; here the check is that residual evaluations were counted.
-    assert!(json["statistics"]["residual_evals"].as_u64().expect("a count") >= steps);
+    assert!(
+        json["statistics"]["residual_evals"]
+            .as_u64()
+            .expect("a count")
+            >= steps
+    );
     assert!(json["wall_time_s"].as_f64().expect("a time") >= 0.0);
 }
 
@@ -109,10 +118,16 @@ fn non_finite_parameter_values_are_rejected() {
 #[test]
 fn non_positive_tolerances_and_end_times_are_rejected() {
     for (what, change) in [
-        ("rtol", Box::new(|s: &mut RunSettings| s.rtol = 0.0) as Box<dyn Fn(&mut RunSettings)>),
+        (
+            "rtol",
+            Box::new(|s: &mut RunSettings| s.rtol = 0.0) as Box<dyn Fn(&mut RunSettings)>,
+        ),
         ("rtol", Box::new(|s: &mut RunSettings| s.rtol = -1e-6)),
         ("t_end", Box::new(|s: &mut RunSettings| s.t_end = 0.0)),
-        ("t_end", Box::new(|s: &mut RunSettings| s.t_end = f64::INFINITY)),
+        (
+            "t_end",
+            Box::new(|s: &mut RunSettings| s.t_end = f64::INFINITY),
+        ),
         ("atol", Box::new(|s: &mut RunSettings| s.atol = -1.0)),
         ("every", Box::new(|s: &mut RunSettings| s.every = 0.0)),
     ] {
@@ -123,12 +138,18 @@ fn non_positive_tolerances_and_end_times_are_rejected() {
             RunError::InvalidSetting { what: found, .. } => assert_eq!(found, what),
             other => panic!("expected an invalid {what}, got {other}"),
         }
-        assert!(err.to_string().ends_with("(must be positive and finite)"), "{err}");
+        assert!(
+            err.to_string().ends_with("(must be positive and finite)"),
+            "{err}"
+        );
     }
     let mut settings = settings();
     settings.rtol = -1e-6;
     let err = simulate(&mut Lag::default(), &settings, None).expect_err("negative rtol");
-    assert_eq!(err.to_string(), "invalid rtol: -1e-6 (must be positive and finite)");
+    assert_eq!(
+        err.to_string(),
+        "invalid rtol: -1e-6 (must be positive and finite)"
+    );
 }
 
 #[test]
@@ -138,7 +159,10 @@ fn a_failing_model_reports_the_equation() {
     settings.sets = vec![("fail".to_string(), 1.0)];
     let err = simulate(&mut model, &settings, None).expect_err("NaN residuals");
     let message = err.to_string();
-    assert!(message.starts_with("simulation of `lag` failed (reached t = 0)"), "{message}");
+    assert!(
+        message.starts_with("simulation of `lag` failed (reached t = 0)"),
+        "{message}"
+    );
     assert!(message.contains("`lag equation`"), "{message}");
 }
 

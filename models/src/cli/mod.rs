@@ -21,8 +21,8 @@ use crate::sweep::{self, CaseStatus, SweepControl, SweepSpec, Vary};
 
 /// Resolves a model argument (a built-in name or a `.lm` path) with an optional mode count to
 /// a fresh model, its name, and whether it is interpreted (the slower path).
-pub type ResolveModel<'a> = dyn Fn(&str, Option<usize>) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)>
-    + 'a;
+pub type ResolveModel<'a> =
+    dyn Fn(&str, Option<usize>) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)> + 'a;
 
 /// Reads `name=value` for `--set`.
 pub fn parse_set(arg: &str) -> Result<(String, f64), String> {
@@ -280,7 +280,9 @@ pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
         bar.set_length(total as u64);
         bar.set_position(resumed as u64);
         if resumed > 0 {
-            bar.println(format!("resuming: {resumed} of {total} cases are in the journal"));
+            bar.println(format!(
+                "resuming: {resumed} of {total} cases are in the journal"
+            ));
         }
     };
     let on_case = |record: &sweep::CaseRecord| {
@@ -308,7 +310,10 @@ pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
         .filter(|r| r.status == CaseStatus::Failed)
         .count();
     if failed > 0 {
-        eprintln!("warning: {failed} of {} cases failed (see the `error` column)", outcome.total);
+        eprintln!(
+            "warning: {failed} of {} cases failed (see the `error` column)",
+            outcome.total
+        );
     }
     println!("wrote {}", outcome.csv.display());
     println!("wrote {}", outcome.json.display());
@@ -322,7 +327,15 @@ fn sweep_table_text(vary: &[Vary], records: &[sweep::CaseRecord]) -> String {
     let mut header = vec!["case".to_string()];
     header.extend(vary.iter().map(|v| v.name.clone()));
     header.extend(
-        ["status", "peak", "overshoot %", "settling [s]", "final", "steps"].map(String::from),
+        [
+            "status",
+            "peak",
+            "overshoot %",
+            "settling [s]",
+            "final",
+            "steps",
+        ]
+        .map(String::from),
     );
     let mut rows = vec![header];
     for r in records {
@@ -371,8 +384,14 @@ mod tests {
     fn set_arguments_parse_with_one_line_errors() {
         assert_eq!(parse_set("f=20"), Ok(("f".to_string(), 20.0)));
         assert_eq!(parse_set(" m_e = -0.5 "), Ok(("m_e".to_string(), -0.5)));
-        assert_eq!(parse_set("f"), Err("`f`: expected `name=value`".to_string()));
-        assert_eq!(parse_set("=2"), Err("`=2`: expected `name=value`".to_string()));
+        assert_eq!(
+            parse_set("f"),
+            Err("`f`: expected `name=value`".to_string())
+        );
+        assert_eq!(
+            parse_set("=2"),
+            Err("`=2`: expected `name=value`".to_string())
+        );
         assert_eq!(
             parse_set("f=twenty"),
             Err("`f=twenty`: `twenty` is not a number".to_string())

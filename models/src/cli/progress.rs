@@ -17,7 +17,9 @@ fn style(template: &str) -> ProgressStyle {
 /// A bar over the fraction of one run's interval.
 pub(crate) fn fraction_bar(label: &str) -> ProgressBar {
     let bar = ProgressBar::new(FRACTION_STEPS);
-    bar.set_style(style("{prefix:>12} [{bar:40}] {percent:>3}% {elapsed_precise}"));
+    bar.set_style(style(
+        "{prefix:>12} [{bar:40}] {percent:>3}% {elapsed_precise}",
+    ));
     bar.set_prefix(label.to_string());
     bar
 }
@@ -30,7 +32,9 @@ pub(crate) fn set_fraction(bar: &ProgressBar, fraction: f64) {
 /// A bar over the cases of a sweep.
 pub(crate) fn case_bar() -> ProgressBar {
     let bar = ProgressBar::new(0);
-    bar.set_style(style("cases [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})"));
+    bar.set_style(style(
+        "cases [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})",
+    ));
     bar
 }
 
