@@ -16,9 +16,13 @@
 //! that stays in the system. That is the smaller, stricter denominator: the gross electrical
 //! input also covers the copper and friction losses.
 //!
-//! **Fig. 4** plots speed − steady speed (the mean over [0.4, 0.5] s) from t = 0, like Fig. 3:
-//! §3 defines the fluctuation peak of eq. (21) during the start-up, so the axis must include the
-//! first 0.1 s where the peaks are.
+//! **Fig. 4** plots speed − steady speed (the mean over [0.4, 0.5] s). Its time axis starts
+//! when the last of the four speeds first reaches its steady value (about 15 ms) and ends at
+//! 0.2 s, after which §3 calls the speeds stable: from t = 0 the start-up dip (−300 … −1000
+//! r/min) would set the scale and squeeze the fluctuations that eq. (21) measures (peaks of
+//! +160 … +280 r/min) into a fifth of the height, and after 0.2 s every curve is flat.
+//! `PaperSettings::fig4_end` moves the end; the start is not a setting because it depends on
+//! the data.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -48,6 +52,8 @@ pub struct PaperSettings {
     pub steady_window: (f64, f64),
     /// The settling band of Table 2 (default 0.02).
     pub band: f64,
+    /// The end of Fig. 4's time axis (default 0.2 s).
+    pub fig4_end: f64,
 }
 
 impl Default for PaperSettings {
@@ -59,6 +65,7 @@ impl Default for PaperSettings {
             every: 1e-4,
             steady_window: (0.4, 0.5),
             band: 0.02,
+            fig4_end: 0.2,
         }
     }
 }
@@ -291,6 +298,24 @@ pub fn reproduce_paper_with(
         &speeds,
         &sync_lines,
     )?;
+    // Fig. 4 starts when the slowest speed first reaches its steady value (see the module
+    // documentation); a series that never does leaves the axis starting at 0.
+    let fig4_start = fluctuations
+        .iter()
+        .map(|s| s.y.iter().position(|&v| v >= 0.0).map_or(0.0, |k| s.t[k]))
+        .fold(0.0_f64, f64::max);
+    let fig4_end = settings.fig4_end.max(fig4_start);
+    let fluctuations: Vec<Series> = fluctuations
+        .iter()
+        .map(|s| {
+            let (t, y): (Vec<f64>, Vec<f64>) =
+                s.t.iter()
+                    .zip(&s.y)
+                    .filter(|(t, _)| **t >= fig4_start && **t <= fig4_end)
+                    .unzip();
+            Series::new(s.name.clone(), t, y)
+        })
+        .collect();
     let fig4 = out_dir.join("fig4-fluctuation.svg");
     report::plot_lines(
         &fig4,

@@ -113,10 +113,12 @@ fn the_paper_is_reproduced() {
     ] {
         let svg = std::fs::read_to_string(dir.path().join(file)).expect("the figure exists");
         let document = roxmltree::Document::parse(&svg).expect("the SVG parses");
+        // Fig. 3 draws all 5001 samples, Fig. 4 the ~1850 between the rise and 0.2 s.
+        let min_points = if file.starts_with("fig3") { 5001 } else { 1500 };
         assert_eq!(
-            long_polylines(&document, 5001),
+            long_polylines(&document, min_points),
             4,
-            "{file}: four series of 5001 samples"
+            "{file}: four long series"
         );
         let texts = svg_texts(&document);
         for label in [
