@@ -38,8 +38,8 @@ use crate::run::{self, RunError, RunSettings, StatisticsJson};
 /// How the reproduction runs are made.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PaperSettings {
-    /// The relative tolerance (default 1e-6: the Mp of every run is then within 0.002 pp of
-    /// the reference's Radau at 1e-10).
+    /// The relative tolerance (default 1e-6: the Mp of every run is then within 0.001
+    /// percentage points of the reference's Radau at 1e-10, as published to three decimals).
     pub rtol: f64,
     /// The absolute tolerance for every state (default 1e-8: below a ten-thousandth of the
     /// smallest state scale, the beam's modal deflections of ~1e-4 m).

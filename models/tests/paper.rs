@@ -53,7 +53,17 @@ fn the_paper_is_reproduced() {
             row.f_hz,
             row.steady_rpm
         );
+        // The brief's bound is ±1 pp; the same equations at rtol 1e-6 do far better, and the
+        // default tolerance is chosen to hold Mp to ±0.01 pp of the reference (published to
+        // three decimals).
         let mp_error = row.mp_percent - reference.reference_mp_percent;
+        assert!(
+            mp_error.abs() < 0.01,
+            "f = {}: Mp {} vs reference {} beyond the tolerance claim",
+            row.f_hz,
+            row.mp_percent,
+            reference.reference_mp_percent
+        );
         assert!(
             mp_error.abs() < 1.0,
             "f = {}: Mp {} vs reference {}",
