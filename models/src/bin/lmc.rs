@@ -28,8 +28,9 @@ use runtime::{DaeModel, StateKind};
                   lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2"
 )]
 struct Cli {
+    /// What to do; without a subcommand, `lmc` reproduces the paper (`lmc paper`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -55,6 +56,14 @@ enum Command {
     /// List the states of a model with their kind and initial value.
     #[command(after_help = "Examples:\n  lmc states cart_pendulum\n  lmc states frms --modes 2")]
     States(StatesArgs),
+    /// Simulate a model and write its solution as CSV (and the run's settings and solver
+    /// statistics as JSON beside it).
+    Simulate(models::cli::SimulateArgs),
+    /// Reproduce the paper's §3: Fig. 3, Fig. 4 and Table 2 for f = 20, 30, 40, 50 Hz (the
+    /// default when `lmc` is run without a subcommand).
+    Paper(models::cli::PaperArgs),
+    /// Run a parameter sweep over a grid in parallel, resumably.
+    Sweep(models::cli::SweepArgs),
 }
 
 /// Which model: a built-in name or a path to a `.lm` file.
@@ -109,7 +118,18 @@ struct StatesArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    // Without a subcommand, `lmc` is `lmc paper` with its defaults.
+    let command = match cli.command {
+        Some(command) => command,
+        None => match Cli::parse_from(["lmc", "paper"]).command {
+            Some(command) => command,
+            None => unreachable!("`lmc paper` parses to a command"),
+        },
+    };
+    let result = match command {
+        Command::Simulate(args) => models::cli::run_simulate(&args, &resolve_runnable),
+        Command::Paper(args) => models::cli::run_paper(&args, &resolve_runnable),
+        Command::Sweep(args) => models::cli::run_sweep(&args, &resolve_runnable),
         Command::List => list(),
         Command::Equations(args) => equations(&args),
         Command::Check(args) => check(&args),
@@ -169,6 +189,26 @@ fn compile(file_name: &str, text: &str, modes: Option<usize>) -> Result<System> 
     };
     model_dsl::compile(text, &options)
         .map_err(|d| anyhow::anyhow!("{}", diagnostics::render(&d, file_name, text)))
+}
+
+/// The resolver of `simulate`, `paper` and `sweep`: a runnable model, its name, and whether it
+/// runs in the interpreter (the caller reports the slower path).
+fn resolve_runnable(
+    name: &str,
+    modes: Option<usize>,
+) -> Result<(Box<dyn DaeModel + Send>, String, bool)> {
+    let arg = ModelArg {
+        model: name.to_owned(),
+        modes,
+    };
+    match find(&arg)? {
+        Source::Builtin(entry) => Ok(((entry.make)(), entry.name.to_owned(), false)),
+        source @ Source::File { .. } => {
+            let system = derive(&source, modes)?;
+            let name = system.name.clone();
+            Ok((Box::new(InterpretedModel::new(&system)), name, true))
+        }
+    }
 }
 
 /// A runnable model: compiled code for a built-in, the interpreter for a file.
