@@ -116,7 +116,7 @@ pub enum RunError {
         samples: f64,
     },
     /// The solver failed; `source` names the equation or component in the model's terms.
-    #[error("simulation of `{model}` failed (reached t = {t_reached}): {source}")]
+    #[error("simulation of `{model}` failed (reached t = {t_reached})")]
     Solve {
         /// The model.
         model: String,

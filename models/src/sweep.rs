@@ -535,7 +535,16 @@ fn run_case(
     let started = std::time::Instant::now();
     let result = match run::simulate(model.as_mut(), &settings, None) {
         Ok(result) => result,
-        Err(error) => return failed(error.to_string(), started.elapsed().as_secs_f64()),
+        Err(error) => {
+            // The whole chain of causes: the run's context and the solver's reason.
+            let mut message = error.to_string();
+            let mut source = std::error::Error::source(&error);
+            while let Some(cause) = source {
+                message.push_str(&format!(": {cause}"));
+                source = cause.source();
+            }
+            return failed(message, started.elapsed().as_secs_f64());
+        }
     };
     let y = result
         .column(metric)

@@ -159,7 +159,8 @@ fn a_failing_model_reports_the_equation() {
     let mut settings = settings();
     settings.sets = vec![("fail".to_string(), 1.0)];
     let err = simulate(&mut model, &settings, None).expect_err("NaN residuals");
-    let message = err.to_string();
+    // The run's error says where; its source (as anyhow's `{:#}` prints it) says why.
+    let message = format!("{:#}", anyhow::Error::from(err));
     assert!(
         message.starts_with("simulation of `lag` failed (reached t = 0)"),
         "{message}"

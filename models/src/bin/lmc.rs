@@ -25,7 +25,9 @@ use runtime::{DaeModel, StateKind};
     version,
     about = "The Lagrange–Maxwell model compiler: derive, check, inspect and evaluate models",
     after_help = "Examples:\n  lmc list\n  lmc equations frms_paper --latex\n  lmc check models/rlc.lm\n  \
-                  lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2"
+                  lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2\n  \
+                  lmc simulate frms --set f=30 --modes 3 --out out/frms.csv\n  lmc paper --out out/paper\n  \
+                  lmc sweep frms --vary f=20:50:4 --metric speed_rpm"
 )]
 struct Cli {
     /// What to do; without a subcommand, `lmc` reproduces the paper (`lmc paper`).
