@@ -245,7 +245,11 @@ impl Unit {
     /// `kg*m^2`, `N*m*s/rad`, `kg/(m*s^2)`, `m^-3`, `m^(1/2)`, `1`.
     /// `·` and `×` also multiply.
     pub fn parse(text: &str) -> Result<Unit, UnitError> {
-        let mut parser = UnitParser { text, pos: 0 };
+        let mut parser = UnitParser {
+            text,
+            pos: 0,
+            depth: 0,
+        };
         parser.skip_space();
         if parser.pos == text.len() {
             return Err(UnitError {
@@ -272,9 +276,15 @@ pub struct UnitError {
     pub range: (usize, usize),
 }
 
+/// How deeply parentheses may nest in a unit; the parser recurses once per level, so without
+/// a bound `[((((...kg...))))]` exhausts the stack.
+const MAX_UNIT_DEPTH: usize = 32;
+
 struct UnitParser<'a> {
     text: &'a str,
     pos: usize,
+    /// The current nesting of parentheses.
+    depth: usize,
 }
 
 impl UnitParser<'_> {
@@ -383,8 +393,14 @@ impl UnitParser<'_> {
         self.skip_space();
         match self.peek() {
             Some('(') => {
+                if self.depth >= MAX_UNIT_DEPTH {
+                    return Err(self.error_here("unit nested too deeply".into()));
+                }
                 self.pos += 1;
-                let unit = self.product()?;
+                self.depth += 1;
+                let unit = self.product();
+                self.depth -= 1;
+                let unit = unit?;
                 self.skip_space();
                 if self.peek() != Some(')') {
                     return Err(self.error_here("expected `)` in a unit".into()));
@@ -564,6 +580,16 @@ mod tests {
             Unit::parse("m)").expect_err("rest").message,
             "unexpected `)` in a unit"
         );
+    }
+
+    #[test]
+    fn deep_parentheses_are_an_error_not_a_crash() {
+        let deep = format!("{}kg{}", "(".repeat(10_000), ")".repeat(10_000));
+        let e = Unit::parse(&deep).expect_err("too deep");
+        assert_eq!(e.message, "unit nested too deeply");
+        assert_eq!(e.range, (32, 33));
+        let fine = format!("{}kg{}", "(".repeat(32), ")".repeat(32));
+        assert_eq!(Unit::parse(&fine), Ok(u("kg")));
     }
 
     #[test]
