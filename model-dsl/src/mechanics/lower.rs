@@ -177,10 +177,16 @@ impl<'m> Lowering<'m> {
                 if let Some(id) = self.lets[*i] {
                     return id;
                 }
+                // The lets are in dependency order (a let refers only to earlier ones), so
+                // lowering the uncached lets this one needs in ascending order finds each
+                // reference cached: the recursion stays as deep as one let's own expression,
+                // where a chain of thousands of lets would otherwise exhaust the stack.
                 let model = self.model;
-                let id = self.lower(&model.lets[*i].expr);
-                self.lets[*i] = Some(id);
-                id
+                for j in self.uncached_lets(*i) {
+                    let id = self.lower(&model.lets[j].expr);
+                    self.lets[j] = Some(id);
+                }
+                self.lets[*i].expect("the let itself is among the lets it needs")
             }
             RExprKind::Coord(i) => {
                 let c = self.coord_of_decl[*i];
@@ -238,6 +244,26 @@ impl<'m> Lowering<'m> {
                 self.call(*builtin, &args)
             }
         }
+    }
+
+    /// Let `i` and the lets it refers to, directly or through others, that are not lowered
+    /// yet, in ascending (dependency) order.
+    fn uncached_lets(&self, i: usize) -> Vec<usize> {
+        let mut needed = std::collections::BTreeSet::new();
+        let mut lets = vec![i];
+        while let Some(j) = lets.pop() {
+            if self.lets[j].is_some() || !needed.insert(j) {
+                continue;
+            }
+            let mut exprs = vec![&self.model.lets[j].expr];
+            while let Some(e) = exprs.pop() {
+                if let RExprKind::Let(k) = e.kind {
+                    lets.push(k);
+                }
+                exprs.extend(e.children());
+            }
+        }
+        needed.into_iter().collect()
     }
 
     fn call(&mut self, builtin: Builtin, args: &[ExprId]) -> ExprId {
