@@ -757,34 +757,40 @@ impl Resolver {
         let mut state = vec![0u8; lets.len()];
         let mut order = Vec::new();
         let mut cycles: Vec<Vec<usize>> = Vec::new();
-        fn visit(
-            i: usize,
-            deps: &[BTreeSet<usize>],
-            state: &mut [u8],
-            stack: &mut Vec<usize>,
-            order: &mut Vec<usize>,
-            cycles: &mut Vec<Vec<usize>>,
-        ) {
-            state[i] = 1;
-            stack.push(i);
-            for &j in &deps[i] {
+        // The search keeps its own stack of (let, index of the next dependency to visit), so
+        // that a chain of thousands of lets written in reverse order cannot exhaust the
+        // call stack.
+        let deps_list: Vec<Vec<usize>> = deps.iter().map(|d| d.iter().copied().collect()).collect();
+        for root in 0..lets.len() {
+            if state[root] != 0 {
+                continue;
+            }
+            state[root] = 1;
+            let mut stack: Vec<(usize, usize)> = vec![(root, 0)];
+            while let Some(&(i, next)) = stack.last() {
+                let Some(&j) = deps_list[i].get(next) else {
+                    stack.pop();
+                    state[i] = 2;
+                    order.push(i);
+                    continue;
+                };
+                if let Some(top) = stack.last_mut() {
+                    top.1 += 1;
+                }
                 match state[j] {
-                    0 => visit(j, deps, state, stack, order, cycles),
+                    0 => {
+                        state[j] = 1;
+                        stack.push((j, 0));
+                    }
                     1 => {
-                        let start = stack.iter().position(|&k| k == j).expect("on the stack");
-                        cycles.push(stack[start..].to_vec());
+                        let start = stack
+                            .iter()
+                            .position(|&(k, _)| k == j)
+                            .expect("on the stack");
+                        cycles.push(stack[start..].iter().map(|&(k, _)| k).collect());
                     }
                     _ => {}
                 }
-            }
-            stack.pop();
-            state[i] = 2;
-            order.push(i);
-        }
-        let mut stack = Vec::new();
-        for i in 0..lets.len() {
-            if state[i] == 0 {
-                visit(i, &deps, &mut state, &mut stack, &mut order, &mut cycles);
             }
         }
         // Everything that depends on a cycle is cyclic too (and reported only via the cycle).
