@@ -322,8 +322,6 @@ impl Gen<'_> {
             "field w(s in 0 .. {len}) [m] basis {basis} modes {modes} \"a beam\""
         ));
         let rho_a = self.param("rhoA", "kg/m");
-        let ei = self.param("EI", "N*m^2");
-        let ei = self.coefficient(ei, ("wrong_ei", "kg/m"));
         let weight = if self.one_in(3) {
             format!("(1 + s/{len})*")
         } else {
@@ -332,6 +330,8 @@ impl Gen<'_> {
         self.statement(format!(
             "kinetic = 1/2*integral({weight}{rho_a}*der(w)^2, s)"
         ));
+        let ei = self.param("EI", "N*m^2");
+        let ei = self.coefficient(ei, ("wrong_ei", "kg/m"));
         self.statement(format!("potential = 1/2*integral({ei}*dx(w, 2)^2, s)"));
         if self.one_in(2) {
             let c = self.param("cA", "N*s/m^2");

@@ -69,10 +69,15 @@ pub(crate) fn check_source(source: &str) -> Result<Outcome, String> {
                 }
                 let text = render(std::slice::from_ref(d), FILE, source);
                 let line = source[..d.primary.span.start].matches('\n').count() + 1;
+                // `ariadne` shows a span at the very end of a file that ends with a line break
+                // on the last line (the end of that line), not on the empty line after it.
+                let at_final_newline =
+                    d.primary.span.start == source.len() && source.ends_with('\n');
                 let located = if has_exotic_line_breaks(source) {
                     text.contains(&format!("{FILE}:"))
                 } else {
                     text.contains(&format!("{FILE}:{line}:"))
+                        || (at_final_newline && text.contains(&format!("{FILE}:{}:", line - 1)))
                 };
                 if !located || !text.contains(&d.message) {
                     return Err(format!(
