@@ -92,8 +92,33 @@ pub(crate) fn mass_matrix_checks(
         let eigenvalues: Vec<f64> = order.iter().map(|&k| eigen.eigenvalues[k]).collect();
         let largest = eigenvalues.iter().fold(0.0f64, |a, &v| a.max(v.abs()));
         let smallest = eigenvalues[0];
-        if smallest <= 1e-12 * largest.max(f64::MIN_POSITIVE) {
-            let vector = eigen.eigenvectors.column(order[0]);
+        // The verdict comes from the Jacobi-scaled matrix D^(-1/2)·M·D^(-1/2), D = diag(M),
+        // whose eigenvalues do not depend on the units of the coordinates: compared unscaled,
+        // a tiny beam (kg) next to a heavy rotor (kg·m²) looked singular. A coordinate with a
+        // diagonal entry ≤ 0 is left unscaled (M is then not positive definite anyway).
+        let scale: Vec<f64> = (0..idx.len())
+            .map(|a| {
+                let d = block[(a, a)];
+                if d > 0.0 { 1.0 / d.sqrt() } else { 1.0 }
+            })
+            .collect();
+        let scaled = DMatrix::from_fn(idx.len(), idx.len(), |a, b| {
+            scale[a] * block[(a, b)] * scale[b]
+        });
+        let scaled_eigen = scaled.symmetric_eigen();
+        let (lowest, scaled_smallest) = scaled_eigen
+            .eigenvalues
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("a block is not empty");
+        let scaled_largest = scaled_eigen
+            .eigenvalues
+            .iter()
+            .fold(0.0f64, |a, &v| a.max(v.abs()));
+        if scaled_smallest <= 1e-12 * scaled_largest.max(f64::MIN_POSITIVE) {
+            let vector = scaled_eigen.eigenvectors.column(lowest);
             let involved: Vec<String> = (0..idx.len())
                 .filter(|&a| vector[a].abs() > 0.2)
                 .map(|a| names[idx[a]].clone())
