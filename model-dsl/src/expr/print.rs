@@ -79,8 +79,10 @@ impl ExprPool {
                 f @ Num::Float(_) => q.num_coeff = Some(f),
             }
         };
+        // A negative power of zero (kept symbolic: `0^-2` has no value) stays in the
+        // numerator as written, because `1/0^2` would read back as `1/0`, that is `0^-1`.
         let push_factor = |q: &mut Quotient, f: ExprId| match self.node(f) {
-            Node::Pow(base, exponent) => match self.as_num(*exponent) {
+            Node::Pow(base, exponent) if !self.is_zero(*base) => match self.as_num(*exponent) {
                 Some(n) if n.is_negative() => q.den.push(Factor::Power(*base, n.neg())),
                 _ => q.num.push(Factor::Expr(f)),
             },
@@ -104,7 +106,9 @@ impl ExprPool {
                     push_factor(&mut q, f);
                 }
             }
-            Node::Pow(_, exponent) if self.as_num(*exponent).is_some_and(Num::is_negative) => {
+            Node::Pow(base, exponent)
+                if !self.is_zero(*base) && self.as_num(*exponent).is_some_and(Num::is_negative) =>
+            {
                 push_factor(&mut q, e);
             }
             _ => return None,
