@@ -189,6 +189,50 @@ impl ExprPool {
         self.intern(Node::Mul(factors))
     }
 
+    /// A sum as `content · primitive`: the content is the greatest common divisor of the
+    /// terms' rational coefficients (the gcd of their numerators over the lcm of their
+    /// denominators), with the sign of the first term, so that the primitive sum's first term
+    /// is positive and its coefficients have no common factor: `2*x - 4*y` is `2·(x - 2*y)`,
+    /// `-x/2 - y/3` is `(-1/6)·(3*x + 2*y)`.
+    /// With a float coefficient only the sign is taken out (floats have no gcd); when a gcd
+    /// would overflow, likewise.
+    /// This is the canonical rule for a sum as a factor (in `product` and in `pow` with an
+    /// integer exponent), the analogue of a primitive polynomial's content in computer algebra.
+    pub(crate) fn sum_content(&mut self, s: ExprId) -> (Num, ExprId) {
+        let Node::Add(terms) = self.node(s) else {
+            return (Num::ONE, s);
+        };
+        let terms = terms.clone();
+        let mut split: Vec<(Num, Option<ExprId>)> = Vec::with_capacity(terms.len());
+        for &t in terms.iter() {
+            split.push(match self.as_num(t) {
+                Some(n) => (n, None),
+                None => {
+                    let (c, rest) = self.split_coefficient(t);
+                    (c, Some(rest))
+                }
+            });
+        }
+        let negative = split[0].0.is_negative();
+        let magnitude = rational_gcd(split.iter().map(|(c, _)| *c)).unwrap_or(Rational::ONE);
+        let content = if negative { -magnitude } else { magnitude };
+        if content.is_one() {
+            return (Num::ONE, s);
+        }
+        let inverse = Num::Rat(content.checked_recip().expect("a gcd is not zero"));
+        let scaled: Vec<ExprId> = split
+            .into_iter()
+            .map(|(c, rest)| {
+                let c = c.mul(inverse);
+                match rest {
+                    Some(rest) => self.scale(c, rest),
+                    None => self.number(c),
+                }
+            })
+            .collect();
+        (Num::Rat(content), self.sum(&scaled))
+    }
+
     /// The sort key of a factor's base: π first, then by id.
     fn base_key(&self, base: ExprId) -> (bool, ExprId) {
         (!matches!(self.node(base), Node::Pi), base)
@@ -213,6 +257,13 @@ impl ExprPool {
                 }
                 match self.node(f) {
                     Node::Mul(children) => work.extend(children.iter().copied()),
+                    Node::Add(_) => {
+                        // A sum factor is kept primitive, its content moved to the coefficient,
+                        // so that `2·(x/2 + y/2)`, `(x + y)` and `-(-x - y)` are one node.
+                        let (content, primitive) = self.sum_content(f);
+                        coeff = coeff.mul(content);
+                        entries.push((primitive, self.one, primitive));
+                    }
                     Node::Pow(base, exponent) => entries.push((*base, *exponent, f)),
                     _ => entries.push((f, self.one, f)),
                 }
@@ -284,6 +335,16 @@ impl ExprPool {
         let integer_exponent = exponent_num.and_then(Num::as_integer).is_some();
         if integer_exponent {
             match self.node(base).clone() {
+                Node::Add(_) => {
+                    // `(c·S)^n = c^n·S^n` with `S` primitive, as for products below.
+                    let (content, primitive) = self.sum_content(base);
+                    if !content.is_one() {
+                        let c = self.number(content);
+                        let c = self.pow(c, exponent);
+                        let p = self.pow(primitive, exponent);
+                        return self.product(&[c, p]);
+                    }
+                }
                 Node::Pow(inner_base, inner_exponent) => {
                     let e = self.mul(inner_exponent, exponent);
                     return self.pow(inner_base, e);
@@ -385,4 +446,29 @@ impl ExprPool {
             }
         }
     }
+}
+
+/// The greatest common divisor of rationals, gcd(numerators)/lcm(denominators), positive;
+/// `None` when one is a float or the lcm overflows.
+fn rational_gcd(values: impl Iterator<Item = Num>) -> Option<Rational> {
+    fn gcd(mut a: i128, mut b: i128) -> i128 {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a.abs()
+    }
+    let (mut num, mut den): (i128, i128) = (0, 1);
+    for v in values {
+        let Num::Rat(r) = v else { return None };
+        num = gcd(num, i128::from(r.num()));
+        let d = i128::from(r.den());
+        den = den.checked_mul(d / gcd(den, d))?;
+        if den > i128::from(i64::MAX) {
+            return None;
+        }
+    }
+    if num == 0 {
+        return None;
+    }
+    Rational::new(i64::try_from(num).ok()?, i64::try_from(den).ok()?)
 }

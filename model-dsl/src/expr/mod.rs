@@ -48,12 +48,18 @@
 //!   flattened like a sum (`y - (x + 1) = y - x - 1`), so that `(x + 1) - (1 + x)` cancels to 0.
 //!   (Distributing in `product` instead would make it non-associative:
 //!   `(2·(x + 1))·y^(-1)` and `2·((x + 1)·y^(-1))` would differ.)
+//!   A sum as a factor is *primitive*: its content — the gcd of its terms' rational
+//!   coefficients over the lcm of their denominators, with the sign of its first term — moves
+//!   into the coefficient, as for a primitive polynomial in computer algebra, so that
+//!   `k·(2x − 2x₀)/2 = k·(x − x₀)`, `−k·(−x − y) = k·(x + y)` and `k·(x − y) + k·(y − x) = 0`;
+//!   with a float coefficient in the sum only the sign moves.
 //! - **Pow**: `x^0 = 1` (also for `x = 0`), `x^1 = x`, `0^c = 0` for a positive number `c`,
 //!   `1^y = 1`; a number to a numeric power is folded when the result is exact (rational base,
 //!   integer exponent, or an exact root such as `4^(1/2) = 2`) or when a float takes part;
 //!   `(x^a)^n = x^(a·n)` only for an integer `n` (`(x^2)^(1/2)` is `|x|`, not `x`);
 //!   `(a·b)^n = a^n·b^n` for an integer `n`, so that quotients such as `x/(2*y)` become
-//!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`).
+//!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`); likewise a sum to an integer
+//!   power is `c^n·S^n` with `S` primitive (`(2x + 2y)^(-1) = 1/2·(x + y)^(-1)`).
 //! - **Call**: folded only at exact special values (`sin(0) = 0`, `cos(0) = 1`, `tan(0) = 0`,
 //!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`), for `abs`, `sign`, `step`, `min`, `max` of
 //!   numbers, `min(a, a) = max(a, a) = a`, and to a float for any function of float

@@ -2,8 +2,9 @@
 //! parentheses) and as LaTeX.
 //!
 //! This module owns the presentation of the canonical form: products are shown as quotients
-//! (negative numeric powers go to the denominator), sums show negative terms as subtraction, and
-//! `x^(1/2)` is shown as `sqrt(x)`.
+//! (negative numeric powers go to the denominator), sums show negative terms as subtraction, a
+//! product's minus sign goes into a mostly negative sum factor (`k*(x0 - x)` for
+//! `-k*(x - x0)`), and `x^(1/2)` is shown as `sqrt(x)`.
 //! It knows the model language's expression grammar (`+ -` lowest, then `* /`, then unary `-`,
 //! then `^`, right-associative, `-x^2` = `-(x^2)`), but not its parser.
 
@@ -40,6 +41,9 @@ struct Quotient {
     den_coeff: Option<i64>,
     num: Vec<Factor>,
     den: Vec<Factor>,
+    /// A sum factor of the numerator printed with its terms' signs flipped, which absorbs the
+    /// quotient's minus sign: `(b - a)*k` rather than `-(a - b)*k` (see `absorb_sign`).
+    negated: Option<ExprId>,
 }
 
 impl Quotient {
@@ -64,6 +68,7 @@ impl ExprPool {
             den_coeff: None,
             num: Vec::new(),
             den: Vec::new(),
+            negated: None,
         };
         let set_coeff = |q: &mut Quotient, c: Num| {
             q.negative = c.is_negative();
@@ -116,14 +121,61 @@ impl ExprPool {
         if q.num.is_empty() && q.num_coeff.is_none() {
             q.num_coeff = Some(Num::ONE);
         }
+        self.absorb_sign(&mut q);
         Some(q)
     }
 
-    /// The order in which a sum's terms are printed: the canonical order, except that a sum
-    /// starting with a negative term starts with its first positive term instead (`1 - z`, not
-    /// `-z + 1`); re-parsing sorts the terms back into canonical order.
-    fn print_order(&self, terms: &[ExprId]) -> Vec<ExprId> {
-        let negative = |t: ExprId| self.quotient(t).is_some_and(|q| q.negative);
+    /// The canonical form keeps a sum factor's first term positive (see `sum_content`), so a
+    /// minus sign often sits outside a sum whose terms are mostly negative:
+    /// `-(der(theta) - omega_ref)*K_p`. When at least half of a numerator sum's terms are
+    /// negative, printing that sum negated drops the outer minus without adding signs:
+    /// `(omega_ref - der(theta))*K_p`. A lone sum (`-(x - y)`) keeps its minus, so that a
+    /// quotient never prints as a bare sum.
+    fn absorb_sign(&self, q: &mut Quotient) {
+        if !q.negative || q.n_num() < 2 {
+            return;
+        }
+        let mostly_negative = |e: ExprId| match self.node(e) {
+            Node::Add(terms) => {
+                let negatives = terms
+                    .iter()
+                    .filter(|&&t| self.has_negative_coefficient(t))
+                    .count();
+                2 * negatives >= terms.len()
+            }
+            _ => false,
+        };
+        q.negated = q.num.iter().find_map(|f| match *f {
+            Factor::Expr(e) if mostly_negative(e) => Some(e),
+            _ => None,
+        });
+        if q.negated.is_some() {
+            q.negative = false;
+        }
+    }
+
+    /// Whether `e` is a negative number or a product with a negative coefficient: the sign a
+    /// term prints with, before any absorption (a cheap test, so that deciding an absorption
+    /// does not recurse into the terms).
+    fn has_negative_coefficient(&self, e: ExprId) -> bool {
+        match self.node(e) {
+            Node::Rational(_) | Node::Float(_) => self.as_num(e).is_some_and(Num::is_negative),
+            Node::Mul(factors) => self.as_num(factors[0]).is_some_and(Num::is_negative),
+            _ => false,
+        }
+    }
+
+    /// Whether a term of a sum prints with a minus sign.
+    fn is_negative_term(&self, t: ExprId) -> bool {
+        self.quotient(t).is_some_and(|q| q.negative)
+    }
+
+    /// The order in which a sum's terms (negated when `negate`) are printed: the canonical
+    /// order, except that a sum starting with a negative term starts with its first positive
+    /// term instead (`1 - z`, not `-z + 1`); re-parsing sorts the terms back into canonical
+    /// order.
+    fn print_order(&self, terms: &[ExprId], negate: bool) -> Vec<ExprId> {
+        let negative = |t: ExprId| self.is_negative_term(t) != negate;
         let mut order = terms.to_vec();
         if negative(order[0])
             && let Some(first_positive) = order.iter().position(|&t| !negative(t))
@@ -172,24 +224,7 @@ impl ExprPool {
         match self.node(e) {
             Node::Sym(s) => out.write_str(self.symbol_name(*s)),
             Node::Pi => out.write_str("pi"),
-            Node::Add(terms) => {
-                for (i, t) in self.print_order(terms).into_iter().enumerate() {
-                    match self.quotient(t) {
-                        Some(mut q) if i > 0 && q.negative => {
-                            out.write_str(" - ")?;
-                            q.negative = false;
-                            self.write_quotient_text(out, &q)?;
-                        }
-                        _ => {
-                            if i > 0 {
-                                out.write_str(" + ")?;
-                            }
-                            self.write_text(out, t, Prec::Mul)?;
-                        }
-                    }
-                }
-                Ok(())
-            }
+            Node::Add(terms) => self.write_sum_text(out, terms, false),
             Node::Pow(base, exponent) => {
                 self.write_power_text(out, *base, Exponent::Expr(*exponent))
             }
@@ -207,6 +242,26 @@ impl ExprPool {
                 unreachable!("numbers and products are quotients")
             }
         }
+    }
+
+    /// The terms of a sum, each negated when `negate`, joined by ` + ` and ` - `.
+    fn write_sum_text(&self, out: &mut dyn Write, terms: &[ExprId], negate: bool) -> fmt::Result {
+        for (i, t) in self.print_order(terms, negate).into_iter().enumerate() {
+            let negative = self.is_negative_term(t) != negate;
+            if i > 0 {
+                out.write_str(if negative { " - " } else { " + " })?;
+            } else if negative {
+                out.write_char('-')?;
+            }
+            match self.quotient(t) {
+                Some(mut q) => {
+                    q.negative = false;
+                    self.write_quotient_text(out, &q)?;
+                }
+                None => self.write_text(out, t, if negative { Prec::Neg } else { Prec::Mul })?,
+            }
+        }
+        Ok(())
     }
 
     fn write_power_text(
@@ -250,7 +305,17 @@ impl ExprPool {
                 out.write_char('*')?;
             }
             first = false;
-            self.write_factor_text(out, f)?;
+            match (f, q.negated) {
+                (Factor::Expr(e), Some(n)) if e == n => {
+                    let Node::Add(terms) = self.node(e) else {
+                        unreachable!("only sums are negated")
+                    };
+                    out.write_char('(')?;
+                    self.write_sum_text(out, terms, true)?;
+                    out.write_char(')')?;
+                }
+                _ => self.write_factor_text(out, f)?,
+            }
         }
         if q.n_den() == 0 {
             return Ok(());
@@ -311,23 +376,7 @@ impl ExprPool {
         match self.node(e) {
             Node::Sym(s) => out.push_str(&name(*s)),
             Node::Pi => out.push_str("\\pi"),
-            Node::Add(terms) => {
-                for (i, t) in self.print_order(terms).into_iter().enumerate() {
-                    match self.quotient(t) {
-                        Some(mut q) if i > 0 && q.negative => {
-                            out.push_str(" - ");
-                            q.negative = false;
-                            self.write_quotient_latex(out, &q, name);
-                        }
-                        _ => {
-                            if i > 0 {
-                                out.push_str(" + ");
-                            }
-                            self.write_latex(out, t, Prec::Mul, name);
-                        }
-                    }
-                }
-            }
+            Node::Add(terms) => self.write_sum_latex(out, terms, false, name),
             Node::Pow(base, exponent) => {
                 self.write_power_latex(out, *base, Exponent::Expr(*exponent), name)
             }
@@ -357,6 +406,34 @@ impl ExprPool {
             }
             Node::Rational(_) | Node::Float(_) | Node::Mul(_) => {
                 unreachable!("numbers and products are quotients")
+            }
+        }
+    }
+
+    /// The LaTeX of a sum's terms, each negated when `negate`.
+    fn write_sum_latex(
+        &self,
+        out: &mut String,
+        terms: &[ExprId],
+        negate: bool,
+        name: &dyn Fn(super::SymId) -> String,
+    ) {
+        for (i, t) in self.print_order(terms, negate).into_iter().enumerate() {
+            let negative = self.is_negative_term(t) != negate;
+            if i > 0 {
+                out.push_str(if negative { " - " } else { " + " });
+            } else if negative {
+                out.push('-');
+            }
+            match self.quotient(t) {
+                Some(mut q) => {
+                    q.negative = false;
+                    self.write_quotient_latex(out, &q, name);
+                }
+                None => {
+                    let min = if negative { Prec::Neg } else { Prec::Mul };
+                    self.write_latex(out, t, min, name);
+                }
             }
         }
     }
@@ -410,7 +487,18 @@ impl ExprPool {
             items.push(s);
         }
         for &f in &q.num {
-            items.push(self.factor_latex(f, name));
+            match (f, q.negated) {
+                (Factor::Expr(e), Some(n)) if e == n => {
+                    let Node::Add(terms) = self.node(e) else {
+                        unreachable!("only sums are negated")
+                    };
+                    let mut s = String::from("\\left(");
+                    self.write_sum_latex(&mut s, terms, true, name);
+                    s.push_str("\\right)");
+                    items.push(s);
+                }
+                _ => items.push(self.factor_latex(f, name)),
+            }
         }
         push_juxtaposed(out, &items);
         if has_den {

@@ -361,3 +361,70 @@ fn numbers_print_and_reparse() {
         "10^400 overflows a float: kept symbolic"
     );
 }
+
+/// A sum as a factor is primitive: its content (gcd of the rational coefficients, with the sign
+/// of its first term) moves into the product's coefficient, so equal products are one node.
+#[test]
+fn sum_factors_are_primitive() {
+    let (mut pool, _) = pool_xyz();
+    let k = pool.new_symbol("k");
+    let _ = pool.sym(k);
+    let a = p(&mut pool, "k*(2*x - 2*y)/2");
+    let b = p(&mut pool, "k*(x - y)");
+    assert_eq!(a, b);
+    assert_eq!(pool.display(a).to_string(), "k*(x - y)");
+    // The sign: -(-x - y) is x + y; opposite sums cancel.
+    let c = p(&mut pool, "-k*(-x - y)");
+    assert_eq!(c, p(&mut pool, "k*(x + y)"));
+    let d = p(&mut pool, "k*(x - y) + k*(y - x)");
+    assert!(pool.is_zero(d), "{}", pool.display(d));
+    // The gcd over the lcm of the denominators.
+    let e = p(&mut pool, "z*(x/2 + y/3)");
+    assert_eq!(e, p(&mut pool, "z*(3*x + 2*y)/6"));
+    assert_eq!(pool.display(e).to_string(), "z*(3*x + 2*y)/6");
+    // Integer powers take the content out too; other powers leave the sum alone.
+    let f = p(&mut pool, "(2*x - 2*y)^2");
+    assert_eq!(f, p(&mut pool, "4*(y - x)^2"));
+    let g = p(&mut pool, "1/(2*x + 2*y)");
+    assert_eq!(pool.display(g).to_string(), "1/(2*(x + y))");
+    let h = p(&mut pool, "sqrt(2*x + 2*y)");
+    assert_eq!(pool.display(h).to_string(), "sqrt(2*x + 2*y)");
+    // A constant term takes part in the gcd; a float keeps only the sign rule.
+    let i = p(&mut pool, "z*(4*x + 6)");
+    assert_eq!(pool.display(i).to_string(), "2*z*(2*x + 3)");
+    for e in [a, c, e, f, g, h, i] {
+        assert_eq!(pool.rebuild(e), e, "{}", pool.display(e));
+    }
+}
+
+/// A minus sign in front of a product with a mostly negative sum factor is printed inside the
+/// sum: `k*(x - y + z)`, not `-k*(y - x - z)`; the text reads back as the same node.
+#[test]
+fn minus_signs_are_absorbed_by_mostly_negative_sums() {
+    let (mut pool, _) = pool_xyz();
+    let k = pool.new_symbol("k");
+    let _ = pool.sym(k);
+    for (text, printed) in [
+        // (`y` is interned first here, so a canonical sum of `x` and `y` starts with `y`.)
+        ("k*(y - x)", "k*(y - x)"),
+        ("z - k*(x - y)", "k*(y - x) + z"),
+        ("-k*(x + y)", "-k*(y + x)"),
+        ("-(x - y)", "y - x"),
+        // Absorbed: two of three terms negative, so `-k*(y - x - z)` prints without a minus.
+        ("-k*(y - x - z)", "k*(x - y + z)"),
+        // Not absorbed: one of three.
+        ("-k*(y + x - z)", "-k*(y + x - z)"),
+    ] {
+        let e = p(&mut pool, text);
+        let shown = pool.display(e).to_string();
+        assert_eq!(shown, printed, "`{text}`");
+        assert_eq!(p(&mut pool, &shown), e, "`{shown}` reads back");
+    }
+    let e = p(&mut pool, "z - k*(y - x - z)");
+    let latex = pool.latex(e, &|s| pool_name(s));
+    assert_eq!(latex, "z + k \\left(x - y + z\\right)");
+}
+
+fn pool_name(s: SymId) -> String {
+    ["x", "y", "z", "k"][s.index()].to_string()
+}
