@@ -292,6 +292,19 @@ fn long_let_chains() {
     }
     doubling.push_str("output o = b39");
     assert_ok_or_diagnosed(&embed(&doubling));
+    // A long chain written backwards that leads into a cycle: every let on it is cyclic, and
+    // finding them must be linear (it took one pass over all lets per link).
+    let mut into_cycle = String::from("output o = a0\n");
+    for i in 0..20_000 {
+        into_cycle.push_str(&format!("let a{i} = a{} + x\n", i + 1));
+    }
+    into_cycle.push_str("let a20000 = a20001\nlet a20001 = a20000\n");
+    let source = embed(&into_cycle);
+    assert_ok_or_diagnosed(&source);
+    assert_eq!(
+        first_error(&source),
+        "cyclic definition: `a20000` → `a20001` → `a20000`"
+    );
 }
 
 #[test]

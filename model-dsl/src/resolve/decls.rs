@@ -793,17 +793,22 @@ impl Resolver {
                 }
             }
         }
-        // Everything that depends on a cycle is cyclic too (and reported only via the cycle).
-        let mut cyclic: BTreeSet<usize> = cycles.iter().flatten().copied().collect();
-        loop {
-            let before = cyclic.len();
-            for (i, d) in deps.iter().enumerate() {
-                if d.iter().any(|j| cyclic.contains(j)) {
-                    cyclic.insert(i);
-                }
+        // Everything that depends on a cycle is cyclic too (and reported only via the cycle):
+        // a search along the reversed dependencies, linear in their number (repeated passes
+        // over all lets took one pass per link of a long chain leading into a cycle).
+        let mut dependents: Vec<Vec<usize>> = vec![Vec::new(); deps.len()];
+        for (i, d) in deps.iter().enumerate() {
+            for &j in d {
+                dependents[j].push(i);
             }
-            if cyclic.len() == before {
-                break;
+        }
+        let mut cyclic: BTreeSet<usize> = cycles.iter().flatten().copied().collect();
+        let mut pending: Vec<usize> = cyclic.iter().copied().collect();
+        while let Some(j) = pending.pop() {
+            for &i in &dependents[j] {
+                if cyclic.insert(i) {
+                    pending.push(i);
+                }
             }
         }
         for cycle in cycles {
