@@ -307,7 +307,8 @@ fn derived_equations_round_trip() {
 }
 
 /// Found by `display_parse_lower_is_the_identity`: `x/0^2` (a symbolic `0^-2`, which has no
-/// value) printed as `x/0^2`, which reads back as `x/0`, that is `x*0^-1`.
+/// value) printed as `x/0^2`, which reads back as `x/0`, that is `x*0^-1`; and
+/// `1/(1/8)^343` likewise.
 #[test]
 fn negative_powers_of_zero_print_as_written() {
     let (mut pool, syms, names) = setup();
@@ -319,6 +320,14 @@ fn negative_powers_of_zero_print_as_written() {
         let text = pool.display(e).to_string();
         assert_eq!(read_back(&mut pool, &names, &text), Ok(e), "`{text}`");
     }
+    // The same for a power of a number that overflows: `(1/8)^-343` is kept symbolic, and
+    // `1/(1/8)^343` would read back as the inverse of a subnormal float.
+    let eighth = pool.rational(1, 8);
+    let p = pool.powi(eighth, -343);
+    let e = pool.mul(x, p);
+    let text = pool.display(e).to_string();
+    assert_eq!(text, "x*(1/8)^(-343)");
+    assert_eq!(read_back(&mut pool, &names, &text), Ok(e));
     let half = pool.rational(-1, 2);
     let p = pool.pow(zero, half);
     let text = pool.display(p).to_string();

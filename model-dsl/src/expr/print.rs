@@ -84,13 +84,13 @@ impl ExprPool {
                 f @ Num::Float(_) => q.num_coeff = Some(f),
             }
         };
-        // A negative power of zero (kept symbolic: `0^-2` has no value) stays in the
-        // numerator as written, because `1/0^2` would read back as `1/0`, that is `0^-1`.
         let push_factor = |q: &mut Quotient, f: ExprId| match self.node(f) {
-            Node::Pow(base, exponent) if !self.is_zero(*base) => match self.as_num(*exponent) {
-                Some(n) if n.is_negative() => q.den.push(Factor::Power(*base, n.neg())),
-                _ => q.num.push(Factor::Expr(f)),
-            },
+            Node::Pow(base, exponent) if !self.unfolded_number_power(*base, *exponent) => {
+                match self.as_num(*exponent) {
+                    Some(n) if n.is_negative() => q.den.push(Factor::Power(*base, n.neg())),
+                    _ => q.num.push(Factor::Expr(f)),
+                }
+            }
             _ => q.num.push(Factor::Expr(f)),
         };
         match self.node(e) {
@@ -112,7 +112,8 @@ impl ExprPool {
                 }
             }
             Node::Pow(base, exponent)
-                if !self.is_zero(*base) && self.as_num(*exponent).is_some_and(Num::is_negative) =>
+                if !self.unfolded_number_power(*base, *exponent)
+                    && self.as_num(*exponent).is_some_and(Num::is_negative) =>
             {
                 push_factor(&mut q, e);
             }
@@ -123,6 +124,17 @@ impl ExprPool {
         }
         self.absorb_sign(&mut q);
         Some(q)
+    }
+
+    /// Whether `base^exponent` is a power of a number that the constructors could not fold:
+    /// `0^-2` (no value) or `(1/8)^-343` (overflows). Such a power stays in the numerator as
+    /// written, because in a denominator it would read back folded differently: `1/0^2` as
+    /// `0^-1`, `1/(1/8)^343` as the inverse of a subnormal float.
+    /// (Other negative powers of numbers, such as `2^(-1/2)`, still print as `1/sqrt(2)`.)
+    fn unfolded_number_power(&self, base: ExprId, exponent: ExprId) -> bool {
+        self.is_zero(base)
+            || (self.as_num(base).is_some()
+                && self.as_num(exponent).and_then(Num::as_integer).is_some())
     }
 
     /// The canonical form keeps a sum factor's first term positive (see `sum_content`), so a
