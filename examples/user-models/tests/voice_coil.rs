@@ -7,9 +7,10 @@ use user_models::{BUILTIN_MODELS, voice_coil};
 #[test]
 fn the_registry_lists_the_crate_s_own_model() {
     let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
-    assert_eq!(names, ["voice_coil"]);
-    assert_eq!(BUILTIN_MODELS[0].source_path, "models/voice_coil.lm");
-    assert_eq!((BUILTIN_MODELS[0].make)().n_states(), 4);
+    assert_eq!(names, ["loop", "voice_coil"]);
+    let voice_coil = &BUILTIN_MODELS[1];
+    assert_eq!(voice_coil.source_path, "models/voice_coil.lm");
+    assert_eq!((voice_coil.make)().n_states(), 4);
 }
 
 #[test]
