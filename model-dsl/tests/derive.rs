@@ -374,3 +374,34 @@ fn derived_equations_snapshots() {
         insta::assert_snapshot!(text);
     });
 }
+
+/// `sign` and `step`, which derivatives of `abs`, `min` and `max` print as, are functions of
+/// the language too: a printed equation that contains them parses back.
+#[test]
+fn sign_and_step_are_functions_of_the_language() {
+    let source = r#"
+model dry_friction "a block with Coulomb friction and a one-sided spring"
+param m = 1 [kg] "mass"
+param k = 10 [N/m] "spring stiffness"
+param F_c = 0.5 [N] "friction force"
+coord x [m] = 0.2 "position"
+kinetic = 1/2*m*der(x)^2
+potential = 1/2*k*max(x, 0)^2
+force x = -F_c*sign(der(x))
+"#;
+    let mut system = model_dsl::compile(source, &DeriveOptions::default()).expect("derives");
+    let eq = system
+        .equations
+        .iter()
+        .find(|e| e.name == "equation of motion of x")
+        .expect("equation")
+        .residual;
+    let printed = system.pool.display(eq).to_string();
+    assert!(printed.contains("sign(der(x))"), "{printed}");
+    assert!(
+        printed.contains("step("),
+        "the derivative of max prints as step: {printed}"
+    );
+    let reparsed = mechanics::expr_from_text(&mut system, &printed).expect("parses back");
+    assert_eq!(reparsed, eq, "{printed}");
+}

@@ -279,6 +279,8 @@ impl<'m> Lowering<'m> {
             Builtin::Abs => pool.call(Func::Abs, args),
             Builtin::Min => pool.call(Func::Min, args),
             Builtin::Max => pool.call(Func::Max, args),
+            Builtin::Sign => pool.call(Func::Sign, args),
+            Builtin::Step => pool.call(Func::Step, args),
             Builtin::SmoothSign => {
                 let ratio = pool.div(args[0], args[1]);
                 pool.call(Func::Tanh, &[ratio])

@@ -1,6 +1,7 @@
 //! The driver of resolution (`Resolver::run`) and its statement-level passes: declarations,
 //! parameters, the dependency order of lets and the physics statements' unit rules.
 
+use crate::expr::Func;
 use std::collections::BTreeSet;
 
 use super::expr::{BUILTIN_NAMES, Ctx};
@@ -93,6 +94,8 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
                 Builtin::Min => x.min(y),
                 Builtin::Max => x.max(y),
                 Builtin::SmoothSign => (x / y).tanh(),
+                Builtin::Sign => Func::Sign.apply(&[x]),
+                Builtin::Step => Func::Step.apply(&[x]),
             }
         }
     })

@@ -620,6 +620,7 @@ impl Resolver {
                         .unit
                         .pow(Rational::new(1, 2).expect("nonzero"))?,
                     Builtin::Abs => resolved[0].unit,
+                    Builtin::Sign | Builtin::Step => Unit::ONE,
                     Builtin::Exp
                     | Builtin::Ln
                     | Builtin::Sin

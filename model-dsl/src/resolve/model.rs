@@ -186,6 +186,10 @@ pub enum Builtin {
     Max,
     /// `smooth_sign(x, w)` = tanh(x/w).
     SmoothSign,
+    /// `sign(x)`: −1, 0 or 1 (what the derivative of `abs` prints as).
+    Sign,
+    /// `step(x)`: 1 for x > 0, else 0 (what the derivatives of `min` and `max` print as).
+    Step,
 }
 
 impl Builtin {
@@ -203,11 +207,13 @@ impl Builtin {
             Builtin::Min => "min",
             Builtin::Max => "max",
             Builtin::SmoothSign => "smooth_sign",
+            Builtin::Sign => "sign",
+            Builtin::Step => "step",
         }
     }
 
     /// All of them.
-    pub const ALL: [Builtin; 11] = [
+    pub const ALL: [Builtin; 13] = [
         Builtin::Sqrt,
         Builtin::Exp,
         Builtin::Ln,
@@ -219,6 +225,8 @@ impl Builtin {
         Builtin::Min,
         Builtin::Max,
         Builtin::SmoothSign,
+        Builtin::Sign,
+        Builtin::Step,
     ];
 
     /// The function called `name`.
