@@ -48,7 +48,7 @@ pub fn parse_vary(arg: &str) -> Result<Vary, String> {
 /// `lmc simulate`: one run of one model, written as CSV (and JSON beside it).
 #[derive(Args, Clone, Debug, PartialEq)]
 #[command(
-    allow_negative_numbers = true,
+    allow_hyphen_values = true,
     after_help = "Example:\n  lmc simulate frms --set f=20 --t-end 0.5 --out out/f20.csv --plot out/f20.svg --plot-outputs speed_rpm\n  lmc simulate models/rlc.lm --set R=2 --t-end 0.01 --every 1e-5"
 )]
 pub struct SimulateArgs {
@@ -61,16 +61,36 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "N")]
     pub modes: Option<usize>,
     /// The end of the simulated interval [0, T] in seconds.
-    #[arg(long, value_name = "T", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "T",
+        allow_hyphen_values = true,
+        default_value_t = 1.0
+    )]
     pub t_end: f64,
     /// The solver's relative tolerance.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "R",
+        allow_hyphen_values = true,
+        default_value_t = 1e-6
+    )]
     pub rtol: f64,
     /// The solver's absolute tolerance.
-    #[arg(long, value_name = "A", default_value_t = 1e-8)]
+    #[arg(
+        long,
+        value_name = "A",
+        allow_hyphen_values = true,
+        default_value_t = 1e-8
+    )]
     pub atol: f64,
     /// The output sampling interval in seconds.
-    #[arg(long, value_name = "DT", default_value_t = 1e-4)]
+    #[arg(
+        long,
+        value_name = "DT",
+        allow_hyphen_values = true,
+        default_value_t = 1e-4
+    )]
     pub every: f64,
     /// The CSV file (default `out/<model>.csv`); the JSON with statistics goes beside it.
     #[arg(long, value_name = "FILE.csv")]
@@ -99,17 +119,27 @@ pub struct PaperArgs {
     #[arg(long, value_name = "N")]
     pub modes: Option<usize>,
     /// The solver's relative tolerance.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "R",
+        allow_hyphen_values = true,
+        default_value_t = 1e-6
+    )]
     pub rtol: f64,
     /// The solver's absolute tolerance.
-    #[arg(long, value_name = "A", default_value_t = 1e-8)]
+    #[arg(
+        long,
+        value_name = "A",
+        allow_hyphen_values = true,
+        default_value_t = 1e-8
+    )]
     pub atol: f64,
 }
 
 /// `lmc sweep`: a grid of runs over parameter values, measured on one output.
 #[derive(Args, Clone, Debug, PartialEq)]
 #[command(
-    allow_negative_numbers = true,
+    allow_hyphen_values = true,
     after_help = "Example:\n  lmc sweep frms --vary f=20,30,40,50 --vary m_e=0.5:1.5:3 --metric speed_rpm --t-end 0.5\n\nThe grid is the cartesian product of the --vary values. Finished cases are appended to\n<out>.journal.jsonl; running the same command again resumes and skips them."
 )]
 pub struct SweepArgs {
@@ -123,7 +153,7 @@ pub struct SweepArgs {
     pub metric: Option<String>,
     /// The value overshoot and settling are measured against (default: each case's final
     /// value).
-    #[arg(long, value_name = "VALUE")]
+    #[arg(long, value_name = "VALUE", allow_hyphen_values = true)]
     pub target: Option<f64>,
     /// The settling band relative to |target|.
     #[arg(long, default_value_t = 0.02)]
@@ -135,16 +165,36 @@ pub struct SweepArgs {
     #[arg(long, value_name = "N")]
     pub modes: Option<usize>,
     /// The end of each run's interval [0, T] in seconds.
-    #[arg(long, value_name = "T", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "T",
+        allow_hyphen_values = true,
+        default_value_t = 1.0
+    )]
     pub t_end: f64,
     /// The solver's relative tolerance.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "R",
+        allow_hyphen_values = true,
+        default_value_t = 1e-6
+    )]
     pub rtol: f64,
     /// The solver's absolute tolerance.
-    #[arg(long, value_name = "A", default_value_t = 1e-8)]
+    #[arg(
+        long,
+        value_name = "A",
+        allow_hyphen_values = true,
+        default_value_t = 1e-8
+    )]
     pub atol: f64,
     /// The sampling interval the metric is measured on, in seconds.
-    #[arg(long, value_name = "DT", default_value_t = 1e-4)]
+    #[arg(
+        long,
+        value_name = "DT",
+        allow_hyphen_values = true,
+        default_value_t = 1e-4
+    )]
     pub every: f64,
     /// The results table (default `out/sweep/<model>.csv`); JSON and journal go beside it.
     #[arg(long, value_name = "FILE.csv")]
