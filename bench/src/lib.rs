@@ -1,0 +1,11 @@
+//! Benchmarks of the frms model (see `BENCHMARKS.md` at the workspace root): a hand-written
+//! baseline of the model ([`frms`]), an interpreted evaluation of the compiler's output
+//! ([`tape`]), and the measurements shared by the criterion benches and the `report` program
+//! ([`measure`]).
+//!
+//! This crate only measures; it owns no part of the compiler, the code generator or the solver
+//! and must not be a dependency of any of them.
+
+pub mod frms;
+pub mod measure;
+pub mod tape;

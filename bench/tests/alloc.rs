@@ -1,0 +1,64 @@
+//! No heap allocation per step after set-up, for the hand-written frms model with the runtime
+//! solver (dense and sparse LU). The counting allocator is global, so this file holds a single
+//! test and runs alone in its own test binary.
+//!
+//! The sparse LU grows its factor storage once when a later factorisation pivots into more fill
+//! than the first one (measured: two reallocations between steps 20 and 46 for N = 8 … 32, see
+//! BENCHMARKS.md), so its count starts after a longer warm-up; the dense LU's after five steps.
+
+use std::alloc::System;
+
+use bench::frms::FrmsHand;
+use bench::measure::{T_END, frms_config};
+use runtime::{DaeModel, LinearSolverKind, Solver, StepOutcome};
+use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Sets the solver up and takes a few steps (allowed to allocate), then counts the allocations
+/// of the next `steps` steps. Returns (allocations, reallocations, steps taken while counting).
+fn allocations_per_run(
+    model: &dyn DaeModel,
+    linear_solver: LinearSolverKind,
+    warm_up: usize,
+    steps: usize,
+) -> (usize, usize, bool) {
+    let config = runtime::BdfConfig {
+        linear_solver,
+        ..frms_config(1e-6)
+    };
+    let mut solver = Solver::new(model, 0.0, &config).expect("set up");
+    for _ in 0..warm_up {
+        solver.step(T_END).expect("steps");
+    }
+    let sparse = solver.uses_sparse_lu();
+    let region = Region::new(GLOBAL);
+    for _ in 0..steps {
+        let outcome = solver.step(T_END).expect("steps");
+        assert!(matches!(outcome, StepOutcome::InternalStep { .. }));
+    }
+    let change = region.change();
+    (change.allocations, change.reallocations, sparse)
+}
+
+#[test]
+fn frms_steps_do_not_allocate() {
+    let region = Region::new(GLOBAL);
+    drop(std::hint::black_box(vec![0_u8; 16]));
+    assert!(
+        region.change().allocations >= 1,
+        "the counting allocator is installed"
+    );
+    for n in [2, 32] {
+        let model = FrmsHand::with_modes(n);
+        for (kind, expect_sparse, warm_up) in [
+            (LinearSolverKind::Dense, false, 5),
+            (LinearSolverKind::Sparse, true, 100),
+        ] {
+            let (allocs, reallocs, sparse) = allocations_per_run(&model, kind, warm_up, 300);
+            assert_eq!(sparse, expect_sparse, "N = {n}, {kind:?}");
+            assert_eq!((allocs, reallocs), (0, 0), "N = {n}, {kind:?}");
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! The hand-written frms model against the compiler: same state layout, same residual and the
+//! same iteration matrix (from symbolic derivatives of the compiled residuals) at random points.
+
+use bench::frms::FrmsHand;
+use bench::measure::{compile_frms, frms_source};
+use bench::tape::TapeModel;
+use faer::Mat;
+use proptest::prelude::*;
+use runtime::DaeModel;
+
+/// The state names of the hand-written layout documented on `FrmsHand`.
+fn hand_layout(n: usize) -> Vec<String> {
+    let mut names = vec!["theta_m".to_string()];
+    names.extend((1..=n).map(|k| format!("w_{k}")));
+    names.push("der(theta_m)".to_string());
+    names.extend((1..=n).map(|k| format!("der(w_{k})")));
+    names.extend(["der(e_u)", "der(e_v)", "der(e_w)", "W_supplied"].map(String::from));
+    names
+}
+
+#[test]
+fn state_layout_matches_the_compiler() {
+    let source = frms_source();
+    for n in [1, 2, 5] {
+        let system = compile_frms(&source, n);
+        let names: Vec<String> = system.states.iter().map(|s| s.name.clone()).collect();
+        assert_eq!(names, hand_layout(n), "N = {n}");
+    }
+}
+
+/// A point with magnitudes typical of a run: angles of tens of radians, speeds up to 100 rad/s,
+/// deflections of millimetres, currents of tens of amperes.
+fn point(n: usize, seed: &[f64]) -> (f64, Vec<f64>, Vec<f64>) {
+    let dim = 2 * n + 6;
+    let scale = |i: usize| -> f64 {
+        if i == 0 {
+            40.0
+        } else if i <= n {
+            1e-3
+        } else if i == n + 1 {
+            100.0
+        } else if i <= 2 * n + 1 {
+            0.1
+        } else {
+            40.0
+        }
+    };
+    let y = (0..dim).map(|i| scale(i) * seed[i]).collect();
+    let yp = (0..dim).map(|i| 100.0 * scale(i) * seed[dim + i]).collect();
+    (0.5 * seed[2 * dim].abs(), y, yp)
+}
+
+/// max |a − b| / max(|a|, |b|, floor) over all components.
+fn rel_diff(a: &[f64], b: &[f64], floor: f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(y.abs()).max(floor))
+        .fold(0.0, f64::max)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    #[test]
+    fn residual_and_jacobian_match_the_compiler(
+        n in prop_oneof![Just(1usize), Just(2), Just(3), Just(6)],
+        seed in prop::collection::vec(-1.0f64..1.0, 2 * 12 + 13),
+        c_j in 1.0f64..1e5,
+    ) {
+        let source = frms_source();
+        let system = compile_frms(&source, n);
+        let tape = TapeModel::new(&system);
+        let hand = FrmsHand::with_modes(n);
+        let dim = hand.n_states();
+        prop_assert_eq!(tape.n_states(), dim);
+        let (t, y, yp) = point(n, &seed);
+        let mut f_hand = vec![0.0; dim];
+        let mut f_tape = vec![0.0; dim];
+        hand.residual(t, &y, &yp, &mut f_hand);
+        tape.residual(t, &y, &yp, &mut f_tape);
+        // Residual components are sums of terms up to ~1e4 in size; compare relative to that.
+        prop_assert!(rel_diff(&f_hand, &f_tape, 1.0) < 1e-11, "{:?} vs {:?}", f_hand, f_tape);
+        let mut g_hand = Mat::<f64>::zeros(dim, dim);
+        let mut g_tape = Mat::<f64>::zeros(dim, dim);
+        hand.jacobian(t, &y, &yp, c_j, g_hand.as_mut());
+        tape.jacobian(t, &y, &yp, c_j, g_tape.as_mut());
+        for row in 0..dim {
+            for col in 0..dim {
+                let (a, b) = (g_hand[(row, col)], g_tape[(row, col)]);
+                prop_assert!(
+                    (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
+                    "G[{}, {}]: hand {} vs compiler {}", row, col, a, b
+                );
+            }
+        }
+        // The reported pattern covers every non-zero of G.
+        let pattern = hand.sparsity().expect("the hand-written model reports its pattern");
+        let mut covered = vec![false; dim * dim];
+        for &(r, c) in &pattern.entries {
+            covered[r * dim + c] = true;
+        }
+        for row in 0..dim {
+            for col in 0..dim {
+                prop_assert!(covered[row * dim + col] || g_tape[(row, col)] == 0.0,
+                    "G[{}, {}] = {} outside the pattern", row, col, g_tape[(row, col)]);
+            }
+        }
+    }
+}
