@@ -27,6 +27,7 @@ fn runs(c: &mut Criterion) {
         });
     }
     let tape = TapeModel::new(&compile_frms(&frms_source(), 2));
+    let tape = measure::Started::from(&tape, &hand);
     let config = frms_config(1e-6);
     group.bench_function("tape/1e-6", |b| {
         b.iter(|| measure::run(black_box(&tape), &config, omega))

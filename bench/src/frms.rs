@@ -233,6 +233,20 @@ impl FrmsHand {
         &self.params
     }
 
+    /// The natural frequency [Hz] of the highest beam mode on its own, sqrt(K_N / ρAL)/2π
+    /// (without the tip mass and the coupling to θ, which change the high modes little): the
+    /// time scale the integrator has to resolve or damp.
+    pub fn highest_mode_hz(&self) -> f64 {
+        self.stiffness
+            .last()
+            .map_or(0.0, |k| (k / self.m_beam).sqrt() / (2.0 * PI))
+    }
+
+    /// The synchronous speed 60 f / p [r/min].
+    pub fn synchronous_rpm(&self) -> f64 {
+        60.0 * self.params.f / self.params.p
+    }
+
     /// Index of ω.
     fn omega(&self) -> usize {
         self.n + 1
@@ -254,15 +268,29 @@ impl FrmsHand {
         SUPPLY.map(|s| self.amplitude * (phase - s).sin())
     }
 
-    /// The speed in r/min of a state vector.
-    pub fn speed_rpm(&self, y: &[f64]) -> f64 {
-        y[self.omega()] * 60.0 / (2.0 * PI)
+    /// The index of ω in the state vector.
+    pub fn omega_index(&self) -> usize {
+        self.omega()
     }
 }
 
 impl DaeModel for FrmsHand {
     fn n_states(&self) -> usize {
         2 * self.n + 6
+    }
+
+    /// At rest with no current, and the exact consistent rates: no torque and no force act, so
+    /// every mechanical rate is zero, and the currents' rates solve the inductance system
+    /// (L_s − M) i̇ₘ + M Σ i̇ = uₘ(t₀), i.e. Σ i̇ = Σ u/(L_s + 2M), i̇ₘ = (uₘ − M Σ i̇)/(L_s − M).
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        y0.fill(0.0);
+        yp0.fill(0.0);
+        let p = &self.params;
+        let u = self.supply(t0);
+        let total = (u[0] + u[1] + u[2]) / (p.l_s + 2.0 * p.m);
+        for m in 0..3 {
+            yp0[self.current() + m] = (u[m] - p.m * total) / (p.l_s - p.m);
+        }
     }
 
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

@@ -9,3 +9,4 @@
 pub mod frms;
 pub mod measure;
 pub mod tape;
+pub mod timing;

@@ -44,6 +44,65 @@ pub fn frms_config(rtol: f64) -> BdfConfig {
     }
 }
 
+/// A model started from given initial values (y(t₀) and the guess of y′(t₀)) instead of its
+/// own [`DaeModel::initial_state`]; everything else is delegated.
+///
+/// The compiled models start from y′(t₀) = 0, and from that guess the runtime's
+/// consistent-initial-value iteration fails at rtol 1e-8 for the tape model (its y′ weights stay
+/// those of the zero guess, 1/atol, so round-off in F of the size of the supply voltage cannot
+/// meet the test; see BENCHMARKS.md). The benchmarks therefore give every model the
+/// hand-written model's exact consistent y′(t₀), so that all of them do the same work.
+pub struct Started<'m> {
+    /// The model.
+    pub inner: &'m dyn DaeModel,
+    /// y(t₀).
+    pub y0: Vec<f64>,
+    /// y′(t₀).
+    pub yp0: Vec<f64>,
+}
+
+impl<'m> Started<'m> {
+    /// `inner` started from `start`'s initial values (which must have the same layout).
+    pub fn from(inner: &'m dyn DaeModel, start: &dyn DaeModel) -> Self {
+        let n = start.n_states();
+        let mut y0 = vec![0.0; n];
+        let mut yp0 = vec![0.0; n];
+        start.initial_state(0.0, &mut y0, &mut yp0);
+        Self { inner, y0, yp0 }
+    }
+}
+
+impl DaeModel for Started<'_> {
+    fn n_states(&self) -> usize {
+        self.inner.n_states()
+    }
+    fn state_name(&self, state_idx: usize) -> String {
+        self.inner.state_name(state_idx)
+    }
+    fn equation_name(&self, eqn_idx: usize) -> String {
+        self.inner.equation_name(eqn_idx)
+    }
+    fn state_kind(&self, state_idx: usize) -> runtime::StateKind {
+        self.inner.state_kind(state_idx)
+    }
+    fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        y0.copy_from_slice(&self.y0);
+        yp0.copy_from_slice(&self.yp0);
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.inner.residual(t, y, yp, out);
+    }
+    fn provides_jacobian(&self) -> bool {
+        self.inner.provides_jacobian()
+    }
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: faer::MatMut<'_, f64>) {
+        self.inner.jacobian(t, y, yp, c_j, jac);
+    }
+    fn sparsity(&self) -> Option<runtime::Sparsity> {
+        self.inner.sparsity()
+    }
+}
+
 /// The result of one frms run.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -108,4 +167,29 @@ pub fn run_until(model: &dyn DaeModel, config: &BdfConfig, t_end: f64) -> Statis
         runtime::StepOutcome::StopTime { .. }
     ) {}
     solver.statistics().clone()
+}
+
+/// The overshoot Mp [%] = (peak speed − 60f/p)/(60f/p) of a run's peak ω [rad/s].
+pub fn overshoot_percent(peak_omega: f64, synchronous_rpm: f64) -> f64 {
+    let peak_rpm = peak_omega * 60.0 / (2.0 * std::f64::consts::PI);
+    100.0 * (peak_rpm - synchronous_rpm) / synchronous_rpm
+}
+
+/// A state of the N-mode model for timing single calls: the N = 2 trajectory's state at
+/// t = 0.05 s (from [`sample_point`]), with the modes beyond the second at rest. The values only
+/// need to be representative; no evaluation cost depends on them.
+pub fn embed_point(n_modes: usize, t: f64, y2: &[f64], yp2: &[f64]) -> (f64, Vec<f64>, Vec<f64>) {
+    let dim = 2 * n_modes + 6;
+    let map = |src: &[f64]| {
+        let mut out = vec![0.0; dim];
+        out[0] = src[0];
+        for k in 0..n_modes.min(2) {
+            out[1 + k] = src[1 + k];
+            out[n_modes + 2 + k] = src[4 + k];
+        }
+        out[n_modes + 1] = src[3];
+        out[2 * n_modes + 2..].copy_from_slice(&src[6..10]);
+        out
+    };
+    (t, map(y2), map(yp2))
 }

@@ -1,0 +1,436 @@
+//! Runs the frms measurements with few repetitions and rewrites `BENCHMARKS.md` at the
+//! workspace root: `cargo run --release -p bench --bin report` (a few minutes). Progress goes to
+//! stderr. The careful per-benchmark statistics are criterion's (`cargo bench -p bench`).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use bench::frms::{FrmsHand, FrmsParams};
+use bench::measure::{self, compile_frms, embed_point, frms_config, frms_source, sample_point};
+use bench::tape::TapeModel;
+use bench::timing::{human, median_of, per_call};
+use faer::Mat;
+use model_dsl::DeriveOptions;
+use rayon::prelude::*;
+use runtime::{BdfConfig, DaeModel, LinearSolverKind, Statistics};
+
+const MODES: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
+
+fn main() -> anyhow::Result<()> {
+    let started = Instant::now();
+    let mut md = String::new();
+    header(&mut md)?;
+    frms_m2(&mut md)?;
+    let calls = per_call_table(&mut md)?;
+    scaling(&mut md, &calls)?;
+    compiler(&mut md)?;
+    sweep(&mut md)?;
+    writeln!(
+        md,
+        "\n_Report generated in {:.0} s._",
+        started.elapsed().as_secs_f64()
+    )?;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
+    let reading = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|old| old.find(READING_MARK).map(|i| old[i..].to_string()))
+        .unwrap_or_else(|| format!("{READING_MARK}\n\n(to be written)\n"));
+    md.push('\n');
+    md.push_str(&reading);
+    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// The hand-written reading of the numbers starts at this heading and is kept verbatim when the
+/// tables above it are regenerated.
+const READING_MARK: &str = "## Reading";
+
+fn progress(what: &str) {
+    eprintln!("[report] {what}");
+}
+
+fn header(md: &mut String) -> anyhow::Result<()> {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|v| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    let mem_gb = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemTotal"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or("unknown".into(), |kb| {
+            format!("{:.1} GB", kb / 1024.0 / 1024.0)
+        });
+    let rustc = Command::new("rustc")
+        .arg("-V")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    writeln!(
+        md,
+        "# Benchmarks of the frms model\n\n\
+         Solver work, wall-clock times, the cost of residual and Jacobian calls, the compiler's \
+         cost and output size against the number of beam modes N, and a parallel parameter \
+         sweep. The model is `models/frms.lm` (the physical form of \
+         `/work/shared/frms/README.md`): 50 Hz supply, from rest, over [0, 0.5] s unless noted, \
+         rtol as listed and atol = 1e-3·rtol on every state, analytic iteration matrices.\n\n\
+         Regenerate the tables with\n\n\
+         ```\ncargo run --release -p bench --bin report\n```\n\n\
+         (about 3–4 minutes; it keeps the \"Reading\" section at the end verbatim). Criterion \
+         timings of the same scenarios: `cargo bench -p bench`.\n\n\
+         Models compared:\n\
+         - **hand**: `bench/src/frms.rs`, the equations derived by hand from the README, O(N) \
+         residual, analytic iteration matrix (checked against the compiler's residual and the \
+         symbolic derivatives of it in `bench/tests/residual.rs`);\n\
+         - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
+         tape; Jacobian from `ExprPool::diff` of every residual by every y and y′, on a second \
+         tape) — the interpreter stand-in;\n\
+         - **generated**: `codegen` output — PENDING: not yet merged into main at the time of \
+         this report; the places to fill are marked `GENERATED MODEL` in \
+         `bench/benches/frms.rs` and `bench/src/bin/report.rs`.\n\n\
+         ## Machine\n\n\
+         - `nproc`: {threads} (shared with other jobs during this session: times are indicative, \
+         counts are exact)\n\
+         - CPU (`/proc/cpuinfo` model name): {cpu}\n\
+         - Memory: {mem_gb}\n\
+         - {rustc}, release profile, faer 0.24 with `Par::Seq`\n"
+    )?;
+    Ok(())
+}
+
+fn stats_cells(s: &Statistics) -> String {
+    format!(
+        "{} | {} | {} | {} | {} | {}",
+        s.steps,
+        s.residual_evals + s.jac_residual_evals,
+        s.jacobian_evals,
+        s.lu_factorizations,
+        s.newton_conv_fails,
+        s.error_test_fails
+    )
+}
+
+fn frms_m2(md: &mut String) -> anyhow::Result<()> {
+    progress("frms_m2 runs");
+    writeln!(
+        md,
+        "## frms, N = 2, f = 50 Hz, [0, 0.5] s\n\n\
+         Mp = (peak speed − 750 r/min)/750 r/min with the peak taken over the accepted steps; \
+         the README's reference (Radau, rtol 1e-10) is 37.383 %. Time: median of 5 runs.\n\n\
+         | model | rtol | time | steps | nre | nje | nlu | ncfn | netf | Mp [%] | time/step |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let mut ic_notes = Vec::new();
+    let hand = FrmsHand::with_modes(2);
+    let tape = TapeModel::new(&compile_frms(&frms_source(), 2));
+    let tape = measure::Started::from(&tape, &hand);
+    let models: [(&str, &dyn DaeModel); 2] = [("hand", &hand), ("tape", &tape)];
+    // GENERATED MODEL: add ("generated", &generated) once codegen is merged.
+    let bare = TapeModel::new(&compile_frms(&frms_source(), 2));
+    for rtol in [1e-6, 1e-8] {
+        let outcome = runtime::Solver::new(&bare, 0.0, &frms_config(rtol))
+            .map(|_| "sets up".to_string())
+            .unwrap_or_else(|e| format!("fails: {e}"));
+        ic_notes.push(format!(
+            "- tape model, y′(0) = 0 guess, rtol {rtol:e}: {outcome}"
+        ));
+    }
+    for (name, model) in models {
+        for rtol in [1e-6, 1e-8] {
+            let config = frms_config(rtol);
+            let (time, run) = median_of(5, || measure::run(model, &config, hand.omega_index()));
+            let mp = measure::overshoot_percent(run.peak_omega, hand.synchronous_rpm());
+            writeln!(
+                md,
+                "| {name} | {rtol:e} | {} | {} | {mp:.3} | {} |",
+                human(time),
+                stats_cells(&run.stats),
+                human(time / run.stats.steps.max(1) as u32)
+            )?;
+        }
+    }
+    writeln!(
+        md,
+        "\nEvery model starts from the hand-written model's exact consistent y′(0) (see \
+         `measure::Started`). From the compiled model's own zero guess the runtime's \
+         initial-value computation gives:\n\n{}",
+        ic_notes.join("\n")
+    )?;
+    Ok(())
+}
+
+/// Per-call times of one N: residual and iteration matrix of hand and tape, and the dense LU.
+struct CallTimes {
+    res_hand: Duration,
+    jac_hand: Duration,
+    lu: Duration,
+}
+
+fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
+    progress("per-call times");
+    writeln!(
+        md,
+        "\n## One residual and one iteration-matrix call\n\n\
+         At a state of the N = 2 trajectory at t = 0.05 s (higher modes at rest), c_j = 1e3. \
+         Median over 15 batches of ~2 ms. \"dense LU\" is faer's partial-pivoting LU of the \
+         (2N + 6)² iteration matrix (`Mat::partial_piv_lu`, including its allocation), the \
+         factorisation the runtime's dense solver performs. The generated code's column is \
+         PENDING (codegen not merged).\n\n\
+         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | generated/hand |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let source = frms_source();
+    let (t2, y2, yp2) = sample_point(&FrmsHand::with_modes(2));
+    let mut all = Vec::new();
+    for n in MODES {
+        let hand = FrmsHand::with_modes(n);
+        let tape = TapeModel::new(&compile_frms(&source, n));
+        let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
+        let dim = hand.n_states();
+        let mut out = vec![0.0; dim];
+        let mut jac = Mat::<f64>::zeros(dim, dim);
+        let res = |m: &dyn DaeModel, out: &mut [f64]| {
+            per_call(15, || m.residual(std::hint::black_box(t), &y, &yp, out))
+        };
+        let res_hand = res(&hand, &mut out);
+        let res_tape = res(&tape, &mut out);
+        let mut jac_time = |m: &dyn DaeModel| {
+            per_call(15, || {
+                m.jacobian(std::hint::black_box(t), &y, &yp, 1e3, jac.as_mut())
+            })
+        };
+        let jac_hand = jac_time(&hand);
+        let jac_tape = jac_time(&tape);
+        hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
+        let lu = per_call(15, || {
+            std::hint::black_box(jac.partial_piv_lu());
+        });
+        let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
+        writeln!(
+            md,
+            "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | pending |",
+            human(res_hand),
+            human(res_tape),
+            ratio(res_tape, res_hand),
+            human(jac_hand),
+            human(jac_tape),
+            ratio(jac_tape, jac_hand),
+            human(lu)
+        )?;
+        all.push((
+            n,
+            CallTimes {
+                res_hand,
+                jac_hand,
+                lu,
+            },
+        ));
+    }
+    Ok(all)
+}
+
+fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> {
+    writeln!(
+        md,
+        "\n## Cost against the number of modes (hand-written model, rtol 1e-6)\n\n\
+         From rest over [0, t_end], the start-up transient included. f_N: the highest mode's own natural frequency \
+         sqrt(K_N/ρAL)/2π. \"per sim. s\" divides by t_end. Dense LU unless noted; the sparse \
+         columns force the runtime's sparse LU (the automatic choice for ≥ 64 states, i.e. \
+         N ≥ 29, when the model reports a pattern, as the hand-written one does).\n\n\
+         | N | f_N [Hz] | t_end [s] | steps | steps/f_N/t_end | nre | nje | nlu | ncfn | netf | time per sim. s | time/step | sparse: time/step | sparse/dense |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let mut breakdown = String::new();
+    writeln!(
+        breakdown,
+        "\n### Where the time goes (dense, from the per-call times above)\n\n\
+         nre·t_residual + nje·t_G + nlu·t_LU against the measured run time; the rest is the \
+         solver's own work (prediction, Newton updates and back-substitutions, norms, error \
+         test, step selection, interpolation).\n\n\
+         | N | run time | residuals | iteration matrices | LU | rest |\n\
+         |---:|---:|---:|---:|---:|---:|"
+    )?;
+    for &(n, ref times) in calls {
+        let t_end = scaling_t_end(n);
+        progress(&format!("scaling N = {n}, t_end = {t_end}"));
+        let hand = FrmsHand::with_modes(n);
+        let config = BdfConfig {
+            stop_time: Some(t_end),
+            max_steps: 50_000_000,
+            linear_solver: LinearSolverKind::Dense,
+            ..frms_config(1e-6)
+        };
+        let reps = if n <= 8 { 3 } else { 1 };
+        let (time, stats) = median_of(reps, || measure::run_until(&hand, &config, t_end));
+        let per_step = time / stats.steps.max(1) as u32;
+        let sparse_cells = if n >= 16 {
+            let sparse = BdfConfig {
+                linear_solver: LinearSolverKind::Sparse,
+                ..config.clone()
+            };
+            let (stime, sstats) = median_of(1, || measure::run_until(&hand, &sparse, t_end));
+            let sstep = stime / sstats.steps.max(1) as u32;
+            format!(
+                "{} | {:.2}",
+                human(sstep),
+                sstep.as_secs_f64() / per_step.as_secs_f64()
+            )
+        } else {
+            "– | –".to_string()
+        };
+        let f_n = hand.highest_mode_hz();
+        writeln!(
+            md,
+            "| {n} | {f_n:.0} | {t_end} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {sparse_cells} |",
+            stats.steps,
+            stats.steps as f64 / (f_n * t_end),
+            stats.residual_evals + stats.jac_residual_evals,
+            stats.jacobian_evals,
+            stats.lu_factorizations,
+            stats.newton_conv_fails,
+            stats.error_test_fails,
+            human(time.div_f64(t_end)),
+            human(per_step),
+        )?;
+        let residuals = times
+            .res_hand
+            .mul_f64((stats.residual_evals + stats.jac_residual_evals) as f64);
+        let matrices = times.jac_hand.mul_f64(stats.jacobian_evals as f64);
+        let lus = times.lu.mul_f64(stats.lu_factorizations as f64);
+        let accounted = residuals + matrices + lus;
+        let share = |d: Duration| 100.0 * d.as_secs_f64() / time.as_secs_f64();
+        writeln!(
+            breakdown,
+            "| {n} | {} | {:.0} % | {:.0} % | {:.0} % | {:.0} % |",
+            human(time),
+            share(residuals),
+            share(matrices),
+            share(lus),
+            100.0 - share(accounted)
+        )?;
+    }
+    md.push_str(&breakdown);
+    Ok(())
+}
+
+/// The scaling runs' interval: the whole 0.5 s while a run costs well under a second.
+fn scaling_t_end(n: usize) -> f64 {
+    let _ = n;
+    measure::T_END
+}
+
+fn compiler(md: &mut String) -> anyhow::Result<()> {
+    writeln!(
+        md,
+        "\n## The compiler against N\n\n\
+         Parse + check (`resolve::check`) and derive (`mechanics::derive`, including the \
+         assumed-mode expansion and the Lagrange–Maxwell derivation), median of 3 (1 for \
+         N = 64). Pool: nodes in the `System`'s expression pool; residual tape: instructions \
+         of the residual tape (distinct nodes reachable from the residuals); G tape: \
+         instructions of the tape of every non-zero ∂F/∂y and ∂F/∂y′, with the time of the \
+         symbolic differentiation. Generated code size and `cargo build` time of a crate \
+         holding the generated frms_m64: PENDING (codegen not merged).\n\n\
+         | N | parse + check | derive | pool nodes | residual tape | residual ops | G entries | G tape | differentiate | generate | lines | bytes |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let source = frms_source();
+    for n in MODES {
+        progress(&format!("compiler N = {n}"));
+        let reps = if n >= 64 { 1 } else { 3 };
+        let (check, model) = median_of(reps, || {
+            model_dsl::resolve::check(&source).expect("models/frms.lm checks")
+        });
+        let options = DeriveOptions {
+            modes: Some(n),
+            ..DeriveOptions::default()
+        };
+        let (derive, system) = median_of(reps, || {
+            model_dsl::mechanics::derive(&model, &options).expect("models/frms.lm derives")
+        });
+        let (diff, tape) = median_of(1, || TapeModel::new(&system));
+        let (res_tape, jac_tape) = tape.tape_sizes();
+        let residuals: Vec<_> = system.equations.iter().map(|e| e.residual).collect();
+        let res_ops: usize = system
+            .pool
+            .postorder(&residuals)
+            .into_iter()
+            .map(|e| system.pool.node(e).children().count().saturating_sub(1))
+            .sum();
+        let entries = tape.sparsity().map_or(0, |s| s.entries.len());
+        // GENERATED MODEL: time codegen::generate(&system, ..) and count its lines and bytes.
+        writeln!(
+            md,
+            "| {n} | {} | {} | {} | {res_tape} | {res_ops} | {entries} | {jac_tape} | {} | pending | – | – |",
+            human(check),
+            human(derive),
+            system.pool.len(),
+            human(diff),
+        )?;
+    }
+    Ok(())
+}
+
+fn sweep(md: &mut String) -> anyhow::Result<()> {
+    progress("sweep");
+    let frequencies: Vec<f64> = (0..16).map(|i| 20.0 + 2.0 * f64::from(i)).collect();
+    let config = frms_config(1e-6);
+    let one = |f: f64| {
+        let model = FrmsHand::new(
+            2,
+            FrmsParams {
+                f,
+                ..FrmsParams::default()
+            },
+        );
+        let run = measure::run(&model, &config, model.omega_index());
+        measure::overshoot_percent(run.peak_omega, model.synchronous_rpm())
+    };
+    let (seq, mps) = median_of(3, || {
+        frequencies.iter().map(|&f| one(f)).collect::<Vec<_>>()
+    });
+    let (par, par_mps) = median_of(3, || {
+        frequencies.par_iter().map(|&f| one(f)).collect::<Vec<_>>()
+    });
+    anyhow::ensure!(mps == par_mps, "parallel and sequential sweeps differ");
+    writeln!(
+        md,
+        "\n## Parameter sweep (rayon)\n\n\
+         16 independent frms runs (N = 2, rtol 1e-6, hand-written model), f = 20, 22, …, 50 Hz, \
+         median of 3; {} rayon threads. Identical results sequentially and in parallel.\n\n\
+         | sequential | rayon | speed-up |\n|---:|---:|---:|\n| {} | {} | {:.2} |\n\n\
+         Mp at the README's reference frequencies (rtol 1e-6; peak over accepted steps):\n\n\
+         | f [Hz] | Mp here [%] | Mp reference [%] |\n|---:|---:|---:|",
+        rayon::current_num_threads(),
+        human(seq),
+        human(par),
+        seq.as_secs_f64() / par.as_secs_f64()
+    )?;
+    for (f, reference) in [
+        (20.0, 53.739),
+        (30.0, 48.878),
+        (40.0, 44.104),
+        (50.0, 37.383),
+    ] {
+        let idx = frequencies
+            .iter()
+            .position(|&x| x == f)
+            .expect("the sweep contains the reference frequencies");
+        writeln!(md, "| {f} | {:.3} | {reference} |", mps[idx])?;
+    }
+    Ok(())
+}
