@@ -1,2 +1,10 @@
-//! The built-in models and the registry (placeholder).
+//! The built-in models and their registry, the adapter that runs a model file through the
+//! interpreter, the simulation driver (`run`), the paper's reproduction (`paper`), parameter
+//! sweeps (`sweep`), the reports (plots, tables, atomic files) and the command-line layer.
+pub mod cli;
+pub mod interpreted;
+pub mod paper;
+pub mod registry;
 pub mod report;
+pub mod run;
+pub mod sweep;
