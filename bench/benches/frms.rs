@@ -55,16 +55,19 @@ fn modes(c: &mut Criterion) {
 fn calls(c: &mut Criterion) {
     let mut group = c.benchmark_group("frms_calls");
     let source = frms_source();
-    for n in [2, 8, 32] {
+    for n in [2, 6, 32] {
         let hand = FrmsHand::with_modes(n);
         let tape = TapeModel::new(&compile_frms(&source, n));
+        let generated = models::registry::builtin(&format!("frms_m{n}"));
         let (t, y, yp) = sample_point(&hand);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
         let mut jac = Mat::<f64>::zeros(dim, dim);
-        let models: [(&str, &dyn DaeModel); 2] = [("hand", &hand), ("tape", &tape)];
-        // GENERATED MODEL: add ("generated", &models::registry::builtin(..)) here once codegen
-        // is merged.
+        let mut models: Vec<(&str, &dyn DaeModel)> = vec![("hand", &hand), ("tape", &tape)];
+        // The generated code exists for the built-in variants frms_m1 … frms_m6.
+        if let Some(g) = &generated {
+            models.push(("generated", g.as_ref()));
+        }
         for (name, model) in models {
             group.bench_function(format!("residual/{name}/N={n}"), |b| {
                 b.iter(|| model.residual(black_box(t), black_box(&y), &yp, &mut out))

@@ -1,5 +1,5 @@
 //! No heap allocation per step after set-up, for the hand-written frms model with the runtime
-//! solver (dense and sparse LU). The counting allocator is global, so this file holds a single
+//! solver (dense and sparse LU), and for the generated frms_m2 and frms_m6. The counting allocator is global, so this file holds a single
 //! test and runs alone in its own test binary.
 //!
 //! The sparse LU grows its factor storage once when a later factorisation pivots into more fill
@@ -60,5 +60,14 @@ fn frms_steps_do_not_allocate() {
             assert_eq!(sparse, expect_sparse, "N = {n}, {kind:?}");
             assert_eq!((allocs, reallocs), (0, 0), "N = {n}, {kind:?}");
         }
+    }
+    // The generated model, started from the hand-written model's consistent initial values.
+    for n in [2, 6] {
+        let generated =
+            models::registry::builtin(&format!("frms_m{n}")).expect("frms_mN is built in");
+        let hand = FrmsHand::with_modes(n);
+        let model = bench::measure::Started::from(generated.as_ref(), &hand);
+        let (allocs, reallocs, _) = allocations_per_run(&model, LinearSolverKind::Dense, 5, 300);
+        assert_eq!((allocs, reallocs), (0, 0), "generated frms_m{n}");
     }
 }

@@ -17,7 +17,7 @@ use model_dsl::DeriveOptions;
 use rayon::prelude::*;
 use runtime::{BdfConfig, DaeModel, LinearSolverKind, Statistics};
 
-const MODES: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
+const MODES: [usize; 8] = [1, 2, 4, 6, 8, 16, 32, 64];
 
 fn main() -> anyhow::Result<()> {
     let started = Instant::now();
@@ -100,9 +100,7 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
          tape; Jacobian from `ExprPool::diff` of every residual by every y and y′, on a second \
          tape) — the interpreter stand-in;\n\
-         - **generated**: `codegen` output — PENDING: not yet merged into main at the time of \
-         this report; the places to fill are marked `GENERATED MODEL` in \
-         `bench/benches/frms.rs` and `bench/src/bin/report.rs`.\n\n\
+         - **generated**: `codegen` output as built into `models` (`frms_m1` … `frms_m6`).\n\n\
          ## Machine\n\n\
          - `nproc`: {threads} (shared with other jobs during this session: times are indicative, \
          counts are exact)\n\
@@ -139,8 +137,10 @@ fn frms_m2(md: &mut String) -> anyhow::Result<()> {
     let hand = FrmsHand::with_modes(2);
     let tape = TapeModel::new(&compile_frms(&frms_source(), 2));
     let tape = measure::Started::from(&tape, &hand);
-    let models: [(&str, &dyn DaeModel); 2] = [("hand", &hand), ("tape", &tape)];
-    // GENERATED MODEL: add ("generated", &generated) once codegen is merged.
+    let generated = models::registry::builtin("frms_m2").context("frms_m2 is built in")?;
+    let generated = measure::Started::from(generated.as_ref(), &hand);
+    let models: [(&str, &dyn DaeModel); 3] =
+        [("hand", &hand), ("tape", &tape), ("generated", &generated)];
     let bare = TapeModel::new(&compile_frms(&frms_source(), 2));
     for rtol in [1e-6, 1e-8] {
         let outcome = runtime::Solver::new(&bare, 0.0, &frms_config(rtol))
@@ -189,10 +189,10 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
          At a state of the N = 2 trajectory at t = 0.05 s (higher modes at rest), c_j = 1e3. \
          Median over 15 batches of ~2 ms. \"dense LU\" is faer's partial-pivoting LU of the \
          (2N + 6)² iteration matrix (`Mat::partial_piv_lu`, including its allocation), the \
-         factorisation the runtime's dense solver performs. The generated code's column is \
-         PENDING (codegen not merged).\n\n\
-         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | generated/hand |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         factorisation the runtime's dense solver performs. gen.: the generated code \
+         (`models::registry::builtin(\"frms_mN\")`, built for N = 1 … 6 by `models/build.rs`).\n\n\
+         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | residual gen. | gen./hand | G gen. | gen./hand | (F + G) gen./hand |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let source = frms_source();
     let (t2, y2, yp2) = sample_point(&FrmsHand::with_modes(2));
@@ -207,8 +207,10 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
         let res = |m: &dyn DaeModel, out: &mut [f64]| {
             per_call(15, || m.residual(std::hint::black_box(t), &y, &yp, out))
         };
+        let generated = models::registry::builtin(&format!("frms_m{n}"));
         let res_hand = res(&hand, &mut out);
         let res_tape = res(&tape, &mut out);
+        let res_gen = generated.as_ref().map(|g| res(g.as_ref(), &mut out));
         let mut jac_time = |m: &dyn DaeModel| {
             per_call(15, || {
                 m.jacobian(std::hint::black_box(t), &y, &yp, 1e3, jac.as_mut())
@@ -216,14 +218,26 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
         };
         let jac_hand = jac_time(&hand);
         let jac_tape = jac_time(&tape);
+        let jac_gen = generated.as_ref().map(|g| jac_time(g.as_ref()));
         hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
         let lu = per_call(15, || {
             std::hint::black_box(jac.partial_piv_lu());
         });
         let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
+        let generated_cells = match (res_gen, jac_gen) {
+            (Some(r), Some(j)) => format!(
+                "{} | {:.2} | {} | {:.2} | {:.2}",
+                human(r),
+                ratio(r, res_hand),
+                human(j),
+                ratio(j, jac_hand),
+                ratio(r + j, res_hand + jac_hand)
+            ),
+            _ => "not built in | – | – | – | –".to_string(),
+        };
         writeln!(
             md,
-            "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | pending |",
+            "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | {generated_cells} |",
             human(res_hand),
             human(res_tape),
             ratio(res_tape, res_hand),
@@ -343,8 +357,8 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
          N = 64). Pool: nodes in the `System`'s expression pool; residual tape: instructions \
          of the residual tape (distinct nodes reachable from the residuals); G tape: \
          instructions of the tape of every non-zero ∂F/∂y and ∂F/∂y′, with the time of the \
-         symbolic differentiation. Generated code size and `cargo build` time of a crate \
-         holding the generated frms_m64: PENDING (codegen not merged).\n\n\
+         symbolic differentiation; generate: `codegen::generate` (its own symbolic Jacobian, CSE \
+         and formatting) with the lines and bytes of the Rust it emits.\n\n\
          | N | parse + check | derive | pool nodes | residual tape | residual ops | G entries | G tape | differentiate | generate | lines | bytes |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
@@ -372,14 +386,21 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
             .map(|e| system.pool.node(e).children().count().saturating_sub(1))
             .sum();
         let entries = tape.sparsity().map_or(0, |s| s.entries.len());
-        // GENERATED MODEL: time codegen::generate(&system, ..) and count its lines and bytes.
+        let gen_options = codegen::GenerateOptions {
+            source_path: "models/frms.lm".into(),
+        };
+        let (generate, code) = median_of(reps, || codegen::generate(&system, &gen_options));
+        let code = code.context("codegen::generate on frms")?;
         writeln!(
             md,
-            "| {n} | {} | {} | {} | {res_tape} | {res_ops} | {entries} | {jac_tape} | {} | pending | – | – |",
+            "| {n} | {} | {} | {} | {res_tape} | {res_ops} | {entries} | {jac_tape} | {} | {} | {} | {} |",
             human(check),
             human(derive),
             system.pool.len(),
             human(diff),
+            human(generate),
+            code.lines().count(),
+            code.len(),
         )?;
     }
     Ok(())
