@@ -1,5 +1,5 @@
 //! Runs the frms measurements with few repetitions and rewrites `BENCHMARKS.md` at the
-//! workspace root: `cargo run --release -p bench --bin report` (a few minutes). Progress goes to
+//! workspace root: `cargo run --release -p bench --bin report` (under a minute). Progress goes to
 //! stderr. The careful per-benchmark statistics are criterion's (`cargo bench -p bench`).
 
 use std::fmt::Write as _;
@@ -91,7 +91,7 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          rtol as listed and atol = 1e-3·rtol on every state, analytic iteration matrices.\n\n\
          Regenerate the tables with\n\n\
          ```\ncargo run --release -p bench --bin report\n```\n\n\
-         (about 3–4 minutes; it keeps the \"Reading\" section at the end verbatim). Criterion \
+         (about 40 s after the build, most of it the N = 64 runs; it keeps the \"Reading\" section at the end verbatim). Criterion \
          timings of the same scenarios: `cargo bench -p bench`.\n\n\
          Models compared:\n\
          - **hand**: `bench/src/frms.rs`, the equations derived by hand from the README, O(N) \
