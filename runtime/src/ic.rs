@@ -41,16 +41,12 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         let mut yp_try = vec![0.0; n];
         let mut res_try = vec![0.0; n];
         // Weights of the unknowns: the usual weights for y, and the same form relative to y′
-        // itself for the y′ unknowns.
-        let weights: Vec<f64> = (0..n)
-            .map(|i| {
-                if self.differential[i] {
-                    1.0 / (self.config.rtol * yp[i].abs() + self.atol[i])
-                } else {
-                    self.ewt[i]
-                }
-            })
-            .collect();
+        // itself for the y′ unknowns. They are recomputed from every accepted iterate: from a
+        // zero guess y′ = 0 the first weights are 1/atol, which would demand y′ to an absolute
+        // accuracy of atol·EPS_IC and fail on round-off once y′ is large (a motor's current
+        // rates of 1e4 A/s with atol = 1e-10).
+        let mut weights = vec![0.0; n];
+        self.ic_weights(&yp, &mut weights);
         let mut parts = self
             .model
             .provides_jacobian()
@@ -89,7 +85,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                         y.copy_from_slice(&y_try);
                         yp.copy_from_slice(&yp_try);
                         res.copy_from_slice(&res_try);
-                        if merit_try <= EPS_IC {
+                        self.ic_weights(&yp, &mut weights);
+                        if wrms(&next, &weights) <= EPS_IC {
                             // Apply the (cheap, already computed) next correction too.
                             self.accept_ic(&y, &yp, &next);
                             return Ok(());
@@ -104,6 +101,17 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             }
         }
         Err(self.inconsistent(t0, MAX_IC_ITERS, &res))
+    }
+
+    /// The weights of the unknowns at the iterate y′ (the y weights are the solver's).
+    fn ic_weights(&self, yp: &[f64], weights: &mut [f64]) {
+        for (i, w) in weights.iter_mut().enumerate() {
+            *w = if self.differential[i] {
+                1.0 / (self.config.rtol * yp[i].abs() + self.atol[i])
+            } else {
+                self.ewt[i]
+            };
+        }
     }
 
     /// Writes u − correction into the solver's initial values.
