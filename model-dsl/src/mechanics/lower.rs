@@ -517,10 +517,7 @@ fn new_coord(
 }
 
 fn field_basis(f: &crate::resolve::FieldDecl) -> Basis {
-    match f.basis {
-        crate::resolve::Basis::Cantilever => Basis::Cantilever,
-        crate::resolve::Basis::Polynomial => Basis::Polynomial,
-    }
+    f.basis
 }
 
 /// A float that equals a small integer to within rounding becomes that integer (the modal

@@ -84,14 +84,9 @@ pub struct CoordDecl {
     pub span: Span,
 }
 
-/// The basis of a field's assumed-mode expansion.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Basis {
-    /// Clamped–free beam eigenfunctions.
-    Cantilever,
-    /// Admissible functions ξ^(k+1).
-    Polynomial,
-}
+/// The basis of a field's assumed-mode expansion: the `fields` module's, one type for both
+/// phases.
+pub use crate::fields::Basis;
 
 /// `field NAME(VAR in LOWER .. UPPER) [UNIT] basis BASIS modes N`.
 #[derive(Clone, Debug, PartialEq)]
