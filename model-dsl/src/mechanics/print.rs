@@ -114,10 +114,11 @@ fn coefficient_times(pool: &ExprPool, coef: ExprId, rate: &str) -> String {
         return format!("-{rate}");
     }
     let text = pool.display(coef).to_string();
-    if is_atomic(&text) {
-        format!("{text}*{rate}")
-    } else {
-        format!("({text})*{rate}")
+    match text.strip_prefix('-') {
+        // A negative product prints as a subtraction: `- 4*m_e*der(der(w_2))`.
+        Some(magnitude) if is_atomic(magnitude) => format!("-{magnitude}*{rate}"),
+        _ if is_atomic(&text) => format!("{text}*{rate}"),
+        _ => format!("({text})*{rate}"),
     }
 }
 
