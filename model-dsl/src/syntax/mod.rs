@@ -35,30 +35,11 @@ pub(crate) const STATEMENT_KEYWORDS: &[&str] = &[
     "variants",
 ];
 
-/// The reserved words: the statement keywords and `integral`. (The contextual words `in`,
+/// Whether `name` is reserved: a statement keyword or `integral`. (The contextual words `in`,
 /// `basis`, `modes`, `allow`, `units` are only special where the grammar expects them.)
-pub(crate) const KEYWORDS: &[&str] = &[
-    "model",
-    "param",
-    "let",
-    "coord",
-    "charge",
-    "field",
-    "initial",
-    "kinetic",
-    "potential",
-    "magnetic",
-    "electric",
-    "dissipation",
-    "force",
-    "voltage",
-    "state",
-    "algebraic",
-    "equation",
-    "output",
-    "variants",
-    "integral",
-];
+pub(crate) fn is_keyword(name: &str) -> bool {
+    name == "integral" || STATEMENT_KEYWORDS.contains(&name)
+}
 
 /// Parses a model file. The tree holds every statement understood (failed statements as
 /// [`ast::StmtKind::Error`]); the diagnostics are every lexical and syntax error, in source

@@ -9,7 +9,7 @@ use super::ast::{
     StrLit, UnitAnn,
 };
 use super::lexer::{Token, TokenKind};
-use super::{KEYWORDS, STATEMENT_KEYWORDS};
+use super::{STATEMENT_KEYWORDS, is_keyword};
 use crate::diagnostics::{Diagnostic, Span};
 use crate::resolve::suggest;
 
@@ -110,7 +110,7 @@ impl<'a> Parser<'a> {
     /// A name being declared or referred to by a statement: keywords are refused.
     fn name(&mut self, what: &str) -> PResult<Ident> {
         match self.peek().clone() {
-            TokenKind::Ident(name) if KEYWORDS.contains(&name.as_str()) => Err(Diagnostic::error(
+            TokenKind::Ident(name) if is_keyword(name.as_str()) => Err(Diagnostic::error(
                 format!("`{name}` is a keyword and cannot be used as a name"),
                 self.span(),
                 format!("expected {what}"),
@@ -714,7 +714,7 @@ impl<'a> Parser<'a> {
                 self.bump();
                 self.integral(span)
             }
-            TokenKind::Ident(name) if KEYWORDS.contains(&name.as_str()) => Err(Diagnostic::error(
+            TokenKind::Ident(name) if is_keyword(name.as_str()) => Err(Diagnostic::error(
                 format!("expected an expression, found keyword `{name}`"),
                 span,
                 "a keyword cannot be used in an expression",
