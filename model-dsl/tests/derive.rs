@@ -7,9 +7,9 @@
 
 use std::collections::BTreeMap;
 
-use model_dsl::expr::{ExprId, ExprPool};
+use model_dsl::expr::ExprId;
 use model_dsl::fields::{self, Basis};
-use model_dsl::mechanics::{self, lower_ast};
+use model_dsl::mechanics;
 use model_dsl::{DeriveOptions, System};
 
 fn compile(name: &str) -> System {
@@ -23,32 +23,9 @@ fn compile(name: &str) -> System {
 
 /// Lowers hand-written text against the system's names plus named numeric constants.
 fn hand(system: &mut System, text: &str, constants: &BTreeMap<&str, f64>) -> ExprId {
-    let ast = model_dsl::syntax::parse_expr(text).expect("hand equation parses");
-    let System {
-        pool,
-        params,
-        states,
-        time,
-        ..
-    } = system;
-    let mut lookup = |name: &str, pool: &mut ExprPool| -> Option<ExprId> {
-        if name == "t" {
-            return Some(pool.sym(*time));
-        }
-        if let Some(&v) = constants.get(name) {
-            return Some(pool.float(v));
-        }
-        if let Some(p) = params.iter().find(|p| p.name == name) {
-            return Some(pool.sym(p.sym));
-        }
-        if let Some(s) = states.iter().find(|s| s.name == name) {
-            return Some(pool.sym(s.y));
-        }
-        let inner = name.strip_prefix("der(")?.strip_suffix(')')?;
-        let s = states.iter().find(|s| s.name == inner)?;
-        Some(pool.sym(s.yp))
-    };
-    lower_ast(pool, &ast, &mut lookup).unwrap_or_else(|e| panic!("{e} in `{text}`"))
+    let constants: Vec<(&str, f64)> = constants.iter().map(|(&n, &v)| (n, v)).collect();
+    mechanics::expr_from_text_with(system, text, &constants)
+        .unwrap_or_else(|e| panic!("{e} in `{text}`"))
 }
 
 /// A deterministic generator (SplitMix64), so that failures reproduce.

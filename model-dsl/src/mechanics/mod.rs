@@ -18,4 +18,4 @@ pub use print::{equations_latex, equations_text, latex_name};
 pub use system::{
     Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System, SystemBug,
 };
-pub use text::{expr_from_text, lower_ast};
+pub use text::{expr_from_text, expr_from_text_with, lower_ast};

@@ -12,6 +12,16 @@ use crate::syntax::ast::{BinOp, Expr, ExprKind};
 
 /// Parses `text` and lowers it against the names of `system` (parameters, states, `t`, `pi`).
 pub fn expr_from_text(system: &mut System, text: &str) -> Result<ExprId, String> {
+    expr_from_text_with(system, text, &[])
+}
+
+/// [`expr_from_text`] with extra names standing for numeric constants (they take precedence
+/// over the system's names), e.g. modal integrals in a hand transcription.
+pub fn expr_from_text_with(
+    system: &mut System,
+    text: &str,
+    constants: &[(&str, f64)],
+) -> Result<ExprId, String> {
     let ast = crate::syntax::parse_expr(text).map_err(|d| {
         d.first()
             .map(|d| d.message.clone())
@@ -27,6 +37,9 @@ pub fn expr_from_text(system: &mut System, text: &str) -> Result<ExprId, String>
     let mut lookup = |name: &str, pool: &mut ExprPool| -> Option<ExprId> {
         if name == "t" {
             return Some(pool.sym(*time));
+        }
+        if let Some(&(_, v)) = constants.iter().find(|(n, _)| *n == name) {
+            return Some(pool.float(v));
         }
         if let Some(p) = params.iter().find(|p| p.name == name) {
             return Some(pool.sym(p.sym));
