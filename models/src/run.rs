@@ -64,7 +64,7 @@ impl Default for RunSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// A numeric setting is out of range.
-    #[error("invalid {what}: {value:e} ({requirement})")]
+    #[error("invalid {what}: {value:?} ({requirement})")]
     InvalidSetting {
         /// The setting (`rtol`, `t_end`, ...).
         what: String,

@@ -1,6 +1,8 @@
 //! Wall-clock benchmark of the standard stiff problems (the same models and tolerances as the
 //! accuracy tests). Run with `cargo bench -p runtime --bench stiff`; it prints each problem's
-//! work counters once and lets criterion time the solves with a small sample count.
+//! work counters once — with the default `tolerance_fraction` 0.5, with IDA's setting 1, and
+//! SUNDIALS IDA's published counts beside them — and lets criterion time the default solves
+//! with a small sample count.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -9,6 +11,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use runtime::BdfConfig;
 
 fn bench_stiff(c: &mut Criterion) {
     let problems = [
@@ -20,27 +23,43 @@ fn bench_stiff(c: &mut Criterion) {
         common::hires(),
         common::chemakzo(),
     ];
-    println!("| problem | rtol | steps | nre | nje | nlu | netf | error |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| problem | rtol | solver | steps | nre | nje | nlu | netf | error | error/rtol |");
+    println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for problem in &problems {
-        for rtol in [1e-4, 1e-6, 1e-8] {
-            let (stats, error) = common::run(problem, rtol);
-            println!(
-                "| {} | {rtol:e} | {} | {} | {} | {} | {} | {error:.2e} |",
-                problem.name,
-                stats.steps,
-                stats.residual_evals + stats.jac_residual_evals,
-                stats.jacobian_evals,
-                stats.lu_factorizations,
-                stats.error_test_fails
-            );
+        for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
+            for (label, kappa) in [("ours", 0.5), ("ours, κ = 1", 1.0)] {
+                let config = BdfConfig {
+                    tolerance_fraction: kappa,
+                    ..common::config_for(problem, rtol)
+                };
+                let (stats, error) = common::run(problem, &config);
+                println!(
+                    "| {} | {rtol:e} | {label} | {} | {} | {} | {} | {} | {error:.2e} | {:.2} |",
+                    problem.name,
+                    stats.steps,
+                    stats.residual_evals + stats.jac_residual_evals,
+                    stats.jacobian_evals,
+                    stats.lu_factorizations,
+                    stats.error_test_fails,
+                    error / rtol
+                );
+            }
+            if let Some(ida) = problem.ida {
+                let (steps, nre, nje, nlu, netf, error) = ida[pos];
+                println!(
+                    "| {} | {rtol:e} | IDA | {steps} | {nre} | {nje} | {nlu} | {netf} | {error:.2e} | {:.2} |",
+                    problem.name,
+                    error / rtol
+                );
+            }
         }
     }
     let mut group = c.benchmark_group("stiff");
     for problem in &problems {
         for rtol in [1e-4, 1e-8] {
             group.bench_function(format!("{}/{rtol:e}", problem.name), |b| {
-                b.iter(|| common::run(black_box(problem), black_box(rtol)))
+                let config = common::config_for(problem, rtol);
+                b.iter(|| common::run(black_box(problem), black_box(&config)))
             });
         }
     }

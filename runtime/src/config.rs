@@ -35,6 +35,14 @@ pub struct BdfConfig {
     pub rtol: f64,
     /// Absolute tolerance (default `Atol::Scalar(1e-6)`). Every entry must be positive.
     pub atol: Atol,
+    /// The fraction of the tolerances that each step's local error is held to (default 0.5;
+    /// must lie in (0, 1]). Every weight is w_i = 1/(κ (rtol |y_i| + atol_i)) with this κ, so
+    /// the controller runs IDA's rules at κ·rtol and κ·atol. With κ = 1 (IDA's own setting)
+    /// the global error of the Bari Test Set problems reaches 13× the tolerance (van der Pol
+    /// at rtol 1e-8, HIRES at 1e-4; IDA itself 11.7× and 13.1×); κ = 0.5 keeps all 21 runs
+    /// of `runtime/tests` within 5.3× for 9 % more steps in total (κ = 0.7: 9.6×, too close to
+    /// 10; κ = 0.35: 3.0× for 29 % more steps). Measured by `runtime/tests/tolerance_fraction.rs`.
+    pub tolerance_fraction: f64,
     /// The highest BDF order used, 1..=5 (default 5).
     pub max_order: usize,
     /// Pins the order: the solver rises to this order during start-up and never changes it
@@ -86,6 +94,7 @@ impl Default for BdfConfig {
         Self {
             rtol: 1e-6,
             atol: Atol::Scalar(1e-6),
+            tolerance_fraction: 0.5,
             max_order: 5,
             fixed_order: None,
             fixed_step: None,
@@ -140,6 +149,11 @@ impl BdfConfig {
                 what: "atol",
                 index: Some(idx),
                 value: a,
+            });
+        }
+        if !(self.tolerance_fraction > 0.0 && self.tolerance_fraction <= 1.0) {
+            return Err(SolveError::InvalidToleranceFraction {
+                value: self.tolerance_fraction,
             });
         }
         let order_ok = |k: usize| (1..=5).contains(&k);

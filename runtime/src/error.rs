@@ -37,12 +37,18 @@ fn list_equations(equations: &[EquationResidual]) -> String {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
     /// A tolerance is not positive and finite.
-    #[error("invalid {what}{}: {value:e} (must be positive and finite)", index.map(|i| format!("[{i}]")).unwrap_or_default())]
+    #[error("invalid {what}{}: {value:?} (must be positive and finite)", index.map(|i| format!("[{i}]")).unwrap_or_default())]
     InvalidTolerance {
         /// "rtol" or "atol".
         what: &'static str,
         /// The component, for a vector atol.
         index: Option<usize>,
+        /// The offending value.
+        value: f64,
+    },
+    /// [`crate::BdfConfig::tolerance_fraction`] is outside (0, 1].
+    #[error("invalid tolerance_fraction: {value:?} (must lie in (0, 1]; 1 is IDA's setting)")]
+    InvalidToleranceFraction {
         /// The offending value.
         value: f64,
     },
@@ -65,7 +71,7 @@ pub enum SolveError {
         value: usize,
     },
     /// A step size setting is invalid.
-    #[error("invalid {what}: {value:e}")]
+    #[error("invalid {what}: {value:?}")]
     InvalidStep {
         /// Which setting.
         what: &'static str,

@@ -107,7 +107,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     fn ic_weights(&self, yp: &[f64], weights: &mut [f64]) {
         for (i, w) in weights.iter_mut().enumerate() {
             *w = if self.differential[i] {
-                1.0 / (self.config.rtol * yp[i].abs() + self.atol[i])
+                self.weight(i, yp[i])
             } else {
                 self.ewt[i]
             };

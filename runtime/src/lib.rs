@@ -29,12 +29,16 @@
 //! ((1 − XRATE)/(1 + XRATE), its inverse)); in between, Newton corrections are scaled by
 //! 2/(1 + c_j/c_j,old) as IDA's dense linear solver does.
 //!
-//! **Tolerances.** Error weights are w_i = 1/(rtol |y_i| + atol_i) with a scalar or a
-//! per-component atol, recomputed from the solution after every step. Every norm is the
+//! **Tolerances.** Error weights are w_i = 1/(κ (rtol |y_i| + atol_i)) with a scalar or a
+//! per-component atol, recomputed from the solution after every step; κ =
+//! [`BdfConfig::tolerance_fraction`] (default 0.5) holds each step's local error to a fraction
+//! of the tolerances so that the *global* error stays within a small multiple of them (IDA is
+//! κ = 1, whose global error exceeds 10× rtol on van der Pol and HIRES; see the field's
+//! documentation for the measurement). Every norm is the
 //! weighted root mean square ‖v‖ = sqrt(Σ (w_i v_i)² / n). The Newton iteration has converged
 //! when the rate-scaled correction satisfies s ‖δ‖ ≤ 0.33 (s = ρ/(1 − ρ) with ρ the observed
 //! convergence rate; IDA's `epsNewt`), and a step is accepted when the local truncation error
-//! estimate satisfies C_k ‖e_n‖ ≤ 1, so that the local error is about rtol relative plus atol
+//! estimate satisfies C_k ‖e_n‖ ≤ 1, so that the local error is about κ·rtol relative plus κ·atol
 //! absolute per component.
 //!
 //! **Initial values.** Unless disabled, the solver first makes (y(t₀), y′(t₀)) consistent as

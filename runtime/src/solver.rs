@@ -568,11 +568,16 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         Ok(())
     }
 
+    /// The weight 1/(κ (rtol |v| + atol_i)) of component i at the value v, with κ the
+    /// configuration's `tolerance_fraction`.
+    pub(crate) fn weight(&self, i: usize, v: f64) -> f64 {
+        1.0 / (self.config.tolerance_fraction * (self.config.rtol * v.abs() + self.atol[i]))
+    }
+
     /// Sets the error weights from y = φ₀.
     pub(crate) fn set_weights(&mut self) {
-        let rtol = self.config.rtol;
         for i in 0..self.n {
-            let w = 1.0 / (rtol * self.phi[i].abs() + self.atol[i]);
+            let w = self.weight(i, self.phi[i]);
             self.ewt[i] = w;
             self.ewt_err[i] = if self.config.suppress_algebraic && !self.differential[i] {
                 0.0

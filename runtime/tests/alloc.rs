@@ -1,17 +1,12 @@
 //! No allocation while stepping: after `Solver::new` every work array exists, and `step_to`,
-//! `step` and `interpolate` must not touch the heap. The counting allocator is global, so this
-//! file holds a single test and runs alone in its own test binary.
+//! `step` and `interpolate` must not touch the heap. `allocation_counter` counts per thread
+//! (the test harness's own thread allocates at random moments while a test runs, which made a
+//! process-wide counter fail one run in five), and a reallocation counts as an allocation.
 
 mod common;
 
-use std::alloc::System;
-
 use faer::MatMut;
 use runtime::{Atol, BdfConfig, DaeModel, Solver, StepOutcome};
-use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// A 10-state stiff linear chain y_i′ = −(i + 1)^2 y_i + y_{i−1}.
 struct Chain {
@@ -50,44 +45,41 @@ impl DaeModel for Chain {
 }
 
 /// Sets the solver up (allowed to allocate), then counts allocations while it steps.
-fn allocations_while_stepping(
-    model: &dyn DaeModel,
-    config: &BdfConfig,
-    outputs: &[f64],
-) -> (usize, usize) {
+fn allocations_while_stepping(model: &dyn DaeModel, config: &BdfConfig, outputs: &[f64]) -> u64 {
     let n = model.n_states();
     let mut solver = Solver::new(model, 0.0, config).expect("set up");
     let mut y = vec![0.0; n];
     let mut yp = vec![0.0; n];
-    let region = Region::new(GLOBAL);
     let mut steps_seen = 0;
-    for &t in outputs {
-        let outcome = solver.step_to(t).expect("steps");
-        assert_eq!(outcome, StepOutcome::Reached { t });
-        solver
-            .interpolate(t, &mut y, &mut yp)
-            .expect("inside the last step");
-    }
-    // A few single steps too.
-    let t_end = outputs.last().copied().unwrap_or(1.0) * 10.0;
-    for _ in 0..20 {
-        if let StepOutcome::InternalStep { .. } = solver.step(t_end).expect("steps") {
-            steps_seen += 1;
+    let info = allocation_counter::measure(|| {
+        for &t in outputs {
+            let outcome = solver.step_to(t).expect("steps");
+            assert_eq!(outcome, StepOutcome::Reached { t });
+            solver
+                .interpolate(t, &mut y, &mut yp)
+                .expect("inside the last step");
         }
-    }
-    let change = region.change();
+        // A few single steps too.
+        let t_end = outputs.last().copied().unwrap_or(1.0) * 10.0;
+        for _ in 0..20 {
+            if let StepOutcome::InternalStep { .. } = solver.step(t_end).expect("steps") {
+                steps_seen += 1;
+            }
+        }
+    });
     assert_eq!(steps_seen, 20);
     assert!(solver.statistics().steps > 50, "the run must actually step");
-    (change.allocations, change.reallocations)
+    info.count_total
 }
 
 #[test]
 fn stepping_does_not_allocate() {
     // Control: the counter does see an allocation made inside a region.
-    let region = Region::new(GLOBAL);
-    drop(std::hint::black_box(vec![0_u8; 16]));
+    let control = allocation_counter::measure(|| {
+        drop(std::hint::black_box(vec![0_u8; 16]));
+    });
     assert!(
-        region.change().allocations >= 1,
+        control.count_total >= 1,
         "the counting allocator is installed"
     );
 
@@ -101,12 +93,12 @@ fn stepping_does_not_allocate() {
     let outputs = [1e-3, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5];
     assert_eq!(
         allocations_while_stepping(&rober, &config, &outputs),
-        (0, 0),
+        0,
         "Robertson ODE"
     );
     assert_eq!(
         allocations_while_stepping(&rober_dae, &config, &outputs),
-        (0, 0),
+        0,
         "Robertson DAE"
     );
     // The sparse LU reuses its factor storage once the first factorisation (made while setting
@@ -123,7 +115,7 @@ fn stepping_does_not_allocate() {
     );
     assert_eq!(
         allocations_while_stepping(&heat, &sparse, &[1e-4, 1e-3, 0.01, 0.1]),
-        (0, 0),
+        0,
         "heat equation, sparse LU"
     );
     let chain_config = BdfConfig::default();
@@ -132,7 +124,7 @@ fn stepping_does_not_allocate() {
         let chain = Chain { jacobian };
         assert_eq!(
             allocations_while_stepping(&chain, &chain_config, &chain_outputs),
-            (0, 0),
+            0,
             "10-state chain, analytic Jacobian: {jacobian}"
         );
     }

@@ -332,15 +332,19 @@ fn bad_input_is_rejected_before_stepping() {
     };
     assert_eq!(
         with(&|c| c.rtol = -1.0),
-        "invalid rtol: -1e0 (must be positive and finite)"
+        "invalid rtol: -1.0 (must be positive and finite)"
     );
     assert_eq!(
         with(&|c| c.atol = Atol::Vector(vec![1e-6, 0.0, 1e-6])),
-        "invalid atol[1]: 0e0 (must be positive and finite)"
+        "invalid atol[1]: 0.0 (must be positive and finite)"
     );
     assert_eq!(
         with(&|c| c.atol = Atol::Vector(vec![1e-6; 2])),
         "atol has length 2, the model has 3 states"
+    );
+    assert_eq!(
+        with(&|c| c.tolerance_fraction = 1.5),
+        "invalid tolerance_fraction: 1.5 (must lie in (0, 1]; 1 is IDA's setting)"
     );
     assert_eq!(
         with(&|c| c.max_order = 6),

@@ -38,8 +38,8 @@ fn robertson_with_difference_quotient_jacobians() {
             ..robertson(dae, false)
         };
         let rtol = 1e-6;
-        let (stats_a, _) = common::run(&analytic, rtol);
-        let (stats_dq, error) = common::run(&dq, rtol);
+        let (stats_a, _) = common::run(&analytic, &common::config_for(&analytic, rtol));
+        let (stats_dq, error) = common::run(&dq, &common::config_for(&dq, rtol));
         assert!(error <= 10.0 * rtol, "dae {dae}: error {error:e}");
         assert_eq!(stats_dq.jac_residual_evals, 3 * stats_dq.jacobian_evals);
         let ratio = stats_dq.steps as f64 / stats_a.steps as f64;

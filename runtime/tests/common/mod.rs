@@ -441,11 +441,11 @@ pub fn mixed_error(y: &[f64], reference: &[f64], scale: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Solves a problem at rtol and returns the statistics and the mixed error at t_end.
-pub fn run(problem: &Problem, rtol: f64) -> (Statistics, f64) {
-    let config = config_for(problem, rtol);
-    let solution = runtime::solve(problem.model.as_ref(), 0.0, problem.t_end, &[], &config)
-        .unwrap_or_else(|e| panic!("{} at rtol {rtol:e}: {e}", problem.name));
+/// Solves a problem with a configuration and returns the statistics and the mixed error at
+/// t_end.
+pub fn run(problem: &Problem, config: &BdfConfig) -> (Statistics, f64) {
+    let solution = runtime::solve(problem.model.as_ref(), 0.0, problem.t_end, &[], config)
+        .unwrap_or_else(|e| panic!("{} at rtol {:e}: {e}", problem.name, config.rtol));
     let y_end = solution.y.last().expect("t_end is recorded");
     let error = mixed_error(y_end, &problem.reference, &problem.scale);
     (solution.statistics, error)
@@ -483,23 +483,16 @@ pub fn table(problem: &Problem, rows: &[(f64, Statistics, f64)]) -> String {
 
 /// Runs a problem at rtol 1e-4, 1e-6, 1e-8, asserts the accuracy and snapshots the table.
 ///
-/// The accuracy criterion is error ≤ 10 rtol. Van der Pol at rtol 1e-4 and 1e-8 and HIRES at
-/// 1e-4 are missed by SUNDIALS IDA itself (1.17e-3, 1.09e-7, 1.31e-3); there the bound is 1.5
-/// times IDA's own achieved error ("as accurate as IDA, up to the noise of a different rounding
-/// history"), so that the exception cannot hide a real regression.
+/// The accuracy criterion is the issue's: error ≤ 10 rtol in the Test Set's mixed measure, with
+/// the default configuration (its `tolerance_fraction` 0.5 is what makes van der Pol and HIRES
+/// pass; SUNDIALS IDA misses the bound there, see `tolerance_fraction.rs`).
 pub fn check(problem: &Problem) {
     let mut rows = Vec::new();
-    for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
-        let (stats, error) = run(problem, rtol);
-        let ida_error = problem.ida.map_or(0.0, |ida| ida[pos].5);
-        let bound = if ida_error > 10.0 * rtol {
-            1.5 * ida_error
-        } else {
-            10.0 * rtol
-        };
+    for rtol in [1e-4, 1e-6, 1e-8] {
+        let (stats, error) = run(problem, &config_for(problem, rtol));
         assert!(
-            error <= bound,
-            "{} at rtol {rtol:e}: error {error:e} > {bound:e}\n{stats}",
+            error <= 10.0 * rtol,
+            "{} at rtol {rtol:e}: error {error:e} > 10 rtol\n{stats}",
             problem.name
         );
         rows.push((rtol, stats, error));
