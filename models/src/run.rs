@@ -43,6 +43,11 @@ pub struct RunSettings {
     pub sets: Vec<(String, f64)>,
     /// The solver's limit on internal steps.
     pub max_steps: usize,
+    /// The highest BDF order, 1..=5 (default 5).
+    pub max_order: usize,
+    /// The fraction of the tolerances each step's local error is held to, in (0, 1] (default
+    /// 0.5; see `runtime::BdfConfig::tolerance_fraction`).
+    pub tolerance_fraction: f64,
 }
 
 impl Default for RunSettings {
@@ -56,6 +61,8 @@ impl Default for RunSettings {
             every: 1e-4,
             sets: Vec::new(),
             max_steps: 1_000_000,
+            max_order: 5,
+            tolerance_fraction: 0.5,
         }
     }
 }
@@ -379,6 +386,20 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
     positive_finite("rtol", settings.rtol)?;
     positive_finite("atol", settings.atol)?;
     positive_finite("every", settings.every)?;
+    if !(1..=5).contains(&settings.max_order) {
+        return Err(RunError::InvalidSetting {
+            what: "max_order".to_string(),
+            value: settings.max_order as f64,
+            requirement: "must be 1 to 5",
+        });
+    }
+    if !(settings.tolerance_fraction > 0.0 && settings.tolerance_fraction <= 1.0) {
+        return Err(RunError::InvalidSetting {
+            what: "tolerance_fraction".to_string(),
+            value: settings.tolerance_fraction,
+            requirement: "must lie in (0, 1]; 1 is IDA's setting",
+        });
+    }
     if settings.max_steps == 0 {
         return Err(RunError::InvalidSetting {
             what: "max_steps".to_string(),
@@ -437,6 +458,8 @@ pub fn simulate(
         rtol: settings.rtol,
         atol: Atol::Vector(atol),
         max_steps: settings.max_steps,
+        max_order: settings.max_order,
+        tolerance_fraction: settings.tolerance_fraction,
         ..BdfConfig::default()
     };
     let model_name = settings.model_name.clone();

@@ -31,6 +31,14 @@ fn bad_command_lines_and_failing_runs() {
         ),
         ("negative_rtol", &["simulate", "frms", "--rtol", "-1e-6"]),
         ("zero_end_time", &["simulate", "frms", "--t-end", "0"]),
+        (
+            "order_out_of_range",
+            &["simulate", "frms", "--max-order", "6"],
+        ),
+        (
+            "tolerance_fraction_above_one",
+            &["simulate", "frms", "--tolerance-fraction", "2"],
+        ),
         ("unknown_variant", &["simulate", "frms", "--modes", "9"]),
         ("bad_vary", &["sweep", "frms", "--vary", "f=20:50"]),
         ("missing_file", &["check", "tests/data/bad/no_such_file.lm"]),

@@ -62,7 +62,7 @@ fn simulate_writes_csv_json_and_plot() {
     let Command::Simulate(args) = command else {
         panic!("parsed {command:?}");
     };
-    assert_eq!(args.sets, vec![("tau".to_string(), 0.2)]);
+    assert_eq!(args.run.sets, vec![("tau".to_string(), 0.2)]);
     assert_eq!(args.plot_outputs, ["y", "twice"]);
     run_simulate(&args, &resolve).expect("the run succeeds");
     let text = std::fs::read_to_string(&csv).expect("the CSV exists");
@@ -125,7 +125,7 @@ fn bad_arguments_give_one_line_errors() {
     let err = run_simulate(&args, &resolve).expect_err("negative rtol");
     assert_eq!(
         err.to_string(),
-        "invalid rtol: -1e0 (must be positive and finite)"
+        "invalid rtol: -1.0 (must be positive and finite)"
     );
 }
 
@@ -176,4 +176,45 @@ fn sweep_runs_through_the_command_line() {
     let table = std::fs::read_to_string(&out).expect("the table exists");
     assert_eq!(table.lines().count(), 7);
     assert!(models::sweep::journal_path(&out).is_file());
+}
+
+/// `--max-order` and `--tolerance-fraction` reach the solver: with order 2 no step is taken at
+/// a higher order, and IDA's fraction 1 takes fewer steps than the default 0.5 on the same run.
+#[test]
+fn solver_options_reach_the_solver() {
+    let dir = TestDir::new("cli-solver-options");
+    let run = |extra: &[&str]| {
+        let csv = dir.path().join("lag.csv");
+        let mut argv = vec![
+            "simulate",
+            "lag",
+            "--t-end",
+            "2",
+            "--out",
+            csv.to_str().expect("utf-8"),
+        ];
+        argv.extend_from_slice(extra);
+        let Command::Simulate(args) = parse(&argv).expect("valid arguments") else {
+            panic!("not simulate");
+        };
+        run_simulate(&args, &resolve).expect("the run succeeds");
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join("lag.json")).expect("the JSON exists"),
+        )
+        .expect("the JSON parses");
+        json["statistics"].clone()
+    };
+    let capped = run(&["--max-order", "2"]);
+    let histogram: Vec<u64> = capped["order_histogram"]
+        .as_array()
+        .expect("a histogram")
+        .iter()
+        .map(|v| v.as_u64().expect("a count"))
+        .collect();
+    assert!(histogram[1] > 0, "order 2 is used: {histogram:?}");
+    assert_eq!(histogram[2..], [0, 0, 0], "{histogram:?}");
+    let steps = |stats: &serde_json::Value| stats["steps"].as_u64().expect("steps");
+    let default = run(&[]);
+    let ida = run(&["--tolerance-fraction", "1"]);
+    assert!(steps(&ida) < steps(&default), "{ida} against {default}");
 }

@@ -45,15 +45,10 @@ pub fn parse_vary(arg: &str) -> Result<Vary, String> {
     arg.parse::<Vary>().map_err(|e| e.to_string())
 }
 
-/// `lmc simulate`: one run of one model, written as CSV (and JSON beside it).
+/// The options every run shares (`simulate` and each case of `sweep`): parameter overrides, the
+/// variant, the interval, the sampling and the solver's settings.
 #[derive(Args, Clone, Debug, PartialEq)]
-#[command(
-    allow_hyphen_values = true,
-    after_help = "Example:\n  lmc simulate frms --set f=20 --t-end 0.5 --out out/f20.csv --plot out/f20.svg --plot-outputs speed_rpm\n  lmc simulate models/rlc.lm --set R=2 --t-end 0.01 --every 1e-5"
-)]
-pub struct SimulateArgs {
-    /// A built-in model (e.g. `frms`, `frms_m3`) or a model file `FILE.lm` (interpreted).
-    pub model: String,
+pub struct RunOptions {
     /// Overrides a parameter, e.g. `--set f=20`; may be repeated.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
     pub sets: Vec<(String, f64)>,
@@ -84,7 +79,7 @@ pub struct SimulateArgs {
         default_value_t = 1e-8
     )]
     pub atol: f64,
-    /// The output sampling interval in seconds.
+    /// The output sampling interval in seconds (a sweep measures its metric on it).
     #[arg(
         long,
         value_name = "DT",
@@ -92,6 +87,49 @@ pub struct SimulateArgs {
         default_value_t = 1e-4
     )]
     pub every: f64,
+    /// The highest BDF order, 1 to 5. Orders 1 and 2 are A-stable: with undamped stiff
+    /// oscillations (many beam modes) `--max-order 2` can be the faster choice.
+    #[arg(long, value_name = "K", default_value_t = 5, value_parser = clap::value_parser!(u8).range(1..=5))]
+    pub max_order: u8,
+    /// The fraction of the tolerances each step's local error is held to, in (0, 1]; 1 is
+    /// SUNDIALS IDA's setting.
+    #[arg(
+        long,
+        value_name = "KAPPA",
+        allow_hyphen_values = true,
+        default_value_t = 0.5
+    )]
+    pub tolerance_fraction: f64,
+}
+
+impl RunOptions {
+    /// The library's settings for a run of `model_name`.
+    pub fn settings(&self, model_name: &str) -> RunSettings {
+        RunSettings {
+            model_name: model_name.to_string(),
+            t_end: self.t_end,
+            rtol: self.rtol,
+            atol: self.atol,
+            every: self.every,
+            sets: self.sets.clone(),
+            max_order: usize::from(self.max_order),
+            tolerance_fraction: self.tolerance_fraction,
+            ..RunSettings::default()
+        }
+    }
+}
+
+/// `lmc simulate`: one run of one model, written as CSV (and JSON beside it).
+#[derive(Args, Clone, Debug, PartialEq)]
+#[command(
+    allow_hyphen_values = true,
+    after_help = "Example:\n  lmc simulate frms --set f=20 --t-end 0.5 --out out/f20.csv --plot out/f20.svg --plot-outputs speed_rpm\n  lmc simulate models/rlc.lm --set R=2 --t-end 0.01 --every 1e-5"
+)]
+pub struct SimulateArgs {
+    /// A built-in model (e.g. `frms`, `frms_m3`) or a model file `FILE.lm` (interpreted).
+    pub model: String,
+    #[command(flatten)]
+    pub run: RunOptions,
     /// The CSV file (default `out/<model>.csv`); the JSON with statistics goes beside it.
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
@@ -158,44 +196,8 @@ pub struct SweepArgs {
     /// The settling band relative to |target|.
     #[arg(long, default_value_t = 0.02)]
     pub band: f64,
-    /// Overrides a parameter in every case, e.g. `--set m_e=0.5`; may be repeated.
-    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
-    pub sets: Vec<(String, f64)>,
-    /// The number of assumed modes of every field.
-    #[arg(long, value_name = "N")]
-    pub modes: Option<usize>,
-    /// The end of each run's interval [0, T] in seconds.
-    #[arg(
-        long,
-        value_name = "T",
-        allow_hyphen_values = true,
-        default_value_t = 1.0
-    )]
-    pub t_end: f64,
-    /// The solver's relative tolerance.
-    #[arg(
-        long,
-        value_name = "R",
-        allow_hyphen_values = true,
-        default_value_t = 1e-6
-    )]
-    pub rtol: f64,
-    /// The solver's absolute tolerance.
-    #[arg(
-        long,
-        value_name = "A",
-        allow_hyphen_values = true,
-        default_value_t = 1e-8
-    )]
-    pub atol: f64,
-    /// The sampling interval the metric is measured on, in seconds.
-    #[arg(
-        long,
-        value_name = "DT",
-        allow_hyphen_values = true,
-        default_value_t = 1e-4
-    )]
-    pub every: f64,
+    #[command(flatten)]
+    pub run: RunOptions,
     /// The results table (default `out/sweep/<model>.csv`); JSON and journal go beside it.
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
@@ -211,7 +213,7 @@ fn note_interpreted(name: &str, interpreted: bool) {
 
 /// Runs `lmc simulate`.
 pub fn run_simulate(args: &SimulateArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
-    let (mut model, name, interpreted) = resolve_model(&args.model, args.modes)?;
+    let (mut model, name, interpreted) = resolve_model(&args.model, args.run.modes)?;
     note_interpreted(&name, interpreted);
     // Plot names are checked before the run, so that a typo costs no simulation.
     let columns: Vec<String> = (0..model.n_states())
@@ -236,15 +238,7 @@ pub fn run_simulate(args: &SimulateArgs, resolve_model: &ResolveModel<'_>) -> an
             }
         }
     }
-    let settings = RunSettings {
-        model_name: name.clone(),
-        t_end: args.t_end,
-        rtol: args.rtol,
-        atol: args.atol,
-        every: args.every,
-        sets: args.sets.clone(),
-        ..RunSettings::default()
-    };
+    let settings = args.run.settings(&name);
     let bar = progress::fraction_bar(&name);
     let report_progress = |fraction: f64| progress::set_fraction(&bar, fraction);
     let result = run::simulate(model.as_mut(), &settings, Some(&report_progress));
@@ -303,23 +297,15 @@ pub fn run_paper(args: &PaperArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
 
 /// Runs `lmc sweep`.
 pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
-    let (_, name, interpreted) = resolve_model(&args.model, args.modes)?;
+    let (_, name, interpreted) = resolve_model(&args.model, args.run.modes)?;
     note_interpreted(&name, interpreted);
-    let make_model = || resolve_model(&args.model, args.modes).map(|(model, _, _)| model);
+    let make_model = || resolve_model(&args.model, args.run.modes).map(|(model, _, _)| model);
     let spec = SweepSpec {
         vary: args.vary.clone(),
         metric: args.metric.clone(),
         target: args.target,
         band: args.band,
-        settings: RunSettings {
-            model_name: name.clone(),
-            t_end: args.t_end,
-            rtol: args.rtol,
-            atol: args.atol,
-            every: args.every,
-            sets: args.sets.clone(),
-            ..RunSettings::default()
-        },
+        settings: args.run.settings(&name),
     };
     let out = args
         .out
