@@ -6,7 +6,8 @@
 //! `variants modes = A .. B`, generates one module per system with [`crate::generate`], and
 //! writes `<module>.rs` files and a `registry.rs` that lists them into the output folder
 //! (atomically: a temporary file, then a rename; unchanged files are not rewritten, so their
-//! modification times stay and nothing recompiles needlessly).
+//! modification times stay and nothing recompiles needlessly). [`compile_model_at_modes`]
+//! does the same for one model file at a list of mode counts.
 //!
 //! This is the one module of the crate that does file IO, on purpose: it is the build-script
 //! edge of code generation. It prints nothing and reads no environment variable; the caller
@@ -156,15 +157,7 @@ pub fn compile_models_with(
             path: path.clone(),
             source,
         })?;
-        let file_name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let display_path = if folder.is_empty() {
-            file_name
-        } else {
-            format!("{folder}/{file_name}")
-        };
+        let display_path = display_path(&folder, path);
         match derive_all(&source) {
             Ok(derived) => {
                 let model = derived[0].0.name.clone();
@@ -187,6 +180,75 @@ pub fn compile_models_with(
     if !failures.is_empty() {
         return Err(BuildError::Models(failures));
     }
+    write_systems(inputs, systems, out_dir, options)
+}
+
+/// Compiles one model file at each of the given mode counts into `out_dir`: one module per
+/// mode count (`<model>_m<N>.rs`, as the variants of [`compile_models`]) and a `registry.rs`
+/// listing them in the order of `modes`, in the same form as [`compile_models`] writes.
+///
+/// The model's own system and its declared `variants` are not generated: this is for a crate
+/// that needs a few large variants (benchmarks at 64 modes) without building them into every
+/// crate that includes the model folder's registry. A model without a field gets the same
+/// system for every count, which fails with [`BuildError::DuplicateName`] when more than one
+/// count is asked for.
+pub fn compile_model_at_modes(
+    path: &Path,
+    modes: &[usize],
+    out_dir: &Path,
+    options: &BuildOptions,
+) -> Result<BuildReport, BuildError> {
+    let source = fs::read_to_string(path).map_err(|source| BuildError::Io {
+        action: "read",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let folder = path
+        .parent()
+        .and_then(|d| d.canonicalize().ok())
+        .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_default();
+    let display_path = display_path(&folder, path);
+    let derived = derive_at(&source, modes).map_err(|diagnostics| {
+        BuildError::Models(vec![ModelFailure {
+            path: path.to_path_buf(),
+            rendered: model_dsl::diagnostics::render(&diagnostics, &display_path, &source),
+        }])
+    })?;
+    let systems = derived
+        .into_iter()
+        .map(|(model, system, n)| DerivedSystem {
+            path: path.to_path_buf(),
+            model,
+            system,
+            modes: Some(n),
+            display_path: display_path.clone(),
+        })
+        .collect();
+    write_systems(vec![path.to_path_buf()], systems, out_dir, options)
+}
+
+/// The model file as shown in the banner: `<folder name>/<file name>`, or the file name alone
+/// when the folder has no name.
+fn display_path(folder: &str, path: &Path) -> String {
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if folder.is_empty() {
+        file_name
+    } else {
+        format!("{folder}/{file_name}")
+    }
+}
+
+/// Generates every system into `out_dir` with the registry listing them.
+fn write_systems(
+    inputs: Vec<PathBuf>,
+    systems: Vec<DerivedSystem>,
+    out_dir: &Path,
+    options: &BuildOptions,
+) -> Result<BuildReport, BuildError> {
     check_unique(&systems)?;
     fs::create_dir_all(out_dir).map_err(|source| BuildError::Io {
         action: "create",
@@ -270,6 +332,24 @@ fn derive_all(
         }
     }
     Ok(out)
+}
+
+/// The systems of a model at the given mode counts, each with the model's name and the count.
+fn derive_at(
+    source: &str,
+    modes: &[usize],
+) -> Result<Vec<(String, System, usize)>, Vec<model_dsl::diagnostics::Diagnostic>> {
+    let model = model_dsl::resolve::check(source)?;
+    modes
+        .iter()
+        .map(|&n| {
+            let options = DeriveOptions {
+                modes: Some(n),
+                ..DeriveOptions::default()
+            };
+            Ok((model.name.clone(), derive(&model, &options)?, n))
+        })
+        .collect()
 }
 
 /// Every system name, and every module name, is used once.

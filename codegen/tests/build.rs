@@ -116,3 +116,50 @@ fn the_dump_folder_gets_a_copy_of_every_generated_file() {
     }
     assert_eq!(report.inputs, [models.join("pendulum.lm")]);
 }
+
+#[test]
+fn one_model_file_compiles_at_a_list_of_mode_counts() {
+    let dir = fresh_dir("at_modes");
+    let out = dir.join("out");
+    let frms = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/frms.lm");
+    let options = codegen::build::BuildOptions::default();
+    let report = codegen::build::compile_model_at_modes(&frms, &[3, 1], &out, &options)
+        .expect("frms compiles");
+    let built: Vec<(&str, Option<usize>, usize)> = report
+        .models
+        .iter()
+        .map(|m| (m.name.as_str(), m.modes, m.n_states))
+        .collect();
+    // The order asked for, 2N + 6 states each, and neither the model's own system nor the
+    // variants it declares (1 .. 6).
+    assert_eq!(built, [("frms_m3", Some(3), 12), ("frms_m1", Some(1), 8)]);
+    assert_eq!(report.inputs, std::slice::from_ref(&frms));
+    assert_eq!(report.models[0].display_path, "models/frms.lm");
+    assert_eq!(report.models[0].generated, out.join("frms_m3.rs"));
+    let code = fs::read_to_string(out.join("frms_m3.rs")).expect("generated file");
+    assert!(code.contains("pub mod frms_m3 {"));
+    let registry = fs::read_to_string(&report.registry).expect("registry");
+    assert!(
+        registry.contains("\"frms_m3\",\n    \"frms_m1\",\n];"),
+        "{registry}"
+    );
+    assert!(!out.join("frms.rs").exists());
+    assert!(!out.join("frms_m2.rs").exists());
+}
+
+#[test]
+fn a_model_without_a_field_cannot_vary_its_mode_count() {
+    let dir = fresh_dir("at_modes_no_field");
+    let path = dir.join("models").join("pendulum.lm");
+    fs::write(&path, PENDULUM).expect("write");
+    let options = codegen::build::BuildOptions::default();
+    let error = codegen::build::compile_model_at_modes(&path, &[1, 2], &dir.join("out"), &options)
+        .expect_err("two systems named pendulum");
+    assert_eq!(
+        error.to_string(),
+        format!(
+            "the model name `pendulum` is used by both `{0}` and `{0}`",
+            path.display()
+        )
+    );
+}
