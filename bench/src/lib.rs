@@ -1,12 +1,15 @@
 //! Benchmarks of the frms model (see `BENCHMARKS.md` at the workspace root): a hand-written
 //! baseline of the model ([`frms`]), an interpreted evaluation of the compiler's output
-//! ([`tape`]), and the measurements shared by the criterion benches and the `report` program
-//! ([`measure`]).
+//! ([`tape`]), the generated model at more modes than `models` builds in ([`generated`]), the
+//! measurements shared by the criterion benches and the `report` program ([`measure`]), and
+//! the build cost of generated code ([`build_cost`]).
 //!
 //! This crate only measures; it owns no part of the compiler, the code generator or the solver
 //! and must not be a dependency of any of them.
 
+pub mod build_cost;
 pub mod frms;
+pub mod generated;
 pub mod measure;
 pub mod tape;
 pub mod timing;

@@ -193,3 +193,16 @@ pub fn embed_point(n_modes: usize, t: f64, y2: &[f64], yp2: &[f64]) -> (f64, Vec
     };
     (t, map(y2), map(yp2))
 }
+
+/// The generated frms with `n_modes` modes: `models`' built-in variant (N = 1 … 6) or this
+/// crate's ([`crate::generated`]: N = 8, and 16, 32, 64 with the feature `large-modes`); `None`
+/// when neither builds it.
+pub fn generated_frms(n_modes: usize) -> Option<Box<dyn DaeModel + Send>> {
+    let name = format!("frms_m{n_modes}");
+    models::registry::builtin(&name).or_else(|| {
+        crate::generated::BUILTIN_MODELS
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| (m.make)())
+    })
+}

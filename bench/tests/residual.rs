@@ -106,3 +106,69 @@ proptest! {
         }
     }
 }
+
+/// Seeds in [-1, 1) for [`point`]: a fixed linear congruential sequence (Knuth's MMIX
+/// constants), so that the test sees the same varied states on every run.
+fn seeds(count: usize, mut state: u64) -> Vec<f64> {
+    (0..count)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+        .collect()
+}
+
+/// The mode counts `bench/build.rs` generates in this configuration.
+fn generated_modes() -> Vec<usize> {
+    if cfg!(feature = "large-modes") {
+        vec![8, 16, 32, 64]
+    } else {
+        vec![8]
+    }
+}
+
+#[test]
+fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
+    let built: Vec<Option<usize>> = bench::generated::BUILTIN_MODELS
+        .iter()
+        .map(|m| m.modes)
+        .collect();
+    let expected: Vec<Option<usize>> = generated_modes().into_iter().map(Some).collect();
+    assert_eq!(built, expected);
+    for n in generated_modes() {
+        let generated = bench::measure::generated_frms(n).expect("built by bench/build.rs");
+        let hand = FrmsHand::with_modes(n);
+        let dim = hand.n_states();
+        assert_eq!(generated.n_states(), dim, "N = {n}");
+        for (i, seed) in [1u64, 2, 3].into_iter().enumerate() {
+            let (t, y, yp) = point(n, &seeds(4 * n + 13, seed));
+            let mut f_hand = vec![0.0; dim];
+            let mut f_gen = vec![0.0; dim];
+            hand.residual(t, &y, &yp, &mut f_hand);
+            generated.residual(t, &y, &yp, &mut f_gen);
+            // The hand-written model's residual is not zero at these arbitrary states, so an
+            // agreement is a real check of every component.
+            assert!(f_hand.iter().all(|v| v.abs() > 0.0), "{f_hand:?}");
+            assert!(
+                rel_diff(&f_hand, &f_gen, 1.0) < 1e-11,
+                "N = {n}, point {i}: {f_hand:?} vs {f_gen:?}"
+            );
+            let c_j = 10f64.powi(i as i32 + 1);
+            let mut g_hand = Mat::<f64>::zeros(dim, dim);
+            let mut g_gen = Mat::<f64>::zeros(dim, dim);
+            hand.jacobian(t, &y, &yp, c_j, g_hand.as_mut());
+            generated.jacobian(t, &y, &yp, c_j, g_gen.as_mut());
+            for row in 0..dim {
+                for col in 0..dim {
+                    let (a, b) = (g_hand[(row, col)], g_gen[(row, col)]);
+                    assert!(
+                        (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
+                        "N = {n}, point {i}, G[{row}, {col}]: hand {a} vs generated {b}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,6 +1,8 @@
 //! Runs the frms measurements with few repetitions and rewrites `BENCHMARKS.md` at the
-//! workspace root: `cargo run --release -p bench --bin report` (under a minute). Progress goes to
-//! stderr. The careful per-benchmark statistics are criterion's (`cargo bench -p bench`).
+//! workspace root: `cargo run --release -p bench --features large-modes --bin report` (about
+//! two minutes after the build). Without the feature the generated columns for N = 16, 32 and
+//! 64 say "not built". Progress goes to stderr. The careful per-benchmark statistics are
+//! criterion's (`cargo bench -p bench`).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -8,8 +10,11 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
+use bench::build_cost::{Externs, compile_module};
 use bench::frms::{FrmsHand, FrmsParams};
-use bench::measure::{self, compile_frms, embed_point, frms_config, frms_source, sample_point};
+use bench::measure::{
+    self, compile_frms, embed_point, frms_config, frms_source, generated_frms, sample_point,
+};
 use bench::tape::TapeModel;
 use bench::timing::{human, median_of, per_call};
 use faer::Mat;
@@ -19,14 +24,27 @@ use runtime::{BdfConfig, DaeModel, LinearSolverKind, Statistics};
 
 const MODES: [usize; 8] = [1, 2, 4, 6, 8, 16, 32, 64];
 
+/// The mode counts of the build-cost table.
+const BUILD_MODES: [usize; 5] = [2, 8, 16, 32, 64];
+
+/// The cell of a generated model that is not compiled into this program.
+const NOT_BUILT: &str = "not built";
+
 fn main() -> anyhow::Result<()> {
     let started = Instant::now();
+    if !cfg!(feature = "large-modes") {
+        eprintln!(
+            "[report] built without the feature `large-modes`: no generated frms for N = 16, 32, 64 \
+             (run `cargo run --release -p bench --features large-modes --bin report`)"
+        );
+    }
     let mut md = String::new();
     header(&mut md)?;
     frms_m2(&mut md)?;
     let calls = per_call_table(&mut md)?;
     scaling(&mut md, &calls)?;
     compiler(&mut md)?;
+    build_cost(&mut md)?;
     sweep(&mut md)?;
     writeln!(
         md,
@@ -90,8 +108,10 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          `/work/shared/frms/README.md`): 50 Hz supply, from rest, over [0, 0.5] s unless noted, \
          rtol as listed and atol = 1e-3·rtol on every state, analytic iteration matrices.\n\n\
          Regenerate the tables with\n\n\
-         ```\ncargo run --release -p bench --bin report\n```\n\n\
-         (about 40 s after the build, most of it the N = 64 runs; it keeps the \"Reading\" section at the end verbatim). Criterion \
+         ```\ncargo run --release -p bench --features large-modes --bin report\n```\n\n\
+         (about two minutes after the build, most of it the N = 64 runs and the build-cost \
+         table; it keeps the \"Reading\" section at the end verbatim; without the feature the \
+         generated columns for N ≥ 16 say \"not built\"). Criterion \
          timings of the same scenarios: `cargo bench -p bench`.\n\n\
          Models compared:\n\
          - **hand**: `bench/src/frms.rs`, the equations derived by hand from the README, O(N) \
@@ -100,7 +120,10 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
          tape; Jacobian from `ExprPool::diff` of every residual by every y and y′, on a second \
          tape) — the interpreter stand-in;\n\
-         - **generated**: `codegen` output as built into `models` (`frms_m1` … `frms_m6`).\n\n\
+         - **generated**: `codegen` output, `frms_m1` … `frms_m6` as built into `models`, \
+         `frms_m8` … `frms_m64` as built into `bench` by `bench/build.rs` \
+         (`codegen::build::compile_model_at_modes`; N = 16, 32, 64 with the feature \
+         `large-modes`).\n\n\
          ## Machine\n\n\
          - `nproc`: {threads} (shared with other jobs during this session: times are indicative, \
          counts are exact)\n\
@@ -190,7 +213,8 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
          Median over 15 batches of ~2 ms. \"dense LU\" is faer's partial-pivoting LU of the \
          (2N + 6)² iteration matrix (`Mat::partial_piv_lu`, including its allocation), the \
          factorisation the runtime's dense solver performs. gen.: the generated code \
-         (`models::registry::builtin(\"frms_mN\")`, built for N = 1 … 6 by `models/build.rs`).\n\n\
+         (`bench::measure::generated_frms`: N = 1 … 6 built into `models`, N ≥ 8 by \
+         `bench/build.rs`).\n\n\
          | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | residual gen. | gen./hand | G gen. | gen./hand | (F + G) gen./hand |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
@@ -207,7 +231,7 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
         let res = |m: &dyn DaeModel, out: &mut [f64]| {
             per_call(15, || m.residual(std::hint::black_box(t), &y, &yp, out))
         };
-        let generated = models::registry::builtin(&format!("frms_m{n}"));
+        let generated = generated_frms(n);
         let res_hand = res(&hand, &mut out);
         let res_tape = res(&tape, &mut out);
         let res_gen = generated.as_ref().map(|g| res(g.as_ref(), &mut out));
@@ -233,7 +257,7 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
                 ratio(j, jac_hand),
                 ratio(r + j, res_hand + jac_hand)
             ),
-            _ => "not built in | – | – | – | –".to_string(),
+            _ => format!("{NOT_BUILT} | – | – | – | –"),
         };
         writeln!(
             md,
@@ -261,13 +285,16 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
 fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> {
     writeln!(
         md,
-        "\n## Cost against the number of modes (hand-written model, rtol 1e-6)\n\n\
+        "\n## Cost against the number of modes (rtol 1e-6)\n\n\
          From rest over [0, t_end], the start-up transient included. f_N: the highest mode's own natural frequency \
          sqrt(K_N/ρAL)/2π. \"per sim. s\" divides by t_end. Dense LU unless noted; the sparse \
          columns force the runtime's sparse LU (the automatic choice for ≥ 64 states, i.e. \
-         N ≥ 29, when the model reports a pattern, as the hand-written one does).\n\n\
-         | N | f_N [Hz] | t_end [s] | steps | steps/f_N/t_end | nre | nje | nlu | ncfn | netf | time per sim. s | time/step | sparse: time/step | sparse/dense |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         N ≥ 29, when the model reports a pattern, as the hand-written one does). The counts \
+         and times up to \"sparse/dense\" are the hand-written model's; the gen. columns are the \
+         generated model's (dense LU, started from the hand-written model's y′(0) as in the \
+         N = 2 table), with its time per step against the hand-written one's.\n\n\
+         | N | f_N [Hz] | t_end [s] | steps | steps/f_N/t_end | nre | nje | nlu | ncfn | netf | time per sim. s | time/step | sparse: time/step | sparse/dense | gen.: steps | gen.: nlu | gen.: time/step | gen./hand per step |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let mut breakdown = String::new();
     writeln!(
@@ -307,10 +334,27 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
         } else {
             "– | –".to_string()
         };
+        let generated_cells = match generated_frms(n) {
+            Some(generated) => {
+                progress(&format!("scaling N = {n}, generated"));
+                let started = measure::Started::from(generated.as_ref(), &hand);
+                let (gtime, gstats) =
+                    median_of(reps, || measure::run_until(&started, &config, t_end));
+                let gstep = gtime / gstats.steps.max(1) as u32;
+                format!(
+                    "{} | {} | {} | {:.2}",
+                    gstats.steps,
+                    gstats.lu_factorizations,
+                    human(gstep),
+                    gstep.as_secs_f64() / per_step.as_secs_f64()
+                )
+            }
+            None => format!("{NOT_BUILT} | – | – | –"),
+        };
         let f_n = hand.highest_mode_hz();
         writeln!(
             md,
-            "| {n} | {f_n:.0} | {t_end} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {sparse_cells} |",
+            "| {n} | {f_n:.0} | {t_end} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {sparse_cells} | {generated_cells} |",
             stats.steps,
             stats.steps as f64 / (f_n * t_end),
             stats.residual_evals + stats.jac_residual_evals,
@@ -403,6 +447,67 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
             code.len(),
         )?;
     }
+    Ok(())
+}
+
+fn build_cost(md: &mut String) -> anyhow::Result<()> {
+    progress("build cost: asking cargo for the runtime and faer libraries");
+    let cargo = std::env::var_os("CARGO").map_or_else(|| PathBuf::from("cargo"), PathBuf::from);
+    let rustc = std::env::var_os("RUSTC").map_or_else(|| PathBuf::from("rustc"), PathBuf::from);
+    let features: &[&str] = if cfg!(feature = "large-modes") {
+        &["large-modes"]
+    } else {
+        &[]
+    };
+    let externs = Externs::from_cargo(&cargo, !cfg!(debug_assertions), features)?;
+    writeln!(
+        md,
+        "\n## Build cost of the generated code\n\n\
+         The generated module of frms with N modes (`codegen::generate`, the code \
+         `bench/build.rs` builds in) compiled alone as a library crate: `rustc --edition 2024 \
+         --crate-type lib -C opt-level=…` against the compiled `runtime` and `faer`, no debug \
+         information, rustc's default codegen units; wall time, median of 3 (1 for N ≥ 32), \
+         and the peak resident memory of the opt-level 3 compilation (GNU time). Opt-level 3 is \
+         the release build, 1 the test profile of this workspace (`cargo test`), 0 the debug \
+         build.\n\n\
+         | N | lines | bytes | opt-level 0 | opt-level 1 | opt-level 3 | peak memory (opt 3) |\n\
+         |---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let dir = std::env::temp_dir().join(format!("lmc-bench-build-{}", std::process::id()));
+    let source = frms_source();
+    let gen_options = codegen::GenerateOptions {
+        source_path: "models/frms.lm".into(),
+    };
+    for n in BUILD_MODES {
+        let code = codegen::generate(&compile_frms(&source, n), &gen_options)
+            .context("codegen::generate on frms")?;
+        let reps = if n >= 32 { 1 } else { 3 };
+        let mut cells = Vec::new();
+        let mut peak = None;
+        for opt_level in [0, 1, 3] {
+            progress(&format!("build cost N = {n}, opt-level {opt_level}"));
+            let mut runs = Vec::new();
+            for _ in 0..reps {
+                runs.push(compile_module(&rustc, &code, opt_level, &externs, &dir)?);
+            }
+            runs.sort_by_key(|c| c.time);
+            let median = runs[runs.len() / 2];
+            cells.push(human(median.time));
+            if opt_level == 3 {
+                peak = median.peak_rss;
+            }
+        }
+        writeln!(
+            md,
+            "| {n} | {} | {} | {} | {} |",
+            code.lines().count(),
+            code.len(),
+            cells.join(" | "),
+            peak.map_or("–".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6))
+        )?;
+    }
+    // The folder only holds the last module and its library.
+    let _ = std::fs::remove_dir_all(&dir);
     Ok(())
 }
 
