@@ -1,5 +1,7 @@
-//! Writes the generated Rust of frms with N modes to stdout, for measuring its build time
-//! (`cargo run --release -p bench --example emit -- 64 > frms_m64.rs`).
+//! Writes the generated Rust of frms with N modes to stdout, for reading it or compiling it by
+//! hand (`cargo run --release -p bench --example emit -- 64 > frms_m64.rs`); the report's
+//! "Build cost of the generated code" table times the same module with rustc itself
+//! (`bench::build_cost`).
 fn main() -> anyhow::Result<()> {
     let n: usize = std::env::args()
         .nth(1)
