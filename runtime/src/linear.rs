@@ -190,12 +190,46 @@ impl SparseLu {
     }
 }
 
+/// The largest n for which [`DenseLu::solve_in_place`] substitutes in straight loops instead of
+/// calling faer's solve.
+///
+/// faer's `partial_pivoting::solve::solve_in_place` is written for large systems: it permutes
+/// through a scratch matrix, splits the triangles into blocks and dispatches every block to a
+/// SIMD kernel chosen at run time. For the 10-state frms system that machinery was about 40 % of
+/// a whole run (the bench crate's BENCHMARKS.md, "Reading" item 2). The ignored test
+/// `tests::measure_small_solve` times one solve of a random, well-conditioned, pivoted system by
+/// each path (`cargo test --release -p runtime --lib measure_small_solve -- --ignored
+/// --nocapture`; median of 21 batches, 2 shared cores, three runs on 2026-12-14):
+///
+/// | n | 2 | 10 | 22 | 38 | 70 | 134 | 200 | 300 | 500 |
+/// |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|
+/// | loops | 11 ns | 110–120 ns | 256–272 ns | 485–596 ns | 1.16–1.28 µs | 4.1–4.6 µs | 9.0–13 µs | 20 µs | 68 µs |
+/// | faer / loops | 3.6 | 1.8–2.3 | 1.9–2.4 | 1.9–2.1 | 1.8 | 1.3–1.5 | 1.07–1.29 | 0.96 | 0.85 |
+///
+/// The loops win by about 2× up to n ≈ 70 and the two cross between n = 200 and 300, where the
+/// factors (n² doubles, 0.3–0.7 MB) leave the cache and faer's blocking starts to pay. The
+/// threshold sits below the crossing, where the loops were at least 1.1× faster in every run,
+/// and covers every frms model up to 64 beam modes (n = 2N + 6 = 134).
+pub(crate) const SMALL_N: usize = 160;
+
 /// Dense LU with partial pivoting, P A = L U, stored over A.
+///
+/// faer factorises (`partial_pivoting::factor::lu_in_place`, blocked right-looking LU with
+/// partial pivoting); the factors stay where faer wrote them, L unit lower triangular below the
+/// diagonal and U on and above it, with `perm[i]` the original row at position i. Up to
+/// [`SMALL_N`] the solve reads those columns directly (no copy is needed: each column of the
+/// faer matrix is a contiguous slice); above it faer solves.
 pub(crate) struct DenseLu {
     n: usize,
     matrix: Mat<f64>,
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
+    /// 1/u_kk for every k, formed once per factorisation: the back substitution is a chain of
+    /// dependent operations, and a multiplication is several times shorter on it than a
+    /// division.
+    inv_diag: Vec<f64>,
+    /// A copy of the right-hand side, for applying the row permutation.
+    rhs_copy: Vec<f64>,
     scratch: MemBuffer,
 }
 
@@ -210,6 +244,8 @@ impl DenseLu {
             matrix: Mat::zeros(n, n),
             perm: (0..n).collect(),
             perm_inv: (0..n).collect(),
+            inv_diag: vec![0.0; n],
+            rhs_copy: vec![0.0; n],
             scratch: MemBuffer::new(req),
         }
     }
@@ -236,11 +272,55 @@ impl DenseLu {
                     pivot_row: self.perm[col],
                 });
             }
+            self.inv_diag[col] = pivot.recip();
         }
         Ok(())
     }
 
     fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        if self.n <= SMALL_N {
+            self.solve_small(rhs);
+        } else {
+            self.solve_faer(rhs);
+        }
+    }
+
+    /// x = U⁻¹ L⁻¹ P rhs by column-oriented forward and back substitution (Golub & Van Loan,
+    /// *Matrix Computations*, 4th ed., §3.1.3, Alg. 3.1.3 and 3.1.4). The column-oriented
+    /// ("saxpy") form is chosen over the row-oriented (dot product) form because the faer
+    /// matrix is column major, so each update runs down one contiguous column, and because an
+    /// axpy has no reduction for the compiler to keep in order, so it vectorises.
+    fn solve_small(&mut self, rhs: &mut [f64]) {
+        let n = self.n;
+        debug_assert_eq!(rhs.len(), n, "right-hand side of the wrong length");
+        // P: row i of P b is b[perm[i]].
+        self.rhs_copy.copy_from_slice(rhs);
+        for (x, &row) in rhs.iter_mut().zip(&self.perm) {
+            *x = self.rhs_copy[row];
+        }
+        // L y = P b, L unit lower triangular: once y_k is final, remove it from the rows below.
+        for k in 0..n {
+            let col = self.matrix.col_as_slice(k);
+            let (done, below) = rhs.split_at_mut(k + 1);
+            let y_k = done[k];
+            for (x, &l) in below.iter_mut().zip(&col[k + 1..]) {
+                *x -= l * y_k;
+            }
+        }
+        // U x = y: x_k = y_k / u_kk (as y_k · (1/u_kk)), then remove x_k from the rows above.
+        for k in (0..n).rev() {
+            let col = self.matrix.col_as_slice(k);
+            let (above, rest) = rhs.split_at_mut(k);
+            let x_k = rest[0] * self.inv_diag[k];
+            rest[0] = x_k;
+            for (x, &u) in above.iter_mut().zip(&col[..k]) {
+                *x -= u * x_k;
+            }
+        }
+    }
+
+    /// faer's blocked triangular solves, for n above [`SMALL_N`].
+    fn solve_faer(&mut self, rhs: &mut [f64]) {
         let stack = MemStack::new(&mut self.scratch);
         let perm = PermRef::new_checked(&self.perm, &self.perm_inv, self.n);
         let lu = self.matrix.as_ref();
@@ -274,6 +354,147 @@ mod tests {
         let mut rhs = [4.0, 5.0];
         lin.solve_in_place(&mut rhs);
         assert!((rhs[0] - 1.0).abs() < 1e-15 && (rhs[1] - 2.0).abs() < 1e-15);
+    }
+
+    /// A deterministic generator of uniform numbers in [−1, 1) (SplitMix64, Steele, Lea & Flood,
+    /// "Fast splittable pseudorandom number generators", OOPSLA 2014), so that the tests need
+    /// no dependency and see the same matrices on every run.
+    struct Uniform(u64);
+
+    impl Uniform {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1_u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// A random n × n matrix plus n on the diagonal (`pivoting` false: diagonally dominant, so
+    /// partial pivoting keeps the rows in place), or plus n on the cyclically shifted diagonal
+    /// a(i, i + 1 mod n) with a zero diagonal (`pivoting` true: every column's largest entry is
+    /// off the diagonal, so partial pivoting must move rows). Both are well conditioned: they
+    /// are row permutations of diagonally dominant matrices.
+    fn test_matrix(n: usize, pivoting: bool, rng: &mut Uniform) -> Mat<f64> {
+        let mut a = Mat::from_fn(n, n, |_, _| rng.next());
+        for i in 0..n {
+            if pivoting {
+                a[(i, i)] = 0.0;
+                a[(i, (i + 1) % n)] += n as f64;
+            } else {
+                a[(i, i)] += n as f64;
+            }
+        }
+        a
+    }
+
+    /// ‖A x − b‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞), the normwise backward error of x.
+    fn backward_error(a: &Mat<f64>, x: &[f64], b: &[f64]) -> f64 {
+        let n = b.len();
+        let mut residual: f64 = 0.0;
+        let mut a_norm: f64 = 0.0;
+        for i in 0..n {
+            let row: f64 = (0..n).map(|j| a[(i, j)] * x[j]).sum();
+            residual = residual.max((row - b[i]).abs());
+            a_norm = a_norm.max((0..n).map(|j| a[(i, j)].abs()).sum());
+        }
+        let norm = |v: &[f64]| v.iter().fold(0.0_f64, |m, e| m.max(e.abs()));
+        residual / (a_norm * norm(x) + norm(b))
+    }
+
+    /// A dense LU of `a`, factorised.
+    fn factored(a: &Mat<f64>) -> DenseLu {
+        let mut lu = DenseLu::new(a.nrows());
+        lu.matrix.copy_from(a);
+        lu.factor().expect("nonsingular");
+        lu
+    }
+
+    #[test]
+    fn small_solve_matches_faer_and_has_a_small_residual() {
+        let mut rng = Uniform(20_261_214);
+        for n in [1, 2, 5, 10, 31, 33, SMALL_N, SMALL_N + 1] {
+            for pivoting in [false, true] {
+                let a = test_matrix(n, pivoting, &mut rng);
+                let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                let mut lu = factored(&a);
+                let moved = lu.perm.iter().enumerate().any(|(i, &p)| p != i);
+                assert_eq!(moved, pivoting && n > 1, "n = {n}: rows moved");
+                let mut x_small = b.clone();
+                lu.solve_small(&mut x_small);
+                let mut x_faer = b.clone();
+                lu.solve_faer(&mut x_faer);
+                let mut x_dispatched = b.clone();
+                lu.solve_in_place(&mut x_dispatched);
+                let scale = x_faer.iter().fold(0.0_f64, |m, e| m.max(e.abs()));
+                for i in 0..n {
+                    assert!(
+                        (x_small[i] - x_faer[i]).abs() <= 1e-14 * n as f64 * scale,
+                        "n = {n}, pivoting {pivoting}: x[{i}] = {} against faer's {}",
+                        x_small[i],
+                        x_faer[i]
+                    );
+                }
+                assert_eq!(&x_dispatched, if n <= SMALL_N { &x_small } else { &x_faer });
+                let error = backward_error(&a, &x_small, &b);
+                assert!(error < 1e-15, "n = {n}, pivoting {pivoting}: {error:e}");
+            }
+        }
+    }
+
+    /// A measurement, not a check of speed: prints the time of one solve by each path for a
+    /// range of n (the numbers behind [`SMALL_N`]); it asserts only that the paths agree.
+    #[test]
+    #[ignore = "a timing measurement; run it in release with --ignored --nocapture"]
+    fn measure_small_solve() {
+        use std::hint::black_box;
+        use std::time::Instant;
+        let mut rng = Uniform(7);
+        println!("| n | straight loops | faer | faer / loops |");
+        println!("|---:|---:|---:|---:|");
+        for n in [
+            2, 4, 6, 8, 10, 14, 16, 22, 24, 32, 38, 48, 64, 70, 96, 134, 200, 300, 500, 800,
+        ] {
+            let a = test_matrix(n, true, &mut rng);
+            let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let mut lu = factored(&a);
+            let mut time = |small: bool| {
+                let batch = (200_000 / (n * n)).max(10);
+                let mut samples: Vec<f64> = (0..21)
+                    .map(|_| {
+                        let mut x = b.clone();
+                        let start = Instant::now();
+                        for _ in 0..batch {
+                            x.copy_from_slice(&b);
+                            if small {
+                                lu.solve_small(black_box(&mut x));
+                            } else {
+                                lu.solve_faer(black_box(&mut x));
+                            }
+                        }
+                        black_box(&x);
+                        start.elapsed().as_secs_f64() / batch as f64
+                    })
+                    .collect();
+                samples.sort_by(f64::total_cmp);
+                samples[samples.len() / 2]
+            };
+            let (small, faer) = (time(true), time(false));
+            println!(
+                "| {n} | {:.0} ns | {:.0} ns | {:.2} |",
+                small * 1e9,
+                faer * 1e9,
+                faer / small
+            );
+            let (mut x_small, mut x_faer) = (b.clone(), b.clone());
+            lu.solve_small(&mut x_small);
+            lu.solve_faer(&mut x_faer);
+            for i in 0..n {
+                assert!((x_small[i] - x_faer[i]).abs() <= 1e-12 * (1.0 + x_faer[i].abs()));
+            }
+        }
     }
 
     #[test]
