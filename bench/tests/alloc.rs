@@ -1,10 +1,11 @@
 //! No heap allocation per step after set-up, for the hand-written frms model with the runtime
-//! solver (dense and sparse LU), and for the generated frms_m2 and frms_m6. The counting allocator is global, so this file holds a single
-//! test and runs alone in its own test binary.
+//! solver (dense and sparse LU), and for the generated frms_m2 and frms_m6. The counting
+//! allocator is global, so this file holds a single test and runs alone in its own test binary.
 //!
-//! The sparse LU grows its factor storage once when a later factorisation pivots into more fill
-//! than the first one (measured: two reallocations between steps 20 and 46 for N = 8 … 32, see
-//! BENCHMARKS.md), so its count starts after a longer warm-up; the dense LU's after five steps.
+//! The count starts with the first step after `Solver::new`. The sparse LU used to grow its
+//! factor storage when a later factorisation pivoted into more fill than the first (two
+//! reallocations between steps 20 and 46 for N = 8 … 32), so the window of 300 steps covers
+//! those steps; the runtime now sizes that storage for the worst fill while setting up.
 
 use std::alloc::System;
 
@@ -16,12 +17,11 @@ use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-/// Sets the solver up and takes a few steps (allowed to allocate), then counts the allocations
-/// of the next `steps` steps. Returns (allocations, reallocations, steps taken while counting).
+/// Sets the solver up (allowed to allocate), then counts the allocations of its first `steps`
+/// steps. Returns (allocations, reallocations, whether the sparse LU was used).
 fn allocations_per_run(
     model: &dyn DaeModel,
     linear_solver: LinearSolverKind,
-    warm_up: usize,
     steps: usize,
 ) -> (usize, usize, bool) {
     let config = runtime::BdfConfig {
@@ -29,9 +29,6 @@ fn allocations_per_run(
         ..frms_config(1e-6)
     };
     let mut solver = Solver::new(model, 0.0, &config).expect("set up");
-    for _ in 0..warm_up {
-        solver.step(T_END).expect("steps");
-    }
     let sparse = solver.uses_sparse_lu();
     let region = Region::new(GLOBAL);
     for _ in 0..steps {
@@ -52,11 +49,11 @@ fn frms_steps_do_not_allocate() {
     );
     for n in [2, 32] {
         let model = FrmsHand::with_modes(n);
-        for (kind, expect_sparse, warm_up) in [
-            (LinearSolverKind::Dense, false, 5),
-            (LinearSolverKind::Sparse, true, 100),
+        for (kind, expect_sparse) in [
+            (LinearSolverKind::Dense, false),
+            (LinearSolverKind::Sparse, true),
         ] {
-            let (allocs, reallocs, sparse) = allocations_per_run(&model, kind, warm_up, 300);
+            let (allocs, reallocs, sparse) = allocations_per_run(&model, kind, 300);
             assert_eq!(sparse, expect_sparse, "N = {n}, {kind:?}");
             assert_eq!((allocs, reallocs), (0, 0), "N = {n}, {kind:?}");
         }
@@ -67,7 +64,7 @@ fn frms_steps_do_not_allocate() {
             models::registry::builtin(&format!("frms_m{n}")).expect("frms_mN is built in");
         let hand = FrmsHand::with_modes(n);
         let model = bench::measure::Started::from(generated.as_ref(), &hand);
-        let (allocs, reallocs, _) = allocations_per_run(&model, LinearSolverKind::Dense, 5, 300);
+        let (allocs, reallocs, _) = allocations_per_run(&model, LinearSolverKind::Dense, 300);
         assert_eq!((allocs, reallocs), (0, 0), "generated frms_m{n}");
     }
 }

@@ -5,16 +5,18 @@
 //! sparse module for models that expose a [`crate::Sparsity`] pattern. Because the model trait
 //! writes the iteration matrix densely, the sparse variant keeps a dense n × n buffer and
 //! gathers the pattern's entries from it before each numeric factorisation; the symbolic
-//! analysis (fill-reducing column ordering) is done once. The dense variant never allocates
-//! after construction; the sparse one allocates only when a factorisation produces more fill
-//! than every earlier one (faer grows its factor storage then). This module knows matrices and
-//! right-hand sides, never models or time.
+//! analysis (fill-reducing column ordering) is done once. Neither variant allocates after
+//! construction: the dense one works in the matrix it was given, the sparse one sizes faer's
+//! factor storage for the worst possible fill when it is built (see [`SparseLu`]). This module
+//! knows matrices and right-hand sides, never models or time.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::perm::PermRef;
-use faer::sparse::linalg::LuError;
-use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
+use faer::sparse::linalg::lu::{
+    LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
+};
+use faer::sparse::linalg::{LuError, SupernodalThreshold};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par};
 
@@ -87,6 +89,21 @@ impl LinearSolver {
 }
 
 /// Sparse LU on a fixed pattern, fed from a dense buffer.
+///
+/// faer's simplicial LU (a left-looking Gilbert–Peierls LU with partial pivoting, Gilbert &
+/// Peierls, "Sparse partial pivoting in time proportional to arithmetic operations", SIAM J.
+/// Sci. Stat. Comput. 9(5), 1988) is always chosen, never the supernodal one, because only the
+/// simplicial factor storage can be sized in advance through faer's interface: its L and U
+/// arrays only ever grow, so factorising one *dense* n × n matrix over the same symbolic
+/// analysis while setting up leaves them with room for the worst fill any matrix can produce
+/// (column j of L holds at most n − j entries and column j of U at most j + 1, which the dense
+/// matrix reaches in every column). The supernodal storage depends on the pattern's supernodes
+/// and is grown by pivoting in ways that no single warm-up covers. The price is memory: about
+/// n² values and n² row indices (16 n² bytes, up to twice that with `Vec`'s growth), the same
+/// order as the dense n × n buffer this variant keeps anyway. faer's automatic choice picked
+/// the simplicial variant for every frms pattern (n = 10 … 134) in any case. Before this,
+/// the factor storage grew twice between steps 20 and 46 of the frms runs with N = 8 … 32,
+/// when a later factorisation pivoted into more fill than the first.
 pub(crate) struct SparseLu {
     n: usize,
     dense: Mat<f64>,
@@ -122,12 +139,16 @@ impl SparseLu {
         let row_idx: Vec<usize> = entries.iter().map(|&(_, r)| r).collect();
         let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default()).ok()?;
+        let params = LuSymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).ok()?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
-        Some(Self {
+        let mut lu = Self {
             n,
             dense: Mat::zeros(n, n),
             pattern,
@@ -135,7 +156,33 @@ impl SparseLu {
             symbolic,
             numeric: NumericLu::new(),
             scratch: MemBuffer::new(req),
-        })
+        };
+        lu.reserve_worst_fill().ok()?;
+        Some(lu)
+    }
+
+    /// Factorises a dense, strictly column diagonally dominant n × n matrix (n on the diagonal,
+    /// 1 elsewhere: nonsingular, and partial pivoting keeps its rows in place) so that faer's
+    /// simplicial factor storage reaches its largest possible size; see [`SparseLu`]. The
+    /// factors it leaves behind are overwritten by the first real factorisation.
+    fn reserve_worst_fill(&mut self) -> Result<(), LuError> {
+        let n = self.n;
+        let col_ptr: Vec<usize> = (0..=n).map(|col| col * n).collect();
+        let row_idx: Vec<usize> = (0..n * n).map(|k| k % n).collect();
+        let values: Vec<f64> = (0..n * n)
+            .map(|k| if k % n == k / n { n as f64 } else { 1.0 })
+            .collect();
+        let full = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let stack = MemStack::new(&mut self.scratch);
+        self.symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                SparseColMatRef::new(full.as_ref(), &values),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map(|_| ())
     }
 
     fn factor(&mut self) -> Result<(), ZeroPivot> {
@@ -441,6 +488,54 @@ mod tests {
                 let error = backward_error(&a, &x_small, &b);
                 assert!(error < 1e-15, "n = {n}, pivoting {pivoting}: {error:e}");
             }
+        }
+    }
+
+    #[test]
+    fn sparse_lu_matches_the_dense_solve_after_pivoting_into_more_fill() {
+        // A pattern of an arrow matrix plus a band (its fill depends on the pivot order): first
+        // a diagonally dominant matrix (no row moves), then one whose diagonal is tiny so that
+        // partial pivoting moves rows and fills more; both must solve as the dense LU does.
+        let n: usize = 12;
+        let mut entries = vec![];
+        for i in 0..n {
+            for j in 0..n {
+                if i == 0 || j == 0 || i.abs_diff(j) <= 1 {
+                    entries.push((i, j));
+                }
+            }
+        }
+        let sparsity = Sparsity { n, entries };
+        let mut sparse = LinearSolver::sparse(n, &sparsity).expect("a valid pattern");
+        let mut dense = LinearSolver::dense(n);
+        let mut rng = Uniform(11);
+        for diagonal in [4.0 * n as f64, 1e-3] {
+            let mut a = Mat::<f64>::zeros(n, n);
+            for &(i, j) in &sparsity.entries {
+                a[(i, j)] = if i == j { diagonal } else { rng.next() };
+            }
+            let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let mut x = [b.clone(), b.clone()];
+            for (lin, x) in [&mut sparse, &mut dense].into_iter().zip(&mut x) {
+                lin.matrix_mut().copy_from(&a);
+                lin.factor().expect("nonsingular");
+                lin.solve_in_place(x);
+            }
+            let LinearSolver::Dense(lu) = &dense else {
+                unreachable!("built dense")
+            };
+            let moved = lu.perm.iter().enumerate().any(|(i, &p)| p != i);
+            assert_eq!(moved, diagonal < 1.0, "diagonal {diagonal}: rows moved");
+            let [x_sparse, x_dense] = x;
+            for i in 0..n {
+                assert!(
+                    (x_sparse[i] - x_dense[i]).abs() <= 1e-12 * (1.0 + x_dense[i].abs()),
+                    "diagonal {diagonal}: x[{i}] = {} against {}",
+                    x_sparse[i],
+                    x_dense[i]
+                );
+            }
+            assert!(backward_error(&a, &x_sparse, &b) < 1e-14);
         }
     }
 
