@@ -1,5 +1,6 @@
 //! The linear solver behind the Newton iteration: a dense LU with partial pivoting on faer,
-//! factorised in place into storage allocated once.
+//! factorised in place into storage allocated once, and solved in straight loops for the small
+//! systems the runtime mostly sees (faer's blocked solve above [`SMALL_N`]).
 //!
 //! [`LinearSolver`] has two variants: the dense LU (the default), and a sparse LU on faer's
 //! sparse module for models that expose a [`crate::Sparsity`] pattern. Because the model trait
@@ -243,7 +244,7 @@ impl SparseLu {
 /// faer's `partial_pivoting::solve::solve_in_place` is written for large systems: it permutes
 /// through a scratch matrix, splits the triangles into blocks and dispatches every block to a
 /// SIMD kernel chosen at run time. For the 10-state frms system that machinery was about 40 % of
-/// a whole run (the bench crate's BENCHMARKS.md, "Reading" item 2). The ignored test
+/// a whole run (the workspace BENCHMARKS.md, "Reading" item 2). The ignored test
 /// `tests::measure_small_solve` times one solve of a random, well-conditioned, pivoted system by
 /// each path (`cargo test --release -p runtime --lib measure_small_solve -- --ignored
 /// --nocapture`; median of 21 batches, 2 shared cores, three runs on 2026-12-14):
