@@ -1,8 +1,8 @@
 //! Why the default `tolerance_fraction` is 0.5 and not IDA's 1: the same 21 Test Set runs
 //! with κ = 1 and κ = 0.5, their worst global error relative to rtol and their work.
 //!
-//! With κ = 1 the solver is IDA step for step (it takes IDA's step counts on the published
-//! runs to within a few per cent), and so it inherits IDA's global errors of up to 13× rtol;
+//! With κ = 1 the solver is IDA's controller (it takes IDA's step counts on the published runs,
+//! in total to within a few per cent), and so it inherits IDA's global errors of up to 13× rtol;
 //! κ = 0.5 holds every run within 10× rtol. Run with `--nocapture` to see the table that
 //! `BdfConfig::tolerance_fraction`'s documentation quotes.
 
@@ -81,19 +81,34 @@ fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_one_is_ida() 
         100.0 * (steps_half as f64 / steps_ida as f64 - 1.0),
         100.0 * (nre_half as f64 / nre_ida as f64 - 1.0),
     );
-    // κ = 1 is IDA's controller: its step counts on the published runs are IDA's to within
-    // 6 %, and so are its errors, beyond 10 rtol where IDA's are.
+    // κ = 1 is IDA's controller: its step counts on the published runs are IDA's, in total to
+    // within 5 %. A single run may differ by up to a quarter: at tight tolerances the step
+    // sequence is sensitive to rounding (Robertson at rtol 1e-8 moves from 1098 to 1430 steps
+    // when the triangular solves round differently; IDA's own count is 1205).
+    let (mut ours_total, mut ida_total) = (0, 0);
     for (problem, runs) in problems.iter().zip(runs_ida.chunks(3)) {
         let Some(ida) = problem.ida else { continue };
         for (published, (name, rtol, steps)) in ida.iter().zip(runs) {
             let ratio = *steps as f64 / published.0 as f64;
+            println!(
+                "{name} at {rtol:e}: {steps} steps with kappa 1, IDA {}",
+                published.0
+            );
             assert!(
-                (0.9..=1.06).contains(&ratio),
+                (0.8..=1.25).contains(&ratio),
                 "{name} at {rtol:e}: {steps} steps with kappa 1 against IDA's {}",
                 published.0
             );
+            ours_total += steps;
+            ida_total += published.0;
         }
     }
+    let total_ratio = ours_total as f64 / ida_total as f64;
+    println!("kappa 1 against IDA, all published runs: {ours_total} / {ida_total} steps");
+    assert!(
+        (0.95..=1.05).contains(&total_ratio),
+        "{ours_total} steps with kappa 1 against IDA's {ida_total}"
+    );
     assert!(worst_ida > 10.0, "kappa 1 worst error/rtol {worst_ida}");
     assert!(
         worst_half <= 10.0,
