@@ -16,6 +16,20 @@ fn lmc(args: &[&str]) -> (bool, String) {
     )
 }
 
+/// Replaces the last-step size of a "step size … too small" message by `<h>`: it is ~1e-105,
+/// and its digits move with every rounding change in the solver (`failing_simulation.rs`
+/// checks the time of the failure against the analytic escape time instead).
+fn redact_step_size(text: &str) -> String {
+    let Some(start) = text.find("step size ") else {
+        return text.to_string();
+    };
+    let from = start + "step size ".len();
+    let Some(len) = text[from..].find(" too small") else {
+        return text.to_string();
+    };
+    format!("{}<h>{}", &text[..from], &text[from + len..])
+}
+
 #[test]
 fn bad_command_lines_and_failing_runs() {
     let cases: &[(&str, &[&str])] = &[
@@ -62,6 +76,7 @@ fn bad_command_lines_and_failing_runs() {
         assert!(!stderr.contains("stack backtrace"), "{name}: {stderr}");
         let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
         assert_eq!(errors.len(), 1, "{name}: one error line, got {stderr}");
+        let stderr = redact_step_size(&stderr);
         report.push_str(&format!("## {name}: lmc {}\n{stderr}\n", args.join(" ")));
     }
     insta::assert_snapshot!(report);
