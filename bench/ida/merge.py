@@ -43,22 +43,39 @@ def rows(path):
     return out
 
 
+def keep(table, key, new):
+    """Adds a round's row; the counts must agree between rounds (both solvers are
+    deterministic), the time kept is the least median."""
+    old = table.get(key)
+    if old is None:
+        table[key] = new
+        return
+    assert old["steps"] == new["steps"], f"{key}: steps differ between rounds"
+    old["t"] = min(old["t"], new["t"])
+    old["tmin"] = min(old["tmin"], new["tmin"])
+
+
 def main():
-    ida_path, ours_path, reps = sys.argv[1], sys.argv[2], sys.argv[3]
+    ida_path, ours_path, reps, rounds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
     ida = {}
+    # Each file holds several rounds; a run's time is the least of its per-round medians.
     for c in rows(ida_path):
         # problem rtol steps nre nje nlu nni ncfn netf error median min
-        ida[(c[0], float(c[1]))] = dict(
+        key = (c[0], float(c[1]))
+        new = dict(
             steps=int(c[2]), nre=int(c[3]), nje=int(c[4]), nlu=int(c[5]), netf=int(c[8]),
             error=float(c[9]), t=float(c[10]), tmin=float(c[11]),
         )
+        keep(ida, key, new)
     ours = {}
     for c in rows(ours_path):
         # problem rtol solver steps nre nje nlu nni ncfn netf error median min
-        ours[(c[0], float(c[1]), c[2])] = dict(
+        key = (c[0], float(c[1]), c[2])
+        new = dict(
             steps=int(c[3]), nre=int(c[4]), nje=int(c[5]), nlu=int(c[6]), netf=int(c[9]),
             error=float(c[10]), t=float(c[11]), tmin=float(c[12]),
         )
+        keep(ours, key, new)
 
     print("## IDA's counts against the published table")
     print()
@@ -79,7 +96,11 @@ def main():
     print(f"{exact} of {len(PUBLISHED)} runs reproduce the published counts exactly.")
     print()
 
-    print(f"## Wall-clock time, median of {reps} complete solves (microseconds)")
+    print(f"## Wall-clock time (microseconds)")
+    print()
+    print(f"Each program ran {rounds} times, alternating IDA and ours, each time taking the")
+    print(f"median of {reps} complete solves per run; the table keeps the least of the {rounds}")
+    print("medians, which discounts the load of the shared machine.")
     print()
     print("ratio = IDA time / our time (above 1: we are faster). κ = 1 is IDA's tolerance")
     print("semantics (`tolerance_fraction: 1.0`), κ = 0.5 our default; both with y'(0) given and")

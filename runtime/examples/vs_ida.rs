@@ -11,17 +11,29 @@
 //! variants are printed: κ = 1 (IDA's tolerance semantics), κ = 0.5 (our default), and κ = 1
 //! with the initial-value computation on (what a user running `solve` with defaults pays).
 //!
+//! The `frms` mode times the hand-written frms baseline (`bench/src/frms.rs`, N = 2 modes) as
+//! `bench::measure::run` integrates it, against `bench/ida/ida_frms.c`, its C transliteration
+//! under IDA; `frms-check` prints the residual and iteration matrix at fixed states for the
+//! comparison with `ida_frms check`.
+//!
 //! Usage: `cargo run --release -p runtime --example vs_ida -- [R]` prints one Markdown row per
 //! problem, rtol and variant; the time is the median of R (default 21) repetitions.
+//! `vs_ida frms [R] [N]` and `vs_ida frms-check [N]` as described above.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
+
+// The baseline model itself, not a copy: the bench crate depends on runtime, so an example of
+// runtime can only include its source. Only `FrmsHand` is used here.
+#[allow(dead_code, unreachable_pub)]
+#[path = "../../bench/src/frms.rs"]
+mod frms;
 
 use std::time::Instant;
 
 use common::{Problem, chemakzo, config_for, hires, mixed_error, robertson, vdpol};
 use faer::MatMut;
-use runtime::{BdfConfig, DaeModel, StateKind, Statistics};
+use runtime::{Atol, BdfConfig, DaeModel, Solver, StateKind, Statistics, StepOutcome};
 
 /// A problem's model started from a given consistent y′(t₀).
 struct Given<'m> {
@@ -104,12 +116,129 @@ fn solve_once(problem: &Problem, model: &dyn DaeModel, config: &BdfConfig) -> (S
     (solution.statistics, error)
 }
 
+/// The median of sorted times.
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+/// The end of the frms interval, as `bench::measure::T_END`.
+const FRMS_T_END: f64 = 0.5;
+
+/// One frms run as `bench::measure::run` does it: internal steps to the stop time, recording the
+/// peak of ω; returns the statistics and the peak.
+fn frms_once(model: &frms::FrmsHand, config: &BdfConfig) -> (Statistics, f64) {
+    let omega = model.omega_index();
+    let mut solver = Solver::new(model, 0.0, config).expect("the frms model sets up");
+    let mut peak = f64::NEG_INFINITY;
+    loop {
+        let outcome = solver.step(FRMS_T_END).expect("the frms run succeeds");
+        peak = peak.max(solver.y()[omega]);
+        if let StepOutcome::StopTime { .. } = outcome {
+            break;
+        }
+    }
+    (solver.statistics().clone(), peak)
+}
+
+/// `vs_ida frms [R] [N]`: the hand-written frms model in three configurations.
+fn frms_table(reps: usize, n_modes: usize) {
+    let model = frms::FrmsHand::with_modes(n_modes);
+    let rtol = 1e-6;
+    // `bench::measure::frms_config`: scalar atol 1e-3 rtol, stopping exactly at t_end.
+    let base = BdfConfig {
+        rtol,
+        atol: Atol::Scalar(1e-3 * rtol),
+        stop_time: Some(FRMS_T_END),
+        ..BdfConfig::default()
+    };
+    let variants = [
+        ("ours k=0.5 (frms_config)", 0.5, true),
+        ("ours k=1", 1.0, true),
+        ("ours k=1 no IC", 1.0, false),
+    ];
+    println!(
+        "| solver | N | rtol | steps | nre | nje | nlu | nni | ncfn | netf | peak omega | median us | min us |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let mut times = vec![0.0; reps];
+    for (label, kappa, calc_ic) in variants {
+        let config = BdfConfig {
+            tolerance_fraction: kappa,
+            calc_ic,
+            ..base.clone()
+        };
+        let (stats, peak) = frms_once(&model, &config);
+        for time in &mut times {
+            let start = Instant::now();
+            let (again, _) = frms_once(&model, &config);
+            *time = start.elapsed().as_secs_f64();
+            assert_eq!(again.steps, stats.steps, "the solver is deterministic");
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "| {label} | {n_modes} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {peak:.6} | {:.1} | {:.1} |",
+            stats.steps,
+            stats.residual_evals + stats.jac_residual_evals,
+            stats.jacobian_evals,
+            stats.lu_factorizations,
+            stats.newton_iters,
+            stats.newton_conv_fails,
+            stats.error_test_fails,
+            1e6 * median(&times),
+            1e6 * times[0],
+        );
+    }
+}
+
+/// `vs_ida frms-check [N]`: y′(0), and F and G (c_j = 1234.5) at three fixed states, in the
+/// format of `ida_frms check`. The states are the C program's formula.
+fn frms_check(n_modes: usize) {
+    let model = frms::FrmsHand::with_modes(n_modes);
+    let dim = model.n_states();
+    let (mut y, mut yp, mut out) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+    model.initial_state(0.0, &mut y, &mut yp);
+    for (i, v) in yp.iter().enumerate() {
+        println!("yp0 {i} {v:.17e}");
+    }
+    let mut jac = faer::Mat::<f64>::zeros(dim, dim);
+    for which in 0..3 {
+        let t = 0.013 * (which + 1) as f64;
+        for i in 0..dim {
+            y[i] = (1.3 * (i + 1) as f64 + 0.7 * which as f64).sin();
+            yp[i] = (0.9 * (i + 1) as f64 - 0.4 * which as f64).cos();
+        }
+        model.residual(t, &y, &yp, &mut out);
+        for (i, v) in out.iter().enumerate() {
+            println!("F {which} {i} {v:.17e}");
+        }
+        model.jacobian(t, &y, &yp, 1234.5, jac.as_mut());
+        for c in 0..dim {
+            for r in 0..dim {
+                println!("G {which} {r} {c} {:.17e}", jac[(r, c)]);
+            }
+        }
+    }
+}
+
 fn main() {
-    let reps: usize = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(21)
-        .max(1);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let number = |pos: usize, default: usize| {
+        args.get(pos)
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(default)
+            .max(1)
+    };
+    match args.first().map(String::as_str) {
+        Some("frms") => return frms_table(number(1, 21), number(2, 2)),
+        Some("frms-check") => return frms_check(number(1, 2)),
+        _ => {}
+    }
+    let reps = number(0, 21);
     let problems = [
         robertson(false, false),
         robertson(true, false),
@@ -143,11 +272,6 @@ fn main() {
                     assert_eq!(again.steps, stats.steps, "the solver is deterministic");
                 }
                 times.sort_by(f64::total_cmp);
-                let median = if reps % 2 == 1 {
-                    times[reps / 2]
-                } else {
-                    0.5 * (times[reps / 2 - 1] + times[reps / 2])
-                };
                 println!(
                     "| {} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {} | {error:.2e} | {:.1} | {:.1} |",
                     problem.name,
@@ -159,7 +283,7 @@ fn main() {
                     stats.newton_iters,
                     stats.newton_conv_fails,
                     stats.error_test_fails,
-                    1e6 * median,
+                    1e6 * median(&times),
                     1e6 * times[0],
                 );
             }
