@@ -80,6 +80,45 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo
     python3 "$here/merge_frms.py" "$build/frms_ida.md" "$build/frms_ours.md"
     echo
+    echo "## Notes (written by hand; the numbers quoted are from the run of 2026-12-14)"
+    echo
+    cat <<'NOTES'
+- **The C transcription reproduces the published IDA counts** (steps, nre, nje, nlu, netf) exactly
+  on all of van der Pol and HIRES and on Robertson at rtol 1e-4 (rober, rober_dae, rober_long),
+  provided IDA stops exactly at t_end (`IDASetStopTime`): without a stop time IDA oversteps and
+  interpolates, which costs one residual evaluation less and changes the final error (rober 1e-4:
+  nre 415, error 5.71e-5 against the published 416 and 5.31e-5; `IDA_NO_TSTOP=1` reproduces it).
+  Both sides of this comparison therefore stop at t_end.
+- **Robertson at rtol 1e-6 and 1e-8 does not reproduce** (up to ±14 % in steps), and it cannot be
+  expected to: its step sequence depends on the last bits of the residual. Recompiling only the
+  C problem file with `-march=native` (gcc then contracts a·b + c into FMA) moves rober 1e-8 from
+  1303 to 1095 steps and rober_dae 1e-8 from 1178 to 1106, and also changes van der Pol 1e-6
+  (1234 → 1265) and HIRES 1e-8 (956 → 982 steps, error 3.9e-9 → 3.4e-8). The published run was
+  evidently built with slightly different rounding somewhere on those runs; the exact matches
+  elsewhere validate the transcription. rober_dae_long 1e-4 (506 against 509) is the only
+  mismatch at rtol 1e-4.
+- **Errors at κ = 1:** where ours and IDA take the same steps the errors agree to 1 % or better.
+  The one large gap, HIRES 1e-8 (ours 5.0e-8 against IDA's 3.9e-9 for 979 against 956 steps), is
+  round-off luck of the same kind: IDA itself gives 3.4e-8 with the FMA-contracted residual.
+- **Where IDA's time goes:** `perf` puts nearly all of it in the library (the serial N_Vector
+  kernels, each a call through a function pointer on a 2- to 10-vector, `N_VWrmsNorm`, and
+  `denseGETRS`); the problem's residual and Jacobian are about 2 %. IDA's fixed cost (context,
+  vectors, matrix, `IDACreate`/`IDAInit`, frees; `IDA_SETUP_ONLY=1`) is about 5 us. So the ratio
+  measures per-step overhead on small systems; it is expected to shrink as n grows and the LU
+  dominates (only n ≤ 10 is measured here).
+- **Builds:** SUNDIALS is Debian's prebuilt library (`-O2`, generic x86-64), linked dynamically;
+  linking the static archives instead made no measurable difference. A SUNDIALS built with
+  `-O3 -march=native` was not tried.
+- **The +IC column** (ours with its IDACalcIC-like start on, from the same consistent y'(0))
+  costs nothing measurable and leaves the stiff runs' counts unchanged. On frms it changes the
+  run (2370 against 2222 steps at κ = 1) although y'(0) is exactly consistent: the frms run is
+  round-off sensitive like Robertson.
+- **frms and BENCHMARKS.md:** BENCHMARKS.md's hand-written row at rtol 1e-6 (2370 steps, 143
+  LUs) is the κ = 1 run; with the current default κ = 0.5, `frms_config` takes 2436 steps.
+- The machine has 2 cores shared with other jobs; timings vary by up to 2× between rounds under
+  load, hence the least-of-medians over alternating rounds.
+NOTES
+    echo
     echo "## Raw output of the first round"
     echo
     echo "IDA (\`bench/ida/ida_stiff.c\`):"
