@@ -1,0 +1,292 @@
+//! Times our BDF solver on the Bari Test Set problems of `runtime/tests/common/mod.rs`, with
+//! the same setup as `bench/ida/ida_stiff.c` runs SUNDIALS IDA, so that the two tables can be
+//! put side by side (`bench/ida/run.sh` does).
+//!
+//! This example owns only the timing loop and the printing; the problems, references and
+//! scales are the tests' own (`tests/common/mod.rs`). The setup mirrors the C program: the
+//! consistent y′(0) is given (y′ᵢ = fᵢ(0, y₀) for the differential components, 0 for the
+//! algebraic ones) and the solver's own initial-value computation is off, atol_i = rtol · s_i,
+//! the integration stops exactly at t_end (IDA: `IDASetStopTime`), and each timed run is one
+//! complete `runtime::solve`, which creates the solver, sizes its storage and integrates. Three
+//! variants are printed: κ = 1 (IDA's tolerance semantics), κ = 0.5 (our default), and κ = 1
+//! with the initial-value computation on (what a user running `solve` with defaults pays).
+//!
+//! The `frms` mode times the hand-written frms baseline (`bench/src/frms.rs`, N = 2 modes) as
+//! `bench::measure::run` integrates it, against `bench/ida/ida_frms.c`, its C transliteration
+//! under IDA; `frms-check` prints the residual and iteration matrix at fixed states for the
+//! comparison with `ida_frms check`.
+//!
+//! Usage: `cargo run --release -p runtime --example vs_ida -- [R]` prints one Markdown row per
+//! problem, rtol and variant; the time is the median of R (default 21) repetitions.
+//! `vs_ida frms [R] [N]` and `vs_ida frms-check [N]` as described above.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+// The baseline model itself, not a copy: the bench crate depends on runtime, so an example of
+// runtime can only include its source. Only `FrmsHand` is used here.
+#[allow(dead_code, unreachable_pub)]
+#[path = "../../bench/src/frms.rs"]
+mod frms;
+
+use std::time::Instant;
+
+use common::{Problem, chemakzo, config_for, hires, mixed_error, robertson, vdpol};
+use faer::MatMut;
+use runtime::{Atol, BdfConfig, DaeModel, Solver, StateKind, Statistics, StepOutcome};
+
+/// A problem's model started from a given consistent y′(t₀).
+struct Given<'m> {
+    inner: &'m dyn DaeModel,
+    yp0: Vec<f64>,
+}
+
+impl<'m> Given<'m> {
+    /// y′ᵢ(0) = −Fᵢ(0, y₀, 0) for the differential components (every differential row of these
+    /// problems is y′ᵢ − fᵢ), 0 for the algebraic ones, exactly as `ida_stiff.c` computes it.
+    fn new(inner: &'m dyn DaeModel) -> Self {
+        let n = inner.n_states();
+        let (mut y0, mut yp0, mut res) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        inner.initial_state(0.0, &mut y0, &mut yp0);
+        yp0.fill(0.0);
+        inner.residual(0.0, &y0, &yp0, &mut res);
+        for i in 0..n {
+            yp0[i] = match inner.state_kind(i) {
+                StateKind::Differential => -res[i],
+                StateKind::Algebraic => 0.0,
+            };
+        }
+        Self { inner, yp0 }
+    }
+}
+
+impl DaeModel for Given<'_> {
+    fn n_states(&self) -> usize {
+        self.inner.n_states()
+    }
+    fn state_kind(&self, state_idx: usize) -> StateKind {
+        self.inner.state_kind(state_idx)
+    }
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        self.inner.initial_state(t0, y0, yp0);
+        yp0.copy_from_slice(&self.yp0);
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.inner.residual(t, y, yp, out);
+    }
+    fn provides_jacobian(&self) -> bool {
+        self.inner.provides_jacobian()
+    }
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
+        self.inner.jacobian(t, y, yp, c_j, jac);
+    }
+}
+
+/// One variant of our configuration.
+struct Variant {
+    label: &'static str,
+    kappa: f64,
+    calc_ic: bool,
+}
+
+const VARIANTS: [Variant; 3] = [
+    Variant {
+        label: "ours k=1",
+        kappa: 1.0,
+        calc_ic: false,
+    },
+    Variant {
+        label: "ours k=0.5",
+        kappa: 0.5,
+        calc_ic: false,
+    },
+    Variant {
+        label: "ours k=1 +IC",
+        kappa: 1.0,
+        calc_ic: true,
+    },
+];
+
+/// One complete solve: its statistics and the mixed error at t_end.
+fn solve_once(problem: &Problem, model: &dyn DaeModel, config: &BdfConfig) -> (Statistics, f64) {
+    let solution = runtime::solve(model, 0.0, problem.t_end, &[], config)
+        .unwrap_or_else(|e| panic!("{} at rtol {:e}: {e}", problem.name, config.rtol));
+    let y_end = solution.y.last().expect("t_end is recorded");
+    let error = mixed_error(y_end, &problem.reference, &problem.scale);
+    (solution.statistics, error)
+}
+
+/// The median of sorted times.
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+/// The end of the frms interval, as `bench::measure::T_END`.
+const FRMS_T_END: f64 = 0.5;
+
+/// One frms run as `bench::measure::run` does it: internal steps to the stop time, recording the
+/// peak of ω; returns the statistics and the peak.
+fn frms_once(model: &frms::FrmsHand, config: &BdfConfig) -> (Statistics, f64) {
+    let omega = model.omega_index();
+    let mut solver = Solver::new(model, 0.0, config).expect("the frms model sets up");
+    let mut peak = f64::NEG_INFINITY;
+    loop {
+        let outcome = solver.step(FRMS_T_END).expect("the frms run succeeds");
+        peak = peak.max(solver.y()[omega]);
+        if let StepOutcome::StopTime { .. } = outcome {
+            break;
+        }
+    }
+    (solver.statistics().clone(), peak)
+}
+
+/// `vs_ida frms [R] [N]`: the hand-written frms model in three configurations.
+fn frms_table(reps: usize, n_modes: usize) {
+    let model = frms::FrmsHand::with_modes(n_modes);
+    let rtol = 1e-6;
+    // `bench::measure::frms_config`: scalar atol 1e-3 rtol, stopping exactly at t_end.
+    let base = BdfConfig {
+        rtol,
+        atol: Atol::Scalar(1e-3 * rtol),
+        stop_time: Some(FRMS_T_END),
+        ..BdfConfig::default()
+    };
+    let variants = [
+        ("ours k=0.5 (frms_config)", 0.5, true),
+        ("ours k=1", 1.0, true),
+        ("ours k=1 no IC", 1.0, false),
+    ];
+    println!(
+        "| solver | N | rtol | steps | nre | nje | nlu | nni | ncfn | netf | peak omega | median us | min us |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let mut times = vec![0.0; reps];
+    for (label, kappa, calc_ic) in variants {
+        let config = BdfConfig {
+            tolerance_fraction: kappa,
+            calc_ic,
+            ..base.clone()
+        };
+        let (stats, peak) = frms_once(&model, &config);
+        for time in &mut times {
+            let start = Instant::now();
+            let (again, _) = frms_once(&model, &config);
+            *time = start.elapsed().as_secs_f64();
+            assert_eq!(again.steps, stats.steps, "the solver is deterministic");
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "| {label} | {n_modes} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {peak:.6} | {:.1} | {:.1} |",
+            stats.steps,
+            stats.residual_evals + stats.jac_residual_evals,
+            stats.jacobian_evals,
+            stats.lu_factorizations,
+            stats.newton_iters,
+            stats.newton_conv_fails,
+            stats.error_test_fails,
+            1e6 * median(&times),
+            1e6 * times[0],
+        );
+    }
+}
+
+/// `vs_ida frms-check [N]`: y′(0), and F and G (c_j = 1234.5) at three fixed states, in the
+/// format of `ida_frms check`. The states are the C program's formula.
+fn frms_check(n_modes: usize) {
+    let model = frms::FrmsHand::with_modes(n_modes);
+    let dim = model.n_states();
+    let (mut y, mut yp, mut out) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+    model.initial_state(0.0, &mut y, &mut yp);
+    for (i, v) in yp.iter().enumerate() {
+        println!("yp0 {i} {v:.17e}");
+    }
+    let mut jac = faer::Mat::<f64>::zeros(dim, dim);
+    for which in 0..3 {
+        let t = 0.013 * (which + 1) as f64;
+        for i in 0..dim {
+            y[i] = (1.3 * (i + 1) as f64 + 0.7 * which as f64).sin();
+            yp[i] = (0.9 * (i + 1) as f64 - 0.4 * which as f64).cos();
+        }
+        model.residual(t, &y, &yp, &mut out);
+        for (i, v) in out.iter().enumerate() {
+            println!("F {which} {i} {v:.17e}");
+        }
+        model.jacobian(t, &y, &yp, 1234.5, jac.as_mut());
+        for c in 0..dim {
+            for r in 0..dim {
+                println!("G {which} {r} {c} {:.17e}", jac[(r, c)]);
+            }
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let number = |pos: usize, default: usize| {
+        args.get(pos)
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(default)
+            .max(1)
+    };
+    match args.first().map(String::as_str) {
+        Some("frms") => return frms_table(number(1, 21), number(2, 2)),
+        Some("frms-check") => return frms_check(number(1, 2)),
+        _ => {}
+    }
+    let reps = number(0, 21);
+    let problems = [
+        robertson(false, false),
+        robertson(true, false),
+        robertson(false, true),
+        robertson(true, true),
+        vdpol(),
+        hires(),
+        chemakzo(),
+    ];
+    println!(
+        "| problem | rtol | solver | steps | nre | nje | nlu | nni | ncfn | netf | error | median us | min us |"
+    );
+    println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let mut times = vec![0.0; reps];
+    for problem in &problems {
+        let given = Given::new(problem.model.as_ref());
+        for rtol in [1e-4, 1e-6, 1e-8] {
+            for variant in &VARIANTS {
+                let config = BdfConfig {
+                    tolerance_fraction: variant.kappa,
+                    calc_ic: variant.calc_ic,
+                    stop_time: Some(problem.t_end),
+                    ..config_for(problem, rtol)
+                };
+                // The first run warms the caches and gives the statistics.
+                let (stats, error) = solve_once(problem, &given, &config);
+                for time in &mut times {
+                    let start = Instant::now();
+                    let (again, _) = solve_once(problem, &given, &config);
+                    *time = start.elapsed().as_secs_f64();
+                    assert_eq!(again.steps, stats.steps, "the solver is deterministic");
+                }
+                times.sort_by(f64::total_cmp);
+                println!(
+                    "| {} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {} | {error:.2e} | {:.1} | {:.1} |",
+                    problem.name,
+                    variant.label,
+                    stats.steps,
+                    stats.residual_evals + stats.jac_residual_evals,
+                    stats.jacobian_evals,
+                    stats.lu_factorizations,
+                    stats.newton_iters,
+                    stats.newton_conv_fails,
+                    stats.error_test_fails,
+                    1e6 * median(&times),
+                    1e6 * times[0],
+                );
+            }
+        }
+    }
+}
