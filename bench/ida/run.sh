@@ -111,10 +111,9 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
   `-O3 -march=native` was not tried.
 - **The +IC column** (ours with its IDACalcIC-like start on, from the same consistent y'(0))
   costs nothing measurable and leaves the stiff runs' counts unchanged. On frms it changes the
-  run (2370 against 2222 steps at κ = 1) although y'(0) is exactly consistent: the frms run is
-  round-off sensitive like Robertson.
-- **frms and BENCHMARKS.md:** BENCHMARKS.md's hand-written row at rtol 1e-6 (2370 steps, 143
-  LUs) is the κ = 1 run; with the current default κ = 0.5, `frms_config` takes 2436 steps.
+  run (see the "no IC" row) although y'(0) is exactly consistent: the frms step sequence is
+  round-off sensitive like Robertson's (a change of the triangular solves' rounding moved the
+  κ = 0.5 run from 2436 to 2833 steps, with Mp unchanged to 1e-5).
 - The machine has 2 cores shared with other jobs; timings vary by up to 2× between rounds under
   load, hence the least-of-medians over alternating rounds.
 NOTES
