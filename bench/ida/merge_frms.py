@@ -15,15 +15,19 @@ def load(path):
         if len(c) < 13:
             continue
         t = float(c[11])
-        if c[0] not in best or t < best[c[0]][1]:
-            best[c[0]] = (c, t)
+        key = (int(c[1]), c[0])
+        if key not in best or t < best[key][1]:
+            best[key] = (c, t)
     return best
 
 
 ida, ours = load(sys.argv[1]), load(sys.argv[2])
-t_ida = ida["ida"][1]
-print("| solver | steps | nre | nje | nlu | netf | peak ω [rad/s] | time us | IDA / this |")
-print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-for name, (c, t) in list(ida.items()) + list(ours.items()):
-    print(f"| {name} | {c[3]} | {c[4]} | {c[5]} | {c[6]} | {c[9]} | {c[10]} | {t:.1f} | "
-          f"{t_ida / t:.2f} |")
+print("| N | solver | steps | nre | nje | nlu | netf | peak ω [rad/s] | time us | IDA / this |")
+print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+for n in sorted({key[0] for key in ida}):
+    t_ida = ida[(n, "ida")][1]
+    rows = [(k, v) for k, v in ida.items() if k[0] == n]
+    rows += [(k, v) for k, v in ours.items() if k[0] == n]
+    for (_, name), (c, t) in rows:
+        print(f"| {n} | {name} | {c[3]} | {c[4]} | {c[5]} | {c[6]} | {c[9]} | {c[10]} | "
+              f"{t:.1f} | {t_ida / t:.2f} |")

@@ -39,8 +39,13 @@ load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 for round in $(seq "$ROUNDS"); do
     "$build/ida_stiff" "$R" > "$build/ida_round.md"
     "$ours" "$R" > "$build/ours_round.md"
-    "$build/ida_frms" run "$R" 2 | tail -n +3 >> "$build/frms_ida.md"
-    "$ours" frms "$R" 2 | tail -n +3 >> "$build/frms_ours.md"
+    # frms at N = 2 (10 states), 8 (22) and 16 (38): the larger ones take 0.05–0.4 s a run.
+    for n in 2 8 16; do
+        reps="$R"
+        if [ "$n" != 2 ]; then reps=3; fi
+        "$build/ida_frms" run "$reps" "$n" | tail -n +3 >> "$build/frms_ida.md"
+        "$ours" frms "$reps" "$n" | tail -n +3 >> "$build/frms_ours.md"
+    done
     cat "$build/ida_round.md" >> "$build/ida.md"
     cat "$build/ours_round.md" >> "$build/ours.md"
     if [ "$round" = 1 ]; then
@@ -67,7 +72,7 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo
     python3 "$here/merge.py" "$build/ida.md" "$build/ours.md" "$R" "$ROUNDS"
     echo
-    echo "## frms, N = 2 modes (stretch)"
+    echo "## frms, N = 2, 8 and 16 modes (10, 22 and 38 states)"
     echo
     echo "The hand-written baseline \`bench/src/frms.rs\` against its C transliteration"
     echo "\`bench/ida/ida_frms.c\` under IDA: from rest over [0, 0.5] s, f = 50 Hz, rtol 1e-6,"
@@ -104,8 +109,10 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
   kernels, each a call through a function pointer on a 2- to 10-vector, `N_VWrmsNorm`, and
   `denseGETRS`); the problem's residual and Jacobian are about 2 %. IDA's fixed cost (context,
   vectors, matrix, `IDACreate`/`IDAInit`, frees; `IDA_SETUP_ONLY=1`) is about 5 us. So the ratio
-  measures per-step overhead on small systems; it is expected to shrink as n grows and the LU
-  dominates (only n ≤ 10 is measured here).
+  measures per-step overhead on small systems. It does not shrink up to 38 states (frms N = 16:
+  IDA 6.1× our default, 7.1× κ = 1): the Newton back-substitutions, which our runtime does in
+  plain loops up to n = 160, grow as n² while the LU factorisations stay rare (38 at N = 16).
+  Larger systems, where the LU of a dense block dominates, are not measured against IDA.
 - **Builds:** SUNDIALS is Debian's prebuilt library (`-O2`, generic x86-64), linked dynamically;
   linking the static archives instead made no measurable difference. A SUNDIALS built with
   `-O3 -march=native` was not tried.
