@@ -12,6 +12,34 @@ use std::collections::BTreeMap;
 use super::pool::{FxHashMap, FxHashSet};
 use super::{ExprId, ExprPool, Func, Node, SymId};
 
+/// A derivation on the pool for [`ExprPool::diff_along`]: the derivative of each symbol it
+/// names, and the memo of the derivatives computed so far.
+///
+/// The memo is only valid for the pool the tangent is used with (nodes are never changed or
+/// removed, so it stays valid as that pool grows); use one tangent per pool.
+#[derive(Clone, Debug, Default)]
+pub struct Tangent {
+    rates: BTreeMap<SymId, ExprId>,
+    /// The symbols of `rates` as a bit set, to prune subtrees that mention none of them.
+    keys: Vec<u64>,
+    memo: FxHashMap<ExprId, ExprId>,
+}
+
+impl Tangent {
+    /// The derivation with `D(s) = rates[s]` for the symbols of `rates`, zero for others.
+    pub fn new(rates: BTreeMap<SymId, ExprId>) -> Tangent {
+        let mut keys = vec![0u64; rates.keys().next_back().map_or(0, |s| s.index() / 64 + 1)];
+        for s in rates.keys() {
+            keys[s.index() / 64] |= 1 << (s.index() % 64);
+        }
+        Tangent {
+            rates,
+            keys,
+            memo: FxHashMap::default(),
+        }
+    }
+}
+
 impl ExprPool {
     /// Every node reachable from `roots`, once, children before parents (ascending id).
     pub fn postorder(&self, roots: &[ExprId]) -> Vec<ExprId> {
@@ -63,7 +91,23 @@ impl ExprPool {
             })
         };
         for n in todo {
-            let d = self.diff_node(n, s);
+            let d = match *self.node(n) {
+                Node::Sym(t) => {
+                    if t == s {
+                        self.one
+                    } else {
+                        self.zero
+                    }
+                }
+                _ => {
+                    let d_children: Vec<ExprId> = self
+                        .node(n)
+                        .children()
+                        .map(|c| self.diff_child(c, s))
+                        .collect();
+                    self.chain_rule(n, &d_children)
+                }
+            };
             self.diff_memo.insert((n, s), d);
         }
         self.diff_memo[&(e, s)]
@@ -78,41 +122,75 @@ impl ExprPool {
         }
     }
 
-    fn diff_node(&mut self, n: ExprId, s: SymId) -> ExprId {
-        match self.node(n).clone() {
-            Node::Rational(_) | Node::Float(_) | Node::Pi => self.zero,
-            Node::Sym(t) => {
-                if t == s {
-                    self.one
-                } else {
-                    self.zero
+    /// The derivative `D` of `e` along `tangent`: the derivation with `D(s) = tangent[s]` for
+    /// the symbols the tangent names and `D(s) = 0` for all others, extended to every node by
+    /// the rules of [`diff`](Self::diff) (forward mode: one pass over the DAG of `e`).
+    ///
+    /// With `tangent = {t ↦ 1, q ↦ q̇, q̇ ↦ q̈}` this is the total time derivative
+    /// `∂e/∂t + Σ ∂e/∂q·q̇ + Σ ∂e/∂q̇·q̈`, but computed node by node rather than as that sum
+    /// over symbols: a shared subexpression such as `v + Σₖ cₖ·q̇ₖ` gets *one* derivative
+    /// node, which every expression containing it reuses, where the sum over symbols would
+    /// distribute it into each of them. The memo lives in the tangent, across calls.
+    pub fn diff_along(&mut self, e: ExprId, tangent: &mut Tangent) -> ExprId {
+        if !self.mentions_any(e, &tangent.keys) {
+            return self.zero;
+        }
+        if let Some(&d) = tangent.memo.get(&e) {
+            return d;
+        }
+        let todo = self.collect_sorted(&[e], |n| {
+            self.mentions_any(n, &tangent.keys) && !tangent.memo.contains_key(&n)
+        });
+        for n in todo {
+            let d = match *self.node(n) {
+                Node::Sym(s) => tangent.rates.get(&s).copied().unwrap_or(self.zero),
+                _ => {
+                    let d_children: Vec<ExprId> = self
+                        .node(n)
+                        .children()
+                        .map(|c| {
+                            if self.mentions_any(c, &tangent.keys) {
+                                tangent.memo[&c]
+                            } else {
+                                self.zero
+                            }
+                        })
+                        .collect();
+                    self.chain_rule(n, &d_children)
                 }
-            }
-            Node::Add(terms) => {
-                let ds: Vec<ExprId> = terms.iter().map(|&t| self.diff_child(t, s)).collect();
-                self.sum(&ds)
-            }
+            };
+            tangent.memo.insert(n, d);
+        }
+        tangent.memo[&e]
+    }
+
+    /// The derivative of the inner node `n` from the derivatives of its children (in the
+    /// order of `Node::children`, zero for a child independent of the variable): the rules
+    /// shared by [`diff`](Self::diff) and [`diff_along`](Self::diff_along).
+    fn chain_rule(&mut self, n: ExprId, d_children: &[ExprId]) -> ExprId {
+        match self.node(n).clone() {
+            Node::Rational(_) | Node::Float(_) | Node::Pi | Node::Sym(_) => self.zero,
+            Node::Add(_) => self.sum(d_children),
             Node::Mul(factors) => {
                 let mut terms = Vec::new();
-                for (i, &f) in factors.iter().enumerate() {
-                    if !self.depends_on(f, s) {
+                for (i, &d) in d_children.iter().enumerate() {
+                    if self.is_zero(d) {
                         continue;
                     }
                     let mut fs = factors.to_vec();
-                    fs[i] = self.diff_child(f, s);
+                    fs[i] = d;
                     terms.push(self.product(&fs));
                 }
                 self.sum(&terms)
             }
             Node::Pow(u, v) => {
-                let du = self.diff_child(u, s);
-                if !self.depends_on(v, s) {
+                let (du, dv) = (d_children[0], d_children[1]);
+                if self.is_zero(dv) {
                     let m = self.minus_one;
                     let v1 = self.add(v, m);
                     let p = self.pow(u, v1);
                     self.product(&[v, p, du])
                 } else {
-                    let dv = self.diff_child(v, s);
                     let ln_u = self.ln(u);
                     let t1 = self.mul(dv, ln_u);
                     let m = self.minus_one;
@@ -122,13 +200,13 @@ impl ExprPool {
                     self.mul(n, inner)
                 }
             }
-            Node::Call(f, args) => self.diff_call(n, f, &args, s),
+            Node::Call(f, args) => self.diff_call(n, f, &args, d_children),
         }
     }
 
-    fn diff_call(&mut self, n: ExprId, f: Func, args: &[ExprId], s: SymId) -> ExprId {
+    fn diff_call(&mut self, n: ExprId, f: Func, args: &[ExprId], d_args: &[ExprId]) -> ExprId {
         let u = args[0];
-        let du = self.diff_child(u, s);
+        let du = d_args[0];
         let outer = match f {
             Func::Sin => self.cos(u),
             Func::Cos => {
@@ -153,7 +231,7 @@ impl ExprPool {
             Func::Sign | Func::Step => self.zero,
             Func::Min | Func::Max => {
                 let (a, b) = (args[0], args[1]);
-                let db = self.diff_child(b, s);
+                let db = d_args[1];
                 let switch = if f == Func::Min {
                     self.sub(b, a)
                 } else {

@@ -104,6 +104,7 @@ mod tests;
 
 use std::fmt;
 
+pub use calculus::Tangent;
 pub use eval::Tape;
 pub use number::{FloatBits, Rational};
 pub use poly::NotPolynomial;

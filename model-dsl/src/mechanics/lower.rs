@@ -2,7 +2,10 @@
 //!
 //! Every coordinate r gets three pool symbols: its position r, its rate ṙ and its second rate
 //! r̈. `der(E)` is the total time derivative by the chain rule,
-//! dE/dt = ∂E/∂t + Σ ∂E/∂r·ṙ + Σ ∂E/∂ṙ·r̈ + Σ ∂E/∂z·ż (z the extra states).
+//! dE/dt = ∂E/∂t + Σ ∂E/∂r·ṙ + Σ ∂E/∂ṙ·r̈ + Σ ∂E/∂z·ż (z the extra states), computed node by
+//! node as the derivative along the tangent t ↦ 1, r ↦ ṙ, ṙ ↦ r̈, z ↦ ż
+//! ([`ExprPool::diff_along`]), so that a subexpression shared by many expressions (the tip
+//! velocity v + Σₖ cₖ·q̇ₖ in every modal momentum) has one shared time derivative.
 //!
 //! A field w(x, t) on a ≤ x ≤ b with N modes is w = Σₖ φₖ(ξ)·qₖ(t), ξ = (x − a)/(b − a). Inside
 //! the pool, φₖ⁽ᵈ⁾(ξ) and ξ are symbols of their own ("basis atoms"); ∂/∂x is
@@ -15,7 +18,7 @@
 use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
-use crate::expr::{ExprId, ExprPool, Func, SymId};
+use crate::expr::{ExprId, ExprPool, Func, SymId, Tangent};
 use crate::fields::{self, Basis};
 use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
 
@@ -69,6 +72,10 @@ pub(crate) struct Lowering<'m> {
     pub(crate) algebraics: Vec<SymId>,
     fields: Vec<FieldAtoms>,
     lets: Vec<Option<ExprId>>,
+    /// The total time derivative as a derivation on the pool, with its memo; made on first use,
+    /// so that the rate symbols enter the pool (and the canonical order of factors, which
+    /// sorts by id) where a time derivative first needs them.
+    time_tangent: Option<Tangent>,
     pub(crate) diagnostics: Vec<Diagnostic>,
 }
 
@@ -125,7 +132,7 @@ impl<'m> Lowering<'m> {
                 upper: zero,
             });
         }
-        let extras = model
+        let extras: Vec<(SymId, SymId)> = model
             .states
             .iter()
             .map(|s| {
@@ -150,6 +157,7 @@ impl<'m> Lowering<'m> {
             algebraics,
             fields: fields_out,
             lets: vec![None; model.lets.len()],
+            time_tangent: None,
             diagnostics: Vec::new(),
         };
         for (i, f) in model.fields.iter().enumerate() {
@@ -476,26 +484,42 @@ impl<'m> Lowering<'m> {
         self.pool.mul(len, integral)
     }
 
-    /// The total time derivative by the chain rule.
+    /// The total time derivative by the chain rule (see the module doc).
     pub(crate) fn time_derivative(&mut self, e: ExprId) -> ExprId {
-        let mut terms = vec![self.pool.diff(e, self.time)];
-        for i in 0..self.coords.len() {
-            let (pos, vel, acc) = (self.coords[i].pos, self.coords[i].vel, self.coords[i].acc);
-            let d_pos = self.pool.diff(e, pos);
-            let v = self.pool.sym(vel);
-            terms.push(self.pool.mul(d_pos, v));
-            let d_vel = self.pool.diff(e, vel);
-            let a = self.pool.sym(acc);
-            terms.push(self.pool.mul(d_vel, a));
-        }
-        for i in 0..self.extras.len() {
-            let (y, yp) = self.extras[i];
-            let d = self.pool.diff(e, y);
-            let r = self.pool.sym(yp);
-            terms.push(self.pool.mul(d, r));
-        }
-        self.pool.sum(&terms)
+        let tangent = match &mut self.time_tangent {
+            Some(tangent) => tangent,
+            None => self.time_tangent.insert(time_tangent(
+                &mut self.pool,
+                self.time,
+                &self.coords,
+                &self.extras,
+            )),
+        };
+        self.pool.diff_along(e, tangent)
     }
+}
+
+/// The tangent of the total time derivative: t ↦ 1, r ↦ ṙ and ṙ ↦ r̈ for every coordinate,
+/// z ↦ ż for every extra state. Second rates, algebraic unknowns, parameters and the basis
+/// atoms (functions of ξ alone) have derivative zero.
+fn time_tangent(
+    pool: &mut ExprPool,
+    time: SymId,
+    coords: &[CoordSyms],
+    extras: &[(SymId, SymId)],
+) -> Tangent {
+    let mut rates = BTreeMap::new();
+    rates.insert(time, pool.one());
+    for c in coords {
+        let (vel, acc) = (pool.sym(c.vel), pool.sym(c.acc));
+        rates.insert(c.pos, vel);
+        rates.insert(c.vel, acc);
+    }
+    for &(y, yp) in extras {
+        let rate = pool.sym(yp);
+        rates.insert(y, rate);
+    }
+    Tangent::new(rates)
 }
 
 fn new_coord(

@@ -8,7 +8,7 @@
 use proptest::prelude::*;
 
 use super::parse::parse;
-use crate::expr::{ExprId, ExprPool, Func, Node, SymId, Tape};
+use crate::expr::{ExprId, ExprPool, Func, Node, SymId, Tangent, Tape};
 
 #[derive(Clone, Debug)]
 enum Recipe {
@@ -240,6 +240,36 @@ proptest! {
             "d/d{} {} = {} = {exact}, finite difference {fd}",
             pool.symbol_name(syms[which]), pool.display(e), pool.display(d)
         );
+    }
+
+    /// The derivative along a tangent is the tangent's combination of partial derivatives:
+    /// with `D(x) = 2`, `D(y) = x` and `D(z) = 0`, `D(e) = 2·∂e/∂x + x·∂e/∂y`.
+    #[test]
+    fn diff_along_is_the_combination_of_partials(r in recipe(false), at in point()) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let two = pool.int(2);
+        let x = pool.sym(syms[0]);
+        let mut tangent = Tangent::new([(syms[0], two), (syms[1], x)].into_iter().collect());
+        let along = pool.diff_along(e, &mut tangent);
+        let dx = pool.diff(e, syms[0]);
+        let dy = pool.diff(e, syms[1]);
+        let a = pool.mul(two, dx);
+        let b = pool.mul(x, dy);
+        let partials = pool.add(a, b);
+        let (got, expected) = (pool.eval(along, &at), pool.eval(partials, &at));
+        let scale = largest_intermediate(&pool, partials, &at);
+        prop_assume!(got.is_finite() && expected.is_finite() && scale.is_finite());
+        prop_assert!(
+            (got - expected).abs() <= 1e-9 * (1.0 + scale),
+            "D({}) = {} = {got}, partials {} = {expected}",
+            pool.display(e), pool.display(along), pool.display(partials)
+        );
+        prop_assert_eq!(pool.rebuild(along), along);
+        // The memo makes a second request free.
+        let len = pool.len();
+        prop_assert_eq!(pool.diff_along(e, &mut tangent), along);
+        prop_assert_eq!(pool.len(), len);
     }
 
     /// Rebuilding a canonical expression through the constructors changes nothing.

@@ -1,7 +1,7 @@
 //! Specific identities of the canonical form, derivatives and printing.
 
 use super::parse::parse;
-use crate::expr::{ExprPool, Func, Node, Rational, SymId, Tape};
+use crate::expr::{ExprPool, Func, Node, Rational, SymId, Tangent, Tape};
 
 fn pool_xyz() -> (ExprPool, [SymId; 3]) {
     let mut pool = ExprPool::new();
@@ -161,6 +161,57 @@ fn derivative_rules() {
     }
     let e = p(&mut pool, "x*y");
     assert_eq!(pool.diff(e, y), pool.sym(x));
+}
+
+/// The total time derivative of `cⱼ·S²/2` for a shared sum `S = v + Σₖ cₖ·q̇ₖ` is
+/// `cⱼ·S·Ṡ`-shaped: every j reuses the one node `Ṡ = v̇ + Σₖ cₖ·q̈ₖ`, where the sum over symbols
+/// `Σₖ ∂/∂q̇ₖ(·)·q̈ₖ` would give each j its own n-term sum.
+#[test]
+fn derivative_along_a_tangent_shares_the_derivative_of_a_shared_sum() {
+    let mut pool = ExprPool::new();
+    let n = 8;
+    let v = pool.new_symbol("v");
+    let dv = pool.new_symbol("der(v)");
+    let rates: Vec<SymId> = (0..n)
+        .map(|k| pool.new_symbol(&format!("der(q_{k})")))
+        .collect();
+    let accelerations: Vec<SymId> = (0..n)
+        .map(|k| pool.new_symbol(&format!("der(der(q_{k}))")))
+        .collect();
+    let mut terms = vec![pool.sym(v)];
+    for (k, &r) in rates.iter().enumerate() {
+        let c = pool.int(k as i64 + 2);
+        let r = pool.sym(r);
+        terms.push(pool.mul(c, r));
+    }
+    let s = pool.sum(&terms);
+    let mut map = std::collections::BTreeMap::new();
+    map.insert(v, pool.sym(dv));
+    for (&r, &a) in rates.iter().zip(&accelerations) {
+        map.insert(r, pool.sym(a));
+    }
+    let mut tangent = Tangent::new(map);
+    let ds = pool.diff_along(s, &mut tangent);
+    assert_eq!(
+        pool.display(ds).to_string(),
+        "der(v) + 2*der(der(q_0)) + 3*der(der(q_1)) + 4*der(der(q_2)) + 5*der(der(q_3)) \
+         + 6*der(der(q_4)) + 7*der(der(q_5)) + 8*der(der(q_6)) + 9*der(der(q_7))"
+    );
+    let square = pool.powi(s, 2);
+    let m = pool.new_symbol("m");
+    let m = pool.sym(m);
+    for &r in &rates {
+        let momentum = {
+            let d = pool.diff(square, r);
+            pool.mul(m, d)
+        };
+        let d_momentum = pool.diff_along(momentum, &mut tangent);
+        // m·cⱼ·2·S is a product with S as a factor; its time derivative has Ṡ as a factor.
+        let Node::Mul(factors) = pool.node(d_momentum).clone() else {
+            panic!("not a product: {}", pool.display(d_momentum))
+        };
+        assert!(factors.contains(&ds), "{}", pool.display(d_momentum));
+    }
 }
 
 #[test]
