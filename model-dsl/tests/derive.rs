@@ -382,3 +382,37 @@ force x = -F_c*sign(der(x))
     let reparsed = mechanics::expr_from_text(&mut system, &printed).expect("parses back");
     assert_eq!(reparsed, eq, "{printed}");
 }
+
+/// A high power of a many-mode field is refused with a diagnostic at the integral, instead of
+/// expanding into 64⁴ products of mode shapes and a quadrature for each; the same integrand in
+/// a few modes derives.
+#[test]
+fn an_integrand_too_large_to_expand_is_refused() {
+    let source = |modes: usize| {
+        format!(
+            r#"
+model nonlinear_beam "a beam with a quartic bending term"
+param L = 0.4 [m]
+param rho_A = 0.2 [kg/m]
+param EI = 2.5 [N*m^2]
+param k_4 = 1e3 [N]
+field w(x in 0 .. L) [m] basis cantilever modes {modes}
+kinetic = 1/2*integral(rho_A*der(w)^2, x)
+potential = 1/2*integral(EI*dx(w, 2)^2, x) + 1/4*integral(k_4*dx(w)^4, x)
+"#
+        )
+    };
+    let few = source(4);
+    let system = model_dsl::compile(&few, &DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("{}", model_dsl::diagnostics::render(&d, "few", &few)));
+    assert_eq!(system.modes, Some(4));
+    let many = source(64);
+    let Err(diagnostics) = model_dsl::compile(&many, &DeriveOptions::default()) else {
+        panic!("a quartic integrand in 64 modes should be refused");
+    };
+    insta::assert_snapshot!(model_dsl::diagnostics::render(
+        &diagnostics,
+        "nonlinear_beam.lm",
+        &many
+    ));
+}

@@ -107,7 +107,7 @@ use std::fmt;
 pub use calculus::Tangent;
 pub use eval::Tape;
 pub use number::{FloatBits, Rational};
-pub use poly::NotPolynomial;
+pub use poly::{ExpansionError, LazyTerm, NotPolynomial};
 pub use pool::ExprPool;
 
 /// An expression: an index into an [`ExprPool`].

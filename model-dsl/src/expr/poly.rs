@@ -1,9 +1,15 @@
 //! Polynomial expansion and the decomposition of an expression into monomials of chosen
 //! symbols.
 //!
-//! This module owns `expand` (distribution of products over sums) and `polynomial_terms`; it
-//! leaves function calls and the bases of negative or non-integer powers alone, so an expanded
-//! expression is a sum of products whose factors are atoms, calls, or such powers.
+//! This module owns `expand` (distribution of products over sums), `polynomial_terms` and its
+//! lazy form `lazy_polynomial_terms`; it leaves function calls and the bases of negative or
+//! non-integer powers alone, so an expanded expression is a sum of products whose factors are
+//! atoms, calls, or such powers.
+//!
+//! The lazy form exists for integrands of assumed modes: `(v + Σₖ φₖ·q̇ₖ)²` has N² monomials
+//! φⱼφₖ, of which the integration keeps only the few whose integral is not zero (orthogonal
+//! modes keep N). Expanding first would intern all N² coefficient nodes `q̇ⱼ·q̇ₖ`; the lazy form
+//! keeps each coefficient as a list of unbuilt products until the caller asks for it.
 
 use std::collections::BTreeMap;
 
@@ -18,6 +24,39 @@ pub struct NotPolynomial {
     /// The offending factor of the expanded expression.
     pub offending: ExprId,
 }
+
+/// What stops [`ExprPool::lazy_polynomial_terms`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ExpansionError {
+    /// The expression is not a polynomial in the requested symbols.
+    #[error(transparent)]
+    NotPolynomial(#[from] NotPolynomial),
+    /// Expanding would produce more terms than allowed.
+    #[error("expanding {at:?} would produce {terms} terms (more than {limit})")]
+    TooManyTerms {
+        /// The product or power whose expansion is too large.
+        at: ExprId,
+        /// The number of terms its expansion would have, before collecting like monomials
+        /// (saturating).
+        terms: usize,
+        /// The limit that was asked for.
+        limit: usize,
+    },
+}
+
+/// One monomial of a lazily expanded polynomial: `Π vars[i]^p` for the `(i, p)` of
+/// `exponents`, times a coefficient that is the sum of `products`, each a list of factors free
+/// of the variables, not yet built into the pool ([`ExprPool::lazy_coefficient`] builds it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LazyTerm {
+    /// `(variable index, power)` with ascending indices and powers ≥ 1.
+    pub exponents: Vec<(usize, u32)>,
+    products: Vec<Vec<ExprId>>,
+}
+
+/// A polynomial as unbuilt terms, each a sparse exponent vector and the factors of its
+/// coefficient (before collecting like monomials).
+type LazyPolynomial = Vec<(Vec<(usize, u32)>, Vec<ExprId>)>;
 
 impl ExprPool {
     /// Distributes products over sums and positive integer powers of sums, recursively.
@@ -169,4 +208,163 @@ impl ExprPool {
         }
         Ok(out)
     }
+
+    /// `e` as monomials in `vars` with unbuilt coefficients, in ascending lexicographic order
+    /// of their (dense) exponent vectors, one per exponent vector.
+    ///
+    /// The same decomposition as [`polynomial_terms`](Self::polynomial_terms), but the
+    /// coefficients are only interned by [`lazy_coefficient`](Self::lazy_coefficient), for the
+    /// monomials the caller keeps: the pool does not grow with the monomials it drops.
+    /// Subexpressions free of `vars` are not expanded (they are factors of coefficients).
+    /// Fails with [`ExpansionError::TooManyTerms`] before any product would give more than
+    /// `max_terms` terms, so that a high power of a long sum is refused instead of exhausting
+    /// time and memory; a coefficient of zero is not detected (it is built as zero).
+    pub fn lazy_polynomial_terms(
+        &mut self,
+        e: ExprId,
+        vars: &[SymId],
+        max_terms: usize,
+    ) -> Result<Vec<LazyTerm>, ExpansionError> {
+        let mut keys = vec![0u64; vars.iter().map(|v| v.index() / 64 + 1).max().unwrap_or(0)];
+        for v in vars {
+            keys[v.index() / 64] |= 1 << (v.index() % 64);
+        }
+        let mut memo: FxHashMap<ExprId, LazyPolynomial> = FxHashMap::default();
+        let order = self.postorder(&[e]);
+        for n in order {
+            if !self.mentions_any(n, &keys) {
+                continue;
+            }
+            let child = |memo: &FxHashMap<ExprId, LazyPolynomial>, c: ExprId| -> LazyPolynomial {
+                match memo.get(&c) {
+                    Some(p) => p.clone(),
+                    None => vec![(Vec::new(), vec![c])],
+                }
+            };
+            let poly = match self.node(n).clone() {
+                Node::Sym(s) => {
+                    let i = vars
+                        .iter()
+                        .position(|&v| v == s)
+                        .expect("a mentioned variable");
+                    vec![(vec![(i, 1)], Vec::new())]
+                }
+                Node::Add(terms) => {
+                    let sum: LazyPolynomial = terms.iter().flat_map(|&t| child(&memo, t)).collect();
+                    if sum.len() > max_terms {
+                        return Err(ExpansionError::TooManyTerms {
+                            at: n,
+                            terms: sum.len(),
+                            limit: max_terms,
+                        });
+                    }
+                    sum
+                }
+                Node::Mul(factors) => {
+                    let mut acc: LazyPolynomial = vec![(Vec::new(), Vec::new())];
+                    for &f in factors.iter() {
+                        acc = lazy_product(&acc, &child(&memo, f), n, max_terms)?;
+                    }
+                    acc
+                }
+                Node::Pow(base, exponent) => {
+                    let power = self
+                        .as_rational(exponent)
+                        .and_then(|r| r.to_integer())
+                        .filter(|&p| p >= 1);
+                    let (Some(power), false) = (power, self.mentions_any(exponent, &keys)) else {
+                        return Err(NotPolynomial { offending: n }.into());
+                    };
+                    let base = child(&memo, base);
+                    let mut acc = base.clone();
+                    for _ in 1..power {
+                        acc = lazy_product(&acc, &base, n, max_terms)?;
+                    }
+                    acc
+                }
+                Node::Call(..) | Node::Rational(_) | Node::Float(_) | Node::Pi => {
+                    return Err(NotPolynomial { offending: n }.into());
+                }
+            };
+            memo.insert(n, poly);
+        }
+        let poly = memo
+            .remove(&e)
+            .unwrap_or_else(|| vec![(Vec::new(), vec![e])]);
+        let mut by_exponents: BTreeMap<Vec<u32>, LazyTerm> = BTreeMap::new();
+        for (exponents, factors) in poly {
+            let mut dense = vec![0u32; vars.len()];
+            for &(i, p) in &exponents {
+                dense[i] = p;
+            }
+            by_exponents
+                .entry(dense)
+                .or_insert_with(|| LazyTerm {
+                    exponents,
+                    products: Vec::new(),
+                })
+                .products
+                .push(factors);
+        }
+        Ok(by_exponents.into_values().collect())
+    }
+
+    /// The coefficient of a [`LazyTerm`], built and expanded, so that it has the form
+    /// [`polynomial_terms`](Self::polynomial_terms) gives it.
+    pub fn lazy_coefficient(&mut self, term: &LazyTerm) -> ExprId {
+        let products: Vec<ExprId> = term.products.iter().map(|p| self.product(p)).collect();
+        let sum = self.sum(&products);
+        self.expand(sum)
+    }
+}
+
+/// The product of two lazy polynomials, refused when it would have more than `max_terms` terms.
+fn lazy_product(
+    a: &LazyPolynomial,
+    b: &LazyPolynomial,
+    at: ExprId,
+    max_terms: usize,
+) -> Result<LazyPolynomial, ExpansionError> {
+    let terms = a.len().saturating_mul(b.len());
+    if terms > max_terms {
+        return Err(ExpansionError::TooManyTerms {
+            at,
+            terms,
+            limit: max_terms,
+        });
+    }
+    let mut out = Vec::with_capacity(terms);
+    for (ea, fa) in a {
+        for (eb, fb) in b {
+            let mut exponents = Vec::with_capacity(ea.len() + eb.len());
+            let (mut i, mut j) = (0, 0);
+            while i < ea.len() || j < eb.len() {
+                match (ea.get(i), eb.get(j)) {
+                    (Some(&(va, pa)), Some(&(vb, pb))) if va == vb => {
+                        exponents.push((va, pa + pb));
+                        i += 1;
+                        j += 1;
+                    }
+                    (Some(&x), Some(&(vb, _))) if x.0 < vb => {
+                        exponents.push(x);
+                        i += 1;
+                    }
+                    (Some(&x), None) => {
+                        exponents.push(x);
+                        i += 1;
+                    }
+                    (_, Some(&y)) => {
+                        exponents.push(y);
+                        j += 1;
+                    }
+                    (None, None) => unreachable!("the loop condition"),
+                }
+            }
+            let mut factors = Vec::with_capacity(fa.len() + fb.len());
+            factors.extend_from_slice(fa);
+            factors.extend_from_slice(fb);
+            out.push((exponents, factors));
+        }
+    }
+    Ok(out)
 }

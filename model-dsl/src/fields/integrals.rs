@@ -19,6 +19,15 @@
 //! zero at the accuracy of the computation, and genuine zeros — the orthogonality relations
 //! `∫φₖφⱼ = 0`, `∫φₖ''φⱼ'' = 0`, `∫φₖφⱼ'''' = 0` for k ≠ j — come out as exact zeros, which keeps
 //! modal mass and stiffness matrices structurally diagonal downstream.
+//!
+//! # Known zeros
+//! Those orthogonality relations are theorems, not numerical accidents: the modes are the
+//! eigenfunctions of φ'''' = β⁴φ with φ(0) = φ'(0) = 0 and φ''(1) = φ'''(1) = 0, a self-adjoint
+//! problem, so for k ≠ j integration by parts gives ∫φₖ''φⱼ'' = ∫φₖφⱼ'''' = βⱼ⁴∫φₖφⱼ and, by
+//! symmetry, (βⱼ⁴ − βₖ⁴)∫φₖφⱼ = 0; ∫φₖ'φⱼ''' = [φₖ'φⱼ'']₀¹ − ∫φₖ''φⱼ'' = 0 too.
+//! `integral_of_product` returns these zeros without quadrature: a quadratic form in N modes has
+//! N² products, of which all but N are such zeros, and each quadrature of a high mode costs
+//! thousands of mode evaluations. The quadrature snaps them to the same exact zero (tested).
 
 use std::sync::OnceLock;
 
@@ -45,7 +54,20 @@ const PANEL_ORDER: usize = 20;
 pub fn integral_of_product(basis: Basis, factors: &[(usize, u32)], xi_power: u32) -> f64 {
     match basis {
         Basis::Polynomial => polynomial::integral(factors, xi_power),
+        Basis::Cantilever if is_known_zero(factors, xi_power) => 0.0,
         Basis::Cantilever => cantilever_integral(factors, xi_power).value,
+    }
+}
+
+/// Whether a cantilever integral is one of the orthogonality relations of the module doc
+/// ("Known zeros"): ∫φₖ⁽ᵃ⁾φⱼ⁽ᵇ⁾ with k ≠ j, no power of ξ, and (a, b) one of (0, 0), (2, 2),
+/// (0, 4), (1, 3) or their reverses.
+fn is_known_zero(factors: &[(usize, u32)], xi_power: u32) -> bool {
+    match *factors {
+        [(k, a), (j, b)] if k != j && xi_power == 0 => {
+            matches!((a.min(b), a.max(b)), (0, 0) | (2, 2) | (0, 4) | (1, 3))
+        }
+        _ => false,
     }
 }
 

@@ -14,13 +14,25 @@
 //! replaces every monomial by its integral over [0, 1] times (b − a), computed by
 //! `fields::integral_of_product` (exactly for polynomial bases). The dependence on parameters
 //! (L, ρA, EI) stays symbolic. This module knows nothing of Lagrange's equations.
+//!
+//! Only integrands are expanded, and lazily (`ExprPool::lazy_polynomial_terms`): a coefficient
+//! is built only for a monomial whose integral is not zero, so the N² products φⱼφₖ of a
+//! quadratic form in orthogonal modes leave N coefficients in the pool, not N². A point value
+//! stays one sum: w(L) is the node Σₖ φₖ(1)·qₖ and der(w)(L) the node Σₖ φₖ(1)·q̇ₖ, and an
+//! energy such as m_e·(v + der(w)(L))²/2 keeps that sum as a factor through differentiation.
 
 use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
-use crate::expr::{ExprId, ExprPool, Func, SymId, Tangent};
+use crate::expr::{ExpansionError, ExprId, ExprPool, Func, SymId, Tangent};
 use crate::fields::{self, Basis};
 use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
+
+/// The most terms the expansion of one integrand may have (before like monomials are
+/// collected): enough for a quadratic form in 64 modes of several derivative orders, small
+/// enough that a refused integrand fails in well under a second. Every term costs a quadrature
+/// unless the basis knows it is zero, so higher powers of many-mode fields are refused.
+const MAX_INTEGRAND_TERMS: usize = 200_000;
 
 /// The pool symbols of one generalised coordinate.
 #[derive(Clone, Debug)]
@@ -435,10 +447,12 @@ impl<'m> Lowering<'m> {
         let xi = self.fields[f].xi;
         let mut vars: Vec<SymId> = atoms.iter().map(|a| a.3).collect();
         vars.push(xi);
-        let expanded = self.pool.expand(e);
-        let terms = match self.pool.polynomial_terms(expanded, &vars) {
+        let terms = match self
+            .pool
+            .lazy_polynomial_terms(e, &vars, MAX_INTEGRAND_TERMS)
+        {
             Ok(terms) => terms,
-            Err(err) => {
+            Err(ExpansionError::NotPolynomial(err)) => {
                 let offending = self.pool.display(err.offending).to_string();
                 self.diagnostics.push(Diagnostic {
                     message: "the integrand is not polynomial in the field".to_string(),
@@ -455,17 +469,41 @@ impl<'m> Lowering<'m> {
                 });
                 return self.pool.zero();
             }
+            Err(ExpansionError::TooManyTerms { limit, .. }) => {
+                let modes = self.fields[f].modes;
+                self.diagnostics.push(Diagnostic {
+                    message: "the integrand expands into too many terms".to_string(),
+                    primary: Label {
+                        span,
+                        message: format!(
+                            "in {modes} modes this integrand expands into more than {limit} products of mode shapes"
+                        ),
+                    },
+                    secondary: Vec::new(),
+                    notes: vec![format!(
+                        "integrals of assumed modes are evaluated term by term; a product of p factors of the field has about {modes}^p terms"
+                    )],
+                    help: Some(
+                        "use fewer modes for this field, or a lower power of the field in the integrand"
+                            .to_string(),
+                    ),
+                });
+                return self.pool.zero();
+            }
         };
         let basis = self.fields[f].basis;
         let mut sum = Vec::with_capacity(terms.len());
-        for (exps, coeff) in terms {
+        for term in terms {
             let mut factors = Vec::new();
-            for (i, &(_, k, d, _)) in atoms.iter().enumerate() {
-                for _ in 0..exps[i] {
-                    factors.push((k + 1, d as u32));
+            let mut xi_power = 0;
+            for &(i, power) in &term.exponents {
+                match atoms.get(i) {
+                    Some(&(_, k, d, _)) => {
+                        factors.extend(std::iter::repeat_n((k + 1, d as u32), power as usize));
+                    }
+                    None => xi_power = power,
                 }
             }
-            let xi_power = exps[atoms.len()];
             let value = match fields::integral_of_product_exact(basis, &factors, xi_power) {
                 Some((n, d)) => self.pool.rational(n, d),
                 None => {
@@ -473,9 +511,12 @@ impl<'m> Lowering<'m> {
                     float_or_exact(&mut self.pool, v)
                 }
             };
+            // The coefficient is built only for monomials whose integral is not zero: for
+            // orthogonal modes that is N of the N² monomials of a quadratic form.
             if self.pool.is_zero(value) {
                 continue;
             }
+            let coeff = self.pool.lazy_coefficient(&term);
             sum.push(self.pool.mul(coeff, value));
         }
         let integral = self.pool.sum(&sum);

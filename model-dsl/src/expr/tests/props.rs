@@ -396,4 +396,31 @@ proptest! {
                 "expanded term {} contains no sum", pool.display(t));
         }
     }
+
+    /// The lazy decomposition has the monomials and, once built, the very coefficients of
+    /// `polynomial_terms` (here in x and y, with z inside the coefficients).
+    #[test]
+    fn lazy_polynomial_terms_match_polynomial_terms(r in recipe(true)) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        if expanded_terms_bound(&pool, e) > MAX_EXPANDED_TERMS {
+            return Ok(());
+        }
+        let vars = [syms[0], syms[1]];
+        let eager = pool.polynomial_terms(e, &vars).expect("a polynomial");
+        let lazy = pool.lazy_polynomial_terms(e, &vars, 100_000).expect("a polynomial");
+        let mut built = Vec::new();
+        for term in &lazy {
+            let c = pool.lazy_coefficient(term);
+            if pool.is_zero(c) {
+                continue;
+            }
+            let mut dense = vec![0u32; vars.len()];
+            for &(i, p) in &term.exponents {
+                dense[i] = p;
+            }
+            built.push((dense, c));
+        }
+        prop_assert_eq!(&built, &eager, "{}", pool.display(e));
+    }
 }

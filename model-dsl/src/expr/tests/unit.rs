@@ -215,6 +215,33 @@ fn derivative_along_a_tangent_shares_the_derivative_of_a_shared_sum() {
 }
 
 #[test]
+fn lazy_expansion_is_refused_past_its_limit() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let e = p(&mut pool, "z*(1 + x + y)^3");
+    // 3·3 = 9 terms, then 9·3 = 27: refused at the cube with a limit of 26.
+    match pool.lazy_polynomial_terms(e, &[x, y], 26) {
+        Err(crate::expr::ExpansionError::TooManyTerms { at, terms, limit }) => {
+            assert_eq!(
+                (pool.display(at).to_string(), terms, limit),
+                ("(x + y + 1)^3".to_string(), 27, 26)
+            );
+        }
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+    let terms = pool
+        .lazy_polynomial_terms(e, &[x, y], 27)
+        .expect("within the limit");
+    // The monomials of degree ≤ 3 in two variables; x·y²'s coefficient is 3·z.
+    assert_eq!(terms.len(), 10);
+    let xy2 = terms
+        .iter()
+        .find(|t| t.exponents == [(0, 1), (1, 2)])
+        .expect("x*y^2");
+    let c = pool.lazy_coefficient(xy2);
+    assert_eq!(pool.display(c).to_string(), "3*z");
+}
+
+#[test]
 fn printing_is_clean() {
     let mut pool = ExprPool::new();
     let _theta = pool.new_symbol("theta");

@@ -142,6 +142,36 @@ fn sixty_four_mode_matrices_are_exactly_diagonal() {
 }
 
 #[test]
+fn known_zeros_are_what_the_quadrature_gives() {
+    // The shortcut of "Known zeros" may only skip work: every two-factor integral it answers
+    // must equal the quadrature's (snapped) value, and it must answer no other.
+    let mut answered = 0;
+    for k in 1..=12 {
+        for j in 1..=12 {
+            for a in 0..=4 {
+                for b in 0..=4 {
+                    for xi_power in 0..=1 {
+                        let factors = [(k, a), (j, b)];
+                        let quadrature = cantilever_integral(&factors, xi_power).value;
+                        if is_known_zero(&factors, xi_power) {
+                            answered += 1;
+                            assert_eq!(quadrature, 0.0, "{factors:?}, ξ^{xi_power}");
+                        }
+                        assert_eq!(
+                            cantilever(&factors, xi_power),
+                            quadrature,
+                            "{factors:?}, ξ^{xi_power}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // 12·11 ordered pairs of modes times the 6 ordered derivative pairs.
+    assert_eq!(answered, 12 * 11 * 6);
+}
+
+#[test]
 fn genuinely_non_zero_integrals_are_not_snapped() {
     // ∫φₖφⱼ' and ∫φₖ'φⱼ' for k ≠ j are not orthogonality relations and must survive.
     for k in 1..=8 {
