@@ -416,3 +416,85 @@ potential = 1/2*integral(EI*dx(w, 2)^2, x) + 1/4*integral(k_4*dx(w)^4, x)
         &many
     ));
 }
+
+/// The value of a parameter at its default.
+fn param(system: &System, name: &str) -> f64 {
+    system.params[system.param_index(name).expect("a parameter")].value
+}
+
+/// The cart pendulum linearised at its initial angle φ₀: K has the one entry m·g·l·cos φ₀, so
+/// besides the cart's rigid mode (0 Hz) ω² = K_φφ·(M⁻¹)_φφ = g·cos φ₀·(M + m)/(l·(M + m·sin²φ₀)).
+#[test]
+fn natural_frequencies_of_the_cart_pendulum_at_its_initial_angle() {
+    let system = compile("cart_pendulum");
+    let (big_m, m, l, g) = (
+        param(&system, "M"),
+        param(&system, "m"),
+        param(&system, "l"),
+        param(&system, "g"),
+    );
+    let phi0: f64 = 0.3;
+    let omega2 = g * phi0.cos() * (big_m + m) / (l * (big_m + m * phi0.sin().powi(2)));
+    let expected = omega2.sqrt() / std::f64::consts::TAU;
+    let got = &system.checks.natural_frequencies_hz;
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert_eq!(got[0], 0.0, "the cart's rigid mode");
+    assert!(
+        (got[1] - expected).abs() < 1e-12 * expected,
+        "{got:?} vs {expected}"
+    );
+}
+
+/// A bare cantilever in its own modes has the textbook frequencies βₖ²·√(EI/(ρA·L⁴))/2π.
+#[test]
+fn natural_frequencies_of_a_cantilever_are_the_textbook_ones() {
+    let source = r#"
+model cantilever "an Euler-Bernoulli cantilever"
+param L = 0.4 [m]
+param rho_A = 0.2 [kg/m]
+param EI = 2.5 [N*m^2]
+field w(x in 0 .. L) [m] basis cantilever modes 4
+kinetic = 1/2*integral(rho_A*der(w)^2, x)
+potential = 1/2*integral(EI*dx(w, 2)^2, x)
+"#;
+    let system = model_dsl::compile(source, &DeriveOptions::default()).expect("derives");
+    let scale = (2.5f64 / (0.2 * 0.4f64.powi(4))).sqrt() / std::f64::consts::TAU;
+    let got = &system.checks.natural_frequencies_hz;
+    assert_eq!(got.len(), 4, "{got:?}");
+    for (k, &f) in got.iter().enumerate() {
+        let expected = fields::cantilever_beta(k + 1).powi(2) * scale;
+        assert!(
+            (f - expected).abs() < 1e-10 * expected,
+            "mode {}: {f} vs {expected}",
+            k + 1
+        );
+    }
+}
+
+/// The FRMS beam clamped at a fixed base, with its tip mass, in three assumed modes: the
+/// reference model's README gives 1.7210, 47.471 and 156.02 Hz for this truncation (and
+/// 1.7198, 47.144, 152.10 Hz from the exact frequency equation).
+#[test]
+fn natural_frequencies_of_the_frms_beam_with_its_tip_mass() {
+    let source = r#"
+model tip_mass_beam "the FRMS beam on a fixed base"
+param L = 0.400 [m]
+param b = 0.045 [m]
+param h = 0.003 [m]
+param E = 25.24e9 [Pa]
+param rho = 2030 [kg/m^3]
+param m_e = 1.0 [kg]
+let A = b*h
+let I = b*h^3/12
+field w(x in 0 .. L) [m] basis cantilever modes 3
+kinetic = 1/2*integral(rho*A*der(w)^2, x) + 1/2*m_e*der(w)(L)^2
+potential = 1/2*integral(E*I*dx(w, 2)^2, x)
+"#;
+    let system = model_dsl::compile(source, &DeriveOptions::default()).expect("derives");
+    let got = &system.checks.natural_frequencies_hz;
+    let reference = [1.7210, 47.471, 156.02];
+    assert_eq!(got.len(), 3, "{got:?}");
+    for (f, r) in got.iter().zip(reference) {
+        assert!((f - r).abs() < 0.6e-4 * r, "{got:?} vs {reference:?}");
+    }
+}

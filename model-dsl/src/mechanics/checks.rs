@@ -5,12 +5,18 @@
 //! state, or the equations cannot be solved for the rates. Symmetry is checked symbolically
 //! (hash-consing makes it an id comparison), definiteness numerically with nalgebra's
 //! symmetric eigen-decomposition at the parameters' default values.
+//!
+//! The natural frequencies of the mechanical subsystem, linearised at the initial state, come
+//! from that mass block and the stiffness K = ∂²V/∂q∂q of the potential energy, by
+//! `fields::modal` (the generalised eigenproblem K v = ω² M v).
 
 use nalgebra::DMatrix;
 
 use crate::diagnostics::{Diagnostic, Label};
+use crate::expr::ExprId;
+use crate::fields::modal;
 use crate::mechanics::lagrange::coordinate_span;
-use crate::mechanics::system::{EquationKind, System};
+use crate::mechanics::system::{EquationKind, StateRole, System};
 use crate::resolve::ResolvedModel;
 
 /// Fills `system.checks` with the symmetry and definiteness of M; a singular or indefinite M
@@ -169,6 +175,63 @@ pub(crate) fn mass_matrix_checks(
         Ok(())
     } else {
         Err(diagnostics)
+    }
+}
+
+/// Fills `system.checks.natural_frequencies_hz`: the frequencies of M q̈ + K q = 0 over the
+/// mechanical and modal coordinates, with M their block of the mass matrix and K = ∂²V/∂q∂q,
+/// both at the initial state. Left empty when there is no potential energy or no such
+/// coordinate, and when the pair has no real frequencies (M singular, which the mass-matrix
+/// check reports, or the initial state an unstable equilibrium of V).
+pub(crate) fn natural_frequencies(system: &mut System, potential: ExprId) {
+    if system.pool.is_zero(potential) {
+        return;
+    }
+    let rows: Vec<usize> = system
+        .equations
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| matches!(e.kind, EquationKind::Motion | EquationKind::Modal))
+        .map(|(i, _)| i)
+        .collect();
+    // A dynamic equation's index is the index of its velocity state; its coordinate's position
+    // is the position state of the same coordinate.
+    let positions: Vec<_> = rows
+        .iter()
+        .map(|&r| {
+            system
+                .states
+                .iter()
+                .find(|s| {
+                    s.role == StateRole::Position && s.coordinate == system.states[r].coordinate
+                })
+                .map(|s| s.y)
+                .expect("a mechanical coordinate has a position state")
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let values = initial_values(system);
+    let n = rows.len();
+    let mut mass = vec![vec![0.0; n]; n];
+    for (i, &r) in rows.iter().enumerate() {
+        for &(state, coef) in &system.equations[r].rates {
+            if let Some(j) = rows.iter().position(|&c| c == state) {
+                mass[i][j] = system.pool.eval(coef, &values);
+            }
+        }
+    }
+    let mut stiffness = vec![vec![0.0; n]; n];
+    for (i, &qi) in positions.iter().enumerate() {
+        let d = system.pool.diff(potential, qi);
+        for (j, &qj) in positions.iter().enumerate() {
+            let dd = system.pool.diff(d, qj);
+            stiffness[i][j] = system.pool.eval(dd, &values);
+        }
+    }
+    if let Ok(frequencies) = modal::natural_frequencies_hz(&mass, &stiffness) {
+        system.checks.natural_frequencies_hz = frequencies;
     }
 }
 

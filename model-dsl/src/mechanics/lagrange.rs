@@ -507,6 +507,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         pool: low.pool,
     };
     crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
+    crate::mechanics::checks::natural_frequencies(&mut system, potential);
     Ok(system)
 }
 

@@ -53,7 +53,9 @@ pub struct Checks {
     /// The supplied power P with dE/dt = P along solutions.
     pub power: Option<ExprId>,
     /// The natural frequencies (Hz) of the mechanical subsystem linearised at the initial
-    /// state, from M and K = ∂²V/∂q∂q (empty when there is no potential energy).
+    /// state, from M and K = ∂²V/∂q∂q, ascending, a rigid-body mode as 0 (empty when there is
+    /// no potential energy, or when the pair has no real frequencies: M singular or the initial
+    /// state an unstable equilibrium).
     pub natural_frequencies_hz: Vec<f64>,
 }
 
