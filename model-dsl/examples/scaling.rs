@@ -22,8 +22,8 @@ fn main() {
             modes: Some(n),
             ..DeriveOptions::default()
         };
-        // The fastest of three runs (one for large N), to damp the noise of a shared machine.
-        let reps = if n >= 64 { 1 } else { 3 };
+        // The fastest of five runs, to damp the noise of a shared machine.
+        let reps = 5;
         let mut best = f64::INFINITY;
         let mut system = None;
         for _ in 0..reps {

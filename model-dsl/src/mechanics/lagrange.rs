@@ -307,7 +307,14 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
     // Fill in the dynamic equations: residual, rate coefficients, remaining terms.
     let accelerations: BTreeMap<SymId, ExprId> =
         (0..n_coords).map(|c| (low.coords[c].acc, zero)).collect();
-    for &(eq_idx, c) in &dynamic_rows {
+    // One substitution for all equations, so that a subexpression they share (the tip
+    // acceleration of a beam, in every modal equation) is substituted once.
+    let dynamic_equations: Vec<ExprId> = dynamic_rows
+        .iter()
+        .map(|&(_, c)| coord_equations[c].equation)
+        .collect();
+    let without_rates_all = low.pool.subst_all(&dynamic_equations, &accelerations);
+    for (&(eq_idx, c), &without_rates) in dynamic_rows.iter().zip(&without_rates_all) {
         let ce = &coord_equations[c];
         let mut rates = Vec::new();
         for (s, &state) in velocity_state.iter().enumerate() {
@@ -316,7 +323,6 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
                 rates.push((state, coef));
             }
         }
-        let without_rates = low.pool.subst(ce.equation, &accelerations);
         let rest = low.pool.add(without_rates, ce.source);
         let eq = &mut equations[eq_idx];
         eq.residual = ce.equation;
