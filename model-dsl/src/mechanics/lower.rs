@@ -29,9 +29,10 @@ use crate::fields::{self, Basis};
 use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
 
 /// The most terms the expansion of one integrand may have (before like monomials are
-/// collected): enough for a quadratic form in 64 modes of several derivative orders, small
-/// enough that a refused integrand fails in well under a second. Every term costs a quadrature
-/// unless the basis knows it is zero, so higher powers of many-mode fields are refused.
+/// collected): a quadratic form in 64 modes has 65² = 4225, a quartic one in 64 modes 65⁴ ≈ 1.8e7.
+/// The expansion stops as soon as a product would pass the limit, so a refused integrand fails
+/// at once; an accepted one costs at most about a quadrature per term (seconds at the limit,
+/// when its monomials are not orthogonality zeros).
 const MAX_INTEGRAND_TERMS: usize = 200_000;
 
 /// The pool symbols of one generalised coordinate.
