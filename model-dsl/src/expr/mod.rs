@@ -104,9 +104,10 @@ mod tests;
 
 use std::fmt;
 
+pub use calculus::Tangent;
 pub use eval::Tape;
 pub use number::{FloatBits, Rational};
-pub use poly::NotPolynomial;
+pub use poly::{ExpansionError, LazyTerm, NotPolynomial};
 pub use pool::ExprPool;
 
 /// An expression: an index into an [`ExprPool`].

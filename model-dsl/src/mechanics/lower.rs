@@ -2,7 +2,10 @@
 //!
 //! Every coordinate r gets three pool symbols: its position r, its rate ṙ and its second rate
 //! r̈. `der(E)` is the total time derivative by the chain rule,
-//! dE/dt = ∂E/∂t + Σ ∂E/∂r·ṙ + Σ ∂E/∂ṙ·r̈ + Σ ∂E/∂z·ż (z the extra states).
+//! dE/dt = ∂E/∂t + Σ ∂E/∂r·ṙ + Σ ∂E/∂ṙ·r̈ + Σ ∂E/∂z·ż (z the extra states), computed node by
+//! node as the derivative along the tangent t ↦ 1, r ↦ ṙ, ṙ ↦ r̈, z ↦ ż
+//! ([`ExprPool::diff_along`]), so that a subexpression shared by many expressions (the tip
+//! velocity v + Σₖ cₖ·q̇ₖ in every modal momentum) has one shared time derivative.
 //!
 //! A field w(x, t) on a ≤ x ≤ b with N modes is w = Σₖ φₖ(ξ)·qₖ(t), ξ = (x − a)/(b − a). Inside
 //! the pool, φₖ⁽ᵈ⁾(ξ) and ξ are symbols of their own ("basis atoms"); ∂/∂x is
@@ -11,13 +14,26 @@
 //! replaces every monomial by its integral over [0, 1] times (b − a), computed by
 //! `fields::integral_of_product` (exactly for polynomial bases). The dependence on parameters
 //! (L, ρA, EI) stays symbolic. This module knows nothing of Lagrange's equations.
+//!
+//! Only integrands are expanded, and lazily (`ExprPool::lazy_polynomial_terms`): a coefficient
+//! is built only for a monomial whose integral is not zero, so the N² products φⱼφₖ of a
+//! quadratic form in orthogonal modes leave N coefficients in the pool, not N². A point value
+//! stays one sum: w(L) is the node Σₖ φₖ(1)·qₖ and der(w)(L) the node Σₖ φₖ(1)·q̇ₖ, and an
+//! energy such as m_e·(v + der(w)(L))²/2 keeps that sum as a factor through differentiation.
 
 use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
-use crate::expr::{ExprId, ExprPool, Func, SymId};
+use crate::expr::{ExpansionError, ExprId, ExprPool, Func, SymId, Tangent};
 use crate::fields::{self, Basis};
 use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
+
+/// The most terms the expansion of one integrand may have (before like monomials are
+/// collected): a quadratic form in 64 modes has 65² = 4225, a quartic one in 64 modes 65⁴ ≈ 1.8e7.
+/// The expansion stops as soon as a product would pass the limit, so a refused integrand fails
+/// at once; an accepted one costs at most about a quadrature per term (seconds at the limit,
+/// when its monomials are not orthogonality zeros).
+const MAX_INTEGRAND_TERMS: usize = 200_000;
 
 /// The pool symbols of one generalised coordinate.
 #[derive(Clone, Debug)]
@@ -69,6 +85,10 @@ pub(crate) struct Lowering<'m> {
     pub(crate) algebraics: Vec<SymId>,
     fields: Vec<FieldAtoms>,
     lets: Vec<Option<ExprId>>,
+    /// The total time derivative as a derivation on the pool, with its memo; made on first use,
+    /// so that the rate symbols enter the pool (and the canonical order of factors, which
+    /// sorts by id) where a time derivative first needs them.
+    time_tangent: Option<Tangent>,
     pub(crate) diagnostics: Vec<Diagnostic>,
 }
 
@@ -125,7 +145,7 @@ impl<'m> Lowering<'m> {
                 upper: zero,
             });
         }
-        let extras = model
+        let extras: Vec<(SymId, SymId)> = model
             .states
             .iter()
             .map(|s| {
@@ -150,6 +170,7 @@ impl<'m> Lowering<'m> {
             algebraics,
             fields: fields_out,
             lets: vec![None; model.lets.len()],
+            time_tangent: None,
             diagnostics: Vec::new(),
         };
         for (i, f) in model.fields.iter().enumerate() {
@@ -427,10 +448,12 @@ impl<'m> Lowering<'m> {
         let xi = self.fields[f].xi;
         let mut vars: Vec<SymId> = atoms.iter().map(|a| a.3).collect();
         vars.push(xi);
-        let expanded = self.pool.expand(e);
-        let terms = match self.pool.polynomial_terms(expanded, &vars) {
+        let terms = match self
+            .pool
+            .lazy_polynomial_terms(e, &vars, MAX_INTEGRAND_TERMS)
+        {
             Ok(terms) => terms,
-            Err(err) => {
+            Err(ExpansionError::NotPolynomial(err)) => {
                 let offending = self.pool.display(err.offending).to_string();
                 self.diagnostics.push(Diagnostic {
                     message: "the integrand is not polynomial in the field".to_string(),
@@ -447,17 +470,41 @@ impl<'m> Lowering<'m> {
                 });
                 return self.pool.zero();
             }
+            Err(ExpansionError::TooManyTerms { limit, .. }) => {
+                let modes = self.fields[f].modes;
+                self.diagnostics.push(Diagnostic {
+                    message: "the integrand expands into too many terms".to_string(),
+                    primary: Label {
+                        span,
+                        message: format!(
+                            "in {modes} modes this integrand expands into more than {limit} products of mode shapes"
+                        ),
+                    },
+                    secondary: Vec::new(),
+                    notes: vec![format!(
+                        "integrals of assumed modes are evaluated term by term; a product of p factors of the field has about {modes}^p terms"
+                    )],
+                    help: Some(
+                        "use fewer modes for this field, or a lower power of the field in the integrand"
+                            .to_string(),
+                    ),
+                });
+                return self.pool.zero();
+            }
         };
         let basis = self.fields[f].basis;
         let mut sum = Vec::with_capacity(terms.len());
-        for (exps, coeff) in terms {
+        for term in terms {
             let mut factors = Vec::new();
-            for (i, &(_, k, d, _)) in atoms.iter().enumerate() {
-                for _ in 0..exps[i] {
-                    factors.push((k + 1, d as u32));
+            let mut xi_power = 0;
+            for &(i, power) in &term.exponents {
+                match atoms.get(i) {
+                    Some(&(_, k, d, _)) => {
+                        factors.extend(std::iter::repeat_n((k + 1, d as u32), power as usize));
+                    }
+                    None => xi_power = power,
                 }
             }
-            let xi_power = exps[atoms.len()];
             let value = match fields::integral_of_product_exact(basis, &factors, xi_power) {
                 Some((n, d)) => self.pool.rational(n, d),
                 None => {
@@ -465,9 +512,12 @@ impl<'m> Lowering<'m> {
                     float_or_exact(&mut self.pool, v)
                 }
             };
+            // The coefficient is built only for monomials whose integral is not zero: for
+            // orthogonal modes that is N of the N² monomials of a quadratic form.
             if self.pool.is_zero(value) {
                 continue;
             }
+            let coeff = self.pool.lazy_coefficient(&term);
             sum.push(self.pool.mul(coeff, value));
         }
         let integral = self.pool.sum(&sum);
@@ -476,26 +526,42 @@ impl<'m> Lowering<'m> {
         self.pool.mul(len, integral)
     }
 
-    /// The total time derivative by the chain rule.
+    /// The total time derivative by the chain rule (see the module doc).
     pub(crate) fn time_derivative(&mut self, e: ExprId) -> ExprId {
-        let mut terms = vec![self.pool.diff(e, self.time)];
-        for i in 0..self.coords.len() {
-            let (pos, vel, acc) = (self.coords[i].pos, self.coords[i].vel, self.coords[i].acc);
-            let d_pos = self.pool.diff(e, pos);
-            let v = self.pool.sym(vel);
-            terms.push(self.pool.mul(d_pos, v));
-            let d_vel = self.pool.diff(e, vel);
-            let a = self.pool.sym(acc);
-            terms.push(self.pool.mul(d_vel, a));
-        }
-        for i in 0..self.extras.len() {
-            let (y, yp) = self.extras[i];
-            let d = self.pool.diff(e, y);
-            let r = self.pool.sym(yp);
-            terms.push(self.pool.mul(d, r));
-        }
-        self.pool.sum(&terms)
+        let tangent = match &mut self.time_tangent {
+            Some(tangent) => tangent,
+            None => self.time_tangent.insert(time_tangent(
+                &mut self.pool,
+                self.time,
+                &self.coords,
+                &self.extras,
+            )),
+        };
+        self.pool.diff_along(e, tangent)
     }
+}
+
+/// The tangent of the total time derivative: t ↦ 1, r ↦ ṙ and ṙ ↦ r̈ for every coordinate,
+/// z ↦ ż for every extra state. Second rates, algebraic unknowns, parameters and the basis
+/// atoms (functions of ξ alone) have derivative zero.
+fn time_tangent(
+    pool: &mut ExprPool,
+    time: SymId,
+    coords: &[CoordSyms],
+    extras: &[(SymId, SymId)],
+) -> Tangent {
+    let mut rates = BTreeMap::new();
+    rates.insert(time, pool.one());
+    for c in coords {
+        let (vel, acc) = (pool.sym(c.vel), pool.sym(c.acc));
+        rates.insert(c.pos, vel);
+        rates.insert(c.vel, acc);
+    }
+    for &(y, yp) in extras {
+        let rate = pool.sym(yp);
+        rates.insert(y, rate);
+    }
+    Tangent::new(rates)
 }
 
 fn new_coord(

@@ -8,7 +8,7 @@
 use proptest::prelude::*;
 
 use super::parse::parse;
-use crate::expr::{ExprId, ExprPool, Func, Node, SymId, Tape};
+use crate::expr::{ExprId, ExprPool, Func, Node, SymId, Tangent, Tape};
 
 #[derive(Clone, Debug)]
 enum Recipe {
@@ -242,6 +242,36 @@ proptest! {
         );
     }
 
+    /// The derivative along a tangent is the tangent's combination of partial derivatives:
+    /// with `D(x) = 2`, `D(y) = x` and `D(z) = 0`, `D(e) = 2·∂e/∂x + x·∂e/∂y`.
+    #[test]
+    fn diff_along_is_the_combination_of_partials(r in recipe(false), at in point()) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let two = pool.int(2);
+        let x = pool.sym(syms[0]);
+        let mut tangent = Tangent::new([(syms[0], two), (syms[1], x)].into_iter().collect());
+        let along = pool.diff_along(e, &mut tangent);
+        let dx = pool.diff(e, syms[0]);
+        let dy = pool.diff(e, syms[1]);
+        let a = pool.mul(two, dx);
+        let b = pool.mul(x, dy);
+        let partials = pool.add(a, b);
+        let (got, expected) = (pool.eval(along, &at), pool.eval(partials, &at));
+        let scale = largest_intermediate(&pool, partials, &at);
+        prop_assume!(got.is_finite() && expected.is_finite() && scale.is_finite());
+        prop_assert!(
+            (got - expected).abs() <= 1e-9 * (1.0 + scale),
+            "D({}) = {} = {got}, partials {} = {expected}",
+            pool.display(e), pool.display(along), pool.display(partials)
+        );
+        prop_assert_eq!(pool.rebuild(along), along);
+        // The memo makes a second request free.
+        let len = pool.len();
+        prop_assert_eq!(pool.diff_along(e, &mut tangent), along);
+        prop_assert_eq!(pool.len(), len);
+    }
+
     /// Rebuilding a canonical expression through the constructors changes nothing.
     #[test]
     fn canonical_form_is_idempotent(r in recipe(false)) {
@@ -365,5 +395,32 @@ proptest! {
             prop_assert!(!pool.postorder(&[t]).iter().any(|&n| matches!(pool.node(n), Node::Add(_))),
                 "expanded term {} contains no sum", pool.display(t));
         }
+    }
+
+    /// The lazy decomposition has the monomials and, once built, the very coefficients of
+    /// `polynomial_terms` (here in x and y, with z inside the coefficients).
+    #[test]
+    fn lazy_polynomial_terms_match_polynomial_terms(r in recipe(true)) {
+        let (mut pool, syms) = setup();
+        let e = build(&mut pool, &syms, &r);
+        if expanded_terms_bound(&pool, e) > MAX_EXPANDED_TERMS {
+            return Ok(());
+        }
+        let vars = [syms[0], syms[1]];
+        let eager = pool.polynomial_terms(e, &vars).expect("a polynomial");
+        let lazy = pool.lazy_polynomial_terms(e, &vars, 100_000).expect("a polynomial");
+        let mut built = Vec::new();
+        for term in &lazy {
+            let c = pool.lazy_coefficient(term);
+            if pool.is_zero(c) {
+                continue;
+            }
+            let mut dense = vec![0u32; vars.len()];
+            for &(i, p) in &term.exponents {
+                dense[i] = p;
+            }
+            built.push((dense, c));
+        }
+        prop_assert_eq!(&built, &eager, "{}", pool.display(e));
     }
 }
