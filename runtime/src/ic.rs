@@ -9,7 +9,9 @@
 //! G is affine in c); otherwise from difference quotients in u. The iteration is damped by a
 //! backtracking line search on the merit ‖J⁻¹F‖ (IDA's `IDALineSrch` uses the same merit) and
 //! has converged when the Newton step is below 0.0033 in the weighted norm (IDA's `epsiccon` =
-//! 0.01 · epsNewt). Allocation here is fine: this runs once, before stepping.
+//! 0.01 · epsNewt), or below the step that the round-off of F alone causes (estimated from the
+//! sizes of F's terms, see `residual_noise`): a tight atol on a y′ that is zero would otherwise
+//! ask for more digits than F has. Allocation here is fine: this runs once, before stepping.
 //!
 //! This module must not know about the BDF history beyond writing φ₀ = y(t₀) and y′(t₀).
 
@@ -53,13 +55,21 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             .then(|| Mat::<f64>::zeros(n, n));
 
         self.ic_residual(t0, &y, &yp, &mut res)?;
+        let noise = self.residual_noise(t0, &y, &yp, &res);
+        let mut noise_step = vec![0.0; n];
         for iteration in 1..=MAX_IC_ITERS {
             self.ic_matrix(t0, &y, &yp, &res, &weights, parts.as_mut())?;
             step.copy_from_slice(&res);
             self.lin.solve_in_place(&mut step);
             let merit = wrms(&step, &weights);
-            if merit <= EPS_IC * 1e-3 {
-                // Already consistent to round-off.
+            // The Newton step that round-off in F alone would cause: below it the iterate
+            // cannot be improved, and there it is consistent as far as F can tell.
+            noise_step.copy_from_slice(&noise);
+            self.lin.solve_in_place(&mut noise_step);
+            let limit = EPS_IC.max(wrms(&noise_step, &weights));
+            if merit <= limit {
+                // Consistent: IDA's `idaNewtonIC` stops here too (the first step's norm below
+                // epsiccon). The step is applied all the same, which costs nothing.
                 self.accept_ic(&y, &yp, &step);
                 return Ok(());
             }
@@ -86,7 +96,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                         yp.copy_from_slice(&yp_try);
                         res.copy_from_slice(&res_try);
                         self.ic_weights(&yp, &mut weights);
-                        if wrms(&next, &weights) <= EPS_IC {
+                        if wrms(&next, &weights) <= limit {
                             // Apply the (cheap, already computed) next correction too.
                             self.accept_ic(&y, &yp, &next);
                             return Ok(());
@@ -101,6 +111,33 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             }
         }
         Err(self.inconsistent(t0, MAX_IC_ITERS, &res))
+    }
+
+    /// An estimate of the round-off in each F_i near the solution: a few units of round-off of
+    /// the sizes of the terms F_i is made of, taken as |F_i(t₀, y, 0)| (the sources and the
+    /// terms in y, with every differential y′ set to 0) plus |F_i(t₀, y, y′) − F_i(t₀, y, 0)|
+    /// (the terms in y′). A motor's voltage row sums supply, inductive and resistive terms of
+    /// 100 V to a residual of 1e-14, which no y′ can reduce further.
+    fn residual_noise(&mut self, t0: f64, y: &[f64], yp: &[f64], res: &[f64]) -> Vec<f64> {
+        let yp_zero: Vec<f64> = yp
+            .iter()
+            .zip(&self.differential)
+            .map(|(&v, &d)| if d { 0.0 } else { v })
+            .collect();
+        let mut base = vec![0.0; self.n];
+        self.model.residual(t0, y, &yp_zero, &mut base);
+        self.stats.ic_residual_evals += 1;
+        base.iter()
+            .zip(res)
+            .map(|(&b, &r)| {
+                let size = b.abs() + (r - b).abs();
+                if size.is_finite() {
+                    16.0 * UROUND * size
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 
     /// The weights of the unknowns at the iterate y′ (the y weights are the solver's).
