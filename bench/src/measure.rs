@@ -47,11 +47,10 @@ pub fn frms_config(rtol: f64) -> BdfConfig {
 /// A model started from given initial values (y(t₀) and the guess of y′(t₀)) instead of its
 /// own [`DaeModel::initial_state`]; everything else is delegated.
 ///
-/// The compiled models start from y′(t₀) = 0, and from that guess the runtime's
-/// consistent-initial-value iteration fails at rtol 1e-8 for the tape model (its y′ weights stay
-/// those of the zero guess, 1/atol, so round-off in F of the size of the supply voltage cannot
-/// meet the test; see BENCHMARKS.md). The benchmarks therefore give every model the
-/// hand-written model's exact consistent y′(t₀), so that all of them do the same work.
+/// The compiled models start from the guess y′(t₀) = 0, which the runtime makes consistent; the
+/// benchmarks nevertheless give every model the hand-written model's exact consistent y′(t₀),
+/// so that all of them start from the same values and do comparable work
+/// (`tests/start.rs` checks that both starts set up).
 pub struct Started<'m> {
     /// The model.
     pub inner: &'m dyn DaeModel,
