@@ -19,18 +19,19 @@
 //! M_jk = ρAL δⱼₖ + m_e cⱼ cₖ          (dense: the tip mass couples every pair of modes)
 //! ```
 //!
-//! and V = ½ Σ Kₖ qₖ², Kₖ = EI βₖ⁴ / L³. With the flux linkages
+//! and V = ½ Σ Kₖ qₖ², Kₖ = EI βₖ⁴ / L³; the beam's Kelvin–Voigt dissipation
+//! ½ η ∫ EI (∂²ẇ/∂x²)² dx is ½ η Σ Kₖ q̇ₖ² (zero by default, as the reference). With the flux linkages
 //! λₘ = L_s iₘ + M Σ_{l≠m} i_l + ψ_f cos(pθ − φₘ) (φ = 0, 2π/3, −2π/3) the Lagrange–Maxwell
 //! equations are
 //!
 //! ```text
 //! M_θθ ω̇ + Σ M_θk q̈ₖ + B ω + p ψ_f Σ iₘ sin(pθ − φₘ) + r μ m_s g tanh(r ω / v_s) = 0
-//! M_θj ω̇ + ρAL q̈ⱼ + m_e cⱼ Σ cₖ q̈ₖ + Kⱼ qⱼ = 0
+//! M_θj ω̇ + ρAL q̈ⱼ + m_e cⱼ Σ cₖ q̈ₖ + η Kⱼ q̇ⱼ + Kⱼ qⱼ = 0
 //! L_s i̇ₘ + M Σ_{l≠m} i̇_l + R iₘ − p ψ_f ω sin(pθ − φₘ) − U sin(2πft − 2πm/3) = 0
 //! ```
 //!
 //! plus the supplied-work integral of the compiler's energy audit,
-//! W′ + B ω² + R Σ iₘ² − Σ uₘ iₘ + r ω μ m_s g tanh(r ω / v_s) = 0. The sum Σ cₖ q̈ₖ is formed
+//! W′ + B ω² + η Σ Kₖ q̇ₖ² + R Σ iₘ² − Σ uₘ iₘ + r ω μ m_s g tanh(r ω / v_s) = 0. The sum Σ cₖ q̈ₖ is formed
 //! once, so that a residual costs O(N); the iteration matrix has the dense N × N modal block.
 
 use std::f64::consts::PI;
@@ -53,6 +54,8 @@ pub struct FrmsParams {
     pub rho: f64,
     /// End mass m_e [kg].
     pub m_e: f64,
+    /// Kelvin–Voigt damping time η [s] of the beam (0: undamped).
+    pub eta: f64,
     /// Rotor inertia J_R [kg·m²].
     pub j_r: f64,
     /// Lead screw length L_b [m].
@@ -100,6 +103,7 @@ impl Default for FrmsParams {
             e: 25.24e9,
             rho: 2030.0,
             m_e: 1.0,
+            eta: 0.0,
             j_r: 0.005,
             l_b: 0.800,
             d: 0.010,
@@ -323,11 +327,15 @@ impl DaeModel for FrmsHand {
             + p.damping * omega
             + p.p * p.psi_f * torque_sum
             + friction;
+        let mut beam_dissipation = 0.0;
         for j in 0..n {
+            let qd = y[om + 1 + j];
             out[om + 1 + j] = self.m_tk[j] * yp[om]
                 + self.m_beam * yp[om + 1 + j]
                 + p.m_e * self.tip[j] * tip_accel
+                + p.eta * self.stiffness[j] * qd
                 + self.stiffness[j] * y[1 + j];
+            beam_dissipation += p.eta * self.stiffness[j] * qd * qd;
         }
         let u = self.supply(t);
         let rate_sum = yp[cur] + yp[cur + 1] + yp[cur + 2];
@@ -338,7 +346,8 @@ impl DaeModel for FrmsHand {
                 - u[m];
             power += p.r * currents[m] * currents[m] - u[m] * currents[m];
         }
-        out[work] = yp[work] + p.damping * omega * omega + power + omega * friction;
+        out[work] =
+            yp[work] + p.damping * omega * omega + beam_dissipation + power + omega * friction;
     }
 
     fn provides_jacobian(&self) -> bool {
@@ -388,7 +397,7 @@ impl DaeModel for FrmsHand {
             for k in 0..n {
                 jac[(row, om + 1 + k)] = scale * self.tip[k];
             }
-            jac[(row, row)] += c_j * self.m_beam;
+            jac[(row, row)] += c_j * self.m_beam + p.eta * self.stiffness[j];
         }
         // The voltage rows.
         for m in 0..3 {
@@ -406,6 +415,9 @@ impl DaeModel for FrmsHand {
         jac[(work, om)] = 2.0 * p.damping * omega + self.friction * (tanh + x * sech2);
         for m in 0..3 {
             jac[(work, cur + m)] = 2.0 * p.r * currents[m] - u[m];
+        }
+        for j in 0..n {
+            jac[(work, om + 1 + j)] = 2.0 * p.eta * self.stiffness[j] * y[om + 1 + j];
         }
     }
 
@@ -440,7 +452,9 @@ impl DaeModel for FrmsHand {
             }
         }
         entries.push((work, work));
-        entries.push((work, om));
+        for col in om..=om + n {
+            entries.push((work, col));
+        }
         for m in 0..3 {
             entries.push((work, cur + m));
         }

@@ -137,9 +137,24 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
         .collect();
     let expected: Vec<Option<usize>> = generated_modes().into_iter().map(Some).collect();
     assert_eq!(built, expected);
-    for n in generated_modes() {
-        let generated = bench::measure::generated_frms(n).expect("built by bench/build.rs");
-        let hand = FrmsHand::with_modes(n);
+    // Undamped (the reference) and with the beam's Kelvin–Voigt damping η, whose terms vanish
+    // at the default η = 0.
+    for (n, eta) in generated_modes()
+        .into_iter()
+        .flat_map(|n| [(n, 0.0), (n, 2e-4)])
+    {
+        let mut generated = bench::measure::generated_frms(n).expect("built by bench/build.rs");
+        let eta_idx = (0..generated.n_params())
+            .find(|&i| generated.param_name(i) == "eta")
+            .expect("frms has the parameter eta");
+        generated.set_param(eta_idx, eta);
+        let hand = FrmsHand::new(
+            n,
+            bench::frms::FrmsParams {
+                eta,
+                ..bench::frms::FrmsParams::default()
+            },
+        );
         let dim = hand.n_states();
         assert_eq!(generated.n_states(), dim, "N = {n}");
         for (i, seed) in [1u64, 2, 3].into_iter().enumerate() {
@@ -153,7 +168,7 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
             assert!(f_hand.iter().all(|v| v.abs() > 0.0), "{f_hand:?}");
             assert!(
                 rel_diff(&f_hand, &f_gen, 1.0) < 1e-11,
-                "N = {n}, point {i}: {f_hand:?} vs {f_gen:?}"
+                "N = {n}, η = {eta}, point {i}: {f_hand:?} vs {f_gen:?}"
             );
             let c_j = 10f64.powi(i as i32 + 1);
             let mut g_hand = Mat::<f64>::zeros(dim, dim);
@@ -165,7 +180,7 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
                     let (a, b) = (g_hand[(row, col)], g_gen[(row, col)]);
                     assert!(
                         (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
-                        "N = {n}, point {i}, G[{row}, {col}]: hand {a} vs generated {b}"
+                        "N = {n}, η = {eta}, point {i}, G[{row}, {col}]: hand {a} vs generated {b}"
                     );
                 }
             }

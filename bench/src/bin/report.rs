@@ -43,6 +43,7 @@ fn main() -> anyhow::Result<()> {
     frms_m2(&mut md)?;
     let calls = per_call_table(&mut md)?;
     scaling(&mut md, &calls)?;
+    damped_scaling(&mut md, &calls)?;
     compiler(&mut md)?;
     build_cost(&mut md)?;
     sweep(&mut md)?;
@@ -383,6 +384,62 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
         )?;
     }
     md.push_str(&breakdown);
+    Ok(())
+}
+
+/// The Kelvin–Voigt damping time of the damped scaling runs [s].
+const ETA: f64 = 1e-4;
+
+/// The mode scaling again with the beam's Kelvin–Voigt damping η = [`ETA`] (modal damping
+/// ratios ζₖ = η ωₖ / 2, so the high modes are overdamped and stop setting the step size).
+fn damped_scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> {
+    let omega = |k: usize| 2.0 * std::f64::consts::PI * FrmsHand::with_modes(k).highest_mode_hz();
+    writeln!(
+        md,
+        "\n### With the beam's Kelvin–Voigt damping (η = {ETA:e} s)\n\n\
+         `models/frms.lm`'s `eta` (default 0, the undamped reference): the dissipation \
+         ½ η ∫ EI (∂²ẇ/∂x²)² dx, i.e. modal damping ratios ζₖ = η ωₖ / 2 — {:.2} % for the \
+         first mode, {:.1} % for the second, and overdamped from mode {} on. Hand-written model, \
+         dense LU, rtol 1e-6, over [0, 0.5] s.\n\n\
+         | N | ζ_N | steps | nre | nje | nlu | netf | Mp [%] | time per sim. s | time/step |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        100.0 * ETA * omega(1) / 2.0,
+        100.0 * ETA * omega(2) / 2.0,
+        (1..=64)
+            .find(|&k| ETA * omega(k) / 2.0 >= 1.0)
+            .unwrap_or(64),
+    )?;
+    for &(n, _) in calls {
+        progress(&format!("damped scaling N = {n}"));
+        let hand = FrmsHand::new(
+            n,
+            FrmsParams {
+                eta: ETA,
+                ..FrmsParams::default()
+            },
+        );
+        let config = BdfConfig {
+            max_steps: 50_000_000,
+            linear_solver: LinearSolverKind::Dense,
+            ..frms_config(1e-6)
+        };
+        let reps = if n <= 16 { 3 } else { 1 };
+        let (time, run) = median_of(reps, || measure::run(&hand, &config, hand.omega_index()));
+        let stats = &run.stats;
+        let mp = measure::overshoot_percent(run.peak_omega, hand.synchronous_rpm());
+        writeln!(
+            md,
+            "| {n} | {:.2} | {} | {} | {} | {} | {} | {mp:.3} | {} | {} |",
+            ETA * omega(n) / 2.0,
+            stats.steps,
+            stats.residual_evals + stats.jac_residual_evals,
+            stats.jacobian_evals,
+            stats.lu_factorizations,
+            stats.error_test_fails,
+            human(time.div_f64(measure::T_END)),
+            human(time / stats.steps.max(1) as u32),
+        )?;
+    }
     Ok(())
 }
 
