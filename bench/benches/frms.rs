@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the frms model: whole runs at two tolerances, runs against the mode
-//! count, single residual and Jacobian calls (hand-written against interpreted, later against
-//! generated code), the compiler, and a parallel parameter sweep. `cargo bench -p bench`; the
-//! summary tables of BENCHMARKS.md come from `cargo run --release -p bench --bin report`.
+//! count, single residual and Jacobian calls (hand-written against interpreted and generated
+//! code), the compiler, and a parallel parameter sweep. `cargo bench -p bench`; the
+//! summary tables of BENCHMARKS.md come from `cargo run --release -p bench --features
+//! large-modes --bin report`.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -32,6 +33,14 @@ fn runs(c: &mut Criterion) {
     group.bench_function("tape/1e-6", |b| {
         b.iter(|| measure::run(black_box(&tape), &config, omega))
     });
+    let generated = measure::generated_frms(2).expect("frms_m2 is built in");
+    let generated = measure::Started::from(generated.as_ref(), &hand);
+    for rtol in [1e-6, 1e-8] {
+        let config = frms_config(rtol);
+        group.bench_function(format!("generated/{rtol:e}"), |b| {
+            b.iter(|| measure::run(black_box(&generated), &config, omega))
+        });
+    }
     group.finish();
 }
 
