@@ -14,15 +14,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use runtime::BdfConfig;
 
 fn bench_stiff(c: &mut Criterion) {
-    let problems = [
-        common::robertson(false, false),
-        common::robertson(true, false),
-        common::robertson(false, true),
-        common::robertson(true, true),
-        common::vdpol(),
-        common::hires(),
-        common::chemakzo(),
-    ];
+    let problems = common::test_set();
     println!("| problem | rtol | solver | steps | nre | nje | nlu | netf | error | error/rtol |");
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for problem in &problems {

@@ -31,7 +31,7 @@ mod frms;
 
 use std::time::Instant;
 
-use common::{Problem, chemakzo, config_for, hires, mixed_error, robertson, vdpol};
+use common::{Problem, config_for, mixed_error};
 use faer::MatMut;
 use runtime::{Atol, BdfConfig, DaeModel, Solver, StateKind, Statistics, StepOutcome};
 
@@ -181,14 +181,8 @@ fn frms_table(reps: usize, n_modes: usize) {
         }
         times.sort_by(f64::total_cmp);
         println!(
-            "| {label} | {n_modes} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {peak:.6} | {:.1} | {:.1} |",
-            stats.steps,
-            stats.residual_evals + stats.jac_residual_evals,
-            stats.jacobian_evals,
-            stats.lu_factorizations,
-            stats.newton_iters,
-            stats.newton_conv_fails,
-            stats.error_test_fails,
+            "| {label} | {n_modes} | {rtol:.0e} | {} | {peak:.6} | {:.1} | {:.1} |",
+            common::count_cells(&stats),
             1e6 * median(&times),
             1e6 * times[0],
         );
@@ -239,15 +233,7 @@ fn main() {
         _ => {}
     }
     let reps = number(0, 21);
-    let problems = [
-        robertson(false, false),
-        robertson(true, false),
-        robertson(false, true),
-        robertson(true, true),
-        vdpol(),
-        hires(),
-        chemakzo(),
-    ];
+    let problems = common::test_set();
     println!(
         "| problem | rtol | solver | steps | nre | nje | nlu | nni | ncfn | netf | error | median us | min us |"
     );
@@ -273,16 +259,10 @@ fn main() {
                 }
                 times.sort_by(f64::total_cmp);
                 println!(
-                    "| {} | {rtol:.0e} | {} | {} | {} | {} | {} | {} | {} | {} | {error:.2e} | {:.1} | {:.1} |",
+                    "| {} | {rtol:.0e} | {} | {} | {error:.2e} | {:.1} | {:.1} |",
                     problem.name,
                     variant.label,
-                    stats.steps,
-                    stats.residual_evals + stats.jac_residual_evals,
-                    stats.jacobian_evals,
-                    stats.lu_factorizations,
-                    stats.newton_iters,
-                    stats.newton_conv_fails,
-                    stats.error_test_fails,
+                    common::count_cells(&stats),
                     1e6 * median(&times),
                     1e6 * times[0],
                 );

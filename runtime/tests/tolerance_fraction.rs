@@ -8,20 +8,8 @@
 
 mod common;
 
-use common::{Problem, chemakzo, config_for, hires, robertson, run, vdpol};
+use common::{Problem, config_for, run, test_set};
 use runtime::BdfConfig;
-
-fn problems() -> Vec<Problem> {
-    vec![
-        robertson(false, false),
-        robertson(true, false),
-        robertson(false, true),
-        robertson(true, true),
-        vdpol(),
-        hires(),
-        chemakzo(),
-    ]
-}
 
 /// One κ over every problem and tolerance.
 struct Sweep {
@@ -61,7 +49,7 @@ fn sweep(problems: &[Problem], kappa: f64) -> Sweep {
 
 #[test]
 fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_one_is_ida() {
-    let problems = problems();
+    let problems = test_set();
     let Sweep {
         worst: worst_ida,
         steps: steps_ida,

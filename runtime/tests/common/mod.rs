@@ -451,6 +451,35 @@ pub fn run(problem: &Problem, config: &BdfConfig) -> (Statistics, f64) {
     (solution.statistics, error)
 }
 
+/// Every problem of the Test Set runs: Robertson as ODE and DAE on both intervals, van der Pol,
+/// HIRES and Chemical Akzo Nobel.
+pub fn test_set() -> Vec<Problem> {
+    vec![
+        robertson(false, false),
+        robertson(true, false),
+        robertson(false, true),
+        robertson(true, true),
+        vdpol(),
+        hires(),
+        chemakzo(),
+    ]
+}
+
+/// The work counters as Markdown cells: steps | nre | nje | nlu | nni | ncfn | netf (nre counts
+/// the difference-quotient residuals too).
+pub fn count_cells(stats: &Statistics) -> String {
+    format!(
+        "{} | {} | {} | {} | {} | {} | {}",
+        stats.steps,
+        stats.residual_evals + stats.jac_residual_evals,
+        stats.jacobian_evals,
+        stats.lu_factorizations,
+        stats.newton_iters,
+        stats.newton_conv_fails,
+        stats.error_test_fails,
+    )
+}
+
 /// The snapshot table: our statistics and IDA's beside them, per tolerance.
 pub fn table(problem: &Problem, rows: &[(f64, Statistics, f64)]) -> String {
     let mut text = format!(
@@ -462,14 +491,8 @@ pub fn table(problem: &Problem, rows: &[(f64, Statistics, f64)]) -> String {
     );
     for (pos, (rtol, stats, error)) in rows.iter().enumerate() {
         text.push_str(&format!(
-            "| ours | {rtol:e} | {} | {} | {} | {} | {} | {} | {} | {error:.2e} |\n",
-            stats.steps,
-            stats.residual_evals + stats.jac_residual_evals,
-            stats.jacobian_evals,
-            stats.lu_factorizations,
-            stats.newton_iters,
-            stats.newton_conv_fails,
-            stats.error_test_fails,
+            "| ours | {rtol:e} | {} | {error:.2e} |\n",
+            count_cells(stats)
         ));
         if let Some(ida) = problem.ida {
             let (steps, nre, nje, nlu, netf, err) = ida[pos];
