@@ -6,6 +6,9 @@
 //! `let t_<id> = …;`, computed once, in postorder (ascending id, the pool's children-first
 //! order). Because the pool is hash-consed, sharing is already explicit in the node ids: a
 //! term like `sin(theta)` that occurs in ten places is one node with ten uses.
+//! The caller may name nodes: either values already bound outside the function (the model's
+//! cached parameter-only values, never looked into, see `derived`) or values the function
+//! must bind under that name (the computation of that cache).
 //!
 //! Number and operator spelling: integer powers are `powi`, x^(1/2) is `sqrt`, negative powers
 //! become divisions, exact decimal rationals are literals (`0.5`) and others quotients
@@ -42,24 +45,76 @@ pub(crate) struct Lowered {
     pub(crate) roots: Vec<TokenStream>,
 }
 
+/// How a lowering treats the nodes that its caller has named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Named {
+    /// The named nodes are already bound outside (the cached parameter-only values): they
+    /// are referenced by name and never looked into.
+    Given,
+    /// The lowering binds every named node itself, `let <name> = …;` in evaluation order,
+    /// whether it is shared or not (the cache's own computation).
+    Defined,
+}
+
+/// Products evaluated as (one cached value) × (their other factors): each product maps to the
+/// product of some of its factors and the remaining factors, in order.
+pub(crate) type Split = BTreeMap<ExprId, (ExprId, Vec<ExprId>)>;
+
+/// The operands of `n` as the lowering evaluates them (see [`Split`]).
+fn operands(pool: &ExprPool, split: &Split, n: ExprId) -> Vec<ExprId> {
+    match split.get(&n) {
+        Some((group, rest)) => std::iter::once(*group)
+            .chain(rest.iter().copied())
+            .collect(),
+        None => pool.node(n).children().collect(),
+    }
+}
+
+/// The nodes reachable from `roots`, children before parents (ascending id), without looking
+/// into the nodes of `given` (which are returned themselves).
+pub(crate) fn reachable(
+    pool: &ExprPool,
+    roots: &[ExprId],
+    given: &BTreeMap<ExprId, Ident>,
+    split: &Split,
+) -> Vec<ExprId> {
+    let mut seen = std::collections::BTreeSet::new();
+    let mut stack: Vec<ExprId> = roots.to_vec();
+    while let Some(n) = stack.pop() {
+        if !seen.insert(n) || given.contains_key(&n) {
+            continue;
+        }
+        stack.extend(operands(pool, split, n));
+    }
+    seen.into_iter().collect()
+}
+
 /// Lowers `roots` with the symbols named by `symbols` (every free symbol of the roots must be
-/// there).
+/// there, except inside nodes `named` as [`Named::Given`]), evaluating the products of
+/// `split` by their groups.
 pub(crate) fn lower(
     pool: &ExprPool,
     roots: &[ExprId],
     symbols: &BTreeMap<SymId, Ident>,
+    named: &BTreeMap<ExprId, Ident>,
+    split: &Split,
+    mode: Named,
 ) -> Lowered {
-    let order = pool.postorder(roots);
+    let empty = BTreeMap::new();
+    let given = if mode == Named::Given { named } else { &empty };
+    let order = reachable(pool, roots, given, split);
     let mut uses: BTreeMap<ExprId, usize> = BTreeMap::new();
     for &n in &order {
-        let node = pool.node(n);
+        if given.contains_key(&n) {
+            continue;
+        }
         // `sign` and `step` mention their argument more than once in their inline form, so a
         // compound argument is bound to a temporary like any shared node.
-        let weight = match node {
+        let weight = match pool.node(n) {
             Node::Call(Func::Sign | Func::Step, _) => 2,
             _ => 1,
         };
-        for c in node.children() {
+        for c in operands(pool, split, n) {
             *uses.entry(c).or_default() += weight;
         }
     }
@@ -69,15 +124,20 @@ pub(crate) fn lower(
     let mut emitter = Emitter {
         pool,
         symbols,
-        temporaries: BTreeMap::new(),
+        split,
+        temporaries: given.clone(),
     };
     let mut temporaries = Vec::new();
     for &n in &order {
-        if is_leaf(pool.node(n)) || uses.get(&n).copied().unwrap_or(0) < 2 {
+        if given.contains_key(&n) {
             continue;
         }
+        let name = match named.get(&n) {
+            Some(name) => name.clone(),
+            None if is_leaf(pool.node(n)) || uses.get(&n).copied().unwrap_or(0) < 2 => continue,
+            None => format_ident!("t_{}", n.index()),
+        };
         let (value, _) = emitter.node(n);
-        let name = format_ident!("t_{}", n.index());
         temporaries.push(quote! { let #name = #value; });
         emitter.temporaries.insert(n, name);
     }
@@ -95,6 +155,7 @@ fn is_leaf(node: &Node) -> bool {
 struct Emitter<'a> {
     pool: &'a ExprPool,
     symbols: &'a BTreeMap<SymId, Ident>,
+    split: &'a Split,
     temporaries: BTreeMap<ExprId, Ident>,
 }
 
@@ -199,10 +260,16 @@ impl Emitter<'_> {
         let Node::Mul(factors) = self.pool.node(e) else {
             unreachable!("signed_product is only called on products")
         };
+        let factors = match self.split.get(&e) {
+            Some((group, rest)) => std::iter::once(*group)
+                .chain(rest.iter().copied())
+                .collect(),
+            None => factors.to_vec(),
+        };
         let mut negative = false;
         let mut numerator: Vec<TokenStream> = Vec::new();
         let mut denominator: Vec<TokenStream> = Vec::new();
-        for (i, &f) in factors.iter().enumerate() {
+        for (i, f) in factors.into_iter().enumerate() {
             let coefficient = match self.pool.node(f) {
                 Node::Rational(r) if i == 0 => {
                     negative = r.is_negative();

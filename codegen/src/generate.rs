@@ -16,7 +16,8 @@ use model_dsl::mechanics::{System, SystemBug};
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::quote;
 
-use crate::emit::{self, ident};
+use crate::derived;
+use crate::emit::{self, Named, ident};
 use crate::jacobian::Jacobians;
 use crate::namer::{Namer, sanitize};
 
@@ -166,6 +167,10 @@ struct Generator<'a> {
     jacobians: Jacobians,
     /// The field name of each parameter in `Params`.
     fields: Vec<Ident>,
+    /// The cached parameter-only subexpressions, named `d_<index in Model::derived>`.
+    derived: BTreeMap<ExprId, Ident>,
+    /// The products evaluated as one cached value times their other factors.
+    split: emit::Split,
     comments: Comments,
 }
 
@@ -185,10 +190,20 @@ impl<'a> Generator<'a> {
             .iter()
             .map(|p| ident(&namer.fresh(&p.name)))
             .collect();
+        let mut jacobians = Jacobians::new(system);
+        let cache = derived::parameter_only(system, &mut jacobians);
+        let derived = cache
+            .values
+            .into_iter()
+            .enumerate()
+            .map(|(k, e)| (e, ident(&format!("d_{k}"))))
+            .collect();
         Generator {
             system,
-            jacobians: Jacobians::new(system),
+            jacobians,
             fields,
+            derived,
+            split: cache.split,
             comments: Comments::default(),
         }
     }
@@ -197,14 +212,37 @@ impl<'a> Generator<'a> {
         self.system.states.len()
     }
 
-    /// The `let` bindings of the symbols that `roots` use (parameters, states, rates), the CSE
-    /// temporaries, and the root expressions.
-    fn lower(&self, roots: &[ExprId], signature: Signature) -> (TokenStream, Vec<TokenStream>) {
+    /// The `let` bindings of the symbols that `roots` use (parameters, cached values, states,
+    /// rates), the CSE temporaries, and the root expressions. With `Named::Given` the cached
+    /// parameter-only values are read from `self.derived`; with `Named::Defined` they are
+    /// computed (the body of `update_derived`).
+    fn lower(
+        &self,
+        roots: &[ExprId],
+        signature: Signature,
+        mode: Named,
+    ) -> (TokenStream, Vec<TokenStream>) {
         let pool = &self.jacobians.pool;
-        let mut used = std::collections::BTreeSet::new();
-        for &r in roots {
-            used.extend(pool.free_symbols(r));
-        }
+        let none = BTreeMap::new();
+        let given = if mode == Named::Given && signature.states {
+            &self.derived
+        } else {
+            &none
+        };
+        let no_split = emit::Split::new();
+        let split = if given.is_empty() {
+            &no_split
+        } else {
+            &self.split
+        };
+        let reached = emit::reachable(pool, roots, given, split);
+        let used: std::collections::BTreeSet<SymId> = reached
+            .iter()
+            .filter_map(|&n| match pool.node(n) {
+                model_dsl::expr::Node::Sym(s) => Some(*s),
+                _ => None,
+            })
+            .collect();
         let mut namer = Namer::with_reserved(RESERVED);
         let mut symbols: BTreeMap<SymId, Ident> = BTreeMap::new();
         let mut bindings = TokenStream::new();
@@ -224,6 +262,20 @@ impl<'a> Generator<'a> {
                 symbols.insert(param.sym, local);
             }
         }
+        let mut cached = TokenStream::new();
+        for (k, (node, name)) in self.derived.iter().enumerate() {
+            if given.contains_key(node) && reached.binary_search(node).is_ok() {
+                let k = Literal::usize_unsuffixed(k);
+                cached.extend(quote! { let #name = self.derived[#k]; });
+            }
+        }
+        if !cached.is_empty() {
+            bindings.extend(
+                self.comments
+                    .marker("The parameter-only values, computed once per parameter set by `update_derived`.".to_owned()),
+            );
+            bindings.extend(cached);
+        }
         for (state_idx, state) in self.system.states.iter().enumerate() {
             let idx = Literal::usize_unsuffixed(state_idx);
             if signature.states && used.contains(&state.y) {
@@ -237,7 +289,12 @@ impl<'a> Generator<'a> {
                 symbols.insert(state.yp, local);
             }
         }
-        let lowered = emit::lower(pool, roots, &symbols);
+        let named = if mode == Named::Defined {
+            &self.derived
+        } else {
+            given
+        };
+        let lowered = emit::lower(pool, roots, &symbols, named, split, mode);
         let temporaries = lowered.temporaries;
         bindings.extend(quote! { #(#temporaries)* });
         (bindings, lowered.roots)
@@ -341,6 +398,7 @@ impl<'a> Generator<'a> {
                 let value = float_expr(p.value);
                 quote! { #field: #value, }
             });
+        let model = self.model_struct();
         quote! {
             /// The parameter values (SI units); `Default` gives the values in the model file.
             #[derive(Clone, Debug, PartialEq)]
@@ -354,23 +412,98 @@ impl<'a> Generator<'a> {
                 }
             }
             #blank
+            #model
+        }
+    }
+
+    /// The `Model` struct, its constructors and parameter access. With cached parameter-only
+    /// values the parameters are private, so that every change refreshes the cache.
+    fn model_struct(&self) -> TokenStream {
+        let blank = self.comments.blank();
+        let common = quote! {
+            /// The model with the parameter values of the model file.
+            pub fn new() -> Model {
+                Model::default()
+            }
+            #blank
+            /// The parameter values used by every evaluation.
+            pub fn params(&self) -> &Params {
+                &self.params
+            }
+        };
+        if self.derived.is_empty() {
+            return quote! {
+                /// The compiled model: evaluates the residual, its Jacobians and the outputs
+                /// for the parameter values it holds.
+                #[derive(Clone, Debug, Default, PartialEq)]
+                pub struct Model {
+                    params: Params,
+                }
+                #blank
+                impl Model {
+                    #common
+                    #blank
+                    /// The model with the given parameter values.
+                    pub fn with_params(params: Params) -> Model {
+                        Model { params }
+                    }
+                    #blank
+                    /// Replaces every parameter value.
+                    pub fn set_params(&mut self, params: Params) {
+                        self.params = params;
+                    }
+                }
+            };
+        }
+        let n_derived = Literal::usize_unsuffixed(self.derived.len());
+        let no_states = Signature {
+            states: false,
+            rates: false,
+        };
+        let roots: Vec<ExprId> = self.derived.keys().copied().collect();
+        let (bindings, _) = self.lower(&roots, no_states, Named::Defined);
+        let names = self.derived.values();
+        quote! {
             /// The compiled model: evaluates the residual, its Jacobians and the outputs for
             /// the parameter values it holds.
-            #[derive(Clone, Debug, Default, PartialEq)]
+            #[derive(Clone, Debug, PartialEq)]
             pub struct Model {
-                /// The parameter values used by every evaluation.
-                pub params: Params,
+                params: Params,
+                /// The parameter-only subexpressions of the residual, the Jacobians and the
+                /// outputs (`d_0`, `d_1`, … in `update_derived`), computed once per parameter
+                /// set rather than on every call.
+                derived: [f64; #n_derived],
+            }
+            #blank
+            impl Default for Model {
+                fn default() -> Self {
+                    Model::with_params(Params::default())
+                }
             }
             #blank
             impl Model {
-                /// The model with the parameter values of the model file.
-                pub fn new() -> Model {
-                    Model::default()
-                }
+                #common
                 #blank
                 /// The model with the given parameter values.
                 pub fn with_params(params: Params) -> Model {
-                    Model { params }
+                    let mut model = Model {
+                        params,
+                        derived: [0.0; #n_derived],
+                    };
+                    model.update_derived();
+                    model
+                }
+                #blank
+                /// Replaces every parameter value.
+                pub fn set_params(&mut self, params: Params) {
+                    self.params = params;
+                    self.update_derived();
+                }
+                #blank
+                /// Recomputes `derived` from `params`; every change of a parameter ends here.
+                fn update_derived(&mut self) {
+                    #bindings
+                    self.derived = [#(#names),*];
                 }
             }
         }
@@ -386,6 +519,11 @@ impl<'a> Generator<'a> {
             let i = Literal::usize_unsuffixed(i);
             quote! { #i => self.params.#field = value, }
         });
+        let (other, refresh) = if self.derived.is_empty() {
+            (quote! { _ => {} }, quote! {})
+        } else {
+            (quote! { _ => return, }, quote! { self.update_derived(); })
+        };
         let initial_state = self.initial_state();
         let residual = self.residual();
         let jacobian = self.jacobian();
@@ -439,8 +577,9 @@ impl<'a> Generator<'a> {
                 fn set_param(&mut self, param_idx: usize, value: f64) {
                     match param_idx {
                         #(#param_set)*
-                        _ => {}
+                        #other
                     }
+                    #refresh
                 }
                 #blank
                 #initial_state
@@ -484,7 +623,7 @@ impl<'a> Generator<'a> {
             states: false,
             rates: false,
         };
-        let (bindings, values) = self.lower(&roots, no_states);
+        let (bindings, values) = self.lower(&roots, no_states, Named::Given);
         let writes =
             self.system
                 .states
@@ -518,7 +657,7 @@ impl<'a> Generator<'a> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all);
+        let (bindings, values) = self.lower(&roots, all, Named::Given);
         let writes = self.system.equations.iter().zip(values).enumerate().map(
             |(eqn_idx, (equation, value))| {
                 let comment = self.comments.marker(equation.name.clone());
@@ -553,7 +692,7 @@ impl<'a> Generator<'a> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all);
+        let (bindings, values) = self.lower(&roots, all, Named::Given);
         let has = |list: &[crate::jacobian::Entry], row, col| {
             list.iter().any(|e| e.row == row && e.col == col)
         };
@@ -614,7 +753,7 @@ impl<'a> Generator<'a> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all);
+        let (bindings, values) = self.lower(&roots, all, Named::Given);
         let mut values = values.into_iter();
         let mut writes = Vec::new();
         for (entries, rate) in [(dfdy, false), (dfdyp, true)] {
@@ -666,7 +805,7 @@ impl<'a> Generator<'a> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all);
+        let (bindings, values) = self.lower(&roots, all, Named::Given);
         let writes = self.system.outputs.iter().zip(values).enumerate().map(
             |(output_idx, (output, value))| {
                 let mut text = format!("output `{}`", output.name);

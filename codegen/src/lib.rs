@@ -9,6 +9,7 @@
 //! `::runtime` and `::faer` paths, but this crate never links them.
 
 pub mod build;
+mod derived;
 mod emit;
 mod generate;
 pub mod interpret;

@@ -51,7 +51,8 @@ const GREEK: &[(char, &str)] = &[
 /// Hands out distinct identifiers within one scope (one function, one struct).
 ///
 /// Names that the generated code itself uses (`t`, `y`, `out`, ...) are reserved up front;
-/// temporaries `t_<digits>` are reserved implicitly, so a user name never shadows one.
+/// temporaries `t_<digits>` and cached values `d_<digits>` are reserved implicitly, so a user
+/// name never shadows one.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Namer {
     taken: BTreeSet<String>,
@@ -70,8 +71,13 @@ impl Namer {
     pub(crate) fn fresh(&mut self, wanted: &str) -> String {
         let base = sanitize(wanted);
         let mut candidate = base.clone();
-        // `t_2` would look like a temporary, so a second `t` becomes `t_v2`.
-        let separator = if base == "t" { "_v" } else { "_" };
+        // `t_2` would look like a temporary (and `d_2` like a cached value), so a second `t`
+        // becomes `t_v2`.
+        let separator = if base == "t" || base == "d" {
+            "_v"
+        } else {
+            "_"
+        };
         let mut n = 2;
         while self.taken.contains(&candidate) || is_temporary(&candidate) {
             candidate = format!("{base}{separator}{n}");
@@ -82,10 +88,13 @@ impl Namer {
     }
 }
 
-/// Whether `s` has the shape of a CSE temporary (`t_17`).
+/// Whether `s` has the shape of a CSE temporary (`t_17`) or a cached parameter-only value
+/// (`d_3`).
 fn is_temporary(s: &str) -> bool {
-    s.strip_prefix("t_")
-        .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    ["t_", "d_"].iter().any(|prefix| {
+        s.strip_prefix(prefix)
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    })
 }
 
 /// A valid identifier resembling `name`: ASCII letters, digits and `_` are kept, Greek letters
@@ -152,6 +161,9 @@ mod tests {
         assert_eq!(namer.fresh("a.b"), "a_b");
         assert_eq!(namer.fresh("a(b)"), "a_b_2");
         assert_eq!(namer.fresh("t_17"), "t_17_2");
+        assert_eq!(namer.fresh("d_3"), "d_3_2");
+        assert_eq!(namer.fresh("d"), "d");
+        assert_eq!(namer.fresh("d"), "d_v2");
         assert_eq!(namer.fresh("x"), "x");
     }
 }

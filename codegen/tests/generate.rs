@@ -49,6 +49,10 @@ fn oscillator_code_has_banner_comments_and_cse() {
     // Exact rationals: 1/2 as a literal, 1/3 as a quotient; no marker survives printing.
     assert!(code.contains("0.5 * m * "));
     assert!(code.contains("k.powf(1.0 / 3.0)"));
+    // The parameter-only k^(1/3) is computed once per parameter set, not per call.
+    assert_eq!(code.matches("k.powf(1.0 / 3.0)").count(), 1, "{code}");
+    assert!(code.contains("let d_0 = k.powf(1.0 / 3.0);"), "{code}");
+    assert!(code.contains("out[2] = d_0 * y_x;"), "{code}");
     assert!(!code.contains("__lmc_comment"));
 }
 

@@ -90,3 +90,54 @@ fn the_comparison_detects_a_parameter_off_by_one_part_in_a_billion() {
     }));
     assert!(result.is_err(), "a changed resistance must be noticed");
 }
+
+/// Every parameter of `compiled` and `reference` set to `scale` times its value, through
+/// `DaeModel::set_param`.
+fn scale_every_param(
+    compiled: &mut dyn runtime::DaeModel,
+    reference: &mut InterpretedModel,
+    scale: f64,
+) {
+    use runtime::DaeModel;
+    for param_idx in 0..compiled.n_params() {
+        let value = scale * compiled.param(param_idx);
+        compiled.set_param(param_idx, value);
+        reference.set_param(param_idx, value);
+        assert_eq!(compiled.param(param_idx), value);
+    }
+}
+
+#[test]
+fn after_set_param_every_builtin_still_agrees_with_the_interpreter() {
+    // The compiled models cache their parameter-only subexpressions: a stale cache would keep
+    // the old values and disagree with the interpreter at the new ones.
+    for (seed, entry) in registry::builtin_models().iter().enumerate() {
+        let mut compiled = (entry.make)();
+        let mut reference = interpreted(entry);
+        scale_every_param(compiled.as_mut(), &mut reference, 1.25);
+        common::compare_with_reference(
+            entry.name,
+            compiled.as_ref(),
+            &reference,
+            20,
+            seed as u64 + 101,
+        );
+    }
+}
+
+#[test]
+fn frms_m2_with_a_heavier_nut_and_a_longer_beam_agrees_with_the_interpreter() {
+    use runtime::DaeModel;
+    let entry = registry::builtin_info("frms_m2").expect("frms_m2 is built in");
+    let mut compiled = (entry.make)();
+    let mut reference = interpreted(entry);
+    for (name, scale) in [("m_e", 3.0), ("L", 1.5)] {
+        let param_idx = (0..compiled.n_params())
+            .find(|&i| compiled.param_name(i) == name)
+            .unwrap_or_else(|| panic!("frms_m2 has the parameter `{name}`"));
+        let value = scale * compiled.param(param_idx);
+        compiled.set_param(param_idx, value);
+        reference.set_param(param_idx, value);
+    }
+    common::compare_with_reference("frms_m2", compiled.as_ref(), &reference, 100, 7);
+}

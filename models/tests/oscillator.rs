@@ -61,8 +61,26 @@ fn parameters_by_index() {
     assert_eq!(model.param_name(3), "F");
     assert_eq!(model.param(2), 50.0);
     model.set_param(2, 60.0);
-    assert_eq!(model.params.k, 60.0);
+    assert_eq!(model.params().k, 60.0);
     assert!(model.param(9).is_nan());
     assert_eq!(model.state_name(1), "der(x)");
     assert_eq!(model.state_name(7), "y[7]");
+}
+
+#[test]
+fn new_parameter_values_reach_every_evaluation() {
+    // `k^(1/3)` is parameter-only and cached by the compiled model, so `set_params` and
+    // `with_params` must refresh it.
+    let mut reference = InterpretedModel::new(&systems::oscillator());
+    reference.set_param(2, 60.0);
+    let params = oscillator::Params {
+        k: 60.0,
+        ..oscillator::Params::default()
+    };
+    let mut compiled = oscillator::Model::new();
+    compiled.set_params(params.clone());
+    assert_eq!(compiled.params(), &params);
+    common::compare_with_reference("oscillator", &compiled, &reference, 20, 2);
+    let compiled = oscillator::Model::with_params(params);
+    common::compare_with_reference("oscillator", &compiled, &reference, 20, 3);
 }

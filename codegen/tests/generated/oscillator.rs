@@ -62,10 +62,19 @@ pub mod oscillator {
 
     /// The compiled model: evaluates the residual, its Jacobians and the outputs for
     /// the parameter values it holds.
-    #[derive(Clone, Debug, Default, PartialEq)]
+    #[derive(Clone, Debug, PartialEq)]
     pub struct Model {
-        /// The parameter values used by every evaluation.
-        pub params: Params,
+        params: Params,
+        /// The parameter-only subexpressions of the residual, the Jacobians and the
+        /// outputs (`d_0`, `d_1`, … in `update_derived`), computed once per parameter
+        /// set rather than on every call.
+        derived: [f64; 1],
+    }
+
+    impl Default for Model {
+        fn default() -> Self {
+            Model::with_params(Params::default())
+        }
     }
 
     impl Model {
@@ -74,9 +83,29 @@ pub mod oscillator {
             Model::default()
         }
 
+        /// The parameter values used by every evaluation.
+        pub fn params(&self) -> &Params {
+            &self.params
+        }
+
         /// The model with the given parameter values.
         pub fn with_params(params: Params) -> Model {
-            Model { params }
+            let mut model = Model { params, derived: [0.0; 1] };
+            model.update_derived();
+            model
+        }
+
+        /// Replaces every parameter value.
+        pub fn set_params(&mut self, params: Params) {
+            self.params = params;
+            self.update_derived();
+        }
+
+        /// Recomputes `derived` from `params`; every change of a parameter ends here.
+        fn update_derived(&mut self) {
+            let k = self.params.k;
+            let d_0 = k.powf(1.0 / 3.0);
+            self.derived = [d_0];
         }
     }
 
@@ -141,8 +170,9 @@ pub mod oscillator {
                 2 => self.params.k = value,
                 3 => self.params.F = value,
                 4 => self.params.omega = value,
-                _ => {}
+                _ => return,
             }
+            self.update_derived();
         }
 
         fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
@@ -278,6 +308,8 @@ pub mod oscillator {
             let k = self.params.k;
             let F = self.params.F;
             let omega = self.params.omega;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
             let y_x = y[0];
             let y_der_x = y[1];
             let t_27 = y_der_x.powi(2);
@@ -286,7 +318,7 @@ pub mod oscillator {
             // output `power` [W]: supplied minus dissipated power
             out[1] = F * y_der_x * (omega * t).sin() - c * t_27;
             // output `stiff_x`
-            out[2] = k.powf(1.0 / 3.0) * y_x;
+            out[2] = d_0 * y_x;
         }
     }
 }

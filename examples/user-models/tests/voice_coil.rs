@@ -16,7 +16,7 @@ fn the_registry_lists_the_crate_s_own_model() {
 #[test]
 fn residual_matches_a_hand_calculation() {
     let model = voice_coil::Model::new();
-    let p = &model.params;
+    let p = model.params();
     let (t, y, yp) = (0.01, [2e-3, 0.1, 0.3, 0.0], [0.1, -4.0, 50.0, 0.0]);
     let mut out = [0.0; 4];
     model.residual(t, &y, &yp, &mut out);
@@ -40,10 +40,12 @@ fn config() -> BdfConfig {
 
 #[test]
 fn without_the_coil_it_decays_like_a_damped_oscillator() {
-    let mut model = voice_coil::Model::new();
-    model.params.Bl = 0.0;
-    model.params.U = 0.0;
-    let p = model.params.clone();
+    let p = voice_coil::Params {
+        Bl: 0.0,
+        U: 0.0,
+        ..voice_coil::Params::default()
+    };
+    let model = voice_coil::Model::with_params(p.clone());
     let times: Vec<f64> = (1..=20).map(|i| f64::from(i) * 0.01).collect();
     let solution = solve(&model, 0.0, 0.2, &times, &config()).expect("the solve succeeds");
     // Global error of a BDF solve at rtol 1e-8 over ~4 periods: 1e-5 of the amplitude.
