@@ -333,10 +333,28 @@ static int cmp_double(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
+/* The work-precision data: every problem at rtol = 10^(-q/4), q = 12 ... 38, once; rows
+   `problem | rtol | steps | nre | error` (wp.py fits and compares the lines). */
+static void work_precision(void) {
+  for (int p = 0; p < 7; p++) {
+    for (int q = 12; q <= 38; q++) {
+      double rtol = pow(10.0, -q / 4.0);
+      Outcome o = solve_once(&problems[p], rtol);
+      if (o.flag < 0) continue;
+      printf("| %s | %.3e | %ld | %ld | %.3e |\n", problems[p].name, rtol, o.steps, o.nre,
+             o.error);
+    }
+  }
+}
+
 int main(int argc, char **argv) {
+  setup_problems();
+  if (argc > 1 && strcmp(argv[1], "wp") == 0) {
+    work_precision();
+    return 0;
+  }
   int reps = argc > 1 ? atoi(argv[1]) : 21;
   if (reps < 1) reps = 1;
-  setup_problems();
   double *times = malloc(sizeof(double) * (size_t)reps);
   printf("| problem | rtol | steps | nre | nje | nlu | nni | ncfn | netf | error | median us | "
          "min us |\n");

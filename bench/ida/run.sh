@@ -53,6 +53,8 @@ for round in $(seq "$ROUNDS"); do
         cp "$build/ours_round.md" "$build/ours_first.md"
     fi
 done
+"$build/ida_stiff" wp > "$build/wp_ida.md"
+"$ours" wp > "$build/wp_ours.md"
 load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 
 {
@@ -71,6 +73,14 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo "  (Debian \`libsundials-dev\`, prebuilt), dense LU, analytic Jacobian"
     echo
     python3 "$here/merge.py" "$build/ida.md" "$build/ours.md" "$R" "$ROUNDS"
+    echo
+    echo "## Work at equal accuracy"
+    echo
+    echo "Both solvers at rtol = 10^(-q/4), q = 12 … 38 (27 runs per problem, atol scaled as above,"
+    echo "default settings: κ = 0.5 for ours), a least-squares line log(work) = a + b log(error) per"
+    echo "problem and solver (\`bench/ida/wp.py\`), compared over the errors both reach."
+    echo
+    python3 "$here/wp.py" "$build/wp_ida.md" "$build/wp_ours.md"
     echo
     echo "## frms, N = 2, 8 and 16 modes (10, 22 and 38 states)"
     echo
@@ -110,7 +120,7 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
   `denseGETRS`); the problem's residual and Jacobian are about 2 %. IDA's fixed cost (context,
   vectors, matrix, `IDACreate`/`IDAInit`, frees; `IDA_SETUP_ONLY=1`) is about 5 us. So the ratio
   measures per-step overhead on small systems. It does not shrink up to 38 states (frms N = 16:
-  IDA 6.1× our default, 7.1× κ = 1): the Newton back-substitutions, which our runtime does in
+  IDA 5.5–6.1× our default, 6.5–7.1× κ = 1 over two runs of this script): the Newton back-substitutions, which our runtime does in
   plain loops up to n = 160, grow as n² while the LU factorisations stay rare (38 at N = 16).
   Larger systems, where the LU of a dense block dominates, are not measured against IDA.
 - **Builds:** SUNDIALS is Debian's prebuilt library (`-O2`, generic x86-64), linked dynamically;
@@ -119,8 +129,8 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 - **The +IC column** (ours with its IDACalcIC-like start on, from the same consistent y'(0))
   costs nothing measurable and leaves the stiff runs' counts unchanged. On frms it changes the
   run (see the "no IC" row) although y'(0) is exactly consistent: the frms step sequence is
-  round-off sensitive like Robertson's (a change of the triangular solves' rounding moved the
-  κ = 0.5 run from 2436 to 2833 steps, with Mp unchanged to 1e-5).
+  round-off sensitive like Robertson's (changes of the arithmetic's rounding alone moved the
+  κ = 0.5 run between 2436, 2833 and 2460 steps in one day, with Mp unchanged to 1e-5).
 - The machine has 2 cores shared with other jobs; timings vary by up to 2× between rounds under
   load, hence the least-of-medians over alternating rounds.
 NOTES

@@ -116,6 +116,30 @@ fn solve_once(problem: &Problem, model: &dyn DaeModel, config: &BdfConfig) -> (S
     (solution.statistics, error)
 }
 
+/// The work-precision data: every problem at rtol = 10^(−q/4), q = 12 … 38, once, with the
+/// default configuration (κ = 0.5) from the same consistent y′(0) as IDA; rows `problem | rtol |
+/// steps | nre | error` (bench/ida/wp.py fits and compares the lines).
+fn work_precision() {
+    for problem in &common::test_set() {
+        let given = Given::new(problem.model.as_ref());
+        for quarter in 12..=38 {
+            let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
+            let config = BdfConfig {
+                calc_ic: false,
+                stop_time: Some(problem.t_end),
+                ..config_for(problem, rtol)
+            };
+            let (stats, error) = solve_once(problem, &given, &config);
+            println!(
+                "| {} | {rtol:.3e} | {} | {} | {error:.3e} |",
+                problem.name,
+                stats.steps,
+                stats.residual_evals + stats.jac_residual_evals
+            );
+        }
+    }
+}
+
 /// The median of sorted times.
 fn median(sorted: &[f64]) -> f64 {
     let n = sorted.len();
@@ -230,6 +254,7 @@ fn main() {
     match args.first().map(String::as_str) {
         Some("frms") => return frms_table(number(1, 21), number(2, 2)),
         Some("frms-check") => return frms_check(number(1, 2)),
+        Some("wp") => return work_precision(),
         _ => {}
     }
     let reps = number(0, 21);
