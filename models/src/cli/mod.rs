@@ -45,6 +45,27 @@ pub fn parse_vary(arg: &str) -> Result<Vary, String> {
     arg.parse::<Vary>().map_err(|e| e.to_string())
 }
 
+/// The solver's tolerances, shared by every command that runs a model.
+#[derive(Args, Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// The solver's relative tolerance.
+    #[arg(
+        long,
+        value_name = "R",
+        allow_hyphen_values = true,
+        default_value_t = 1e-6
+    )]
+    pub rtol: f64,
+    /// The solver's absolute tolerance.
+    #[arg(
+        long,
+        value_name = "A",
+        allow_hyphen_values = true,
+        default_value_t = 1e-8
+    )]
+    pub atol: f64,
+}
+
 /// The options every run shares (`simulate` and each case of `sweep`): parameter overrides, the
 /// variant, the interval, the sampling and the solver's settings.
 #[derive(Args, Clone, Debug, PartialEq)]
@@ -63,22 +84,8 @@ pub struct RunOptions {
         default_value_t = 1.0
     )]
     pub t_end: f64,
-    /// The solver's relative tolerance.
-    #[arg(
-        long,
-        value_name = "R",
-        allow_hyphen_values = true,
-        default_value_t = 1e-6
-    )]
-    pub rtol: f64,
-    /// The solver's absolute tolerance.
-    #[arg(
-        long,
-        value_name = "A",
-        allow_hyphen_values = true,
-        default_value_t = 1e-8
-    )]
-    pub atol: f64,
+    #[command(flatten)]
+    pub tolerances: Tolerances,
     /// The output sampling interval in seconds (a sweep measures its metric on it).
     #[arg(
         long,
@@ -108,8 +115,8 @@ impl RunOptions {
         RunSettings {
             model_name: model_name.to_string(),
             t_end: self.t_end,
-            rtol: self.rtol,
-            atol: self.atol,
+            rtol: self.tolerances.rtol,
+            atol: self.tolerances.atol,
             every: self.every,
             sets: self.sets.clone(),
             max_order: usize::from(self.max_order),
@@ -156,22 +163,8 @@ pub struct PaperArgs {
     /// The number of beam modes (default: the model's own, 2 for `frms`).
     #[arg(long, value_name = "N")]
     pub modes: Option<usize>,
-    /// The solver's relative tolerance.
-    #[arg(
-        long,
-        value_name = "R",
-        allow_hyphen_values = true,
-        default_value_t = 1e-6
-    )]
-    pub rtol: f64,
-    /// The solver's absolute tolerance.
-    #[arg(
-        long,
-        value_name = "A",
-        allow_hyphen_values = true,
-        default_value_t = 1e-8
-    )]
-    pub atol: f64,
+    #[command(flatten)]
+    pub tolerances: Tolerances,
 }
 
 /// `lmc sweep`: a grid of runs over parameter values, measured on one output.
@@ -281,8 +274,8 @@ pub fn run_paper(args: &PaperArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
         models.push(model);
     }
     let settings = PaperSettings {
-        rtol: args.rtol,
-        atol: args.atol,
+        rtol: args.tolerances.rtol,
+        atol: args.tolerances.atol,
         ..PaperSettings::default()
     };
     let bars = progress::PaperBars::new(&PAPER_TABLE2.map(|r| r.f_hz));
