@@ -58,6 +58,37 @@ fn rel_diff(a: &[f64], b: &[f64], floor: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The first disagreement between two models' residuals (relative to 1, the size of their
+/// terms' rounding) or iteration matrices at (t, y, y′, c_j), to 1e-11; `None` if they agree.
+fn mismatch(
+    hand: &dyn DaeModel,
+    other: &dyn DaeModel,
+    (t, y, yp): (f64, &[f64], &[f64]),
+    c_j: f64,
+) -> Option<String> {
+    let dim = hand.n_states();
+    let mut f_hand = vec![0.0; dim];
+    let mut f_other = vec![0.0; dim];
+    hand.residual(t, y, yp, &mut f_hand);
+    other.residual(t, y, yp, &mut f_other);
+    if rel_diff(&f_hand, &f_other, 1.0) >= 1e-11 {
+        return Some(format!("F: {f_hand:?} vs {f_other:?}"));
+    }
+    let mut g_hand = Mat::<f64>::zeros(dim, dim);
+    let mut g_other = Mat::<f64>::zeros(dim, dim);
+    hand.jacobian(t, y, yp, c_j, g_hand.as_mut());
+    other.jacobian(t, y, yp, c_j, g_other.as_mut());
+    for row in 0..dim {
+        for col in 0..dim {
+            let (a, b) = (g_hand[(row, col)], g_other[(row, col)]);
+            if (a - b).abs() > 1e-11 * a.abs().max(b.abs()).max(1.0) {
+                return Some(format!("G[{row}, {col}]: hand {a} vs {b}"));
+            }
+        }
+    }
+    None
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
     #[test]
@@ -73,25 +104,10 @@ proptest! {
         let dim = hand.n_states();
         prop_assert_eq!(tape.n_states(), dim);
         let (t, y, yp) = point(n, &seed);
-        let mut f_hand = vec![0.0; dim];
-        let mut f_tape = vec![0.0; dim];
-        hand.residual(t, &y, &yp, &mut f_hand);
-        tape.residual(t, &y, &yp, &mut f_tape);
-        // Residual components are sums of terms up to ~1e4 in size; compare relative to that.
-        prop_assert!(rel_diff(&f_hand, &f_tape, 1.0) < 1e-11, "{:?} vs {:?}", f_hand, f_tape);
-        let mut g_hand = Mat::<f64>::zeros(dim, dim);
+        let found = mismatch(&hand, &tape, (t, &y, &yp), c_j);
+        prop_assert!(found.is_none(), "{:?}", found);
         let mut g_tape = Mat::<f64>::zeros(dim, dim);
-        hand.jacobian(t, &y, &yp, c_j, g_hand.as_mut());
         tape.jacobian(t, &y, &yp, c_j, g_tape.as_mut());
-        for row in 0..dim {
-            for col in 0..dim {
-                let (a, b) = (g_hand[(row, col)], g_tape[(row, col)]);
-                prop_assert!(
-                    (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
-                    "G[{}, {}]: hand {} vs compiler {}", row, col, a, b
-                );
-            }
-        }
         // The reported pattern covers every non-zero of G.
         let pattern = hand.sparsity().expect("the hand-written model reports its pattern");
         let mut covered = vec![false; dim * dim];
@@ -159,30 +175,14 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
         assert_eq!(generated.n_states(), dim, "N = {n}");
         for (i, seed) in [1u64, 2, 3].into_iter().enumerate() {
             let (t, y, yp) = point(n, &seeds(4 * n + 13, seed));
-            let mut f_hand = vec![0.0; dim];
-            let mut f_gen = vec![0.0; dim];
-            hand.residual(t, &y, &yp, &mut f_hand);
-            generated.residual(t, &y, &yp, &mut f_gen);
             // The hand-written model's residual is not zero at these arbitrary states, so an
             // agreement is a real check of every component.
+            let mut f_hand = vec![0.0; dim];
+            hand.residual(t, &y, &yp, &mut f_hand);
             assert!(f_hand.iter().all(|v| v.abs() > 0.0), "{f_hand:?}");
-            assert!(
-                rel_diff(&f_hand, &f_gen, 1.0) < 1e-11,
-                "N = {n}, η = {eta}, point {i}: {f_hand:?} vs {f_gen:?}"
-            );
             let c_j = 10f64.powi(i as i32 + 1);
-            let mut g_hand = Mat::<f64>::zeros(dim, dim);
-            let mut g_gen = Mat::<f64>::zeros(dim, dim);
-            hand.jacobian(t, &y, &yp, c_j, g_hand.as_mut());
-            generated.jacobian(t, &y, &yp, c_j, g_gen.as_mut());
-            for row in 0..dim {
-                for col in 0..dim {
-                    let (a, b) = (g_hand[(row, col)], g_gen[(row, col)]);
-                    assert!(
-                        (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
-                        "N = {n}, η = {eta}, point {i}, G[{row}, {col}]: hand {a} vs generated {b}"
-                    );
-                }
+            if let Some(found) = mismatch(&hand, generated.as_ref(), (t, &y, &yp), c_j) {
+                panic!("N = {n}, η = {eta}, point {i}: {found}");
             }
         }
     }
