@@ -102,10 +102,10 @@ def main():
     print(f"median of {reps} complete solves per run; the table keeps the least of the {rounds}")
     print("medians, which discounts the load of the shared machine.")
     print()
-    print("ratio = IDA time / our time (above 1: we are faster). κ = 1 is IDA's tolerance")
-    print("semantics (`tolerance_fraction: 1.0`), κ = 0.5 our default; both with y'(0) given and")
-    print("the initial-value computation off, as IDA runs here. err = the Test Set mixed error")
-    print("at t_end.")
+    print("ratio = IDA time / our time (above 1: we are faster). κ = 1 is IDA's formulas and")
+    print("tolerance semantics (`formula: Bdf`, `tolerance_fraction: 1.0`), κ = 0.5 our defaults")
+    print("(`Ndf`, 0.5); both with y'(0) given and the initial-value computation off, as IDA runs")
+    print("here. err = the Test Set mixed error at t_end.")
     print()
     print("| problem | rtol | IDA us | ours κ=1 us | ratio | IDA steps/nre | ours κ=1 steps/nre "
           "| IDA err | ours κ=1 err | ours κ=0.5 us | ratio | κ=0.5 steps/nre | κ=0.5 err "
@@ -132,11 +132,11 @@ def main():
 
     print("## Summary")
     print()
-    print(f"- IDA / ours (κ = 1): geometric mean {geo(ratios1):.2f}, range "
+    print(f"- IDA / ours (BDF, κ = 1): geometric mean {geo(ratios1):.2f}, range "
           f"{min(ratios1):.2f} to {max(ratios1):.2f} over {len(ratios1)} runs.")
-    print(f"- IDA / ours (κ = 0.5): geometric mean {geo(ratios05):.2f}, range "
+    print(f"- IDA / ours (defaults: NDF, κ = 0.5): geometric mean {geo(ratios05):.2f}, range "
           f"{min(ratios05):.2f} to {max(ratios05):.2f}.")
-    print(f"- Time per step: IDA {geo(per_step_ida):.2f} us, ours (κ = 1) "
+    print(f"- Time per step: IDA {geo(per_step_ida):.2f} us, ours (BDF, κ = 1) "
           f"{geo(per_step_ours):.2f} us (geometric means).")
 
 

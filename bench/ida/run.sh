@@ -54,7 +54,17 @@ for round in $(seq "$ROUNDS"); do
     fi
 done
 "$build/ida_stiff" wp > "$build/wp_ida.md"
-"$ours" wp > "$build/wp_ours.md"
+"$ours" wp ndf > "$build/wp_ours.md"
+"$ours" wp bdf > "$build/wp_ours_bdf.md"
+# frms: our two formulas against each other (undamped and damped beam).
+: > "$build/wp_frms_bdf.md"
+: > "$build/wp_frms_ndf.md"
+for case in "2 0" "8 0" "2 1e-4" "8 1e-4" "16 1e-4"; do
+    # shellcheck disable=SC2086 # the case is two arguments
+    "$ours" frms-wp $case bdf >> "$build/wp_frms_bdf.md"
+    # shellcheck disable=SC2086
+    "$ours" frms-wp $case ndf >> "$build/wp_frms_ndf.md"
+done
 load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 
 {
@@ -77,10 +87,25 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo "## Work at equal accuracy"
     echo
     echo "Both solvers at rtol = 10^(-q/4), q = 12 … 38 (27 runs per problem, atol scaled as above,"
-    echo "default settings: κ = 0.5 for ours), a least-squares line log(work) = a + b log(error) per"
-    echo "problem and solver (\`bench/ida/wp.py\`), compared over the errors both reach."
+    echo "κ = 0.5 for ours), a least-squares line log(work) = a + b log(error) per problem and"
+    echo "solver (\`bench/ida/wp.py\`), compared over the errors both reach."
+    echo
+    echo "Ours with its default formulas, the NDF (\`Formula::Ndf\`):"
     echo
     python3 "$here/wp.py" "$build/wp_ida.md" "$build/wp_ours.md"
+    echo
+    echo "Ours with IDA's formulas, the plain BDF (\`Formula::Bdf\`):"
+    echo
+    python3 "$here/wp.py" "$build/wp_ida.md" "$build/wp_ours_bdf.md"
+    echo
+    echo "### frms: NDF against BDF at equal accuracy"
+    echo
+    echo "The hand-written frms model (\`vs_ida frms-wp N η\`: rtol = 10^(-q/4), q = 16 … 32,"
+    echo "atol = 1e-3 rtol; error = the largest deviation of a state at t = 0.5 s from a run at"
+    echo "rtol 1e-11, relative to that state's largest magnitude), undamped (η = 0) and with the"
+    echo "beam damped (η = 1e-4 s); IDA is not run here."
+    echo
+    python3 "$here/wp.py" "$build/wp_frms_bdf.md" "$build/wp_frms_ndf.md" "NDF/BDF"
     echo
     echo "## frms, N = 2, 8 and 16 modes (10, 22 and 38 states)"
     echo
@@ -88,8 +113,9 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo "\`bench/ida/ida_frms.c\` under IDA: from rest over [0, 0.5] s, f = 50 Hz, rtol 1e-6,"
     echo "scalar atol 1e-9, stop time 0.5, dense LU, analytic G, one internal step at a time"
     echo "recording the peak of ω (as \`bench::measure::run\`). IDA gets the model's exact y'(0)"
-    echo "and no IDACalcIC; ours runs as \`frms_config\` (κ = 0.5, initial-value computation on),"
-    echo "with κ = 1, and with κ = 1 and no initial-value computation (IDA's setup)."
+    echo "and no IDACalcIC; ours runs as \`frms_config\` (NDF, κ = 0.5, initial-value computation"
+    echo "on), with IDA's formulas and tolerances (BDF, κ = 1), and with those and no initial-value"
+    echo "computation (IDA's setup)."
     echo
     echo "Transliteration check (F and G at 3 fixed states with c_j = 1234.5, and y'(0)): $check."
     echo

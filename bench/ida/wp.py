@@ -6,6 +6,9 @@ and solver by least squares (single runs scatter by about +-20 % about the line:
 sequence is round-off sensitive), and compares the two lines over the range of errors both
 reach: the ratio ours/IDA at the ends and the geometric middle of that range. This script owns
 only that arithmetic.
+
+Usage: wp.py IDA_ROWS OURS_ROWS [RATIO_NAME]; RATIO_NAME (default "ours/IDA") names the ratio of
+the second file's work to the first's in the table.
 """
 
 import math
@@ -37,7 +40,9 @@ def fit(points, k):
 
 
 ida, ours = load(sys.argv[1]), load(sys.argv[2])
-print("| problem | errors compared | steps ours/IDA (low, mid, high error) | nre ours/IDA (low, mid, high) |")
+ratio_name = sys.argv[3] if len(sys.argv) > 3 else "ours/IDA"
+print(f"| problem | errors compared | steps {ratio_name} (low, mid, high error) "
+      f"| nre {ratio_name} (low, mid, high) |")
 print("|---|---|---|---|")
 logs_steps, logs_nre = [], []
 for name in ida:
@@ -57,5 +62,5 @@ for name in ida:
 gm = lambda logs: math.exp(sum(logs) / len(logs))
 print()
 print(f"Geometric mean over the problems at the middle of each range: steps {gm(logs_steps):.2f}, "
-      f"residual evaluations {gm(logs_nre):.2f} (ours/IDA; below 1 means less work than IDA "
+      f"residual evaluations {gm(logs_nre):.2f} ({ratio_name}; below 1 means less work "
       "for the same accuracy).")

@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use runtime::{Atol, BdfConfig, DaeModel, SolveError, Solver, Statistics};
+use runtime::{Atol, BdfConfig, DaeModel, Formula, SolveError, Solver, Statistics};
 use serde::{Serialize, Serializer};
 
 use crate::report::{self, ReportError};
@@ -48,6 +48,18 @@ pub struct RunSettings {
     /// The fraction of the tolerances each step's local error is held to, in (0, 1] (default
     /// 0.5; see `runtime::BdfConfig::tolerance_fraction`).
     pub tolerance_fraction: f64,
+    /// The multistep formulas (default NDF; see `runtime::Formula`), written as `"ndf"` or
+    /// `"bdf"`.
+    #[serde(serialize_with = "serialize_formula")]
+    pub formula: Formula,
+}
+
+/// `"ndf"` or `"bdf"`, as `--formula` spells them.
+fn serialize_formula<S: Serializer>(formula: &Formula, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(match formula {
+        Formula::Ndf => "ndf",
+        Formula::Bdf => "bdf",
+    })
 }
 
 impl Default for RunSettings {
@@ -63,6 +75,7 @@ impl Default for RunSettings {
             max_steps: 1_000_000,
             max_order: 5,
             tolerance_fraction: 0.5,
+            formula: Formula::Ndf,
         }
     }
 }
@@ -460,6 +473,7 @@ pub fn simulate(
         max_steps: settings.max_steps,
         max_order: settings.max_order,
         tolerance_fraction: settings.tolerance_fraction,
+        formula: settings.formula,
         ..BdfConfig::default()
     };
     let model_name = settings.model_name.clone();

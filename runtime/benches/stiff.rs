@@ -1,7 +1,7 @@
 //! Wall-clock benchmark of the standard stiff problems (the same models and tolerances as the
 //! accuracy tests). Run with `cargo bench -p runtime --bench stiff`; it prints each problem's
-//! work counters once — with the default `tolerance_fraction` 0.5, with IDA's setting 1, and
-//! SUNDIALS IDA's published counts beside them — and lets criterion time the default solves
+//! work counters once — with the defaults (NDF, `tolerance_fraction` 0.5), with IDA's formulas
+//! and setting (BDF, 1), and SUNDIALS IDA's published counts beside them — and lets criterion time the default solves
 //! with a small sample count.
 
 #[path = "../tests/common/mod.rs"]
@@ -11,7 +11,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use runtime::BdfConfig;
+use runtime::{BdfConfig, Formula};
 
 fn bench_stiff(c: &mut Criterion) {
     let problems = common::test_set();
@@ -19,8 +19,12 @@ fn bench_stiff(c: &mut Criterion) {
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for problem in &problems {
         for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
-            for (label, kappa) in [("ours", 0.5), ("ours, κ = 1", 1.0)] {
+            for (label, formula, kappa) in [
+                ("ours", Formula::Ndf, 0.5),
+                ("ours, BDF κ = 1", Formula::Bdf, 1.0),
+            ] {
                 let config = BdfConfig {
+                    formula,
                     tolerance_fraction: kappa,
                     ..common::config_for(problem, rtol)
                 };

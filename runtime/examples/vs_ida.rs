@@ -8,8 +8,9 @@
 //! algebraic ones) and the solver's own initial-value computation is off, atol_i = rtol · s_i,
 //! the integration stops exactly at t_end (IDA: `IDASetStopTime`), and each timed run is one
 //! complete `runtime::solve`, which creates the solver, sizes its storage and integrates. Three
-//! variants are printed: κ = 1 (IDA's tolerance semantics), κ = 0.5 (our default), and κ = 1
-//! with the initial-value computation on (what a user running `solve` with defaults pays).
+//! variants are printed: κ = 1 with the plain BDF (IDA's formulas and tolerance semantics),
+//! κ = 0.5 with the NDF (our defaults), and the first with the initial-value computation on
+//! (what the start costs).
 //!
 //! The `frms` mode times the hand-written frms baseline (`bench/src/frms.rs`, N = 2 modes) as
 //! `bench::measure::run` integrates it, against `bench/ida/ida_frms.c`, its C transliteration
@@ -18,7 +19,9 @@
 //!
 //! Usage: `cargo run --release -p runtime --example vs_ida -- [R]` prints one Markdown row per
 //! problem, rtol and variant; the time is the median of R (default 21) repetitions.
-//! `vs_ida frms [R] [N]` and `vs_ida frms-check [N]` as described above.
+//! `vs_ida frms [R] [N]` and `vs_ida frms-check [N]` as described above. `vs_ida wp [ndf|bdf]`
+//! prints work-precision rows of the Test Set, `vs_ida frms-wp N η [ndf|bdf]` those of frms
+//! (see the functions).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -33,7 +36,7 @@ use std::time::Instant;
 
 use common::{Problem, config_for, mixed_error};
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Solver, StateKind, Statistics, StepOutcome};
+use runtime::{Atol, BdfConfig, DaeModel, Formula, Solver, StateKind, Statistics, StepOutcome};
 
 /// A problem's model started from a given consistent y′(t₀).
 struct Given<'m> {
@@ -85,23 +88,29 @@ impl DaeModel for Given<'_> {
 /// One variant of our configuration.
 struct Variant {
     label: &'static str,
+    formula: Formula,
     kappa: f64,
     calc_ic: bool,
 }
 
+/// IDA's formulas and tolerance semantics (BDF, κ = 1), our defaults (NDF, κ = 0.5), and IDA's
+/// with our initial-value computation on.
 const VARIANTS: [Variant; 3] = [
     Variant {
         label: "ours k=1",
+        formula: Formula::Bdf,
         kappa: 1.0,
         calc_ic: false,
     },
     Variant {
         label: "ours k=0.5",
+        formula: Formula::Ndf,
         kappa: 0.5,
         calc_ic: false,
     },
     Variant {
         label: "ours k=1 +IC",
+        formula: Formula::Bdf,
         kappa: 1.0,
         calc_ic: true,
     },
@@ -117,14 +126,16 @@ fn solve_once(problem: &Problem, model: &dyn DaeModel, config: &BdfConfig) -> (S
 }
 
 /// The work-precision data: every problem at rtol = 10^(−q/4), q = 12 … 38, once, with the
-/// default configuration (κ = 0.5) from the same consistent y′(0) as IDA; rows `problem | rtol |
-/// steps | nre | error` (bench/ida/wp.py fits and compares the lines).
-fn work_precision() {
+/// default configuration (κ = 0.5) and the given formula, from the same consistent y′(0) as
+/// IDA; rows `problem | rtol | steps | nre | error` (bench/ida/wp.py fits and compares the
+/// lines).
+fn work_precision(formula: Formula) {
     for problem in &common::test_set() {
         let given = Given::new(problem.model.as_ref());
         for quarter in 12..=38 {
             let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
             let config = BdfConfig {
+                formula,
                 calc_ic: false,
                 stop_time: Some(problem.t_end),
                 ..config_for(problem, rtol)
@@ -137,6 +148,15 @@ fn work_precision() {
                 stats.residual_evals + stats.jac_residual_evals
             );
         }
+    }
+}
+
+/// `ndf` (or nothing) or `bdf`.
+fn formula_arg(arg: Option<&String>) -> Formula {
+    match arg.map(String::as_str) {
+        None | Some("ndf") => Formula::Ndf,
+        Some("bdf") => Formula::Bdf,
+        Some(other) => panic!("unknown formula {other:?} (ndf or bdf)"),
     }
 }
 
@@ -153,20 +173,30 @@ fn median(sorted: &[f64]) -> f64 {
 /// The end of the frms interval, as `bench::measure::T_END`.
 const FRMS_T_END: f64 = 0.5;
 
-/// One frms run as `bench::measure::run` does it: internal steps to the stop time, recording the
-/// peak of ω; returns the statistics and the peak.
-fn frms_once(model: &frms::FrmsHand, config: &BdfConfig) -> (Statistics, f64) {
-    let omega = model.omega_index();
+/// One frms run as `bench::measure::run` does it: internal steps to the stop time, each step's
+/// y handed to `visit`; returns the statistics.
+fn frms_steps(
+    model: &frms::FrmsHand,
+    config: &BdfConfig,
+    mut visit: impl FnMut(&[f64]),
+) -> Statistics {
     let mut solver = Solver::new(model, 0.0, config).expect("the frms model sets up");
-    let mut peak = f64::NEG_INFINITY;
     loop {
         let outcome = solver.step(FRMS_T_END).expect("the frms run succeeds");
-        peak = peak.max(solver.y()[omega]);
+        visit(solver.y());
         if let StepOutcome::StopTime { .. } = outcome {
             break;
         }
     }
-    (solver.statistics().clone(), peak)
+    solver.statistics().clone()
+}
+
+/// One frms run recording the peak of ω; returns the statistics and the peak.
+fn frms_once(model: &frms::FrmsHand, config: &BdfConfig) -> (Statistics, f64) {
+    let omega = model.omega_index();
+    let mut peak = f64::NEG_INFINITY;
+    let stats = frms_steps(model, config, |y| peak = peak.max(y[omega]));
+    (stats, peak)
 }
 
 /// `vs_ida frms [R] [N]`: the hand-written frms model in three configurations.
@@ -181,17 +211,18 @@ fn frms_table(reps: usize, n_modes: usize) {
         ..BdfConfig::default()
     };
     let variants = [
-        ("ours k=0.5 (frms_config)", 0.5, true),
-        ("ours k=1", 1.0, true),
-        ("ours k=1 no IC", 1.0, false),
+        ("ours k=0.5 (frms_config)", Formula::Ndf, 0.5, true),
+        ("ours k=1", Formula::Bdf, 1.0, true),
+        ("ours k=1 no IC", Formula::Bdf, 1.0, false),
     ];
     println!(
         "| solver | N | rtol | steps | nre | nje | nlu | nni | ncfn | netf | peak omega | median us | min us |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let mut times = vec![0.0; reps];
-    for (label, kappa, calc_ic) in variants {
+    for (label, formula, kappa, calc_ic) in variants {
         let config = BdfConfig {
+            formula,
             tolerance_fraction: kappa,
             calc_ic,
             ..base.clone()
@@ -254,7 +285,11 @@ fn main() {
     match args.first().map(String::as_str) {
         Some("frms") => return frms_table(number(1, 21), number(2, 2)),
         Some("frms-check") => return frms_check(number(1, 2)),
-        Some("wp") => return work_precision(),
+        Some("wp") => return work_precision(formula_arg(args.get(1))),
+        Some("frms-wp") => {
+            let eta = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(0.0);
+            return frms_work_precision(number(1, 2), eta, formula_arg(args.get(3)));
+        }
         _ => {}
     }
     let reps = number(0, 21);
@@ -269,6 +304,7 @@ fn main() {
         for rtol in [1e-4, 1e-6, 1e-8] {
             for variant in &VARIANTS {
                 let config = BdfConfig {
+                    formula: variant.formula,
                     tolerance_fraction: variant.kappa,
                     calc_ic: variant.calc_ic,
                     stop_time: Some(problem.t_end),
@@ -293,5 +329,61 @@ fn main() {
                 );
             }
         }
+    }
+}
+
+/// One frms run; returns the statistics and y(t_end), and raises `scale` to the largest |yᵢ|
+/// seen.
+fn frms_to_end(
+    model: &frms::FrmsHand,
+    config: &BdfConfig,
+    scale: &mut [f64],
+) -> (Statistics, Vec<f64>) {
+    let mut last = Vec::new();
+    let stats = frms_steps(model, config, |y| {
+        for (s, v) in scale.iter_mut().zip(y) {
+            *s = s.max(v.abs());
+        }
+        last.clear();
+        last.extend_from_slice(y);
+    });
+    (stats, last)
+}
+
+/// `vs_ida frms-wp N η formula`: work-precision rows of the hand-written frms model with N modes
+/// and beam damping η, `frms<N>_<η> | rtol | steps | nre | error` at rtol = 10^(−q/4),
+/// q = 16 … 32 (atol = 1e-3 rtol, as `frms_config`). The error is the largest deviation of a
+/// state at t_end from a run at rtol 1e-11 (BDF, κ = 0.5), relative to that state's largest
+/// magnitude along the reference run.
+fn frms_work_precision(n_modes: usize, eta: f64, formula: Formula) {
+    let params = frms::FrmsParams {
+        eta,
+        ..frms::FrmsParams::default()
+    };
+    let model = frms::FrmsHand::new(n_modes, params);
+    let config = |rtol: f64, formula: Formula| BdfConfig {
+        rtol,
+        atol: Atol::Scalar(1e-3 * rtol),
+        formula,
+        stop_time: Some(FRMS_T_END),
+        max_steps: 10_000_000,
+        ..BdfConfig::default()
+    };
+    let mut scale = vec![0.0; model.n_states()];
+    let (_, reference) = frms_to_end(&model, &config(1e-11, Formula::Bdf), &mut scale);
+    for quarter in 16..=32 {
+        let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
+        let mut unused = vec![0.0; model.n_states()];
+        let (stats, y) = frms_to_end(&model, &config(rtol, formula), &mut unused);
+        let error = y
+            .iter()
+            .zip(&reference)
+            .zip(&scale)
+            .map(|((a, b), s)| (a - b).abs() / s.max(f64::MIN_POSITIVE))
+            .fold(0.0, f64::max);
+        println!(
+            "| frms{n_modes}_eta{eta:e} | {rtol:.3e} | {} | {} | {error:.3e} |",
+            stats.steps, stats.residual_evals
+        );
     }
 }

@@ -27,6 +27,36 @@ pub enum LinearSolverKind {
     Sparse,
 }
 
+/// The family of multistep formulas: the numerical differentiation formulas or the plain BDF.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Formula {
+    /// Klopfenstein's numerical differentiation formulas as chosen by Shampine & Reichelt
+    /// (MATLAB's `ode15s`; SIAM J. Sci. Comput. 18(1), 1997): BDF of order k with the term
+    /// −κ_k γ_k (y_n − y⁽⁰⁾) added, κ = (−0.1850, −1/9, −0.0823, −0.0415, 0) for k = 1 … 5 and
+    /// γ_k = 1 + 1/2 + … + 1/k. The local error constant falls to 0.63, 0.50, 0.40, 0.57 and
+    /// 1 times BDF's, so a step may be 26 %, 26 %, 26 %, 12 % and 0 % longer for the same error,
+    /// at a small cost in stability (A(α) 90°, 90°, 80°, 66°, 51° against BDF's 90°, 90°, 86°,
+    /// 73°, 51°). Measured on the Bari Test Set against SUNDIALS IDA at equal achieved accuracy
+    /// (`bench/ida/RESULTS.md`): 0.90× IDA's steps and 0.93× its residual evaluations in
+    /// geometric mean (plain BDF: 1.00 and 1.00). The default.
+    #[default]
+    Ndf,
+    /// The plain BDF of orders 1 … 5 in IDA's fixed-leading-coefficient form: with every other
+    /// setting as IDA's (`tolerance_fraction` 1, `calc_ic` off) the solver takes IDA's steps.
+    Bdf,
+}
+
+impl Formula {
+    /// The NDF coefficient κ_k of order k (1..=5); 0 for every order of the plain BDF.
+    pub(crate) fn kappa(self, order: usize) -> f64 {
+        const NDF_KAPPA: [f64; 5] = [-0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
+        match self {
+            Self::Ndf => NDF_KAPPA[order - 1],
+            Self::Bdf => 0.0,
+        }
+    }
+}
+
 /// The configuration of the BDF solver. Every field is public plain data; start from
 /// [`BdfConfig::default`] and override what you need.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,11 +68,14 @@ pub struct BdfConfig {
     /// The fraction of the tolerances that each step's local error is held to (default 0.5;
     /// must lie in (0, 1]). Every weight is w_i = 1/(κ (rtol |y_i| + atol_i)) with this κ, so
     /// the controller runs IDA's rules at κ·rtol and κ·atol. With κ = 1 (IDA's own setting)
-    /// the global error of the Bari Test Set problems reaches 13× the tolerance (van der Pol
-    /// at rtol 1e-8, HIRES at 1e-4; IDA itself 11.7× and 13.1×); κ = 0.5 keeps all 21 runs
-    /// of `runtime/tests` within 5.3× for 9 % more steps in total (κ = 0.7: 9.6×, too close to
-    /// 10; κ = 0.35: 3.0× for 29 % more steps). Measured by `runtime/tests/tolerance_fraction.rs`.
+    /// and the plain BDF the global error of the Bari Test Set problems reaches 13× the
+    /// tolerance (van der Pol at rtol 1e-8, HIRES at 1e-4; IDA itself 11.7× and 13.1×), with
+    /// the NDF 15×; κ = 0.5 keeps all 21 runs of `runtime/tests` within 10× (BDF 6.9×, NDF
+    /// 9.0×, the geometric mean of error/rtol 1.1 with either) for 6 % (BDF) and 17 % (NDF)
+    /// more steps than κ = 1 in total. Measured by `runtime/tests/tolerance_fraction.rs`.
     pub tolerance_fraction: f64,
+    /// The formulas (default [`Formula::Ndf`]; [`Formula::Bdf`] is IDA's).
+    pub formula: Formula,
     /// The highest BDF order used, 1..=5 (default 5).
     pub max_order: usize,
     /// Pins the order: the solver rises to this order during start-up and never changes it
@@ -95,6 +128,7 @@ impl Default for BdfConfig {
             rtol: 1e-6,
             atol: Atol::Scalar(1e-6),
             tolerance_fraction: 0.5,
+            formula: Formula::Ndf,
             max_order: 5,
             fixed_order: None,
             fixed_step: None,

@@ -29,6 +29,16 @@
 //! ((1 − XRATE)/(1 + XRATE), its inverse)); in between, Newton corrections are scaled by
 //! 2/(1 + c_j/c_j,old) as IDA's dense linear solver does.
 //!
+//! **The formulas.** By default ([`Formula::Ndf`]) the corrector is Klopfenstein's numerical
+//! differentiation formula of order k as MATLAB's `ode15s` uses it (Shampine & Reichelt, "The
+//! MATLAB ODE suite", SIAM J. Sci. Comput. 18(1), 1997): the BDF relation
+//! h y′_n = h y′⁽⁰⁾ + γ_k (y_n − y⁽⁰⁾), γ_k = 1 + … + 1/k, less κ_k γ_k (y_n − y⁽⁰⁾). In FLC form
+//! that is the same corrector with c_j = (1 − κ_k) γ_k / h_n, and every local error estimate at
+//! order q is the BDF one times the ratio of the error constants, 1 + (q + 1) κ_q γ_q. With
+//! κ = (−0.1850, −1/9, −0.0823, −0.0415, 0) the orders 1–4 make 0.63, 0.50, 0.40 and 0.57 times
+//! BDF's local error for the same step (`tests/linear.rs` measures the ratios); order 5 is the
+//! BDF. [`Formula::Bdf`] is IDA's method unchanged.
+//!
 //! **Tolerances.** Error weights are w_i = 1/(κ (rtol |y_i| + atol_i)) with a scalar or a
 //! per-component atol, recomputed from the solution after every step; κ =
 //! [`BdfConfig::tolerance_fraction`] (default 0.5) holds each step's local error to a fraction
@@ -99,7 +109,7 @@ mod solver;
 mod stats;
 mod step;
 
-pub use config::{Atol, BdfConfig, LinearSolverKind};
+pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use model::{DaeModel, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};

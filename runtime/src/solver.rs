@@ -74,6 +74,11 @@ pub struct Solver<'m, M: DaeModel + ?Sized = dyn DaeModel> {
     pub(crate) beta: [f64; N_PHI],
     pub(crate) sigma: [f64; N_PHI],
     pub(crate) gamma: [f64; N_PHI],
+    /// The formula's κ_k by order k (index 0 unused): c_j = (1 − κ_k) γ_k / h.
+    pub(crate) kappa: [f64; N_PHI],
+    /// The formula's local error constant relative to BDF's by order q (index 0 unused):
+    /// 1 + (q + 1) κ_q γ_q, multiplying every error estimate at order q.
+    pub(crate) error_scale: [f64; N_PHI],
     pub(crate) t0: f64,
     pub(crate) tn: f64,
     pub(crate) hh: f64,
@@ -204,6 +209,13 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             .flatten()
             .and_then(|pattern| LinearSolver::sparse(n, &pattern))
             .unwrap_or_else(|| LinearSolver::dense(n));
+        let mut kappa = [0.0; N_PHI];
+        let mut error_scale = [1.0; N_PHI];
+        for order in 1..=MAX_ORDER {
+            let harmonic: f64 = (1..=order).map(|j| 1.0 / j as f64).sum();
+            kappa[order] = config.formula.kappa(order);
+            error_scale[order] = 1.0 + (order + 1) as f64 * kappa[order] * harmonic;
+        }
         let mut solver = Self {
             model,
             config: config.clone(),
@@ -218,6 +230,8 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             beta: [0.0; N_PHI],
             sigma: [0.0; N_PHI],
             gamma: [0.0; N_PHI],
+            kappa,
+            error_scale,
             t0,
             tn: t0,
             hh: 0.0,

@@ -2,7 +2,9 @@
 //! `IDATestError`, `IDARestore`, `IDAHandleNFlag` and `IDACompleteStep` (Hindmarsh et al.
 //! 2005; Brenan, Campbell & Petzold 1996, §5.2–5.4): the FLC coefficients for a step, the local
 //! error test and the order-lowering estimates, the undoing of a failed attempt, the reaction
-//! to failures, and the choice of the next order and step after a success.
+//! to failures, and the choice of the next order and step after a success. With the NDF
+//! ([`crate::Formula::Ndf`]) c_j carries the factor 1 − κ_k and every error estimate at order
+//! q the factor `Solver::error_scale[q]`; with the BDF both are 1 and the arithmetic is IDA's.
 //!
 //! IDA's tuning constants are used unchanged: after an accepted step the step grows by exactly 2
 //! when the estimate allows at least that, shrinks to a factor in [1/2, 0.9] when it asks for
@@ -17,7 +19,8 @@ use crate::solver::{MAX_ORDER, Solver, worst_component, wrms};
 
 impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// IDA's `IDASetCoeffs`: the FLC coefficients for step h and order k. Returns the error
-    /// constant C_k of the local error test.
+    /// constant C_k of the local error test (BDF's; the formula's scale is applied in
+    /// `error_test`).
     pub(crate) fn set_coefficients(&mut self) -> f64 {
         let kk = self.kk;
         let hh = self.hh;
@@ -50,7 +53,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             alpha0 -= self.alpha[i];
         }
         self.cjlast = self.cj;
-        self.cj = -alphas / hh;
+        // BDF: h y′ = h y′⁽⁰⁾ + γ_k (y − y⁽⁰⁾); NDF subtracts κ_k γ_k (y − y⁽⁰⁾) more.
+        self.cj = -alphas * (1.0 - self.kappa[kk]) / hh;
         let ck = (self.alpha[kk] + alphas - alpha0).abs().max(self.alpha[kk]);
         // Rescale the history to the new step (φ_j ← β_j φ_j) where the ratios changed.
         let n = self.n;
@@ -70,7 +74,9 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     pub(crate) fn error_test(&mut self, ck: f64) -> Result<(), StepFailure> {
         let n = self.n;
         let kk = self.kk;
-        let enorm_k = wrms(&self.ee, &self.ewt_err);
+        // Every estimate at order q carries the formula's error constant relative to BDF's.
+        let scale = self.error_scale;
+        let enorm_k = wrms(&self.ee, &self.ewt_err) * scale[kk];
         self.err_k = self.sigma[kk] * enorm_k;
         let terr_k = (kk + 1) as f64 * self.err_k;
         self.knew = kk;
@@ -83,14 +89,14 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             {
                 *w = p + e;
             }
-            let enorm_km1 = wrms(&self.work, &self.ewt_err);
+            let enorm_km1 = wrms(&self.work, &self.ewt_err) * scale[kk - 1];
             self.err_km1 = self.sigma[kk - 1] * enorm_km1;
             let terr_km1 = kk as f64 * self.err_km1;
             if kk > 2 {
                 for (w, p) in self.work.iter_mut().zip(&self.phi[(kk - 1) * n..kk * n]) {
                     *w += p;
                 }
-                let enorm_km2 = wrms(&self.work, &self.ewt_err);
+                let enorm_km2 = wrms(&self.work, &self.ewt_err) * scale[kk - 2];
                 let err_km2 = self.sigma[kk - 2] * enorm_km2;
                 let terr_km2 = (kk - 1) as f64 * err_km2;
                 if terr_km1.max(terr_km2) <= terr_k {
@@ -267,7 +273,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 {
                     *w = e - p;
                 }
-                err_kp1 = wrms(&self.work, &self.ewt_err) / (kk + 2) as f64;
+                err_kp1 =
+                    wrms(&self.work, &self.ewt_err) * self.error_scale[kk + 1] / (kk + 2) as f64;
                 // Compare the error norms scaled by (order + 1), as IDA does.
                 let terr_k = (kk + 1) as f64 * self.err_k;
                 let terr_kp1 = (kk + 2) as f64 * err_kp1;

@@ -1,5 +1,6 @@
 //! Linear problems with closed-form solutions: accuracy of a stiff 10-state system, the
-//! observed convergence order of every BDF order, and the interpolated output.
+//! observed convergence order of every BDF and NDF order, the NDF's error constants, and the
+//! interpolated output.
 
 // Dense matrix arithmetic reads more clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -7,7 +8,7 @@
 mod common;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, LinearSolverKind, Solver, solve};
+use runtime::{Atol, BdfConfig, DaeModel, Formula, LinearSolverKind, Solver, solve};
 
 /// z′ = S A S⁻¹ z with A block diagonal of five damped rotations [[−a, w], [−w, −a]] and
 /// S = I + ½ (superdiagonal): a coupled, stiff (a up to 1000) 10-state system whose solution
@@ -144,63 +145,116 @@ fn the_same_problem_without_a_jacobian_uses_difference_quotients() {
     assert_eq!(stats.jac_residual_evals, 10 * stats.jacobian_evals);
 }
 
-/// y′ = −10 (y − sin t) + cos t, y(0) = 0, exact y = sin t, with a fixed step and a pinned
-/// order k: the global error at t = 5 must fall like h^k. The start-up steps (orders 1..k) make
-/// errors of lower order, but the problem damps them by e^(−10 t), so at t = 5 only the order-k
-/// error remains. The observed order log₂(e(h)/e(h/2)) must be within ±0.3 of k.
+/// y′ = −10 (y − sin t) + cos t, y(0) = 0, exact y = sin t.
+struct Forced;
+
+impl DaeModel for Forced {
+    fn n_states(&self) -> usize {
+        1
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        out[0] = yp[0] + 10.0 * (y[0] - t.sin()) - t.cos();
+    }
+    fn provides_jacobian(&self) -> bool {
+        true
+    }
+    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+        jac[(0, 0)] = 10.0 + c_j;
+    }
+}
+
+/// The end of the [`Forced`] runs.
+const FORCED_T_END: f64 = 5.0;
+
+/// Step sizes per order for [`Forced`]: small enough to be asymptotic, large enough that the
+/// error stays far above round-off.
+const FORCED_STEPS: [f64; 5] = [0.01, 0.02, 0.04, 0.025, 0.05];
+
+/// The signed global error at t = 5 of [`Forced`] with a fixed step h and a pinned order.
+fn forced_error(formula: Formula, order: usize, h: f64) -> f64 {
+    let config = BdfConfig {
+        // Tight weights so that the Newton iteration's own error is negligible.
+        rtol: 1e-13,
+        atol: Atol::Scalar(1e-13),
+        formula,
+        fixed_order: Some(order),
+        fixed_step: Some(h),
+        // Land on t_end: interpolating back would add the interpolant's own O(h^(k+1))
+        // error, of comparable size here.
+        stop_time: Some(FORCED_T_END),
+        ..BdfConfig::default()
+    };
+    let solution = solve(&Forced, 0.0, FORCED_T_END, &[], &config).expect("solves");
+    let stats = &solution.statistics;
+    assert_eq!(stats.order_histogram[order..].iter().sum::<usize>(), 0);
+    // The order rises by one per step from the second step on.
+    assert!(stats.order_histogram[order - 1] + order >= stats.steps);
+    solution.y.last().expect("end")[0] - FORCED_T_END.sin()
+}
+
+/// [`Forced`] with a fixed step and a pinned order k: the global error at t = 5 must fall like
+/// h^k, for the BDF and the NDF alike. The start-up steps (orders 1..k) make errors of lower
+/// order, but the problem damps them by e^(−10 t), so at t = 5 only the order-k error remains.
+/// The observed order log₂(e(h)/e(h/2)) must be within ±0.3 of k.
 #[test]
 fn fixed_order_runs_converge_at_their_order() {
-    struct Forced;
-    impl DaeModel for Forced {
-        fn n_states(&self) -> usize {
-            1
-        }
-        fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-            out[0] = yp[0] + 10.0 * (y[0] - t.sin()) - t.cos();
-        }
-        fn provides_jacobian(&self) -> bool {
-            true
-        }
-        fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
-            jac[(0, 0)] = 10.0 + c_j;
+    let mut report = String::new();
+    for formula in [Formula::Bdf, Formula::Ndf] {
+        for order in 1..=5 {
+            let h = FORCED_STEPS[order - 1];
+            let (e1, e2) = (
+                forced_error(formula, order, h).abs(),
+                forced_error(formula, order, h / 2.0).abs(),
+            );
+            let observed = (e1 / e2).log2();
+            report.push_str(&format!(
+                "{formula:?} order {order}: h {h} e {e1:.3e} -> {e2:.3e}, observed {observed:.2}\n"
+            ));
+            assert!(
+                (observed - order as f64).abs() <= 0.3,
+                "{formula:?} order {order}: observed {observed:.3}\n{report}"
+            );
         }
     }
-    let t_end: f64 = 5.0;
+}
+
+/// The NDF's point: at the same fixed step its global error is its error constant
+/// 1/(k + 1) + κ_k γ_k over BDF's 1/(k + 1), i.e. 1 + (k + 1) κ_k γ_k (Shampine & Reichelt
+/// 1997, Table 1: 0.63, 0.50, 0.40, 0.57, 1), with the same sign. [`Forced`]'s error at t = 5
+/// is the response to the local truncation errors, so the measured ratio tends to the
+/// constants' ratio as h → 0, its deviation falling like h (at orders 2 and 4: 4.1 % and 4.7 %
+/// at the steps of the order test halved, 2.0 % and 2.2 % at a quarter). Asserted: within 3 %
+/// at a quarter of the order test's steps, and the deviation at least 1.3× smaller than at
+/// half of them. At order 5 the NDF is the BDF, to the last bit.
+#[test]
+fn ndf_errors_are_bdf_errors_times_the_error_constant_ratio() {
+    let kappa = [-0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
     let mut report = String::new();
-    // Step sizes per order: small enough to be asymptotic, large enough that the error stays
-    // far above round-off.
-    let steps = [0.01, 0.02, 0.04, 0.025, 0.05];
     for order in 1..=5 {
-        let run = |h: f64| {
-            let config = BdfConfig {
-                // Tight weights so that the Newton iteration's own error is negligible.
-                rtol: 1e-13,
-                atol: Atol::Scalar(1e-13),
-                fixed_order: Some(order),
-                fixed_step: Some(h),
-                // Land on t_end: interpolating back would add the interpolant's own
-                // O(h^(k+1)) error, of comparable size here.
-                stop_time: Some(t_end),
-                ..BdfConfig::default()
-            };
-            let solution = solve(&Forced, 0.0, t_end, &[], &config).expect("solves");
-            let stats = &solution.statistics;
-            assert_eq!(stats.order_histogram[order..].iter().sum::<usize>(), 0);
-            // The order rises by one per step from the second step on.
-            assert!(stats.order_histogram[order - 1] + order >= stats.steps);
-            (solution.y.last().expect("end")[0] - t_end.sin()).abs()
+        let harmonic: f64 = (1..=order).map(|j| 1.0 / j as f64).sum();
+        let expected = 1.0 + (order + 1) as f64 * kappa[order - 1] * harmonic;
+        let mut deviation = |divisor: f64| {
+            let h = FORCED_STEPS[order - 1] / divisor;
+            let bdf = forced_error(Formula::Bdf, order, h);
+            let ndf = forced_error(Formula::Ndf, order, h);
+            let ratio = ndf / bdf;
+            report.push_str(&format!(
+                "order {order}, h {h}: BDF {bdf:.3e}, NDF {ndf:.3e}, ratio {ratio:.4}, \
+                 expected {expected:.4}\n"
+            ));
+            if order == 5 {
+                assert_eq!(ndf.to_bits(), bdf.to_bits(), "order 5 NDF is BDF");
+            }
+            (ratio / expected - 1.0).abs()
         };
-        let h = steps[order - 1];
-        let (e1, e2) = (run(h), run(h / 2.0));
-        let observed = (e1 / e2).log2();
-        report.push_str(&format!(
-            "order {order}: h {h} e {e1:.3e} -> {e2:.3e}, observed {observed:.2}\n"
-        ));
+        let (coarse, fine) = (deviation(2.0), deviation(4.0));
+        assert!(fine <= 0.03, "order {order}: {fine:.4}\n{report}");
         assert!(
-            (observed - order as f64).abs() <= 0.3,
-            "order {order}: observed {observed:.3}\n{report}"
+            order == 5 || fine * 1.3 <= coarse,
+            "order {order}: deviation {coarse:.4} -> {fine:.4} does not fall like h\n{report}"
         );
     }
+    println!("{report}");
 }
 
 #[test]

@@ -1,20 +1,23 @@
 //! Why the default `tolerance_fraction` is 0.5 and not IDA's 1: the same 21 Test Set runs
 //! with κ = 1 and κ = 0.5, their worst global error relative to rtol and their work.
 //!
-//! With κ = 1 the solver is IDA's controller (it takes IDA's step counts on the published runs,
-//! in total to within a few per cent), and so it inherits IDA's global errors of up to 13× rtol;
-//! κ = 0.5 holds every run within 10× rtol. Run with `--nocapture` to see the table that
-//! `BdfConfig::tolerance_fraction`'s documentation quotes.
+//! With κ = 1 and the plain BDF the solver is IDA's controller (it takes IDA's step counts on
+//! the published runs, in total to within a few per cent), and so it inherits IDA's global
+//! errors of up to 13× rtol; κ = 0.5 holds every run within 10× rtol, with either formula. Run
+//! with `--nocapture` to see the table that `BdfConfig::tolerance_fraction`'s documentation
+//! quotes.
 
 mod common;
 
 use common::{Problem, config_for, run, test_set};
-use runtime::BdfConfig;
+use runtime::{BdfConfig, Formula};
 
 /// One κ over every problem and tolerance.
 struct Sweep {
     /// The largest error/rtol.
     worst: f64,
+    /// The geometric mean of error/rtol.
+    typical: f64,
     /// Steps and residual evaluations summed over the runs.
     steps: usize,
     nre: usize,
@@ -22,18 +25,21 @@ struct Sweep {
     runs: Vec<(String, f64, usize)>,
 }
 
-fn sweep(problems: &[Problem], kappa: f64) -> Sweep {
+fn sweep(problems: &[Problem], kappa: f64, formula: Formula) -> Sweep {
     let mut worst: f64 = 0.0;
     let (mut steps, mut nre) = (0, 0);
     let mut runs = Vec::new();
+    let mut log_sum = 0.0;
     for problem in problems {
         for rtol in [1e-4, 1e-6, 1e-8] {
             let config = BdfConfig {
                 tolerance_fraction: kappa,
+                formula,
                 ..config_for(problem, rtol)
             };
             let (stats, error) = run(problem, &config);
             worst = worst.max(error / rtol);
+            log_sum += (error / rtol).ln();
             steps += stats.steps;
             nre += stats.residual_evals + stats.jac_residual_evals;
             runs.push((problem.name.to_string(), rtol, stats.steps));
@@ -41,6 +47,7 @@ fn sweep(problems: &[Problem], kappa: f64) -> Sweep {
     }
     Sweep {
         worst,
+        typical: (log_sum / runs.len() as f64).exp(),
         steps,
         nre,
         runs,
@@ -48,28 +55,36 @@ fn sweep(problems: &[Problem], kappa: f64) -> Sweep {
 }
 
 #[test]
-fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_one_is_ida() {
+fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_bdf_at_one_is_ida() {
     let problems = test_set();
-    let Sweep {
-        worst: worst_ida,
-        steps: steps_ida,
-        nre: nre_ida,
-        runs: runs_ida,
-    } = sweep(&problems, 1.0);
-    let Sweep {
-        worst: worst_half,
-        steps: steps_half,
-        nre: nre_half,
-        ..
-    } = sweep(&problems, 0.5);
-    println!(
-        "kappa 1:   worst error/rtol {worst_ida:.2}, steps {steps_ida}, nre {nre_ida}\n\
-         kappa 0.5: worst error/rtol {worst_half:.2}, steps {steps_half}, nre {nre_half} \
-         ({:+.1} % steps, {:+.1} % nre)",
-        100.0 * (steps_half as f64 / steps_ida as f64 - 1.0),
-        100.0 * (nre_half as f64 / nre_ida as f64 - 1.0),
-    );
-    // κ = 1 is IDA's controller: its step counts on the published runs are IDA's, in total to
+    let mut worst_half = 0.0_f64;
+    let mut runs_ida = Vec::new();
+    let mut worst_ida = 0.0;
+    for formula in [Formula::Bdf, Formula::Ndf] {
+        let one = sweep(&problems, 1.0, formula);
+        let half = sweep(&problems, 0.5, formula);
+        println!(
+            "{formula:?}, kappa 1:   error/rtol worst {:.2}, typical {:.2}, steps {}, nre {}\n\
+             {formula:?}, kappa 0.5: error/rtol worst {:.2}, typical {:.2}, steps {}, nre {} \
+             ({:+.1} % steps, {:+.1} % nre)",
+            one.worst,
+            one.typical,
+            one.steps,
+            one.nre,
+            half.worst,
+            half.typical,
+            half.steps,
+            half.nre,
+            100.0 * (half.steps as f64 / one.steps as f64 - 1.0),
+            100.0 * (half.nre as f64 / one.nre as f64 - 1.0),
+        );
+        worst_half = worst_half.max(half.worst);
+        if formula == Formula::Bdf {
+            worst_ida = one.worst;
+            runs_ida = one.runs;
+        }
+    }
+    // κ = 1 with the plain BDF is IDA's controller: its step counts on the published runs are IDA's, in total to
     // within 5 %. A single run may differ by up to a quarter: at tight tolerances the step
     // sequence is sensitive to rounding (Robertson at rtol 1e-8 moves from 1098 to 1430 steps
     // when the triangular solves round differently; IDA's own count is 1205).
@@ -79,12 +94,12 @@ fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_one_is_ida() 
         for (published, (name, rtol, steps)) in ida.iter().zip(runs) {
             let ratio = *steps as f64 / published.0 as f64;
             println!(
-                "{name} at {rtol:e}: {steps} steps with kappa 1, IDA {}",
+                "{name} at {rtol:e}: {steps} steps with BDF and kappa 1, IDA {}",
                 published.0
             );
             assert!(
                 (0.8..=1.25).contains(&ratio),
-                "{name} at {rtol:e}: {steps} steps with kappa 1 against IDA's {}",
+                "{name} at {rtol:e}: {steps} steps with BDF and kappa 1 against IDA's {}",
                 published.0
             );
             ours_total += steps;
@@ -92,7 +107,7 @@ fn half_the_tolerance_keeps_every_global_error_within_ten_rtol_and_one_is_ida() 
         }
     }
     let total_ratio = ours_total as f64 / ida_total as f64;
-    println!("kappa 1 against IDA, all published runs: {ours_total} / {ida_total} steps");
+    println!("BDF, kappa 1 against IDA, all published runs: {ours_total} / {ida_total} steps");
     assert!(
         (0.95..=1.05).contains(&total_ratio),
         "{ours_total} steps with kappa 1 against IDA's {ida_total}"

@@ -11,7 +11,7 @@ mod progress;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use runtime::DaeModel;
 
 use crate::paper::{self, PaperSettings};
@@ -107,6 +107,28 @@ pub struct RunOptions {
         default_value_t = 0.5
     )]
     pub tolerance_fraction: f64,
+    /// The multistep formulas: `ndf` (the numerical differentiation formulas of MATLAB's
+    /// ode15s, up to 26 % longer steps for the same error) or `bdf` (SUNDIALS IDA's).
+    #[arg(long, value_enum, default_value_t = FormulaArg::Ndf)]
+    pub formula: FormulaArg,
+}
+
+/// The choices of `--formula`.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FormulaArg {
+    /// Numerical differentiation formulas (Klopfenstein–Shampine).
+    Ndf,
+    /// Backward differentiation formulas, as SUNDIALS IDA.
+    Bdf,
+}
+
+impl From<FormulaArg> for runtime::Formula {
+    fn from(arg: FormulaArg) -> Self {
+        match arg {
+            FormulaArg::Ndf => runtime::Formula::Ndf,
+            FormulaArg::Bdf => runtime::Formula::Bdf,
+        }
+    }
 }
 
 impl RunOptions {
@@ -121,6 +143,7 @@ impl RunOptions {
             sets: self.sets.clone(),
             max_order: usize::from(self.max_order),
             tolerance_fraction: self.tolerance_fraction,
+            formula: self.formula.into(),
             ..RunSettings::default()
         }
     }
