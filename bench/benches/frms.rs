@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the frms model: whole runs at two tolerances, runs against the mode
-//! count, single residual and Jacobian calls (hand-written against interpreted and generated
-//! code), the compiler, and a parallel parameter sweep. `cargo bench -p bench`; the
+//! count, single residual, Jacobian and one-pass residual-and-Jacobian calls (hand-written
+//! against interpreted and generated code), the compiler, and a parallel parameter sweep. `cargo bench -p bench`; the
 //! summary tables of BENCHMARKS.md come from `cargo run --release -p bench --features
 //! large-modes --bin report`.
 
@@ -64,16 +64,17 @@ fn modes(c: &mut Criterion) {
 fn calls(c: &mut Criterion) {
     let mut group = c.benchmark_group("frms_calls");
     let source = frms_source();
-    for n in [2, 6, 32] {
+    for n in [2, 8, 32] {
         let hand = FrmsHand::with_modes(n);
         let tape = TapeModel::new(&compile_frms(&source, n));
-        let generated = models::registry::builtin(&format!("frms_m{n}"));
+        let generated = measure::generated_frms(n);
         let (t, y, yp) = sample_point(&hand);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
         let mut jac = Mat::<f64>::zeros(dim, dim);
         let mut models: Vec<(&str, &dyn DaeModel)> = vec![("hand", &hand), ("tape", &tape)];
-        // The generated code exists for the built-in variants frms_m1 … frms_m6.
+        // Generated code exists for frms_m1 … frms_m6 (models), frms_m8 (bench) and, with the
+        // feature `large-modes`, frms_m16 … frms_m64.
         if let Some(g) = &generated {
             models.push(("generated", g.as_ref()));
         }
@@ -83,6 +84,20 @@ fn calls(c: &mut Criterion) {
             });
             group.bench_function(format!("jacobian/{name}/N={n}"), |b| {
                 b.iter(|| model.jacobian(black_box(t), black_box(&y), &yp, 1e3, jac.as_mut()))
+            });
+            // What the solver calls when it forms G: one pass for the generated code, the
+            // residual and then G for the others.
+            group.bench_function(format!("residual_and_jacobian/{name}/N={n}"), |b| {
+                b.iter(|| {
+                    model.residual_and_jacobian(
+                        black_box(t),
+                        black_box(&y),
+                        &yp,
+                        1e3,
+                        &mut out,
+                        jac.as_mut(),
+                    )
+                })
             });
         }
     }

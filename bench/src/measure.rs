@@ -97,6 +97,17 @@ impl DaeModel for Started<'_> {
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: faer::MatMut<'_, f64>) {
         self.inner.jacobian(t, y, yp, c_j, jac);
     }
+    fn residual_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        c_j: f64,
+        out: &mut [f64],
+        jac: faer::MatMut<'_, f64>,
+    ) {
+        self.inner.residual_and_jacobian(t, y, yp, c_j, out, jac);
+    }
     fn sparsity(&self) -> Option<runtime::Sparsity> {
         self.inner.sparsity()
     }

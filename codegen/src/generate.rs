@@ -527,6 +527,7 @@ impl<'a> Generator<'a> {
         let initial_state = self.initial_state();
         let residual = self.residual();
         let jacobian = self.jacobian();
+        let residual_and_jacobian = self.residual_and_jacobian();
         let jacobian_parts = self.jacobian_parts();
         let outputs = self.outputs();
         quote! {
@@ -592,6 +593,8 @@ impl<'a> Generator<'a> {
                 #blank
                 #jacobian
                 #blank
+                #residual_and_jacobian
+                #blank
                 #jacobian_parts
                 #blank
                 fn sparsity(&self) -> ::core::option::Option<::runtime::Sparsity> {
@@ -651,20 +654,33 @@ impl<'a> Generator<'a> {
         }
     }
 
+    /// The residual's `out[i] = …;` writes from its lowered values, in equation order.
+    fn residual_writes(&self, values: Vec<TokenStream>) -> Vec<TokenStream> {
+        self.system
+            .equations
+            .iter()
+            .zip(values)
+            .enumerate()
+            .map(|(eqn_idx, (equation, value))| {
+                let comment = self.comments.marker(equation.name.clone());
+                let i = Literal::usize_unsuffixed(eqn_idx);
+                quote! { #comment out[#i] = #value; }
+            })
+            .collect()
+    }
+
+    /// The residual components' expressions, in equation order.
+    fn residual_roots(&self) -> Vec<ExprId> {
+        self.system.equations.iter().map(|e| e.residual).collect()
+    }
+
     fn residual(&self) -> TokenStream {
-        let roots: Vec<ExprId> = self.system.equations.iter().map(|e| e.residual).collect();
         let all = Signature {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
-        let writes = self.system.equations.iter().zip(values).enumerate().map(
-            |(eqn_idx, (equation, value))| {
-                let comment = self.comments.marker(equation.name.clone());
-                let i = Literal::usize_unsuffixed(eqn_idx);
-                quote! { #comment out[#i] = #value; }
-            },
-        );
+        let (bindings, values) = self.lower(&self.residual_roots(), all, Named::Given);
+        let writes = self.residual_writes(values);
         quote! {
             fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
                 if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES {
@@ -685,14 +701,37 @@ impl<'a> Generator<'a> {
         format!("∂({equation})/∂{state}{prime}")
     }
 
+    /// G alone: the shared evaluation below, its residual written to scratch on the stack.
     fn jacobian(&self) -> TokenStream {
+        quote! {
+            fn jacobian(
+                &self,
+                t: f64,
+                y: &[f64],
+                yp: &[f64],
+                c_j: f64,
+                jac: ::faer::MatMut<'_, f64>,
+            ) {
+                let mut out = [0.0; N_STATES];
+                self.residual_and_jacobian(t, y, yp, c_j, &mut out, jac);
+            }
+        }
+    }
+
+    /// F and G in one pass: the residual's and the iteration matrix's expressions are lowered
+    /// together, so every subexpression they share is computed once.
+    fn residual_and_jacobian(&self) -> TokenStream {
         let entries = &self.jacobians.iteration;
-        let roots: Vec<ExprId> = entries.iter().map(|e| e.expr).collect();
+        let mut roots = self.residual_roots();
+        let n_residual = roots.len();
+        roots.extend(entries.iter().map(|e| e.expr));
         let all = Signature {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
+        let (bindings, mut values) = self.lower(&roots, all, Named::Given);
+        let jacobian_values = values.split_off(n_residual);
+        let residual_writes = self.residual_writes(values);
         let has = |list: &[crate::jacobian::Entry], row, col| {
             list.iter().any(|e| e.row == row && e.col == col)
         };
@@ -704,7 +743,7 @@ impl<'a> Generator<'a> {
         } else {
             quote! { let _ = c_j; }
         };
-        let writes = entries.iter().zip(values).map(|(entry, value)| {
+        let jacobian_writes = entries.iter().zip(jacobian_values).map(|(entry, value)| {
             let (row, col) = (entry.row, entry.col);
             let mut parts = Vec::new();
             if has(&self.jacobians.dfdy, row, col) {
@@ -721,26 +760,30 @@ impl<'a> Generator<'a> {
             quote! { #comment jac[(#r, #c)] = #value; }
         });
         quote! {
-            fn jacobian(
+            fn residual_and_jacobian(
                 &self,
                 t: f64,
                 y: &[f64],
                 yp: &[f64],
                 c_j: f64,
+                out: &mut [f64],
                 mut jac: ::faer::MatMut<'_, f64>,
             ) {
                 if y.len() != N_STATES
                     || yp.len() != N_STATES
+                    || out.len() != N_STATES
                     || jac.nrows() != N_STATES
                     || jac.ncols() != N_STATES
                 {
+                    out.fill(f64::NAN);
                     jac.fill(f64::NAN);
                     return;
                 }
                 jac.fill(0.0);
                 #c_j_binding
                 #bindings
-                #(#writes)*
+                #(#residual_writes)*
+                #(#jacobian_writes)*
             }
         }
     }

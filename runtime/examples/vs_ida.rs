@@ -83,6 +83,17 @@ impl DaeModel for Given<'_> {
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
         self.inner.jacobian(t, y, yp, c_j, jac);
     }
+    fn residual_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        c_j: f64,
+        out: &mut [f64],
+        jac: MatMut<'_, f64>,
+    ) {
+        self.inner.residual_and_jacobian(t, y, yp, c_j, out, jac);
+    }
 }
 
 /// One variant of our configuration.

@@ -111,6 +111,25 @@ pub trait DaeModel {
         let _ = (t, y, yp, c_j, jac);
     }
 
+    /// Evaluates F(t, y, y′) into `out` and the iteration matrix G into `jac` at the same
+    /// point, as [`DaeModel::residual`] followed by [`DaeModel::jacobian`] (the default does
+    /// exactly that). A model whose residual and Jacobian share subexpressions (angles' sines,
+    /// mass-matrix entries) overrides it to compute them once; generated models do. The solver
+    /// calls it whenever it forms a new iteration matrix, which is always at a point where it
+    /// also needs F. Only called when [`DaeModel::provides_jacobian`] is true.
+    fn residual_and_jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        c_j: f64,
+        out: &mut [f64],
+        jac: MatMut<'_, f64>,
+    ) {
+        self.residual(t, y, yp, out);
+        self.jacobian(t, y, yp, c_j, jac);
+    }
+
     /// Writes ∂F/∂y and ∂F/∂y′ separately (each n × n, every entry written). Returns `false`
     /// when the model does not provide them. Used by tools that inspect a model; the solver
     /// needs only [`DaeModel::jacobian`].

@@ -1,6 +1,8 @@
 //! The corrector: predictor, modified Newton iteration on
 //! G(y) = F(t_n, y, y′⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0, and the iteration matrix
-//! ∂F/∂y + c_j ∂F/∂y′ (analytic from the model, or by difference quotients).
+//! ∂F/∂y + c_j ∂F/∂y′ (analytic from the model, or by difference quotients). An analytic matrix
+//! is always formed together with the residual at the predictor, in one call of
+//! [`DaeModel::residual_and_jacobian`], so that a model can share their subexpressions.
 //!
 //! The rules follow IDA (`IDANls` and the `idaNls*` functions of ida_nls.c, and the dense
 //! difference-quotient Jacobian `idaLsDenseDQJac`): the matrix is re-formed on the first step,
@@ -101,9 +103,14 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             self.yy.copy_from_slice(&self.yy_pred);
             self.yp.copy_from_slice(&self.yp_pred);
             self.ee.fill(0.0);
-            self.corrector_residual()?;
-            if call_setup {
-                self.setup_matrix()?;
+            if !call_setup {
+                self.corrector_residual()?;
+            } else if self.model.provides_jacobian() {
+                // F and G at the same point: one call lets the model share their work.
+                self.residual_and_matrix()?;
+            } else {
+                self.corrector_residual()?;
+                self.difference_quotient_setup()?;
             }
             match self.newton_iterations() {
                 Ok(()) => return Ok(()),
@@ -178,17 +185,36 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         })
     }
 
-    /// Forms and factorises G = ∂F/∂y + c_j ∂F/∂y′ at the predictor (yy, yp), `delta` holding
-    /// F there.
-    fn setup_matrix(&mut self) -> Result<(), StepFailure> {
+    /// Forms G = ∂F/∂y + c_j ∂F/∂y′ at the predictor (yy, yp) by difference quotients of F,
+    /// `delta` holding F there, and factorises it.
+    fn difference_quotient_setup(&mut self) -> Result<(), StepFailure> {
         self.stats.jacobian_evals += 1;
-        self.stats.lu_factorizations += 1;
-        if self.model.provides_jacobian() {
-            self.model
-                .jacobian(self.tn, &self.yy, &self.yp, self.cj, self.lin.matrix_mut());
-        } else {
-            self.difference_quotient_matrix()?;
+        self.difference_quotient_matrix()?;
+        self.factor_matrix()
+    }
+
+    /// Evaluates F into `delta` and forms G at the predictor (yy, yp) in one model call
+    /// ([`DaeModel::residual_and_jacobian`]), then factorises G.
+    fn residual_and_matrix(&mut self) -> Result<(), StepFailure> {
+        self.stats.residual_evals += 1;
+        self.stats.jacobian_evals += 1;
+        self.model.residual_and_jacobian(
+            self.tn,
+            &self.yy,
+            &self.yp,
+            self.cj,
+            &mut self.delta,
+            self.lin.matrix_mut(),
+        );
+        if let Some(component) = first_non_finite(&self.delta) {
+            return Err(StepFailure::NonFiniteResidual { component });
         }
+        self.factor_matrix()
+    }
+
+    /// Factorises the freshly formed G and restarts the c_j and rate bookkeeping from it.
+    fn factor_matrix(&mut self) -> Result<(), StepFailure> {
+        self.stats.lu_factorizations += 1;
         self.force_setup = false;
         self.cjold = self.cj;
         self.cjratio = 1.0;

@@ -215,9 +215,12 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
          (2N + 6)² iteration matrix (`Mat::partial_piv_lu`, including its allocation), the \
          factorisation the runtime's dense solver performs. gen.: the generated code \
          (`bench::measure::generated_frms`: N = 1 … 6 built into `models`, N ≥ 8 by \
-         `bench/build.rs`).\n\n\
-         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | residual gen. | gen./hand | G gen. | gen./hand | (F + G) gen./hand |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         `bench/build.rs`). \"F & G gen.\" is its one-pass `residual_and_jacobian`, the call \
+         the solver makes whenever it forms G (the residual's and G's common subexpressions \
+         computed once), against the hand-written residual plus G; the generated G alone is \
+         that same call.\n\n\
+         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | residual gen. | gen./hand | F & G gen. | gen./(F + G hand) |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let source = frms_source();
     let (t2, y2, yp2) = sample_point(&FrmsHand::with_modes(2));
@@ -243,22 +246,32 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
         };
         let jac_hand = jac_time(&hand);
         let jac_tape = jac_time(&tape);
-        let jac_gen = generated.as_ref().map(|g| jac_time(g.as_ref()));
+        let both_gen = generated.as_ref().map(|g| {
+            per_call(15, || {
+                g.residual_and_jacobian(
+                    std::hint::black_box(t),
+                    &y,
+                    &yp,
+                    1e3,
+                    &mut out,
+                    jac.as_mut(),
+                )
+            })
+        });
         hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
         let lu = per_call(15, || {
             std::hint::black_box(jac.partial_piv_lu());
         });
         let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
-        let generated_cells = match (res_gen, jac_gen) {
-            (Some(r), Some(j)) => format!(
-                "{} | {:.2} | {} | {:.2} | {:.2}",
+        let generated_cells = match (res_gen, both_gen) {
+            (Some(r), Some(both)) => format!(
+                "{} | {:.2} | {} | {:.2}",
                 human(r),
                 ratio(r, res_hand),
-                human(j),
-                ratio(j, jac_hand),
-                ratio(r + j, res_hand + jac_hand)
+                human(both),
+                ratio(both, res_hand + jac_hand)
             ),
-            _ => format!("{NOT_BUILT} | – | – | – | –"),
+            _ => format!("{NOT_BUILT} | – | – | –"),
         };
         writeln!(
             md,

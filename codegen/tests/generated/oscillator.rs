@@ -220,19 +220,42 @@ pub mod oscillator {
             y: &[f64],
             yp: &[f64],
             c_j: f64,
+            jac: ::faer::MatMut<'_, f64>,
+        ) {
+            let mut out = [0.0; N_STATES];
+            self.residual_and_jacobian(t, y, yp, c_j, &mut out, jac);
+        }
+
+        fn residual_and_jacobian(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            c_j: f64,
+            out: &mut [f64],
             mut jac: ::faer::MatMut<'_, f64>,
         ) {
-            if y.len() != N_STATES || yp.len() != N_STATES || jac.nrows() != N_STATES
-                || jac.ncols() != N_STATES
+            if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES
+                || jac.nrows() != N_STATES || jac.ncols() != N_STATES
             {
+                out.fill(f64::NAN);
                 jac.fill(f64::NAN);
                 return;
             }
             jac.fill(0.0);
-            let _ = t;
             let m = self.params.m;
             let c = self.params.c;
             let k = self.params.k;
+            let F = self.params.F;
+            let omega = self.params.omega;
+            let y_x = y[0];
+            let yp_x = yp[0];
+            let y_der_x = y[1];
+            let yp_der_x = yp[1];
+            // kinematic equation of x
+            out[0] = yp_x - y_der_x;
+            // equation of motion of x
+            out[1] = m * yp_der_x + c * y_der_x + k * y_x - F * (omega * t).sin();
             // c_j·∂(kinematic equation of x)/∂x′
             jac[(0, 0)] = c_j;
             // ∂(kinematic equation of x)/∂der(x)

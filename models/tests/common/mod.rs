@@ -65,8 +65,9 @@ fn dense(m: &Mat<f64>) -> Vec<f64> {
 }
 
 /// Residual, Jacobian parts, iteration matrix and outputs of `compiled` equal those of
-/// `reference` (the interpreter) to `1e-12` relative at `n_points` seeded random points, and
-/// the Jacobians equal central finite differences of the compiled residual to `1e-6`.
+/// `reference` (the interpreter) to `1e-12` relative at `n_points` seeded random points, the
+/// one-pass `residual_and_jacobian` equals the separate residual and iteration matrix exactly,
+/// and the Jacobians equal central finite differences of the compiled residual to `1e-6`.
 pub(crate) fn compare_with_reference(
     name: &str,
     compiled: &dyn DaeModel,
@@ -119,8 +120,30 @@ pub(crate) fn compare_with_reference(
         let (mut ga, mut gb) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
         compiled.jacobian(t, &y, &yp, c_j, ga.as_mut());
         reference.jacobian(t, &y, &yp, c_j, gb.as_mut());
+        // The one-pass F and G that the solver calls are the separate ones, bit for bit (the
+        // generated code lowers them together to share subexpressions).
+        let mut f_both = vec![0.0; n];
+        let mut g_both = Mat::<f64>::zeros(n, n);
+        compiled.residual_and_jacobian(t, &y, &yp, c_j, &mut f_both, g_both.as_mut());
+        for i in 0..n {
+            assert_eq!(
+                f_both[i].to_bits(),
+                fa[i].to_bits(),
+                "{name}: F[{i}] of residual_and_jacobian at point {point}: {:e} vs {:e}",
+                f_both[i],
+                fa[i]
+            );
+        }
+        let g_both = dense(&g_both);
         let [a_y, a_yp, b_y, b_yp] = parts.map(|m| dense(&m));
         let (ga, gb) = (dense(&ga), dense(&gb));
+        for (k, (both, alone)) in g_both.iter().zip(&ga).enumerate() {
+            assert_eq!(
+                both.to_bits(),
+                alone.to_bits(),
+                "{name}: G entry {k} of residual_and_jacobian at point {point}"
+            );
+        }
         let pattern = compiled
             .sparsity()
             .expect("compiled models know their sparsity");
