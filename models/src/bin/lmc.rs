@@ -118,6 +118,28 @@ struct StatesArgs {
     model: ModelArg,
 }
 
+/// The exit status after Ctrl-C (128 + SIGINT, as shells report it).
+const INTERRUPTED_STATUS: u8 = 130;
+
+/// Ctrl-C: a sweep (`graceful`) finishes the cases already running, journals them and stops
+/// (a second Ctrl-C stops at once); anything else stops at once. Stopping at once removes the
+/// temporaries of files being written, so no output is left behind half-written, not even as
+/// a hidden temporary.
+fn install_interrupt_handler(graceful: bool) {
+    let installed = ctrlc::set_handler(move || {
+        if graceful && !models::cli::INTERRUPT.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            eprintln!("\ninterrupted: finishing the running cases (Ctrl-C again to stop now)");
+            return;
+        }
+        models::report::remove_temporaries();
+        eprintln!("\ninterrupted");
+        std::process::exit(i32::from(INTERRUPTED_STATUS));
+    });
+    if let Err(error) = installed {
+        eprintln!("warning: no Ctrl-C handler ({error}); an interrupt may leave temporaries");
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // Without a subcommand, `lmc` is `lmc paper` with its defaults.
@@ -128,6 +150,7 @@ fn main() -> ExitCode {
             None => unreachable!("`lmc paper` parses to a command"),
         },
     };
+    install_interrupt_handler(matches!(command, Command::Sweep(_)));
     let result = match command {
         Command::Simulate(args) => models::cli::run_simulate(&args, &resolve_runnable),
         Command::Paper(args) => models::cli::run_paper(&args, &resolve_runnable),
@@ -140,6 +163,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(error) if error.downcast_ref::<models::cli::Interrupted>().is_some() => {
+            eprintln!("{error}");
+            ExitCode::from(INTERRUPTED_STATUS)
+        }
         Err(error) => {
             let message = format!("{error:#}");
             eprintln!("error: {}", message.trim_end());

@@ -9,6 +9,7 @@
 mod progress;
 
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context as _, bail};
 use clap::{Args, ValueEnum};
@@ -311,6 +312,26 @@ pub fn run_paper(args: &PaperArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
     Ok(())
 }
 
+/// Set by `lmc`'s Ctrl-C handler: a running sweep starts no further case, finishes (and
+/// journals) the ones running and stops with [`Interrupted`].
+pub static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// A sweep stopped by Ctrl-C; `lmc` exits with status 130.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "interrupted: {done} of {total} cases are in the journal `{}`; run the same command again to \
+     resume",
+    journal.display()
+)]
+pub struct Interrupted {
+    /// The cases finished (now and before).
+    pub done: usize,
+    /// The cases of the grid.
+    pub total: usize,
+    /// The journal holding them.
+    pub journal: PathBuf,
+}
+
 /// Runs `lmc sweep`.
 pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
     let (_, name, interpreted) = resolve_model(&args.model, args.run.modes)?;
@@ -344,13 +365,21 @@ pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
         }
     };
     let control = SweepControl {
+        cancel: Some(&INTERRUPT),
         on_start: Some(&on_start),
         on_case: Some(&on_case),
-        ..SweepControl::default()
     };
     let outcome = sweep::run_sweep(&make_model, &spec, &out, control);
     bar.finish_and_clear();
     let outcome = outcome.with_context(|| format!("sweeping `{name}`"))?;
+    if !outcome.complete {
+        return Err(Interrupted {
+            done: outcome.records.len(),
+            total: outcome.total,
+            journal: outcome.journal,
+        }
+        .into());
+    }
     println!(
         "{} cases of `{name}` ({} run now, {} from the journal), metric `{}`:",
         outcome.total, outcome.computed, outcome.resumed, outcome.metric

@@ -10,6 +10,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 use serde::Serialize;
 
@@ -65,6 +66,24 @@ impl ReportError {
 /// target never share a temporary name.
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// The temporaries of this process's uncommitted [`AtomicFile`]s, for [`remove_temporaries`].
+static LIVE_TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn live_temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE_TEMPORARIES
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Removes the temporary file of every uncommitted [`AtomicFile`] of this process, leaving
+/// their targets untouched. For a Ctrl-C handler that exits next (a process killed by a signal
+/// does not unwind, so no destructor would run): `lmc` calls it before exiting with status 130.
+pub fn remove_temporaries() {
+    for temp in live_temporaries().drain(..) {
+        let _ = fs::remove_file(temp);
+    }
+}
+
 /// A file that appears at its path complete or not at all.
 ///
 /// Bytes go to a temporary file in the target's directory, named `.NAME.tmp-PID-N`; the
@@ -73,9 +92,10 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// [`AtomicFile::commit`] flushes, fsyncs the data, renames the temporary over the target and
 /// then fsyncs the directory so that the rename itself survives a crash.
 /// Dropping an `AtomicFile` without committing removes the temporary and leaves any existing
-/// target untouched, so an interrupted run (an error, a panic, Ctrl-C unwinding) never leaves
-/// a half-written report.
-/// A process that is killed outright can leave the temporary behind, never a partial target.
+/// target untouched, so an interrupted run (an error, a panic) never leaves a half-written
+/// report; on Ctrl-C, [`remove_temporaries`] does the same for every live one (`lmc` installs
+/// the handler). A process that is killed outright can leave the temporary behind, never a
+/// partial target.
 #[derive(Debug)]
 pub struct AtomicFile {
     target: PathBuf,
@@ -110,6 +130,7 @@ impl AtomicFile {
             .create_new(true)
             .open(&temp)
             .map_err(|source| ReportError::io(target, source))?;
+        live_temporaries().push(temp.clone());
         Ok(AtomicFile {
             target: target.to_path_buf(),
             temp,
@@ -130,6 +151,7 @@ impl AtomicFile {
             .take()
             .expect("an AtomicFile owns its writer until commit consumes it");
         let result = Self::finish(writer, &self.temp, &self.target);
+        self.forget_temporary();
         if result.is_err() {
             // The temporary is useless after a failed commit; removing it is best effort
             // because the error being reported is the interesting one.
@@ -147,6 +169,11 @@ impl AtomicFile {
         drop(file);
         fs::rename(temp, target).map_err(|source| ReportError::io(target, source))?;
         sync_parent_dir(target).map_err(|source| ReportError::io(target, source))
+    }
+
+    /// Takes the temporary off the list of [`remove_temporaries`].
+    fn forget_temporary(&self) {
+        live_temporaries().retain(|temp| temp != &self.temp);
     }
 
     fn writer(&mut self) -> &mut BufWriter<File> {
@@ -190,6 +217,7 @@ impl Drop for AtomicFile {
             // one to report them to, and a leftover dot-file is harmless.
             drop(writer.into_parts());
             let _ = fs::remove_file(&self.temp);
+            self.forget_temporary();
         }
     }
 }

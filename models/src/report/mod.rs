@@ -19,7 +19,7 @@ mod plot;
 mod series;
 mod table;
 
-pub use io::{AtomicFile, ReportError, write_csv, write_json, write_text};
+pub use io::{AtomicFile, ReportError, remove_temporaries, write_csv, write_json, write_text};
 pub use metrics::{StepMetrics, step_metrics};
 pub use plot::plot_lines;
 pub use series::Series;
