@@ -491,7 +491,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         .map(|(p, &sym)| SysParam {
             name: p.name.clone(),
             value: p.value,
-            unit: p.unit.to_string(),
+            unit: p.unit_text.clone().unwrap_or_else(|| p.unit.to_string()),
             description: p.description.clone(),
             sym,
         })

@@ -66,7 +66,8 @@ pub struct SysParam {
     pub name: String,
     /// The default value (SI).
     pub value: f64,
-    /// The unit, rendered.
+    /// The unit as written in the model file (`Hz`, `rad/s`), or rendered from its dimension
+    /// when none was written.
     pub unit: String,
     /// The description from the model file.
     pub description: Option<String>,

@@ -371,6 +371,7 @@ impl Resolver {
             else {
                 continue;
             };
+            let unit_text = unit.as_ref().map(|ann| ann.text.trim().to_string());
             let unit = self.unit(unit, Unit::ONE);
             let value = match evaluate(value) {
                 Ok(v) if v.is_finite() => v,
@@ -404,6 +405,7 @@ impl Resolver {
                 name: name.name.clone(),
                 value,
                 unit: unit.unwrap_or(Unit::ONE),
+                unit_text,
                 description: text(description),
                 span: stmt.span,
             });

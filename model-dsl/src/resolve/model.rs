@@ -44,6 +44,9 @@ pub struct ParamDecl {
     /// The default value, in SI.
     pub value: f64,
     pub unit: Unit,
+    /// The unit as written between the brackets (`Hz`, `rad/s`), when one was: the language
+    /// has no prefixes, so it names the same SI unit as `unit`, in the author's words.
+    pub unit_text: Option<String>,
     pub description: Option<String>,
     /// The whole statement.
     pub span: Span,
