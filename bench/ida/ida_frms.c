@@ -216,7 +216,20 @@ typedef struct {
   double peak_omega;
 } Outcome;
 
+/* What solve_run records besides the counts: y(t_end) and the largest |y_i| seen after any
+ * step (either may be NULL). */
+typedef struct {
+  double *y_end, *scale;
+} Record;
+
+static Outcome solve_run(const Frms *s, double rtol, double t_end, long max_steps, Record rec);
+
 static Outcome solve_once(const Frms *s, double rtol, double t_end) {
+  Record none = {NULL, NULL};
+  return solve_run(s, rtol, t_end, 100000, none);
+}
+
+static Outcome solve_run(const Frms *s, double rtol, double t_end, long max_steps, Record rec) {
   Outcome o;
   memset(&o, 0, sizeof o);
   int dim = n_states(s);
@@ -232,7 +245,7 @@ static Outcome solve_once(const Frms *s, double rtol, double t_end) {
   SUNLinearSolver LS = SUNLinSol_Dense(yy, A, ctx);
   IDASetLinearSolver(mem, LS, A);
   IDASetJacFn(mem, ida_jac);
-  IDASetMaxNumSteps(mem, 100000);
+  IDASetMaxNumSteps(mem, max_steps);
   IDASetStopTime(mem, t_end);
   /* One internal step at a time to record the peak speed, as bench::measure::run does. */
   double tret = 0.0, peak = -INFINITY;
@@ -241,7 +254,11 @@ static Outcome solve_once(const Frms *s, double rtol, double t_end) {
   do {
     flag = IDASolve(mem, t_end, &tret, yy, yp, IDA_ONE_STEP);
     if (y[s->n + 1] > peak) peak = y[s->n + 1];
+    if (rec.scale)
+      for (int i = 0; i < dim; i++)
+        if (fabs(y[i]) > rec.scale[i]) rec.scale[i] = fabs(y[i]);
   } while (flag == IDA_SUCCESS);
+  if (rec.y_end) memcpy(rec.y_end, y, sizeof(double) * (size_t)dim);
   if (flag != IDA_TSTOP_RETURN) fprintf(stderr, "IDASolve returned %d at t = %g\n", flag, tret);
   o.peak_omega = peak;
   IDAGetNumSteps(mem, &o.steps);
@@ -300,6 +317,31 @@ int main(int argc, char **argv) {
       jacobian(&s, t, y, 1234.5, jac, dim);
       for (int c = 0; c < dim; c++)
         for (int r = 0; r < dim; r++) printf("G %d %d %d %.17e\n", w, r, c, jac[c * dim + r]);
+    }
+    return 0;
+  }
+  if (strcmp(mode, "wp") == 0) {
+    /* Work-precision rows as `vs_ida frms-wp N 0`: rtol = 10^(-q/4), q = 16 ... 32, atol =
+     * 1e-3 rtol; error = the largest deviation of a state at t_end from IDA's own run at rtol
+     * 1e-11, relative to that state's largest magnitude along the reference run. */
+    int n = argc > 2 ? atoi(argv[2]) : 2;
+    if (n < 1 || n > MAXMODES) return 2;
+    frms_new(&s, n, default_params());
+    int dim = n_states(&s);
+    double reference[2 * MAXMODES + 6], scale[2 * MAXMODES + 6], y_end[2 * MAXMODES + 6];
+    for (int i = 0; i < dim; i++) scale[i] = 0.0;
+    Record ref = {reference, scale};
+    solve_run(&s, 1e-11, 0.5, 10000000, ref);
+    for (int q = 16; q <= 32; q++) {
+      double rtol = pow(10.0, -(double)q / 4.0);
+      Record rec = {y_end, NULL};
+      Outcome o = solve_run(&s, rtol, 0.5, 10000000, rec);
+      double error = 0.0;
+      for (int i = 0; i < dim; i++) {
+        double e = fabs(y_end[i] - reference[i]) / (scale[i] > 0.0 ? scale[i] : 1e-300);
+        if (e > error) error = e;
+      }
+      printf("| frms%d_eta0e0 | %.3e | %ld | %ld | %.3e |\n", n, rtol, o.steps, o.nre, error);
     }
     return 0;
   }

@@ -56,7 +56,14 @@ done
 "$build/ida_stiff" wp > "$build/wp_ida.md"
 "$ours" wp ndf > "$build/wp_ours.md"
 "$ours" wp bdf > "$build/wp_ours_bdf.md"
-# frms: our two formulas against each other (undamped and damped beam).
+# frms against IDA (the C model is undamped), and our two formulas against each other
+# (undamped and damped beam).
+: > "$build/wp_frms_ida.md"
+: > "$build/wp_frms_ours_undamped.md"
+for n in 2 8; do
+    "$build/ida_frms" wp "$n" >> "$build/wp_frms_ida.md"
+    "$ours" frms-wp "$n" 0 ndf >> "$build/wp_frms_ours_undamped.md"
+done
 : > "$build/wp_frms_bdf.md"
 : > "$build/wp_frms_ndf.md"
 for case in "2 0" "8 0" "2 1e-4" "8 1e-4" "16 1e-4"; do
@@ -98,6 +105,15 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo
     python3 "$here/wp.py" "$build/wp_ida.md" "$build/wp_ours_bdf.md"
     echo
+    echo "### frms against IDA at equal accuracy"
+    echo
+    echo "The hand-written frms model and its C transliteration under IDA (\`ida_frms wp N\`,"
+    echo "\`vs_ida frms-wp N 0\`: rtol = 10^(-q/4), q = 16 … 32, atol = 1e-3 rtol, undamped; error ="
+    echo "the largest deviation of a state at t = 0.5 s from the solver's own run at rtol 1e-11,"
+    echo "relative to that state's largest magnitude), ours with its defaults (NDF, κ = 0.5):"
+    echo
+    python3 "$here/wp.py" "$build/wp_frms_ida.md" "$build/wp_frms_ours_undamped.md"
+    echo
     echo "### frms: NDF against BDF at equal accuracy"
     echo
     echo "The hand-written frms model (\`vs_ida frms-wp N η\`: rtol = 10^(-q/4), q = 16 … 32,"
@@ -121,9 +137,17 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo
     python3 "$here/merge_frms.py" "$build/frms_ida.md" "$build/frms_ours.md"
     echo
-    echo "## Notes (written by hand; the numbers quoted are from the run of 2026-12-14)"
+    echo "## Notes (written by hand; the numbers quoted are from the runs of 2026-12-14 and -15)"
     echo
     cat <<'NOTES'
+- **Formulas (2026-12-15):** our default corrector is the NDF (`runtime::Formula::Ndf`, the
+  formulas of MATLAB's ode15s). Its gain over IDA at equal accuracy on the Test Set (0.90× the
+  steps, 0.93× the residual evaluations) is largest at loose tolerances, where orders 1–4 carry
+  most steps; at the tight end order 5, which the NDF leaves as BDF, dominates and single
+  problems are on par. frms runs at order 5 for about 97 % of its steps, so there the NDF and the
+  BDF are on par, and so are we and IDA (0.99 in both counts at N = 2 and 8). With the plain BDF
+  the Test Set lines give 1.00: the same algorithm as IDA, which also shows the resolution of this
+  comparison (0.95–1.06 per problem).
 - **The C transcription reproduces the published IDA counts** (steps, nre, nje, nlu, netf) exactly
   on all of van der Pol and HIRES and on Robertson at rtol 1e-4 (rober, rober_dae, rober_long),
   provided IDA stops exactly at t_end (`IDASetStopTime`): without a stop time IDA oversteps and
