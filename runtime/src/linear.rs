@@ -48,7 +48,13 @@ impl LinearSolver {
     /// A sparse solver for the given pattern (the diagonal is added), or `None` when the
     /// pattern is unusable (wrong size, out-of-range entries) or faer's analysis fails.
     pub(crate) fn sparse(n: usize, sparsity: &Sparsity) -> Option<Self> {
-        SparseLu::new(n, sparsity).map(|lu| Self::Sparse(Box::new(lu)))
+        SparseLu::new(n, sparsity, None).map(|lu| Self::Sparse(Box::new(lu)))
+    }
+
+    /// A sparse solver as [`LinearSolver::sparse`], but only when the factors are bound to
+    /// stay sparse: `None` also when [`SparseLu::fill_bound`] exceeds [`SPARSE_MAX_FILL`].
+    pub(crate) fn sparse_if_it_pays(n: usize, sparsity: &Sparsity) -> Option<Self> {
+        SparseLu::new(n, sparsity, Some(SPARSE_MAX_FILL)).map(|lu| Self::Sparse(Box::new(lu)))
     }
 
     /// Whether this is the sparse variant.
@@ -115,8 +121,25 @@ pub(crate) struct SparseLu {
     scratch: MemBuffer,
 }
 
+/// The largest [`SparseLu::fill_bound`] at which the automatic choice takes the sparse LU.
+///
+/// The ignored test `tests::measure_dense_against_sparse` times both LUs on banded and random
+/// patterns for n = 64 … 512 and compares the cost of a step (one factorisation per 20 steps,
+/// 1.2 solves per step; `cargo test --release -p runtime --lib measure_dense_against_sparse --
+/// --ignored --nocapture`, 2026-12-15). The bound orders the cases: up to 0.33 the sparse LU
+/// costs 0.07–0.70× the dense one per step, from 0.55 on 1.14–19×; random patterns of 2–5 %
+/// density fill to 0.5–0.99 and lose, bands of any width keep their bound near their density
+/// and win. The threshold sits between the two groups.
+pub(crate) const SPARSE_MAX_FILL: f64 = 0.4;
+
+/// Above this n the fill bound (O(n³/64) at worst) is not computed and the sparse LU is taken:
+/// a dense LU of that size costs seconds per factorisation.
+const FILL_BOUND_MAX_N: usize = 3000;
+
 impl SparseLu {
-    fn new(n: usize, sparsity: &Sparsity) -> Option<Self> {
+    /// The sparse LU of `sparsity`'s pattern; with `max_fill`, `None` when the factors may
+    /// fill more than that fraction of the triangle ([`SparseLu::fill_bound`]).
+    fn new(n: usize, sparsity: &Sparsity, max_fill: Option<f64>) -> Option<Self> {
         if sparsity.n != n || sparsity.entries.iter().any(|&(r, c)| r >= n || c >= n) {
             return None;
         }
@@ -158,6 +181,12 @@ impl SparseLu {
             numeric: NumericLu::new(),
             scratch: MemBuffer::new(req),
         };
+        if let Some(max_fill) = max_fill
+            && n <= FILL_BOUND_MAX_N
+            && lu.fill_bound() > max_fill
+        {
+            return None;
+        }
         lu.reserve_worst_fill().ok()?;
         Some(lu)
     }
@@ -184,6 +213,69 @@ impl SparseLu {
                 Default::default(),
             )
             .map(|_| ())
+    }
+
+    /// An upper bound on the fraction of the triangle that the LU factors fill: nnz(R) /
+    /// (n(n + 1)/2) for R the symbolic Cholesky factor of (AQ)ᵀ(AQ), Q faer's column
+    /// ordering. Whatever rows partial pivoting picks, the structures of L and U lie within
+    /// those of Rᵀ and R (George & Ng, "Symbolic factorization for sparse Gaussian elimination
+    /// with partial pivoting", SIAM J. Sci. Stat. Comput. 8(6), 1987), so a bound near 1 means
+    /// the sparse LU does dense work through sparse data structures. Computed on bit sets,
+    /// O(n³/64) word operations at worst.
+    fn fill_bound(&self) -> f64 {
+        let n = self.n;
+        let words = n.div_ceil(64);
+        let position = self.symbolic.col_perm().arrays().1;
+        let pattern = self.pattern.as_ref();
+        // The columns (as elimination positions) of every row of A.
+        let mut row_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (col, &pos) in position.iter().enumerate() {
+            for &row in pattern.row_idx_of_col_raw(col) {
+                row_cols[row].push(pos);
+            }
+        }
+        // B = pattern of (AQ)ᵀ(AQ): positions a and b are linked when a row holds both.
+        let mut b = vec![0_u64; n * words];
+        let mut row_bits = vec![0_u64; words];
+        for cols in &row_cols {
+            row_bits.fill(0);
+            for &c in cols {
+                row_bits[c / 64] |= 1 << (c % 64);
+            }
+            for &c in cols {
+                for (dst, src) in b[c * words..(c + 1) * words].iter_mut().zip(&row_bits) {
+                    *dst |= src;
+                }
+            }
+        }
+        // Symbolic Cholesky: eliminating k links all of its later neighbours.
+        let mut nnz = 0_usize;
+        let mut below = vec![0_u64; words];
+        for k in 0..n {
+            below.copy_from_slice(&b[k * words..(k + 1) * words]);
+            // Keep only positions after k.
+            for (w, word) in below.iter_mut().enumerate() {
+                let first = w * 64;
+                if first + 64 <= k + 1 {
+                    *word = 0;
+                } else if first <= k {
+                    *word &= !0_u64 << (k + 1 - first);
+                }
+            }
+            nnz += 1;
+            for w in 0..words {
+                let mut word = below[w];
+                while word != 0 {
+                    let i = w * 64 + word.trailing_zeros() as usize;
+                    word &= word - 1;
+                    nnz += 1;
+                    for (dst, src) in b[i * words..(i + 1) * words].iter_mut().zip(&below) {
+                        *dst |= src;
+                    }
+                }
+            }
+        }
+        nnz as f64 / (n * (n + 1) / 2) as f64
     }
 
     fn factor(&mut self) -> Result<(), ZeroPivot> {
@@ -589,6 +681,139 @@ mod tests {
             lu.solve_faer(&mut x_faer);
             for i in 0..n {
                 assert!((x_small[i] - x_faer[i]).abs() <= 1e-12 * (1.0 + x_faer[i].abs()));
+            }
+        }
+    }
+
+    /// The George–Ng bound on patterns whose fill does not depend on the column ordering: a
+    /// diagonal stays diagonal (n of the n(n + 1)/2 entries of a triangle), a full pattern
+    /// fills it; a tridiagonal one lies in between, well below half.
+    #[test]
+    fn fill_bound_of_diagonal_tridiagonal_and_full_patterns() {
+        let n = 50;
+        let bound = |entries: Vec<(usize, usize)>| {
+            let sparse = LinearSolver::sparse(n, &Sparsity { n, entries }).expect("usable");
+            let LinearSolver::Sparse(lu) = sparse else {
+                unreachable!("built sparse")
+            };
+            lu.fill_bound()
+        };
+        let triangle = (n * (n + 1) / 2) as f64;
+        let diagonal = bound((0..n).map(|i| (i, i)).collect());
+        assert!((diagonal - n as f64 / triangle).abs() < 1e-12, "{diagonal}");
+        let full = bound((0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect());
+        assert!((full - 1.0).abs() < 1e-12, "{full}");
+        let tridiagonal = bound(
+            (0..n)
+                .flat_map(|i| (i.saturating_sub(1)..(i + 2).min(n)).map(move |j| (i, j)))
+                .collect(),
+        );
+        assert!(
+            tridiagonal > diagonal && tridiagonal < 0.5,
+            "tridiagonal {tridiagonal}"
+        );
+    }
+
+    /// A measurement, not a check of speed: the dense and the sparse LU on patterns of growing
+    /// density (the numbers behind the automatic choice in `solver.rs`). Prints factor and
+    /// solve times and the cost of one step at one factorisation per 20 steps and 1.2 solves
+    /// per step (frms and the Test Set sit near these rates); asserts only that the two agree.
+    #[test]
+    #[ignore = "a timing measurement; run it in release with --ignored --nocapture"]
+    fn measure_dense_against_sparse() {
+        use std::hint::black_box;
+        use std::time::Instant;
+        fn median(mut f: impl FnMut(), batch: usize) -> f64 {
+            let mut samples: Vec<f64> = (0..15)
+                .map(|_| {
+                    let start = Instant::now();
+                    for _ in 0..batch {
+                        f();
+                    }
+                    start.elapsed().as_secs_f64() / batch as f64
+                })
+                .collect();
+            samples.sort_by(f64::total_cmp);
+            samples[samples.len() / 2]
+        }
+        println!(
+            "| n | pattern | density | fill bound | dense LU | sparse LU | dense solve | \
+             sparse solve | sparse/dense per step |"
+        );
+        println!("|---:|---|---:|---:|---:|---:|---:|---:|---:|");
+        let mut rng = Uniform(11);
+        for n in [64_usize, 134, 256, 512] {
+            let mut kinds: Vec<(String, Vec<(usize, usize)>)> = Vec::new();
+            let band = |w: usize| {
+                (0..n)
+                    .flat_map(|i| (i.saturating_sub(w)..(i + w + 1).min(n)).map(move |j| (i, j)))
+                    .collect::<Vec<_>>()
+            };
+            kinds.push(("tridiagonal".into(), band(1)));
+            kinds.push(("band 5".into(), band(5)));
+            for density in [0.02, 0.05, 0.1, 0.2, 0.4] {
+                let mut entries: Vec<(usize, usize)> = (0..n).map(|i| (i, i)).collect();
+                for i in 0..n {
+                    for j in 0..n {
+                        if i != j && 0.5 * (rng.next() + 1.0) < density {
+                            entries.push((i, j));
+                        }
+                    }
+                }
+                kinds.push((format!("random {density}"), entries));
+            }
+            for (name, entries) in kinds {
+                let sparsity = Sparsity {
+                    n,
+                    entries: entries.clone(),
+                };
+                let mut values = Mat::<f64>::zeros(n, n);
+                for &(i, j) in &entries {
+                    values[(i, j)] = rng.next() + if i == j { n as f64 } else { 0.0 };
+                }
+                let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                let mut dense = LinearSolver::dense(n);
+                let mut sparse = LinearSolver::sparse(n, &sparsity).expect("a usable pattern");
+                let batch = (2_000_000 / (n * n * n / 64 + 1)).clamp(3, 2000);
+                let mut times = Vec::new();
+                for lin in [&mut dense, &mut sparse] {
+                    let factor_time = median(
+                        || {
+                            lin.matrix_mut().copy_from(&values);
+                            black_box(lin.factor()).expect("regular");
+                        },
+                        batch,
+                    );
+                    let mut x = b.clone();
+                    let solve_time = median(
+                        || {
+                            x.copy_from_slice(&b);
+                            lin.solve_in_place(black_box(&mut x));
+                        },
+                        batch * 10,
+                    );
+                    times.push((factor_time, solve_time));
+                }
+                let (mut x_dense, mut x_sparse) = (b.clone(), b.clone());
+                dense.solve_in_place(&mut x_dense);
+                sparse.solve_in_place(&mut x_sparse);
+                for i in 0..n {
+                    assert!((x_dense[i] - x_sparse[i]).abs() <= 1e-10 * (1.0 + x_dense[i].abs()));
+                }
+                let step = |(f, s): (f64, f64)| f / 20.0 + 1.2 * s;
+                let LinearSolver::Sparse(sparse_lu) = &sparse else {
+                    unreachable!("built sparse")
+                };
+                println!(
+                    "| {n} | {name} | {:.3} | {:.3} | {:.1} µs | {:.1} µs | {:.2} µs | {:.2} µs | {:.2} |",
+                    entries.len() as f64 / (n * n) as f64,
+                    sparse_lu.fill_bound(),
+                    times[0].0 * 1e6,
+                    times[1].0 * 1e6,
+                    times[0].1 * 1e6,
+                    times[1].1 * 1e6,
+                    step(times[1]) / step(times[0])
+                );
             }
         }
     }

@@ -19,8 +19,9 @@ use crate::stats::Statistics;
 pub(crate) const MAX_ORDER: usize = 5;
 /// The number of history vectors φ₀ … φ₅.
 const N_PHI: usize = MAX_ORDER + 1;
-/// [`LinearSolverKind::Auto`] picks the sparse LU from this many states on (when the model
-/// has a pattern): below it the dense LU's lower overhead wins.
+/// [`LinearSolverKind::Auto`] considers the sparse LU from this many states on (when the model
+/// has a pattern, and its fill bound is low enough: `linear::SPARSE_MAX_FILL`): below it the
+/// dense LU's lower overhead wins.
 const SPARSE_AUTO_MIN_STATES: usize = 64;
 /// The unit round-off of f64.
 pub(crate) const UROUND: f64 = f64::EPSILON;
@@ -199,15 +200,17 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             .map(|i| model.state_kind(i) == StateKind::Differential)
             .collect();
         let max_order = config.fixed_order.unwrap_or(config.max_order);
-        let want_sparse = match config.linear_solver {
-            LinearSolverKind::Dense => false,
-            LinearSolverKind::Sparse => true,
-            LinearSolverKind::Auto => n >= SPARSE_AUTO_MIN_STATES,
+        let pattern = match config.linear_solver {
+            LinearSolverKind::Dense => None,
+            LinearSolverKind::Sparse => model.sparsity(),
+            LinearSolverKind::Auto if n >= SPARSE_AUTO_MIN_STATES => model.sparsity(),
+            LinearSolverKind::Auto => None,
         };
-        let lin = want_sparse
-            .then(|| model.sparsity())
-            .flatten()
-            .and_then(|pattern| LinearSolver::sparse(n, &pattern))
+        let lin = pattern
+            .and_then(|pattern| match config.linear_solver {
+                LinearSolverKind::Auto => LinearSolver::sparse_if_it_pays(n, &pattern),
+                _ => LinearSolver::sparse(n, &pattern),
+            })
             .unwrap_or_else(|| LinearSolver::dense(n));
         let mut kappa = [0.0; N_PHI];
         let mut error_scale = [1.0; N_PHI];

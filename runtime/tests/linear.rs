@@ -325,3 +325,55 @@ fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
         (ss.steps, ss.lu_factorizations)
     );
 }
+
+/// The heat equation with a full pattern reported (every entry "structurally non-zero"): the
+/// LU factors of such a pattern fill the whole triangle, so the automatic choice must keep
+/// the dense LU; asking for the sparse one still gets it.
+#[test]
+fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
+    struct FullPattern(common::Heat);
+    impl DaeModel for FullPattern {
+        fn n_states(&self) -> usize {
+            self.0.n_states()
+        }
+        fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+            self.0.initial_state(t0, y0, yp0);
+        }
+        fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+            self.0.residual(t, y, yp, out);
+        }
+        fn provides_jacobian(&self) -> bool {
+            true
+        }
+        fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
+            self.0.jacobian(t, y, yp, c_j, jac);
+        }
+        fn sparsity(&self) -> Option<runtime::Sparsity> {
+            let n = self.n_states();
+            Some(runtime::Sparsity {
+                n,
+                entries: (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect(),
+            })
+        }
+    }
+    let model = FullPattern(common::Heat { n: 100 });
+    let uses_sparse = |kind: LinearSolverKind| {
+        let config = BdfConfig {
+            linear_solver: kind,
+            ..BdfConfig::default()
+        };
+        Solver::new(&model, 0.0, &config)
+            .expect("set up")
+            .uses_sparse_lu()
+    };
+    assert!(!uses_sparse(LinearSolverKind::Auto));
+    assert!(uses_sparse(LinearSolverKind::Sparse));
+    // The same equations with their true (tridiagonal) pattern go sparse.
+    let config = BdfConfig::default();
+    let heat = common::Heat { n: 100 };
+    assert!(
+        Solver::new(&heat, 0.0, &config)
+            .expect("set up")
+            .uses_sparse_lu()
+    );
+}

@@ -302,8 +302,10 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
         "\n## Cost against the number of modes (rtol 1e-6)\n\n\
          From rest over [0, t_end], the start-up transient included. f_N: the highest mode's own natural frequency \
          sqrt(K_N/ρAL)/2π. \"per sim. s\" divides by t_end. Dense LU unless noted; the sparse \
-         columns force the runtime's sparse LU (the automatic choice for ≥ 64 states, i.e. \
-         N ≥ 29, when the model reports a pattern, as the hand-written one does). The counts \
+         columns force the runtime's sparse LU (from N ≥ 29, 64 states, the automatic choice \
+         considers it when the model reports a pattern, as the hand-written one does, and \
+         keeps the dense LU for frms: the pattern's LU fill bound is 0.79–0.80 of a triangle, \
+         above the 0.4 at which the sparse LU stops paying). The counts \
          and times up to \"sparse/dense\" are the hand-written model's; the gen. columns are the \
          generated model's (dense LU, started from the hand-written model's y′(0) as in the \
          N = 2 table), with its time per step against the hand-written one's.\n\n\
