@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 
-use model_dsl::expr::{ExprId, SymId};
+use model_dsl::expr::{ExprId, ExprPool, Node, SymId};
 use model_dsl::mechanics::{System, SystemBug};
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::quote;
@@ -167,7 +167,8 @@ struct Generator<'a> {
     jacobians: Jacobians,
     /// The field name of each parameter in `Params`.
     fields: Vec<Ident>,
-    /// The cached parameter-only subexpressions, named `d_<index in Model::derived>`.
+    /// The cached parameter-only subexpressions with their names ([`derived_name`], or
+    /// `d_<index in Model::derived>`).
     derived: BTreeMap<ExprId, Ident>,
     /// The products evaluated as one cached value times their other factors.
     split: emit::Split,
@@ -182,6 +183,44 @@ struct Signature {
     rates: bool,
 }
 
+/// A name that spells out the cached parameter-only value `e` when it is ± a product of
+/// parameters, their integer powers and π: `d_rho_b_h` is exactly ρ·b·h, `d_neg_m_s_mu_g` is
+/// −m_s·μ·g, `d_inv_L3_E` is E/L³. `None` (an index name `d_k`) for anything else — sums,
+/// functions, other numeric factors, whose name would have to hide the number — and for names
+/// of more than five factors or 28 characters, which read no better than an index.
+fn derived_name(pool: &ExprPool, e: ExprId, params: &BTreeMap<SymId, String>) -> Option<String> {
+    let factors: Vec<ExprId> = match pool.node(e) {
+        Node::Mul(factors) => factors.to_vec(),
+        _ => vec![e],
+    };
+    let mut parts = Vec::new();
+    let mut negative = false;
+    for factor in factors {
+        match pool.node(factor) {
+            Node::Rational(r) if r.den() == 1 && r.num() == -1 => negative = !negative,
+            Node::Pi => parts.push("pi".to_string()),
+            Node::Sym(s) => parts.push(params.get(s)?.clone()),
+            Node::Pow(base, exponent) => {
+                let (Node::Sym(s), Node::Rational(r)) = (pool.node(*base), pool.node(*exponent))
+                else {
+                    return None;
+                };
+                let name = params.get(s)?;
+                parts.push(match (r.num(), r.den()) {
+                    (-1, 1) => format!("inv_{name}"),
+                    (k, 1) if k < 0 => format!("inv_{name}{}", -k),
+                    (k, 1) => format!("{name}{k}"),
+                    _ => return None,
+                });
+            }
+            _ => return None,
+        }
+    }
+    let sign = if negative { "neg_" } else { "" };
+    let name = format!("d_{sign}{}", parts.join("_"));
+    (!parts.is_empty() && parts.len() <= 5 && name.len() <= 28).then_some(name)
+}
+
 impl<'a> Generator<'a> {
     fn new(system: &'a System) -> Generator<'a> {
         let mut namer = Namer::with_reserved(&["self"]);
@@ -192,11 +231,21 @@ impl<'a> Generator<'a> {
             .collect();
         let mut jacobians = Jacobians::new(system);
         let cache = derived::parameter_only(system, &mut jacobians);
+        let param_names: BTreeMap<SymId, String> = system
+            .params
+            .iter()
+            .map(|p| (p.sym, sanitize(&p.name)))
+            .collect();
+        let mut derived_namer = Namer::with_reserved(RESERVED);
         let derived = cache
             .values
             .into_iter()
             .enumerate()
-            .map(|(k, e)| (e, ident(&format!("d_{k}"))))
+            .map(|(k, e)| {
+                let name = derived_name(&jacobians.pool, e, &param_names)
+                    .map_or_else(|| format!("d_{k}"), |name| derived_namer.fresh(&name));
+                (e, ident(&name))
+            })
             .collect();
         Generator {
             system,
@@ -244,6 +293,10 @@ impl<'a> Generator<'a> {
             })
             .collect();
         let mut namer = Namer::with_reserved(RESERVED);
+        // The cached values keep their names in every scope; user names step aside.
+        for name in self.derived.values() {
+            namer.fresh(&name.to_string());
+        }
         let mut symbols: BTreeMap<SymId, Ident> = BTreeMap::new();
         let mut bindings = TokenStream::new();
         if signature.states {
@@ -470,8 +523,8 @@ impl<'a> Generator<'a> {
             pub struct Model {
                 params: Params,
                 /// The parameter-only subexpressions of the residual, the Jacobians and the
-                /// outputs (`d_0`, `d_1`, … in `update_derived`), computed once per parameter
-                /// set rather than on every call.
+                /// outputs (the `d_…` of `update_derived`), computed once per parameter set
+                /// rather than on every call.
                 derived: [f64; #n_derived],
             }
             #blank

@@ -86,3 +86,33 @@ fn odd_user_names_become_valid_distinct_identifiers() {
         assert!(code.contains(expected), "missing {expected:?} in\n{code}");
     }
 }
+
+/// A cached value named after its factors (`d_a_b` for a·b) keeps its name when a parameter
+/// is called the same: the parameter's local steps aside, so that no binding shadows another
+/// (shadowing would compile and silently compute with the wrong value).
+#[test]
+fn a_parameter_named_like_a_cached_value_does_not_shadow_it() {
+    let code_of = |extra: &str, potential: &str| {
+        let source = format!(
+            "model m\nparam a = 2 [kg]\nparam b = 3 [1]\nparam c = 5 [N/m]\n{extra}\n\
+             coord x [m] = 0.1\nkinetic = 1/2*a*b*der(x)^2\npotential = {potential}\n"
+        );
+        let system = model_dsl::compile(&source, &model_dsl::DeriveOptions::default())
+            .unwrap_or_else(|_| panic!("compiles:\n{source}"));
+        let options = GenerateOptions {
+            source_path: "m.lm".to_owned(),
+        };
+        generate(&system, &options).expect("generates")
+    };
+    let plain = code_of("", "1/2*c*x^2");
+    assert!(plain.contains("let d_a_b = a * b;"), "{plain}");
+    let clash = code_of("param d_a_b = 7 [1]", "1/2*c*d_a_b*x^2");
+    // The cached a·b is still `d_a_b` everywhere; the parameter is bound under another name.
+    assert!(clash.contains("let d_a_b = a * b;"), "{clash}");
+    assert!(clash.contains("let d_a_b = self.derived["), "{clash}");
+    assert!(!clash.contains("let d_a_b = self.params"), "{clash}");
+    assert!(
+        clash.contains("let d_a_b_2 = self.params.d_a_b;"),
+        "{clash}"
+    );
+}

@@ -66,8 +66,8 @@ pub mod oscillator {
     pub struct Model {
         params: Params,
         /// The parameter-only subexpressions of the residual, the Jacobians and the
-        /// outputs (`d_0`, `d_1`, … in `update_derived`), computed once per parameter
-        /// set rather than on every call.
+        /// outputs (the `d_…` of `update_derived`), computed once per parameter set
+        /// rather than on every call.
         derived: [f64; 1],
     }
 
