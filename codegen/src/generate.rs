@@ -185,7 +185,7 @@ struct Signature {
 
 /// A name that spells out the cached parameter-only value `e` when it is ± a product of
 /// parameters, their integer powers and π: `d_rho_b_h` is exactly ρ·b·h, `d_neg_m_s_mu_g` is
-/// −m_s·μ·g, `d_inv_L3_E` is E/L³. `None` (an index name `d_k`) for anything else — sums,
+/// −m_s·μ·g, `d_inv_C` is 1/C. `None` (an index name `d_k`) for anything else — sums,
 /// functions, other numeric factors, whose name would have to hide the number — and for names
 /// of more than five factors or 28 characters, which read no better than an index.
 fn derived_name(pool: &ExprPool, e: ExprId, params: &BTreeMap<SymId, String>) -> Option<String> {
