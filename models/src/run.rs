@@ -246,6 +246,13 @@ pub struct RunSummary {
     pub atol: f64,
     /// Per-state absolute tolerances.
     pub atol_states: OrderedValues,
+    /// The fraction of the tolerances each step's local error is held to.
+    pub tolerance_fraction: f64,
+    /// The highest order.
+    pub max_order: usize,
+    /// The multistep formulas, `"ndf"` or `"bdf"`.
+    #[serde(serialize_with = "serialize_formula")]
+    pub formula: Formula,
     /// The end time (s).
     pub t_end: f64,
     /// The sampling interval (s).
@@ -312,6 +319,9 @@ impl RunResult {
             rtol: self.settings.rtol,
             atol: self.settings.atol,
             atol_states: OrderedValues(self.settings.atol_states.clone()),
+            tolerance_fraction: self.settings.tolerance_fraction,
+            max_order: self.settings.max_order,
+            formula: self.settings.formula,
             t_end: self.settings.t_end,
             every: self.settings.every,
             samples: self.t.len(),

@@ -178,8 +178,9 @@ fn sweep_runs_through_the_command_line() {
     assert!(models::sweep::journal_path(&out).is_file());
 }
 
-/// `--max-order` and `--tolerance-fraction` reach the solver: with order 2 no step is taken at
-/// a higher order, and IDA's fraction 1 takes fewer steps than the default 0.5 on the same run.
+/// `--max-order`, `--tolerance-fraction` and `--formula` reach the solver and the JSON: with
+/// order 2 no step is taken at a higher order, IDA's fraction 1 takes fewer steps than the
+/// default 0.5 on the same run, and the two formulas take different steps.
 #[test]
 fn solver_options_reach_the_solver() {
     let dir = TestDir::new("cli-solver-options");
@@ -217,4 +218,42 @@ fn solver_options_reach_the_solver() {
     let default = run(&[]);
     let ida = run(&["--tolerance-fraction", "1"]);
     assert!(steps(&ida) < steps(&default), "{ida} against {default}");
+    // The JSON records every solver setting; the two formulas take different steps.
+    let recorded = |extra: &[&str]| {
+        run(extra);
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join("lag.json")).expect("the JSON exists"),
+        )
+        .expect("the JSON parses");
+        (
+            json["formula"].clone(),
+            json["max_order"].clone(),
+            json["tolerance_fraction"].clone(),
+        )
+    };
+    assert_eq!(recorded(&[]), ("ndf".into(), 5.into(), 0.5.into()));
+    assert_eq!(
+        recorded(&[
+            "--formula",
+            "bdf",
+            "--max-order",
+            "3",
+            "--tolerance-fraction",
+            "1"
+        ]),
+        ("bdf".into(), 3.into(), 1.0.into())
+    );
+    assert_ne!(steps(&run(&["--formula", "bdf"])), steps(&default));
+}
+
+#[test]
+fn an_unknown_formula_lists_the_choices() {
+    let error = parse(&["simulate", "lag", "--formula", "radau"])
+        .expect_err("not a formula")
+        .to_string();
+    assert!(
+        error.contains("invalid value 'radau' for '--formula <FORMULA>'")
+            && error.contains("[possible values: ndf, bdf]"),
+        "{error}"
+    );
 }
