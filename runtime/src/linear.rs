@@ -339,7 +339,7 @@ impl SparseLu {
 /// a whole run (the workspace BENCHMARKS.md, "Reading" item 2). The ignored test
 /// `tests::measure_small_solve` times one solve of a random, well-conditioned, pivoted system by
 /// each path (`cargo test --release -p runtime --lib measure_small_solve -- --ignored
-/// --nocapture`; median of 21 batches, 2 shared cores, three runs on 2026-12-14):
+/// --nocapture`; median of 21 batches then, of 15 now; 2 shared cores, three runs on 2026-12-14):
 ///
 /// | n | 2 | 10 | 22 | 38 | 70 | 134 | 200 | 300 | 500 |
 /// |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|
@@ -632,13 +632,28 @@ mod tests {
         }
     }
 
+    /// The median over 15 samples of the time of one call of `f`, each sample timing `batch`
+    /// calls in a row (for the ignored measurements below).
+    fn median_seconds(mut f: impl FnMut(), batch: usize) -> f64 {
+        let mut samples: Vec<f64> = (0..15)
+            .map(|_| {
+                let start = std::time::Instant::now();
+                for _ in 0..batch {
+                    f();
+                }
+                start.elapsed().as_secs_f64() / batch as f64
+            })
+            .collect();
+        samples.sort_by(f64::total_cmp);
+        samples[samples.len() / 2]
+    }
+
     /// A measurement, not a check of speed: prints the time of one solve by each path for a
     /// range of n (the numbers behind [`SMALL_N`]); it asserts only that the paths agree.
     #[test]
     #[ignore = "a timing measurement; run it in release with --ignored --nocapture"]
     fn measure_small_solve() {
         use std::hint::black_box;
-        use std::time::Instant;
         let mut rng = Uniform(7);
         println!("| n | straight loops | faer | faer / loops |");
         println!("|---:|---:|---:|---:|");
@@ -650,24 +665,18 @@ mod tests {
             let mut lu = factored(&a);
             let mut time = |small: bool| {
                 let batch = (200_000 / (n * n)).max(10);
-                let mut samples: Vec<f64> = (0..21)
-                    .map(|_| {
-                        let mut x = b.clone();
-                        let start = Instant::now();
-                        for _ in 0..batch {
-                            x.copy_from_slice(&b);
-                            if small {
-                                lu.solve_small(black_box(&mut x));
-                            } else {
-                                lu.solve_faer(black_box(&mut x));
-                            }
+                let mut x = b.clone();
+                median_seconds(
+                    || {
+                        x.copy_from_slice(&b);
+                        if small {
+                            lu.solve_small(black_box(&mut x));
+                        } else {
+                            lu.solve_faer(black_box(&mut x));
                         }
-                        black_box(&x);
-                        start.elapsed().as_secs_f64() / batch as f64
-                    })
-                    .collect();
-                samples.sort_by(f64::total_cmp);
-                samples[samples.len() / 2]
+                    },
+                    batch,
+                )
             };
             let (small, faer) = (time(true), time(false));
             println!(
@@ -722,20 +731,6 @@ mod tests {
     #[ignore = "a timing measurement; run it in release with --ignored --nocapture"]
     fn measure_dense_against_sparse() {
         use std::hint::black_box;
-        use std::time::Instant;
-        fn median(mut f: impl FnMut(), batch: usize) -> f64 {
-            let mut samples: Vec<f64> = (0..15)
-                .map(|_| {
-                    let start = Instant::now();
-                    for _ in 0..batch {
-                        f();
-                    }
-                    start.elapsed().as_secs_f64() / batch as f64
-                })
-                .collect();
-            samples.sort_by(f64::total_cmp);
-            samples[samples.len() / 2]
-        }
         println!(
             "| n | pattern | density | fill bound | dense LU | sparse LU | dense solve | \
              sparse solve | sparse/dense per step |"
@@ -777,7 +772,7 @@ mod tests {
                 let batch = (2_000_000 / (n * n * n / 64 + 1)).clamp(3, 2000);
                 let mut times = Vec::new();
                 for lin in [&mut dense, &mut sparse] {
-                    let factor_time = median(
+                    let factor_time = median_seconds(
                         || {
                             lin.matrix_mut().copy_from(&values);
                             black_box(lin.factor()).expect("regular");
@@ -785,7 +780,7 @@ mod tests {
                         batch,
                     );
                     let mut x = b.clone();
-                    let solve_time = median(
+                    let solve_time = median_seconds(
                         || {
                             x.copy_from_slice(&b);
                             lin.solve_in_place(black_box(&mut x));
