@@ -42,55 +42,55 @@ use runtime::{DaeModel, Sparsity};
 /// The parameters of the frms model, with the README's values as defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrmsParams {
-    /// Beam length L [m].
+    /// Beam length L \[m\].
     pub l: f64,
-    /// Beam width b [m].
+    /// Beam width b \[m\].
     pub b: f64,
-    /// Beam thickness h [m].
+    /// Beam thickness h \[m\].
     pub h: f64,
-    /// Young's modulus E [Pa].
+    /// Young's modulus E \[Pa\].
     pub e: f64,
-    /// Beam density ρ [kg/m³].
+    /// Beam density ρ \[kg/m³\].
     pub rho: f64,
-    /// End mass m_e [kg].
+    /// End mass m_e \[kg\].
     pub m_e: f64,
-    /// Kelvin–Voigt damping time η [s] of the beam (0: undamped).
+    /// Kelvin–Voigt damping time η \[s\] of the beam (0: undamped).
     pub eta: f64,
-    /// Rotor inertia J_R [kg·m²].
+    /// Rotor inertia J_R \[kg·m²\].
     pub j_r: f64,
-    /// Lead screw length L_b [m].
+    /// Lead screw length L_b \[m\].
     pub l_b: f64,
-    /// Lead screw diameter D [m].
+    /// Lead screw diameter D \[m\].
     pub d: f64,
-    /// Lead screw density ρ_b [kg/m³].
+    /// Lead screw density ρ_b \[kg/m³\].
     pub rho_b: f64,
-    /// Viscous damping B [N·m·s/rad].
+    /// Viscous damping B \[N·m·s/rad\].
     pub damping: f64,
-    /// Gravity g [m/s²].
+    /// Gravity g \[m/s²\].
     pub g: f64,
-    /// Base mass m_s [kg].
+    /// Base mass m_s \[kg\].
     pub m_s: f64,
     /// Rail friction coefficient μ.
     pub mu: f64,
-    /// Friction regularisation speed v_s [m/s].
+    /// Friction regularisation speed v_s \[m/s\].
     pub v_s: f64,
     /// Pole pairs p.
     pub p: f64,
-    /// Rotor flux linkage ψ_f [Wb].
+    /// Rotor flux linkage ψ_f \[Wb\].
     pub psi_f: f64,
-    /// Phase resistance R [Ω].
+    /// Phase resistance R \[Ω\].
     pub r: f64,
-    /// Phase self-inductance L_s [H].
+    /// Phase self-inductance L_s \[H\].
     pub l_s: f64,
-    /// Mutual inductance M [H].
+    /// Mutual inductance M \[H\].
     pub m: f64,
-    /// Supply amplitude at f_ref [V].
+    /// Supply amplitude at f_ref \[V\].
     pub u_ref: f64,
-    /// Reference frequency f_ref [Hz].
+    /// Reference frequency f_ref \[Hz\].
     pub f_ref: f64,
     /// Exponent of the voltage law.
     pub alpha: f64,
-    /// Supply frequency f [Hz].
+    /// Supply frequency f \[Hz\].
     pub f: f64,
 }
 
@@ -237,7 +237,7 @@ impl FrmsHand {
         &self.params
     }
 
-    /// The natural frequency [Hz] of the highest beam mode on its own, sqrt(K_N / ρAL)/2π
+    /// The natural frequency \[Hz\] of the highest beam mode on its own, sqrt(K_N / ρAL)/2π
     /// (without the tip mass and the coupling to θ, which change the high modes little): the
     /// time scale the integrator has to resolve or damp.
     pub fn highest_mode_hz(&self) -> f64 {
@@ -246,7 +246,7 @@ impl FrmsHand {
             .map_or(0.0, |k| (k / self.m_beam).sqrt() / (2.0 * PI))
     }
 
-    /// The synchronous speed 60 f / p [r/min].
+    /// The synchronous speed 60 f / p \[r/min\].
     pub fn synchronous_rpm(&self) -> f64 {
         60.0 * self.params.f / self.params.p
     }

@@ -183,6 +183,12 @@ struct Signature {
     rates: bool,
 }
 
+/// A model file's free text made safe for a doc comment: Markdown's link brackets escaped, so
+/// that `[kg]` or `[1]` is shown as written instead of read as an intra-doc link.
+fn doc_text(text: &str) -> String {
+    text.replace('[', "\\[").replace(']', "\\]")
+}
+
 /// A name that spells out the cached parameter-only value `e` when it is ± a product of
 /// parameters, their integer powers and π: `d_rho_b_h` is exactly ρ·b·h, `d_neg_m_s_mu_g` is
 /// −m_s·μ·g, `d_inv_C` is 1/C. `None` (an index name `d_k`) for anything else — sums,
@@ -358,7 +364,7 @@ impl<'a> Generator<'a> {
         let system = self.system;
         let module = ident(&module_name(system));
         let module_doc = match &system.description {
-            Some(d) => format!(" The model `{}`: {d}.", system.name),
+            Some(d) => format!(" The model `{}`: {}.", system.name, doc_text(d)),
             None => format!(" The model `{}`.", system.name),
         };
         let name = &system.name;
@@ -427,12 +433,13 @@ impl<'a> Generator<'a> {
             .map(|(p, field)| {
                 let mut doc = String::from(" ");
                 if let Some(d) = &p.description {
-                    doc.push_str(d);
+                    doc.push_str(&doc_text(d));
                 } else {
                     doc.push_str(&format!("The parameter `{}`", p.name));
                 }
                 if !p.unit.is_empty() {
-                    doc.push_str(&format!(" [{}]", p.unit));
+                    // Escaped, or rustdoc would take `[kg]` for a link to an item `kg`.
+                    doc.push_str(&format!(" \\[{}\\]", doc_text(&p.unit)));
                 }
                 if field != p.name.as_str() {
                     doc.push_str(&format!(" (`{}` in the model)", p.name));

@@ -74,7 +74,7 @@ fn odd_user_names_become_valid_distinct_identifiers() {
         "pub t: f64,",
         "pub self_: f64,",
         "pub J_R: f64,",
-        "/// mass [kg] (`type` in the model)",
+        "/// mass \\[kg\\] (`type` in the model)",
         // The parameter `t` must not shadow time `t` inside the functions.
         "let t_v2 = self.params.t;",
         "let y_fn = y[0];",

@@ -402,7 +402,7 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
     Ok(())
 }
 
-/// The Kelvin–Voigt damping time of the damped scaling runs [s].
+/// The Kelvin–Voigt damping time of the damped scaling runs, in s.
 const ETA: f64 = 1e-4;
 
 /// The mode scaling again with the beam's Kelvin–Voigt damping η = [`ETA`] (modal damping

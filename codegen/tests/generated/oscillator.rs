@@ -36,15 +36,15 @@ pub mod oscillator {
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
     pub struct Params {
-        /// mass [kg]
+        /// mass \[kg\]
         pub m: f64,
-        /// damping [N*s/m]
+        /// damping \[N*s/m\]
         pub c: f64,
-        /// stiffness [N/m]
+        /// stiffness \[N/m\]
         pub k: f64,
-        /// force amplitude [N]
+        /// force amplitude \[N\]
         pub F: f64,
-        /// drive frequency [rad/s]
+        /// drive frequency \[rad/s\]
         pub omega: f64,
     }
 
