@@ -24,6 +24,8 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
+#include "ida_common.h"
+
 #define MAXMODES 16
 static const double PI = 3.14159265358979323846;
 
@@ -212,7 +214,7 @@ static int ida_jac(double t, double cj, N_Vector yy, N_Vector ypv, N_Vector rr, 
 }
 
 typedef struct {
-  long steps, nre, nje, nlu, netf, nni, ncfn;
+  Counts c;
   double peak_omega;
 } Outcome;
 
@@ -261,13 +263,7 @@ static Outcome solve_run(const Frms *s, double rtol, double t_end, long max_step
   if (rec.y_end) memcpy(rec.y_end, y, sizeof(double) * (size_t)dim);
   if (flag != IDA_TSTOP_RETURN) fprintf(stderr, "IDASolve returned %d at t = %g\n", flag, tret);
   o.peak_omega = peak;
-  IDAGetNumSteps(mem, &o.steps);
-  IDAGetNumResEvals(mem, &o.nre);
-  IDAGetNumJacEvals(mem, &o.nje);
-  IDAGetNumLinSolvSetups(mem, &o.nlu);
-  IDAGetNumErrTestFails(mem, &o.netf);
-  IDAGetNumNonlinSolvIters(mem, &o.nni);
-  IDAGetNumNonlinSolvConvFails(mem, &o.ncfn);
+  o.c = read_counts(mem);
   IDAFree(&mem);
   SUNLinSolFree(LS);
   SUNMatDestroy(A);
@@ -275,17 +271,6 @@ static Outcome solve_run(const Frms *s, double rtol, double t_end, long max_step
   N_VDestroy(yp);
   SUNContext_Free(&ctx);
   return o;
-}
-
-static double now_seconds(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
 }
 
 /* The check states: deterministic, O(1)-scaled values of every component (the same formula
@@ -341,7 +326,7 @@ int main(int argc, char **argv) {
         double e = fabs(y_end[i] - reference[i]) / (scale[i] > 0.0 ? scale[i] : 1e-300);
         if (e > error) error = e;
       }
-      printf("| frms%d_eta0e0 | %.3e | %ld | %ld | %.3e |\n", n, rtol, o.steps, o.nre, error);
+      printf("| frms%d_eta0e0 | %.3e | %ld | %ld | %.3e |\n", n, rtol, o.c.steps, o.c.nre, error);
     }
     return 0;
   }
@@ -358,13 +343,12 @@ int main(int argc, char **argv) {
     solve_once(&s, rtol, t_end);
     times[r] = now_seconds() - t0;
   }
-  qsort(times, (size_t)reps, sizeof(double), cmp_double);
-  double median = reps % 2 ? times[reps / 2] : 0.5 * (times[reps / 2 - 1] + times[reps / 2]);
-  printf("| solver | N | rtol | steps | nre | nje | nlu | nni | ncfn | netf | peak omega | median us | "
-         "min us |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  double median = sorted_median(times, reps);
+  printf("| solver | N | rtol | steps | nre | nje | nlu | nni | ncfn | netf | peak omega | "
+         "median us | min us |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   printf("| ida | %d | %.0e | %ld | %ld | %ld | %ld | %ld | %ld | %ld | %.6f | %.1f | %.1f |\n", n,
-         rtol, o.steps, o.nre, o.nje, o.nlu, o.nni, o.ncfn, o.netf, o.peak_omega, 1e6 * median,
-         1e6 * times[0]);
+         rtol, o.c.steps, o.c.nre, o.c.nje, o.c.nlu, o.c.nni, o.c.ncfn, o.c.netf, o.peak_omega,
+         1e6 * median, 1e6 * times[0]);
   free(times);
   return 0;
 }

@@ -28,6 +28,8 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
+#include "ida_common.h"
+
 #define MAXN 8
 
 typedef struct {
@@ -248,16 +250,10 @@ static void setup_problems(void) {
 }
 
 typedef struct {
-  long steps, nre, nje, nlu, netf, nni, ncfn;
+  Counts c;
   double error;
   int flag;
 } Outcome;
-
-static double now_seconds(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* One complete solve: everything from the context to the last free is inside the timing. */
 static Outcome solve_once(const Problem *p, double rtol) {
@@ -305,13 +301,7 @@ static Outcome solve_once(const Problem *p, double rtol) {
   double tret;
   /* IDA_SETUP_ONLY measures the fixed cost: everything but the integration itself. */
   o.flag = getenv("IDA_SETUP_ONLY") ? 0 : IDASolve(mem, p->t_end, &tret, yy, yp, IDA_NORMAL);
-  IDAGetNumSteps(mem, &o.steps);
-  IDAGetNumResEvals(mem, &o.nre);
-  IDAGetNumJacEvals(mem, &o.nje);
-  IDAGetNumLinSolvSetups(mem, &o.nlu);
-  IDAGetNumErrTestFails(mem, &o.netf);
-  IDAGetNumNonlinSolvIters(mem, &o.nni);
-  IDAGetNumNonlinSolvConvFails(mem, &o.ncfn);
+  o.c = read_counts(mem);
   double err = 0.0;
   for (int i = 0; i < n; i++) {
     double e = fabs(y[i] - p->ref[i]) / (fabs(p->ref[i]) + p->scale[i]);
@@ -328,11 +318,6 @@ static Outcome solve_once(const Problem *p, double rtol) {
   return o;
 }
 
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
 /* The work-precision data: every problem at rtol = 10^(-q/4), q = 12 ... 38, once; rows
    `problem | rtol | steps | nre | error` (wp.py fits and compares the lines). */
 static void work_precision(void) {
@@ -341,7 +326,7 @@ static void work_precision(void) {
       double rtol = pow(10.0, -q / 4.0);
       Outcome o = solve_once(&problems[p], rtol);
       if (o.flag < 0) continue;
-      printf("| %s | %.3e | %ld | %ld | %.3e |\n", problems[p].name, rtol, o.steps, o.nre,
+      printf("| %s | %.3e | %ld | %ld | %.3e |\n", problems[p].name, rtol, o.c.steps, o.c.nre,
              o.error);
     }
   }
@@ -367,13 +352,13 @@ int main(int argc, char **argv) {
         double t0 = now_seconds();
         Outcome again = solve_once(&problems[p], rtols[k]);
         times[r] = now_seconds() - t0;
-        if (again.steps != o.steps) fprintf(stderr, "nondeterministic step count\n");
+        if (again.c.steps != o.c.steps) fprintf(stderr, "nondeterministic step count\n");
       }
-      qsort(times, (size_t)reps, sizeof(double), cmp_double);
-      double median = reps % 2 ? times[reps / 2] : 0.5 * (times[reps / 2 - 1] + times[reps / 2]);
+      double median = sorted_median(times, reps);
       printf("| %s | %.0e | %ld | %ld | %ld | %ld | %ld | %ld | %ld | %.2e | %.1f | %.1f |%s\n",
-             problems[p].name, rtols[k], o.steps, o.nre, o.nje, o.nlu, o.nni, o.ncfn, o.netf,
-             o.error, 1e6 * median, 1e6 * times[0], o.flag < 0 ? " FAILED" : "");
+             problems[p].name, rtols[k], o.c.steps, o.c.nre, o.c.nje, o.c.nlu, o.c.nni,
+             o.c.ncfn, o.c.netf, o.error, 1e6 * median, 1e6 * times[0],
+             o.flag < 0 ? " FAILED" : "");
     }
   }
   free(times);
