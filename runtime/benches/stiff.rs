@@ -63,11 +63,7 @@ fn bench_stiff(c: &mut Criterion) {
     group.finish();
 }
 
-/// Work at equal accuracy: our runs at rtol = 10^-3, 10^-3.25, …, 10^-9.5 give a work-precision
-/// line log(work) = a + b log(error) (least squares; the points scatter by ±20 % about it
-/// because the global error is not a smooth function of the tolerance); evaluated at each of
-/// IDA's published achieved errors, it gives our steps and residual evaluations for IDA's
-/// accuracy.
+/// Work at equal accuracy (`common::work_at_ida_accuracy`), a row per published IDA run.
 fn work_precision(problems: &[common::Problem]) {
     println!();
     println!(
@@ -75,37 +71,21 @@ fn work_precision(problems: &[common::Problem]) {
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for problem in problems {
-        let Some(ida) = problem.ida else { continue };
-        let mut points = Vec::new();
-        for quarter in 12..=38 {
-            let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
-            let (stats, error) = common::run(problem, &common::config_for(problem, rtol));
-            let nre = stats.residual_evals + stats.jac_residual_evals;
-            points.push((error.ln(), (stats.steps as f64).ln(), (nre as f64).ln()));
-        }
-        let steps_line = fit(points.iter().map(|p| (p.0, p.1)));
-        let nre_line = fit(points.iter().map(|p| (p.0, p.2)));
-        for ((steps, nre, .., error), rtol) in ida.iter().zip([1e-4, 1e-6, 1e-8]) {
-            let ours_steps = (steps_line.0 + steps_line.1 * error.ln()).exp();
-            let ours_nre = (nre_line.0 + nre_line.1 * error.ln()).exp();
+        for row in common::work_at_ida_accuracy(problem, &BdfConfig::default()) {
             println!(
-                "| {} | {rtol:e} | {error:.2e} | {steps} | {ours_steps:.0} | {:.2} | {nre} | {ours_nre:.0} | {:.2} |",
+                "| {} | {:e} | {:.2e} | {} | {:.0} | {:.2} | {} | {:.0} | {:.2} |",
                 problem.name,
-                ours_steps / *steps as f64,
-                ours_nre / *nre as f64
+                row.rtol,
+                row.ida_error,
+                row.ida_steps,
+                row.steps,
+                row.steps / row.ida_steps as f64,
+                row.ida_nre,
+                row.nre,
+                row.nre / row.ida_nre as f64
             );
         }
     }
-}
-
-/// The least-squares line y = a + b x through the points, as (a, b).
-fn fit(points: impl Iterator<Item = (f64, f64)> + Clone) -> (f64, f64) {
-    let n = points.clone().count() as f64;
-    let (sx, sy, sxx, sxy) = points.fold((0.0, 0.0, 0.0, 0.0), |(sx, sy, sxx, sxy), (x, y)| {
-        (sx + x, sy + y, sxx + x * x, sxy + x * y)
-    });
-    let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-    ((sy - b * sx) / n, b)
 }
 
 criterion_group! {

@@ -22,6 +22,10 @@ use model_dsl::DeriveOptions;
 use rayon::prelude::*;
 use runtime::{BdfConfig, DaeModel, LinearSolverKind, Statistics};
 
+// The runtime's Test Set problems, as its accuracy tests and its criterion bench use them.
+#[path = "../../../runtime/tests/common/mod.rs"]
+mod test_set;
+
 const MODES: [usize; 8] = [1, 2, 4, 6, 8, 16, 32, 64];
 
 /// The mode counts of the build-cost table.
@@ -47,6 +51,7 @@ fn main() -> anyhow::Result<()> {
     compiler(&mut md)?;
     build_cost(&mut md)?;
     sweep(&mut md)?;
+    stiff_problems(&mut md)?;
     writeln!(
         md,
         "\n_Report generated in {:.0} s._",
@@ -583,9 +588,20 @@ fn build_cost(md: &mut String) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// How many times the sweep runs each way.
+const SWEEP_ROUNDS: usize = 5;
+
+/// The machine's load averages over 1, 5 and 15 minutes, as `/proc/loadavg` gives them.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(", "))
+        .unwrap_or_else(|| "unknown".into())
+}
+
 fn sweep(md: &mut String) -> anyhow::Result<()> {
     progress("sweep");
-    let frequencies: Vec<f64> = (0..16).map(|i| 20.0 + 2.0 * f64::from(i)).collect();
+    let frequencies: Vec<f64> = (0..61).map(|i| 20.0 + 0.5 * f64::from(i)).collect();
     let config = frms_config(1e-6);
     let one = |f: f64| {
         let model = FrmsHand::new(
@@ -598,22 +614,34 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
         let run = measure::run(&model, &config, model.omega_index());
         measure::overshoot_percent(run.peak_omega, model.synchronous_rpm())
     };
-    let (seq, mps) = median_of(3, || {
-        frequencies.iter().map(|&f| one(f)).collect::<Vec<_>>()
-    });
-    let (par, par_mps) = median_of(3, || {
-        frequencies.par_iter().map(|&f| one(f)).collect::<Vec<_>>()
-    });
-    anyhow::ensure!(mps == par_mps, "parallel and sequential sweeps differ");
+    // Sequential and parallel sweeps alternate, so that a change of the shared machine's load
+    // falls on both; the least time of each is the one least disturbed by other jobs.
+    let load_before = load_average();
+    let (mut seq, mut par) = (Duration::MAX, Duration::MAX);
+    let mut mps = Vec::new();
+    for _ in 0..SWEEP_ROUNDS {
+        let start = Instant::now();
+        let sequential: Vec<f64> = frequencies.iter().map(|&f| one(f)).collect();
+        seq = seq.min(start.elapsed());
+        let start = Instant::now();
+        let parallel: Vec<f64> = frequencies.par_iter().map(|&f| one(f)).collect();
+        par = par.min(start.elapsed());
+        anyhow::ensure!(sequential == parallel, "parallel and sequential sweeps differ");
+        mps = sequential;
+    }
     writeln!(
         md,
         "\n## Parameter sweep (rayon)\n\n\
-         16 independent frms runs (N = 2, rtol 1e-6, hand-written model), f = 20, 22, …, 50 Hz, \
-         median of 3; {} rayon threads. Identical results sequentially and in parallel.\n\n\
+         {} independent frms runs (N = 2, rtol 1e-6, hand-written model), f = 20, 20.5, …, 50 Hz, \
+         sequentially and with rayon ({} threads), alternating, {SWEEP_ROUNDS} times each; the \
+         least time of each. Identical results sequentially and in parallel. Load average (1, 5, \
+         15 min) before: {load_before}, after: {}.\n\n\
          | sequential | rayon | speed-up |\n|---:|---:|---:|\n| {} | {} | {:.2} |\n\n\
          Mp at the README's reference frequencies (rtol 1e-6; peak over accepted steps):\n\n\
          | f [Hz] | Mp here [%] | Mp reference [%] |\n|---:|---:|---:|",
+        frequencies.len(),
         rayon::current_num_threads(),
+        load_average(),
         human(seq),
         human(par),
         seq.as_secs_f64() / par.as_secs_f64()
@@ -630,5 +658,109 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
             .expect("the sweep contains the reference frequencies");
         writeln!(md, "| {f} | {:.3} | {reference} |", mps[idx])?;
     }
+    Ok(())
+}
+
+/// The standard stiff problems with the default settings against SUNDIALS IDA's published
+/// counts at the same tolerances.
+fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
+    writeln!(
+        md,
+        "\n## The standard stiff problems (Bari Test Set)\n\n\
+         The runtime's accuracy-test problems (`runtime/tests/common/mod.rs`: Robertson as ODE and \
+         as DAE on [0, 1e5] and [0, 1e11], van der Pol ε = 1e-6, HIRES, Chemical Akzo Nobel) with \
+         the default settings (NDF, `tolerance_fraction` 0.5), atol_i = rtol·s_i with the scales \
+         s of `/work/shared/peers/sundials-statistics.md`, analytic iteration matrices, dense LU; \
+         beside them SUNDIALS IDA 6.4.1's published counts at the same rtol and atol. error: the \
+         Test Set's mixed error at t_end, as a multiple of rtol. Time: median of 21 solves. The \
+         comparison at equal achieved accuracy, against IDA's work-precision line measured on \
+         this machine, is `bench/ida/RESULTS.md`; the runtime's own tables, with IDA's formulas \
+         as well, `runtime/BENCHMARKS.md`.\n\n\
+         | problem | rtol | steps | nre | nje | nlu | netf | error/rtol | time | time/step | \
+         IDA steps | IDA nre | IDA error/rtol | steps ours/IDA | nre ours/IDA |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let (mut steps, mut nre, mut ida_steps, mut ida_nre) = (0, 0, 0, 0);
+    for problem in test_set::test_set() {
+        progress(&format!("Test Set {}", problem.name));
+        for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
+            let config = test_set::config_for(&problem, rtol);
+            let (time, (stats, error)) = median_of(21, || test_set::run(&problem, &config));
+            let evals = stats.residual_evals + stats.jac_residual_evals;
+            write!(
+                md,
+                "| {} | {rtol:e} | {} | {evals} | {} | {} | {} | {:.2} | {} | {} |",
+                problem.name,
+                stats.steps,
+                stats.jacobian_evals,
+                stats.lu_factorizations,
+                stats.error_test_fails,
+                error / rtol,
+                human(time),
+                human(time / stats.steps.max(1) as u32),
+            )?;
+            match problem.ida {
+                Some(ida) => {
+                    let (i_steps, i_nre, _, _, _, i_error) = ida[pos];
+                    writeln!(
+                        md,
+                        " {i_steps} | {i_nre} | {:.2} | {:.2} | {:.2} |",
+                        i_error / rtol,
+                        stats.steps as f64 / i_steps as f64,
+                        evals as f64 / i_nre as f64
+                    )?;
+                    steps += stats.steps;
+                    nre += evals;
+                    ida_steps += i_steps;
+                    ida_nre += i_nre;
+                }
+                None => writeln!(md, " – | – | – | – | – |")?,
+            }
+        }
+    }
+    writeln!(
+        md,
+        "\nOver the runs with published IDA counts: {steps} steps against IDA's {ida_steps} \
+         ({:.2}), {nre} residual evaluations against {ida_nre} ({:.2}).",
+        steps as f64 / ida_steps as f64,
+        nre as f64 / ida_nre as f64
+    )?;
+    writeln!(
+        md,
+        "\nSame tolerance is not same accuracy: the default holds each step's error to half the \
+         tolerances, and its achieved error is below IDA's on most runs above. At equal achieved \
+         error: our runs at rtol = 10^-3 … 10^-9.5 in quarter decades give a line \
+         log(work) = a + b log(error) per problem (`work_at_ida_accuracy`), evaluated at each of \
+         IDA's published errors.\n\n\
+         | problem | IDA rtol | IDA error | IDA steps | ours at that error | ratio | IDA nre | \
+         ours | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let (mut fewer_steps, mut fewer_nre, mut runs) = (0, 0, 0);
+    let (mut log_steps, mut log_nre) = (0.0, 0.0);
+    for problem in test_set::test_set() {
+        progress(&format!("Test Set {} at IDA's accuracy", problem.name));
+        for row in test_set::work_at_ida_accuracy(&problem, &BdfConfig::default()) {
+            let steps = row.steps / row.ida_steps as f64;
+            let nre = row.nre / row.ida_nre as f64;
+            writeln!(
+                md,
+                "| {} | {:e} | {:.2e} | {} | {:.0} | {steps:.3} | {} | {:.0} | {nre:.3} |",
+                problem.name, row.rtol, row.ida_error, row.ida_steps, row.steps, row.ida_nre, row.nre
+            )?;
+            runs += 1;
+            fewer_steps += usize::from(steps <= 1.0);
+            fewer_nre += usize::from(nre <= 1.0);
+            log_steps += steps.ln();
+            log_nre += nre.ln();
+        }
+    }
+    let runs_f = f64::from(u32::try_from(runs)?);
+    writeln!(
+        md,
+        "\nAt IDA's accuracy: no more steps than IDA on {fewer_steps} of {runs} runs, no more \
+         residual evaluations on {fewer_nre}; geometric means {:.2} (steps) and {:.2} (nre).",
+        (log_steps / runs_f).exp(),
+        (log_nre / runs_f).exp()
+    )?;
     Ok(())
 }

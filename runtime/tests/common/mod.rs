@@ -451,6 +451,67 @@ pub fn run(problem: &Problem, config: &BdfConfig) -> (Statistics, f64) {
     (solution.statistics, error)
 }
 
+/// Our work at the accuracy of one of IDA's published runs.
+pub struct AtIdaAccuracy {
+    /// The tolerance of IDA's run.
+    pub rtol: f64,
+    /// The mixed error IDA's run achieved.
+    pub ida_error: f64,
+    pub ida_steps: usize,
+    pub ida_nre: usize,
+    /// Our steps and residual evaluations at `ida_error`, from our work-precision line.
+    pub steps: f64,
+    pub nre: f64,
+}
+
+/// Work at equal accuracy: our runs (with the solver settings of `settings`, its tolerances
+/// replaced) at rtol = 10^-3, 10^-3.25, …, 10^-9.5
+/// give a work-precision line log(work) = a + b log(error) (least squares; the points scatter
+/// by ±20 % about it because the global error is not a smooth function of the tolerance);
+/// evaluated at each of IDA's published achieved errors, it gives our steps and residual
+/// evaluations for IDA's accuracy. Empty when IDA's counts are not published.
+pub fn work_at_ida_accuracy(problem: &Problem, settings: &BdfConfig) -> Vec<AtIdaAccuracy> {
+    let Some(ida) = problem.ida else {
+        return Vec::new();
+    };
+    let mut points = Vec::new();
+    for quarter in 12..=38 {
+        let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
+        let config = BdfConfig {
+            formula: settings.formula,
+            tolerance_fraction: settings.tolerance_fraction,
+            max_order: settings.max_order,
+            ..config_for(problem, rtol)
+        };
+        let (stats, error) = run(problem, &config);
+        let nre = stats.residual_evals + stats.jac_residual_evals;
+        points.push((error.ln(), (stats.steps as f64).ln(), (nre as f64).ln()));
+    }
+    let steps_line = fit(points.iter().map(|p| (p.0, p.1)));
+    let nre_line = fit(points.iter().map(|p| (p.0, p.2)));
+    ida.iter()
+        .zip([1e-4, 1e-6, 1e-8])
+        .map(|(&(ida_steps, ida_nre, .., ida_error), rtol)| AtIdaAccuracy {
+            rtol,
+            ida_error,
+            ida_steps,
+            ida_nre,
+            steps: (steps_line.0 + steps_line.1 * ida_error.ln()).exp(),
+            nre: (nre_line.0 + nre_line.1 * ida_error.ln()).exp(),
+        })
+        .collect()
+}
+
+/// The least-squares line y = a + b x through the points, as (a, b).
+fn fit(points: impl Iterator<Item = (f64, f64)> + Clone) -> (f64, f64) {
+    let n = points.clone().count() as f64;
+    let (sx, sy, sxx, sxy) = points.fold((0.0, 0.0, 0.0, 0.0), |(sx, sy, sxx, sxy), (x, y)| {
+        (sx + x, sy + y, sxx + x * x, sxy + x * y)
+    });
+    let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    ((sy - b * sx) / n, b)
+}
+
 /// Every problem of the Test Set runs: Robertson as ODE and DAE on both intervals, van der Pol,
 /// HIRES and Chemical Akzo Nobel.
 pub fn test_set() -> Vec<Problem> {
@@ -504,11 +565,14 @@ pub fn table(problem: &Problem, rows: &[(f64, Statistics, f64)]) -> String {
     text
 }
 
-/// Runs a problem at rtol 1e-4, 1e-6, 1e-8, asserts the accuracy and snapshots the table.
+/// Runs a problem at rtol 1e-4, 1e-6, 1e-8, asserts the accuracy and snapshots the table (test
+/// builds only: insta is a test dependency, and the benchmark report includes this module for
+/// the problems alone).
 ///
 /// The accuracy criterion is the issue's: error ≤ 10 rtol in the Test Set's mixed measure, with
 /// the default configuration (its `tolerance_fraction` 0.5 is what makes van der Pol and HIRES
 /// pass; SUNDIALS IDA misses the bound there, see `tolerance_fraction.rs`).
+#[cfg(test)]
 pub fn check(problem: &Problem) {
     let mut rows = Vec::new();
     for rtol in [1e-4, 1e-6, 1e-8] {
