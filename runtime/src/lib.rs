@@ -111,6 +111,7 @@ mod step;
 
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
+pub use linear::{DenseLu, ZeroPivot};
 pub use model::{DaeModel, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};
 pub use solve::{Solution, solve, solve_with_roots};

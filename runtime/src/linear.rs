@@ -26,9 +26,11 @@ use crate::model::Sparsity;
 /// A factorisation failed: the pivot of column `column` is zero (or not finite), and
 /// `pivot_row` is the original row that ended at that position.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct ZeroPivot {
-    pub(crate) column: usize,
-    pub(crate) pivot_row: usize,
+pub struct ZeroPivot {
+    /// The column (and position) of the zero pivot.
+    pub column: usize,
+    /// The original row that ended at that position.
+    pub pivot_row: usize,
 }
 
 /// The linear solver of the iteration matrix.
@@ -357,9 +359,13 @@ pub(crate) const SMALL_N: usize = 160;
 /// faer factorises (`partial_pivoting::factor::lu_in_place`, blocked right-looking LU with
 /// partial pivoting); the factors stay where faer wrote them, L unit lower triangular below the
 /// diagonal and U on and above it, with `perm[i]` the original row at position i. Up to
-/// [`SMALL_N`] the solve reads those columns directly (no copy is needed: each column of the
+/// n = 160 the solve reads those columns directly (no copy is needed: each column of the
 /// faer matrix is a contiguous slice); above it faer solves.
-pub(crate) struct DenseLu {
+///
+/// Public so that the solver's own factorisation can be measured and reused outside it (the
+/// benchmark report times it): storage allocated once by [`DenseLu::new`], filled through
+/// [`DenseLu::matrix_mut`], factorised in place, solved without allocating.
+pub struct DenseLu {
     n: usize,
     matrix: Mat<f64>,
     perm: Vec<usize>,
@@ -374,7 +380,8 @@ pub(crate) struct DenseLu {
 }
 
 impl DenseLu {
-    fn new(n: usize) -> Self {
+    /// Storage for n × n systems (the matrix starts at zero).
+    pub fn new(n: usize) -> Self {
         let req = StackReq::any_of(&[
             factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default()),
             solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq),
@@ -390,7 +397,16 @@ impl DenseLu {
         }
     }
 
-    fn factor(&mut self) -> Result<(), ZeroPivot> {
+    /// The matrix to be filled before [`DenseLu::factor`] (after it, the factors).
+    pub fn matrix_mut(&mut self) -> MatMut<'_, f64> {
+        self.matrix.as_mut()
+    }
+
+    /// Factorises the matrix in place, P A = L U.
+    ///
+    /// # Errors
+    /// A zero or non-finite pivot, with its column.
+    pub fn factor(&mut self) -> Result<(), ZeroPivot> {
         let stack = MemStack::new(&mut self.scratch);
         // Sequential: the systems are small and faer's parallel paths would cost more than
         // they save (and would allocate thread-pool work).
@@ -417,7 +433,9 @@ impl DenseLu {
         Ok(())
     }
 
-    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+    /// Overwrites `rhs` (of length n) with the solution x of A x = rhs for the last
+    /// factorisation.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         if self.n <= SMALL_N {
             self.solve_small(rhs);
         } else {

@@ -59,7 +59,9 @@ fn bdf_with_idas_setting_is_on_par_with_ida_at_its_accuracy() {
         ..BdfConfig::default()
     };
     let (table, steps, nre, _, fewer_steps) = compare(&settings);
-    println!("{table}geometric means: steps {steps:.3}, nre {nre:.3}; no more steps on {fewer_steps}");
+    println!(
+        "{table}geometric means: steps {steps:.3}, nre {nre:.3}; no more steps on {fewer_steps}"
+    );
     assert!(
         (0.9..1.1).contains(&steps) && (0.9..1.1).contains(&nre),
         "BDF, kappa 1 at IDA's accuracy: steps {steps:.3}, nre {nre:.3}\n{table}"

@@ -17,10 +17,10 @@ use bench::measure::{
 };
 use bench::tape::TapeModel;
 use bench::timing::{human, median_of, per_call};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use model_dsl::DeriveOptions;
 use rayon::prelude::*;
-use runtime::{BdfConfig, DaeModel, LinearSolverKind, Statistics};
+use runtime::{BdfConfig, DaeModel, DenseLu, LinearSolverKind, Statistics};
 
 // The runtime's Test Set problems, as its accuracy tests and its criterion bench use them.
 #[path = "../../../runtime/tests/common/mod.rs"]
@@ -42,10 +42,14 @@ fn main() -> anyhow::Result<()> {
              (run `cargo run --release -p bench --features large-modes --bin report`)"
         );
     }
+    // First, before the compiler and the tape interpreter have run in this process: faer's LU
+    // of n = 134 measured 3–6× slower per call after them (placement in memory, cause not
+    // found), which would misstate what a solver run pays.
+    let lu_times = dense_lu_table();
     let mut md = String::new();
     header(&mut md)?;
     frms_m2(&mut md)?;
-    let calls = per_call_table(&mut md)?;
+    let calls = per_call_table(&mut md, &lu_times)?;
     scaling(&mut md, &calls)?;
     damped_scaling(&mut md, &calls)?;
     compiler(&mut md)?;
@@ -208,29 +212,72 @@ struct CallTimes {
     res_hand: Duration,
     jac_hand: Duration,
     lu: Duration,
+    solve: Duration,
 }
 
-fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
+/// The times of one factorisation and one solve by the runtime's dense solver
+/// (`runtime::DenseLu`, the solver's own: faer's blocked `lu_in_place` with partial pivoting,
+/// sequential, in storage allocated once; the solve by straight-loop substitution up to
+/// n = 160). The factorisation's time includes copying the matrix in (the solver forms G there
+/// instead).
+fn dense_lu_times(matrix: MatRef<'_, f64>) -> (Duration, Duration) {
+    let n = matrix.nrows();
+    let mut lu = DenseLu::new(n);
+    let factor = per_call(15, || {
+        lu.matrix_mut().copy_from(matrix);
+        std::hint::black_box(lu.factor()).expect("the iteration matrix is regular");
+    });
+    let mut rhs: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 / n as f64).collect();
+    let solve = per_call(15, || lu.solve_in_place(std::hint::black_box(&mut rhs)));
+    (factor, solve)
+}
+
+/// The runtime's dense factorisation and solve times for every N, at the per-call table's
+/// state (see [`dense_lu_times`]).
+fn dense_lu_table() -> Vec<(Duration, Duration)> {
+    progress("dense LU times");
+    let (t2, y2, yp2) = sample_point(&FrmsHand::with_modes(2));
+    MODES
+        .iter()
+        .map(|&n| {
+            let hand = FrmsHand::with_modes(n);
+            let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
+            let dim = hand.n_states();
+            let mut jac = Mat::<f64>::zeros(dim, dim);
+            hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
+            dense_lu_times(jac.as_ref())
+        })
+        .collect()
+}
+
+fn per_call_table(
+    md: &mut String,
+    lu_times: &[(Duration, Duration)],
+) -> anyhow::Result<Vec<(usize, CallTimes)>> {
     progress("per-call times");
     writeln!(
         md,
         "\n## One residual and one iteration-matrix call\n\n\
          At a state of the N = 2 trajectory at t = 0.05 s (higher modes at rest), c_j = 1e3. \
-         Median over 15 batches of ~2 ms. \"dense LU\" is faer's partial-pivoting LU of the \
-         (2N + 6)² iteration matrix (`Mat::partial_piv_lu`, including its allocation), the \
-         factorisation the runtime's dense solver performs. gen.: the generated code \
+         Median over 15 batches of ~2 ms. \"dense LU\" and \"dense solve\" are the \
+         runtime's own dense solver (`runtime::DenseLu`) on the (2N + 6)² iteration matrix: \
+         faer's blocked partial-pivoting LU in place (sequential, storage allocated once; the \
+         time includes copying the matrix in) and one forward and back substitution, the \
+         solver's work per Newton iteration; both measured first thing in the report's \
+         process (later, after the compiler and the tape interpreter had run, the LU of \
+         n = 134 took 3–6× as long, an effect of where its storage lands in memory). gen.: the generated code \
          (`bench::measure::generated_frms`: N = 1 … 6 built into `models`, N ≥ 8 by \
          `bench/build.rs`). \"F & G gen.\" is its one-pass `residual_and_jacobian`, the call \
          the solver makes whenever it forms G (the residual's and G's common subexpressions \
          computed once), against the hand-written residual plus G; the generated G alone is \
          that same call.\n\n\
-         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | residual gen. | gen./hand | F & G gen. | gen./(F + G hand) |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | dense solve | residual gen. | gen./hand | F & G gen. | gen./(F + G hand) |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let source = frms_source();
     let (t2, y2, yp2) = sample_point(&FrmsHand::with_modes(2));
     let mut all = Vec::new();
-    for n in MODES {
+    for (&n, &(lu, solve)) in MODES.iter().zip(lu_times) {
         let hand = FrmsHand::with_modes(n);
         let tape = TapeModel::new(&compile_frms(&source, n));
         let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
@@ -263,10 +310,6 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
                 )
             })
         });
-        hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
-        let lu = per_call(15, || {
-            std::hint::black_box(jac.partial_piv_lu());
-        });
         let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
         let generated_cells = match (res_gen, both_gen) {
             (Some(r), Some(both)) => format!(
@@ -280,14 +323,15 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
         };
         writeln!(
             md,
-            "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | {generated_cells} |",
+            "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | {} | {generated_cells} |",
             human(res_hand),
             human(res_tape),
             ratio(res_tape, res_hand),
             human(jac_hand),
             human(jac_tape),
             ratio(jac_tape, jac_hand),
-            human(lu)
+            human(lu),
+            human(solve)
         )?;
         all.push((
             n,
@@ -295,6 +339,7 @@ fn per_call_table(md: &mut String) -> anyhow::Result<Vec<(usize, CallTimes)>> {
                 res_hand,
                 jac_hand,
                 lu,
+                solve,
             },
         ));
     }
@@ -321,11 +366,11 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
     writeln!(
         breakdown,
         "\n### Where the time goes (dense, from the per-call times above)\n\n\
-         nre·t_residual + nje·t_G + nlu·t_LU against the measured run time; the rest is the \
-         solver's own work (prediction, Newton updates and back-substitutions, norms, error \
-         test, step selection, interpolation).\n\n\
-         | N | run time | residuals | iteration matrices | LU | rest |\n\
-         |---:|---:|---:|---:|---:|---:|"
+         nre·t_residual + nje·t_G + nlu·t_LU + nni·t_solve (one solve per Newton iteration) \
+         against the measured run time; the rest is the solver's own vector work: prediction, \
+         Newton updates, norms, error test, step selection, interpolation.\n\n\
+         | N | run time | residuals | iteration matrices | LU | solves | rest |\n\
+         |---:|---:|---:|---:|---:|---:|---:|"
     )?;
     for &(n, ref times) in calls {
         let t_end = scaling_t_end(n);
@@ -391,15 +436,17 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
             .mul_f64((stats.residual_evals + stats.jac_residual_evals) as f64);
         let matrices = times.jac_hand.mul_f64(stats.jacobian_evals as f64);
         let lus = times.lu.mul_f64(stats.lu_factorizations as f64);
-        let accounted = residuals + matrices + lus;
+        let solves = times.solve.mul_f64(stats.newton_iters as f64);
+        let accounted = residuals + matrices + lus + solves;
         let share = |d: Duration| 100.0 * d.as_secs_f64() / time.as_secs_f64();
         writeln!(
             breakdown,
-            "| {n} | {} | {:.0} % | {:.0} % | {:.0} % | {:.0} % |",
+            "| {n} | {} | {:.0} % | {:.0} % | {:.0} % | {:.0} % | {:.0} % |",
             human(time),
             share(residuals),
             share(matrices),
             share(lus),
+            share(solves),
             100.0 - share(accounted)
         )?;
     }
@@ -626,7 +673,10 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
         let start = Instant::now();
         let parallel: Vec<f64> = frequencies.par_iter().map(|&f| one(f)).collect();
         par = par.min(start.elapsed());
-        anyhow::ensure!(sequential == parallel, "parallel and sequential sweeps differ");
+        anyhow::ensure!(
+            sequential == parallel,
+            "parallel and sequential sweeps differ"
+        );
         mps = sequential;
     }
     writeln!(
@@ -745,7 +795,13 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
             writeln!(
                 md,
                 "| {} | {:e} | {:.2e} | {} | {:.0} | {steps:.3} | {} | {:.0} | {nre:.3} |",
-                problem.name, row.rtol, row.ida_error, row.ida_steps, row.steps, row.ida_nre, row.nre
+                problem.name,
+                row.rtol,
+                row.ida_error,
+                row.ida_steps,
+                row.steps,
+                row.ida_nre,
+                row.nre
             )?;
             runs += 1;
             fewer_steps += usize::from(steps <= 1.0);

@@ -491,14 +491,16 @@ pub fn work_at_ida_accuracy(problem: &Problem, settings: &BdfConfig) -> Vec<AtId
     let nre_line = fit(points.iter().map(|p| (p.0, p.2)));
     ida.iter()
         .zip([1e-4, 1e-6, 1e-8])
-        .map(|(&(ida_steps, ida_nre, .., ida_error), rtol)| AtIdaAccuracy {
-            rtol,
-            ida_error,
-            ida_steps,
-            ida_nre,
-            steps: (steps_line.0 + steps_line.1 * ida_error.ln()).exp(),
-            nre: (nre_line.0 + nre_line.1 * ida_error.ln()).exp(),
-        })
+        .map(
+            |(&(ida_steps, ida_nre, .., ida_error), rtol)| AtIdaAccuracy {
+                rtol,
+                ida_error,
+                ida_steps,
+                ida_nre,
+                steps: (steps_line.0 + steps_line.1 * ida_error.ln()).exp(),
+                nre: (nre_line.0 + nre_line.1 * ida_error.ln()).exp(),
+            },
+        )
         .collect()
 }
 
