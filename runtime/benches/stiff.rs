@@ -50,7 +50,7 @@ fn bench_stiff(c: &mut Criterion) {
             }
         }
     }
-    work_precision(&problems);
+    work_precision();
     let mut group = c.benchmark_group("stiff");
     for problem in &problems {
         for rtol in [1e-4, 1e-8] {
@@ -64,27 +64,24 @@ fn bench_stiff(c: &mut Criterion) {
 }
 
 /// Work at equal accuracy (`common::work_at_ida_accuracy`), a row per published IDA run.
-fn work_precision(problems: &[common::Problem]) {
+fn work_precision() {
     println!();
     println!(
         "| problem | IDA rtol | IDA error | IDA steps | ours at that error | ratio | IDA nre | ours | ratio |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for problem in problems {
-        for row in common::work_at_ida_accuracy(problem, &BdfConfig::default()) {
-            println!(
-                "| {} | {:e} | {:.2e} | {} | {:.0} | {:.2} | {} | {:.0} | {:.2} |",
-                problem.name,
-                row.rtol,
-                row.ida_error,
-                row.ida_steps,
-                row.steps,
-                row.steps / row.ida_steps as f64,
-                row.ida_nre,
-                row.nre,
-                row.nre / row.ida_nre as f64
-            );
-        }
+    for (name, row) in common::at_ida_accuracy(&BdfConfig::default()).rows {
+        println!(
+            "| {name} | {:e} | {:.2e} | {} | {:.0} | {:.2} | {} | {:.0} | {:.2} |",
+            row.rtol,
+            row.ida_error,
+            row.ida_steps,
+            row.steps,
+            row.steps_ratio(),
+            row.ida_nre,
+            row.nre,
+            row.nre_ratio()
+        );
     }
 }
 

@@ -663,7 +663,7 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
     };
     // Sequential and parallel sweeps alternate, so that a change of the shared machine's load
     // falls on both; the least time of each is the one least disturbed by other jobs.
-    let load_before = load_average();
+    let load = load_average();
     let (mut seq, mut par) = (Duration::MAX, Duration::MAX);
     let mut mps = Vec::new();
     for _ in 0..SWEEP_ROUNDS {
@@ -685,13 +685,12 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
          {} independent frms runs (N = 2, rtol 1e-6, hand-written model), f = 20, 20.5, …, 50 Hz, \
          sequentially and with rayon ({} threads), alternating, {SWEEP_ROUNDS} times each; the \
          least time of each. Identical results sequentially and in parallel. Load average (1, 5, \
-         15 min) before: {load_before}, after: {}.\n\n\
+         15 min) at the start: {load}.\n\n\
          | sequential | rayon | speed-up |\n|---:|---:|---:|\n| {} | {} | {:.2} |\n\n\
          Mp at the README's reference frequencies (rtol 1e-6; peak over accepted steps):\n\n\
          | f [Hz] | Mp here [%] | Mp reference [%] |\n|---:|---:|---:|",
         frequencies.len(),
         rayon::current_num_threads(),
-        load_average(),
         human(seq),
         human(par),
         seq.as_secs_f64() / par.as_secs_f64()
@@ -785,38 +784,31 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
          | problem | IDA rtol | IDA error | IDA steps | ours at that error | ratio | IDA nre | \
          ours | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
-    let (mut fewer_steps, mut fewer_nre, mut runs) = (0, 0, 0);
-    let (mut log_steps, mut log_nre) = (0.0, 0.0);
-    for problem in test_set::test_set() {
-        progress(&format!("Test Set {} at IDA's accuracy", problem.name));
-        for row in test_set::work_at_ida_accuracy(&problem, &BdfConfig::default()) {
-            let steps = row.steps / row.ida_steps as f64;
-            let nre = row.nre / row.ida_nre as f64;
-            writeln!(
-                md,
-                "| {} | {:e} | {:.2e} | {} | {:.0} | {steps:.3} | {} | {:.0} | {nre:.3} |",
-                problem.name,
-                row.rtol,
-                row.ida_error,
-                row.ida_steps,
-                row.steps,
-                row.ida_nre,
-                row.nre
-            )?;
-            runs += 1;
-            fewer_steps += usize::from(steps <= 1.0);
-            fewer_nre += usize::from(nre <= 1.0);
-            log_steps += steps.ln();
-            log_nre += nre.ln();
-        }
+    progress("Test Set at IDA's accuracy");
+    let summary = test_set::at_ida_accuracy(&BdfConfig::default());
+    for (name, row) in &summary.rows {
+        writeln!(
+            md,
+            "| {name} | {:e} | {:.2e} | {} | {:.0} | {:.3} | {} | {:.0} | {:.3} |",
+            row.rtol,
+            row.ida_error,
+            row.ida_steps,
+            row.steps,
+            row.steps_ratio(),
+            row.ida_nre,
+            row.nre,
+            row.nre_ratio()
+        )?;
     }
-    let runs_f = f64::from(u32::try_from(runs)?);
     writeln!(
         md,
-        "\nAt IDA's accuracy: no more steps than IDA on {fewer_steps} of {runs} runs, no more \
-         residual evaluations on {fewer_nre}; geometric means {:.2} (steps) and {:.2} (nre).",
-        (log_steps / runs_f).exp(),
-        (log_nre / runs_f).exp()
+        "\nAt IDA's accuracy: no more steps than IDA on {} of {} runs, no more residual \
+         evaluations on {}; geometric means {:.2} (steps) and {:.2} (nre).",
+        summary.fewer_steps,
+        summary.rows.len(),
+        summary.fewer_nre,
+        summary.steps_mean,
+        summary.nre_mean
     )?;
     Ok(())
 }

@@ -504,6 +504,54 @@ pub fn work_at_ida_accuracy(problem: &Problem, settings: &BdfConfig) -> Vec<AtId
         .collect()
 }
 
+impl AtIdaAccuracy {
+    /// Our steps over IDA's at IDA's accuracy.
+    pub fn steps_ratio(&self) -> f64 {
+        self.steps / self.ida_steps as f64
+    }
+
+    /// Our residual evaluations over IDA's at IDA's accuracy.
+    pub fn nre_ratio(&self) -> f64 {
+        self.nre / self.ida_nre as f64
+    }
+}
+
+/// Every published IDA run of the Test Set compared at IDA's accuracy, summarised.
+pub struct AtIdaSummary {
+    /// Problem name and comparison, per published run.
+    pub rows: Vec<(&'static str, AtIdaAccuracy)>,
+    /// The runs on which we need no more steps, and no more residual evaluations, than IDA.
+    pub fewer_steps: usize,
+    pub fewer_nre: usize,
+    /// The geometric means of the two ratios over the runs.
+    pub steps_mean: f64,
+    pub nre_mean: f64,
+}
+
+/// [`work_at_ida_accuracy`] over the whole Test Set, with its summary.
+pub fn at_ida_accuracy(settings: &BdfConfig) -> AtIdaSummary {
+    let rows: Vec<(&'static str, AtIdaAccuracy)> = test_set()
+        .iter()
+        .flat_map(|problem| {
+            work_at_ida_accuracy(problem, settings)
+                .into_iter()
+                .map(|row| (problem.name, row))
+        })
+        .collect();
+    let count = |ok: &dyn Fn(&AtIdaAccuracy) -> bool| rows.iter().filter(|(_, r)| ok(r)).count();
+    let mean = |ratio: &dyn Fn(&AtIdaAccuracy) -> f64| {
+        let logs: f64 = rows.iter().map(|(_, r)| ratio(r).ln()).sum();
+        (logs / rows.len().max(1) as f64).exp()
+    };
+    AtIdaSummary {
+        fewer_steps: count(&|r| r.steps_ratio() <= 1.0),
+        fewer_nre: count(&|r| r.nre_ratio() <= 1.0),
+        steps_mean: mean(&|r| r.steps_ratio()),
+        nre_mean: mean(&|r| r.nre_ratio()),
+        rows,
+    }
+}
+
 /// The least-squares line y = a + b x through the points, as (a, b).
 fn fit(points: impl Iterator<Item = (f64, f64)> + Clone) -> (f64, f64) {
     let n = points.clone().count() as f64;
