@@ -28,6 +28,12 @@ pub enum LinearSolverKind {
     Dense,
     /// The sparse LU whenever the model reports a usable pattern (dense otherwise).
     Sparse,
+    /// The Sherman–Morrison–Woodbury solve of the split G = S + U Wᵀ over a sparse LU of S,
+    /// whenever the model reports a usable [`crate::LowRank`] split and an analytic Jacobian
+    /// (dense otherwise). Never chosen automatically. A factorisation where S or the r × r
+    /// capacitance matrix I + Wᵀ S⁻¹ U is singular falls back to the dense LU of S + U Wᵀ, as
+    /// does the consistent-initial-value iteration, which needs G whole.
+    LowRank,
 }
 
 /// The family of multistep formulas: the numerical differentiation formulas or the plain BDF.

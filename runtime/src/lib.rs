@@ -93,7 +93,7 @@
 //! Module map: `config` (plain data configuration), `solver` (the solver's state, its public
 //! driver and the interpolant), `step` (coefficients, error test, step and order selection),
 //! `newton` (corrector iteration and iteration matrix), `linear` (the dense or sparse LU behind
-//! it, see [`LinearSolverKind`]), `ic`
+//! it, or the low-rank Woodbury solve, see [`LinearSolverKind`]), `ic`
 //! (consistent initial values), `roots` (event location), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
 
@@ -112,7 +112,7 @@ mod step;
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use linear::{DenseLu, ZeroPivot};
-pub use model::{DaeModel, Sparsity, StateKind};
+pub use model::{DaeModel, LowRank, LowRankParts, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};
 pub use solve::{Solution, solve, solve_with_roots};
 pub use solver::{Solver, StepOutcome};

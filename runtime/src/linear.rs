@@ -2,8 +2,10 @@
 //! factorised in place into storage allocated once, and solved in straight loops for the small
 //! systems the runtime mostly sees (faer's blocked solve above [`SMALL_N`]).
 //!
-//! [`LinearSolver`] has two variants: the dense LU (the default), and a sparse LU on faer's
-//! sparse module for models that expose a [`crate::Sparsity`] pattern. Because the model trait
+//! [`LinearSolver`] has three variants: the dense LU (the default), a sparse LU on faer's
+//! sparse module for models that expose a [`crate::Sparsity`] pattern, and the Woodbury solve
+//! of a split G = S + U Wᵀ over the sparse LU of S (`woodbury`, for models that expose a
+//! [`crate::LowRank`] structure). Because the model trait
 //! writes the iteration matrix densely, the sparse variant keeps a dense n × n buffer and
 //! gathers the pattern's entries from it before each numeric factorisation; the symbolic
 //! analysis (fill-reducing column ordering) is done once. Neither variant allocates after
@@ -21,7 +23,11 @@ use faer::sparse::linalg::{LuError, SupernodalThreshold};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par};
 
-use crate::model::Sparsity;
+use crate::model::{LowRank, LowRankParts, Sparsity};
+
+mod woodbury;
+
+use woodbury::LowRankLu;
 
 /// A factorisation failed: the pivot of column `column` is zero (or not finite), and
 /// `pivot_row` is the original row that ended at that position.
@@ -39,6 +45,8 @@ pub(crate) enum LinearSolver {
     Dense(DenseLu),
     /// Sparse LU (faer's simplicial or supernodal LU with partial pivoting) on a fixed pattern.
     Sparse(Box<SparseLu>),
+    /// Sherman–Morrison–Woodbury on a split G = S + U Wᵀ, S factorised by the sparse LU.
+    LowRank(Box<LowRankLu>),
 }
 
 impl LinearSolver {
@@ -59,16 +67,50 @@ impl LinearSolver {
         SparseLu::new(n, sparsity, Some(SPARSE_MAX_FILL)).map(|lu| Self::Sparse(Box::new(lu)))
     }
 
+    /// A low-rank solver for `structure`'s split of n × n matrices, or `None` when its pattern
+    /// is unusable or faer's analysis fails.
+    pub(crate) fn low_rank(n: usize, structure: &LowRank) -> Option<Self> {
+        LowRankLu::new(n, structure).map(|lu| Self::LowRank(Box::new(lu)))
+    }
+
     /// Whether this is the sparse variant.
     pub(crate) fn is_sparse(&self) -> bool {
         matches!(self, Self::Sparse(_))
     }
 
-    /// The matrix to be filled before [`LinearSolver::factor`].
+    /// Whether this is the low-rank variant.
+    pub(crate) fn is_low_rank(&self) -> bool {
+        matches!(self, Self::LowRank(_))
+    }
+
+    /// How many factorisations of the low-rank variant fell back to the dense LU because S
+    /// or the capacitance matrix was singular (0 for the other variants).
+    pub(crate) fn dense_fallbacks(&self) -> usize {
+        match self {
+            Self::LowRank(lu) => lu.dense_fallbacks(),
+            Self::Dense(_) | Self::Sparse(_) => 0,
+        }
+    }
+
+    /// The matrix to be filled before [`LinearSolver::factor`] (for the low-rank variant, G
+    /// whole, which is then factorised densely).
     pub(crate) fn matrix_mut(&mut self) -> MatMut<'_, f64> {
         match self {
             Self::Dense(lu) => lu.matrix.as_mut(),
             Self::Sparse(lu) => lu.dense.as_mut(),
+            Self::LowRank(lu) => lu.matrix_mut(),
+        }
+    }
+
+    /// The storage of the split G = S + U Wᵀ, to be filled before [`LinearSolver::factor`]
+    /// instead of [`LinearSolver::matrix_mut`]; `None` unless this is the low-rank variant.
+    pub(crate) fn split_mut(&mut self) -> Option<LowRankParts<'_>> {
+        match self {
+            Self::LowRank(lu) => {
+                let (s, u, w) = lu.split_mut();
+                Some(LowRankParts { s, u, w })
+            }
+            Self::Dense(_) | Self::Sparse(_) => None,
         }
     }
 
@@ -77,6 +119,7 @@ impl LinearSolver {
         match self {
             Self::Dense(lu) => lu.matrix.col_as_slice_mut(col),
             Self::Sparse(lu) => lu.dense.col_as_slice_mut(col),
+            Self::LowRank(lu) => lu.column_mut(col),
         }
     }
 
@@ -85,6 +128,7 @@ impl LinearSolver {
         match self {
             Self::Dense(lu) => lu.factor(),
             Self::Sparse(lu) => lu.factor(),
+            Self::LowRank(lu) => lu.factor(),
         }
     }
 
@@ -93,6 +137,7 @@ impl LinearSolver {
         match self {
             Self::Dense(lu) => lu.solve_in_place(rhs),
             Self::Sparse(lu) => lu.solve_in_place(rhs),
+            Self::LowRank(lu) => lu.solve_in_place(rhs),
         }
     }
 }

@@ -13,7 +13,9 @@
 //!
 //! API boundary: the trait is object safe (`&dyn DaeModel`, `Box<dyn DaeModel>` both work) and
 //! uses faer's `MatMut<f64>` for dense matrices. A model that exposes a [`Sparsity`] pattern
-//! lets the solver choose a sparse LU without any change to this trait.
+//! lets the solver choose a sparse LU without any change to this trait; a model whose G is
+//! dense only through a few rank-one couplings may describe the split G = S + U Wᵀ
+//! ([`LowRank`]) for the solver's Sherman–Morrison–Woodbury solve.
 
 use faer::MatMut;
 
@@ -39,6 +41,34 @@ pub struct Sparsity {
     pub n: usize,
     /// The structurally non-zero entries (row, column).
     pub entries: Vec<(usize, usize)>,
+}
+
+/// The structure of a split of the iteration matrix G = S + U Wᵀ into a sparse n × n part S
+/// and the product of two thin n × r matrices U and W (r ≪ n).
+///
+/// Meant for models whose G is dense only through a few rank-one couplings: a tip mass that
+/// couples every pair of beam modes, a rotor whose row and column reach every mode. The solver
+/// then factorises S sparsely and solves with G by the Sherman–Morrison–Woodbury identity
+/// (see [`crate::LinearSolverKind::LowRank`]). S must be nonsingular wherever G is used; the
+/// solver falls back to a dense LU of S + U Wᵀ for any factorisation where it is not.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LowRank {
+    /// The structural non-zeros of S (the diagonal is always added). Entries that
+    /// [`DaeModel::low_rank_jacobian`] writes outside this pattern are ignored.
+    pub sparsity: Sparsity,
+    /// The rank r: the number of columns of U and W.
+    pub rank: usize,
+}
+
+/// The storage that [`DaeModel::low_rank_jacobian`] writes the split G = S + U Wᵀ into.
+#[derive(Debug)]
+pub struct LowRankParts<'a> {
+    /// S, n × n: every entry written, non-zero only within [`LowRank::sparsity`].
+    pub s: MatMut<'a, f64>,
+    /// U, n × r: every entry written.
+    pub u: MatMut<'a, f64>,
+    /// W, n × r: every entry written.
+    pub w: MatMut<'a, f64>,
 }
 
 /// A fully implicit differential-algebraic system F(t, y, y′; p) = 0.
@@ -148,6 +178,22 @@ pub trait DaeModel {
     /// The structural non-zeros of G, when the model knows them.
     fn sparsity(&self) -> Option<Sparsity> {
         None
+    }
+
+    /// The split G = S + U Wᵀ of the iteration matrix, when the model provides one (see
+    /// [`LowRank`]); then [`DaeModel::low_rank_jacobian`] writes its parts. Only used together
+    /// with an analytic Jacobian ([`DaeModel::provides_jacobian`] true), which the solver still
+    /// calls where it needs G whole (consistent initial values).
+    fn low_rank(&self) -> Option<LowRank> {
+        None
+    }
+
+    /// Writes the split G = ∂F/∂y + c_j·∂F/∂y′ = S + U Wᵀ at (t, y, y′, c_j) into `parts`
+    /// (see [`LowRankParts`] for what must be written). S + U Wᵀ must equal what
+    /// [`DaeModel::jacobian`] writes, up to round-off. Only called when
+    /// [`DaeModel::low_rank`] returns a split.
+    fn low_rank_jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
+        let _ = (t, y, yp, c_j, parts);
     }
 
     /// The number of named outputs.

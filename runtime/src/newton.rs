@@ -195,17 +195,27 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
 
     /// Evaluates F into `delta` and forms G at the predictor (yy, yp) in one model call
     /// ([`DaeModel::residual_and_jacobian`]), then factorises G.
+    ///
+    /// With the low-rank linear solver the model writes the split G = S + U Wᵀ instead
+    /// ([`DaeModel::low_rank_jacobian`], after its residual).
     fn residual_and_matrix(&mut self) -> Result<(), StepFailure> {
         self.stats.residual_evals += 1;
         self.stats.jacobian_evals += 1;
-        self.model.residual_and_jacobian(
-            self.tn,
-            &self.yy,
-            &self.yp,
-            self.cj,
-            &mut self.delta,
-            self.lin.matrix_mut(),
-        );
+        if let Some(parts) = self.lin.split_mut() {
+            self.model
+                .residual(self.tn, &self.yy, &self.yp, &mut self.delta);
+            self.model
+                .low_rank_jacobian(self.tn, &self.yy, &self.yp, self.cj, parts);
+        } else {
+            self.model.residual_and_jacobian(
+                self.tn,
+                &self.yy,
+                &self.yp,
+                self.cj,
+                &mut self.delta,
+                self.lin.matrix_mut(),
+            );
+        }
         if let Some(component) = first_non_finite(&self.delta) {
             return Err(StepFailure::NonFiniteResidual { component });
         }

@@ -200,18 +200,23 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             .map(|i| model.state_kind(i) == StateKind::Differential)
             .collect();
         let max_order = config.fixed_order.unwrap_or(config.max_order);
-        let pattern = match config.linear_solver {
+        let lin = match config.linear_solver {
             LinearSolverKind::Dense => None,
-            LinearSolverKind::Sparse => model.sparsity(),
-            LinearSolverKind::Auto if n >= SPARSE_AUTO_MIN_STATES => model.sparsity(),
+            LinearSolverKind::Sparse => model
+                .sparsity()
+                .and_then(|pattern| LinearSolver::sparse(n, &pattern)),
+            LinearSolverKind::Auto if n >= SPARSE_AUTO_MIN_STATES => model
+                .sparsity()
+                .and_then(|pattern| LinearSolver::sparse_if_it_pays(n, &pattern)),
             LinearSolverKind::Auto => None,
-        };
-        let lin = pattern
-            .and_then(|pattern| match config.linear_solver {
-                LinearSolverKind::Auto => LinearSolver::sparse_if_it_pays(n, &pattern),
-                _ => LinearSolver::sparse(n, &pattern),
-            })
-            .unwrap_or_else(|| LinearSolver::dense(n));
+            // The split is only formed analytically (see `newton.rs`).
+            LinearSolverKind::LowRank => model
+                .provides_jacobian()
+                .then(|| model.low_rank())
+                .flatten()
+                .and_then(|structure| LinearSolver::low_rank(n, &structure)),
+        }
+        .unwrap_or_else(|| LinearSolver::dense(n));
         let mut kappa = [0.0; N_PHI];
         let mut error_scale = [1.0; N_PHI];
         for order in 1..=MAX_ORDER {
@@ -389,6 +394,18 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
     /// Whether the iteration matrix is factorised by the sparse LU.
     pub fn uses_sparse_lu(&self) -> bool {
         self.lin.is_sparse()
+    }
+
+    /// Whether the iteration matrix is solved as a low-rank split G = S + U Wᵀ
+    /// ([`LinearSolverKind::LowRank`] with a model that provides the split).
+    pub fn uses_low_rank(&self) -> bool {
+        self.lin.is_low_rank()
+    }
+
+    /// How many factorisations of the low-rank split fell back to the dense LU of
+    /// S + U Wᵀ because S or the capacitance matrix was singular (0 for the other solvers).
+    pub fn low_rank_dense_fallbacks(&self) -> usize {
+        self.lin.dense_fallbacks()
     }
 
     /// The work counters.
