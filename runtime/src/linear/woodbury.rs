@@ -245,7 +245,7 @@ mod tests {
 
     #[test]
     fn woodbury_solve_matches_the_dense_lu_of_s_plus_u_w_transposed() {
-        let mut rng = Uniform(2026_12_16);
+        let mut rng = Uniform(20_261_216);
         for n in [3, 10, 40, 134] {
             let r = 2;
             let structure = LowRank {
