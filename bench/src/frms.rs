@@ -33,11 +33,15 @@
 //! plus the supplied-work integral of the compiler's energy audit,
 //! W′ + B ω² + η Σ Kₖ q̇ₖ² + R Σ iₘ² − Σ uₘ iₘ + r ω μ m_s g tanh(r ω / v_s) = 0. The sum Σ cₖ q̈ₖ is formed
 //! once, so that a residual costs O(N); the iteration matrix has the dense N × N modal block.
+//! That block is dense only through the tip mass, and the rest of the matrix only through the
+//! rotor's row and column (and, with damping, the supplied work's row), so the model also
+//! provides the split G = S + U Wᵀ with S sparse (a 2 × 2 block per mode and the motor's block)
+//! and U, W of rank 3 (4 with damping), for the runtime's low-rank solver.
 
 use std::f64::consts::PI;
 
 use faer::MatMut;
-use runtime::{DaeModel, Sparsity};
+use runtime::{DaeModel, LowRank, LowRankParts, Sparsity};
 
 /// The parameters of the frms model, with the README's values as defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -354,71 +358,8 @@ impl DaeModel for FrmsHand {
         true
     }
 
-    fn jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
-        let n = self.n;
-        let p = &self.params;
-        let (om, cur, work) = (self.omega(), self.current(), self.work());
-        let dim = self.n_states();
-        for col in 0..dim {
-            for row in 0..dim {
-                jac[(row, col)] = 0.0;
-            }
-        }
-        let theta = y[0];
-        let omega = y[om];
-        let rr = p.d / 2.0;
-        for k in 0..=n {
-            jac[(k, k)] = c_j;
-            jac[(k, om + k)] = -1.0;
-        }
-        let pth = p.p * theta;
-        let sines = PHASE.map(|ph| (pth - ph).sin());
-        let cosines = PHASE.map(|ph| (pth - ph).cos());
-        let currents = [y[cur], y[cur + 1], y[cur + 2]];
-        let x = rr * omega / p.v_s;
-        let tanh = x.tanh();
-        let sech2 = 1.0 - tanh * tanh;
-        let kp = p.p * p.psi_f;
-        // The θ row.
-        jac[(om, 0)] = kp * p.p * (0..3).map(|m| currents[m] * cosines[m]).sum::<f64>();
-        jac[(om, om)] = c_j * self.m_tt + p.damping + self.friction * sech2 * rr / p.v_s;
-        for k in 0..n {
-            jac[(om, om + 1 + k)] = c_j * self.m_tk[k];
-        }
-        for m in 0..3 {
-            jac[(om, cur + m)] = kp * sines[m];
-        }
-        // The modal rows.
-        for j in 0..n {
-            let row = om + 1 + j;
-            jac[(row, 1 + j)] = self.stiffness[j];
-            jac[(row, om)] = c_j * self.m_tk[j];
-            let scale = c_j * p.m_e * self.tip[j];
-            for k in 0..n {
-                jac[(row, om + 1 + k)] = scale * self.tip[k];
-            }
-            jac[(row, row)] += c_j * self.m_beam + p.eta * self.stiffness[j];
-        }
-        // The voltage rows.
-        for m in 0..3 {
-            let row = cur + m;
-            jac[(row, 0)] = -kp * p.p * omega * cosines[m];
-            jac[(row, om)] = -kp * sines[m];
-            for l in 0..3 {
-                jac[(row, cur + l)] = c_j * p.m;
-            }
-            jac[(row, row)] = c_j * p.l_s + p.r;
-        }
-        // The supplied work.
-        let u = self.supply(t);
-        jac[(work, work)] = c_j;
-        jac[(work, om)] = 2.0 * p.damping * omega + self.friction * (tanh + x * sech2);
-        for m in 0..3 {
-            jac[(work, cur + m)] = 2.0 * p.r * currents[m] - u[m];
-        }
-        for j in 0..n {
-            jac[(work, om + 1 + j)] = 2.0 * p.eta * self.stiffness[j] * y[om + 1 + j];
-        }
+    fn jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
+        self.write_jacobian(t, y, c_j, jac, false);
     }
 
     fn sparsity(&self) -> Option<Sparsity> {
@@ -462,5 +403,180 @@ impl DaeModel for FrmsHand {
             n: self.n_states(),
             entries,
         })
+    }
+
+    fn low_rank(&self) -> Option<LowRank> {
+        Some(LowRank {
+            sparsity: Sparsity {
+                n: self.n_states(),
+                entries: self.remainder_entries(),
+            },
+            rank: self.low_rank_rank(),
+        })
+    }
+
+    /// S as [`FrmsHand::write_jacobian`] writes it without the couplings; U and W as listed
+    /// on [`FrmsHand::low_rank_rank`].
+    fn low_rank_jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
+        let LowRankParts { s, mut u, mut w } = parts;
+        self.write_jacobian(t, y, c_j, s, true);
+        let n = self.n;
+        let (om, work) = (self.omega(), self.work());
+        for k in 0..u.ncols() {
+            for i in 0..u.nrows() {
+                u[(i, k)] = 0.0;
+                w[(i, k)] = 0.0;
+            }
+        }
+        // The rotor row, e_ω (c_j M_θk)ᵀ; the rotor column, (c_j M_θk) e_ωᵀ; the tip mass,
+        // (c_j m_e cⱼ) cₖ: the same products as the dense Jacobian's, so that S + U Wᵀ is G
+        // to the last bit in these entries.
+        u[(om, 0)] = 1.0;
+        w[(om, 1)] = 1.0;
+        for k in 0..n {
+            let qd = om + 1 + k;
+            w[(qd, 0)] = c_j * self.m_tk[k];
+            u[(qd, 1)] = c_j * self.m_tk[k];
+            u[(qd, 2)] = c_j * self.params.m_e * self.tip[k];
+            w[(qd, 2)] = self.tip[k];
+        }
+        // The beam's dissipation in the supplied-work row, e_W (2 η Kₖ q̇ₖ)ᵀ.
+        if self.low_rank_rank() == 4 {
+            u[(work, 3)] = 1.0;
+            for k in 0..n {
+                w[(om + 1 + k, 3)] = 2.0 * self.params.eta * self.stiffness[k] * y[om + 1 + k];
+            }
+        }
+    }
+}
+
+impl FrmsHand {
+    /// The rank r of the split G = S + U Wᵀ ([`DaeModel::low_rank`]): the rotor row
+    /// (ω's equation reaches every q̇ₖ through c_j M_θk), the rotor column (every modal
+    /// equation reaches ω̇ the same way) and the tip mass's c_j m_e c cᵀ, and with beam damping
+    /// the supplied-work row, which reaches every q̇ₖ through 2 η Kₖ q̇ₖ. What remains in S is
+    /// one 2 × 2 block (qₖ, q̇ₖ) per mode, the motor's (θ, ω, i_u, i_v, i_w) block and the
+    /// supplied work's row into the motor.
+    fn low_rank_rank(&self) -> usize {
+        if self.params.eta != 0.0 { 4 } else { 3 }
+    }
+
+    /// The structural non-zeros of S, the iteration matrix without the rank-r couplings (see
+    /// [`FrmsHand::low_rank_rank`]).
+    fn remainder_entries(&self) -> Vec<(usize, usize)> {
+        let n = self.n;
+        let (om, cur, work) = (self.omega(), self.current(), self.work());
+        let mut entries = Vec::new();
+        for k in 0..=n {
+            entries.push((k, k));
+            entries.push((k, om + k));
+        }
+        entries.push((om, 0));
+        entries.push((om, om));
+        for m in 0..3 {
+            entries.push((om, cur + m));
+        }
+        for j in 0..n {
+            let row = om + 1 + j;
+            entries.push((row, 1 + j));
+            entries.push((row, row));
+        }
+        for m in 0..3 {
+            let row = cur + m;
+            entries.push((row, 0));
+            entries.push((row, om));
+            for l in 0..3 {
+                entries.push((row, cur + l));
+            }
+        }
+        entries.push((work, work));
+        entries.push((work, om));
+        for m in 0..3 {
+            entries.push((work, cur + m));
+        }
+        entries
+    }
+
+    /// Writes G (`remainder` false) or S = G − U Wᵀ (`remainder` true: the rotor row's and
+    /// column's modal entries, the tip mass's and the beam dissipation's work entries left
+    /// at zero) into `jac`.
+    fn write_jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        c_j: f64,
+        mut jac: MatMut<'_, f64>,
+        remainder: bool,
+    ) {
+        let n = self.n;
+        let p = &self.params;
+        let (om, cur, work) = (self.omega(), self.current(), self.work());
+        let dim = self.n_states();
+        for col in 0..dim {
+            for row in 0..dim {
+                jac[(row, col)] = 0.0;
+            }
+        }
+        let theta = y[0];
+        let omega = y[om];
+        let rr = p.d / 2.0;
+        for k in 0..=n {
+            jac[(k, k)] = c_j;
+            jac[(k, om + k)] = -1.0;
+        }
+        let pth = p.p * theta;
+        let sines = PHASE.map(|ph| (pth - ph).sin());
+        let cosines = PHASE.map(|ph| (pth - ph).cos());
+        let currents = [y[cur], y[cur + 1], y[cur + 2]];
+        let x = rr * omega / p.v_s;
+        let tanh = x.tanh();
+        let sech2 = 1.0 - tanh * tanh;
+        let kp = p.p * p.psi_f;
+        // The θ row.
+        jac[(om, 0)] = kp * p.p * (0..3).map(|m| currents[m] * cosines[m]).sum::<f64>();
+        jac[(om, om)] = c_j * self.m_tt + p.damping + self.friction * sech2 * rr / p.v_s;
+        if !remainder {
+            for k in 0..n {
+                jac[(om, om + 1 + k)] = c_j * self.m_tk[k];
+            }
+        }
+        for m in 0..3 {
+            jac[(om, cur + m)] = kp * sines[m];
+        }
+        // The modal rows.
+        for j in 0..n {
+            let row = om + 1 + j;
+            jac[(row, 1 + j)] = self.stiffness[j];
+            if !remainder {
+                jac[(row, om)] = c_j * self.m_tk[j];
+                let scale = c_j * p.m_e * self.tip[j];
+                for k in 0..n {
+                    jac[(row, om + 1 + k)] = scale * self.tip[k];
+                }
+            }
+            jac[(row, row)] += c_j * self.m_beam + p.eta * self.stiffness[j];
+        }
+        // The voltage rows.
+        for m in 0..3 {
+            let row = cur + m;
+            jac[(row, 0)] = -kp * p.p * omega * cosines[m];
+            jac[(row, om)] = -kp * sines[m];
+            for l in 0..3 {
+                jac[(row, cur + l)] = c_j * p.m;
+            }
+            jac[(row, row)] = c_j * p.l_s + p.r;
+        }
+        // The supplied work.
+        let u = self.supply(t);
+        jac[(work, work)] = c_j;
+        jac[(work, om)] = 2.0 * p.damping * omega + self.friction * (tanh + x * sech2);
+        for m in 0..3 {
+            jac[(work, cur + m)] = 2.0 * p.r * currents[m] - u[m];
+        }
+        if !remainder {
+            for j in 0..n {
+                jac[(work, om + 1 + j)] = 2.0 * p.eta * self.stiffness[j] * y[om + 1 + j];
+            }
+        }
     }
 }
