@@ -166,3 +166,30 @@ fn a_low_rank_run_reaches_the_dense_peak_speed() {
         eprintln!("{context}");
     }
 }
+
+#[test]
+fn low_rank_frms_steps_do_not_allocate() {
+    // The window covers the steps (20 … 46) where the sparse LU once grew its storage.
+    for eta in [0.0, 1e-4] {
+        let model = FrmsHand::new(
+            8,
+            FrmsParams {
+                eta,
+                ..FrmsParams::default()
+            },
+        );
+        let config = BdfConfig {
+            linear_solver: LinearSolverKind::LowRank,
+            ..frms_config(1e-6)
+        };
+        let mut solver = runtime::Solver::new(&model, 0.0, &config).expect("set up");
+        assert!(solver.uses_low_rank());
+        let info = allocation_counter::measure(|| {
+            for _ in 0..300 {
+                solver.step(1.0).expect("steps");
+            }
+        });
+        assert!(solver.statistics().lu_factorizations > 3, "η = {eta}");
+        assert_eq!(info.count_total, 0, "η = {eta}");
+    }
+}
