@@ -415,8 +415,8 @@ impl DaeModel for FrmsHand {
         })
     }
 
-    /// S as [`FrmsHand::write_jacobian`] writes it without the couplings; U and W as listed
-    /// on [`FrmsHand::low_rank_rank`].
+    /// S as `FrmsHand::write_jacobian` writes it without the couplings; U and W as listed
+    /// on `FrmsHand::low_rank_rank`.
     fn low_rank_jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
         let LowRankParts { s, mut u, mut w } = parts;
         self.write_jacobian(t, y, c_j, s, true);
