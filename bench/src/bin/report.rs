@@ -355,12 +355,14 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
          columns force the runtime's sparse LU (from N ≥ 29, 64 states, the automatic choice \
          considers it when the model reports a pattern, as the hand-written one does, and \
          keeps the dense LU for frms: the pattern's LU fill bound is 0.79–0.80 of a triangle, \
-         above the 0.4 at which the sparse LU stops paying). The counts \
-         and times up to \"sparse/dense\" are the hand-written model's; the gen. columns are the \
+         above the 0.4 at which the sparse LU stops paying); the low-rank columns force the \
+         Sherman–Morrison–Woodbury solve of the hand-written model's split G = S + U Wᵀ \
+         (`LinearSolverKind::LowRank`, rank 3). The counts and times up to \"low-rank/dense\" \
+         are the hand-written model's; the gen. columns are the \
          generated model's (dense LU, started from the hand-written model's y′(0) as in the \
          N = 2 table), with its time per step against the hand-written one's.\n\n\
-         | N | f_N [Hz] | t_end [s] | steps | steps/f_N/t_end | nre | nje | nlu | ncfn | netf | time per sim. s | time/step | sparse: time/step | sparse/dense | gen.: steps | gen.: nlu | gen.: time/step | gen./hand per step |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         | N | f_N [Hz] | t_end [s] | steps | steps/f_N/t_end | nre | nje | nlu | ncfn | netf | time per sim. s | time/step | sparse: time/step | sparse/dense | low-rank: time/step | low-rank/dense | gen.: steps | gen.: nlu | gen.: time/step | gen./hand per step |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let mut breakdown = String::new();
     writeln!(
@@ -385,20 +387,26 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
         let reps = if n <= 8 { 3 } else { 1 };
         let (time, stats) = median_of(reps, || measure::run_until(&hand, &config, t_end));
         let per_step = time / stats.steps.max(1) as u32;
-        let sparse_cells = if n >= 16 {
-            let sparse = BdfConfig {
-                linear_solver: LinearSolverKind::Sparse,
-                ..config.clone()
-            };
-            let (stime, sstats) = median_of(1, || measure::run_until(&hand, &sparse, t_end));
-            let sstep = stime / sstats.steps.max(1) as u32;
-            format!(
-                "{} | {:.2}",
-                human(sstep),
-                sstep.as_secs_f64() / per_step.as_secs_f64()
-            )
+        // The other two linear solvers on the same run, from N = 16: faer's sparse LU, and
+        // the Woodbury solve of the hand-written model's split G = S + U Wᵀ.
+        let other_cells = if n >= 16 {
+            let mut cells = Vec::new();
+            for kind in [LinearSolverKind::Sparse, LinearSolverKind::LowRank] {
+                let other = BdfConfig {
+                    linear_solver: kind,
+                    ..config.clone()
+                };
+                let (time, stats) = median_of(1, || measure::run_until(&hand, &other, t_end));
+                let step = time / stats.steps.max(1) as u32;
+                cells.push(format!(
+                    "{} | {:.2}",
+                    human(step),
+                    step.as_secs_f64() / per_step.as_secs_f64()
+                ));
+            }
+            cells.join(" | ")
         } else {
-            "– | –".to_string()
+            "– | – | – | –".to_string()
         };
         let generated_cells = match generated_frms(n) {
             Some(generated) => {
@@ -420,7 +428,7 @@ fn scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Result<()> 
         let f_n = hand.highest_mode_hz();
         writeln!(
             md,
-            "| {n} | {f_n:.0} | {t_end} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {sparse_cells} | {generated_cells} |",
+            "| {n} | {f_n:.0} | {t_end} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {other_cells} | {generated_cells} |",
             stats.steps,
             stats.steps as f64 / (f_n * t_end),
             stats.residual_evals + stats.jac_residual_evals,
@@ -467,9 +475,11 @@ fn damped_scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Resu
          `models/frms.lm`'s `eta` (default 0, the undamped reference): the dissipation \
          ½ η ∫ EI (∂²ẇ/∂x²)² dx, i.e. modal damping ratios ζₖ = η ωₖ / 2 — {:.2} % for the \
          first mode, {:.1} % for the second, and overdamped from mode {} on. Hand-written model, \
-         dense LU, rtol 1e-6, over [0, 0.5] s.\n\n\
-         | N | ζ_N | steps | nre | nje | nlu | netf | Mp [%] | time per sim. s | time/step |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+         dense LU, rtol 1e-6, over [0, 0.5] s; from N = 16 also the low-rank solve of the \
+         split G = S + U Wᵀ (rank 4 with the damping's work row), its Mp and time per step.\n\n\
+         | N | ζ_N | steps | nre | nje | nlu | netf | Mp [%] | time per sim. s | time/step | \
+         low-rank: Mp [%] | low-rank: time/step | low-rank/dense |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         100.0 * ETA * omega(1) / 2.0,
         100.0 * ETA * omega(2) / 2.0,
         (1..=64)
@@ -494,9 +504,27 @@ fn damped_scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Resu
         let (time, run) = median_of(reps, || measure::run(&hand, &config, hand.omega_index()));
         let stats = &run.stats;
         let mp = measure::overshoot_percent(run.peak_omega, hand.synchronous_rpm());
+        let per_step = time / stats.steps.max(1) as u32;
+        let low_rank_cells = if n >= 16 {
+            let low_rank = BdfConfig {
+                linear_solver: LinearSolverKind::LowRank,
+                ..config.clone()
+            };
+            let (ltime, lrun) =
+                median_of(reps, || measure::run(&hand, &low_rank, hand.omega_index()));
+            let lstep = ltime / lrun.stats.steps.max(1) as u32;
+            format!(
+                "{:.3} | {} | {:.2}",
+                measure::overshoot_percent(lrun.peak_omega, hand.synchronous_rpm()),
+                human(lstep),
+                lstep.as_secs_f64() / per_step.as_secs_f64()
+            )
+        } else {
+            "– | – | –".to_string()
+        };
         writeln!(
             md,
-            "| {n} | {:.2} | {} | {} | {} | {} | {} | {mp:.3} | {} | {} |",
+            "| {n} | {:.2} | {} | {} | {} | {} | {} | {mp:.3} | {} | {} | {low_rank_cells} |",
             ETA * omega(n) / 2.0,
             stats.steps,
             stats.residual_evals + stats.jac_residual_evals,
@@ -504,7 +532,7 @@ fn damped_scaling(md: &mut String, calls: &[(usize, CallTimes)]) -> anyhow::Resu
             stats.lu_factorizations,
             stats.error_test_fails,
             human(time.div_f64(measure::T_END)),
-            human(time / stats.steps.max(1) as u32),
+            human(per_step),
         )?;
     }
     Ok(())
