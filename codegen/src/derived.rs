@@ -30,15 +30,21 @@ pub(crate) struct Cache {
     pub(crate) split: Split,
 }
 
-/// The cache of the hot functions of `system`; the groups of split products are added to the
+/// The cache of the hot functions of `system` (and of the `extra` expressions: the low-rank
+/// split's, when there is one); the groups of split products are added to the
 /// pool of `jacobians`.
-pub(crate) fn parameter_only(system: &System, jacobians: &mut Jacobians) -> Cache {
+pub(crate) fn parameter_only(
+    system: &System,
+    jacobians: &mut Jacobians,
+    extra: &[ExprId],
+) -> Cache {
     let params: BTreeSet<SymId> = system.params.iter().map(|p| p.sym).collect();
     let mut roots: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
     for entries in [&jacobians.iteration, &jacobians.dfdy, &jacobians.dfdyp] {
         roots.extend(entries.iter().map(|e| e.expr));
     }
     roots.extend(system.outputs.iter().map(|o| o.expr));
+    roots.extend(extra.iter().copied());
     let pool = &mut jacobians.pool;
     let mut seen = BTreeSet::new();
     let mut values = BTreeSet::new();

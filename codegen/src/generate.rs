@@ -19,7 +19,10 @@ use quote::quote;
 use crate::derived;
 use crate::emit::{self, Named, ident};
 use crate::jacobian::Jacobians;
+use crate::low_rank::{self, LowRankSplit};
 use crate::namer::{Namer, sanitize};
+
+mod low_rank_code;
 
 /// How to generate a model's module.
 #[derive(Clone, Debug, Default)]
@@ -160,6 +163,7 @@ const RESERVED: &[&str] = &[
     "output_idx",
     "Params",
     "Model",
+    "parts",
 ];
 
 struct Generator<'a> {
@@ -172,6 +176,8 @@ struct Generator<'a> {
     derived: BTreeMap<ExprId, Ident>,
     /// The products evaluated as one cached value times their other factors.
     split: emit::Split,
+    /// The split G = S + U Wᵀ, when the system has one (see `low_rank`).
+    low_rank: Option<LowRankSplit>,
     comments: Comments,
 }
 
@@ -236,7 +242,12 @@ impl<'a> Generator<'a> {
             .map(|p| ident(&namer.fresh(&p.name)))
             .collect();
         let mut jacobians = Jacobians::new(system);
-        let cache = derived::parameter_only(system, &mut jacobians);
+        let low_rank = low_rank::split(system, &mut jacobians.pool, jacobians.c_j);
+        let extra = low_rank
+            .as_ref()
+            .map(LowRankSplit::roots)
+            .unwrap_or_default();
+        let cache = derived::parameter_only(system, &mut jacobians, &extra);
         let param_names: BTreeMap<SymId, String> = system
             .params
             .iter()
@@ -259,6 +270,7 @@ impl<'a> Generator<'a> {
             fields,
             derived,
             split: cache.split,
+            low_rank,
             comments: Comments::default(),
         }
     }
@@ -387,6 +399,7 @@ impl<'a> Generator<'a> {
             let (r, c) = (Literal::usize_unsuffixed(r), Literal::usize_unsuffixed(c));
             quote! { (#r, #c) }
         });
+        let low_rank_constants = self.low_rank_constants();
         let params = self.params_struct();
         let model_impl = self.model_impl();
         quote! {
@@ -415,6 +428,7 @@ impl<'a> Generator<'a> {
                 pub const STATE_KINDS: &[::runtime::StateKind] = &[#(#state_kinds),*];
                 /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
                 pub const SPARSITY: &[(usize, usize)] = &[#(#sparsity),*];
+                #low_rank_constants
                 #blank
                 #params
                 #blank
@@ -589,6 +603,7 @@ impl<'a> Generator<'a> {
         let jacobian = self.jacobian();
         let residual_and_jacobian = self.residual_and_jacobian();
         let jacobian_parts = self.jacobian_parts();
+        let low_rank = self.low_rank_functions();
         let outputs = self.outputs();
         quote! {
             impl ::runtime::DaeModel for Model {
@@ -664,6 +679,7 @@ impl<'a> Generator<'a> {
                     })
                 }
                 #blank
+                #low_rank
                 fn n_outputs(&self) -> usize {
                     N_OUTPUTS
                 }

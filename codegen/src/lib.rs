@@ -14,6 +14,7 @@ mod emit;
 mod generate;
 pub mod interpret;
 mod jacobian;
+mod low_rank;
 mod namer;
 
 pub use generate::{CodegenError, GenerateOptions, generate, module_name};
