@@ -1,0 +1,191 @@
+//! The compiler's split of the iteration matrix, G = S + U Wᵀ (`DaeModel::low_rank`,
+//! `low_rank_jacobian` of the generated models): which built-in models get one, that
+//! S + U Wᵀ is the generated `jacobian()` at random points with S inside its declared pattern,
+//! and that a run with `LinearSolverKind::LowRank` reaches the dense LU's peak speed.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use faer::Mat;
+use models::registry;
+use runtime::{Atol, BdfConfig, LinearSolverKind, LowRankParts, Solver, StepOutcome};
+
+/// The built-in models with a split and its rank: the frms variants from 16 states on (N = 5
+/// and 6 modes: 2N + 6 states). Each has the tip acceleration shared by the rotor's and every
+/// modal equation, the rotor equation's own modal sum, the supplied work's row and the rotor
+/// speed's column (rank 4). Smaller models have fewer than 16 states and get none.
+const SPLIT: &[(&str, usize)] = &[("frms_m5", 4), ("frms_m6", 4)];
+
+#[test]
+fn exactly_the_large_frms_variants_have_a_split() {
+    for entry in registry::builtin_models() {
+        let model = (entry.make)();
+        let expected = SPLIT.iter().find(|(name, _)| *name == entry.name);
+        match (model.low_rank(), expected) {
+            (Some(split), Some(&(_, rank))) => {
+                assert_eq!(split.rank, rank, "{}", entry.name);
+                assert_eq!(split.sparsity.n, model.n_states(), "{}", entry.name);
+            }
+            (None, None) => assert!(
+                model.n_states() < 16,
+                "{}: {} states and no split",
+                entry.name,
+                model.n_states()
+            ),
+            (got, _) => panic!(
+                "{}: split {:?}, expected rank {:?}",
+                entry.name,
+                got.map(|s| s.rank),
+                expected.map(|e| e.1)
+            ),
+        }
+    }
+}
+
+#[test]
+fn s_plus_u_w_transposed_is_the_generated_jacobian() {
+    for &(name, _) in SPLIT {
+        let model = registry::builtin(name).expect("built in");
+        let n = model.n_states();
+        let structure = model.low_rank().expect("a split");
+        let r = structure.rank;
+        let pattern: BTreeSet<(usize, usize)> =
+            structure.sparsity.entries.iter().copied().collect();
+        assert_eq!(
+            pattern.len(),
+            structure.sparsity.entries.len(),
+            "{name}: duplicates"
+        );
+        // S is sparse: at most K = max(6, n/4) entries in a row (the compiler's threshold).
+        for row in 0..n {
+            let in_row = pattern.iter().filter(|e| e.0 == row).count();
+            assert!(
+                in_row <= 6.max(n / 4),
+                "{name}: row {row} of S has {in_row}"
+            );
+        }
+        let mut rng = common::SplitMix::new(11);
+        for point in 0..20 {
+            let (t, y, yp) = common::random_point(model.as_ref(), &mut rng);
+            let c_j = 10f64.powf(1.0 + 3.0 * (1.0 + rng.symmetric()));
+            let mut g = Mat::<f64>::zeros(n, n);
+            model.jacobian(t, &y, &yp, c_j, g.as_mut());
+            // NaN everywhere first, so that an entry the model fails to write shows.
+            let mut s = Mat::<f64>::from_fn(n, n, |_, _| f64::NAN);
+            let mut u = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+            let mut w = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+            let parts = LowRankParts {
+                s: s.as_mut(),
+                u: u.as_mut(),
+                w: w.as_mut(),
+            };
+            model.low_rank_jacobian(t, &y, &yp, c_j, parts);
+            let mut s_differs = false;
+            for i in 0..n {
+                for j in 0..n {
+                    assert!(
+                        pattern.contains(&(i, j)) || s[(i, j)] == 0.0,
+                        "{name}: S[({i}, {j})] = {} outside the pattern",
+                        s[(i, j)]
+                    );
+                    s_differs |= s[(i, j)] != g[(i, j)];
+                    let product: f64 = (0..r).map(|k| u[(i, k)] * w[(j, k)]).sum();
+                    // Relative to the entry, with a floor of the row's largest term, which
+                    // is what round-off in a sum of cancelling terms can reach.
+                    let scale = (0..r)
+                        .map(|k| (u[(i, k)] * w[(j, k)]).abs())
+                        .fold(g[(i, j)].abs().max(s[(i, j)].abs()), f64::max);
+                    common::assert_close(
+                        &format!("{name}: (S + U Wᵀ)[({i}, {j})] at point {point}"),
+                        s[(i, j)] + product,
+                        g[(i, j)],
+                        1e-12,
+                        scale.max(1e-300),
+                    );
+                }
+            }
+            assert!(s_differs, "{name}: S is G itself");
+        }
+    }
+}
+
+#[test]
+fn the_split_outside_its_dimensions_writes_nan() {
+    let model = registry::builtin("frms_m6").expect("built in");
+    let n = model.n_states();
+    let r = model.low_rank().expect("a split").rank;
+    let (y, yp) = (vec![0.0; n], vec![0.0; n]);
+    let mut s = Mat::<f64>::zeros(n, n);
+    let mut u = Mat::<f64>::zeros(n, r + 1);
+    let mut w = Mat::<f64>::zeros(n, r + 1);
+    let parts = LowRankParts {
+        s: s.as_mut(),
+        u: u.as_mut(),
+        w: w.as_mut(),
+    };
+    model.low_rank_jacobian(0.0, &y, &yp, 1.0, parts);
+    assert!(s[(0, 0)].is_nan() && u[(0, r)].is_nan() && w[(n - 1, 0)].is_nan());
+}
+
+/// The peak rotor speed of frms_m6 over the first 0.2 s (the start-up overshoot) with
+/// `kind`, the solver's step count and how many of its factorisations used the Woodbury solve
+/// (all but those that fell back to the dense LU).
+fn peak_speed(kind: LinearSolverKind) -> (f64, usize, usize) {
+    let model = registry::builtin("frms_m6").expect("built in");
+    let omega = (0..model.n_states())
+        .find(|&i| model.state_name(i) == "der(theta_m)")
+        .expect("frms has the rotor speed");
+    let config = BdfConfig {
+        rtol: 1e-8,
+        atol: Atol::Scalar(1e-11),
+        stop_time: Some(0.2),
+        linear_solver: kind,
+        ..BdfConfig::default()
+    };
+    let mut solver = Solver::new(model.as_ref(), 0.0, &config).expect("sets up");
+    assert_eq!(solver.uses_low_rank(), kind == LinearSolverKind::LowRank);
+    let mut peak = f64::NEG_INFINITY;
+    loop {
+        let outcome = solver.step(0.2).expect("the run succeeds");
+        peak = peak.max(solver.y()[omega]);
+        if let StepOutcome::StopTime { .. } = outcome {
+            break;
+        }
+    }
+    let factorizations = solver.statistics().lu_factorizations;
+    let woodbury = if kind == LinearSolverKind::LowRank {
+        factorizations - solver.low_rank_dense_fallbacks()
+    } else {
+        0
+    };
+    (peak, solver.statistics().steps, woodbury)
+}
+
+/// The largest relative change of the peak speed accepted between the two solves: as for the
+/// hand-written model (`bench/tests/low_rank.rs`), three times the spread that round-off alone
+/// causes between two exact factorisations at rtol 1e-8.
+const PEAK_TOLERANCE: f64 = 5e-6;
+
+#[test]
+fn a_low_rank_run_of_generated_frms_reaches_the_dense_peak_speed() {
+    let (dense, dense_steps, _) = peak_speed(LinearSolverKind::Dense);
+    let (low_rank, low_rank_steps, woodbury) = peak_speed(LinearSolverKind::LowRank);
+    let context = format!(
+        "peak ω {low_rank} with LowRank, {dense} with Dense; {low_rank_steps} and {dense_steps} \
+         steps; {woodbury} Woodbury factorisations"
+    );
+    // S is regular along the run: the split is what factorises, not the dense fallback.
+    assert!(woodbury > 10, "{context}");
+    assert!(
+        (low_rank - dense).abs() <= PEAK_TOLERANCE * dense,
+        "{context}"
+    );
+    assert!(
+        dense_steps.abs_diff(low_rank_steps) as f64 <= 0.1 * dense_steps as f64,
+        "{context}"
+    );
+    // A start-up of a few hundred rad/s: the run went somewhere.
+    assert!(dense > 50.0, "{context}");
+    eprintln!("{context}");
+}
