@@ -66,8 +66,22 @@ impl Rational {
     }
 
     /// The nearest `f64` (up to the rounding of one division).
+    ///
+    /// Up to 2^53 both parts convert exactly and one division rounds once. Beyond, converting
+    /// them first would round three times (9999999999999999/10^16 became 1e16/1e16 = 1), so
+    /// the quotient is taken in 128-bit integers, scaled by 2^k to at least 64 significant
+    /// bits, and rounded once when converted; the scaling back by 2^−k is exact.
     pub fn to_f64(self) -> f64 {
-        self.num as f64 / self.den as f64
+        const EXACT: u64 = 1 << 53;
+        let (num, den) = (self.num.unsigned_abs(), self.den.unsigned_abs());
+        if num <= EXACT && den <= EXACT {
+            return self.num as f64 / self.den as f64;
+        }
+        let num = u128::from(num);
+        let shift = num.leading_zeros() - 1;
+        let quotient = (num << shift) / u128::from(den);
+        let magnitude = quotient as f64 * 2f64.powi(-(shift as i32));
+        if self.num < 0 { -magnitude } else { magnitude }
     }
 
     /// Whether this is zero.
@@ -361,5 +375,34 @@ impl Num {
             (Num::Rat(a), Num::Rat(b)) => a.cmp(&b),
             _ => self.to_f64().total_cmp(&other.to_f64()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Rational;
+
+    #[test]
+    fn rationals_convert_to_the_nearest_double() {
+        let r = |n, d| Rational::new(n, d).expect("valid").to_f64();
+        // Parts beyond 2^53 (the decimal 0.9999999999999999 read back exactly).
+        assert_eq!(
+            r(9_999_999_999_999_999, 10_000_000_000_000_000),
+            0.999_999_999_999_999_9
+        );
+        assert_eq!(
+            r(-9_999_999_999_999_999, 10_000_000_000_000_000),
+            -0.999_999_999_999_999_9
+        );
+        assert_eq!(r(i64::MAX, 3), i64::MAX as f64 / 3.0);
+        assert_eq!(r(1, i64::MAX), 1.0 / i64::MAX as f64);
+        assert_eq!(
+            r(123_456_789_012_345_678, 1_000_000_000),
+            123_456_789.012_345_67
+        );
+        // (Python: float(Fraction(123456789012345678, 10**9)) = 123456789.01234567.)
+        // Within 2^53 one division, as before.
+        assert_eq!(r(1, 3), 1.0 / 3.0);
+        assert_eq!(r(-7, 2), -3.5);
     }
 }
