@@ -111,6 +111,19 @@ impl DaeModel for Started<'_> {
     fn sparsity(&self) -> Option<runtime::Sparsity> {
         self.inner.sparsity()
     }
+    fn low_rank(&self) -> Option<runtime::LowRank> {
+        self.inner.low_rank()
+    }
+    fn low_rank_jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        c_j: f64,
+        parts: runtime::LowRankParts<'_>,
+    ) {
+        self.inner.low_rank_jacobian(t, y, yp, c_j, parts);
+    }
 }
 
 /// The result of one frms run.
