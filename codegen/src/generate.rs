@@ -770,6 +770,19 @@ impl<'a> Generator<'a> {
     }
 
     /// "∂(equation of motion of theta)/∂der(theta)", or with a prime for the rate.
+    /// `let _ = c_j;` when none of `roots` depends on c_j, so that a function taking it
+    /// compiles without an unused-variable warning; nothing otherwise.
+    fn c_j_binding(&self, roots: &[ExprId]) -> TokenStream {
+        if roots
+            .iter()
+            .any(|&r| self.jacobians.pool.depends_on(r, self.jacobians.c_j))
+        {
+            quote! {}
+        } else {
+            quote! { let _ = c_j; }
+        }
+    }
+
     fn partial_name(&self, row: usize, col: usize, rate: bool) -> String {
         let equation = &self.system.equations[row].name;
         let state = &self.system.states[col].name;
@@ -811,14 +824,7 @@ impl<'a> Generator<'a> {
         let has = |list: &[crate::jacobian::Entry], row, col| {
             list.iter().any(|e| e.row == row && e.col == col)
         };
-        let c_j_binding = if roots
-            .iter()
-            .any(|&r| self.jacobians.pool.depends_on(r, self.jacobians.c_j))
-        {
-            quote! {}
-        } else {
-            quote! { let _ = c_j; }
-        };
+        let c_j_binding = self.c_j_binding(&roots);
         let jacobian_writes = entries.iter().zip(jacobian_values).map(|(entry, value)| {
             let (row, col) = (entry.row, entry.col);
             let mut parts = Vec::new();

@@ -562,10 +562,10 @@ mod tests {
     /// A deterministic generator of uniform numbers in [−1, 1) (SplitMix64, Steele, Lea & Flood,
     /// "Fast splittable pseudorandom number generators", OOPSLA 2014), so that the tests need
     /// no dependency and see the same matrices on every run.
-    struct Uniform(u64);
+    pub(super) struct Uniform(pub(super) u64);
 
     impl Uniform {
-        fn next(&mut self) -> f64 {
+        pub(super) fn next(&mut self) -> f64 {
             self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
             let mut z = self.0;
             z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);

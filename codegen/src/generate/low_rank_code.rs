@@ -117,14 +117,7 @@ impl Generator<'_> {
                 writes.push(quote! { parts.w[(#state, #column)] = #value; });
             }
         }
-        let c_j_binding = if roots
-            .iter()
-            .any(|&r| self.jacobians.pool.depends_on(r, self.jacobians.c_j))
-        {
-            quote! {}
-        } else {
-            quote! { let _ = c_j; }
-        };
+        let c_j_binding = self.c_j_binding(&roots);
         quote! {
             fn low_rank_jacobian(
                 &self,

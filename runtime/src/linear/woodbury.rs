@@ -190,22 +190,10 @@ impl LowRankLu {
 #[cfg(test)]
 mod tests {
     use super::*;
+    // The parent module's deterministic uniform numbers in [−1, 1).
     use crate::linear::LinearSolver;
+    use crate::linear::tests::Uniform;
     use crate::model::Sparsity;
-
-    /// SplitMix64 as in the parent module's tests: deterministic uniform numbers in [−1, 1).
-    struct Uniform(u64);
-
-    impl Uniform {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1_u64 << 52) as f64 - 1.0
-        }
-    }
 
     fn tridiagonal(n: usize) -> Sparsity {
         let entries = (0..n)
