@@ -210,4 +210,54 @@ pub trait DaeModel {
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         let _ = (t, y, yp, out);
     }
+
+    /// The number of switches: the model's discontinuities (a `sign`, `step`, `abs`, `min` or
+    /// `max` of an expression that may change sign during a run, or a `when` condition), each
+    /// with a switching function g_k(t, y, y′).
+    ///
+    /// The residual, its Jacobian and the outputs are evaluated on the branches that
+    /// [`DaeModel::set_modes`] selected, never by the current sign of g_k: between two events
+    /// the model is smooth, so the error control never sees a discontinuity, and the solver
+    /// locates the sign changes of g_k by root finding (or, for a switch that depends on time
+    /// alone, stops at [`DaeModel::time_switch`]) and restarts there on the new branch.
+    fn n_switches(&self) -> usize {
+        0
+    }
+
+    /// What switch `switch_idx` is, in the model's terms (for events and error messages), e.g.
+    /// "sign(der(x)) in the equation of motion of x".
+    fn switch_name(&self, switch_idx: usize) -> String {
+        format!("g[{switch_idx}]")
+    }
+
+    /// Evaluates the switching functions g_k(t, y, y′) into `out` (length `n_switches`).
+    fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        let _ = (t, y, yp, out);
+    }
+
+    /// Selects the branch of every switch (length `n_switches`): `1` the branch of g_k > 0,
+    /// `-1` that of g_k < 0, `0` the value at g_k = 0 exactly (where `sign` is 0 and `step`
+    /// is 0). Takes `&self` because the solver holds the model shared while it runs; models
+    /// keep their modes in cells. Every model starts with all modes 1 until this is called.
+    fn set_modes(&self, modes: &[i8]) {
+        let _ = modes;
+    }
+
+    /// For a switch whose function depends on time alone, affinely (g_k = a·t + b with a and
+    /// b fixed by the parameters, as `step(t - t_on)`): its crossing time t* = −b/a and its
+    /// slope a. The solver then stops at t* exactly instead of locating it by root finding.
+    /// `None` for every other switch (and when a = 0).
+    fn time_switch(&self, switch_idx: usize) -> Option<(f64, f64)> {
+        let _ = switch_idx;
+        None
+    }
+
+    /// The reset of an event (a `when` clause's `reinit`): called after switch `switch_idx`
+    /// took the branch `mode` at time `t`, it may change the states in `y` (a velocity reversed
+    /// at an impact). Returns whether it changed anything. The solver then restarts from the
+    /// new `y` with consistent y′.
+    fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64]) -> bool {
+        let _ = (switch_idx, mode, t, y);
+        false
+    }
 }
