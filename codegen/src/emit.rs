@@ -27,6 +27,8 @@ use quote::{format_ident, quote};
 /// Operator precedence of an emitted expression, weakest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Prec {
+    /// `if c { a } else { b }`: parenthesised wherever it is an operand.
+    Conditional,
     /// `a + b`, `a - b`.
     Sum,
     /// `a * b`, `a / b`.
@@ -381,10 +383,17 @@ impl Emitter<'_> {
                 }
             }
             // `sign(0) = 0` and NaN stays NaN (`x * 0.0`), unlike `f64::signum`.
-            Func::Sign => quote! {
-                (if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { #a * 0.0 })
-            },
-            Func::Step => quote! { (if #a > 0.0 { 1.0 } else { 0.0 }) },
+            Func::Sign => {
+                let a = self.at_least(args[0], Prec::Sum);
+                let tokens = quote! {
+                    if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { #a * 0.0 }
+                };
+                return (tokens, Prec::Conditional);
+            }
+            Func::Step => {
+                let a = self.at_least(args[0], Prec::Sum);
+                return (quote! { if #a > 0.0 { 1.0 } else { 0.0 } }, Prec::Conditional);
+            }
         };
         (tokens, Prec::Atom)
     }

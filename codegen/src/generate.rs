@@ -69,7 +69,9 @@ pub fn generate(system: &System, options: &GenerateOptions) -> Result<String, Co
         model: system.name.clone(),
         bug,
     })?;
-    let generator = Generator::new(system);
+    // The solver integrates the frozen form: discontinuities on the branches of their modes.
+    let frozen = system.frozen();
+    let generator = Generator::new(&frozen);
     let tokens = generator.module();
     let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Unparsable {
         model: system.name.clone(),
@@ -360,6 +362,14 @@ impl<'a> Generator<'a> {
                 symbols.insert(state.yp, local);
             }
         }
+        for (k, switch) in self.system.switches.iter().enumerate() {
+            if used.contains(&switch.mode) {
+                let local = ident(&namer.fresh(&format!("mode_{}", k + 1)));
+                let k = Literal::usize_unsuffixed(k);
+                bindings.extend(quote! { let #local = self.modes[#k].get(); });
+                symbols.insert(switch.mode, local);
+            }
+        }
         let named = if mode == Named::Defined {
             &self.derived
         } else {
@@ -400,6 +410,18 @@ impl<'a> Generator<'a> {
             quote! { (#r, #c) }
         });
         let low_rank_constants = self.low_rank_constants();
+        let switch_constants = if system.switches.is_empty() {
+            quote! {}
+        } else {
+            let n = Literal::usize_unsuffixed(system.switches.len());
+            let names = system.switches.iter().map(|s| &s.name);
+            quote! {
+                /// The number of switches (discontinuities the solver stops at).
+                pub const N_SWITCHES: usize = #n;
+                /// What each switch is: the discontinuous call and where it occurs.
+                pub const SWITCH_NAMES: &[&str] = &[#(#names),*];
+            }
+        };
         let params = self.params_struct();
         let model_impl = self.model_impl();
         quote! {
@@ -429,6 +451,7 @@ impl<'a> Generator<'a> {
                 /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
                 pub const SPARSITY: &[(usize, usize)] = &[#(#sparsity),*];
                 #low_rank_constants
+                #switch_constants
                 #blank
                 #params
                 #blank
@@ -505,6 +528,10 @@ impl<'a> Generator<'a> {
                 &self.params
             }
         };
+        let n_switches = self.system.switches.len();
+        if n_switches > 0 {
+            return self.model_struct_with_modes(common);
+        }
         if self.derived.is_empty() {
             return quote! {
                 /// The compiled model: evaluates the residual, its Jacobians and the outputs
@@ -583,6 +610,179 @@ impl<'a> Generator<'a> {
         }
     }
 
+    /// The model struct of a model with switches: its modes live in cells, since the solver
+    /// sets them through `&self` (`DaeModel::set_modes`) while it holds the model.
+    fn model_struct_with_modes(&self, common: TokenStream) -> TokenStream {
+        let blank = self.comments.blank();
+        let n_switches = Literal::usize_unsuffixed(self.system.switches.len());
+        let n_derived = Literal::usize_unsuffixed(self.derived.len());
+        let (derived_field, derived_init, derived_update, update_fn) = if self.derived.is_empty() {
+            (quote! {}, quote! {}, quote! {}, quote! {})
+        } else {
+            let no_states = Signature {
+                states: false,
+                rates: false,
+            };
+            let roots: Vec<ExprId> = self.derived.keys().copied().collect();
+            let (bindings, _) = self.lower(&roots, no_states, Named::Defined);
+            let names = self.derived.values();
+            (
+                quote! {
+                    /// The parameter-only subexpressions of the residual, the Jacobians and the
+                    /// outputs (the `d_…` of `update_derived`), computed once per parameter set
+                    /// rather than on every call.
+                    derived: [f64; #n_derived],
+                },
+                quote! { derived: [0.0; #n_derived], },
+                quote! { model.update_derived(); },
+                quote! {
+                    #blank
+                    /// Recomputes `derived` from `params`; every change of a parameter ends here.
+                    fn update_derived(&mut self) {
+                        #bindings
+                        self.derived = [#(#names),*];
+                    }
+                },
+            )
+        };
+        let constructor = if self.derived.is_empty() {
+            quote! {
+                Model {
+                    params,
+                    modes: ::core::array::from_fn(|_| ::core::cell::Cell::new(1.0)),
+                }
+            }
+        } else {
+            quote! {
+                let mut model = Model {
+                    params,
+                    #derived_init
+                    modes: ::core::array::from_fn(|_| ::core::cell::Cell::new(1.0)),
+                };
+                #derived_update
+                model
+            }
+        };
+        let set_params_update = if self.derived.is_empty() {
+            quote! {}
+        } else {
+            quote! { self.update_derived(); }
+        };
+        quote! {
+            /// The compiled model: evaluates the residual, its Jacobians and the outputs for
+            /// the parameter values it holds, on the branches of its switches' modes.
+            #[derive(Clone, Debug, PartialEq)]
+            pub struct Model {
+                params: Params,
+                #derived_field
+                /// The branch of every switch (`SWITCH_NAMES`): 1, -1 or 0 (see
+                /// `DaeModel::set_modes`).
+                modes: [::core::cell::Cell<f64>; #n_switches],
+            }
+            #blank
+            impl Default for Model {
+                fn default() -> Self {
+                    Model::with_params(Params::default())
+                }
+            }
+            #blank
+            impl Model {
+                #common
+                #blank
+                /// The model with the given parameter values, every switch on its branch 1.
+                pub fn with_params(params: Params) -> Model {
+                    #constructor
+                }
+                #blank
+                /// Replaces every parameter value.
+                pub fn set_params(&mut self, params: Params) {
+                    self.params = params;
+                    #set_params_update
+                }
+                #update_fn
+            }
+        }
+    }
+
+    /// The switch functions of `DaeModel` (none for a model without switches).
+    fn switch_functions(&self) -> TokenStream {
+        let switches = &self.system.switches;
+        if switches.is_empty() {
+            return quote! {};
+        }
+        let blank = self.comments.blank();
+        let roots: Vec<ExprId> = switches.iter().map(|s| s.function).collect();
+        let all = Signature {
+            states: true,
+            rates: true,
+        };
+        let (bindings, values) = self.lower(&roots, all, Named::Given);
+        let writes = switches
+            .iter()
+            .zip(values)
+            .enumerate()
+            .map(|(k, (switch, value))| {
+                let comment = self
+                    .comments
+                    .marker(format!("switch {}: {}", k + 1, switch.name));
+                let k = Literal::usize_unsuffixed(k);
+                quote! { #comment out[#k] = #value; }
+            });
+        let no_states = Signature {
+            states: false,
+            rates: false,
+        };
+        let times = switches.iter().enumerate().filter_map(|(k, switch)| {
+            let (a, b) = switch.time_affine?;
+            let (bindings, values) = self.lower(&[a, b], no_states, Named::Given);
+            let (a, b) = (&values[0], &values[1]);
+            let k = Literal::usize_unsuffixed(k);
+            Some(quote! {
+                #k => {
+                    #bindings
+                    let slope = #a;
+                    let crossing = -(#b) / slope;
+                    (slope != 0.0 && crossing.is_finite()).then_some((crossing, slope))
+                }
+            })
+        });
+        quote! {
+            fn n_switches(&self) -> usize {
+                N_SWITCHES
+            }
+            #blank
+            fn switch_name(&self, switch_idx: usize) -> ::std::string::String {
+                SWITCH_NAMES.get(switch_idx).map_or_else(
+                    || ::std::format!("g[{switch_idx}]"),
+                    |name| (*name).to_owned(),
+                )
+            }
+            #blank
+            fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+                if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_SWITCHES {
+                    out.fill(f64::NAN);
+                    return;
+                }
+                #bindings
+                #(#writes)*
+            }
+            #blank
+            fn set_modes(&self, modes: &[i8]) {
+                for (cell, &mode) in self.modes.iter().zip(modes) {
+                    cell.set(f64::from(mode.signum()));
+                }
+            }
+            #blank
+            fn time_switch(&self, switch_idx: usize) -> ::core::option::Option<(f64, f64)> {
+                match switch_idx {
+                    #(#times)*
+                    _ => ::core::option::Option::None,
+                }
+            }
+            #blank
+        }
+    }
+
     fn model_impl(&self) -> TokenStream {
         let blank = self.comments.blank();
         let param_get = self.fields.iter().enumerate().map(|(i, field)| {
@@ -605,6 +805,7 @@ impl<'a> Generator<'a> {
         let jacobian_parts = self.jacobian_parts();
         let low_rank = self.low_rank_functions();
         let outputs = self.outputs();
+        let switches = self.switch_functions();
         quote! {
             impl ::runtime::DaeModel for Model {
                 fn n_states(&self) -> usize {
@@ -691,6 +892,7 @@ impl<'a> Generator<'a> {
                     )
                 }
                 #blank
+                #switches
                 #outputs
             }
         }

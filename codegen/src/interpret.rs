@@ -7,6 +7,8 @@
 //! of the runtime: matrices are row-major `&mut [f64]` buffers, and the adapter to
 //! `runtime::DaeModel` lives in the `models` crate.
 
+use std::cell::Cell;
+
 use model_dsl::expr::{ExprId, SymId, Tape};
 use model_dsl::mechanics::System;
 
@@ -41,11 +43,22 @@ pub struct Interpreter {
     dfdy: (Vec<(usize, usize)>, Tape),
     dfdyp: (Vec<(usize, usize)>, Tape),
     iteration: (Vec<(usize, usize)>, Tape),
+    /// The switches of the frozen system: names, mode symbols, the switching functions, and
+    /// the (slope, offset) tapes of those affine in time alone.
+    switch_names: Vec<String>,
+    mode_syms: Vec<SymId>,
+    switches: Tape,
+    time_switches: Vec<Option<Tape>>,
+    /// The current branch of every switch (1, −1 or 0), set through `&self` as the solver
+    /// does while it holds the model.
+    modes: Vec<Cell<f64>>,
 }
 
 impl Interpreter {
     /// Prepares the evaluation of `system` (differentiating it symbolically).
     pub fn new(system: &System) -> Interpreter {
+        // The frozen form, as the generated code: discontinuities on their modes' branches.
+        let system = &system.frozen();
         let jacobians = Jacobians::new(system);
         let pool = &jacobians.pool;
         let tape = |roots: &[ExprId]| Tape::new(pool, roots);
@@ -57,7 +70,20 @@ impl Interpreter {
         let residuals: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
         let outputs: Vec<ExprId> = system.outputs.iter().map(|o| o.expr).collect();
         let inits: Vec<ExprId> = system.states.iter().map(|s| s.init).collect();
+        let functions: Vec<ExprId> = system.switches.iter().map(|s| s.function).collect();
+        // The pool of `jacobians` is a copy of the system's, so the switches' expressions
+        // mean the same there; time-affine parts are taped from the system's own pool.
+        let time_switches = system
+            .switches
+            .iter()
+            .map(|s| s.time_affine.map(|(a, b)| Tape::new(&system.pool, &[a, b])))
+            .collect();
         Interpreter {
+            switch_names: system.switches.iter().map(|s| s.name.clone()).collect(),
+            mode_syms: system.switches.iter().map(|s| s.mode).collect(),
+            switches: tape(&functions),
+            time_switches,
+            modes: system.switches.iter().map(|_| Cell::new(1.0)).collect(),
             name: system.name.clone(),
             description: system.description.clone(),
             state_names: system.states.iter().map(|s| s.name.clone()).collect(),
@@ -159,7 +185,44 @@ impl Interpreter {
         for (s, &v) in self.yp_syms.iter().zip(yp) {
             values[s.index()] = v;
         }
+        for (s, m) in self.mode_syms.iter().zip(&self.modes) {
+            values[s.index()] = m.get();
+        }
         Some(values)
+    }
+
+    /// The switches (discontinuities on frozen branches), by name.
+    pub fn switch_names(&self) -> &[String] {
+        &self.switch_names
+    }
+
+    /// Selects the branch of every switch (1, −1 or 0; see `runtime::DaeModel::set_modes`).
+    pub fn set_modes(&self, modes: &[i8]) {
+        for (cell, &mode) in self.modes.iter().zip(modes) {
+            cell.set(f64::from(mode.signum()));
+        }
+    }
+
+    /// Evaluates the switching functions into `out` (length: the number of switches).
+    pub fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
+        match self.symbols(t, y, yp, p, 0.0) {
+            Some(values) if out.len() == self.switch_names.len() => {
+                run(&self.switches, &values, out);
+            }
+            _ => out.fill(f64::NAN),
+        }
+    }
+
+    /// For a switch affine in time alone, its crossing time and slope for the parameters `p`.
+    pub fn time_switch(&self, switch_idx: usize, p: &[f64]) -> Option<(f64, f64)> {
+        let tape = self.time_switches.get(switch_idx)?.as_ref()?;
+        let n = self.n_states();
+        let zeros = vec![0.0; n];
+        let values = self.symbols(0.0, &zeros, &zeros, p, 0.0)?;
+        let mut ab = [0.0; 2];
+        run(tape, &values, &mut ab);
+        let crossing = -ab[1] / ab[0];
+        (ab[0] != 0.0 && crossing.is_finite()).then_some((crossing, ab[0]))
     }
 
     /// Evaluates F(t, y, y′; p) into `out` (length `n_states`).

@@ -164,4 +164,29 @@ impl DaeModel for InterpretedModel {
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.interpreter.outputs(t, y, yp, &self.params, out);
     }
+
+    fn n_switches(&self) -> usize {
+        self.interpreter.switch_names().len()
+    }
+
+    fn switch_name(&self, switch_idx: usize) -> String {
+        self.interpreter
+            .switch_names()
+            .get(switch_idx)
+            .cloned()
+            .unwrap_or_else(|| format!("g[{switch_idx}]"))
+    }
+
+    fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.interpreter
+            .switching_functions(t, y, yp, &self.params, out);
+    }
+
+    fn set_modes(&self, modes: &[i8]) {
+        self.interpreter.set_modes(modes);
+    }
+
+    fn time_switch(&self, switch_idx: usize) -> Option<(f64, f64)> {
+        self.interpreter.time_switch(switch_idx, &self.params)
+    }
 }

@@ -131,5 +131,6 @@ pub(crate) fn oscillator() -> System {
         ],
         modes: None,
         checks: Checks::default(),
+        switches: Vec::new(),
     }
 }

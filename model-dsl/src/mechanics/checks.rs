@@ -25,18 +25,14 @@ pub(crate) fn mass_matrix_checks(
     system: &mut System,
     model: &ResolvedModel,
 ) -> Result<(), Vec<Diagnostic>> {
-    let rows: Vec<usize> = system
-        .equations
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| {
-            matches!(
-                e.kind,
-                EquationKind::Motion | EquationKind::Modal | EquationKind::Voltage
-            )
-        })
-        .map(|(i, _)| i)
-        .collect();
+    let rows = inertial_rows(
+        system,
+        &[
+            EquationKind::Motion,
+            EquationKind::Modal,
+            EquationKind::Voltage,
+        ],
+    );
     let n = rows.len();
     let position: Vec<Option<usize>> = (0..system.states.len())
         .map(|s| rows.iter().position(|&r| r == s))
@@ -187,13 +183,7 @@ pub(crate) fn natural_frequencies(system: &mut System, potential: ExprId) {
     if system.pool.is_zero(potential) {
         return;
     }
-    let rows: Vec<usize> = system
-        .equations
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| matches!(e.kind, EquationKind::Motion | EquationKind::Modal))
-        .map(|(i, _)| i)
-        .collect();
+    let rows = inertial_rows(system, &[EquationKind::Motion, EquationKind::Modal]);
     // A dynamic equation's index is the index of its velocity state; its coordinate's position
     // is the position state of the same coordinate.
     let positions: Vec<_> = rows
@@ -233,6 +223,224 @@ pub(crate) fn natural_frequencies(system: &mut System, potential: ExprId) {
     if let Ok(frequencies) = modal::natural_frequencies_hz(&mass, &stiffness) {
         system.checks.natural_frequencies_hz = frequencies;
     }
+}
+
+/// The smallest singular value of a square matrix relative to its largest, after equilibrating
+/// rows and then columns by their largest entries (so that units do not decide), with the right
+/// singular vector of the smallest one. `None` for an empty or non-finite matrix.
+fn relative_singularity(m: &DMatrix<f64>) -> Option<(f64, Vec<f64>)> {
+    if m.nrows() == 0 || !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let mut scaled = m.clone();
+    for mut row in scaled.row_iter_mut() {
+        let largest = row.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if largest > 0.0 {
+            row /= largest;
+        }
+    }
+    for mut col in scaled.column_iter_mut() {
+        let largest = col.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if largest > 0.0 {
+            col /= largest;
+        }
+    }
+    let svd = scaled.svd(false, true);
+    let v_t = svd.v_t?;
+    let (k, smallest) = svd
+        .singular_values
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let largest = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
+    let ratio = if largest > 0.0 {
+        smallest / largest
+    } else {
+        0.0
+    };
+    Some((ratio, v_t.row(k).iter().copied().collect()))
+}
+
+/// Below this ratio of singular values a matrix counts as singular.
+const SINGULAR: f64 = 1e-12;
+
+/// The index-1 check of a model with coordinates without inertia or algebraic unknowns, at the
+/// initial state (parameters at their defaults, rates zero): the first-order block
+/// B = ∂F/∂ṙ over the first-order coordinates must be nonsingular (their rates must be
+/// solvable), and so must the matrix [∂F/∂y′ of the differential states | ∂F/∂y of the
+/// algebraic ones] of the whole system — the matrix of the consistent-initial-value
+/// computation, whose nonsingularity makes the DAE index 1. Models without either have a
+/// nonsingular matrix by construction (the mass matrix check covers them) and are left out.
+pub(crate) fn index_one_checks(
+    system: &mut System,
+    model: &ResolvedModel,
+) -> Result<(), Vec<Diagnostic>> {
+    let first_order: Vec<usize> = (0..system.states.len())
+        .filter(|&i| system.states[i].role == StateRole::FirstOrder)
+        .collect();
+    system.checks.first_order_coordinates = first_order
+        .iter()
+        .map(|&i| system.states[i].name.clone())
+        .collect();
+    system.checks.algebraic_coordinates = first_order
+        .iter()
+        .filter(|&&i| !system.states[i].differential)
+        .map(|&i| system.states[i].name.clone())
+        .collect();
+    let has_algebraic = system.states.iter().any(|s| !s.differential);
+    if first_order.is_empty() && !has_algebraic {
+        return Ok(());
+    }
+    let values = initial_values(system);
+    let mut diagnostics = Vec::new();
+
+    // The first-order block.
+    let differential_first: Vec<usize> = first_order
+        .iter()
+        .copied()
+        .filter(|&i| system.states[i].differential)
+        .collect();
+    let k = differential_first.len();
+    let mut block = DMatrix::<f64>::zeros(k, k);
+    for (a, &i) in differential_first.iter().enumerate() {
+        for (b, &j) in differential_first.iter().enumerate() {
+            let d = system
+                .pool
+                .diff(system.equations[i].residual, system.states[j].yp);
+            block[(a, b)] = system.pool.eval(d, &values);
+        }
+    }
+    if let Some((ratio, vector)) = relative_singularity(&block) {
+        system.checks.first_order_block = Some(ratio);
+        if ratio <= SINGULAR {
+            let involved: Vec<String> = differential_first
+                .iter()
+                .zip(&vector)
+                .filter(|(_, v)| v.abs() > 0.2)
+                .map(|(&i, _)| system.states[i].name.clone())
+                .collect();
+            diagnostics.push(singular_diagnostic(
+                model,
+                &involved,
+                "the first-order block ∂F/∂ṙ of the coordinates without inertia is singular at the initial state",
+                "these coordinates have no kinetic or magnetic energy, so their equations are first order; their rates must appear in them (through the dissipation function: a resistor, a damper) to be solved for".to_string(),
+                "give them a dissipation quadratic in their rates (½·R·der(q)^2), or an inertia",
+            ));
+        }
+    }
+
+    // The whole system.
+    let n = system.states.len();
+    let mut whole = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        let residual = system.equations[i].residual;
+        for j in 0..n {
+            let state = &system.states[j];
+            let sym = if state.differential {
+                state.yp
+            } else {
+                state.y
+            };
+            if system.pool.depends_on(residual, sym) {
+                let d = system.pool.diff(residual, sym);
+                whole[(i, j)] = system.pool.eval(d, &values);
+            }
+        }
+    }
+    if diagnostics.is_empty()
+        && let Some((ratio, vector)) = relative_singularity(&whole)
+    {
+        system.checks.index_one = Some(ratio);
+        if ratio <= SINGULAR {
+            let involved: Vec<String> = (0..n)
+                .filter(|&j| vector[j].abs() > 0.2)
+                .map(|j| system.states[j].name.clone())
+                .collect();
+            diagnostics.push(singular_diagnostic(
+                model,
+                &involved,
+                "the model is not index 1 at the initial state",
+                "the matrix [∂F/∂y′ of the differential states | ∂F/∂y of the algebraic ones] is singular: the rates and algebraic unknowns of these states cannot be solved for from the equations (an algebraic unknown that appears in no equation, or a constraint between coordinates that has to be differentiated first)".to_string(),
+                "make every algebraic unknown appear in its equation, and give a coordinate without inertia a rate term (a dissipation) or an energy that depends on it",
+            ));
+        }
+    }
+    if diagnostics.is_empty() {
+        Ok(())
+    } else {
+        Err(diagnostics)
+    }
+}
+
+/// A located error about a singular matrix over the named states.
+fn singular_diagnostic(
+    model: &ResolvedModel,
+    involved: &[String],
+    message: &str,
+    note: String,
+    help: &str,
+) -> Diagnostic {
+    let list = involved
+        .iter()
+        .map(|c| format!("`{c}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let span_of = |name: &str| {
+        coordinate_span(model, name).or_else(|| {
+            model
+                .algebraics
+                .iter()
+                .find(|a| a.name == name)
+                .map(|a| a.span)
+                .or_else(|| model.states.iter().find(|s| s.name == name).map(|s| s.span))
+        })
+    };
+    let span = involved
+        .first()
+        .and_then(|c| span_of(c))
+        .unwrap_or(model.name_span);
+    let secondary = involved
+        .iter()
+        .skip(1)
+        .filter_map(|c| span_of(c))
+        .map(|span| Label {
+            span,
+            message: "also involved".to_string(),
+        })
+        .collect();
+    Diagnostic {
+        message: message.to_string(),
+        primary: Label {
+            span,
+            message: if involved.is_empty() {
+                "in this model".to_string()
+            } else {
+                format!("involves {list}")
+            },
+        },
+        secondary,
+        notes: vec![note],
+        help: Some(help.to_string()),
+    }
+}
+
+/// The Lagrange–Maxwell equations of the given kinds of the coordinates with inertia: a row of
+/// the mass matrix each, whose index is that of the coordinate's velocity (or current) state.
+fn inertial_rows(system: &System, kinds: &[EquationKind]) -> Vec<usize> {
+    system
+        .equations
+        .iter()
+        .enumerate()
+        .filter(|(i, e)| {
+            kinds.contains(&e.kind)
+                && matches!(
+                    system.states[*i].role,
+                    StateRole::Velocity | StateRole::Current
+                )
+        })
+        .map(|(i, _)| i)
+        .collect()
 }
 
 /// Symbol values at the initial state: parameters at their defaults, states at their initial

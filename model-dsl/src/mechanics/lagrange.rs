@@ -36,6 +36,8 @@ pub struct DeriveOptions {
 struct CoordEquation {
     equation: ExprId,
     source: ExprId,
+    /// ∂L/∂ṙ.
+    momentum: ExprId,
 }
 
 /// Derives the equations of motion of a resolved model.
@@ -106,8 +108,18 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         let a = p.sub(d_momentum, d_pos);
         let b = p.add(a, d_diss);
         let equation = p.sub(b, source);
-        coord_equations.push(CoordEquation { equation, source });
+        coord_equations.push(CoordEquation {
+            equation,
+            source,
+            momentum,
+        });
     }
+
+    // A coordinate whose rate has no quadratic term in T + W_m (∂²L/∂ṙ² ≡ 0) has no inertia:
+    // its Lagrange–Maxwell equation is first order in it (an RC loop, a massless node). Its
+    // row of the mass matrix must then vanish too, or the matrix is indefinite.
+    let mut diagnostics = std::mem::take(&mut low.diagnostics);
+    let first_order = first_order_coordinates(&mut low, model, &coord_equations, &mut diagnostics);
 
     // A charge is cyclic when the charge itself appears nowhere.
     let mut everything: Vec<ExprId> = vec![lagrangian, dissipation];
@@ -118,6 +130,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
     let cyclic: Vec<bool> = (0..n_coords)
         .map(|c| {
             low.coords[c].kind == CoordClass::Charge
+                && !first_order[c]
                 && !everything
                     .iter()
                     .any(|&e| low.pool.depends_on(e, low.coords[c].pos))
@@ -125,7 +138,6 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         .collect();
 
     // Diagnose coordinates whose equation is empty (they appear in nothing).
-    let mut diagnostics = std::mem::take(&mut low.diagnostics);
     for (c, ce) in coord_equations.iter().enumerate() {
         if low.pool.is_zero(ce.equation) {
             let coord = &low.coords[c];
@@ -151,11 +163,12 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
     let mut equations: Vec<SysEquation> = Vec::new();
     let mut init_map: BTreeMap<SymId, ExprId> = BTreeMap::new();
     let mechanical: Vec<usize> = (0..n_coords)
-        .filter(|&c| low.coords[c].kind != CoordClass::Charge)
+        .filter(|&c| low.coords[c].kind != CoordClass::Charge && !first_order[c])
         .collect();
     let charges: Vec<usize> = (0..n_coords)
-        .filter(|&c| low.coords[c].kind == CoordClass::Charge)
+        .filter(|&c| low.coords[c].kind == CoordClass::Charge && !first_order[c])
         .collect();
+    let first_order_coords: Vec<usize> = (0..n_coords).filter(|&c| first_order[c]).collect();
     let mut velocity_state = vec![usize::MAX; n_coords];
 
     // Initial values of declared coordinates (modal coordinates start at zero).
@@ -304,24 +317,139 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         );
     }
 
+    // Coordinates without inertia: the coordinate is the state and its rate the state's y′
+    // (the rate symbol itself), with the coordinate's own equation, first order in it. When
+    // the rate appears in no equation at all (a capacitor divider without resistance), the
+    // coordinate is an algebraic unknown instead.
+    let rate_appears = |low: &Lowering<'_>, c: usize| {
+        let vel = low.coords[c].vel;
+        coord_equations
+            .iter()
+            .map(|ce| ce.equation)
+            .chain(user_equations.iter().copied())
+            .any(|e| low.pool.depends_on(e, vel))
+    };
+    let mut first_order_rows: Vec<(usize, usize)> = Vec::new();
+    for &c in &first_order_coords {
+        let coord = low.coords[c].clone();
+        let init = init_pos[c].unwrap_or(zero);
+        init_map.insert(coord.pos, init);
+        let differential = rate_appears(&low, c);
+        let yp = if differential {
+            coord.vel
+        } else {
+            low.pool.new_symbol(&format!("{}'", coord.name))
+        };
+        if init_vel[c].is_some_and(|v| !low.pool.is_zero(v)) {
+            diagnostics.push(Diagnostic {
+                message: format!("`initial der({})` is given, but `{}` has no inertia", coord.name, coord.name),
+                primary: Label {
+                    span: coord.span,
+                    message: "a coordinate without kinetic or magnetic energy in its rate".to_string(),
+                },
+                secondary: Vec::new(),
+                notes: vec![format!(
+                    "the equation of `{}` is first order: its initial rate follows from it (an RC loop switched on at t = 0 starts with i = U/R)",
+                    coord.name
+                )],
+                help: Some(format!(
+                    "remove `initial der({})`, or give `{}` an inertia (a kinetic or magnetic energy quadratic in its rate)",
+                    coord.name, coord.name
+                )),
+            });
+        }
+        states.push(SysState {
+            name: coord.name.clone(),
+            coordinate: coord.name.clone(),
+            role: StateRole::FirstOrder,
+            unit: match coord.kind {
+                CoordClass::Charge => "C".to_string(),
+                _ => coord.unit.clone(),
+            },
+            differential,
+            y: coord.pos,
+            yp,
+            init,
+        });
+        let (kind, name) = match coord.kind {
+            CoordClass::Mechanical => (
+                EquationKind::Motion,
+                format!("equation of motion of {} (first order)", coord.name),
+            ),
+            CoordClass::Modal => (
+                EquationKind::Modal,
+                format!("modal equation of {} (first order)", coord.name),
+            ),
+            CoordClass::Charge => (
+                EquationKind::Voltage,
+                format!("voltage equation of {} (first order)", coord.name),
+            ),
+        };
+        first_order_rows.push((equations.len(), c));
+        equations.push(SysEquation {
+            name,
+            kind,
+            residual: zero,
+            rates: Vec::new(),
+            rest: zero,
+            source: zero,
+        });
+    }
+    // The rate of a differential first-order coordinate is the y′ of its state.
+    let mut rate_state: Vec<(usize, SymId)> = Vec::new(); // (state index, rate symbol)
+    for (s, state) in states.iter().enumerate() {
+        if state.role == StateRole::FirstOrder && state.differential {
+            rate_state.push((s, state.yp));
+        }
+    }
+
     // Fill in the dynamic equations: residual, rate coefficients, remaining terms.
     let accelerations: BTreeMap<SymId, ExprId> =
         (0..n_coords).map(|c| (low.coords[c].acc, zero)).collect();
     // One substitution for all equations, so that a subexpression they share (the tip
     // acceleration of a beam, in every modal equation) is substituted once.
+    dynamic_rows.extend(&first_order_rows);
     let dynamic_equations: Vec<ExprId> = dynamic_rows
         .iter()
         .map(|&(_, c)| coord_equations[c].equation)
         .collect();
     let without_rates_all = low.pool.subst_all(&dynamic_equations, &accelerations);
-    for (&(eq_idx, c), &without_rates) in dynamic_rows.iter().zip(&without_rates_all) {
+    // The rates of first-order coordinates are collected too where an equation is affine in
+    // them (a Rayleigh dissipation function is quadratic in the rates); otherwise they stay
+    // in the remaining terms.
+    let first_order_rates: BTreeMap<SymId, ExprId> =
+        rate_state.iter().map(|&(_, yp)| (yp, zero)).collect();
+    for (&(eq_idx, c), &without_accelerations) in dynamic_rows.iter().zip(&without_rates_all) {
         let ce = &coord_equations[c];
         let mut rates = Vec::new();
         for (s, &state) in velocity_state.iter().enumerate() {
+            if state == usize::MAX {
+                continue;
+            }
             let coef = low.pool.diff(ce.equation, low.coords[s].acc);
             if !low.pool.is_zero(coef) {
                 rates.push((state, coef));
             }
+        }
+        let mut without_rates = without_accelerations;
+        let mut first_order_terms = Vec::new();
+        let mut affine = true;
+        for &(state, yp) in &rate_state {
+            let coef = low.pool.diff(without_accelerations, yp);
+            if low.pool.is_zero(coef) {
+                continue;
+            }
+            if rate_state
+                .iter()
+                .any(|&(_, r)| low.pool.depends_on(coef, r))
+            {
+                affine = false;
+            }
+            first_order_terms.push((state, coef));
+        }
+        if affine && !first_order_terms.is_empty() {
+            without_rates = low.pool.subst(without_accelerations, &first_order_rates);
+            rates.extend(first_order_terms);
         }
         let rest = low.pool.add(without_rates, ce.source);
         let eq = &mut equations[eq_idx];
@@ -406,62 +534,115 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         }
         let explicit_time = low.pool.diff(lagrangian, low.time);
         power_terms.push(low.pool.neg(explicit_time));
+        // A user state inside an energy changes E along its own equation, as an input would:
+        // dE/dt gains −∂L/∂s·s′, which the supplied power counts.
+        for &(y, yp) in &low.extras {
+            if low.pool.depends_on(lagrangian, y) {
+                let d = low.pool.diff(lagrangian, y);
+                let rate = low.pool.sym(yp);
+                let term = low.pool.mul(d, rate);
+                power_terms.push(low.pool.neg(term));
+            }
+        }
         let sum_vp = low.pool.sum(&energy_terms);
         let energy = low.pool.sub(sum_vp, lagrangian);
         let power = low.pool.sum(&power_terms);
-        let energy0 = low.pool.subst(energy, &init_map);
+        match audit_obstacle(&low, &states, lagrangian, energy, power) {
+            Some(note) => checks.audit_note = Some(note),
+            None => {
+                let energy0 = low.pool.subst(energy, &init_map);
 
-        let work = low.pool.new_symbol("W_supplied");
-        let work_rate = low.pool.new_symbol("W_supplied'");
-        let w = low.pool.sym(work);
-        let wp = low.pool.sym(work_rate);
-        let residual = low.pool.sub(wp, power);
-        states.push(SysState {
-            name: "W_supplied".to_string(),
-            coordinate: "energy audit".to_string(),
-            role: StateRole::Work,
-            unit: "J".to_string(),
-            differential: true,
-            y: work,
-            yp: work_rate,
-            init: zero,
-        });
-        let one = low.pool.one();
-        equations.push(SysEquation {
-            name: "supplied work".to_string(),
-            kind: EquationKind::Work,
-            residual,
-            rates: vec![(states.len() - 1, one)],
-            rest: low.pool.neg(power),
-            source: zero,
-        });
-        let drift = {
-            let p = &mut low.pool;
-            let a = p.sub(energy, energy0);
-            p.sub(a, w)
-        };
-        outputs.push(SysOutput {
-            name: "energy".to_string(),
-            unit: "J".to_string(),
-            description: Some("E = Σ ṙ·∂L/∂ṙ − L".to_string()),
-            expr: energy,
-        });
-        outputs.push(SysOutput {
-            name: "power".to_string(),
-            unit: "W".to_string(),
-            description: Some(
-                "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P".to_string(),
-            ),
-            expr: power,
-        });
-        outputs.push(SysOutput {
-            name: "energy_audit".to_string(),
-            unit: "J".to_string(),
-            description: Some("E(t) − E(0) − ∫ P dt, zero along exact solutions".to_string()),
-            expr: drift,
-        });
-        checks.energy = Some(energy);
-        checks.power = Some(power);
+                let work = low.pool.new_symbol("W_supplied");
+                let work_rate = low.pool.new_symbol("W_supplied'");
+                let w = low.pool.sym(work);
+                let wp = low.pool.sym(work_rate);
+                let residual = low.pool.sub(wp, power);
+                states.push(SysState {
+                    name: "W_supplied".to_string(),
+                    coordinate: "energy audit".to_string(),
+                    role: StateRole::Work,
+                    unit: "J".to_string(),
+                    differential: true,
+                    y: work,
+                    yp: work_rate,
+                    init: zero,
+                });
+                let one = low.pool.one();
+                equations.push(SysEquation {
+                    name: "supplied work".to_string(),
+                    kind: EquationKind::Work,
+                    residual,
+                    rates: vec![(states.len() - 1, one)],
+                    rest: low.pool.neg(power),
+                    source: zero,
+                });
+                let drift = {
+                    let p = &mut low.pool;
+                    let a = p.sub(energy, energy0);
+                    p.sub(a, w)
+                };
+                outputs.push(SysOutput {
+                    name: "energy".to_string(),
+                    unit: "J".to_string(),
+                    description: Some("E = Σ ṙ·∂L/∂ṙ − L".to_string()),
+                    expr: energy,
+                });
+                outputs.push(SysOutput {
+                    name: "power".to_string(),
+                    unit: "W".to_string(),
+                    description: Some(
+                        "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P".to_string(),
+                    ),
+                    expr: power,
+                });
+                outputs.push(SysOutput {
+                    name: "energy_audit".to_string(),
+                    unit: "J".to_string(),
+                    description: Some(
+                        "E(t) − E(0) − ∫ P dt, zero along exact solutions".to_string(),
+                    ),
+                    expr: drift,
+                });
+                checks.energy = Some(energy);
+                checks.power = Some(power);
+            }
+        }
+    }
+
+    // An output may not use the rate of an algebraic coordinate: the system does not have it.
+    for (o, &expr) in model.outputs.iter().zip(&user_outputs) {
+        for s in states
+            .iter()
+            .filter(|s| s.role == StateRole::FirstOrder && !s.differential)
+        {
+            let c = first_order_coords
+                .iter()
+                .copied()
+                .find(|&c| low.coords[c].pos == s.y);
+            if let Some(c) = c
+                && low.pool.depends_on(expr, low.coords[c].vel)
+            {
+                diagnostics.push(Diagnostic {
+                    message: format!(
+                        "output `{}` uses der({}), which the system does not have",
+                        o.name, s.name
+                    ),
+                    primary: Label {
+                        span: o.span,
+                        message: format!("uses der({})", s.name),
+                    },
+                    secondary: vec![Label {
+                        span: low.coords[c].span,
+                        message: "a coordinate without inertia whose rate appears in no equation: an algebraic unknown".to_string(),
+                    }],
+                    notes: Vec::new(),
+                    help: Some(format!(
+                        "output `{}` itself, or give it a rate term (a dissipation)",
+                        s.name
+                    )),
+                });
+            }
+        }
     }
 
     if diagnostics.is_empty() {
@@ -511,10 +692,136 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         modes,
         checks,
         pool: low.pool,
+        switches: Vec::new(),
     };
     crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
+    crate::mechanics::checks::index_one_checks(&mut system, model)?;
     crate::mechanics::checks::natural_frequencies(&mut system, potential);
     Ok(system)
+}
+
+/// Why the energy audit E(t) − E(0) − ∫P dt cannot be formed for this model, if it cannot:
+/// E or P would need a rate the system does not have (that of an algebraic unknown, of an
+/// algebraic coordinate, or the second rate of a user state). The audit is then left out, with
+/// the reason, rather than silently wrong.
+fn audit_obstacle(
+    low: &Lowering<'_>,
+    states: &[SysState],
+    lagrangian: ExprId,
+    energy: ExprId,
+    power: ExprId,
+) -> Option<String> {
+    for a in states.iter().filter(|s| s.role == StateRole::Algebraic) {
+        if low.pool.depends_on(lagrangian, a.y) {
+            return Some(format!(
+                "an energy depends on the algebraic unknown `{}`, whose rate the system does not have, so dE/dt cannot be formed; the energy audit is left out",
+                a.name
+            ));
+        }
+    }
+    for s in states.iter().filter(|s| s.role == StateRole::Extra) {
+        if low.pool.depends_on(lagrangian, s.yp) {
+            return Some(format!(
+                "an energy depends on der({}) of a user state, so dE/dt would need its second rate; the energy audit is left out",
+                s.name
+            ));
+        }
+    }
+    let allowed = |sym: SymId| {
+        sym == low.time
+            || low.params.contains(&sym)
+            || states.iter().any(|s| s.y == sym || s.yp == sym)
+    };
+    for e in [energy, power] {
+        if let Some(stray) = low.pool.free_symbols(e).into_iter().find(|&s| !allowed(s)) {
+            let name = low.pool.symbol_name(stray);
+            return Some(format!(
+                "the energy balance needs {name}, the rate of a coordinate whose rate appears in no equation (an algebraic coordinate); the energy audit is left out"
+            ));
+        }
+    }
+    if states
+        .iter()
+        .filter(|s| s.role == StateRole::FirstOrder)
+        .any(|s| low.pool.depends_on(energy, s.yp))
+    {
+        return Some(
+            "the energy function depends on the rate of a coordinate without inertia, whose initial value is known only once the run starts; the energy audit is left out"
+                .to_string(),
+        );
+    }
+    None
+}
+
+/// Which coordinates have no inertia: ∂²L/∂ṙ² vanishes identically, so that T + W_m has no
+/// term quadratic in ṙ. Such a coordinate's row of the mass matrix must vanish as well (a
+/// positive semidefinite matrix with a zero diagonal entry has a zero row); a coupling through
+/// the rate alone makes the matrix indefinite, which is reported.
+fn first_order_coordinates(
+    low: &mut Lowering<'_>,
+    model: &ResolvedModel,
+    coord_equations: &[CoordEquation],
+    diagnostics: &mut Vec<Diagnostic>,
+) -> Vec<bool> {
+    let n = low.coords.len();
+    let mut first_order = vec![false; n];
+    let vanishes = |low: &mut Lowering<'_>, e: ExprId| {
+        if low.pool.is_zero(e) {
+            return true;
+        }
+        let expanded = low.pool.expand(e);
+        low.pool.is_zero(expanded)
+    };
+    for c in 0..n {
+        let vel = low.coords[c].vel;
+        let momentum = coord_equations[c].momentum;
+        if !low.pool.depends_on(momentum, vel) {
+            first_order[c] = true;
+            continue;
+        }
+        let diagonal = low.pool.diff(momentum, vel);
+        first_order[c] = vanishes(low, diagonal);
+    }
+    for c in (0..n).filter(|&c| first_order[c]) {
+        let momentum = coord_equations[c].momentum;
+        for s in (0..n).filter(|&s| s != c) {
+            let vel_s = low.coords[s].vel;
+            if !low.pool.depends_on(momentum, vel_s) {
+                continue;
+            }
+            let coupling = low.pool.diff(momentum, vel_s);
+            if vanishes(low, coupling) {
+                continue;
+            }
+            let (name, other) = (low.coords[c].name.clone(), low.coords[s].name.clone());
+            let span = coordinate_span(model, &name).unwrap_or(low.coords[c].span);
+            let secondary = coordinate_span(model, &other)
+                .map(|span| Label {
+                    span,
+                    message: "coupled through its rate".to_string(),
+                })
+                .into_iter()
+                .collect();
+            diagnostics.push(Diagnostic {
+                message: format!(
+                    "the mass matrix is indefinite: `{name}` has no inertia of its own but its rate is coupled to that of `{other}`"
+                ),
+                primary: Label {
+                    span,
+                    message: format!("∂²L/∂ṙ² = 0 for `{name}`"),
+                },
+                secondary,
+                notes: vec![format!(
+                    "T + W_m has a term in der({name})·der({other}) but none in der({name})^2: no kinetic or magnetic energy is like that"
+                )],
+                help: Some(format!(
+                    "give `{name}` its own kinetic (or magnetic) energy, or remove the coupling"
+                )),
+            });
+            break;
+        }
+    }
+    first_order
 }
 
 /// The unit of a rate: `rad` → `rad/s`, `m` → `m/s`.

@@ -11,6 +11,7 @@
 //! This module knows nothing of the source syntax.
 
 use crate::expr::{ExprId, ExprPool, SymId};
+pub use crate::mechanics::switches::Switch;
 
 /// A derived system of equations, ready for code generation or interpretation.
 #[derive(Clone, Debug)]
@@ -35,6 +36,8 @@ pub struct System {
     pub modes: Option<usize>,
     /// The physical consistency checks made on the derived equations.
     pub checks: Checks,
+    /// The switches of the frozen form ([`System::frozen`]); empty in a system as derived.
+    pub switches: Vec<Switch>,
 }
 
 /// The physical consistency checks of a derived model (see `mechanics::checks`).
@@ -48,6 +51,21 @@ pub struct Checks {
     pub mechanical_eigenvalues: Vec<f64>,
     /// The eigenvalues of the electrical block (the inductance matrix) at the initial state.
     pub electrical_eigenvalues: Vec<f64>,
+    /// The coordinates without inertia (first-order equations), by state name.
+    pub first_order_coordinates: Vec<String>,
+    /// Those of them whose rate appears in no equation: algebraic unknowns.
+    pub algebraic_coordinates: Vec<String>,
+    /// The smallest singular value relative to the largest of the first-order block ∂F/∂ṙ
+    /// (equilibrated) at the initial state, when the model has differential first-order
+    /// coordinates.
+    pub first_order_block: Option<f64>,
+    /// The same ratio for the index-1 matrix [∂F/∂y′ differential | ∂F/∂y algebraic] of the
+    /// whole system, when the model has first-order coordinates or algebraic unknowns (a
+    /// derived system always passed: a singular one is an error).
+    pub index_one: Option<f64>,
+    /// Why the energy audit was left out, when it was (a quantity whose rate the system does
+    /// not have); the audit is then absent rather than wrong.
+    pub audit_note: Option<String>,
     /// The energy function E = Σ ṙ·∂L/∂ṙ − L, when the model has a Lagrangian.
     pub energy: Option<ExprId>,
     /// The supplied power P with dE/dt = P along solutions.
@@ -86,6 +104,11 @@ pub enum StateRole {
     Charge,
     /// The current (rate of a charge coordinate).
     Current,
+    /// A coordinate without inertia (no kinetic or magnetic energy in its rate): the
+    /// coordinate is the state, its rate the state's y′, and its Lagrange–Maxwell equation is
+    /// first order in it. Algebraic (`differential` false) when its rate appears in no
+    /// equation.
+    FirstOrder,
     /// A user-declared first-order state.
     Extra,
     /// A user-declared algebraic unknown.
@@ -217,6 +240,9 @@ impl System {
         for s in &self.states {
             allowed[s.y.index()] = true;
             allowed[s.yp.index()] = true;
+        }
+        for s in &self.switches {
+            allowed[s.mode.index()] = true;
         }
         let check = |what: String, e: ExprId, ok: &[bool]| -> Result<(), SystemBug> {
             match self

@@ -339,6 +339,31 @@ fn checks_text(system: &System) -> String {
             ));
         }
     }
+    if !checks.first_order_coordinates.is_empty() {
+        out.push_str(&format!(
+            "  first-order coordinates (no inertia): {}\n",
+            checks.first_order_coordinates.join(", ")
+        ));
+        if !checks.algebraic_coordinates.is_empty() {
+            out.push_str(&format!(
+                "    algebraic (rate in no equation): {}\n",
+                checks.algebraic_coordinates.join(", ")
+            ));
+        }
+    }
+    if let Some(ratio) = checks.first_order_block {
+        out.push_str(&format!(
+            "  first-order block dF/d(rate): nonsingular (smallest/largest singular value {ratio:.3e})\n"
+        ));
+    }
+    if let Some(ratio) = checks.index_one {
+        out.push_str(&format!(
+            "  index 1 at the initial state: yes ([dF/dy' differential | dF/dy algebraic] nonsingular, smallest/largest singular value {ratio:.3e})\n"
+        ));
+    }
+    if let Some(note) = &checks.audit_note {
+        out.push_str(&format!("  energy audit: none: {note}\n"));
+    }
     if !checks.natural_frequencies_hz.is_empty() {
         out.push_str(&format!(
             "  natural frequencies [Hz]: {}\n",
