@@ -392,7 +392,10 @@ impl Emitter<'_> {
             }
             Func::Step => {
                 let a = self.at_least(args[0], Prec::Sum);
-                return (quote! { if #a > 0.0 { 1.0 } else { 0.0 } }, Prec::Conditional);
+                return (
+                    quote! { if #a > 0.0 { 1.0 } else { 0.0 } },
+                    Prec::Conditional,
+                );
             }
         };
         (tokens, Prec::Atom)

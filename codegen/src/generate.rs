@@ -746,6 +746,54 @@ impl<'a> Generator<'a> {
                 }
             })
         });
+        let with_resets: Vec<(usize, &model_dsl::mechanics::SwitchReset)> = switches
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| s.resets.iter().map(move |r| (k, r)))
+            .collect();
+        let reset = if with_resets.is_empty() {
+            quote! {}
+        } else {
+            let states_only = Signature {
+                states: true,
+                rates: false,
+            };
+            let arms = with_resets.iter().map(|(k, reset)| {
+                let roots: Vec<ExprId> = reset.assignments.iter().map(|&(_, v)| v).collect();
+                let (bindings, values) = self.lower(&roots, states_only, Named::Given);
+                let comment = self.comments.marker(reset.name.clone());
+                let writes = reset
+                    .assignments
+                    .iter()
+                    .zip(values)
+                    .map(|(&(state, _), value)| {
+                        let i = Literal::usize_unsuffixed(state);
+                        quote! { y[#i] = #value; }
+                    });
+                let k = Literal::usize_unsuffixed(*k);
+                let on = Literal::i8_unsuffixed(reset.on_mode);
+                quote! {
+                    (#k, #on) => {
+                        #comment
+                        #bindings
+                        #(#writes)*
+                        true
+                    }
+                }
+            });
+            quote! {
+                #blank
+                fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64]) -> bool {
+                    if y.len() != N_STATES {
+                        return false;
+                    }
+                    match (switch_idx, mode) {
+                        #(#arms)*
+                        _ => false,
+                    }
+                }
+            }
+        };
         quote! {
             fn n_switches(&self) -> usize {
                 N_SWITCHES
@@ -779,6 +827,7 @@ impl<'a> Generator<'a> {
                     _ => ::core::option::Option::None,
                 }
             }
+            #reset
             #blank
         }
     }

@@ -52,6 +52,8 @@ pub struct Interpreter {
     /// The current branch of every switch (1, −1 or 0), set through `&self` as the solver
     /// does while it holds the model.
     modes: Vec<Cell<f64>>,
+    /// The `when` resets: (switch, mode it fires on, states set, tape of their new values).
+    resets: Vec<(usize, i8, Vec<usize>, Tape)>,
 }
 
 impl Interpreter {
@@ -78,7 +80,20 @@ impl Interpreter {
             .iter()
             .map(|s| s.time_affine.map(|(a, b)| Tape::new(&system.pool, &[a, b])))
             .collect();
+        let resets = system
+            .switches
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| {
+                s.resets.iter().map(move |r| {
+                    let targets = r.assignments.iter().map(|&(state, _)| state).collect();
+                    let values: Vec<ExprId> = r.assignments.iter().map(|&(_, v)| v).collect();
+                    (k, r.on_mode, targets, Tape::new(&system.pool, &values))
+                })
+            })
+            .collect();
         Interpreter {
+            resets,
             switch_names: system.switches.iter().map(|s| s.name.clone()).collect(),
             mode_syms: system.switches.iter().map(|s| s.mode).collect(),
             switches: tape(&functions),
@@ -211,6 +226,28 @@ impl Interpreter {
             }
             _ => out.fill(f64::NAN),
         }
+    }
+
+    /// Applies the `when` resets of switch `switch_idx` taking `mode` at time `t` to `y`
+    /// (values computed from `y` before any is set); whether any applied.
+    pub fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64], p: &[f64]) -> bool {
+        let n = self.n_states();
+        let zeros = vec![0.0; n];
+        let Some(values) = self.symbols(t, y, &zeros, p, 0.0) else {
+            return false;
+        };
+        let mut applied = false;
+        for (k, on, targets, tape) in &self.resets {
+            if *k == switch_idx && *on == mode {
+                let mut new = vec![0.0; targets.len()];
+                run(tape, &values, &mut new);
+                for (&state, v) in targets.iter().zip(new) {
+                    y[state] = v;
+                }
+                applied = true;
+            }
+        }
+        applied
     }
 
     /// For a switch affine in time alone, its crossing time and slope for the parameters `p`.

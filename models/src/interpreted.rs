@@ -189,4 +189,8 @@ impl DaeModel for InterpretedModel {
     fn time_switch(&self, switch_idx: usize) -> Option<(f64, f64)> {
         self.interpreter.time_switch(switch_idx, &self.params)
     }
+
+    fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64]) -> bool {
+        self.interpreter.reset(switch_idx, mode, t, y, &self.params)
+    }
 }

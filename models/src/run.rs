@@ -52,6 +52,9 @@ pub struct RunSettings {
     /// `"bdf"`.
     #[serde(serialize_with = "serialize_formula")]
     pub formula: Formula,
+    /// User stop times (s) in (0, t_end]: the solver integrates to each exactly and restarts
+    /// there at order 1 (`--stop-at`).
+    pub stop_at: Vec<f64>,
 }
 
 /// `"ndf"` or `"bdf"`, as `--formula` spells them.
@@ -76,6 +79,7 @@ impl Default for RunSettings {
             max_order: 5,
             tolerance_fraction: 0.5,
             formula: Formula::Ndf,
+            stop_at: Vec::new(),
         }
     }
 }
@@ -429,6 +433,15 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
             value: 0.0,
             requirement: "must be positive",
         });
+    }
+    for &t in &settings.stop_at {
+        if !(t.is_finite() && t > 0.0 && t <= settings.t_end) {
+            return Err(RunError::InvalidSetting {
+                what: "stop time".to_string(),
+                value: t,
+                requirement: "must lie in (0, t_end]",
+            });
+        }
     }
     let name = &settings.model_name;
     let mut atol = vec![settings.atol; model.n_states()];

@@ -156,3 +156,164 @@ fn dc_motor_without_gravity_follows_the_matrix_exponential() {
         );
     }
 }
+
+/// `models/rc_charging.lm`, a charge without inductance (a first-order coordinate): from
+/// q(0) = 0 its charge is C·U·(1 − e^(−t/RC)) and its current, the state's rate and the output
+/// `i`, (U/R)·e^(−t/RC) — i(0) = U/R from the consistent initial values. Compared to 1e-6 of
+/// their largest magnitudes at rtol 1e-8, over five time constants.
+#[test]
+fn rc_circuit_without_inductance_follows_its_closed_form() {
+    let (r, c, u) = (1000.0, 1e-6, 5.0);
+    let tau = r * c;
+    let times = grid(5.0 * tau, 50);
+    for (form, model) in both_forms("rc_charging", &[]) {
+        for formula in [Formula::Ndf, Formula::Bdf] {
+            let config = BdfConfig {
+                rtol: RTOL,
+                atol: Atol::Scalar(1e-16),
+                formula,
+                record_outputs: true,
+                ..BdfConfig::default()
+            };
+            let solution = runtime::solve(model.as_ref(), 0.0, 5.0 * tau, &times, &config)
+                .unwrap_or_else(|e| panic!("rc_charging ({form}, {formula:?}): {e}"));
+            let q = state_index(model.as_ref(), "q");
+            let i_out = (0..model.n_outputs())
+                .find(|&k| model.output_name(k) == "i")
+                .expect("an output `i`");
+            for ((&t, y), out) in solution.t.iter().zip(&solution.y).zip(&solution.outputs) {
+                let decay = (-t / tau).exp();
+                let q_exact = c * u * (1.0 - decay);
+                let i_exact = u / r * decay;
+                let q_error = (y[q] - q_exact).abs() / (c * u);
+                assert!(
+                    q_error <= 1e-6,
+                    "rc_charging ({form}, {formula:?}): q({t:e}) = {:e}, exact {q_exact:e}",
+                    y[q]
+                );
+                let i_error = (out[i_out] - i_exact).abs() / (u / r);
+                assert!(
+                    i_error <= 1e-6,
+                    "rc_charging ({form}, {formula:?}): i({t:e}) = {:e}, exact {i_exact:e}",
+                    out[i_out]
+                );
+            }
+        }
+    }
+}
+
+/// `models/spring_damper_node.lm`: a mass on a spring whose far end, a massless node, is held
+/// by a damper. With z = (x, v, n): x′ = v, m v′ = −k (x − n), c n′ = −k (n − x), solved by the
+/// matrix exponential, from x(0) = 0.01 m.
+#[test]
+fn massless_node_between_spring_and_damper_follows_the_matrix_exponential() {
+    let (m, k, c) = (1.0, 100.0, 5.0);
+    #[rustfmt::skip]
+    let a = DMatrix::from_row_slice(3, 3, &[
+        0.0,     1.0, 0.0,
+        -k / m,  0.0, k / m,
+        k / c,   0.0, -k / c,
+    ]);
+    let z0 = DVector::from_row_slice(&[0.01, 0.0, 0.0]);
+    let times = grid(2.0, 40);
+    let reference = exact(&a, &z0, &times);
+    for (form, model) in both_forms("spring_damper_node", &[]) {
+        check(
+            &format!("spring_damper_node, {form}"),
+            model.as_ref(),
+            &times,
+            &reference,
+            &[("x", 0), ("der(x)", 1), ("n", 2)],
+        );
+    }
+}
+
+/// The parallel-plate transducer of `models/transducer.lm` written by hand as an explicit ODE
+/// in (x, v, q): x′ = v, m v′ = q²/(2εA) − k x − c v, R q′ = U − q (d0 − x)/(εA); classical
+/// fourth-order Runge–Kutta with a step far below the electrical time constant
+/// R·εA/d0 ≈ 8.9 µs. Returns the states at each of `times` (multiples of `h`).
+fn transducer_by_hand(times: &[f64], h: f64) -> Vec<[f64; 3]> {
+    let (m, k, c) = (1e-3, 100.0, 0.05);
+    let (eps, area, d0, r, u) = (8.854e-12, 0.01, 1e-3, 1e5, 100.0);
+    let f = |z: [f64; 3]| {
+        let [x, v, q] = z;
+        [
+            v,
+            (q * q / (2.0 * eps * area) - k * x - c * v) / m,
+            (u - q * (d0 - x) / (eps * area)) / r,
+        ]
+    };
+    let axpy =
+        |z: [f64; 3], a: f64, d: [f64; 3]| [z[0] + a * d[0], z[1] + a * d[1], z[2] + a * d[2]];
+    let mut z = [0.0; 3];
+    let mut t = 0.0;
+    let mut out = Vec::with_capacity(times.len());
+    for &t_out in times {
+        while t < t_out - 0.5 * h {
+            let k1 = f(z);
+            let k2 = f(axpy(z, h / 2.0, k1));
+            let k3 = f(axpy(z, h / 2.0, k2));
+            let k4 = f(axpy(z, h, k3));
+            for i in 0..3 {
+                z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            t += h;
+        }
+        out.push(z);
+    }
+    out
+}
+
+/// The transducer (a charge without inductance coupled to a plate with inertia) against the
+/// hand-written Runge–Kutta solution, to 1e-6 of each state's largest magnitude at rtol 1e-8,
+/// and its energy audit below 1e-6 of the largest stored energy.
+#[test]
+fn electrostatic_transducer_matches_an_independent_solution_and_keeps_its_energy_balance() {
+    let t_end = 0.05;
+    let times = grid(t_end, 50);
+    let reference = transducer_by_hand(&times, 1e-7);
+    for (form, model) in both_forms("transducer", &[]) {
+        let config = BdfConfig {
+            rtol: RTOL,
+            atol: Atol::Scalar(1e-20),
+            max_steps: 1_000_000,
+            record_outputs: true,
+            ..BdfConfig::default()
+        };
+        let solution = runtime::solve(model.as_ref(), 0.0, t_end, &times, &config)
+            .unwrap_or_else(|e| panic!("transducer ({form}): {e}"));
+        let idx = [
+            state_index(model.as_ref(), "x"),
+            state_index(model.as_ref(), "der(x)"),
+            state_index(model.as_ref(), "q"),
+        ];
+        for (row, &i) in idx.iter().enumerate() {
+            let scale = reference.iter().map(|z| z[row].abs()).fold(0.0, f64::max);
+            for ((t, y), z) in solution.t.iter().zip(&solution.y).zip(&reference) {
+                let error = (y[i] - z[row]).abs() / scale;
+                assert!(
+                    error <= 1e-6,
+                    "transducer ({form}): state {row} at t = {t}: {:e}, by hand {:e} ({error:.1e})",
+                    y[i],
+                    z[row]
+                );
+            }
+        }
+        let output = |name: &str| {
+            (0..model.n_outputs())
+                .find(|&k| model.output_name(k) == name)
+                .unwrap_or_else(|| panic!("an output `{name}`"))
+        };
+        let (energy, audit) = (output("energy"), output("energy_audit"));
+        let (mut largest, mut drift) = (0.0f64, 0.0f64);
+        for out in &solution.outputs {
+            largest = largest.max(out[energy].abs());
+            drift = drift.max(out[audit].abs());
+        }
+        assert!(largest > 0.0, "the transducer stores energy");
+        assert!(
+            drift <= 1e-6 * largest,
+            "transducer ({form}): energy audit {drift:e} against the energy {largest:e}"
+        );
+    }
+}

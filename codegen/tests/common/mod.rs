@@ -132,5 +132,6 @@ pub(crate) fn oscillator() -> System {
         modes: None,
         checks: Checks::default(),
         switches: Vec::new(),
+        events: Vec::new(),
     }
 }

@@ -19,9 +19,9 @@ use crate::diagnostics::{Diagnostic, Label, Span};
 use crate::expr::{ExprId, SymId};
 use crate::mechanics::lower::{CoordClass, Lowering};
 use crate::mechanics::system::{
-    Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System,
+    Checks, EquationKind, StateRole, SysEquation, SysEvent, SysOutput, SysParam, SysState, System,
 };
-use crate::resolve::{EnergyKind, ResolvedModel};
+use crate::resolve::{EnergyKind, ResetTarget, ResolvedModel};
 
 /// Choices made when deriving a model.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -609,6 +609,99 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         }
     }
 
+    // Events: the condition as a function that becomes positive when it fires, and the states
+    // it resets.
+    let mut events = Vec::new();
+    for w in &model.events {
+        let (l, r) = (low.lower(&w.lhs), low.lower(&w.rhs));
+        let function = if w.greater {
+            low.pool.sub(l, r)
+        } else {
+            low.pool.sub(r, l)
+        };
+        let mut resets = Vec::new();
+        for reset in &w.resets {
+            let (sym, what) = match reset.target {
+                ResetTarget::Coord(i) => {
+                    let c = low.coord_of_decl[i];
+                    (low.coords[c].pos, low.coords[c].name.clone())
+                }
+                ResetTarget::Rate(i) => {
+                    let c = low.coord_of_decl[i];
+                    (low.coords[c].vel, format!("der({})", low.coords[c].name))
+                }
+                ResetTarget::State(i) => (low.extras[i].0, model.states[i].name.clone()),
+            };
+            let value = low.lower(&reset.value);
+            match states.iter().position(|s| s.y == sym) {
+                Some(state) => resets.push((state, value)),
+                None => diagnostics.push(Diagnostic {
+                    message: format!("`{what}` is not a state of the derived system"),
+                    primary: Label {
+                        span: reset.span,
+                        message: "cannot be reset".to_string(),
+                    },
+                    secondary: Vec::new(),
+                    notes: vec![format!(
+                        "the equations decide `{what}`: the rate of a coordinate without inertia, or a charge that appears only through its current"
+                    )],
+                    help: Some("reset a coordinate with inertia, its velocity, or a `state`".to_string()),
+                }),
+            }
+            let rates: Vec<SymId> = states.iter().map(|s| s.yp).collect();
+            if rates.iter().any(|&yp| low.pool.depends_on(value, yp)) {
+                diagnostics.push(Diagnostic {
+                    message: "a reset value uses a rate that is not a state".to_string(),
+                    primary: Label {
+                        span: reset.span,
+                        message: "uses the rate of a coordinate without inertia or of a `state`"
+                            .to_string(),
+                    },
+                    secondary: Vec::new(),
+                    notes: vec![
+                        "a reset is evaluated from the states just before the event".to_string(),
+                    ],
+                    help: Some(
+                        "write the new value in terms of coordinates, velocities and states"
+                            .to_string(),
+                    ),
+                });
+            }
+        }
+        let condition = format!(
+            "when {} {} {}",
+            low.pool.display(l),
+            if w.greater { ">" } else { "<" },
+            low.pool.display(r)
+        );
+        events.push(SysEvent {
+            name: condition,
+            function,
+            resets,
+        });
+    }
+
+    // A reset changes the energy at an instant (an impact with restitution e keeps e² of the
+    // kinetic energy): the supplied-work state takes the jump, so that the audit E − E(0) − W
+    // stays zero across events.
+    if let (Some(energy), Some(work)) = (
+        checks.energy,
+        states.iter().position(|s| s.role == StateRole::Work),
+    ) {
+        for event in &mut events {
+            let map: BTreeMap<SymId, ExprId> = event
+                .resets
+                .iter()
+                .map(|&(state, value)| (states[state].y, value))
+                .collect();
+            let after = low.pool.subst(energy, &map);
+            let jump = low.pool.sub(after, energy);
+            let w = low.pool.sym(states[work].y);
+            let value = low.pool.add(w, jump);
+            event.resets.push((work, value));
+        }
+    }
+
     // An output may not use the rate of an algebraic coordinate: the system does not have it.
     for (o, &expr) in model.outputs.iter().zip(&user_outputs) {
         for s in states
@@ -693,6 +786,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
         checks,
         pool: low.pool,
         switches: Vec::new(),
+        events,
     };
     crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
     crate::mechanics::checks::index_one_checks(&mut system, model)?;

@@ -17,7 +17,7 @@ mod text;
 pub use lagrange::{DeriveOptions, derive};
 pub use print::{equations_latex, equations_text, latex_name};
 pub use system::{
-    Checks, EquationKind, StateRole, Switch, SysEquation, SysOutput, SysParam, SysState, System,
-    SystemBug,
+    Checks, EquationKind, StateRole, Switch, SwitchReset, SysEquation, SysEvent, SysOutput,
+    SysParam, SysState, System, SystemBug,
 };
 pub use text::{expr_from_text, expr_from_text_with, lower_ast};

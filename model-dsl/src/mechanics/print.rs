@@ -49,6 +49,17 @@ pub fn equations_text(system: &System) -> String {
             }
         }
     }
+    for event in &system.events {
+        let _ = writeln!(out, "\nevent {}:", event.name);
+        for &(state, value) in &event.resets {
+            let _ = writeln!(
+                out,
+                "    reinit {} = {}",
+                system.states[state].name,
+                pool.display(value)
+            );
+        }
+    }
     out
 }
 

@@ -41,6 +41,19 @@ pub struct Switch {
     /// For g_k = a·t + b with a and b expressions of the parameters alone: (a, b), so that the
     /// crossing time −b/a is known without root finding.
     pub time_affine: Option<(ExprId, ExprId)>,
+    /// The `when` events on this switch.
+    pub resets: Vec<SwitchReset>,
+}
+
+/// A `when` event as the reset of a switch.
+#[derive(Clone, Debug)]
+pub struct SwitchReset {
+    /// The event as written, e.g. "when h < 0".
+    pub name: String,
+    /// The mode the switch takes when the event fires (its condition becomes true).
+    pub on_mode: i8,
+    /// (state index, new value), evaluated from the states before any is set.
+    pub assignments: Vec<(usize, ExprId)>,
 }
 
 /// The most characters of a switch's name taken from the call's text.
@@ -54,6 +67,9 @@ impl System {
     pub fn frozen(&self) -> System {
         let mut system = self.clone();
         if !system.switches.is_empty() {
+            return system;
+        }
+        if system.events.is_empty() && !has_discontinuity(&system) {
             return system;
         }
         let mut freezer = Freezer {
@@ -71,6 +87,22 @@ impl System {
             let place = format!("in output `{}`", system.outputs[k].name);
             let expr = system.outputs[k].expr;
             system.outputs[k].expr = freezer.freeze(&mut system.pool, expr, &place);
+        }
+        for event in self.events.clone() {
+            let function = freezer.freeze(&mut system.pool, event.function, &event.name);
+            let assignments = event
+                .resets
+                .iter()
+                .map(|&(state, value)| {
+                    (state, freezer.freeze(&mut system.pool, value, &event.name))
+                })
+                .collect();
+            let (k, orientation) = freezer.switch_of(&mut system.pool, function, &event.name);
+            freezer.switches[k].resets.push(SwitchReset {
+                name: event.name.clone(),
+                on_mode: orientation,
+                assignments,
+            });
         }
         let time = system.time;
         let state_syms: Vec<SymId> = system.states.iter().flat_map(|s| [s.y, s.yp]).collect();
@@ -121,6 +153,35 @@ impl Freezer {
         self.map[&root]
     }
 
+    /// The switch of the switching function `g` (frozen), made on first use with the name
+    /// `name`, and the orientation of g relative to the switch's function (g and −g share
+    /// one switch).
+    fn switch_of(&mut self, pool: &mut ExprPool, g: ExprId, name: &str) -> (usize, i8) {
+        let minus_g = pool.neg(g);
+        let (canonical, orientation) = if g.index() <= minus_g.index() {
+            (g, 1)
+        } else {
+            (minus_g, -1)
+        };
+        let k = match self.index.get(&canonical) {
+            Some(&k) => k,
+            None => {
+                let k = self.switches.len();
+                let mode = pool.new_symbol(&format!("mode_{}", k + 1));
+                self.switches.push(Switch {
+                    name: name.to_string(),
+                    function: canonical,
+                    mode,
+                    time_affine: None,
+                    resets: Vec::new(),
+                });
+                self.index.insert(canonical, k);
+                k
+            }
+        };
+        (k, orientation)
+    }
+
     /// The frozen form of a discontinuous call `original` of `f` with switching function `g`
     /// (frozen already), or `None` when g is fixed by the parameters.
     fn switch(
@@ -135,31 +196,11 @@ impl Freezer {
         if pool.free_symbols(g).iter().all(|s| self.params.contains(s)) {
             return None;
         }
-        let minus_g = pool.neg(g);
-        let (canonical, orientation) = if g.index() <= minus_g.index() {
-            (g, 1)
-        } else {
-            (minus_g, -1)
-        };
-        let k = match self.index.get(&canonical) {
-            Some(&k) => k,
-            None => {
-                let k = self.switches.len();
-                let mode = pool.new_symbol(&format!("mode_{}", k + 1));
-                let mut text = pool.display(original).to_string();
-                if text.chars().count() > NAME_CHARS {
-                    text = text.chars().take(NAME_CHARS).collect::<String>() + "…";
-                }
-                self.switches.push(Switch {
-                    name: format!("{text} {place}"),
-                    function: canonical,
-                    mode,
-                    time_affine: None,
-                });
-                self.index.insert(canonical, k);
-                k
-            }
-        };
+        let mut text = pool.display(original).to_string();
+        if text.chars().count() > NAME_CHARS {
+            text = text.chars().take(NAME_CHARS).collect::<String>() + "…";
+        }
+        let (k, orientation) = self.switch_of(pool, g, &format!("{text} {place}"));
         let m = pool.sym(self.switches[k].mode);
         let sign = if orientation == 1 { m } else { pool.neg(m) };
         let step = pool.call(Func::Step, &[sign]);
@@ -180,6 +221,25 @@ impl Freezer {
             _ => unreachable!("only discontinuous functions are switches"),
         })
     }
+}
+
+/// Whether any residual or output contains a discontinuous function.
+fn has_discontinuity(system: &System) -> bool {
+    let roots: Vec<ExprId> = system
+        .equations
+        .iter()
+        .map(|e| e.residual)
+        .chain(system.outputs.iter().map(|o| o.expr))
+        .collect();
+    system.pool.postorder(&roots).into_iter().any(|n| {
+        matches!(
+            system.pool.node(n),
+            Node::Call(
+                Func::Sign | Func::Step | Func::Abs | Func::Min | Func::Max,
+                _
+            )
+        )
+    })
 }
 
 /// (a, b) with g = a·t + b, when g depends on time and parameters only, affinely.

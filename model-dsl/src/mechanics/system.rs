@@ -11,7 +11,7 @@
 //! This module knows nothing of the source syntax.
 
 use crate::expr::{ExprId, ExprPool, SymId};
-pub use crate::mechanics::switches::Switch;
+pub use crate::mechanics::switches::{Switch, SwitchReset};
 
 /// A derived system of equations, ready for code generation or interpretation.
 #[derive(Clone, Debug)]
@@ -38,6 +38,20 @@ pub struct System {
     pub checks: Checks,
     /// The switches of the frozen form ([`System::frozen`]); empty in a system as derived.
     pub switches: Vec<Switch>,
+    /// The `when` events of the model.
+    pub events: Vec<SysEvent>,
+}
+
+/// A `when` event: it fires at the instant `function` becomes positive (crosses zero upward),
+/// and sets each reset state to its value computed from the states just before.
+#[derive(Clone, Debug)]
+pub struct SysEvent {
+    /// Where it is written, for messages.
+    pub name: String,
+    /// The condition as a function that is positive where the condition holds.
+    pub function: ExprId,
+    /// (state index, new value), all computed before any is set.
+    pub resets: Vec<(usize, ExprId)>,
 }
 
 /// The physical consistency checks of a derived model (see `mechanics::checks`).
@@ -264,6 +278,12 @@ impl System {
         }
         for o in &self.outputs {
             check(format!("output `{}`", o.name), o.expr, &allowed)?;
+        }
+        for e in &self.events {
+            check(e.name.clone(), e.function, &allowed)?;
+            for &(_, value) in &e.resets {
+                check(e.name.clone(), value, &allowed)?;
+            }
         }
         for s in &self.states {
             check(

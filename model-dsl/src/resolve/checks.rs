@@ -655,3 +655,156 @@ impl Resolver {
         }
     }
 }
+
+impl Resolver {
+    /// Resolves `when LHS < RHS: reinit TARGET = VALUE, ...`: the condition's sides share a
+    /// unit, every target is a coordinate, its rate or a user state, given a value of its unit
+    /// once.
+    pub(super) fn when(
+        &mut self,
+        lhs: &Expr,
+        greater: bool,
+        rhs: &Expr,
+        resets: &[ast::Reinit],
+        span: Span,
+    ) -> Option<WhenDecl> {
+        let (l, r) = (self.expr(lhs, Ctx::TOP), self.expr(rhs, Ctx::TOP));
+        let (Some(l), Some(r)) = (l, r) else {
+            return None;
+        };
+        if !(Self::same_unit(&l, &r.unit) || Self::same_unit(&r, &l.unit)) {
+            self.error(
+                Diagnostic::error(
+                    format!(
+                        "the sides of a `when` condition must have the same unit, found `{}` and `{}`",
+                        l.unit, r.unit
+                    ),
+                    l.span,
+                    format!("this is `{}`", l.unit),
+                )
+                .with_secondary(r.span, format!("this is `{}`", r.unit)),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut ok = true;
+        for reset in resets {
+            let Some((target, unit, name)) = self.reset_target(&reset.target) else {
+                ok = false;
+                continue;
+            };
+            let span = reset.target.span.to(reset.value.span);
+            if let Some(first) = out.iter().find(|d: &&ResetDecl| d.target == target) {
+                self.error(
+                    Diagnostic::error(
+                        format!("`{name}` is reset twice by one event"),
+                        span,
+                        "again here",
+                    )
+                    .with_secondary(first.span, "first here"),
+                );
+                ok = false;
+                continue;
+            }
+            let Some(mut value) = self.expr(&reset.value, Ctx::TOP) else {
+                ok = false;
+                continue;
+            };
+            if let Some(unit) = unit {
+                if is_number_literal(&value) {
+                    set_unit(&mut value, unit);
+                } else if !self.expect_unit(&value, &unit, &format!("the new value of `{name}`")) {
+                    ok = false;
+                    continue;
+                }
+            }
+            out.push(ResetDecl {
+                target,
+                value,
+                span,
+            });
+        }
+        ok.then_some(WhenDecl {
+            lhs: l,
+            rhs: r,
+            greater,
+            resets: out,
+            span,
+        })
+    }
+
+    /// The state a `reinit` sets, its unit (when known) and its name as written.
+    fn reset_target(&mut self, target: &Expr) -> Option<(ResetTarget, Option<Unit>, String)> {
+        let (name, rate) = match &target.strip_parens().kind {
+            ExprKind::Name(n) => (n.clone(), false),
+            ExprKind::Call { func, args }
+                if matches!(&func.kind, ExprKind::Name(n) if n == "der") && args.len() == 1 =>
+            {
+                match &args[0].strip_parens().kind {
+                    ExprKind::Name(n) => (n.clone(), true),
+                    _ => (String::new(), true),
+                }
+            }
+            _ => (String::new(), false),
+        };
+        let invalid = |this: &mut Self, message: String, label: &str| {
+            this.error(
+                Diagnostic::error(message, target.span, label.to_string()).with_help(
+                    "`reinit` sets a coordinate (`x`), its rate (`der(x)`) or a `state`",
+                ),
+            );
+            None
+        };
+        if name.is_empty() {
+            return invalid(
+                self,
+                "`reinit` needs a state to set".to_string(),
+                "expected `NAME` or `der(NAME)`",
+            );
+        }
+        let written = if rate {
+            format!("der({name})")
+        } else {
+            name.clone()
+        };
+        match self.symbols.get(&name).map(|e| e.symbol.clone()) {
+            Some(Symbol::Coord(i)) => {
+                let unit = self.coord_units[i];
+                if rate {
+                    let per_second = Unit::symbol("s").expect("base unit");
+                    Some((
+                        ResetTarget::Rate(i),
+                        unit.map(|u| u.div(&per_second)),
+                        written,
+                    ))
+                } else {
+                    Some((ResetTarget::Coord(i), unit, written))
+                }
+            }
+            Some(Symbol::State(i)) if !rate => {
+                Some((ResetTarget::State(i), self.state_units[i], written))
+            }
+            Some(Symbol::Poisoned) => None,
+            Some(Symbol::Algebraic(_)) => invalid(
+                self,
+                format!("`{name}` is an algebraic unknown: its equation decides its value"),
+                "cannot be reset",
+            ),
+            Some(_) => invalid(
+                self,
+                format!("`{written}` is not a state that an event can reset"),
+                "not a coordinate, rate or state",
+            ),
+            None => {
+                let candidates: Vec<String> = self.symbols.keys().cloned().collect();
+                let mut d =
+                    Diagnostic::error(format!("unknown name `{name}`"), target.span, "not defined");
+                if let Some(best) = suggest(&name, candidates.iter().map(String::as_str)) {
+                    d = d.with_help(format!("did you mean `{best}`?"));
+                }
+                self.error(d);
+                None
+            }
+        }
+    }
+}

@@ -537,6 +537,7 @@ impl Resolver {
         let mut voltages = Vec::new();
         let mut equations = Vec::new();
         let mut outputs = Vec::new();
+        let mut events = Vec::new();
         let mut variants: Option<((usize, usize), Span)> = None;
         let mut variants_seen: Option<Span> = None;
         for stmt in statements {
@@ -614,6 +615,16 @@ impl Resolver {
                         allow_units: reason(allow),
                         span: stmt.span,
                     });
+                }
+                StmtKind::When {
+                    lhs,
+                    greater,
+                    rhs,
+                    resets,
+                } => {
+                    if let Some(event) = self.when(lhs, *greater, rhs, resets, stmt.span) {
+                        events.push(event);
+                    }
                 }
                 StmtKind::Output {
                     name,
@@ -740,6 +751,7 @@ impl Resolver {
             forces,
             voltages,
             outputs,
+            events,
             variants: variants.map(|(range, _)| range),
             variants_span: variants.map(|(_, span)| span),
         };
@@ -883,6 +895,13 @@ impl ResolvedModel {
         }
         for o in &mut self.outputs {
             f(&mut o.expr);
+        }
+        for w in &mut self.events {
+            f(&mut w.lhs);
+            f(&mut w.rhs);
+            for r in &mut w.resets {
+                f(&mut r.value);
+            }
         }
     }
 }

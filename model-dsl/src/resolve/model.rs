@@ -31,6 +31,8 @@ pub struct ResolvedModel {
     pub forces: Vec<Generalised>,
     pub voltages: Vec<Generalised>,
     pub outputs: Vec<OutputDecl>,
+    /// `when` events, in source order.
+    pub events: Vec<WhenDecl>,
     /// `variants modes = A .. B`, inclusive.
     pub variants: Option<(usize, usize)>,
     /// The span of the `variants` statement.
@@ -326,4 +328,36 @@ impl RExpr {
             _ => false,
         }
     }
+}
+
+/// `when LHS < RHS: reinit TARGET = VALUE, ...` (or `>`): an event at the instant the
+/// condition becomes true.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WhenDecl {
+    pub lhs: RExpr,
+    pub rhs: RExpr,
+    /// `>` (true) or `<` (false).
+    pub greater: bool,
+    pub resets: Vec<ResetDecl>,
+    pub span: Span,
+}
+
+/// One `reinit TARGET = VALUE` of a `when`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResetDecl {
+    pub target: ResetTarget,
+    /// The new value, evaluated with the states just before the event.
+    pub value: RExpr,
+    pub span: Span,
+}
+
+/// What a `reinit` sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResetTarget {
+    /// A coordinate or charge itself (`model.coords[i]`).
+    Coord(usize),
+    /// Its rate `der(NAME)`: a velocity or current.
+    Rate(usize),
+    /// A user `state` (`model.states[i]`).
+    State(usize),
 }

@@ -243,6 +243,29 @@ impl ResolvedModel {
                 desc(&o.description)
             );
         }
+        for w in &self.events {
+            let resets: Vec<String> = w
+                .resets
+                .iter()
+                .map(|r| {
+                    let target = match r.target {
+                        ResetTarget::Coord(i) => self.coords[i].name.clone(),
+                        ResetTarget::Rate(i) => format!("der({})", self.coords[i].name),
+                        ResetTarget::State(i) => self.states[i].name.clone(),
+                    };
+                    format!("reinit {target} = {}", self.expr_to_string(&r.value))
+                })
+                .collect();
+            let _ = writeln!(
+                out,
+                "when [{}] {} {} {}: {}",
+                w.lhs.unit,
+                self.expr_to_string(&w.lhs),
+                if w.greater { ">" } else { "<" },
+                self.expr_to_string(&w.rhs),
+                resets.join(", ")
+            );
+        }
         if let Some((lo, hi)) = self.variants {
             let _ = writeln!(out, "variants modes = {lo} .. {hi}");
         }

@@ -138,6 +138,15 @@ pub enum StmtKind {
     },
     /// `initial der(NAME) = EXPR`; `target` is the written `der(NAME)`.
     Initial { target: Expr, value: Expr },
+    /// `when LHS < RHS: reinit TARGET = EXPR, ...` (or `>`): an event where the condition
+    /// becomes true, with the states it resets.
+    When {
+        lhs: Expr,
+        /// `>` (true), `<` (false).
+        greater: bool,
+        rhs: Expr,
+        resets: Vec<Reinit>,
+    },
     /// `kinetic = EXPR` and the other energy-like statements.
     Energy {
         kind: EnergyKind,
@@ -318,4 +327,11 @@ impl fmt::Display for Expr {
             },
         }
     }
+}
+
+/// `reinit TARGET = VALUE` in a `when` statement; `target` is as written (`x`, `der(x)`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reinit {
+    pub target: Expr,
+    pub value: Expr,
 }

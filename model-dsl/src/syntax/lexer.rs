@@ -30,6 +30,10 @@ pub(crate) enum TokenKind {
     Eq,
     Colon,
     DotDot,
+    /// `<` or `<=` (a `when` condition; a crossing does not tell them apart).
+    Less,
+    /// `>` or `>=`.
+    Greater,
     /// The end of a statement.
     Newline,
     Eof,
@@ -55,6 +59,8 @@ impl TokenKind {
             TokenKind::Eq => "`=`".into(),
             TokenKind::Colon => "`:`".into(),
             TokenKind::DotDot => "`..`".into(),
+            TokenKind::Less => "`<`".into(),
+            TokenKind::Greater => "`>`".into(),
             TokenKind::Newline => "the end of the line".into(),
             TokenKind::Eof => "the end of the file".into(),
         }
@@ -72,6 +78,8 @@ impl TokenKind {
                 | TokenKind::Eq
                 | TokenKind::Comma
                 | TokenKind::DotDot
+                | TokenKind::Less
+                | TokenKind::Greater
         )
     }
 }
@@ -166,6 +174,18 @@ impl Lexer<'_> {
                 '.' if self.peek_at(1) == Some('.') => {
                     self.pos += 2;
                     self.push(TokenKind::DotDot, start);
+                }
+                '<' | '>' => {
+                    self.pos += 1;
+                    if self.peek() == Some('=') {
+                        self.pos += 1;
+                    }
+                    let kind = if c == '<' {
+                        TokenKind::Less
+                    } else {
+                        TokenKind::Greater
+                    };
+                    self.push(kind, start);
                 }
                 _ => {
                     self.pos += c.len_utf8();

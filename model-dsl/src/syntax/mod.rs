@@ -21,6 +21,7 @@ pub(crate) const STATEMENT_KEYWORDS: &[&str] = &[
     "charge",
     "field",
     "initial",
+    "when",
     "kinetic",
     "potential",
     "magnetic",

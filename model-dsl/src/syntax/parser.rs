@@ -5,8 +5,8 @@
 //! It knows the statement grammar of `docs/language.md` but nothing about what names mean.
 
 use super::ast::{
-    AllowUnits, BasisClause, BinOp, EnergyKind, Expr, ExprKind, Ident, Model, Stmt, StmtKind,
-    StrLit, UnitAnn,
+    AllowUnits, BasisClause, BinOp, EnergyKind, Expr, ExprKind, Ident, Model, Reinit, Stmt,
+    StmtKind, StrLit, UnitAnn,
 };
 use super::lexer::{Token, TokenKind};
 use super::{STATEMENT_KEYWORDS, is_keyword};
@@ -337,6 +337,50 @@ impl<'a> Parser<'a> {
                 self.expect(&TokenKind::Eq, "`=` and the initial value")?;
                 let value = self.expr()?;
                 Ok(StmtKind::Initial { target, value })
+            }
+            "when" => {
+                self.bump();
+                let lhs = self.expr()?;
+                let greater = match self.peek() {
+                    TokenKind::Less => false,
+                    TokenKind::Greater => true,
+                    _ => {
+                        return Err(self
+                            .unexpected("`<` or `>` in the condition")
+                            .with_help("a `when` condition compares two expressions: `when x > x_max: reinit der(x) = -e*der(x)`"));
+                    }
+                };
+                self.bump();
+                let rhs = self.expr()?;
+                self.expect(&TokenKind::Colon, "`:` and what the event does")?;
+                let mut resets = Vec::new();
+                loop {
+                    match self.peek() {
+                        TokenKind::Ident(word) if word == "reinit" => {
+                            self.bump();
+                        }
+                        _ => {
+                            return Err(self
+                                .unexpected("`reinit`")
+                                .with_help("an event resets states: `reinit der(x) = -e*der(x)`, several separated by commas"));
+                        }
+                    }
+                    let target = self.expr()?;
+                    self.expect(&TokenKind::Eq, "`=` and the state's new value")?;
+                    let value = self.expr()?;
+                    resets.push(Reinit { target, value });
+                    if self.at(&TokenKind::Comma) {
+                        self.bump();
+                    } else {
+                        break;
+                    }
+                }
+                Ok(StmtKind::When {
+                    lhs,
+                    greater,
+                    rhs,
+                    resets,
+                })
             }
             "force" | "voltage" => {
                 self.bump();

@@ -112,6 +112,16 @@ pub struct RunOptions {
     /// ode15s, up to 26 % longer steps for the same error) or `bdf` (SUNDIALS IDA's).
     #[arg(long, value_enum, default_value_t = FormulaArg::Ndf)]
     pub formula: FormulaArg,
+    /// Times (s) where the solver stops exactly and restarts at order 1, e.g. `--stop-at
+    /// 0.1,0.25`: user breakpoints, such as the corners of an input the model cannot see. The
+    /// model's own discontinuities (`step(t - t_on)`, limiters, `when`) are found without them.
+    #[arg(
+        long = "stop-at",
+        value_name = "T,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub stop_at: Vec<f64>,
 }
 
 /// The choices of `--formula`.
@@ -145,6 +155,7 @@ impl RunOptions {
             max_order: usize::from(self.max_order),
             tolerance_fraction: self.tolerance_fraction,
             formula: self.formula.into(),
+            stop_at: self.stop_at.clone(),
             ..RunSettings::default()
         }
     }
