@@ -254,8 +254,69 @@ fn energy_balance_holds_along_the_equations_of_motion() {
         "solenoid",
         "rlc",
         "dc_motor_arm",
+        "rc_charging",
+        "transducer",
+        "spring_damper_node",
+        "bouncing_ball",
     ] {
-        let mut system = compile(name);
+        energy_balance_holds(compile(name), name);
+    }
+    // A user state inside an energy: the power counts its change, −∂L/∂q·q′.
+    let source = "model state_energy \"a plate on a spring attracted by a charge that a user state carries\"
+param m = 1 [kg]
+param k = 100 [N/m]
+param c = 1 [N*s/m]
+param C0 = 1e-3 [F]
+param d = 0.1 [m]
+param R = 10 [Ohm]
+param I0 = 0.1 [A]
+coord x [m] = 0.01
+state q [C] = 1e-3 \"the charge, fed by a current source through a leak\"
+kinetic = 1/2*m*der(x)^2
+potential = 1/2*k*x^2
+electric = q^2*(1 + x/d)/(2*C0)
+dissipation = 1/2*c*der(x)^2
+equation feed: der(q) = I0 - q*(1 + x/d)/(R*C0)
+";
+    let system = model_dsl::compile(source, &DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("{}", model_dsl::diagnostics::render(&d, "state_energy.lm", source)));
+    let power = system.checks.power.expect("power");
+    let q = system.states.iter().find(|s| s.name == "q").expect("state q");
+    assert!(
+        system.pool.depends_on(power, q.yp),
+        "the power counts der(q): {}",
+        system.pool.display(power)
+    );
+    energy_balance_holds(system, "state_energy");
+}
+
+/// An energy that depends on an algebraic unknown has no rate for dE/dt: the audit is left
+/// out, with the reason, rather than wrong.
+#[test]
+fn an_energy_of_an_algebraic_unknown_leaves_the_audit_out_and_says_why() {
+    let source = "model algebraic_energy \"a spring whose rest length is an algebraic unknown\"
+param m = 1 [kg]
+param k = 100 [N/m]
+param l = 0.1 [m]
+coord x [m] = 0.01
+algebraic s [m] = 0 \"the rest length\"
+kinetic = 1/2*m*der(x)^2
+potential = 1/2*k*(x - s)^2
+equation rest: s = l*x/(x + l)
+";
+    let system = model_dsl::compile(source, &DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("{}", model_dsl::diagnostics::render(&d, "a.lm", source)));
+    let note = system.checks.audit_note.as_deref().expect("a note");
+    assert!(note.contains("algebraic unknown `s`"), "{note}");
+    assert!(system.checks.power.is_none() && system.checks.energy.is_none());
+    assert!(
+        !system.outputs.iter().any(|o| o.name == "energy_audit"),
+        "no audit output"
+    );
+}
+
+fn energy_balance_holds(mut system: System, name: &str) {
+    {
         let energy = system.checks.energy.expect("energy");
         let power = system.checks.power.expect("power");
         // dE/dt = Σ ∂E/∂yᵢ·y′ᵢ + ∂E/∂t.
@@ -310,6 +371,55 @@ fn energy_balance_holds_along_the_equations_of_motion() {
             );
         }
     }
+}
+
+/// The RC circuit's equation is first order in its charge: the charge is the state, its rate
+/// the state's y′, and the equation R·q′ + q/C = U; `lmc check`'s facts are recorded.
+#[test]
+fn a_charge_without_inductance_is_a_first_order_coordinate() {
+    let mut system = compile("rc_charging");
+    let names: Vec<&str> = system.states.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["q", "W_supplied"]);
+    assert_eq!(system.states[0].role, mechanics::StateRole::FirstOrder);
+    assert!(system.states[0].differential);
+    let expected = hand(&mut system, "R*der(q) + q/C - U", &BTreeMap::new());
+    assert_same(&mut system, "voltage equation of q (first order)", expected);
+    assert_eq!(system.checks.first_order_coordinates, ["q"]);
+    assert!(system.checks.first_order_block.is_some_and(|r| r > 0.1));
+    assert!(system.checks.index_one.is_some_and(|r| r > 0.1));
+}
+
+/// Rejections with the coordinates named: a first-order coordinate with no rate term (its
+/// block is singular), and a rate coupled to another without an inertia of its own.
+#[test]
+fn singular_first_order_blocks_and_indefinite_couplings_are_reported() {
+    let shared = "model shared_resistor \"two capacitors whose currents meet in one resistor\"
+param C = 1e-6 [F]
+param R = 10 [Ohm]
+param U = 1 [V]
+charge q = 0
+charge p = 0
+electric = q^2/(2*C) + p^2/(2*C)
+dissipation = 1/2*R*(der(q) + der(p))^2
+voltage q = U
+";
+    let err = model_dsl::compile(shared, &DeriveOptions::default()).expect_err("refused");
+    let text = model_dsl::diagnostics::render(&err, "shared.lm", shared);
+    assert!(text.contains("first-order block"), "{text}");
+    assert!(text.contains("`q`") && text.contains("`p`"), "{text}");
+
+    let coupled = "model coupled \"a rate coupling without an inertia\"
+param m = 1 [kg]
+param b = 1 [kg]
+param k = 1 [N/m]
+coord x [m] = 0
+coord y [m] = 0
+kinetic = 1/2*m*der(x)^2 + b*der(x)*der(y)
+potential = 1/2*k*(x^2 + y^2)
+";
+    let err = model_dsl::compile(coupled, &DeriveOptions::default()).expect_err("refused");
+    let text = model_dsl::diagnostics::render(&err, "coupled.lm", coupled);
+    assert!(text.contains("indefinite") && text.contains("`y`"), "{text}");
 }
 
 #[test]
@@ -497,4 +607,32 @@ potential = 1/2*integral(E*I*dx(w, 2)^2, x)
     for (f, r) in got.iter().zip(reference) {
         assert!((f - r).abs() < 0.6e-4 * r, "{got:?} vs {reference:?}");
     }
+}
+
+/// Two capacitors in series on a source, no resistance: the charge's rate appears in no
+/// equation, so the charge is an algebraic unknown (q = U·C₁C₂/(C₁ + C₂)); the power U·q′
+/// would need its rate, so the audit is left out with the reason, and an output of its rate
+/// is an error.
+#[test]
+fn a_charge_whose_rate_appears_nowhere_is_algebraic() {
+    let source = "model divider \"two capacitors in series on a source\"
+param C1 = 1e-6 [F]
+param C2 = 2e-6 [F]
+param U = 3 [V]
+charge q = 0
+electric = q^2/(2*C1) + q^2/(2*C2)
+voltage q = U
+";
+    let system = model_dsl::compile(source, &DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("{}", model_dsl::diagnostics::render(&d, "d.lm", source)));
+    let q = &system.states[0];
+    assert_eq!((q.name.as_str(), q.differential), ("q", false));
+    assert_eq!(system.checks.algebraic_coordinates, ["q"]);
+    let note = system.checks.audit_note.as_deref().expect("a note");
+    assert!(note.contains("der(q)"), "{note}");
+
+    let with_output = format!("{source}output i = der(q)\n");
+    let err = model_dsl::compile(&with_output, &DeriveOptions::default()).expect_err("refused");
+    let text = model_dsl::diagnostics::render(&err, "d.lm", &with_output);
+    assert!(text.contains("output `i` uses der(q)"), "{text}");
 }

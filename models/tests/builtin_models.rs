@@ -62,7 +62,7 @@ fn names_and_selection() {
     let error = registry::select("nope", None).expect_err("unknown model");
     assert_eq!(
         error.to_string(),
-        "unknown model `nope`; built-in models: cart_pendulum, dc_motor_arm, frms, frms_paper, pi_motor, rlc, solenoid"
+        "unknown model `nope`; built-in models: bouncing_ball, cart_pendulum, dc_motor_arm, frms, frms_paper, pi_drive, pi_motor, rc_charging, rlc, solenoid, spring_damper_node, transducer"
     );
     let error = registry::select("frms", Some(9)).expect_err("no 9-mode variant");
     assert_eq!(

@@ -100,7 +100,7 @@ fn errors_are_one_line_with_the_choices() {
     let cases: [(&[&str], &str); 5] = [
         (
             &["states", "nope"],
-            "error: unknown model `nope`; built-in models: cart_pendulum, dc_motor_arm, frms, frms_paper, pi_motor, rlc, solenoid\n",
+            "error: unknown model `nope`; built-in models: bouncing_ball, cart_pendulum, dc_motor_arm, frms, frms_paper, pi_drive, pi_motor, rc_charging, rlc, solenoid, spring_damper_node, transducer\n",
         ),
         (
             &["states", "frms", "--modes", "9"],

@@ -294,6 +294,8 @@ pub(crate) fn index_one_checks(
     }
     let values = initial_values(system);
     let mut diagnostics = Vec::new();
+    // Derivatives in a copy of the pool, so that the system's own nodes stay as derived.
+    let mut pool = system.pool.clone();
 
     // The first-order block.
     let differential_first: Vec<usize> = first_order
@@ -342,9 +344,9 @@ pub(crate) fn index_one_checks(
             } else {
                 state.y
             };
-            if system.pool.depends_on(residual, sym) {
-                let d = system.pool.diff(residual, sym);
-                whole[(i, j)] = system.pool.eval(d, &values);
+            if pool.depends_on(residual, sym) {
+                let d = pool.diff(residual, sym);
+                whole[(i, j)] = pool.eval(d, &values);
             }
         }
     }

@@ -859,32 +859,36 @@ fn first_order_coordinates(
 ) -> Vec<bool> {
     let n = low.coords.len();
     let mut first_order = vec![false; n];
-    let vanishes = |low: &mut Lowering<'_>, e: ExprId| {
-        if low.pool.is_zero(e) {
+    // The test's derivatives and expansions are made in a copy of the pool, so that the
+    // derivation's own nodes (and the generated code's names that follow their order) are
+    // the same with and without it.
+    let mut pool = low.pool.clone();
+    let vanishes = |pool: &mut crate::expr::ExprPool, e: ExprId| {
+        if pool.is_zero(e) {
             return true;
         }
-        let expanded = low.pool.expand(e);
-        low.pool.is_zero(expanded)
+        let expanded = pool.expand(e);
+        pool.is_zero(expanded)
     };
     for c in 0..n {
         let vel = low.coords[c].vel;
         let momentum = coord_equations[c].momentum;
-        if !low.pool.depends_on(momentum, vel) {
+        if !pool.depends_on(momentum, vel) {
             first_order[c] = true;
             continue;
         }
-        let diagonal = low.pool.diff(momentum, vel);
-        first_order[c] = vanishes(low, diagonal);
+        let diagonal = pool.diff(momentum, vel);
+        first_order[c] = vanishes(&mut pool, diagonal);
     }
     for c in (0..n).filter(|&c| first_order[c]) {
         let momentum = coord_equations[c].momentum;
         for s in (0..n).filter(|&s| s != c) {
             let vel_s = low.coords[s].vel;
-            if !low.pool.depends_on(momentum, vel_s) {
+            if !pool.depends_on(momentum, vel_s) {
                 continue;
             }
-            let coupling = low.pool.diff(momentum, vel_s);
-            if vanishes(low, coupling) {
+            let coupling = pool.diff(momentum, vel_s);
+            if vanishes(&mut pool, coupling) {
                 continue;
             }
             let (name, other) = (low.coords[c].name.clone(), low.coords[s].name.clone());
