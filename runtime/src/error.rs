@@ -245,4 +245,47 @@ pub enum SolveError {
         /// The limit.
         max_steps: usize,
     },
+    /// A switch's function sits on g = 0 with both branches driving it back there: the exact
+    /// solution slides or sticks on the switching surface (Filippov), which integration on
+    /// frozen branches cannot follow; it would chatter without end.
+    #[error(
+        "switch {switch_idx} (`{switch}`) chatters at t = {t}: g = 0 there and both of its branches drive g back to zero, so the solution slides or sticks on g = 0 (e.g. sign(v) at v = 0: Coulomb friction at rest), which integration on frozen branches cannot follow; use a smooth approximation such as smooth_sign(v, w) or a stick-slip model"
+    )]
+    Sliding {
+        /// The time.
+        t: f64,
+        /// The switch.
+        switch_idx: usize,
+        /// Its name ([`crate::DaeModel::switch_name`]).
+        switch: String,
+    },
+    /// Too many state events in too short a time (a Zeno accumulation or chattering).
+    #[error(
+        "switch {switch_idx} (`{switch}`) chatters at t = {t}: {events} events within {span:e} s (Zeno behaviour: e.g. a ball coming to rest by ever shorter bounces, or sign(v) dithering at v = 0 where the model sticks); use a smooth approximation such as smooth_sign(v, w), a stick-slip or resting-contact model, or stop the run there"
+    )]
+    Chattering {
+        /// The time of the last event.
+        t: f64,
+        /// The switch with the most events in the window.
+        switch_idx: usize,
+        /// Its name.
+        switch: String,
+        /// The events in the window.
+        events: usize,
+        /// The time they spanned.
+        span: f64,
+    },
+    /// The event iteration (modes re-chosen from the signs of the switching functions after
+    /// each restart) did not settle.
+    #[error(
+        "the event iteration at t = {t} did not settle after {passes} passes; still changing: {switches}"
+    )]
+    EventIterationLimit {
+        /// The time of the event.
+        t: f64,
+        /// The passes made.
+        passes: usize,
+        /// The switches that changed in the last pass, by name.
+        switches: String,
+    },
 }

@@ -12,6 +12,10 @@ use std::fmt;
 /// is `nje`, `lu_factorizations` is `nsetups`, `newton_iters` is `nni`, `newton_conv_fails` is
 /// `ncfn` and `error_test_fails` is `netf`. Residual evaluations of the consistent-initial-value
 /// computation are counted apart, in `ic_residual_evals`.
+///
+/// The event counters (`restarts`, `time_events`, `state_events`, `resets`) are counted by
+/// [`crate::HybridSolver`] only (a plain [`crate::Solver`] leaves them zero), and `Display`
+/// prints them only when one is non-zero.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Statistics {
     /// Accepted steps.
@@ -40,6 +44,43 @@ pub struct Statistics {
     pub next_step: f64,
     /// `order_histogram[k - 1]` counts the accepted steps taken with order k.
     pub order_histogram: [usize; 5],
+    /// Restarts of the integration at order 1 (after events and at user stop times).
+    pub restarts: usize,
+    /// Switches that changed at a time event (a stop at a [`crate::DaeModel::time_switch`]).
+    pub time_events: usize,
+    /// Switches that changed at a located zero crossing of their switching function.
+    pub state_events: usize,
+    /// Calls of [`crate::DaeModel::reset`] that changed the state.
+    pub resets: usize,
+}
+
+impl Statistics {
+    /// Adds the counters of a later segment (`later`) to these: every count and the order
+    /// histogram are summed; the last order and step sizes are the later segment's once it
+    /// has taken a step.
+    pub(crate) fn accumulate(&mut self, later: &Statistics) {
+        self.steps += later.steps;
+        self.residual_evals += later.residual_evals;
+        self.jac_residual_evals += later.jac_residual_evals;
+        self.ic_residual_evals += later.ic_residual_evals;
+        self.jacobian_evals += later.jacobian_evals;
+        self.lu_factorizations += later.lu_factorizations;
+        self.newton_iters += later.newton_iters;
+        self.newton_conv_fails += later.newton_conv_fails;
+        self.error_test_fails += later.error_test_fails;
+        if later.steps > 0 {
+            self.last_order = later.last_order;
+            self.last_step = later.last_step;
+            self.next_step = later.next_step;
+        }
+        for (total, count) in self.order_histogram.iter_mut().zip(later.order_histogram) {
+            *total += count;
+        }
+        self.restarts += later.restarts;
+        self.time_events += later.time_events;
+        self.state_events += later.state_events;
+        self.resets += later.resets;
+    }
 }
 
 impl fmt::Display for Statistics {
@@ -59,6 +100,13 @@ impl fmt::Display for Statistics {
         write!(f, "order histogram (1..5)    ")?;
         for count in self.order_histogram {
             write!(f, " {count}")?;
+        }
+        if self.restarts + self.time_events + self.state_events + self.resets > 0 {
+            writeln!(f)?;
+            writeln!(f, "restarts                   {}", self.restarts)?;
+            writeln!(f, "time events                {}", self.time_events)?;
+            writeln!(f, "state events               {}", self.state_events)?;
+            write!(f, "resets                     {}", self.resets)?;
         }
         Ok(())
     }
