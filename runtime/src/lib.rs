@@ -99,6 +99,7 @@
 
 mod config;
 mod error;
+mod hybrid;
 mod ic;
 mod linear;
 mod model;
@@ -111,6 +112,7 @@ mod step;
 
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
+pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
 pub use linear::{DenseLu, ZeroPivot};
 pub use model::{DaeModel, LowRank, LowRankParts, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};
