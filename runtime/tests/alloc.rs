@@ -129,3 +129,62 @@ fn stepping_does_not_allocate() {
         );
     }
 }
+
+/// The 10-state chain with two switches that stay put while it is measured: a state switch
+/// (y₀ > 0.2, root-found on every step; it crosses only at t = ln 5) and a time switch at
+/// t = 50 (a stop time of the inner solver).
+struct SwitchedChain {
+    modes: std::cell::RefCell<[i8; 2]>,
+}
+
+impl DaeModel for SwitchedChain {
+    fn n_states(&self) -> usize {
+        10
+    }
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        Chain { jacobian: false }.initial_state(t0, y0, yp0);
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        Chain { jacobian: false }.residual(t, y, yp, out);
+        let modes = self.modes.borrow();
+        out[1] -= 0.1 * f64::from(modes[0]) + 0.1 * f64::from(modes[1]);
+    }
+    fn n_switches(&self) -> usize {
+        2
+    }
+    fn switching_functions(&self, t: f64, y: &[f64], _yp: &[f64], out: &mut [f64]) {
+        out[0] = y[0] - 0.2;
+        out[1] = t - 50.0;
+    }
+    fn set_modes(&self, modes: &[i8]) {
+        self.modes.borrow_mut().copy_from_slice(modes);
+    }
+    fn time_switch(&self, switch_idx: usize) -> Option<(f64, f64)> {
+        (switch_idx == 1).then_some((50.0, 1.0))
+    }
+}
+
+#[test]
+fn hybrid_stepping_between_events_does_not_allocate() {
+    let model = SwitchedChain {
+        modes: std::cell::RefCell::new([1, 1]),
+    };
+    let config = BdfConfig::default();
+    let mut solver = runtime::HybridSolver::new(&model, 0.0, &config).expect("set up");
+    assert_eq!(solver.modes(), [1, -1]);
+    solver.step_to(0.01).expect("steps");
+    let info = allocation_counter::measure(|| {
+        for t in [0.1, 0.5, 1.0, 1.5] {
+            assert_eq!(
+                solver.step_to(t).expect("steps"),
+                StepOutcome::Reached { t }
+            );
+        }
+    });
+    assert!(solver.statistics().steps > 20, "the run must actually step");
+    assert_eq!(info.count_total, 0, "between events");
+    // The switch does fire later (so the measured stretch did search for roots).
+    solver.step_to(2.0).expect("steps");
+    assert_eq!(solver.modes(), [-1, -1]);
+    assert_eq!(solver.statistics().state_events, 1);
+}
