@@ -94,7 +94,8 @@
 //! driver and the interpolant), `step` (coefficients, error test, step and order selection),
 //! `newton` (corrector iteration and iteration matrix), `linear` (the dense or sparse LU behind
 //! it, or the low-rank Woodbury solve, see [`LinearSolverKind`]), `ic`
-//! (consistent initial values), `roots` (event location), `solve` (the convenience driver and
+//! (consistent initial values), `roots` (event location), `hybrid` ([`HybridSolver`]: models
+//! with switches, restarted at every time and state event), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
 
 mod config;

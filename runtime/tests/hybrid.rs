@@ -464,6 +464,10 @@ fn zeno_ball_is_reported_as_chattering() {
     }
     let err = result.unwrap_err();
     assert!(solver.t() < 3.0 * t1 + 1e-3, "{err} at {}", solver.t());
+    assert!(
+        matches!(err, SolveError::Chattering { switch_idx: 0, .. }),
+        "{err}"
+    );
 }
 
 #[test]
