@@ -94,11 +94,13 @@
 //! driver and the interpolant), `step` (coefficients, error test, step and order selection),
 //! `newton` (corrector iteration and iteration matrix), `linear` (the dense or sparse LU behind
 //! it, or the low-rank Woodbury solve, see [`LinearSolverKind`]), `ic`
-//! (consistent initial values), `roots` (event location), `solve` (the convenience driver and
+//! (consistent initial values), `roots` (event location), `hybrid` ([`HybridSolver`]: models
+//! with switches, restarted at every time and state event), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
 
 mod config;
 mod error;
+mod hybrid;
 mod ic;
 mod linear;
 mod model;
@@ -111,6 +113,7 @@ mod step;
 
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
+pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
 pub use linear::{DenseLu, ZeroPivot};
 pub use model::{DaeModel, LowRank, LowRankParts, Sparsity, StateKind};
 pub use roots::{RootDirection, RootEvent, RootFunctions};
