@@ -262,7 +262,8 @@ fn energy_balance_holds_along_the_equations_of_motion() {
         energy_balance_holds(compile(name), name);
     }
     // A user state inside an energy: the power counts its change, −∂L/∂q·q′.
-    let source = "model state_energy \"a plate on a spring attracted by a charge that a user state carries\"
+    let source =
+        "model state_energy \"a plate on a spring attracted by a charge that a user state carries\"
 param m = 1 [kg]
 param k = 100 [N/m]
 param c = 1 [N*s/m]
@@ -278,10 +279,18 @@ electric = q^2*(1 + x/d)/(2*C0)
 dissipation = 1/2*c*der(x)^2
 equation feed: der(q) = I0 - q*(1 + x/d)/(R*C0)
 ";
-    let system = model_dsl::compile(source, &DeriveOptions::default())
-        .unwrap_or_else(|d| panic!("{}", model_dsl::diagnostics::render(&d, "state_energy.lm", source)));
+    let system = model_dsl::compile(source, &DeriveOptions::default()).unwrap_or_else(|d| {
+        panic!(
+            "{}",
+            model_dsl::diagnostics::render(&d, "state_energy.lm", source)
+        )
+    });
     let power = system.checks.power.expect("power");
-    let q = system.states.iter().find(|s| s.name == "q").expect("state q");
+    let q = system
+        .states
+        .iter()
+        .find(|s| s.name == "q")
+        .expect("state q");
     assert!(
         system.pool.depends_on(power, q.yp),
         "the power counts der(q): {}",
@@ -419,7 +428,10 @@ potential = 1/2*k*(x^2 + y^2)
 ";
     let err = model_dsl::compile(coupled, &DeriveOptions::default()).expect_err("refused");
     let text = model_dsl::diagnostics::render(&err, "coupled.lm", coupled);
-    assert!(text.contains("indefinite") && text.contains("`y`"), "{text}");
+    assert!(
+        text.contains("indefinite") && text.contains("`y`"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! The simulation driver: one model, one set of [`RunSettings`], one sampled [`RunResult`].
 //!
 //! This module owns the validation of run settings (tolerances, end time, sampling interval,
-//! parameter overrides by name), the stepping of [`runtime::Solver`] from output time to output
+//! parameter overrides by name), the stepping of [`runtime::HybridSolver`] from output time to output
 //! time, the recording of every state and output at those times, and the two files of a run: the
 //! CSV of samples and the JSON of statistics and settings beside it.
 //! It works on any `&mut dyn DaeModel` (compiled or interpreted) and must not know where the
@@ -15,7 +15,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use runtime::{Atol, BdfConfig, DaeModel, Formula, SolveError, Solver, Statistics};
+use runtime::{
+    Atol, BdfConfig, DaeModel, Formula, HybridSolver, SolveError, Statistics, SwitchEvent,
+};
 use serde::{Serialize, Serializer};
 
 use crate::report::{self, ReportError};
@@ -171,8 +173,10 @@ pub struct RunResult {
     pub y: Vec<Vec<f64>>,
     /// The outputs at each sample time.
     pub outputs: Vec<Vec<f64>>,
-    /// The solver's counters at the end of the run.
+    /// The solver's counters at the end of the run (with its events and restarts).
     pub statistics: Statistics,
+    /// Every mode change of the model's switches, in time order (empty for a smooth model).
+    pub events: Vec<SwitchEvent>,
     /// The wall-clock time of the integration (without writing files).
     pub wall_time: Duration,
 }
@@ -204,6 +208,14 @@ pub struct StatisticsJson {
     pub last_step: f64,
     /// Accepted steps per order 1..=5.
     pub order_histogram: [usize; 5],
+    /// Restarts at order 1: after events and at user stop times.
+    pub restarts: usize,
+    /// Switches that changed at a time event (a stop at a known crossing time).
+    pub time_events: usize,
+    /// Switches that changed at a located zero crossing.
+    pub state_events: usize,
+    /// `when` resets that changed the state.
+    pub resets: usize,
 }
 
 impl From<&Statistics> for StatisticsJson {
@@ -221,6 +233,10 @@ impl From<&Statistics> for StatisticsJson {
             last_order: s.last_order,
             last_step: s.last_step,
             order_histogram: s.order_histogram,
+            restarts: s.restarts,
+            time_events: s.time_events,
+            state_events: s.state_events,
+            resets: s.resets,
         }
     }
 }
@@ -507,7 +523,12 @@ pub fn simulate(
     };
     let n_outputs = model.n_outputs();
     let started = Instant::now();
-    let mut solver = Solver::new(model, 0.0, &config).map_err(|e| solve_error(0.0, e))?;
+    // The hybrid solver stops at the model's events and the user's stop times and restarts
+    // there; for a smooth model without stop times it is the plain solver, call for call.
+    let mut solver = HybridSolver::new(model, 0.0, &config).map_err(|e| solve_error(0.0, e))?;
+    solver
+        .add_stop_times(&settings.stop_at)
+        .map_err(|e| solve_error(0.0, e))?;
     let mut result_t = Vec::with_capacity(times.len());
     let mut result_y = Vec::with_capacity(times.len());
     let mut result_out = Vec::with_capacity(times.len());
@@ -517,7 +538,7 @@ pub fn simulate(
         solver
             .step_to(t_out)
             .map_err(|e| solve_error(t_reached, e))?;
-        // No stop time and no roots are configured, so the solver reaches every t_out.
+        // Stop times and events are handled inside, so the solver reaches every t_out.
         let t = solver.t();
         let mut out = vec![0.0; n_outputs];
         model.outputs(t, solver.y(), solver.yp(), &mut out);
@@ -542,6 +563,7 @@ pub fn simulate(
         y: result_y,
         outputs: result_out,
         statistics: solver.statistics().clone(),
+        events: solver.events().to_vec(),
         wall_time,
     })
 }

@@ -361,6 +361,23 @@ fn checks_text(system: &System) -> String {
             "  index 1 at the initial state: yes ([dF/dy' differential | dF/dy algebraic] nonsingular, smallest/largest singular value {ratio:.3e})\n"
         ));
     }
+    let frozen = system.frozen();
+    if !frozen.switches.is_empty() {
+        out.push_str(&format!(
+            "  switches (the solver stops where each changes sign): {}\n",
+            frozen.switches.len()
+        ));
+        for (k, switch) in frozen.switches.iter().enumerate() {
+            let kind = if switch.time_affine.is_some() {
+                "time event"
+            } else if switch.resets.is_empty() {
+                "state event"
+            } else {
+                "state event with reset"
+            };
+            out.push_str(&format!("    {}. {} ({kind})\n", k + 1, switch.name));
+        }
+    }
     if let Some(note) = &checks.audit_note {
         out.push_str(&format!("  energy audit: none: {note}\n"));
     }
