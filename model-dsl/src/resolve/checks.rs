@@ -767,7 +767,7 @@ impl Resolver {
         } else {
             name.clone()
         };
-        match self.symbols.get(&name).map(|e| e.symbol.clone()) {
+        match self.symbols.get(&name).map(|e| e.symbol) {
             Some(Symbol::Coord(i)) => {
                 let unit = self.coord_units[i];
                 if rate {
