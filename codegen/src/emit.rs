@@ -372,6 +372,15 @@ impl Emitter<'_> {
             Func::Exp => quote! { #a.exp() },
             Func::Ln => quote! { #a.ln() },
             Func::Abs => quote! { #a.abs() },
+            Func::Atan => quote! { #a.atan() },
+            Func::Asin => quote! { #a.asin() },
+            Func::Acos => quote! { #a.acos() },
+            Func::Sinh => quote! { #a.sinh() },
+            Func::Cosh => quote! { #a.cosh() },
+            Func::Atan2 => {
+                let x = self.expr(args[1]).0;
+                quote! { #a.atan2(#x) }
+            }
             Func::Min | Func::Max => {
                 let b = self.expr(args[1]).0;
                 if f == Func::Min {

@@ -78,7 +78,7 @@ fn recipe(depth: u32, floats: bool) -> BoxedStrategy<Recipe> {
         1 => (inner.clone(), -5i64..=5, 1i64..=4).prop_map(move |(x, p, q)| Recipe::Pow(b(x), p, q)),
         1 => (inner.clone(), inner.clone()).prop_map(move |(x, y)| Recipe::PowExpr(b(x), b(y))),
         2 => (funcs, inner.clone()).prop_map(move |(f, x)| Recipe::Call(f, b(x))),
-        1 => (prop_oneof![Just(Func::Min), Just(Func::Max)], inner.clone(), inner)
+        1 => (prop_oneof![Just(Func::Min), Just(Func::Max), Just(Func::Atan2)], inner.clone(), inner)
             .prop_map(move |(f, x, y)| Recipe::Call2(f, b(x), b(y))),
     ];
     prop_oneof![1 => leaf(floats), 4 => ops].boxed()
@@ -232,7 +232,8 @@ proptest! {
     }
 }
 
-/// Every derived equation, output and initial value of the shipped models prints as text that
+/// Every derived equation, output and initial value of the shipped models (and of
+/// `tests/data/functions.lm`) prints as text that
 /// reads back (with the system's symbol names) as the same expression, or, with quadrature
 /// floats in it, one of the same value.
 #[test]
@@ -245,6 +246,8 @@ fn derived_equations_round_trip() {
         .collect();
     files.sort();
     assert!(files.len() >= 5);
+    // And the test model of the inverse and hyperbolic functions.
+    files.push(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/functions.lm"));
     for path in files {
         let source = std::fs::read_to_string(&path).expect("readable");
         let system = model_dsl::compile(&source, &Default::default())

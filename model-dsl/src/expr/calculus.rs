@@ -76,7 +76,9 @@ impl ExprPool {
     /// `ln(u)' = u'/u`, `abs(u)' = sign(u)·u'`, `sign' = step' = 0` (almost everywhere);
     /// `min(a, b)' = h·a' + (1 - h)·b'` with `h = step(b - a)`, and
     /// `max(a, b)' = h·a' + (1 - h)·b'` with `h = step(a - b)`: at a tie (`a = b`) both give
-    /// `b'`, one of the two one-sided derivatives, rather than 0.
+    /// `b'`, one of the two one-sided derivatives, rather than 0;
+    /// `atan(u)' = u'/(1 + u²)`, `asin(u)' = u'/sqrt(1 - u²)`, `acos(u)' = -u'/sqrt(1 - u²)`,
+    /// `sinh' = cosh`, `cosh' = sinh`, and `atan2(y, x)' = (x·y' - y·x')/(x² + y²)`.
     pub fn diff(&mut self, e: ExprId, s: SymId) -> ExprId {
         if !self.depends_on(e, s) {
             return self.zero;
@@ -223,6 +225,34 @@ impl ExprPool {
                 }
             }
             Func::Exp => n,
+            Func::Sinh => self.call(Func::Cosh, &[u]),
+            Func::Cosh => self.call(Func::Sinh, &[u]),
+            Func::Atan => {
+                let sq = self.powi(u, 2);
+                let one = self.one;
+                let d = self.add(one, sq);
+                self.powi(d, -1)
+            }
+            Func::Asin | Func::Acos => {
+                let sq = self.powi(u, 2);
+                let one = self.one;
+                let d = self.sub(one, sq);
+                let m = self.rational(-1, 2);
+                let r = self.pow(d, m);
+                if f == Func::Asin { r } else { self.neg(r) }
+            }
+            Func::Atan2 => {
+                // d atan2(y, x) = (x·dy - y·dx)/(x² + y²)
+                let (y, x) = (args[0], args[1]);
+                let (dy, dx) = (d_args[0], d_args[1]);
+                let a = self.mul(x, dy);
+                let b = self.mul(y, dx);
+                let num = self.sub(a, b);
+                let x2 = self.powi(x, 2);
+                let y2 = self.powi(y, 2);
+                let r2 = self.add(x2, y2);
+                return self.div(num, r2);
+            }
             Func::Ln => {
                 let m = self.minus_one;
                 self.pow(u, m)

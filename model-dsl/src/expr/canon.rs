@@ -395,10 +395,25 @@ impl ExprPool {
                     args[0]
                 });
             }
+            (Func::Atan2, &[Num::Rat(y), Num::Rat(x)]) => {
+                if y.is_zero() && x.num() > 0 {
+                    exact(Rational::ZERO)
+                } else {
+                    None
+                }
+            }
+            (Func::Atan2, &[y, x]) => {
+                let v = f.apply(&[y.to_f64(), x.to_f64()]);
+                v.is_finite().then(|| Num::from_f64(v))
+            }
             (_, &[Num::Rat(r)]) => match f {
-                Func::Sin | Func::Tan | Func::Tanh if r.is_zero() => exact(Rational::ZERO),
-                Func::Cos | Func::Exp if r.is_zero() => exact(Rational::ONE),
-                Func::Ln if r.is_one() => exact(Rational::ZERO),
+                Func::Sin | Func::Tan | Func::Tanh | Func::Atan | Func::Asin | Func::Sinh
+                    if r.is_zero() =>
+                {
+                    exact(Rational::ZERO)
+                }
+                Func::Cos | Func::Exp | Func::Cosh if r.is_zero() => exact(Rational::ONE),
+                Func::Ln | Func::Acos if r.is_one() => exact(Rational::ZERO),
                 Func::Abs => exact(r.abs()),
                 Func::Sign => Rational::integer(r.num().signum()).map(Num::Rat),
                 Func::Step => exact(if r.num() > 0 {

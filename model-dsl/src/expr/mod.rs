@@ -61,10 +61,13 @@
 //!   one flat product `1/2·x·y^(-1)` and cancel (`x/x = 1`); likewise a sum to an integer
 //!   power is `c^n·S^n` with `S` primitive (`(2x + 2y)^(-1) = 1/2·(x + y)^(-1)`).
 //! - **Call**: folded only at exact special values (`sin(0) = 0`, `cos(0) = 1`, `tan(0) = 0`,
-//!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`), for `abs`, `sign`, `step`, `min`, `max` of
-//!   numbers, `min(a, a) = max(a, a) = a`, and to a float for any function of float
-//!   arguments with a finite result.
-//!   Arguments are never rewritten: `cos(theta - 2*pi/3)` stays as written.
+//!   `tanh(0) = 0`, `exp(0) = 1`, `ln(1) = 0`, `atan(0) = asin(0) = sinh(0) = 0`,
+//!   `acos(1) = 0`, `cosh(0) = 1`, `atan2(0, c) = 0` for a positive rational `c`), for `abs`,
+//!   `sign`, `step`, `min`, `max` of numbers, `min(a, a) = max(a, a) = a`, and to a float for
+//!   any function of numeric arguments, one of them a float, with a finite result.
+//!   Arguments are never rewritten: `cos(theta - 2*pi/3)` stays as written, and an inverse
+//!   function does not cancel its function (`asin(sin(x))` is `x` only for |x| ≤ π/2,
+//!   `atan2(sin(x), cos(x))` only for |x| < π).
 //! - `neg(a) = (-1)·a`, `sub(a, b) = a + (-1)·b`, `div(a, b) = a·b^(-1)`.
 //!
 //! # Example
@@ -90,7 +93,8 @@
 //!
 //! Function semantics (in [`ExprPool::eval`], [`Tape`] and differentiation): `sign(x)` is
 //! `-1`, `0` or `1`; `step(x)` is the Heaviside function with `step(0) = 0`; `min` and `max`
-//! are binary.
+//! are binary; `atan2(y, x)` is `f64::atan2` (the angle of the point (x, y), with
+//! `atan2(0, 0) = 0`); `asin` and `acos` are NaN outside [−1, 1].
 
 mod calculus;
 mod canon;
@@ -164,6 +168,16 @@ pub enum Func {
     Min,
     /// Binary maximum.
     Max,
+    /// The inverse tangent, in (−π/2, π/2).
+    Atan,
+    /// `atan2(y, x)`: the angle of the point (x, y), in (−π, π] (`f64::atan2`).
+    Atan2,
+    /// The inverse sine, in [−π/2, π/2]; NaN outside [−1, 1].
+    Asin,
+    /// The inverse cosine, in [0, π]; NaN outside [−1, 1].
+    Acos,
+    Sinh,
+    Cosh,
 }
 
 impl Func {
@@ -181,6 +195,12 @@ impl Func {
             Func::Step => "step",
             Func::Min => "min",
             Func::Max => "max",
+            Func::Atan => "atan",
+            Func::Atan2 => "atan2",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
         }
     }
 
@@ -190,7 +210,7 @@ impl Func {
     }
 
     /// Every function, in declaration order.
-    pub const ALL: [Func; 11] = [
+    pub const ALL: [Func; 17] = [
         Func::Sin,
         Func::Cos,
         Func::Tan,
@@ -202,12 +222,18 @@ impl Func {
         Func::Step,
         Func::Min,
         Func::Max,
+        Func::Atan,
+        Func::Atan2,
+        Func::Asin,
+        Func::Acos,
+        Func::Sinh,
+        Func::Cosh,
     ];
 
     /// The number of arguments.
     pub fn arity(self) -> usize {
         match self {
-            Func::Min | Func::Max => 2,
+            Func::Min | Func::Max | Func::Atan2 => 2,
             _ => 1,
         }
     }
@@ -227,6 +253,12 @@ impl Func {
             Func::Step => step(x),
             Func::Min => x.min(args[1]),
             Func::Max => x.max(args[1]),
+            Func::Atan => x.atan(),
+            Func::Atan2 => x.atan2(args[1]),
+            Func::Asin => x.asin(),
+            Func::Acos => x.acos(),
+            Func::Sinh => x.sinh(),
+            Func::Cosh => x.cosh(),
         }
     }
 }

@@ -397,16 +397,28 @@ impl ExprPool {
                     Func::Abs => ("\\left|", "\\right|"),
                     _ => ("\\left(", "\\right)"),
                 };
-                out.push_str(match f {
-                    Func::Abs => "",
-                    Func::Sign => "\\operatorname{sign}",
-                    Func::Step => "\\operatorname{step}",
-                    _ => "",
-                });
-                if !matches!(f, Func::Abs | Func::Sign | Func::Step) {
-                    out.push('\\');
-                    out.push_str(f.name());
-                }
+                // LaTeX's own operator names, which for the other functions are the
+                // language's names.
+                let command = match f {
+                    Func::Abs => String::new(),
+                    Func::Sign => "\\operatorname{sign}".to_string(),
+                    Func::Step => "\\operatorname{step}".to_string(),
+                    Func::Atan => "\\arctan".to_string(),
+                    Func::Asin => "\\arcsin".to_string(),
+                    Func::Acos => "\\arccos".to_string(),
+                    Func::Atan2 => "\\operatorname{atan2}".to_string(),
+                    Func::Sin
+                    | Func::Cos
+                    | Func::Tan
+                    | Func::Tanh
+                    | Func::Exp
+                    | Func::Ln
+                    | Func::Min
+                    | Func::Max
+                    | Func::Sinh
+                    | Func::Cosh => format!("\\{}", f.name()),
+                };
+                out.push_str(&command);
                 out.push_str(open);
                 for (i, &a) in args.iter().enumerate() {
                     if i > 0 {

@@ -302,6 +302,12 @@ impl<'m> Lowering<'m> {
             Builtin::Max => pool.call(Func::Max, args),
             Builtin::Sign => pool.call(Func::Sign, args),
             Builtin::Step => pool.call(Func::Step, args),
+            Builtin::Atan => pool.call(Func::Atan, args),
+            Builtin::Atan2 => pool.call(Func::Atan2, args),
+            Builtin::Asin => pool.call(Func::Asin, args),
+            Builtin::Acos => pool.call(Func::Acos, args),
+            Builtin::Sinh => pool.call(Func::Sinh, args),
+            Builtin::Cosh => pool.call(Func::Cosh, args),
             Builtin::SmoothSign => {
                 let ratio = pool.div(args[0], args[1]);
                 pool.call(Func::Tanh, &[ratio])

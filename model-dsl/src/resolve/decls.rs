@@ -96,6 +96,12 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
                 Builtin::SmoothSign => (x / y).tanh(),
                 Builtin::Sign => Func::Sign.apply(&[x]),
                 Builtin::Step => Func::Step.apply(&[x]),
+                Builtin::Atan => x.atan(),
+                Builtin::Atan2 => x.atan2(y),
+                Builtin::Asin => x.asin(),
+                Builtin::Acos => x.acos(),
+                Builtin::Sinh => x.sinh(),
+                Builtin::Cosh => x.cosh(),
             }
         }
     })

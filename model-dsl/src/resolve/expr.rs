@@ -626,7 +626,12 @@ impl Resolver {
                     | Builtin::Sin
                     | Builtin::Cos
                     | Builtin::Tan
-                    | Builtin::Tanh => {
+                    | Builtin::Tanh
+                    | Builtin::Atan
+                    | Builtin::Asin
+                    | Builtin::Acos
+                    | Builtin::Sinh
+                    | Builtin::Cosh => {
                         if !resolved[0].unit.is_dimensionless() {
                             self.error(Diagnostic::error(
                                 format!(
@@ -640,7 +645,7 @@ impl Resolver {
                         }
                         Unit::ONE
                     }
-                    Builtin::Min | Builtin::Max | Builtin::SmoothSign => {
+                    Builtin::Min | Builtin::Max | Builtin::SmoothSign | Builtin::Atan2 => {
                         let (a, b) = (&resolved[0], &resolved[1]);
                         if !(Self::same_unit(a, &b.unit) || Self::same_unit(b, &a.unit)) {
                             self.error(
@@ -654,7 +659,7 @@ impl Resolver {
                             return None;
                         }
                         let unit = if a.is_zero_literal() { b.unit } else { a.unit };
-                        if builtin == Builtin::SmoothSign {
+                        if matches!(builtin, Builtin::SmoothSign | Builtin::Atan2) {
                             Unit::ONE
                         } else {
                             unit

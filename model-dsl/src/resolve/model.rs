@@ -188,6 +188,13 @@ pub enum Builtin {
     Sign,
     /// `step(x)`: 1 for x > 0, else 0 (what the derivatives of `min` and `max` print as).
     Step,
+    Atan,
+    /// `atan2(y, x)`: the angle of the point (x, y), y and x in one unit.
+    Atan2,
+    Asin,
+    Acos,
+    Sinh,
+    Cosh,
 }
 
 impl Builtin {
@@ -207,11 +214,17 @@ impl Builtin {
             Builtin::SmoothSign => "smooth_sign",
             Builtin::Sign => "sign",
             Builtin::Step => "step",
+            Builtin::Atan => "atan",
+            Builtin::Atan2 => "atan2",
+            Builtin::Asin => "asin",
+            Builtin::Acos => "acos",
+            Builtin::Sinh => "sinh",
+            Builtin::Cosh => "cosh",
         }
     }
 
     /// All of them.
-    pub const ALL: [Builtin; 13] = [
+    pub const ALL: [Builtin; 19] = [
         Builtin::Sqrt,
         Builtin::Exp,
         Builtin::Ln,
@@ -225,6 +238,12 @@ impl Builtin {
         Builtin::SmoothSign,
         Builtin::Sign,
         Builtin::Step,
+        Builtin::Atan,
+        Builtin::Atan2,
+        Builtin::Asin,
+        Builtin::Acos,
+        Builtin::Sinh,
+        Builtin::Cosh,
     ];
 
     /// The function called `name`.
@@ -235,7 +254,7 @@ impl Builtin {
     /// The number of arguments.
     pub fn arity(self) -> usize {
         match self {
-            Builtin::Min | Builtin::Max | Builtin::SmoothSign => 2,
+            Builtin::Min | Builtin::Max | Builtin::SmoothSign | Builtin::Atan2 => 2,
             _ => 1,
         }
     }

@@ -146,7 +146,7 @@ impl Gen<'_> {
             return self.leaf();
         }
         let d = depth - 1;
-        match self.pick(16) {
+        match self.pick(22) {
             0 => format!("{} + {}", self.dimless(d), self.dimless(d)),
             1 => format!("{} - {}", self.dimless(d), self.dimless(d)),
             2 => format!("({})*({})", self.dimless(d), self.dimless(d)),
@@ -166,6 +166,12 @@ impl Gen<'_> {
             12 => format!("smooth_sign({}, 0.1)", self.dimless(d)),
             13 => format!("sqrt(1 + ({})^2)", self.dimless(d)),
             14 => format!("ln(1 + ({})^2)", self.dimless(d)),
+            15 => format!("atan({})", self.dimless(d)),
+            16 => format!("atan2({}, 2 + cos({}))", self.dimless(d), self.dimless(d)),
+            17 => format!("asin(tanh({})/2)", self.dimless(d)),
+            18 => format!("acos(tanh({})/2)", self.dimless(d)),
+            19 => format!("sinh(tanh({}))", self.dimless(d)),
+            20 => format!("cosh(tanh({}))", self.dimless(d)),
             _ => format!("-({})", self.dimless(d)),
         }
     }

@@ -58,6 +58,12 @@ pub(crate) const VOCABULARY: &[&str] = &[
     "smooth_sign",
     "sign",
     "step",
+    "atan",
+    "atan2",
+    "asin",
+    "acos",
+    "sinh",
+    "cosh",
     // User names.
     "m",
     "x",

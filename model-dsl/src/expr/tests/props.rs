@@ -2,8 +2,10 @@
 //!
 //! Expressions are generated as plain recipes and built through the pool's constructors.
 //! Recipes avoid the domains where functions are undefined: logarithms, square roots, negative
-//! and fractional powers and denominators only ever see `1 + a²`, `exp` sees `tanh(a)` and `tan`
-//! sees `a/(1 + a²)` (at most ½ in magnitude), so every recipe is finite at every point.
+//! and fractional powers and denominators only ever see `1 + a²`, `exp`, `sinh` and `cosh` see
+//! `tanh(a)`, and `tan`, `asin` and `acos` see `a/(1 + a²)` (at most ½ in magnitude), so every
+//! recipe is finite at every point (`atan2` is finite everywhere; its derivative is not at the
+//! origin, where the finite-difference test skips the point).
 
 use proptest::prelude::*;
 
@@ -84,6 +86,11 @@ fn recipe_at(depth: u32, polynomial: bool) -> BoxedStrategy<Recipe> {
         Just(Func::Abs),
         Just(Func::Sign),
         Just(Func::Step),
+        Just(Func::Atan),
+        Just(Func::Asin),
+        Just(Func::Acos),
+        Just(Func::Sinh),
+        Just(Func::Cosh),
     ];
     let ops = prop_oneof![
         5 => poly,
@@ -91,7 +98,7 @@ fn recipe_at(depth: u32, polynomial: bool) -> BoxedStrategy<Recipe> {
         1 => (inner.clone(), -3i64..=3, 1i64..=3)
             .prop_map(move |(x, p, q)| Recipe::SafePow(b(x), p, q)),
         2 => (funcs, inner.clone()).prop_map(move |(f, x)| Recipe::Call(f, b(x))),
-        1 => (prop_oneof![Just(Func::Min), Just(Func::Max)], inner.clone(), inner)
+        1 => (prop_oneof![Just(Func::Min), Just(Func::Max), Just(Func::Atan2)], inner.clone(), inner)
             .prop_map(move |(f, x, y)| Recipe::Call2(f, b(x), b(y))),
     ];
     prop_oneof![1 => leaves, 5 => ops].boxed()
@@ -142,8 +149,8 @@ fn build(pool: &mut ExprPool, syms: &[SymId; 3], r: &Recipe) -> ExprId {
             let a = build(pool, syms, a);
             let arg = match f {
                 Func::Ln => one_plus_square(pool, a),
-                Func::Exp => pool.tanh(a),
-                Func::Tan => {
+                Func::Exp | Func::Sinh | Func::Cosh => pool.tanh(a),
+                Func::Tan | Func::Asin | Func::Acos => {
                     let d = one_plus_square(pool, a);
                     pool.div(a, d)
                 }

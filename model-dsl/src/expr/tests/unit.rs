@@ -506,3 +506,190 @@ fn minus_signs_are_absorbed_by_mostly_negative_sums() {
 fn pool_name(s: SymId) -> String {
     ["x", "y", "z", "k"][s.index()].to_string()
 }
+
+#[test]
+fn inverse_and_hyperbolic_derivative_rules() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let cases = [
+        ("atan(x)", "1/(1 + x^2)"),
+        ("atan(3*x)", "3/(1 + 9*x^2)"),
+        ("asin(x)", "1/sqrt(1 - x^2)"),
+        ("asin(2*x)", "2/sqrt(1 - 4*x^2)"),
+        ("acos(x)", "-1/sqrt(1 - x^2)"),
+        ("sinh(x^2)", "2*x*cosh(x^2)"),
+        ("cosh(x)", "sinh(x)"),
+        ("cosh(x*y)", "y*sinh(x*y)"),
+        ("atan2(y, x)", "-y/(x^2 + y^2)"),
+        ("atan2(x, y)", "y/(x^2 + y^2)"),
+        ("atan2(x, 2*x)", "0"),
+    ];
+    for (e, d) in cases {
+        let e = p(&mut pool, e);
+        let d = p(&mut pool, d);
+        let got = pool.diff(e, x);
+        assert_eq!(
+            got,
+            d,
+            "d/dx {} = {}, expected {}",
+            pool.display(e),
+            pool.display(got),
+            pool.display(d)
+        );
+        assert_eq!(pool.rebuild(got), got);
+    }
+    // Both arguments of atan2, symmetrically: d/dy atan2(y, x) = x/(x² + y²).
+    let e = p(&mut pool, "atan2(y, x)");
+    let d = p(&mut pool, "x/(x^2 + y^2)");
+    assert_eq!(pool.diff(e, y), d);
+}
+
+/// Each new function's derivative agrees with a central difference at points inside its
+/// domain, and with the identity it is known by.
+#[test]
+fn inverse_and_hyperbolic_derivatives_match_finite_differences() {
+    let (mut pool, [x, y, _]) = pool_xyz();
+    let cases: [(&str, &dyn Fn(f64, f64) -> f64); 7] = [
+        ("atan(x*y)", &|x, y| y / (1.0 + (x * y).powi(2))),
+        ("asin(x/2)", &|x, _| 0.5 / (1.0 - x * x / 4.0).sqrt()),
+        ("acos(x/2)", &|x, _| -0.5 / (1.0 - x * x / 4.0).sqrt()),
+        ("sinh(x - y)", &|x, y| (x - y).cosh()),
+        ("cosh(x*y)", &|x, y| y * (x * y).sinh()),
+        ("atan2(y, x)", &|x, y| -y / (x * x + y * y)),
+        ("atan2(x^2, y + 3)", &|x, y| {
+            2.0 * x * (y + 3.0) / ((y + 3.0).powi(2) + x.powi(4))
+        }),
+    ];
+    let points = [
+        (0.3, 0.7),
+        (-1.1, 0.4),
+        (1.5, -0.9),
+        (-0.2, -1.7),
+        (0.0, 1.0),
+    ];
+    for (text, known) in cases {
+        let e = p(&mut pool, text);
+        let d = pool.diff(e, x);
+        for (px, py) in points {
+            let exact = pool.eval(d, &[px, py, 0.0]);
+            let h = 1e-6;
+            let fd =
+                (pool.eval(e, &[px + h, py, 0.0]) - pool.eval(e, &[px - h, py, 0.0])) / (2.0 * h);
+            assert!(
+                (exact - fd).abs() <= 1e-7 * (1.0 + fd.abs()),
+                "d/dx {text} at ({px}, {py}): {exact} vs finite difference {fd}"
+            );
+            let k = known(px, py);
+            assert!(
+                (exact - k).abs() <= 1e-13 * (1.0 + k.abs()),
+                "d/dx {text} at ({px}, {py}): {exact} vs {k}"
+            );
+        }
+    }
+    // atan2 in its first argument, against finite differences, and the mixed second
+    // derivatives of atan2 agree (the symbolic engine does not know they are equal).
+    let e = p(&mut pool, "atan2(y, x)");
+    let dy = pool.diff(e, y);
+    let dxy = {
+        let dx = pool.diff(e, x);
+        pool.diff(dx, y)
+    };
+    let dyx = pool.diff(dy, x);
+    for (px, py) in points {
+        let h = 1e-6;
+        let fd = (pool.eval(e, &[px, py + h, 0.0]) - pool.eval(e, &[px, py - h, 0.0])) / (2.0 * h);
+        let exact = pool.eval(dy, &[px, py, 0.0]);
+        assert!(
+            (exact - fd).abs() <= 1e-7 * (1.0 + fd.abs()),
+            "{exact} vs {fd}"
+        );
+        assert!((exact - px / (px * px + py * py)).abs() < 1e-14);
+        let (a, b) = (
+            pool.eval(dxy, &[px, py, 0.0]),
+            pool.eval(dyx, &[px, py, 0.0]),
+        );
+        assert!((a - b).abs() <= 1e-12 * (1.0 + a.abs()), "{a} vs {b}");
+    }
+    // Identities the derivatives are built on: atan' = cos²(atan), cosh² - sinh² = 1 and
+    // asin' · acos' = -asin'².
+    let id = p(&mut pool, "cosh(x)^2 - sinh(x)^2");
+    for v in [-2.0, -0.5, 0.0, 0.3, 1.9] {
+        assert!((pool.eval(id, &[v, 0.0, 0.0]) - 1.0).abs() < 1e-12);
+    }
+    let a = p(&mut pool, "atan(x)");
+    let da = pool.diff(a, x);
+    let cos_sq = p(&mut pool, "cos(atan(x))^2");
+    for v in [-3.0, -0.5, 0.0, 0.3, 4.0] {
+        let (l, r) = (
+            pool.eval(da, &[v, 0.0, 0.0]),
+            pool.eval(cos_sq, &[v, 0.0, 0.0]),
+        );
+        assert!((l - r).abs() < 1e-15, "{l} vs {r}");
+    }
+    // asin + acos = π/2, so their derivatives cancel.
+    let s = p(&mut pool, "asin(x) + acos(x)");
+    assert_eq!(pool.diff(s, x), pool.zero());
+}
+
+#[test]
+fn inverse_and_hyperbolic_special_values() {
+    let (mut pool, [x, ..]) = pool_xyz();
+    let zero = pool.zero();
+    let one = pool.one();
+    for f in [Func::Atan, Func::Asin, Func::Sinh] {
+        assert_eq!(pool.call(f, &[zero]), zero, "{f:?}(0)");
+    }
+    assert_eq!(pool.call(Func::Cosh, &[zero]), one);
+    assert_eq!(pool.call(Func::Acos, &[one]), zero);
+    let two = pool.int(2);
+    assert_eq!(pool.call(Func::Atan2, &[zero, two]), zero);
+    // atan2(0, -1) = π is not folded (the fold would be π, not a number), nor atan(1).
+    let m1 = pool.int(-1);
+    let e = pool.call(Func::Atan2, &[zero, m1]);
+    assert!(matches!(pool.node(e), Node::Call(Func::Atan2, _)));
+    let e = pool.call(Func::Atan, &[one]);
+    assert!(matches!(pool.node(e), Node::Call(Func::Atan, _)));
+    // Floats fold to floats; out of the domain they stay calls (NaN is not a number node).
+    let half = pool.float(0.5);
+    let folded = pool.call(Func::Atan2, &[half, two]);
+    assert!(
+        matches!(pool.node(folded), Node::Float(v) if v.value() == 0.5f64.atan2(2.0)),
+        "{}",
+        pool.display(folded)
+    );
+    let big = pool.float(2.5);
+    let e = pool.call(Func::Asin, &[big]);
+    assert!(matches!(pool.node(e), Node::Call(Func::Asin, _)));
+    assert!(pool.eval(e, &[]).is_nan());
+    // An inverse does not cancel its function: asin(sin(x)) = x only for |x| ≤ π/2.
+    let e = p(&mut pool, "asin(sin(x))");
+    assert!(matches!(pool.node(e), Node::Call(Func::Asin, _)));
+    assert!((pool.eval(e, &[3.0, 0.0, 0.0]) - (std::f64::consts::PI - 3.0)).abs() < 1e-15);
+    let e = p(&mut pool, "atan2(sin(x), cos(x))");
+    assert_ne!(e, pool.sym(x));
+}
+
+#[test]
+fn inverse_and_hyperbolic_functions_print() {
+    let mut pool = ExprPool::new();
+    for name in ["x", "y", "theta"] {
+        pool.new_symbol(name);
+    }
+    let text = "atan(x) + atan2(y, -x) - asin(x/2)*acos(theta) + sinh(x)^2/cosh(2*y)";
+    let e = p(&mut pool, text);
+    let printed = pool.display(e).to_string();
+    assert_eq!(
+        printed,
+        "atan(x) + atan2(y, -x) - asin(x/2)*acos(theta) + sinh(x)^2/cosh(2*y)"
+    );
+    assert_eq!(p(&mut pool, &printed), e);
+    let name = |s: SymId| match pool.symbol_name(s) {
+        "theta" => "\\theta".to_owned(),
+        other => other.to_owned(),
+    };
+    assert_eq!(
+        pool.latex(e, &name),
+        "\\arctan\\left(x\\right) + \\operatorname{atan2}\\left(y, -x\\right) \
+         - \\arcsin\\left(\\frac{x}{2}\\right) \\arccos\\left(\\theta\\right) \
+         + \\frac{\\sinh\\left(x\\right)^{2}}{\\cosh\\left(2 y\\right)}"
+    );
+}
