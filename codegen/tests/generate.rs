@@ -116,3 +116,40 @@ fn a_parameter_named_like_a_cached_value_does_not_shadow_it() {
         "{clash}"
     );
 }
+
+/// The code generated for `model-dsl/tests/data/functions.lm` (inverse and hyperbolic
+/// functions): the committed file `tests/generated/functions.rs`, which the `models` tests
+/// compile and run against the interpreter (`models/tests/functions.rs`).
+fn functions_code() -> String {
+    let source = include_str!("../../model-dsl/tests/data/functions.lm");
+    let system = model_dsl::compile(source, &model_dsl::DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("functions.lm compiles: {}", d[0].message));
+    let options = GenerateOptions {
+        source_path: "model-dsl/tests/data/functions.lm".to_owned(),
+    };
+    generate(&system, &options).expect("the functions model generates")
+}
+
+#[test]
+fn functions_code_is_the_committed_file() {
+    let code = functions_code();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/functions.rs");
+    if std::env::var_os("UPDATE_GENERATED").is_some() {
+        std::fs::write(path, &code).expect("the committed file can be written");
+    }
+    let committed = std::fs::read_to_string(path).expect("the committed file exists");
+    assert_eq!(
+        committed, code,
+        "the generated code changed: rerun with UPDATE_GENERATED=1 and review the diff"
+    );
+}
+
+#[test]
+fn functions_emit_as_f64_methods() {
+    let code = functions_code();
+    for expected in [
+        ".atan2(", ".atan()", ".asin()", ".acos()", ".sinh()", ".cosh()",
+    ] {
+        assert!(code.contains(expected), "missing {expected:?} in\n{code}");
+    }
+}
