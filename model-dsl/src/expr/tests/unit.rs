@@ -548,7 +548,8 @@ fn inverse_and_hyperbolic_derivative_rules() {
 #[test]
 fn inverse_and_hyperbolic_derivatives_match_finite_differences() {
     let (mut pool, [x, y, _]) = pool_xyz();
-    let cases: [(&str, &dyn Fn(f64, f64) -> f64); 7] = [
+    type Known = dyn Fn(f64, f64) -> f64;
+    let cases: [(&str, &Known); 7] = [
         ("atan(x*y)", &|x, y| y / (1.0 + (x * y).powi(2))),
         ("asin(x/2)", &|x, _| 0.5 / (1.0 - x * x / 4.0).sqrt()),
         ("acos(x/2)", &|x, _| -0.5 / (1.0 - x * x / 4.0).sqrt()),
