@@ -338,6 +338,7 @@ fn energy_balance_holds(mut system: System, name: &str) {
         let de_dt = system.pool.sum(&terms);
         let mut rng = Rng(7);
         let n = system.states.len();
+        let residuals: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
         for _ in 0..20 {
             let mut values = random_point(&system, &mut rng);
             // Solve F(t, y, y′) = 0 for y′ (F is affine in y′ for these models).
@@ -350,16 +351,20 @@ fn energy_balance_holds(mut system: System, name: &str) {
                 .iter()
                 .map(|e| system.pool.eval(e.residual, &values))
                 .collect();
+            // ∂F/∂y′ symbolically: a difference F(y′ = e_j) − F(0) loses the small entries
+            // next to large residuals (the transducer's charge force at random states).
             let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
-            for j in 0..n {
-                values[yp_syms[j].index()] = 1.0;
-                for (i, e) in system.equations.iter().enumerate() {
-                    jac[(i, j)] = system.pool.eval(e.residual, &values) - f0[i];
+            for (i, residual) in residuals.iter().enumerate() {
+                for (j, &yp) in yp_syms.iter().enumerate() {
+                    let d = system.pool.diff(*residual, yp);
+                    jac[(i, j)] = system.pool.eval(d, &values);
                 }
-                values[yp_syms[j].index()] = 0.0;
             }
             let rhs = -nalgebra::DVector::from_vec(f0);
-            let yp = jac.lu().solve(&rhs).expect("nonsingular ∂F/∂y′");
+            let yp = jac
+                .lu()
+                .solve(&rhs)
+                .unwrap_or_else(|| panic!("{name}: ∂F/∂y′ is singular"));
             for j in 0..n {
                 values[yp_syms[j].index()] = yp[j];
             }

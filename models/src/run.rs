@@ -57,6 +57,9 @@ pub struct RunSettings {
     /// User stop times (s) in (0, t_end]: the solver integrates to each exactly and restarts
     /// there at order 1 (`--stop-at`).
     pub stop_at: Vec<f64>,
+    /// Leaves the algebraic states out of the local error test (`--suppress-algebraic`, IDA's
+    /// `IDASetSuppressAlg`).
+    pub suppress_algebraic: bool,
 }
 
 /// `"ndf"` or `"bdf"`, as `--formula` spells them.
@@ -82,6 +85,7 @@ impl Default for RunSettings {
             tolerance_fraction: 0.5,
             formula: Formula::Ndf,
             stop_at: Vec::new(),
+            suppress_algebraic: false,
         }
     }
 }
@@ -273,6 +277,10 @@ pub struct RunSummary {
     /// The multistep formulas, `"ndf"` or `"bdf"`.
     #[serde(serialize_with = "serialize_formula")]
     pub formula: Formula,
+    /// The user stop times (s).
+    pub stop_at: Vec<f64>,
+    /// Whether algebraic states were left out of the error test.
+    pub suppress_algebraic: bool,
     /// The end time (s).
     pub t_end: f64,
     /// The sampling interval (s).
@@ -342,6 +350,8 @@ impl RunResult {
             tolerance_fraction: self.settings.tolerance_fraction,
             max_order: self.settings.max_order,
             formula: self.settings.formula,
+            stop_at: self.settings.stop_at.clone(),
+            suppress_algebraic: self.settings.suppress_algebraic,
             t_end: self.settings.t_end,
             every: self.settings.every,
             samples: self.t.len(),
@@ -513,6 +523,7 @@ pub fn simulate(
         max_order: settings.max_order,
         tolerance_fraction: settings.tolerance_fraction,
         formula: settings.formula,
+        suppress_algebraic: settings.suppress_algebraic,
         ..BdfConfig::default()
     };
     let model_name = settings.model_name.clone();

@@ -417,6 +417,26 @@ fn residual(args: &ResidualArgs) -> Result<()> {
         set_param(model.as_mut(), assignment)?;
     }
     let mut f = vec![0.0; n];
+    // A switched model is evaluated on the branches that the given point lies on, as the
+    // solver would after locating them (the true residual there, not a frozen branch).
+    // A switch inside another's function (a `min` inside a `max`) is settled first, so the
+    // modes are re-read until they no longer change (at most once per switch).
+    let n_switches = model.n_switches();
+    let mut modes = vec![1i8; n_switches];
+    let mut g = vec![0.0; n_switches];
+    for _ in 0..=n_switches {
+        model.set_modes(&modes);
+        model.switching_functions(args.t, &y, &yp, &mut g);
+        let next: Vec<i8> = g
+            .iter()
+            .map(|&g| (g > 0.0) as i8 - (g < 0.0) as i8)
+            .collect();
+        if next == modes {
+            break;
+        }
+        modes = next;
+    }
+    model.set_modes(&modes);
     model.residual(args.t, &y, &yp, &mut f);
     let (mut dfdy, mut dfdyp) = (faer::Mat::<f64>::zeros(n, n), faer::Mat::<f64>::zeros(n, n));
     if !model.jacobian_parts(args.t, &y, &yp, dfdy.as_mut(), dfdyp.as_mut()) {

@@ -122,6 +122,12 @@ pub struct RunOptions {
         allow_hyphen_values = true
     )]
     pub stop_at: Vec<f64>,
+    /// Leaves the algebraic states (`algebraic` unknowns, coordinates without inertia whose
+    /// rate appears nowhere) out of the local error test, as IDA's `IDASetSuppressAlg`: for a
+    /// model whose algebraic parts are far less smooth than the rest (a limiter's output), at
+    /// the price of not controlling their error.
+    #[arg(long)]
+    pub suppress_algebraic: bool,
 }
 
 /// The choices of `--formula`.
@@ -156,6 +162,7 @@ impl RunOptions {
             tolerance_fraction: self.tolerance_fraction,
             formula: self.formula.into(),
             stop_at: self.stop_at.clone(),
+            suppress_algebraic: self.suppress_algebraic,
             ..RunSettings::default()
         }
     }
