@@ -101,6 +101,8 @@ mod pool;
 mod print;
 #[cfg(test)]
 mod tests;
+mod tidy;
+mod wrap;
 
 use std::fmt;
 
@@ -109,6 +111,8 @@ pub use eval::Tape;
 pub use number::{FloatBits, Rational};
 pub use poly::{ExpansionError, LazyTerm, NotPolynomial};
 pub use pool::ExprPool;
+pub use tidy::MAX_EXPANDED_TERMS;
+pub use wrap::{rendered_width, wrap_latex, wrap_text};
 
 /// An expression: an index into an [`ExprPool`].
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

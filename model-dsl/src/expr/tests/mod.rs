@@ -2,4 +2,5 @@
 
 mod parse;
 mod props;
+mod tidy;
 mod unit;
