@@ -498,3 +498,101 @@ potential = 1/2*integral(E*I*dx(w, 2)^2, x)
         assert!((f - r).abs() < 0.6e-4 * r, "{got:?} vs {reference:?}");
     }
 }
+
+/// A small model whose derivation, printed plainly, would show `sin²φ + cos²φ`, terms that
+/// cancel (the energy p·q̇ − L), quadrature floats that are really fractions and lines far
+/// longer than a page: its printed forms (text, LaTeX, energy and power as `lmc check` shows
+/// them) are snapshotted, and each printed expression reads back to the derived one.
+#[test]
+fn printed_forms_of_a_small_model_are_simplified() {
+    let source = r#"
+model readable "a pendulum on a sprung cart in Cartesian coordinates, with a flexible rod"
+param M = 1 [kg] "cart mass"
+param m = 0.2 [kg] "bob mass"
+param l = 0.5 [m] "rod length"
+param g = 9.81 [m/s^2] "gravity"
+param k = 20 [N/m] "cart spring"
+param c = 0.1 [N*s/m] "cart damper"
+param rhoA = 0.05 [kg/m] "rod mass per length"
+param EI = 2 [N*m^2] "rod bending stiffness"
+param F0 = 1 [N] "drive amplitude"
+param f = 2 [Hz] "drive frequency"
+coord x [m] "cart position"
+coord phi [rad] = 0.2 "rod angle from the downward vertical"
+field w(s in 0 .. l) [m] basis polynomial modes 2 "rod deflection"
+let x_b = x + l*sin(phi) "bob position, horizontal"
+let y_b = -l*cos(phi) "bob position, vertical"
+let v_x = der(x) + l*cos(phi)*der(phi)
+let v_y = l*sin(phi)*der(phi)
+kinetic = 1/2*M*der(x)^2 + 1/2*m*(v_x^2 + v_y^2)
+        + 1/2*integral(rhoA*(der(x) + der(w))^2, s)
+potential = 1/2*k*x^2 + m*g*y_b + 1/2*integral(EI*dx(w, 2)^2, s)
+dissipation = 1/2*c*der(x)^2
+force x = F0*sin(2*pi*f*t)
+"#;
+    let mut system =
+        model_dsl::compile(source, &DeriveOptions::default()).unwrap_or_else(|d| panic!("{d:?}"));
+    let show = |system: &System, label: &str, e: Option<ExprId>| {
+        let prefix = format!("  {label} = ");
+        let text = e.map_or_else(
+            || "-".to_string(),
+            |e| mechanics::expr_text(system, e, prefix.chars().count(), 6),
+        );
+        format!("{prefix}{text}\n")
+    };
+    let text = format!(
+        "{}\n{}\n{}{}",
+        mechanics::equations_text(&system),
+        mechanics::equations_latex(&system),
+        show(&system, "energy E", system.checks.energy),
+        show(&system, "power dE/dt", system.checks.power),
+    );
+    insta::assert_snapshot!(text);
+    let mut roots: Vec<ExprId> = system.checks.energy.into_iter().collect();
+    roots.extend(system.checks.power);
+    reads_back_numerically(&mut system, "readable", &roots);
+}
+
+/// Every printed part of `system`'s equations (coefficients, remaining terms, sources,
+/// residuals) and `extra`, in their simplified, broken display form, read back with
+/// `expr_from_text` to expressions numerically equal to the derived ones. Expressions naming a
+/// first-order rate `x'` (not a name of the language) are skipped.
+fn reads_back_numerically(system: &mut System, model: &str, extra: &[ExprId]) {
+    let mut roots: Vec<ExprId> = extra.to_vec();
+    for eq in &system.equations {
+        roots.extend(eq.rates.iter().map(|&(_, c)| c));
+        roots.extend([eq.rest, eq.source, eq.residual]);
+    }
+    let mut checked = 0;
+    for e in roots {
+        let text = mechanics::expr_text(system, e, 0, 4);
+        if text.contains('\'') {
+            continue;
+        }
+        let back = mechanics::expr_from_text(system, &text)
+            .unwrap_or_else(|err| panic!("{model}: `{text}` does not read back: {err}"));
+        assert_numerically_same(system, &format!("{model}: `{text}`"), e, back, 1e-11);
+        checked += 1;
+    }
+    assert!(checked > 0, "{model}: nothing read back");
+}
+
+/// The simplified display forms of every shipped model's equations and energy read back to
+/// the derived expressions (numerically).
+#[test]
+fn printed_equations_of_every_model_read_back() {
+    for name in [
+        "cart_pendulum",
+        "dc_motor_arm",
+        "frms",
+        "frms_paper",
+        "pi_motor",
+        "rlc",
+        "solenoid",
+    ] {
+        let mut system = compile(name);
+        let mut extra: Vec<ExprId> = system.checks.energy.into_iter().collect();
+        extra.extend(system.checks.power);
+        reads_back_numerically(&mut system, name, &extra);
+    }
+}

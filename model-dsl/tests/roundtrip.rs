@@ -334,3 +334,82 @@ fn negative_powers_of_zero_print_as_written() {
     assert_eq!(text, "0^(-1/2)");
     assert_eq!(read_back(&mut pool, &names, &text), Ok(p));
 }
+
+/// Sums of products of a few atoms chosen so that the display simplifications apply often:
+/// like terms, cancelling terms, `sin²u + cos²u`, shared parameter factors (`x` is the
+/// parameter, `y` and `θ` the variables) and squares of sums to expand.
+fn identity_rich() -> BoxedStrategy<Recipe> {
+    let b = |r: Recipe| Box::new(r);
+    let atom = prop_oneof![
+        (0..3usize).prop_map(Recipe::Sym),
+        (0..3usize)
+            .prop_map(move |i| Recipe::Powi(b(Recipe::Call(Func::Sin, b(Recipe::Sym(i)))), 2)),
+        (0..3usize)
+            .prop_map(move |i| Recipe::Powi(b(Recipe::Call(Func::Cos, b(Recipe::Sym(i)))), 2)),
+        (0..3usize, 0..3usize)
+            .prop_map(move |(i, j)| Recipe::Add(b(Recipe::Sym(i)), b(Recipe::Sym(j)))),
+        (0..3usize, 0..3usize).prop_map(move |(i, j)| Recipe::Powi(
+            b(Recipe::Sub(b(Recipe::Sym(i)), b(Recipe::Sym(j)))),
+            2
+        )),
+        Just(Recipe::Float(std::f64::consts::PI / 3.0)),
+        Just(Recipe::Float(0.1 + 0.2)),
+    ];
+    let term = (
+        prop_oneof![
+            (-4i64..=4).prop_map(Recipe::Int),
+            (-3i64..=3, 1i64..=3).prop_map(|(n, d)| Recipe::Rational(n, d))
+        ],
+        prop::collection::vec(atom, 0..4),
+    )
+        .prop_map(move |(c, atoms)| {
+            atoms
+                .into_iter()
+                .fold(c, |acc, a| Recipe::Mul(b(acc), b(a)))
+        });
+    prop::collection::vec(term, 1..7)
+        .prop_map(move |terms| {
+            terms
+                .into_iter()
+                .reduce(|acc, t| Recipe::Add(b(acc), b(t)))
+                .expect("at least one term")
+        })
+        .boxed()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// The display form (simplified by `tidy`, broken into lines) reads back, through the real
+    /// parser, to an expression numerically equal to the original at random points.
+    #[test]
+    fn tidied_text_reads_back_numerically_equal(
+        r in prop_oneof![recipe(4, true), identity_rich()],
+        at in [-2.0f64..2.0, -2.0f64..2.0, -2.0f64..2.0],
+        width in 20usize..100,
+    ) {
+        let (mut pool, syms, names) = setup();
+        let e = build(&mut pool, &syms, &r);
+        let parameter = syms[0];
+        let tidied = pool.tidy(e, &|s| s == parameter);
+        let one_line = pool.display(tidied).to_string();
+        let text = model_dsl::expr::wrap_text(&one_line, 0, 4, width);
+        let back = read_back(&mut pool, &names, &text);
+        prop_assert!(back.is_ok(), "{}", back.unwrap_err());
+        let back = back.expect("checked");
+        let (a, b) = (pool.eval(e, &at), pool.eval(back, &at));
+        if !a.is_finite() {
+            return Ok(());
+        }
+        // Rounding differs between the forms (an expanded square, a float read back as an
+        // exact constant); it is relative to the largest intermediate value.
+        let scale = largest_intermediate(&pool, e, &at).max(largest_intermediate(&pool, back, &at));
+        if scale > 1e6 {
+            return Ok(());
+        }
+        prop_assert!(
+            (a - b).abs() <= 1e-9 * (1.0 + scale),
+            "`{}` = {} but its display form `{}` = {}", pool.display(e), a, text, b
+        );
+    }
+}

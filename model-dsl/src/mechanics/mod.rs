@@ -14,7 +14,7 @@ mod system;
 mod text;
 
 pub use lagrange::{DeriveOptions, derive};
-pub use print::{equations_latex, equations_text, latex_name};
+pub use print::{Tidied, WIDTH, equations_latex, equations_text, expr_text, latex_name};
 pub use system::{
     Checks, EquationKind, StateRole, SysEquation, SysOutput, SysParam, SysState, System, SystemBug,
 };

@@ -5,15 +5,92 @@
 //! rate are collected, which is exactly a row of the mass/inductance matrix. Plain text uses the
 //! model language's expression syntax (so an equation can be pasted back into a model file);
 //! LaTeX uses dots for time derivatives and Greek letters for their spelled-out names.
+//!
+//! Every printed expression is first simplified for reading by `ExprPool::tidy` (in a copy
+//! of the system's pool, with the parameters as the symbols that may be factored out), and
+//! long ones are broken into lines: text continuation lines start with the binary operator
+//! (which the language reads as a continuation), LaTeX continues on further `align*` rows.
+//! The simplified text reads back to an expression numerically equal to the derived one;
+//! the numeric paths (codegen, the interpreter) never see it.
 
+use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
-use crate::expr::{ExprId, ExprPool, SymId};
+use crate::expr::{ExprId, ExprPool, SymId, wrap_latex, wrap_text};
 use crate::mechanics::system::{EquationKind, System};
 
-/// The equations of a system as plain text, grouped by kind.
+/// The column width that printed equations are broken at.
+pub const WIDTH: usize = 100;
+
+/// The rendered width that LaTeX equations are broken at.
+const LATEX_WIDTH: usize = 100;
+
+/// A system's expressions simplified for display (see `ExprPool::tidy`), in a copy of its
+/// pool, so that printing never changes the system.
+pub struct Tidied {
+    pool: ExprPool,
+    map: std::collections::BTreeMap<ExprId, ExprId>,
+}
+
+impl Tidied {
+    /// `roots` of `system` simplified, with the system's parameters as the symbols that may be
+    /// factored out of sums.
+    pub fn new(system: &System, roots: &[ExprId]) -> Tidied {
+        let mut pool = system.pool.clone();
+        let params: BTreeSet<SymId> = system.params.iter().map(|p| p.sym).collect();
+        let tidied = pool.tidy_all(roots, &|s| params.contains(&s));
+        Tidied {
+            pool,
+            map: roots.iter().copied().zip(tidied).collect(),
+        }
+    }
+
+    /// The pool holding the simplified expressions.
+    pub fn pool(&self) -> &ExprPool {
+        &self.pool
+    }
+
+    /// The simplified form of `e` (one of the roots), in [`pool`](Self::pool).
+    pub fn get(&self, e: ExprId) -> ExprId {
+        self.map.get(&e).copied().unwrap_or(e)
+    }
+
+    /// The simplified `e` as model-language text on one line.
+    pub fn text(&self, e: ExprId) -> String {
+        self.pool.display(self.get(e)).to_string()
+    }
+}
+
+/// `e` simplified and printed in the model language, broken into lines of at most [`WIDTH`]
+/// columns: the text starts at column `start` and continuation lines are indented by
+/// `indent`. Reading the text back gives an expression numerically equal to `e`.
+pub fn expr_text(system: &System, e: ExprId, start: usize, indent: usize) -> String {
+    let tidied = Tidied::new(system, &[e]);
+    wrap_text(&tidied.text(e), start, indent, WIDTH)
+}
+
+/// Every expression the equation printers show.
+fn printed_roots(system: &System) -> Vec<ExprId> {
+    let mut roots = Vec::new();
+    for eq in &system.equations {
+        match eq.kind {
+            EquationKind::Kinematic => {}
+            EquationKind::Motion | EquationKind::Modal | EquationKind::Voltage => {
+                roots.extend(eq.rates.iter().map(|&(_, c)| c));
+                roots.push(eq.rest);
+                roots.push(eq.source);
+            }
+            EquationKind::User | EquationKind::Work => roots.push(eq.residual),
+        }
+    }
+    roots
+}
+
+/// The equations of a system as plain text, grouped by kind, simplified for reading and
+/// broken into lines of at most [`WIDTH`] columns.
 pub fn equations_text(system: &System) -> String {
-    let pool = &system.pool;
+    let tidied = Tidied::new(system, &printed_roots(system));
+    let pool = tidied.pool();
     let mut out = String::new();
     let _ = writeln!(out, "model {}", system.name);
     if let Some(d) = &system.description {
@@ -33,28 +110,33 @@ pub fn equations_text(system: &System) -> String {
                 let mut first = true;
                 for &(state, coef) in &eq.rates {
                     let rate = format!("der({})", system.states[state].name);
-                    let term = coefficient_times(pool, coef, &rate);
+                    let term = coefficient_times(pool, tidied.get(coef), &rate);
                     let _ = writeln!(out, "    {}", continued(&term, first));
                     first = false;
                 }
-                if !pool.is_zero(eq.rest) {
-                    let rest = pool.display(eq.rest).to_string();
+                let rest = tidied.get(eq.rest);
+                if !pool.is_zero(rest) {
+                    let rest = pool.display(rest).to_string();
                     let _ = writeln!(out, "    {}", continued(&rest, first));
                 }
-                let _ = writeln!(out, "    = {}", pool.display(eq.source));
+                let source = wrap_text(&tidied.text(eq.source), 6, 6, WIDTH);
+                let _ = writeln!(out, "    = {source}");
             }
             EquationKind::User | EquationKind::Work => {
                 let _ = writeln!(out, "\n{}:", eq.name);
-                let _ = writeln!(out, "    0 = {}", pool.display(eq.residual));
+                let residual = wrap_text(&tidied.text(eq.residual), 8, 4, WIDTH);
+                let _ = writeln!(out, "    0 = {residual}");
             }
         }
     }
     out
 }
 
-/// The equations of a system as a LaTeX `align*` environment.
+/// The equations of a system as a LaTeX `align*` environment, simplified for reading; a long
+/// equation continues on further rows (`\\`), each starting at the alignment point.
 pub fn equations_latex(system: &System) -> String {
-    let pool = &system.pool;
+    let tidied = Tidied::new(system, &printed_roots(system));
+    let pool = tidied.pool();
     let name = |s: SymId| latex_name(pool.symbol_name(s));
     let mut out = String::from("\\begin{align*}\n");
     let mut lines = Vec::new();
@@ -65,24 +147,24 @@ pub fn equations_latex(system: &System) -> String {
                 let mut lhs = Vec::new();
                 for &(state, coef) in &eq.rates {
                     let rate = latex_name(&format!("der({})", system.states[state].name));
-                    lhs.push(latex_coefficient_times(pool, coef, &rate, &name));
+                    lhs.push(latex_coefficient_times(
+                        pool,
+                        tidied.get(coef),
+                        &rate,
+                        &name,
+                    ));
                 }
-                if !pool.is_zero(eq.rest) {
-                    lhs.push(pool.latex(eq.rest, &name));
+                let rest = tidied.get(eq.rest);
+                if !pool.is_zero(rest) {
+                    lhs.push(pool.latex(rest, &name));
                 }
                 let lhs = join_latex_terms(&lhs);
-                lines.push(format!(
-                    "  % {}\n  {lhs} &= {}",
-                    eq.name,
-                    pool.latex(eq.source, &name)
-                ));
+                let rhs = pool.latex(tidied.get(eq.source), &name);
+                lines.push(format!("  % {}\n  {}", eq.name, latex_row(&lhs, &rhs)));
             }
             EquationKind::User | EquationKind::Work => {
-                lines.push(format!(
-                    "  % {}\n  0 &= {}",
-                    eq.name,
-                    pool.latex(eq.residual, &name)
-                ));
+                let rhs = pool.latex(tidied.get(eq.residual), &name);
+                lines.push(format!("  % {}\n  {}", eq.name, latex_row("0", &rhs)));
             }
         }
     }
@@ -91,13 +173,41 @@ pub fn equations_latex(system: &System) -> String {
     out
 }
 
-/// A term on a continuation line: `+ a` or `- a` (the first line is indented instead).
+/// One equation `lhs = rhs` as rows of an `align*`: on one row when it fits, otherwise the
+/// left side's first part on the first row and every further part, then `= rhs`, on rows of
+/// their own at the alignment point.
+fn latex_row(lhs: &str, rhs: &str) -> String {
+    let one_row = format!("{lhs} &= {rhs}");
+    if crate::expr::rendered_width(&one_row) <= LATEX_WIDTH {
+        return one_row;
+    }
+    let lhs_lines = wrap_latex(lhs, LATEX_WIDTH);
+    let rhs_lines = wrap_latex(rhs, LATEX_WIDTH);
+    let mut rows: Vec<String> = Vec::new();
+    if lhs_lines.len() == 1 {
+        rows.push(format!("{lhs} &= {}", rhs_lines[0]));
+    } else {
+        rows.push(lhs_lines[0].clone());
+        for l in &lhs_lines[1..] {
+            rows.push(format!("&\\quad {l}"));
+        }
+        rows.push(format!("&= {}", rhs_lines[0]));
+    }
+    for l in &rhs_lines[1..] {
+        rows.push(format!("&\\quad {l}"));
+    }
+    rows.join(" \\\\\n  ")
+}
+
+/// A term on a continuation line: `+ a` or `- a` (the first line is indented instead), broken
+/// into lines of at most [`WIDTH`] columns, continuing at the same indent.
 fn continued(term: &str, first: bool) -> String {
-    match (first, term.strip_prefix('-')) {
+    let line = match (first, term.strip_prefix('-')) {
         (true, _) => format!("  {term}"),
         (false, Some(rest)) => format!("- {rest}"),
         (false, None) => format!("+ {term}"),
-    }
+    };
+    wrap_text(&line, 4, 4, WIDTH)
 }
 
 fn coefficient_times(pool: &ExprPool, coef: ExprId, rate: &str) -> String {

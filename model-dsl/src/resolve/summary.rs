@@ -99,6 +99,13 @@ impl ResolvedModel {
         }
     }
 
+    /// `e` printed as by [`expr_to_string`](Self::expr_to_string), broken before the `+`/`-`
+    /// of its outermost sums into lines of at most 100 columns (it begins at column `start`;
+    /// continuation lines are indented by four spaces, as a model file would be written).
+    fn wrapped(&self, start: usize, e: &RExpr) -> String {
+        crate::expr::wrap_text(&self.expr_to_string(e), start, 4, 100)
+    }
+
     /// A compact, readable summary: every declaration with its unit, every energy with its
     /// inferred unit, in the model's order.
     pub fn summary(&self) -> String {
@@ -127,13 +134,9 @@ impl ResolvedModel {
                     .as_ref()
                     .map(|r| format!("  allow units \"{r}\""))
                     .unwrap_or_default();
-                let _ = writeln!(
-                    out,
-                    "  {} [{}] = {}{allow}",
-                    l.name,
-                    l.unit,
-                    self.expr_to_string(&l.expr)
-                );
+                let prefix = format!("  {} [{}] = ", l.name, l.unit);
+                let text = self.wrapped(prefix.chars().count(), &l.expr);
+                let _ = writeln!(out, "{prefix}{text}{allow}");
             }
         }
         if !self.coords.is_empty() {
@@ -190,13 +193,9 @@ impl ResolvedModel {
                 .as_ref()
                 .map(|r| format!("  allow units \"{r}\""))
                 .unwrap_or_default();
-            let _ = writeln!(
-                out,
-                "{} [{}] = {}{allow}",
-                e.kind.keyword(),
-                e.expr.unit,
-                self.expr_to_string(&e.expr)
-            );
+            let prefix = format!("{} [{}] = ", e.kind.keyword(), e.expr.unit);
+            let text = self.wrapped(prefix.chars().count(), &e.expr);
+            let _ = writeln!(out, "{prefix}{text}{allow}");
         }
         for (word, list) in [("force", &self.forces), ("voltage", &self.voltages)] {
             for g in list {
@@ -205,13 +204,9 @@ impl ResolvedModel {
                     .as_ref()
                     .map(|r| format!("  allow units \"{r}\""))
                     .unwrap_or_default();
-                let _ = writeln!(
-                    out,
-                    "{word} {} [{}] = {}{allow}",
-                    self.coords[g.coord].name,
-                    g.expr.unit,
-                    self.expr_to_string(&g.expr)
-                );
+                let prefix = format!("{word} {} [{}] = ", self.coords[g.coord].name, g.expr.unit);
+                let text = self.wrapped(prefix.chars().count(), &g.expr);
+                let _ = writeln!(out, "{prefix}{text}{allow}");
             }
         }
         for e in &self.equations {
