@@ -278,18 +278,25 @@ impl Tidier {
                     pool.product(&factors)
                 })
                 .collect();
-            let inner = self.factor(pool, &inner);
             let mut factors = common;
             if same_coeff {
                 factors.push(pool.number(first_coeff));
             }
-            factors.push(inner);
+            // Decided on the grouping with the inner sum as it is, so that only the accepted
+            // candidate recurses (factoring the inner sum further only shortens it): the work
+            // stays polynomial in the number of terms.
+            let inner_sum = pool.sum(&inner);
+            factors.push(inner_sum);
             let grouped = pool.product(&factors);
             let group_terms: Vec<ExprId> = group.iter().map(|&i| terms[i]).collect();
             let plain = pool.sum(&group_terms);
             if self.cost(pool, grouped) >= self.cost(pool, plain) {
                 continue;
             }
+            let inner = self.factor(pool, &inner);
+            factors.pop();
+            factors.push(inner);
+            let grouped = pool.product(&factors);
             let rest_terms: Vec<ExprId> = rest.iter().map(|&i| terms[i]).collect();
             let rest = self.factor(pool, &rest_terms);
             // A grouped term is a product with a non-numeric factor, so the sum keeps it whole.
