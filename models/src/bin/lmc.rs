@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use model_dsl::mechanics::{System, equations_latex, equations_text};
+use model_dsl::mechanics::{System, equations_latex, equations_text, expr_text};
 use model_dsl::{DeriveOptions, diagnostics};
 use models::interpreted::InterpretedModel;
 use models::registry::{self, BuiltinModel};
@@ -345,11 +345,17 @@ fn checks_text(system: &System) -> String {
             list(&checks.natural_frequencies_hz)
         ));
     }
-    let show = |e: Option<model_dsl::expr::ExprId>| {
-        e.map_or_else(|| "-".to_owned(), |e| system.pool.display(e).to_string())
+    // Simplified for reading and broken into lines; continuation lines start with the operator.
+    let show = |label: &str, e: Option<model_dsl::expr::ExprId>| {
+        let prefix = format!("  {label} = ");
+        let text = e.map_or_else(
+            || "-".to_owned(),
+            |e| expr_text(system, e, prefix.chars().count(), 6),
+        );
+        format!("{prefix}{text}\n")
     };
-    out.push_str(&format!("  energy E = {}\n", show(checks.energy)));
-    out.push_str(&format!("  power dE/dt = {}\n", show(checks.power)));
+    out.push_str(&show("energy E", checks.energy));
+    out.push_str(&show("power dE/dt", checks.power));
     out
 }
 
