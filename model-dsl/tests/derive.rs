@@ -751,3 +751,27 @@ fn printed_equations_of_every_model_read_back() {
         reads_back_numerically(&mut system, name, &extra);
     }
 }
+
+/// `initial der(q)` of a coordinate without inertia is refused with its location: the rate
+/// follows from the first-order equation.
+#[test]
+fn an_initial_rate_of_a_coordinate_without_inertia_is_refused() {
+    let source = "model rc \"an RC circuit given an initial current\"
+param R = 1000 [Ohm]
+param C = 1e-6 [F]
+param U = 5 [V]
+charge q = 0
+initial der(q) = 0.01
+electric = q^2/(2*C)
+dissipation = 1/2*R*der(q)^2
+voltage q = U
+";
+    let err = model_dsl::compile(source, &DeriveOptions::default()).expect_err("refused");
+    let text = model_dsl::diagnostics::render(&err, "rc.lm", source);
+    assert!(
+        text.contains("`initial der(q)` is given, but `q` has no inertia")
+            && text.contains("rc.lm:5")
+            && text.contains("remove `initial der(q)`"),
+        "{text}"
+    );
+}
