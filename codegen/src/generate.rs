@@ -515,110 +515,19 @@ impl<'a> Generator<'a> {
 
     /// The `Model` struct, its constructors and parameter access. With cached parameter-only
     /// values the parameters are private, so that every change refreshes the cache.
+    /// The model struct: its parameters, the cache of parameter-only values when there is one
+    /// (`update_derived`), and the modes of its switches when it has any — kept in cells,
+    /// since the solver sets them through `&self` (`DaeModel::set_modes`) while it holds the
+    /// model.
     fn model_struct(&self) -> TokenStream {
         let blank = self.comments.blank();
-        let common = quote! {
-            /// The model with the parameter values of the model file.
-            pub fn new() -> Model {
-                Model::default()
-            }
-            #blank
-            /// The parameter values used by every evaluation.
-            pub fn params(&self) -> &Params {
-                &self.params
-            }
-        };
-        let n_switches = self.system.switches.len();
-        if n_switches > 0 {
-            return self.model_struct_with_modes(common);
-        }
-        if self.derived.is_empty() {
-            return quote! {
-                /// The compiled model: evaluates the residual, its Jacobians and the outputs
-                /// for the parameter values it holds.
-                #[derive(Clone, Debug, Default, PartialEq)]
-                pub struct Model {
-                    params: Params,
-                }
-                #blank
-                impl Model {
-                    #common
-                    #blank
-                    /// The model with the given parameter values.
-                    pub fn with_params(params: Params) -> Model {
-                        Model { params }
-                    }
-                    #blank
-                    /// Replaces every parameter value.
-                    pub fn set_params(&mut self, params: Params) {
-                        self.params = params;
-                    }
-                }
-            };
-        }
-        let n_derived = Literal::usize_unsuffixed(self.derived.len());
-        let no_states = Signature {
-            states: false,
-            rates: false,
-        };
-        let roots: Vec<ExprId> = self.derived.keys().copied().collect();
-        let (bindings, _) = self.lower(&roots, no_states, Named::Defined);
-        let names = self.derived.values();
-        quote! {
-            /// The compiled model: evaluates the residual, its Jacobians and the outputs for
-            /// the parameter values it holds.
-            #[derive(Clone, Debug, PartialEq)]
-            pub struct Model {
-                params: Params,
-                /// The parameter-only subexpressions of the residual, the Jacobians and the
-                /// outputs (the `d_…` of `update_derived`), computed once per parameter set
-                /// rather than on every call.
-                derived: [f64; #n_derived],
-            }
-            #blank
-            impl Default for Model {
-                fn default() -> Self {
-                    Model::with_params(Params::default())
-                }
-            }
-            #blank
-            impl Model {
-                #common
-                #blank
-                /// The model with the given parameter values.
-                pub fn with_params(params: Params) -> Model {
-                    let mut model = Model {
-                        params,
-                        derived: [0.0; #n_derived],
-                    };
-                    model.update_derived();
-                    model
-                }
-                #blank
-                /// Replaces every parameter value.
-                pub fn set_params(&mut self, params: Params) {
-                    self.params = params;
-                    self.update_derived();
-                }
-                #blank
-                /// Recomputes `derived` from `params`; every change of a parameter ends here.
-                fn update_derived(&mut self) {
-                    #bindings
-                    self.derived = [#(#names),*];
-                }
-            }
-        }
-    }
-
-    /// The model struct of a model with switches: its modes live in cells, since the solver
-    /// sets them through `&self` (`DaeModel::set_modes`) while it holds the model.
-    fn model_struct_with_modes(&self, common: TokenStream) -> TokenStream {
-        let blank = self.comments.blank();
-        let n_switches = Literal::usize_unsuffixed(self.system.switches.len());
-        let n_derived = Literal::usize_unsuffixed(self.derived.len());
-        let (derived_field, derived_init, derived_update, update_fn) = if self.derived.is_empty() {
-            (quote! {}, quote! {}, quote! {}, quote! {})
-        } else {
+        let has_derived = !self.derived.is_empty();
+        let has_modes = !self.system.switches.is_empty();
+        let mut fields = quote! { params: Params, };
+        let mut inits = quote! { params, };
+        let mut update_fn = quote! {};
+        if has_derived {
+            let n_derived = Literal::usize_unsuffixed(self.derived.len());
             let no_states = Signature {
                 states: false,
                 rates: false,
@@ -626,70 +535,101 @@ impl<'a> Generator<'a> {
             let roots: Vec<ExprId> = self.derived.keys().copied().collect();
             let (bindings, _) = self.lower(&roots, no_states, Named::Defined);
             let names = self.derived.values();
-            (
-                quote! {
-                    /// The parameter-only subexpressions of the residual, the Jacobians and the
-                    /// outputs (the `d_…` of `update_derived`), computed once per parameter set
-                    /// rather than on every call.
-                    derived: [f64; #n_derived],
-                },
-                quote! { derived: [0.0; #n_derived], },
-                quote! { model.update_derived(); },
-                quote! {
-                    #blank
-                    /// Recomputes `derived` from `params`; every change of a parameter ends here.
-                    fn update_derived(&mut self) {
-                        #bindings
-                        self.derived = [#(#names),*];
-                    }
-                },
-            )
-        };
-        let constructor = if self.derived.is_empty() {
-            quote! {
-                Model {
-                    params,
-                    modes: ::core::array::from_fn(|_| ::core::cell::Cell::new(1.0)),
+            fields.extend(quote! {
+                /// The parameter-only subexpressions of the residual, the Jacobians and the
+                /// outputs (the `d_…` of `update_derived`), computed once per parameter set
+                /// rather than on every call.
+                derived: [f64; #n_derived],
+            });
+            inits.extend(quote! { derived: [0.0; #n_derived], });
+            update_fn = quote! {
+                #blank
+                /// Recomputes `derived` from `params`; every change of a parameter ends here.
+                fn update_derived(&mut self) {
+                    #bindings
+                    self.derived = [#(#names),*];
                 }
-            }
-        } else {
-            quote! {
-                let mut model = Model {
-                    params,
-                    #derived_init
-                    modes: ::core::array::from_fn(|_| ::core::cell::Cell::new(1.0)),
-                };
-                #derived_update
-                model
-            }
-        };
-        let set_params_update = if self.derived.is_empty() {
-            quote! {}
-        } else {
-            quote! { self.update_derived(); }
-        };
-        quote! {
-            /// The compiled model: evaluates the residual, its Jacobians and the outputs for
-            /// the parameter values it holds, on the branches of its switches' modes.
-            #[derive(Clone, Debug, PartialEq)]
-            pub struct Model {
-                params: Params,
-                #derived_field
+            };
+        }
+        if has_modes {
+            let n_switches = Literal::usize_unsuffixed(self.system.switches.len());
+            fields.extend(quote! {
                 /// The branch of every switch (`SWITCH_NAMES`): 1, -1 or 0 (see
                 /// `DaeModel::set_modes`).
                 modes: [::core::cell::Cell<f64>; #n_switches],
+            });
+            inits.extend(quote! {
+                modes: ::core::array::from_fn(|_| ::core::cell::Cell::new(1.0)),
+            });
+        }
+        let (constructor, refresh) = if has_derived {
+            (
+                quote! {
+                    let mut model = Model { #inits };
+                    model.update_derived();
+                    model
+                },
+                quote! { self.update_derived(); },
+            )
+        } else {
+            (quote! { Model { #inits } }, quote! {})
+        };
+        // A struct of parameters alone derives its default; the others build it from the
+        // default parameters, so that the cache and the modes are filled in.
+        let (derives, default_impl) = if has_derived || has_modes {
+            (
+                quote! { #[derive(Clone, Debug, PartialEq)] },
+                quote! {
+                    #blank
+                    impl Default for Model {
+                        fn default() -> Self {
+                            Model::with_params(Params::default())
+                        }
+                    }
+                },
+            )
+        } else {
+            (quote! { #[derive(Clone, Debug, Default, PartialEq)] }, quote! {})
+        };
+        let struct_doc = match (has_derived, has_modes) {
+            (false, false) => [
+                " The compiled model: evaluates the residual, its Jacobians and the outputs",
+                " for the parameter values it holds.",
+            ],
+            (true, false) => [
+                " The compiled model: evaluates the residual, its Jacobians and the outputs for",
+                " the parameter values it holds.",
+            ],
+            (_, true) => [
+                " The compiled model: evaluates the residual, its Jacobians and the outputs for",
+                " the parameter values it holds, on the branches of its switches' modes.",
+            ],
+        };
+        let with_params_doc = if has_modes {
+            " The model with the given parameter values, every switch on its branch 1."
+        } else {
+            " The model with the given parameter values."
+        };
+        quote! {
+            #(#[doc = #struct_doc])*
+            #derives
+            pub struct Model {
+                #fields
             }
-            #blank
-            impl Default for Model {
-                fn default() -> Self {
-                    Model::with_params(Params::default())
-                }
-            }
+            #default_impl
             #blank
             impl Model {
-                #common
+                /// The model with the parameter values of the model file.
+                pub fn new() -> Model {
+                    Model::default()
+                }
                 #blank
-                /// The model with the given parameter values, every switch on its branch 1.
+                /// The parameter values used by every evaluation.
+                pub fn params(&self) -> &Params {
+                    &self.params
+                }
+                #blank
+                #[doc = #with_params_doc]
                 pub fn with_params(params: Params) -> Model {
                     #constructor
                 }
@@ -697,7 +637,7 @@ impl<'a> Generator<'a> {
                 /// Replaces every parameter value.
                 pub fn set_params(&mut self, params: Params) {
                     self.params = params;
-                    #set_params_update
+                    #refresh
                 }
                 #update_fn
             }
