@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
 use crate::expr::{ExprId, SymId};
-use crate::mechanics::lower::{CoordClass, Lowering};
+use crate::mechanics::lower::{CoordClass, CoordSyms, Lowering};
 use crate::mechanics::system::{
     Checks, EquationKind, StateRole, SysEquation, SysEvent, SysOutput, SysParam, SysState, System,
 };
@@ -251,20 +251,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
             yp: coord.acc,
             init,
         });
-        let (kind, name) = match coord.kind {
-            CoordClass::Mechanical => (
-                EquationKind::Motion,
-                format!("equation of motion of {}", coord.name),
-            ),
-            CoordClass::Modal => (
-                EquationKind::Modal,
-                format!("modal equation of {}", coord.name),
-            ),
-            CoordClass::Charge => (
-                EquationKind::Voltage,
-                format!("voltage equation of {}", coord.name),
-            ),
-        };
+        let (kind, name) = lagrange_equation(&coord, "");
         dynamic_rows.push((equations.len(), c));
         let zero = low.pool.zero();
         equations.push(SysEquation {
@@ -371,20 +358,7 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
             yp,
             init,
         });
-        let (kind, name) = match coord.kind {
-            CoordClass::Mechanical => (
-                EquationKind::Motion,
-                format!("equation of motion of {} (first order)", coord.name),
-            ),
-            CoordClass::Modal => (
-                EquationKind::Modal,
-                format!("modal equation of {} (first order)", coord.name),
-            ),
-            CoordClass::Charge => (
-                EquationKind::Voltage,
-                format!("voltage equation of {} (first order)", coord.name),
-            ),
-        };
+        let (kind, name) = lagrange_equation(&coord, " (first order)");
         first_order_rows.push((equations.len(), c));
         equations.push(SysEquation {
             name,
@@ -920,6 +894,17 @@ fn first_order_coordinates(
         }
     }
     first_order
+}
+
+/// The kind and name of a coordinate's Lagrange–Maxwell equation ("equation of motion of x",
+/// "voltage equation of q"), with `suffix` appended.
+fn lagrange_equation(coord: &CoordSyms, suffix: &str) -> (EquationKind, String) {
+    let (kind, what) = match coord.kind {
+        CoordClass::Mechanical => (EquationKind::Motion, "equation of motion"),
+        CoordClass::Modal => (EquationKind::Modal, "modal equation"),
+        CoordClass::Charge => (EquationKind::Voltage, "voltage equation"),
+    };
+    (kind, format!("{what} of {}{suffix}", coord.name))
 }
 
 /// The unit of a rate: `rad` → `rad/s`, `m` → `m/s`.
