@@ -29,7 +29,7 @@
 #define MAXMODES 16
 static const double PI = 3.14159265358979323846;
 
-/* The README's parameters (FrmsParams::default). */
+/* The parameters of docs/frms-model.md (FrmsParams::default). */
 typedef struct {
   double l, b, h, e, rho, m_e, j_r, l_b, d, rho_b, damping, g, m_s, mu, v_s, p, psi_f, r, l_s, m,
       u_ref, f_ref, alpha, f;

@@ -8,7 +8,7 @@
  * y'_i = f_i(t0, y0) for every differential component (F is linear in y' with unit mass),
  * y'_i = 0 for every algebraic one. IDA then runs with its defaults (dense LU, analytic
  * Jacobian, IDA_NORMAL to t_end with IDASetStopTime(t_end)), as in
- * /work/shared/peers/sundials-statistics.md.
+ * docs/reference-counts.md.
  *
  * Environment switches for experiments: IDA_NO_TSTOP (no IDASetStopTime), IDA_CALCIC (run
  * IDACalcIC first), IDA_SETUP_ONLY (time everything except IDASolve).

@@ -2,7 +2,7 @@
 
 This script owns only the joining and the summary arithmetic; both programs print Markdown
 rows whose columns are fixed in their sources. The published counts are those of
-/work/shared/peers/sundials-statistics.md (steps, nre, nje, nlu, netf), used to check that the
+docs/reference-counts.md (steps, nre, nje, nlu, netf), used to check that the
 C transcription reproduces them.
 """
 
@@ -80,7 +80,7 @@ def main():
     print("## IDA's counts against the published table")
     print()
     print("`ida_stiff.c` (IDA defaults, `IDASetStopTime(t_end)`) against")
-    print("`/work/shared/peers/sundials-statistics.md`: steps/nre/nje/nlu/netf.")
+    print("`docs/reference-counts.md`: steps/nre/nje/nlu/netf.")
     print()
     print("| problem | rtol | this machine | published | same |")
     print("|---|---:|---|---|---|")

@@ -1,8 +1,8 @@
-//! The hand-written baseline: the physical frms model of `/work/shared/frms/README.md` with N
+//! The hand-written baseline: the physical frms model of `docs/frms-model.md` with N
 //! cantilever modes, written directly in Rust with its analytic iteration matrix.
 //!
 //! This module derives nothing symbolically and does not use the compiler: the equations below
-//! were derived by hand from the README's Lagrangian, so that the compiler's output can be
+//! were derived by hand from that model's Lagrangian, so that the compiler's output can be
 //! checked against an independent implementation and timed against a lower bound. It must not
 //! know how the compiler names or orders things beyond the state layout documented on
 //! [`FrmsHand`], which the tests check against the compiled system.
@@ -43,7 +43,7 @@ use std::f64::consts::PI;
 use faer::MatMut;
 use runtime::{DaeModel, LowRank, LowRankParts, Sparsity};
 
-/// The parameters of the frms model, with the README's values as defaults.
+/// The parameters of the frms model, with the values of `docs/frms-model.md` as defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrmsParams {
     /// Beam length L \[m\].
@@ -221,7 +221,7 @@ impl FrmsHand {
         }
     }
 
-    /// The model with the README's parameters.
+    /// The model with the parameters of `docs/frms-model.md`.
     pub fn with_modes(n_modes: usize) -> Self {
         Self::new(n_modes, FrmsParams::default())
     }

@@ -598,8 +598,8 @@ potential = 1/2*integral(EI*dx(w, 2)^2, x)
     }
 }
 
-/// The FRMS beam clamped at a fixed base, with its tip mass, in three assumed modes: the
-/// reference model's README gives 1.7210, 47.471 and 156.02 Hz for this truncation (and
+/// The FRMS beam clamped at a fixed base, with its tip mass, in three assumed modes:
+/// `docs/frms-model.md` gives 1.7210, 47.471 and 156.02 Hz for this truncation (and
 /// 1.7198, 47.144, 152.10 Hz from the exact frequency equation).
 #[test]
 fn natural_frequencies_of_the_frms_beam_with_its_tip_mass() {

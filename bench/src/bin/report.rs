@@ -114,8 +114,8 @@ fn header(md: &mut String) -> anyhow::Result<()> {
         "# Benchmarks of the frms model\n\n\
          Solver work, wall-clock times, the cost of residual and Jacobian calls, the compiler's \
          cost and output size against the number of beam modes N, and a parallel parameter \
-         sweep. The model is `models/frms.lm` (the physical form of \
-         `/work/shared/frms/README.md`): 50 Hz supply, from rest, over [0, 0.5] s unless noted, \
+         sweep. The model is `models/frms.lm` (the physical form in \
+         `docs/frms-model.md`): 50 Hz supply, from rest, over [0, 0.5] s unless noted, \
          rtol as listed and atol = 1e-3·rtol on every state, analytic iteration matrices.\n\n\
          Regenerate the tables with\n\n\
          ```\ncargo run --release -p bench --features large-modes --bin report\n```\n\n\
@@ -124,9 +124,9 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          generated columns for N ≥ 16 say \"not built\"). Criterion \
          timings of the same scenarios: `cargo bench -p bench`.\n\n\
          Models compared:\n\
-         - **hand**: `bench/src/frms.rs`, the equations derived by hand from the README, O(N) \
-         residual, analytic iteration matrix (checked against the compiler's residual and the \
-         symbolic derivatives of it in `bench/tests/residual.rs`);\n\
+         - **hand**: `bench/src/frms.rs`, the equations derived by hand from the model of \
+         `docs/frms-model.md`, O(N) residual, analytic iteration matrix (checked against the \
+         compiler's residual and the symbolic derivatives of it in `bench/tests/residual.rs`);\n\
          - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
          tape; Jacobian from `ExprPool::diff` of every residual by every y and y′, on a second \
          tape) — the interpreter stand-in;\n\
@@ -162,7 +162,8 @@ fn frms_m2(md: &mut String) -> anyhow::Result<()> {
         md,
         "## frms, N = 2, f = 50 Hz, [0, 0.5] s\n\n\
          Mp = (peak speed − 750 r/min)/750 r/min with the peak taken over the accepted steps; \
-         the README's reference (Radau, rtol 1e-10) is 37.383 %. Time: median of 5 runs.\n\n\
+         the reference value of `docs/frms-model.md` (Radau, rtol 1e-10) is 37.383 %. Time: \
+         median of 5 runs.\n\n\
          | model | rtol | time | steps | nre | nje | nlu | ncfn | netf | Mp [%] | time/step |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
@@ -715,7 +716,8 @@ fn sweep(md: &mut String) -> anyhow::Result<()> {
          least time of each. Identical results sequentially and in parallel. Load average (1, 5, \
          15 min) at the start: {load}.\n\n\
          | sequential | rayon | speed-up |\n|---:|---:|---:|\n| {} | {} | {:.2} |\n\n\
-         Mp at the README's reference frequencies (rtol 1e-6; peak over accepted steps):\n\n\
+         Mp at the reference frequencies of `docs/frms-model.md` (rtol 1e-6; peak over accepted \
+         steps):\n\n\
          | f [Hz] | Mp here [%] | Mp reference [%] |\n|---:|---:|---:|",
         frequencies.len(),
         rayon::current_num_threads(),
@@ -747,7 +749,7 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
          The runtime's accuracy-test problems (`runtime/tests/common/mod.rs`: Robertson as ODE and \
          as DAE on [0, 1e5] and [0, 1e11], van der Pol ε = 1e-6, HIRES, Chemical Akzo Nobel) with \
          the default settings (NDF, `tolerance_fraction` 0.5), atol_i = rtol·s_i with the scales \
-         s of `/work/shared/peers/sundials-statistics.md`, analytic iteration matrices, dense LU; \
+         s of `docs/reference-counts.md`, analytic iteration matrices, dense LU; \
          beside them SUNDIALS IDA 6.4.1's published counts at the same rtol and atol. error: the \
          Test Set's mixed error at t_end, as a multiple of rtol. Time: median of 21 solves. The \
          comparison at equal achieved accuracy, against IDA's work-precision line measured on \

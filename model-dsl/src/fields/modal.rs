@@ -148,7 +148,7 @@ mod tests {
     use super::*;
     use crate::fields::{Basis, basis_value, integral_of_product};
 
-    /// The FRMS beam (`shared/frms/README.md`): L, b, h [m], E [Pa], ρ [kg/m³], tip mass [kg].
+    /// The FRMS beam (`docs/frms-model.md`): L, b, h [m], E [Pa], ρ [kg/m³], tip mass [kg].
     const LENGTH: f64 = 0.4;
     const WIDTH: f64 = 0.045;
     const THICKNESS: f64 = 0.003;

@@ -17,7 +17,7 @@ pub struct PaperReference {
     pub f_hz: f64,
     /// Mp from the paper's Table 2 (%).
     pub paper_mp_percent: f64,
-    /// Mp of the independent reference implementation (%), from `shared/frms/README.md`
+    /// Mp of the independent reference implementation (%), from `docs/frms-model.md`
     /// (N = 2 beam modes, Radau at rtol 1e-10).
     pub reference_mp_percent: f64,
 }

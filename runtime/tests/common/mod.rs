@@ -1,8 +1,8 @@
 //! Standard test problems shared by the integration tests and the benchmark: the Bari Test Set
 //! problems (Mazzia & Magherini, *Test Set for IVP Solvers*, release 2.4, 2008: rober.f,
 //! vdpol.f, hires.f, chemakzo.f) written as residuals F = M y′ − f(t, y) with analytic
-//! iteration matrices, plus their reference solutions and SUNDIALS IDA's statistics from
-//! `/work/shared/peers/sundials-statistics.md`.
+//! iteration matrices, plus their reference solutions and SUNDIALS IDA's statistics recorded in
+//! `docs/reference-counts.md`.
 // Each test binary uses a different subset; reference values keep the published digits verbatim.
 #![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
@@ -407,7 +407,7 @@ pub fn chemakzo() -> Problem {
         name: "chemakzo",
         model: Box::new(ChemAkzo),
         t_end: 180.0,
-        // Our choice (the statistics file has no Akzo entry): the smallest reference components
+        // Our choice (IDA's reference counts have no Akzo entry): the smallest reference components
         // are ~4e-4, so s = 1e-4 keeps every component under relative control.
         scale: vec![1e-4; 6],
         // Test Set chemakzo.f, `solut` (PSIDE on a Cray C90, rtol = atol = 1e-19).
