@@ -589,7 +589,10 @@ impl<'a> Generator<'a> {
                 },
             )
         } else {
-            (quote! { #[derive(Clone, Debug, Default, PartialEq)] }, quote! {})
+            (
+                quote! { #[derive(Clone, Debug, Default, PartialEq)] },
+                quote! {},
+            )
         };
         let struct_doc = match (has_derived, has_modes) {
             (false, false) => [

@@ -174,8 +174,13 @@ pub struct HybridSolver<'m, M: DaeModel + ?Sized = dyn DaeModel> {
     breakpoints: Vec<f64>,
     /// The counters of finished segments and the event counters.
     finished: Statistics,
-    /// `finished` plus the current segment's counters, refreshed after every call.
+    /// `finished` plus the current segment's counters, refreshed after every call once
+    /// `segmented` is set.
     total: Statistics,
+    /// Whether anything was ever added to `finished` (an event, a restart): until then the
+    /// statistics are the inner solver's own, read without copying (a smooth model pays
+    /// nothing per output time).
+    segmented: bool,
     events: Vec<SwitchEvent>,
     /// The last state events (time, switch), for the Zeno test.
     recent: VecDeque<(f64, usize)>,
@@ -309,6 +314,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             breakpoints,
             finished: Statistics::default(),
             total,
+            segmented: false,
             events: Vec::new(),
             recent: VecDeque::with_capacity(events_config.zeno_events + 1),
             events_config,
@@ -413,6 +419,9 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
 
     /// The work and event counters summed over all segments.
     pub fn statistics(&self) -> &Statistics {
+        if !self.segmented {
+            return self.inner.statistics();
+        }
         &self.total
     }
 
@@ -427,6 +436,9 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
     }
 
     fn refresh(&mut self) {
+        if !self.segmented {
+            return;
+        }
         self.total.clone_from(&self.finished);
         self.total.accumulate(self.inner.statistics());
     }
@@ -507,8 +519,10 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         self.modes[k] = mode;
         let reset = with_reset && self.model.reset(k, mode, t, y);
         if reset {
+            self.segmented = true;
             self.finished.resets += 1;
         }
+        self.segmented = true;
         match kind {
             EventKind::Time => self.finished.time_events += 1,
             EventKind::State => self.finished.state_events += 1,
@@ -630,6 +644,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
     /// Restarts the inner solver at `t` from (y, y′) on the current modes, with consistent
     /// initial values, counting the finished segment's work.
     fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) -> Result<(), SolveError> {
+        self.segmented = true;
         self.finished.accumulate(self.inner.statistics());
         let remaining = self.config.max_steps.saturating_sub(self.finished.steps);
         if remaining == 0 {
@@ -724,6 +739,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             restart = true;
         }
         if restarted {
+            self.segmented = true;
             self.finished.restarts += 1;
             self.segment_start = t;
         }
