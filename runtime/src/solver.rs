@@ -12,6 +12,7 @@ use crate::config::{BdfConfig, LinearSolverKind};
 use crate::error::SolveError;
 use crate::linear::LinearSolver;
 use crate::model::{DaeModel, StateKind};
+use crate::newton::StepFailure;
 use crate::roots::{RootEvent, RootFunctions, RootState};
 use crate::stats::Statistics;
 
@@ -644,6 +645,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         }
         let mut ncf = 0;
         let mut nef = 0;
+        // A residual that is not finite beyond some time (a square root of a quantity that
+        // turns negative) makes every attempt across that time fail; the steps then shrink
+        // towards it with error-test failures in between, and the step size reaching the
+        // round-off limit must be reported as what it is: the model is not defined there.
+        let mut non_finite: Option<(usize, f64)> = None;
         loop {
             let ck = self.set_coefficients();
             self.tn = saved_t + self.hh;
@@ -655,12 +661,24 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             }
             let result = self.nonlinear_solve().and_then(|()| self.error_test(ck));
             let Err(failure) = result else { break };
+            if let StepFailure::NonFiniteResidual { component } = failure {
+                non_finite = Some((component, self.tn));
+            }
             self.restore(saved_t);
             self.handle_failure(failure, &mut ncf, &mut nef, saved_t)?;
             if self.stats.steps == 0 {
                 self.rescale_first_step();
             }
             if self.hh.abs() <= 10.0 * UROUND * saved_t.abs().max(UROUND) {
+                if let Some((component, t_failed)) = non_finite {
+                    return Err(SolveError::NonFiniteResidual {
+                        t: t_failed,
+                        h: self.hh,
+                        order: self.kk,
+                        component,
+                        equation: self.model.equation_name(component),
+                    });
+                }
                 let component = failure.component();
                 return Err(SolveError::StepSizeTooSmall {
                     t: saved_t,

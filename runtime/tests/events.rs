@@ -274,7 +274,29 @@ fn a_non_finite_residual_is_reported_with_time_step_order_and_equation() {
     assert_eq!(
         err.to_string(),
         "residual of equation 1 (`second`) is not finite at t = 0.0000003814697265625, \
-         h = 3.814697265625e-7 (order 1)"
+         h = 3.814697265625e-7 (order 1): the model is not defined there (a square root or \
+         logarithm of a negative value, a division by zero, an overflow?)"
+    );
+}
+
+/// A residual that is NaN only beyond t = 0.5 (a square root of 0.5 − t): the steps shrink
+/// towards 0.5 with error-test failures between the non-finite attempts, until the step size
+/// reaches the round-off limit. That is still reported as a non-finite residual at a time past
+/// 0.5, not as "step size too small".
+#[test]
+fn a_residual_undefined_beyond_a_time_is_reported_as_not_finite() {
+    let model = Closure::new(&[0.0], |t, _y: &[f64], yp: &[f64], out: &mut [f64]| {
+        out[0] = yp[0] - (0.5 - t).sqrt();
+    });
+    let err = solve(&model, 0.0, 1.0, &[], &BdfConfig::default()).expect_err("fails at 0.5");
+    let SolveError::NonFiniteResidual { t, component, .. } = err else {
+        panic!("expected a non-finite residual, got {err:?}: {err}");
+    };
+    assert_eq!(component, 0);
+    assert!(t > 0.5 && t < 0.5 + 1e-6, "{t}");
+    assert!(
+        err.to_string().contains("the model is not defined there"),
+        "{err}"
     );
 }
 
@@ -548,11 +570,13 @@ fn repeated_newton_failures_are_reported() {
 
 #[test]
 fn a_step_below_the_round_off_of_t_is_reported() {
-    // At t = 1e10 a step can shrink only to about 1e-5 before t + h rounds to t; the residual
-    // fails for every t past t0, so the step is cut until that limit.
+    // At t = 1e10 a step can shrink only to about 1e-5 before t + h rounds to t; the rate
+    // jumps by 1e20 past t0, so every step across fails the error test and is cut until that
+    // limit. (A residual that is not finite past t0 is reported as such instead: see
+    // `a_residual_undefined_beyond_a_time_is_reported_as_not_finite`.)
     let t0 = 1e10;
     let model = Closure::new(&[1.0], move |t, y, yp, out| {
-        out[0] = if t > t0 { f64::NAN } else { yp[0] + y[0] };
+        out[0] = yp[0] + y[0] - if t > t0 { 1e20 } else { 0.0 };
     });
     let config = BdfConfig {
         initial_step: Some(1e-3),
