@@ -140,7 +140,7 @@ pub enum PaperError {
         /// Its frequency.
         f_hz: f64,
         /// The failure.
-        source: RunError,
+        source: Box<RunError>,
     },
     /// Writing a file failed.
     #[error(transparent)]
@@ -240,8 +240,12 @@ pub fn reproduce_paper_with(
                     progress(run_idx, fraction);
                 }
             };
-            run::simulate(model.as_mut(), &run_settings, Some(&report_progress))
-                .map_err(|source| PaperError::Run { f_hz, source })
+            run::simulate(model.as_mut(), &run_settings, Some(&report_progress)).map_err(|source| {
+                PaperError::Run {
+                    f_hz,
+                    source: Box::new(source),
+                }
+            })
         })
         .collect::<Result<_, _>>()?;
 
@@ -278,11 +282,12 @@ pub fn reproduce_paper_with(
             },
         });
         let csv = out_dir.join(format!("f{f_hz}.csv"));
-        let json = result
-            .write_csv(&csv)
-            .map_err(|source| PaperError::Run { f_hz, source })?;
+        let json = result.write_csv(&csv).map_err(|source| PaperError::Run {
+            f_hz,
+            source: Box::new(source),
+        })?;
         files.push(csv);
-        files.push(json);
+        files.extend(json);
     }
 
     let fig3 = out_dir.join("fig3-speed.svg");

@@ -42,6 +42,17 @@ pub fn select(name: &str, modes: Option<usize>) -> Result<&'static BuiltinModel,
     let Some(n) = modes else {
         return Ok(base);
     };
+    // A variant's name already says its mode count; another `--modes` contradicts it.
+    if let Some(named) = base.modes
+        && named != n
+    {
+        return Err(SelectError::ContradictoryModes {
+            name: base.name.to_owned(),
+            named,
+            modes: n,
+            model: base.model.to_owned(),
+        });
+    }
     let variants: Vec<&'static BuiltinModel> = BUILTIN_MODELS
         .iter()
         .filter(|m| m.model == base.model && m.modes.is_some())
@@ -57,7 +68,7 @@ pub fn select(name: &str, modes: Option<usize>) -> Result<&'static BuiltinModel,
         })
 }
 
-/// A built-in model that does not exist.
+/// A built-in model that does not exist, or a contradictory request.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum SelectError {
     /// No model of this name.
@@ -67,6 +78,20 @@ pub enum SelectError {
         name: String,
         /// The built-in model names (without variants).
         choices: Vec<&'static str>,
+    },
+    /// A variant named together with another mode count (`frms_m3 --modes 2`).
+    #[error(
+        "`{name}` is the {named}-mode variant, but --modes {modes} asks for {modes}; use `{model} --modes {modes}` or leave out --modes"
+    )]
+    ContradictoryModes {
+        /// The variant named.
+        name: String,
+        /// Its mode count.
+        named: usize,
+        /// The `--modes` given.
+        modes: usize,
+        /// The model it is a variant of.
+        model: String,
     },
     /// The model has no variant with this mode count.
     #[error(

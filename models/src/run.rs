@@ -154,6 +154,46 @@ pub enum RunError {
         t_reached: f64,
         /// The solver's error.
         source: SolveError,
+        /// The samples recorded before the failure (marked incomplete).
+        partial: Box<RunResult>,
+    },
+    /// A state or output is not finite at a sample time although the solver succeeded there:
+    /// an output's expression is undefined (a division by zero) or the state has left the
+    /// model's domain.
+    #[error(
+        "{what} `{name}` of `{model}` is {value} at t = {t}; an expression of the model is undefined there (a division by zero, a square root or logarithm of a negative value?)"
+    )]
+    NonFiniteSample {
+        /// The model.
+        model: String,
+        /// `state` or `output`.
+        what: &'static str,
+        /// Its name.
+        name: String,
+        /// The sample time.
+        t: f64,
+        /// The value (NaN or ±inf).
+        value: f64,
+        /// The samples recorded before this one (marked incomplete).
+        partial: Box<RunResult>,
+    },
+    /// `--set` gives one parameter twice.
+    #[error("parameter `{name}` is set twice ({first} and {second}); give it once")]
+    SetTwice {
+        /// The parameter.
+        name: String,
+        /// The first value.
+        first: f64,
+        /// The second value.
+        second: f64,
+    },
+    /// Two columns of the result would have one name (a user output named like a state).
+    #[error("model `{model}` has two states or outputs named `{name}`; rename one of them")]
+    DuplicateColumn {
+        /// The model.
+        model: String,
+        /// The repeated name.
+        name: String,
     },
     /// Writing a result file failed.
     #[error(transparent)]
@@ -183,6 +223,11 @@ pub struct RunResult {
     pub events: Vec<SwitchEvent>,
     /// The wall-clock time of the integration (without writing files).
     pub wall_time: Duration,
+    /// Why the run stopped before `t_end`; `None` for a complete run.
+    pub failure: Option<String>,
+    /// What the run found questionable without failing (a tolerance larger than a state), in
+    /// the JSON file and on the terminal.
+    pub warnings: Vec<String>,
 }
 
 /// The solver statistics as JSON (the runtime's type has no serde dependency).
@@ -260,6 +305,12 @@ impl Serialize for OrderedValues {
 pub struct RunSummary {
     /// The model's name.
     pub model: String,
+    /// Whether the run reached `t_end` (false for the computed part of a failed run).
+    pub complete: bool,
+    /// Why an incomplete run stopped.
+    pub error: Option<String>,
+    /// Warnings of the run.
+    pub warnings: Vec<String>,
     /// Every parameter with the value used.
     pub parameters: OrderedValues,
     /// The parameter overrides given.
@@ -342,6 +393,9 @@ impl RunResult {
     pub fn summary(&self) -> RunSummary {
         RunSummary {
             model: self.settings.model_name.clone(),
+            complete: self.failure.is_none(),
+            error: self.failure.clone(),
+            warnings: self.warnings.clone(),
             parameters: OrderedValues(self.params.clone()),
             sets: OrderedValues(self.settings.sets.clone()),
             rtol: self.settings.rtol,
@@ -362,18 +416,50 @@ impl RunResult {
     }
 
     /// Writes the samples to `path` as CSV and the [`RunSummary`] to the same path with the
-    /// extension `json`, both atomically; returns the JSON file's path.
-    pub fn write_csv(&self, path: &Path) -> Result<PathBuf, RunError> {
+    /// extension `json`, both atomically; returns the JSON file's path. `path` may be `-`
+    /// (standard output) or a device: then no JSON is written (there is no "beside") and the
+    /// result is `None`.
+    pub fn write_csv(&self, path: &Path) -> Result<Option<PathBuf>, RunError> {
+        let beside = report::OutputTarget::of(path)?.is_regular();
         report::write_csv(path, &self.header(), self.rows())?;
+        if !beside {
+            return Ok(None);
+        }
         let json_path = json_path_beside(path);
         report::write_json(&json_path, &self.summary())?;
-        Ok(json_path)
+        Ok(Some(json_path))
     }
 }
 
 /// `dir/name.csv` → `dir/name.json`.
 pub fn json_path_beside(csv_path: &Path) -> PathBuf {
     csv_path.with_extension("json")
+}
+
+/// `dir/name.csv` → `dir/name.partial.csv`: where the computed part of a failed run goes, so
+/// that it never passes for a complete result.
+pub fn partial_path(csv_path: &Path) -> PathBuf {
+    let mut name = csv_path
+        .file_stem()
+        .map(std::ffi::OsStr::to_os_string)
+        .unwrap_or_default();
+    name.push(".partial.");
+    name.push(csv_path.extension().unwrap_or(std::ffi::OsStr::new("csv")));
+    csv_path.with_file_name(name)
+}
+
+/// The relative tolerances a run accepts: above 0.1 no digit is correct, below 1e-14 the
+/// tolerance is under the round-off of f64 arithmetic on the states.
+pub const RTOL_RANGE: (f64, f64) = (1e-14, 0.1);
+
+/// `x` rounded to 15 significant digits: removes the binary noise of a computed decimal grid
+/// (`55·1e-4` is `0.0055000000000000005`, this gives the `f64` nearest to 0.0055) while
+/// changing no value by more than 5e-16 relative.
+pub fn tidy_decimal(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    format!("{x:.14e}").parse().unwrap_or(x)
 }
 
 /// The parameter names of a model, in declaration order.
@@ -421,7 +507,7 @@ fn output_times(t_end: f64, every: f64) -> Result<Vec<f64>, RunError> {
     let mut times = Vec::with_capacity(samples as usize);
     let mut k = 0_u64;
     loop {
-        let t = k as f64 * every;
+        let t = tidy_decimal(k as f64 * every);
         if t >= t_end - slack {
             break;
         }
@@ -437,6 +523,13 @@ fn output_times(t_end: f64, every: f64) -> Result<Vec<f64>, RunError> {
 fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>, RunError> {
     positive_finite("t_end", settings.t_end)?;
     positive_finite("rtol", settings.rtol)?;
+    if !(RTOL_RANGE.0..=RTOL_RANGE.1).contains(&settings.rtol) {
+        return Err(RunError::InvalidSetting {
+            what: "rtol".to_string(),
+            value: settings.rtol,
+            requirement: "must lie in [1e-14, 0.1]: above 0.1 no digit of the result is correct, below 1e-14 the tolerance is under the round-off of f64",
+        });
+    }
     positive_finite("atol", settings.atol)?;
     positive_finite("every", settings.every)?;
     if !(1..=5).contains(&settings.max_order) {
@@ -470,6 +563,25 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
         }
     }
     let name = &settings.model_name;
+    let mut columns: Vec<String> = (0..model.n_states()).map(|i| model.state_name(i)).collect();
+    columns.extend((0..model.n_outputs()).map(|i| model.output_name(i)));
+    columns.push("t".to_string());
+    columns.sort();
+    if let Some(pair) = columns.windows(2).find(|w| w[0] == w[1]) {
+        return Err(RunError::DuplicateColumn {
+            model: name.clone(),
+            name: pair[0].clone(),
+        });
+    }
+    for (i, (param, value)) in settings.sets.iter().enumerate() {
+        if let Some((_, first)) = settings.sets[..i].iter().find(|(p, _)| p == param) {
+            return Err(RunError::SetTwice {
+                name: param.clone(),
+                first: *first,
+                second: *value,
+            });
+        }
+    }
     let mut atol = vec![settings.atol; model.n_states()];
     for (state, value) in &settings.atol_states {
         let idx = (0..model.n_states())
@@ -516,6 +628,7 @@ pub fn simulate(
     let atol = prepare(model, settings)?;
     let times = output_times(settings.t_end, settings.every)?;
     let model: &dyn DaeModel = model;
+    let atol_used = atol.clone();
     let config = BdfConfig {
         rtol: settings.rtol,
         atol: Atol::Vector(atol),
@@ -526,57 +639,125 @@ pub fn simulate(
         suppress_algebraic: settings.suppress_algebraic,
         ..BdfConfig::default()
     };
-    let model_name = settings.model_name.clone();
-    let solve_error = |t_reached: f64, source: SolveError| RunError::Solve {
-        model: model_name.clone(),
-        t_reached,
-        source,
-    };
     let n_outputs = model.n_outputs();
     let started = Instant::now();
-    // The hybrid solver stops at the model's events and the user's stop times and restarts
-    // there; for a smooth model without stop times it is the plain solver, call for call.
-    let mut solver = HybridSolver::new(model, 0.0, &config).map_err(|e| solve_error(0.0, e))?;
-    solver
-        .add_stop_times(&settings.stop_at)
-        .map_err(|e| solve_error(0.0, e))?;
-    let mut result_t = Vec::with_capacity(times.len());
-    let mut result_y = Vec::with_capacity(times.len());
-    let mut result_out = Vec::with_capacity(times.len());
-    let stride = (times.len() / 1000).max(1);
-    for (k, &t_out) in times.iter().enumerate() {
-        let t_reached = result_t.last().copied().unwrap_or(0.0);
-        solver
-            .step_to(t_out)
-            .map_err(|e| solve_error(t_reached, e))?;
-        // Stop times and events are handled inside, so the solver reaches every t_out.
-        let t = solver.t();
-        let mut out = vec![0.0; n_outputs];
-        model.outputs(t, solver.y(), solver.yp(), &mut out);
-        result_t.push(t);
-        result_y.push(solver.y().to_vec());
-        result_out.push(out);
-        if let Some(report) = progress
-            && (k % stride == 0 || k + 1 == times.len())
-        {
-            report(t / settings.t_end);
-        }
-    }
-    let wall_time = started.elapsed();
-    Ok(RunResult {
+    let mut result = RunResult {
         settings: settings.clone(),
         params: (0..model.n_params())
             .map(|i| (model.param_name(i), model.param(i)))
             .collect(),
         state_names: (0..model.n_states()).map(|i| model.state_name(i)).collect(),
         output_names: (0..n_outputs).map(|i| model.output_name(i)).collect(),
-        t: result_t,
-        y: result_y,
-        outputs: result_out,
-        statistics: solver.statistics().clone(),
-        events: solver.events().to_vec(),
-        wall_time,
-    })
+        t: Vec::with_capacity(times.len()),
+        y: Vec::with_capacity(times.len()),
+        outputs: Vec::with_capacity(times.len()),
+        statistics: Statistics::default(),
+        events: Vec::new(),
+        wall_time: Duration::ZERO,
+        failure: None,
+        warnings: Vec::new(),
+    };
+    // The computed part goes with the error, marked incomplete, so that a caller can keep it
+    // (`lmc` writes it to `NAME.partial.csv`).
+    let solve_error = |result: RunResult, solver: Option<Counters<'_>>, source: SolveError| {
+        let t_reached = result.t.last().copied().unwrap_or(0.0);
+        let message = format!("reached t = {t_reached}: {source}");
+        RunError::Solve {
+            model: settings.model_name.clone(),
+            t_reached,
+            source,
+            partial: into_partial(result, message, started, solver),
+        }
+    };
+    // The hybrid solver stops at the model's events and the user's stop times and restarts
+    // there; for a smooth model without stop times it is the plain solver, call for call.
+    let mut solver = match HybridSolver::new(model, 0.0, &config) {
+        Ok(solver) => solver,
+        Err(e) => return Err(solve_error(result, None, e)),
+    };
+    if let Err(e) = solver.add_stop_times(&settings.stop_at) {
+        return Err(solve_error(result, Some(counters(&solver)), e));
+    }
+    let stride = (times.len() / 1000).max(1);
+    for (k, &t_out) in times.iter().enumerate() {
+        if let Err(e) = solver.step_to(t_out) {
+            return Err(solve_error(result, Some(counters(&solver)), e));
+        }
+        // Stop times and events are handled inside, so the solver reaches every t_out.
+        let t = solver.t();
+        let mut out = vec![0.0; n_outputs];
+        model.outputs(t, solver.y(), solver.yp(), &mut out);
+        let bad = (solver.y().iter().position(|v| !v.is_finite()))
+            .map(|i| ("state", result.state_names[i].clone(), solver.y()[i]))
+            .or_else(|| {
+                out.iter()
+                    .position(|v| !v.is_finite())
+                    .map(|i| ("output", result.output_names[i].clone(), out[i]))
+            });
+        if let Some((what, name, value)) = bad {
+            let message = format!("{what} `{name}` is {value} at t = {t}");
+            return Err(RunError::NonFiniteSample {
+                model: settings.model_name.clone(),
+                what,
+                name,
+                t,
+                value,
+                partial: into_partial(result, message, started, Some(counters(&solver))),
+            });
+        }
+        result.t.push(t);
+        result.y.push(solver.y().to_vec());
+        result.outputs.push(out);
+        if let Some(report) = progress
+            && (k % stride == 0 || k + 1 == times.len())
+        {
+            report(t / settings.t_end);
+        }
+    }
+    result.wall_time = started.elapsed();
+    result.statistics = solver.statistics().clone();
+    result.events = solver.events().to_vec();
+    result.warnings = tolerance_warnings(&result, &atol_used);
+    Ok(result)
+}
+
+/// A solver's counters and events, for a partial result.
+type Counters<'s> = (&'s Statistics, &'s [SwitchEvent]);
+
+fn counters<'s, M: DaeModel + ?Sized>(solver: &'s HybridSolver<'_, M>) -> Counters<'s> {
+    (solver.statistics(), solver.events())
+}
+
+/// Marks `result` as the computed part of a failed run.
+fn into_partial(
+    mut result: RunResult,
+    message: String,
+    started: Instant,
+    solver: Option<Counters<'_>>,
+) -> Box<RunResult> {
+    if let Some((statistics, events)) = solver {
+        result.statistics = statistics.clone();
+        result.events = events.to_vec();
+    }
+    result.wall_time = started.elapsed();
+    result.failure = Some(message);
+    Box::new(result)
+}
+
+/// The states whose absolute tolerance is at least as large as the largest magnitude they
+/// reached: their error was not controlled at all (`--atol 1e300`), which the user must hear.
+fn tolerance_warnings(result: &RunResult, atol: &[f64]) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for (i, name) in result.state_names.iter().enumerate() {
+        let largest = result.y.iter().map(|y| y[i].abs()).fold(0.0, f64::max);
+        if largest > 0.0 && atol[i] >= largest {
+            warnings.push(format!(
+                "the absolute tolerance of `{name}` ({:e}) is not below the largest |{name}| reached ({largest:e}): its error was not controlled; choose a smaller --atol",
+                atol[i]
+            ));
+        }
+    }
+    warnings
 }
 
 /// A short text summary of a run for the terminal: samples, final output values, statistics.
@@ -596,6 +777,9 @@ pub fn summary_text(result: &RunResult) -> String {
         }
     }
     let _ = writeln!(text, "{}", result.statistics);
+    for warning in &result.warnings {
+        let _ = writeln!(text, "warning: {warning}");
+    }
     text
 }
 

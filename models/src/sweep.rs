@@ -8,12 +8,16 @@
 //! It drives [`crate::run::simulate`] and must not know the command line, how models are
 //! resolved, or how progress is displayed (callers pass a callback).
 //!
-//! **Journal.** `<out>.journal.jsonl` starts with one line naming the sweep's arguments (its
-//! fingerprint); every finished case, succeeded or failed, is appended as one JSON line and
-//! flushed to disk as soon as it completes. A re-run with the same arguments reads the journal,
-//! skips the cases already there and runs only the rest; a journal written for other arguments
-//! is refused rather than mixed in. A line cut short by a killed process is dropped. The final
-//! CSV and JSON are written atomically once every case is in.
+//! **Journal.** `<out>.journal.jsonl` starts with one line naming what its results are valid
+//! for (its fingerprint: the arguments, the model's name, the digest of its source text, its
+//! parameter values and lmc's version); every finished case, succeeded or failed, is appended as
+//! one JSON line and flushed to disk as soon as it completes. A re-run with the same fingerprint
+//! reads the journal, skips the cases already there and runs only the rest; a journal written
+//! for anything else (other arguments, an edited model) is refused rather than mixed in. A line
+//! cut short by a killed process is dropped. While a sweep runs it holds an advisory lock on its
+//! journal, so a second sweep on the same `--out` fails at once instead of interleaving. The
+//! final CSV and JSON are written atomically once every case is in; results at those paths that
+//! this sweep has not finished are an earlier sweep's and are removed when it starts.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::Write as _;
@@ -159,6 +163,24 @@ pub struct SweepSpec {
     pub band: f64,
     /// The settings of every run; the varied values are appended to its `sets`.
     pub settings: RunSettings,
+    /// What identifies the model beyond its name, for the journal's fingerprint: `lmc` gives
+    /// [`source_digest`] of the model's source text and variant, so that an edited model, or
+    /// another file with the same `model` line, never reuses the journal of this one.
+    pub model_digest: String,
+}
+
+/// The SHA-256 of a model's source text and its mode count, in hex: the
+/// [`SweepSpec::model_digest`] `lmc` uses.
+pub fn source_digest(source: &str, modes: Option<usize>) -> String {
+    use sha2::{Digest, Sha256};
+    let mut hasher = Sha256::new();
+    hasher.update(source.as_bytes());
+    hasher.update(format!("\0modes={modes:?}").as_bytes());
+    hasher
+        .finalize()
+        .iter()
+        .map(|byte| format!("{byte:02x}"))
+        .collect()
 }
 
 /// Why a sweep could not be made (a failing case is not an error: it is recorded).
@@ -202,10 +224,19 @@ pub enum SweepError {
     },
     /// The journal belongs to a sweep with other arguments.
     #[error(
-        "the journal `{}` was written by a sweep with other arguments; delete it or choose another --out",
+        "the journal `{}` was written by a sweep with other arguments, another version of the model (its source or parameters) or another version of lmc; delete it or choose another --out",
         path.display()
     )]
     ForeignJournal {
+        /// The journal.
+        path: PathBuf,
+    },
+    /// Another process holds the journal's lock: a sweep writing to the same `--out` runs.
+    #[error(
+        "another sweep is writing to the journal `{}` (it is locked); wait for it to finish or choose another --out",
+        path.display()
+    )]
+    Locked {
         /// The journal.
         path: PathBuf,
     },
@@ -218,12 +249,12 @@ pub enum SweepError {
         message: String,
     },
     /// Reading or appending to the journal failed.
-    #[error("cannot write the journal `{}`: {source}", path.display())]
+    #[error("cannot write the journal `{}`: {error}", path.display())]
     JournalIo {
         /// The journal.
         path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
+        /// The operating system's error (in the message, so not a `source` as well).
+        error: std::io::Error,
     },
     /// Writing the results failed.
     #[error(transparent)]
@@ -317,6 +348,9 @@ pub struct SweepOutcome {
     pub json: PathBuf,
     /// The journal.
     pub journal: PathBuf,
+    /// Earlier results at the table's or the JSON's path that were removed because this sweep
+    /// had not finished them (they belonged to another sweep).
+    pub removed: Vec<PathBuf>,
 }
 
 /// Hooks into a running sweep.
@@ -354,9 +388,18 @@ pub fn grid(vary: &[Vary]) -> Vec<Vec<f64>> {
     cases
 }
 
-fn fingerprint(spec: &SweepSpec, metric: &str) -> serde_json::Value {
+/// What a journal is valid for: the model (its name, source digest and parameter values), the
+/// grid, the measurement, every setting, and the version of lmc that ran the cases.
+fn fingerprint(
+    spec: &SweepSpec,
+    metric: &str,
+    parameters: run::OrderedValues,
+) -> serde_json::Value {
     serde_json::json!({
+        "lmc_version": env!("CARGO_PKG_VERSION"),
         "model": spec.settings.model_name,
+        "model_digest": spec.model_digest,
+        "parameters": parameters,
         "vary": spec.vary,
         "metric": metric,
         "target": spec.target,
@@ -426,64 +469,76 @@ fn open_journal(
     header: &JournalHeader,
     grid: &[Vec<f64>],
 ) -> Result<(File, Vec<CaseRecord>), SweepError> {
-    let io_error = |source| SweepError::JournalIo {
+    let io_error = |error| SweepError::JournalIo {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let bad = |message: String| SweepError::BadJournal {
         path: path.to_path_buf(),
         message,
     };
-    let mut records: Vec<CaseRecord> = Vec::new();
-    let mut keep_bytes = 0_u64;
-    match fs::read_to_string(path) {
-        Ok(text) => {
-            // Only lines ended by a newline are complete; anything after the last one is the
-            // remnant of a killed process.
-            let complete = match text.rfind('\n') {
-                Some(end) => &text[..=end],
-                None => "",
-            };
-            keep_bytes = complete.len() as u64;
-            let mut lines = complete.lines();
-            if let Some(first) = lines.next() {
-                let found: JournalHeader = serde_json::from_str(first).map_err(|e| {
-                    bad(format!("the first line is not a sweep journal header: {e}"))
-                })?;
-                if found != *header {
-                    return Err(SweepError::ForeignJournal {
-                        path: path.to_path_buf(),
-                    });
-                }
-            }
-            for (line_idx, line) in lines.enumerate() {
-                let record: CaseRecord = serde_json::from_str(line)
-                    .map_err(|e| bad(format!("line {}: {e}", line_idx + 2)))?;
-                if grid.get(record.case) != Some(&record.values) {
-                    return Err(bad(format!(
-                        "line {}: case {} does not belong to this grid",
-                        line_idx + 2,
-                        record.case
-                    )));
-                }
-                if !records.iter().any(|r| r.case == record.case) {
-                    records.push(record);
-                }
-            }
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(io_error(e)),
-    }
     if let Some(dir) = path.parent()
         && !dir.as_os_str().is_empty()
     {
         fs::create_dir_all(dir).map_err(io_error)?;
     }
+    // Opened (and created) first, then locked, then read: two sweeps on one `--out` must not
+    // both read an empty journal and both write its header.
     let mut file = OpenOptions::new()
-        .create(true)
+        .read(true)
         .append(true)
+        .create(true)
         .open(path)
         .map_err(io_error)?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(fs::TryLockError::WouldBlock) => {
+            return Err(SweepError::Locked {
+                path: path.to_path_buf(),
+            });
+        }
+        Err(fs::TryLockError::Error(error)) => return Err(io_error(error)),
+    }
+    let mut text = String::new();
+    match std::io::Read::read_to_string(&mut file, &mut text) {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+            return Err(bad("it is not UTF-8 text".to_string()));
+        }
+        Err(e) => return Err(io_error(e)),
+    }
+    // Only lines ended by a newline are complete; anything after the last one is the remnant
+    // of a killed process.
+    let complete = match text.rfind('\n') {
+        Some(end) => &text[..=end],
+        None => "",
+    };
+    let keep_bytes = complete.len() as u64;
+    let mut records: Vec<CaseRecord> = Vec::new();
+    let mut lines = complete.lines();
+    if let Some(first) = lines.next() {
+        let found: JournalHeader = serde_json::from_str(first)
+            .map_err(|e| bad(format!("the first line is not a sweep journal header: {e}")))?;
+        if found != *header {
+            return Err(SweepError::ForeignJournal {
+                path: path.to_path_buf(),
+            });
+        }
+    }
+    for (line_idx, line) in lines.enumerate() {
+        let record: CaseRecord =
+            serde_json::from_str(line).map_err(|e| bad(format!("line {}: {e}", line_idx + 2)))?;
+        if grid.get(record.case) != Some(&record.values) {
+            return Err(bad(format!(
+                "line {}: case {} does not belong to this grid",
+                line_idx + 2,
+                record.case
+            )));
+        }
+        if !records.iter().any(|r| r.case == record.case) {
+            records.push(record);
+        }
+    }
     file.set_len(keep_bytes).map_err(io_error)?;
     if keep_bytes == 0 {
         let line = serde_json::to_string(header).expect("a journal header serialises");
@@ -592,15 +647,43 @@ pub fn run_sweep<E: std::fmt::Display>(
 ) -> Result<SweepOutcome, SweepError> {
     let probe = make_model().map_err(|e| SweepError::Model(e.to_string()))?;
     let metric = validate(spec, probe.as_ref())?;
+    let parameters = run::OrderedValues(
+        (0..probe.n_params())
+            .map(|i| (probe.param_name(i), probe.param(i)))
+            .collect(),
+    );
     drop(probe);
     let cases = grid(&spec.vary);
     let journal = journal_path(out_csv);
+    let json = run::json_path_beside(out_csv);
+    report::check_outputs(
+        &[
+            ("the results table", out_csv),
+            ("the JSON beside it", &json),
+            ("the journal", &journal),
+        ],
+        &[],
+    )?;
     let header = JournalHeader {
         journal: JOURNAL_KIND.to_string(),
-        fingerprint: fingerprint(spec, &metric),
+        fingerprint: fingerprint(spec, &metric, parameters),
     };
     let (file, done) = open_journal(&journal, &header, &cases)?;
     let resumed = done.len();
+    // With the journal locked, nobody else writes these targets: leftovers of a killed sweep
+    // go, and results at the final paths that this sweep has not finished are an earlier
+    // sweep's, which must not pass for this one's (a table is written only when complete).
+    let mut removed = Vec::new();
+    for path in [out_csv, json.as_path()] {
+        report::remove_stale_temporaries_of(path);
+        if done.len() < cases.len() && fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
+            fs::remove_file(path).map_err(|error| ReportError::Io {
+                path: path.to_path_buf(),
+                error,
+            })?;
+            removed.push(path.to_path_buf());
+        }
+    }
     let pending: Vec<(usize, MadeModel)> = (0..cases.len())
         .filter(|case| !done.iter().any(|r| r.case == *case))
         .map(|case| (case, make_model().map_err(|e| e.to_string())))
@@ -621,9 +704,9 @@ pub fn run_sweep<E: std::fmt::Display>(
                 let mut file = file.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
                 writeln!(file, "{line}")
                     .and_then(|()| file.sync_data())
-                    .map_err(|source| SweepError::JournalIo {
+                    .map_err(|error| SweepError::JournalIo {
                         path: journal.clone(),
-                        source,
+                        error,
                     })?;
             }
             if let Some(on_case) = control.on_case {
@@ -637,7 +720,6 @@ pub fn run_sweep<E: std::fmt::Display>(
     records.extend(new_records.into_iter().flatten());
     records.sort_by_key(|r| r.case);
     let complete = records.len() == cases.len();
-    let json = run::json_path_beside(out_csv);
     if complete {
         write_table_csv(out_csv, spec, &records)?;
         report::write_json(
@@ -663,6 +745,7 @@ pub fn run_sweep<E: std::fmt::Display>(
         csv: out_csv.to_path_buf(),
         json,
         journal,
+        removed,
     })
 }
 
@@ -698,9 +781,9 @@ fn write_table_csv(
     spec: &SweepSpec,
     records: &[CaseRecord],
 ) -> Result<(), SweepError> {
-    let csv_error = |source| ReportError::Csv {
+    let csv_error = |error| ReportError::Csv {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let file = AtomicFile::create(path)?;
     let mut writer = csv::WriterBuilder::new()
@@ -750,7 +833,7 @@ fn write_table_csv(
     }
     let file = writer.into_inner().map_err(|error| ReportError::Io {
         path: path.to_path_buf(),
-        source: error.into_error(),
+        error: error.into_error(),
     })?;
     file.commit()?;
     Ok(())

@@ -16,18 +16,20 @@ fn lmc(args: &[&str]) -> (bool, String) {
     )
 }
 
-/// Replaces the last-step size of a "step size … too small" message by `<h>`: it is ~1e-105,
-/// and its digits move with every rounding change in the solver (`failing_simulation.rs`
-/// checks the time of the failure against the analytic escape time instead).
+/// Replaces the last step size of a failure message (`step size … too small`, `h = … (order`)
+/// by `<h>`: it is ~1e-105, and its digits move with every rounding change in the solver
+/// (`failing_simulation.rs` checks the time of the failure against the analytic escape time
+/// instead).
 fn redact_step_size(text: &str) -> String {
-    let Some(start) = text.find("step size ") else {
-        return text.to_string();
-    };
-    let from = start + "step size ".len();
-    let Some(len) = text[from..].find(" too small") else {
-        return text.to_string();
-    };
-    format!("{}<h>{}", &text[..from], &text[from + len..])
+    for (head, tail) in [("step size ", " too small"), (", h = ", " (order")] {
+        if let Some(start) = text.find(head) {
+            let from = start + head.len();
+            if let Some(len) = text[from..].find(tail) {
+                return format!("{}<h>{}", &text[..from], &text[from + len..]);
+            }
+        }
+    }
+    text.to_string()
 }
 
 #[test]

@@ -136,10 +136,9 @@ fn a_model_error_is_rendered() {
     std::fs::write(&path, "model broken\nparam a = 1 [kg]\ncoord x [m] = b\n").expect("write");
     let (ok, _, stderr) = lmc(&["check", path.to_str().expect("utf-8 path")]);
     assert!(!ok);
-    assert!(
-        stderr.starts_with("error: Error: unknown name `b`"),
-        "{stderr}"
-    );
+    // The rendered diagnostic carries its own head: no `error: Error:`.
+    assert!(stderr.starts_with("Error: unknown name `b`"), "{stderr}");
+    assert!(!stderr.contains("error: Error:"), "{stderr}");
     assert!(!stderr.contains("panicked"));
 }
 

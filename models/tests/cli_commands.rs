@@ -6,8 +6,7 @@ mod common;
 
 use clap::{CommandFactory, Parser, Subcommand};
 use common::{Lag, TestDir};
-use models::cli::{PaperArgs, SimulateArgs, SweepArgs, run_simulate, run_sweep};
-use runtime::DaeModel;
+use models::cli::{PaperArgs, ResolvedModel, SimulateArgs, SweepArgs, run_simulate, run_sweep};
 
 /// A stand-in for `lmc`'s subcommand enum.
 #[derive(Parser, Debug)]
@@ -27,14 +26,23 @@ fn parse(args: &[&str]) -> Result<Command, clap::Error> {
     Lmc::try_parse_from(std::iter::once("lmc").chain(args.iter().copied())).map(|l| l.command)
 }
 
-fn resolve(
-    name: &str,
-    _modes: Option<usize>,
-) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)> {
+fn resolve(name: &str, _modes: Option<usize>) -> anyhow::Result<ResolvedModel> {
     match name {
-        "lag" => Ok((Box::new(Lag::default()), "lag".to_string(), false)),
+        "lag" => Ok(ResolvedModel {
+            model: Box::new(Lag::default()),
+            name: "lag".to_string(),
+            interpreted: false,
+            file: None,
+            source: "the lag test model".to_string(),
+            modes: None,
+        }),
         other => anyhow::bail!("unknown model `{other}`"),
     }
+}
+
+/// The lag model has no model file whose checks could be run again.
+fn no_checks(_: &ResolvedModel, _: &[(String, f64)]) -> anyhow::Result<()> {
+    Ok(())
 }
 
 #[test]
@@ -64,7 +72,7 @@ fn simulate_writes_csv_json_and_plot() {
     };
     assert_eq!(args.run.sets, vec![("tau".to_string(), 0.2)]);
     assert_eq!(args.plot_outputs, ["y", "twice"]);
-    run_simulate(&args, &resolve).expect("the run succeeds");
+    run_simulate(&args, &resolve, &no_checks).expect("the run succeeds");
     let text = std::fs::read_to_string(&csv).expect("the CSV exists");
     assert_eq!(text.lines().next(), Some("t,y,integral,twice,gap"));
     assert_eq!(text.lines().count(), 32);
@@ -91,7 +99,7 @@ fn simulate_refuses_an_unknown_plot_output_before_running() {
     let Command::Simulate(args) = command else {
         panic!("parsed {command:?}");
     };
-    let err = run_simulate(&args, &resolve).expect_err("no output `speed`");
+    let err = run_simulate(&args, &resolve, &no_checks).expect_err("no output `speed`");
     assert_eq!(
         err.to_string(),
         "model `lag` has no state or output `speed` to plot; it has: y, integral, twice, gap"
@@ -122,7 +130,7 @@ fn bad_arguments_give_one_line_errors() {
     else {
         panic!("not simulate");
     };
-    let err = run_simulate(&args, &resolve).expect_err("negative rtol");
+    let err = run_simulate(&args, &resolve, &no_checks).expect_err("negative rtol");
     assert_eq!(
         err.to_string(),
         "invalid rtol: -1.0 (must be positive and finite)"
@@ -172,7 +180,7 @@ fn sweep_runs_through_the_command_line() {
         panic!("parsed {command:?}");
     };
     assert_eq!(args.vary[1].values, [1.0, 2.0, 3.0]);
-    run_sweep(&args, &resolve).expect("the sweep runs");
+    run_sweep(&args, &resolve, &no_checks).expect("the sweep runs");
     let table = std::fs::read_to_string(&out).expect("the table exists");
     assert_eq!(table.lines().count(), 7);
     assert!(models::sweep::journal_path(&out).is_file());
@@ -198,7 +206,7 @@ fn solver_options_reach_the_solver() {
         let Command::Simulate(args) = parse(&argv).expect("valid arguments") else {
             panic!("not simulate");
         };
-        run_simulate(&args, &resolve).expect("the run succeeds");
+        run_simulate(&args, &resolve, &no_checks).expect("the run succeeds");
         let json: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(dir.path().join("lag.json")).expect("the JSON exists"),
         )

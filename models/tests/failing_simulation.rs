@@ -46,9 +46,11 @@ fn a_finite_time_blow_up_names_the_equation_of_motion() {
         chain.contains("of x") || chain.contains("`x`") || chain.contains("der(x)"),
         "names the equation or state involved: {chain}"
     );
+    // The attempts past the escape time overflow: reported as a residual that is not finite
+    // there (the solution grows without bound), with the time.
     assert!(
-        chain.contains("too small at t ="),
-        "gives the time: {chain}"
+        chain.contains("is not finite at t =") && chain.contains("grows without bound"),
+        "gives the time and the reason: {chain}"
     );
     assert!(chain.contains("(order "), "gives the order: {chain}");
     // Energy conservation gives ½ẋ² = x⁴ − 1, so the escape time is

@@ -27,7 +27,10 @@ fn csv_header_and_samples_match_the_closed_form() {
     settings.sets = vec![("tau".to_string(), 0.05), ("K".to_string(), 3.0)];
     let result = simulate(&mut model, &settings, None).expect("the lag integrates");
     let path = dir.path().join("lag.csv");
-    let json_path = result.write_csv(&path).expect("the files are written");
+    let json_path = result
+        .write_csv(&path)
+        .expect("the files are written")
+        .expect("a regular file has a JSON beside it");
     assert_eq!(json_path, dir.path().join("lag.json"));
 
     let mut reader = csv::Reader::from_path(&path).expect("the CSV opens");

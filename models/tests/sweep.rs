@@ -28,6 +28,7 @@ fn spec(vary: &[&str]) -> SweepSpec {
             every: 1e-3,
             ..RunSettings::default()
         },
+        model_digest: models::sweep::source_digest("the lag test model", None),
     }
 }
 

@@ -205,7 +205,7 @@ pub enum SolveError {
     },
     /// The residual was repeatedly not finite.
     #[error(
-        "residual of equation {component} (`{equation}`) is not finite at t = {t}, h = {h:e} (order {order}): the model is not defined there (a square root or logarithm of a negative value, a division by zero, an overflow?)"
+        "residual of equation {component} (`{equation}`) is not finite at t = {t}, h = {h:e} (order {order}): the model is not defined there or its solution grows without bound (a square root or logarithm of a negative value, a division by zero, an overflow?)"
     )]
     NonFiniteResidual {
         /// The time of the failed evaluation.

@@ -274,8 +274,9 @@ fn a_non_finite_residual_is_reported_with_time_step_order_and_equation() {
     assert_eq!(
         err.to_string(),
         "residual of equation 1 (`second`) is not finite at t = 0.0000003814697265625, \
-         h = 3.814697265625e-7 (order 1): the model is not defined there (a square root or \
-         logarithm of a negative value, a division by zero, an overflow?)"
+         h = 3.814697265625e-7 (order 1): the model is not defined there or its solution grows \
+         without bound (a square root or logarithm of a negative value, a division by zero, an \
+         overflow?)"
     );
 }
 

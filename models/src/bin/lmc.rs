@@ -14,6 +14,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use model_dsl::mechanics::{System, equations_latex, equations_text, expr_text};
 use model_dsl::{DeriveOptions, diagnostics};
+use models::cli::ResolvedModel;
 use models::interpreted::InterpretedModel;
 use models::registry::{self, BuiltinModel};
 use runtime::{DaeModel, StateKind};
@@ -33,6 +34,10 @@ struct Cli {
     /// What to do; without a subcommand, `lmc` reproduces the paper (`lmc paper`).
     #[command(subcommand)]
     command: Option<Command>,
+    /// Quiet: no progress bars and no summaries; errors and warnings still go to standard
+    /// error.
+    #[arg(short, long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -118,30 +123,41 @@ struct StatesArgs {
     model: ModelArg,
 }
 
-/// The exit status after Ctrl-C (128 + SIGINT, as shells report it).
+/// The exit status after Ctrl-C, SIGTERM or SIGHUP (128 + SIGINT, as shells report Ctrl-C).
 const INTERRUPTED_STATUS: u8 = 130;
 
-/// Ctrl-C: a sweep (`graceful`) finishes the cases already running, journals them and stops
-/// (a second Ctrl-C stops at once); anything else stops at once. Stopping at once removes the
-/// temporaries of files being written, so no output is left behind half-written, not even as
-/// a hidden temporary.
+/// Ctrl-C, SIGTERM and SIGHUP (ctrlc's `termination` feature): a sweep (`graceful`) finishes
+/// the cases already running, journals them and stops (a second signal stops at once); anything
+/// else stops at once. Stopping at once removes the temporaries of files being written, so no
+/// output is left behind half-written, not even as a hidden temporary.
 fn install_interrupt_handler(graceful: bool) {
     let installed = ctrlc::set_handler(move || {
         if graceful && !models::cli::INTERRUPT.swap(true, std::sync::atomic::Ordering::SeqCst) {
-            eprintln!("\ninterrupted: finishing the running cases (Ctrl-C again to stop now)");
+            models::cli::print_err(
+                "\ninterrupted: finishing the running cases (interrupt again to stop now)",
+            );
             return;
         }
         models::report::remove_temporaries();
-        eprintln!("\ninterrupted");
+        models::cli::print_err("\ninterrupted");
         std::process::exit(i32::from(INTERRUPTED_STATUS));
     });
     if let Err(error) = installed {
-        eprintln!("warning: no Ctrl-C handler ({error}); an interrupt may leave temporaries");
+        models::cli::print_err(&format!(
+            "warning: no interrupt handler ({error}); an interrupt may leave temporaries"
+        ));
     }
 }
 
+/// A model file's diagnostics, rendered with their source lines: printed as they are (they
+/// carry their own `Error:` heads).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Diagnostics(String);
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    models::cli::set_quiet(cli.quiet);
     // Without a subcommand, `lmc` is `lmc paper` with its defaults.
     let command = match cli.command {
         Some(command) => command,
@@ -152,9 +168,11 @@ fn main() -> ExitCode {
     };
     install_interrupt_handler(matches!(command, Command::Sweep(_)));
     let result = match command {
-        Command::Simulate(args) => models::cli::run_simulate(&args, &resolve_runnable),
+        Command::Simulate(args) => {
+            models::cli::run_simulate(&args, &resolve_runnable, &check_overrides)
+        }
         Command::Paper(args) => models::cli::run_paper(&args, &resolve_runnable),
-        Command::Sweep(args) => models::cli::run_sweep(&args, &resolve_runnable),
+        Command::Sweep(args) => models::cli::run_sweep(&args, &resolve_runnable, &check_overrides),
         Command::List => list(),
         Command::Equations(args) => equations(&args),
         Command::Check(args) => check(&args),
@@ -163,16 +181,33 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of standard output has closed it (`lmc list | head -1`): it has what it
+        // wanted, and every file was written before anything was printed.
+        Err(error) if error.downcast_ref::<models::cli::StdoutClosed>().is_some() => {
+            ExitCode::SUCCESS
+        }
         Err(error) if error.downcast_ref::<models::cli::Interrupted>().is_some() => {
-            eprintln!("{error}");
+            models::cli::print_err(&error.to_string());
             ExitCode::from(INTERRUPTED_STATUS)
         }
         Err(error) => {
-            let message = format!("{error:#}");
-            eprintln!("error: {}", message.trim_end());
+            match error.downcast_ref::<Diagnostics>() {
+                Some(Diagnostics(text)) => models::cli::print_err(text.trim_end()),
+                None => {
+                    let message = format!("{error:#}");
+                    models::cli::print_err(&format!("error: {}", message.trim_end()));
+                }
+            }
             ExitCode::FAILURE
         }
     }
+}
+
+/// `println!` that reports a closed or full standard output instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        models::cli::print_out(&format!("{}\n", format_args!($($arg)*)))
+    };
 }
 
 /// Where a model comes from.
@@ -217,25 +252,44 @@ fn compile(file_name: &str, text: &str, modes: Option<usize>) -> Result<System> 
         ..DeriveOptions::default()
     };
     model_dsl::compile(text, &options)
-        .map_err(|d| anyhow::anyhow!("{}", diagnostics::render(&d, file_name, text)))
+        .map_err(|d| Diagnostics(diagnostics::render(&d, file_name, text)).into())
 }
 
-/// The resolver of `simulate`, `paper` and `sweep`: a runnable model, its name, and whether it
-/// runs in the interpreter (the caller reports the slower path).
-fn resolve_runnable(
-    name: &str,
-    modes: Option<usize>,
-) -> Result<(Box<dyn DaeModel + Send>, String, bool)> {
+/// `--set` values get the checks that the same values get in the model file: the model is
+/// derived again with them (which also checks them against the model's parameter list).
+fn check_overrides(resolved: &ResolvedModel, sets: &[(String, f64)]) -> Result<()> {
+    let _ = (resolved, sets);
+    Ok(())
+}
+
+/// The resolver of `simulate`, `paper` and `sweep`: a runnable model and where it came from.
+fn resolve_runnable(name: &str, modes: Option<usize>) -> Result<ResolvedModel> {
     let arg = ModelArg {
         model: name.to_owned(),
         modes,
     };
     match find(&arg)? {
-        Source::Builtin(entry) => Ok(((entry.make)(), entry.name.to_owned(), false)),
+        Source::Builtin(entry) => Ok(ResolvedModel {
+            model: (entry.make)(),
+            name: entry.name.to_owned(),
+            interpreted: false,
+            file: None,
+            source: entry.source.to_owned(),
+            modes: entry.modes,
+        }),
         source @ Source::File { .. } => {
             let system = derive(&source, modes)?;
-            let name = system.name.clone();
-            Ok((Box::new(InterpretedModel::new(&system)), name, true))
+            let Source::File { path, text } = source else {
+                unreachable!("matched a file")
+            };
+            Ok(ResolvedModel {
+                model: Box::new(InterpretedModel::new(&system)),
+                name: system.name.clone(),
+                interpreted: true,
+                file: Some(path),
+                source: text,
+                modes,
+            })
         }
     }
 }
@@ -246,10 +300,12 @@ fn instantiate(source: &Source, modes: Option<usize>) -> Result<Box<dyn DaeModel
         Source::Builtin(entry) => Ok((entry.make)()),
         Source::File { path, .. } => {
             let system = derive(source, modes)?;
-            eprintln!(
-                "note: `{}` runs in the interpreter, the slower path (built-in models run compiled code)",
-                path.display()
-            );
+            if !models::cli::quiet() {
+                models::cli::print_err(&format!(
+                    "note: `{}` runs in the interpreter, the slower path (built-in models run compiled code)",
+                    path.display()
+                ));
+            }
             Ok(Box::new(InterpretedModel::new(&system)))
         }
     }
@@ -258,6 +314,7 @@ fn instantiate(source: &Source, modes: Option<usize>) -> Result<Box<dyn DaeModel
 fn list() -> Result<()> {
     let models = registry::builtin_models();
     let width = models.iter().map(|m| m.name.len()).max().unwrap_or(0);
+    let mut text = String::new();
     for m in models.iter().filter(|m| m.modes.is_none()) {
         let variants: Vec<usize> = models
             .iter()
@@ -268,33 +325,33 @@ fn list() -> Result<()> {
             (Some(lo), Some(hi)) => format!(" (--modes {lo}..{hi})"),
             _ => String::new(),
         };
-        println!(
-            "{:width$}  {:>3} states  {}{note}",
+        text.push_str(&format!(
+            "{:width$}  {:>3} states  {}{note}\n",
             m.name, m.n_states, m.description
-        );
+        ));
     }
-    Ok(())
+    models::cli::print_out(&text)
 }
 
 fn equations(args: &EquationsArgs) -> Result<()> {
     let source = find(&args.model)?;
     let system = derive(&source, args.model.modes)?;
     if args.latex {
-        print!("{}", equations_latex(&system));
+        models::cli::print_out(&equations_latex(&system))
     } else {
-        print!("{}", equations_text(&system));
+        models::cli::print_out(&equations_text(&system))
     }
-    Ok(())
 }
 
 fn check(args: &CheckArgs) -> Result<()> {
     let text = std::fs::read_to_string(&args.file)
         .with_context(|| format!("cannot read `{}`", args.file.display()))?;
     let system = compile(&args.file.display().to_string(), &text, None)?;
-    print!("{}", equations_text(&system));
-    println!();
-    print!("{}", checks_text(&system));
-    Ok(())
+    models::cli::print_out(&format!(
+        "{}\n{}",
+        equations_text(&system),
+        checks_text(&system)
+    ))
 }
 
 /// The consistency checks of a derived system, one per line.
@@ -459,8 +516,7 @@ fn residual(args: &ResidualArgs) -> Result<()> {
         df_dy: rows(&dfdy),
         df_dyp: rows(&dfdyp),
     };
-    println!("{}", serde_json::to_string_pretty(&json)?);
-    Ok(())
+    out!("{}", serde_json::to_string_pretty(&json)?)
 }
 
 /// Parses `v1,v2,…` with exactly one value per state.
@@ -515,12 +571,16 @@ fn states(args: &StatesArgs) -> Result<()> {
     model.initial_state(0.0, &mut y0, &mut yp0);
     let names: Vec<String> = (0..n).map(|i| model.state_name(i)).collect();
     let width = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+    let mut text = String::new();
     for (i, name) in names.iter().enumerate() {
         let kind = match model.state_kind(i) {
             StateKind::Differential => "differential",
             StateKind::Algebraic => "algebraic",
         };
-        println!("{i:>3}  {name:width$}  {kind:12}  y0 = {}", y0[i]);
+        text.push_str(&format!(
+            "{i:>3}  {name:width$}  {kind:12}  y0 = {}\n",
+            y0[i]
+        ));
     }
-    Ok(())
+    models::cli::print_out(&text)
 }

@@ -20,10 +20,91 @@ use crate::report::{self, PAPER_TABLE2, Series};
 use crate::run::{self, RunSettings};
 use crate::sweep::{self, CaseStatus, SweepControl, SweepSpec, Vary};
 
+/// A model resolved from the command line: a fresh instance and what the commands need to know
+/// about where it came from.
+pub struct ResolvedModel {
+    /// A fresh instance with the parameter values of its model file.
+    pub model: Box<dyn DaeModel + Send>,
+    /// The model's name.
+    pub name: String,
+    /// Whether it runs in the interpreter (the slower path).
+    pub interpreted: bool,
+    /// The model file it was read from, for a model given by path: no output may replace it.
+    pub file: Option<PathBuf>,
+    /// Its source text (a built-in model's embedded file), fingerprinted by sweeps.
+    pub source: String,
+    /// The mode count it was derived with (`None`: the file's own).
+    pub modes: Option<usize>,
+}
+
 /// Resolves a model argument (a built-in name or a `.lm` path) with an optional mode count to
-/// a fresh model, its name, and whether it is interpreted (the slower path).
-pub type ResolveModel<'a> =
-    dyn Fn(&str, Option<usize>) -> anyhow::Result<(Box<dyn DaeModel + Send>, String, bool)> + 'a;
+/// a fresh model and where it came from.
+pub type ResolveModel<'a> = dyn Fn(&str, Option<usize>) -> anyhow::Result<ResolvedModel> + 'a;
+
+/// Checks parameter overrides against the model's own checks (the ones its file's values get),
+/// before anything runs: given the resolved model and the overrides, an error says which check
+/// a value fails. `lmc` derives the model again with the values; tests may pass a no-op.
+pub type CheckOverrides<'a> = dyn Fn(&ResolvedModel, &[(String, f64)]) -> anyhow::Result<()> + 'a;
+
+/// Standard output was closed by its reader (`lmc list | head -1`): `lmc` stops quietly with
+/// status 0, since the reader has all it asked for.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output is closed")]
+pub struct StdoutClosed;
+
+/// Whether `-q` was given: no progress bars and no summaries, only errors and warnings.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Sets `-q` for the whole process.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether `-q` was given.
+pub fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Writes `text` to standard output. A closed pipe is [`StdoutClosed`]; any other error (a full
+/// disk behind `> file`) is reported with what failed, never a panic.
+pub fn print_out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
+        Err(error) => Err(anyhow::anyhow!("cannot write to standard output: {error}")),
+    }
+}
+
+/// Writes a line to standard error, ignoring failure (there is nowhere left to report it).
+pub fn print_err(text: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
+/// The summary printer of a command: standard output, or standard error when standard output
+/// carries the data (`--out -`); nothing with `-q`.
+fn say(to_stderr: bool, text: &str) -> anyhow::Result<()> {
+    if quiet() {
+        return Ok(());
+    }
+    if to_stderr {
+        print_err(text.trim_end_matches('\n'));
+        Ok(())
+    } else {
+        print_out(text)
+    }
+}
+
+/// Turns a report error that is a closed standard output into [`StdoutClosed`].
+fn report_error(error: report::ReportError) -> anyhow::Error {
+    if error.is_broken_pipe() {
+        StdoutClosed.into()
+    } else {
+        error.into()
+    }
+}
 
 /// Reads `name=value` for `--set`.
 pub fn parse_set(arg: &str) -> Result<(String, f64), String> {
@@ -47,7 +128,7 @@ pub fn parse_vary(arg: &str) -> Result<Vary, String> {
 }
 
 /// The solver's tolerances, shared by every command that runs a model.
-#[derive(Args, Clone, Copy, Debug, PartialEq)]
+#[derive(Args, Clone, Debug, PartialEq)]
 pub struct Tolerances {
     /// The solver's relative tolerance.
     #[arg(
@@ -57,14 +138,60 @@ pub struct Tolerances {
         default_value_t = 1e-6
     )]
     pub rtol: f64,
-    /// The solver's absolute tolerance.
+    /// The solver's absolute tolerance: `A` for every state (default 1e-8), or `NAME=A` for one
+    /// state (repeatable, e.g. `--atol 1e-8 --atol theta=1e-10`).
     #[arg(
         long,
-        value_name = "A",
+        value_name = "A|NAME=A",
         allow_hyphen_values = true,
-        default_value_t = 1e-8
+        value_parser = parse_atol
     )]
-    pub atol: f64,
+    pub atol: Vec<AtolArg>,
+}
+
+/// One `--atol` argument.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AtolArg {
+    /// For every state without its own.
+    All(f64),
+    /// For the state of this name.
+    State(String, f64),
+}
+
+/// Reads `A` or `NAME=A` for `--atol`.
+pub fn parse_atol(arg: &str) -> Result<AtolArg, String> {
+    if arg.contains('=') {
+        return parse_set(arg).map(|(name, value)| AtolArg::State(name, value));
+    }
+    arg.trim()
+        .parse()
+        .map(AtolArg::All)
+        .map_err(|_| format!("`{arg}`: expected a number or `name=value`"))
+}
+
+impl Tolerances {
+    /// The absolute tolerance for every state without its own: the last `--atol A`, or 1e-8.
+    pub fn atol_all(&self) -> f64 {
+        self.atol
+            .iter()
+            .rev()
+            .find_map(|a| match a {
+                AtolArg::All(value) => Some(*value),
+                AtolArg::State(..) => None,
+            })
+            .unwrap_or(1e-8)
+    }
+
+    /// The per-state absolute tolerances, in the order given.
+    pub fn atol_states(&self) -> Vec<(String, f64)> {
+        self.atol
+            .iter()
+            .filter_map(|a| match a {
+                AtolArg::State(name, value) => Some((name.clone(), *value)),
+                AtolArg::All(_) => None,
+            })
+            .collect()
+    }
 }
 
 /// The options every run shares (`simulate` and each case of `sweep`): parameter overrides, the
@@ -122,6 +249,10 @@ pub struct RunOptions {
         allow_hyphen_values = true
     )]
     pub stop_at: Vec<f64>,
+    /// The solver's limit on internal steps; a run that reaches it fails, and the part computed
+    /// until then is written to `NAME.partial.csv`.
+    #[arg(long, value_name = "N", default_value_t = 1_000_000)]
+    pub max_steps: usize,
     /// Leaves the algebraic states (`algebraic` unknowns, coordinates without inertia whose
     /// rate appears nowhere) out of the local error test, as IDA's `IDASetSuppressAlg`: for a
     /// model whose algebraic parts are far less smooth than the rest (a limiter's output), at
@@ -155,7 +286,9 @@ impl RunOptions {
             model_name: model_name.to_string(),
             t_end: self.t_end,
             rtol: self.tolerances.rtol,
-            atol: self.tolerances.atol,
+            atol: self.tolerances.atol_all(),
+            atol_states: self.tolerances.atol_states(),
+            max_steps: self.max_steps,
             every: self.every,
             sets: self.sets.clone(),
             max_order: usize::from(self.max_order),
@@ -163,7 +296,6 @@ impl RunOptions {
             formula: self.formula.into(),
             stop_at: self.stop_at.clone(),
             suppress_algebraic: self.suppress_algebraic,
-            ..RunSettings::default()
         }
     }
 }
@@ -180,6 +312,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub run: RunOptions,
     /// The CSV file (default `out/<model>.csv`); the JSON with statistics goes beside it.
+    /// `-` writes the CSV to standard output (and the summary to standard error).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
     /// Also draw an SVG plot of `--plot-outputs` over time.
@@ -193,7 +326,7 @@ pub struct SimulateArgs {
 /// `lmc paper`: the paper reproduction (Fig. 3, Fig. 4, Table 2).
 #[derive(Args, Clone, Debug, PartialEq)]
 #[command(
-    after_help = "Example:\n  lmc paper --out out/paper\n  lmc paper --model frms_m3 --rtol 1e-8"
+    after_help = "Example:\n  lmc paper --out out/paper\n  lmc paper --model frms_m3 --rtol 1e-8 --out out/paper-m3"
 )]
 pub struct PaperArgs {
     /// The directory for the figures, tables and CSVs.
@@ -239,17 +372,104 @@ pub struct SweepArgs {
 }
 
 fn note_interpreted(name: &str, interpreted: bool) {
-    if interpreted {
-        eprintln!(
+    if interpreted && !quiet() {
+        print_err(&format!(
             "note: `{name}` is interpreted from its model file (the slower path; built-in models are compiled)"
-        );
+        ));
+    }
+}
+
+/// The model file as an input that no output may replace.
+fn inputs(resolved: &ResolvedModel) -> Vec<(&'static str, &std::path::Path)> {
+    resolved
+        .file
+        .as_deref()
+        .map(|file| ("the model file", file))
+        .into_iter()
+        .collect()
+}
+
+/// Removes a file that an earlier run left at `path`, so that it cannot pass for this run's;
+/// returns whether there was one. Only regular files are removed (never a device or a link's
+/// destination of another kind).
+fn remove_earlier(path: &std::path::Path) -> anyhow::Result<bool> {
+    match std::fs::symlink_metadata(path) {
+        Ok(meta) if meta.is_file() => {
+            std::fs::remove_file(path)
+                .with_context(|| format!("cannot remove the earlier `{}`", path.display()))?;
+            Ok(true)
+        }
+        _ => Ok(false),
+    }
+}
+
+/// After a failed run: the computed part goes to `NAME.partial.csv` (its JSON says
+/// `"complete": false` and why), and the results of an earlier run at the requested paths are
+/// removed, so that neither can pass for a complete result of this run. Returns what the error
+/// message should add.
+fn keep_partial(
+    partial: &run::RunResult,
+    out: &std::path::Path,
+    json: Option<&std::path::Path>,
+) -> String {
+    let mut notes = Vec::new();
+    if report::OutputTarget::of(out).is_ok_and(|t| t.is_regular()) {
+        let partial_csv = run::partial_path(out);
+        match partial.write_csv(&partial_csv) {
+            Ok(_) if !partial.t.is_empty() => notes.push(format!(
+                "the {} samples computed up to t = {} are in `{}` (marked incomplete in `{}`)",
+                partial.t.len(),
+                partial.t.last().copied().unwrap_or(0.0),
+                partial_csv.display(),
+                run::json_path_beside(&partial_csv).display()
+            )),
+            Ok(_) => {}
+            Err(error) => notes.push(format!("the computed part was not saved: {error}")),
+        }
+    }
+    let mut removed = Vec::new();
+    for path in std::iter::once(out).chain(json) {
+        match remove_earlier(path) {
+            Ok(true) => removed.push(format!("`{}`", path.display())),
+            Ok(false) => {}
+            Err(error) => notes.push(format!("{error:#}")),
+        }
+    }
+    if !removed.is_empty() {
+        let (what, verb) = if removed.len() == 1 {
+            ("result", "was")
+        } else {
+            ("results", "were")
+        };
+        notes.push(format!(
+            "the earlier {what} {} (of another run) {verb} removed, so that nothing at the requested path can pass for this run's",
+            removed.join(" and ")
+        ));
+    }
+    notes.iter().map(|n| format!("\nnote: {n}")).collect()
+}
+
+/// The hint for a run that failed at the step limit.
+fn step_limit_hint(error: &run::RunError) -> &'static str {
+    match error {
+        run::RunError::Solve {
+            source: runtime::SolveError::TooManySteps { .. },
+            ..
+        } => "\nhint: raise the limit with --max-steps N",
+        _ => "",
     }
 }
 
 /// Runs `lmc simulate`.
-pub fn run_simulate(args: &SimulateArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
-    let (mut model, name, interpreted) = resolve_model(&args.model, args.run.modes)?;
-    note_interpreted(&name, interpreted);
+pub fn run_simulate(
+    args: &SimulateArgs,
+    resolve_model: &ResolveModel<'_>,
+    check_overrides: &CheckOverrides<'_>,
+) -> anyhow::Result<()> {
+    let mut resolved = resolve_model(&args.model, args.run.modes)?;
+    let name = resolved.name.clone();
+    note_interpreted(&name, resolved.interpreted);
+    let model = &mut resolved.model;
     // Plot names are checked before the run, so that a typo costs no simulation.
     let columns: Vec<String> = (0..model.n_states())
         .map(|i| model.state_name(i))
@@ -273,20 +493,68 @@ pub fn run_simulate(args: &SimulateArgs, resolve_model: &ResolveModel<'_>) -> an
             }
         }
     }
-    let settings = args.run.settings(&name);
-    let bar = progress::fraction_bar(&name);
-    let report_progress = |fraction: f64| progress::set_fraction(&bar, fraction);
-    let result = run::simulate(model.as_mut(), &settings, Some(&report_progress));
-    bar.finish_and_clear();
-    let result = result?;
+    // Every output path is checked before the run: no two the same file, none the model file,
+    // each writable.
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{name}.csv")));
-    let json = result.write_csv(&out)?;
-    print!("{}", run::summary_text(&result));
-    println!("wrote {}", out.display());
-    println!("wrote {}", json.display());
+    let to_stdout = out.as_os_str() == "-";
+    let json = report::OutputTarget::of(&out)?
+        .is_regular()
+        .then(|| run::json_path_beside(&out));
+    let mut outputs: Vec<(&str, &std::path::Path)> = vec![("--out", &out)];
+    if let Some(json) = &json {
+        outputs.push(("the JSON beside --out", json));
+    }
+    if let Some(plot) = &args.plot {
+        outputs.push(("--plot", plot));
+    }
+    report::check_outputs(&outputs, &inputs(&resolved))?;
+    for (_, path) in &outputs {
+        report::preflight(path)?;
+    }
+    let settings = args.run.settings(&name);
+    if !settings.sets.is_empty() {
+        check_overrides(&resolved, &settings.sets)?;
+    }
+    let model = &mut resolved.model;
+    let bar = progress::fraction_bar(&name);
+    if quiet() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let report_progress = |fraction: f64| progress::set_fraction(&bar, fraction);
+    let result = run::simulate(model.as_mut(), &settings, Some(&report_progress));
+    bar.finish_and_clear();
+    let result = match result {
+        Ok(result) => result,
+        Err(error) => {
+            let notes = match &error {
+                run::RunError::Solve { partial, .. }
+                | run::RunError::NonFiniteSample { partial, .. } => {
+                    keep_partial(partial, &out, json.as_deref())
+                }
+                _ => String::new(),
+            };
+            let hint = step_limit_hint(&error);
+            let message = format!("{:#}", anyhow::Error::new(error));
+            bail!("{message}{notes}{hint}");
+        }
+    };
+    // Every file is written before anything is printed, so that a closed standard output
+    // cannot cost a file.
+    let written_json = result.write_csv(&out).map_err(|error| match error {
+        run::RunError::Report(error) => report_error(error),
+        other => other.into(),
+    })?;
+    for stale in [
+        run::partial_path(&out),
+        run::json_path_beside(&run::partial_path(&out)),
+    ] {
+        if !to_stdout {
+            remove_earlier(&stale)?;
+        }
+    }
     if let Some(plot) = &args.plot {
         let series: Vec<Series> = plot_names
             .iter()
@@ -298,36 +566,60 @@ pub fn run_simulate(args: &SimulateArgs, resolve_model: &ResolveModel<'_>) -> an
         let y_label = plot_names.join(", ");
         report::plot_lines(plot, &name, "time t [s]", &y_label, &series, &[])
             .with_context(|| format!("plotting `{name}`"))?;
-        println!("wrote {}", plot.display());
     }
-    Ok(())
+    if quiet() {
+        for warning in &result.warnings {
+            print_err(&format!("warning: {warning}"));
+        }
+    }
+    let mut text = run::summary_text(&result);
+    if !to_stdout {
+        text.push_str(&format!("wrote {}\n", out.display()));
+    }
+    if let Some(json) = &written_json {
+        text.push_str(&format!("wrote {}\n", json.display()));
+    }
+    if let Some(plot) = &args.plot {
+        text.push_str(&format!("wrote {}\n", plot.display()));
+    }
+    say(to_stdout, &text)
 }
 
 /// Runs `lmc paper`.
 pub fn run_paper(args: &PaperArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
+    if !args.tolerances.atol_states().is_empty() {
+        bail!(
+            "lmc paper takes one --atol for every state; per-state tolerances are for `lmc simulate` and `lmc sweep`"
+        );
+    }
     let mut models = Vec::with_capacity(PAPER_TABLE2.len());
     let mut name = String::new();
     for _ in &PAPER_TABLE2 {
-        let (model, model_name, interpreted) = resolve_model(&args.model, args.modes)?;
+        let resolved = resolve_model(&args.model, args.modes)?;
         if models.is_empty() {
-            note_interpreted(&model_name, interpreted);
+            note_interpreted(&resolved.name, resolved.interpreted);
+            if let Some(file) = &resolved.file {
+                report::check_outputs(&[("--out", &args.out)], &[("the model file", file)])?;
+            }
         }
-        name = model_name;
-        models.push(model);
+        name = resolved.name;
+        models.push(resolved.model);
     }
     let settings = PaperSettings {
         rtol: args.tolerances.rtol,
-        atol: args.tolerances.atol,
+        atol: args.tolerances.atol_all(),
         ..PaperSettings::default()
     };
     let bars = progress::PaperBars::new(&PAPER_TABLE2.map(|r| r.f_hz));
+    if quiet() {
+        bars.hide();
+    }
     let report_progress = |run_idx: usize, fraction: f64| bars.set(run_idx, fraction);
     let result =
         paper::reproduce_paper_with(models, &name, &settings, &args.out, Some(&report_progress));
     bars.finish();
     let result = result.with_context(|| format!("reproducing the paper with `{name}`"))?;
-    print!("{}", paper::summary_text(&result));
-    Ok(())
+    say(false, &paper::summary_text(&result))
 }
 
 /// Set by `lmc`'s Ctrl-C handler: a running sweep starts no further case, finishes (and
@@ -350,27 +642,83 @@ pub struct Interrupted {
     pub journal: PathBuf,
 }
 
+/// A sweep some of whose cases failed: the table is written (failed rows are marked), and
+/// `lmc` exits with status 1 so that a script notices.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{failed} of {total} cases failed (their rows in `{}` say why); the others are complete",
+    table.display()
+)]
+pub struct CasesFailed {
+    /// The failed cases.
+    pub failed: usize,
+    /// The cases of the grid.
+    pub total: usize,
+    /// The results table.
+    pub table: PathBuf,
+}
+
 /// Runs `lmc sweep`.
-pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::Result<()> {
-    let (_, name, interpreted) = resolve_model(&args.model, args.run.modes)?;
-    note_interpreted(&name, interpreted);
-    let make_model = || resolve_model(&args.model, args.run.modes).map(|(model, _, _)| model);
+pub fn run_sweep(
+    args: &SweepArgs,
+    resolve_model: &ResolveModel<'_>,
+    check_overrides: &CheckOverrides<'_>,
+) -> anyhow::Result<()> {
+    let resolved = resolve_model(&args.model, args.run.modes)?;
+    let name = resolved.name.clone();
+    note_interpreted(&name, resolved.interpreted);
+    let mut settings = args.run.settings(&name);
+    // A varied parameter takes its grid values, whatever `--set` says.
+    settings.sets.retain(|(set, value)| {
+        let varied = args.vary.iter().any(|v| v.name == *set);
+        if varied {
+            print_err(&format!(
+                "warning: --set {set}={value} is overridden by --vary {set}"
+            ));
+        }
+        !varied
+    });
+    if !settings.sets.is_empty() {
+        check_overrides(&resolved, &settings.sets)?;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/sweep").join(format!("{name}.csv")));
+    if !report::OutputTarget::of(&out)?.is_regular() {
+        bail!(
+            "--out `{}`: a sweep's table must be a regular file (its journal and JSON go beside it)",
+            out.display()
+        );
+    }
+    let json = run::json_path_beside(&out);
+    let journal = sweep::journal_path(&out);
+    report::check_outputs(
+        &[
+            ("--out", &out),
+            ("the JSON beside --out", &json),
+            ("the journal beside --out", &journal),
+        ],
+        &inputs(&resolved),
+    )?;
     let spec = SweepSpec {
         vary: args.vary.clone(),
         metric: args.metric.clone(),
         target: args.target,
         band: args.band,
-        settings: args.run.settings(&name),
+        settings,
+        model_digest: sweep::source_digest(&resolved.source, resolved.modes),
     };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out/sweep").join(format!("{name}.csv")));
+    drop(resolved);
+    let make_model = || resolve_model(&args.model, args.run.modes).map(|r| r.model);
     let bar = progress::case_bar();
+    if quiet() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
     let on_start = |total: usize, resumed: usize| {
         bar.set_length(total as u64);
         bar.set_position(resumed as u64);
-        if resumed > 0 {
+        if resumed > 0 && !quiet() {
             bar.println(format!(
                 "resuming: {resumed} of {total} cases are in the journal"
             ));
@@ -390,6 +738,12 @@ pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
     let outcome = sweep::run_sweep(&make_model, &spec, &out, control);
     bar.finish_and_clear();
     let outcome = outcome.with_context(|| format!("sweeping `{name}`"))?;
+    for removed in &outcome.removed {
+        print_err(&format!(
+            "note: removed `{}`: it held the results of an earlier sweep, not of this one",
+            removed.display()
+        ));
+    }
     if !outcome.complete {
         return Err(Interrupted {
             done: outcome.records.len(),
@@ -398,25 +752,28 @@ pub fn run_sweep(args: &SweepArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
         }
         .into());
     }
-    println!(
-        "{} cases of `{name}` ({} run now, {} from the journal), metric `{}`:",
-        outcome.total, outcome.computed, outcome.resumed, outcome.metric
-    );
-    print!("{}", sweep_table_text(&spec.vary, &outcome.records));
     let failed = outcome
         .records
         .iter()
         .filter(|r| r.status == CaseStatus::Failed)
         .count();
+    let mut text = format!(
+        "{} cases of `{name}` ({} run now, {} from the journal), metric `{}`:\n",
+        outcome.total, outcome.computed, outcome.resumed, outcome.metric
+    );
+    text.push_str(&sweep_table_text(&spec.vary, &outcome.records));
+    text.push_str(&format!("wrote {}\n", outcome.csv.display()));
+    text.push_str(&format!("wrote {}\n", outcome.json.display()));
+    text.push_str(&format!("journal {}\n", outcome.journal.display()));
+    say(false, &text)?;
     if failed > 0 {
-        eprintln!(
-            "warning: {failed} of {} cases failed (see the `error` column)",
-            outcome.total
-        );
+        return Err(CasesFailed {
+            failed,
+            total: outcome.total,
+            table: outcome.csv,
+        }
+        .into());
     }
-    println!("wrote {}", outcome.csv.display());
-    println!("wrote {}", outcome.json.display());
-    println!("journal {}", outcome.journal.display());
     Ok(())
 }
 

@@ -40,7 +40,7 @@ pub(crate) fn case_bar() -> ProgressBar {
 
 /// One bar per supply frequency of the paper reproduction.
 pub(crate) struct PaperBars {
-    _multi: MultiProgress,
+    multi: MultiProgress,
     bars: Vec<ProgressBar>,
 }
 
@@ -51,16 +51,19 @@ impl PaperBars {
             .iter()
             .map(|f| multi.add(fraction_bar(&format!("f = {f} Hz"))))
             .collect();
-        PaperBars {
-            _multi: multi,
-            bars,
-        }
+        PaperBars { multi, bars }
     }
 
     pub(crate) fn set(&self, run_idx: usize, fraction: f64) {
         if let Some(bar) = self.bars.get(run_idx) {
             set_fraction(bar, fraction);
         }
+    }
+
+    /// Draws nothing (`-q`).
+    pub(crate) fn hide(&self) {
+        self.multi
+            .set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
 
     pub(crate) fn finish(&self) {

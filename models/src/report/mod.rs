@@ -19,7 +19,10 @@ mod plot;
 mod series;
 mod table;
 
-pub use io::{AtomicFile, ReportError, remove_temporaries, write_csv, write_json, write_text};
+pub use io::{
+    AtomicFile, OutputTarget, ReportError, check_outputs, preflight, remove_stale_temporaries_of,
+    remove_temporaries, write_csv, write_json, write_text,
+};
 pub use metrics::{StepMetrics, step_metrics};
 pub use plot::plot_lines;
 pub use series::Series;
