@@ -135,7 +135,7 @@ pub enum PaperError {
         value: f64,
     },
     /// One of the runs failed.
-    #[error("the run at f = {f_hz} Hz failed: {source}")]
+    #[error("the run at f = {f_hz} Hz failed")]
     Run {
         /// Its frequency.
         f_hz: f64,
