@@ -7,23 +7,8 @@ use std::io::Write as _;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use harness::TestDir;
+use harness::{TestDir, entries};
 use models::report::{AtomicFile, remove_temporaries};
-
-/// The directory's entry names, sorted.
-fn entries(dir: &std::path::Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .expect("the directory exists")
-        .map(|e| {
-            e.expect("an entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
-        .collect();
-    names.sort();
-    names
-}
 
 #[test]
 fn remove_temporaries_deletes_what_is_being_written_and_nothing_else() {
