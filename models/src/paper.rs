@@ -147,6 +147,28 @@ pub enum PaperError {
     Report(#[from] ReportError),
 }
 
+/// Every file the reproduction writes into `out_dir` (the figures, the tables, `runs.json`, and
+/// each run's CSV and JSON), for a caller that must clear an earlier reproduction's files after
+/// a failure.
+pub fn output_files(out_dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = [
+        "fig3-speed.svg",
+        "fig4-fluctuation.svg",
+        "table2.md",
+        "table2.json",
+        "runs.json",
+    ]
+    .iter()
+    .map(|name| out_dir.join(name))
+    .collect();
+    for reference in &PAPER_TABLE2 {
+        let csv = out_dir.join(format!("f{}.csv", reference.f_hz));
+        files.push(run::json_path_beside(&csv));
+        files.push(csv);
+    }
+    files
+}
+
 /// The per-run statistics written to `runs.json`.
 #[derive(Serialize)]
 struct RunJson {

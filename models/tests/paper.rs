@@ -114,6 +114,12 @@ fn the_paper_is_reproduced() {
     let mut sorted_names = names.map(String::from).to_vec();
     sorted_names.sort();
     assert_eq!(sorted_listed, sorted_names);
+    // The list a failed reproduction clears is exactly what a successful one writes.
+    let mut clearable: Vec<std::path::PathBuf> = models::paper::output_files(dir.path());
+    clearable.sort();
+    let mut written = result.files.clone();
+    written.sort();
+    assert_eq!(clearable, written);
     for name in names {
         assert!(dir.path().join(name).is_file(), "{name} is missing");
     }

@@ -618,7 +618,30 @@ pub fn run_paper(args: &PaperArgs, resolve_model: &ResolveModel<'_>) -> anyhow::
     let result =
         paper::reproduce_paper_with(models, &name, &settings, &args.out, Some(&report_progress));
     bars.finish();
-    let result = result.with_context(|| format!("reproducing the paper with `{name}`"))?;
+    let result = match result {
+        Ok(result) => result,
+        Err(error) => {
+            // Nothing of this reproduction was written (the files are written once every run
+            // has succeeded); an earlier one's files must not pass for it.
+            let mut removed = Vec::new();
+            for file in paper::output_files(&args.out) {
+                if remove_earlier(&file)? {
+                    removed.push(file);
+                }
+            }
+            let note = if removed.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "\nnote: removed the {} files of an earlier reproduction in `{}`, so that they cannot pass for this one's",
+                    removed.len(),
+                    args.out.display()
+                )
+            };
+            let message = format!("{:#}", anyhow::Error::new(error));
+            bail!("reproducing the paper with `{name}`: {message}{note}");
+        }
+    };
     say(false, &paper::summary_text(&result))
 }
 
