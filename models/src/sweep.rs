@@ -353,6 +353,9 @@ pub struct SweepOutcome {
     pub removed: Vec<PathBuf>,
 }
 
+/// A check of one case's parameter values: an error message fails the case.
+pub type CheckCase<'a> = dyn Fn(&[(String, f64)]) -> Result<(), String> + Sync + 'a;
+
 /// Hooks into a running sweep.
 #[derive(Clone, Copy, Default)]
 pub struct SweepControl<'a> {
@@ -363,6 +366,10 @@ pub struct SweepControl<'a> {
     pub on_start: Option<&'a (dyn Fn(usize, usize) + Sync)>,
     /// Called after every finished case (from the worker thread that ran it).
     pub on_case: Option<&'a (dyn Fn(&CaseRecord) + Sync)>,
+    /// Checks a case's parameter values (every override, the varied values last) before it
+    /// runs; an error fails the case with that message. `lmc` derives the model again with
+    /// them, so that a case gets the checks its values would get in the model file.
+    pub check_case: Option<&'a CheckCase<'a>>,
 }
 
 /// `dir/name.csv` → `dir/name.journal.jsonl`.
@@ -558,6 +565,7 @@ type MadeModel = Result<Box<dyn DaeModel + Send>, String>;
 /// Runs one case and measures it; never fails (a failure is the record's status).
 fn run_case(
     model: MadeModel,
+    check: Option<&CheckCase<'_>>,
     spec: &SweepSpec,
     metric: &str,
     case: usize,
@@ -587,6 +595,11 @@ fn run_case(
             .zip(values)
             .map(|(v, &value)| (v.name.clone(), value)),
     );
+    if let Some(check) = check
+        && let Err(message) = check(&settings.sets)
+    {
+        return failed(message, 0.0);
+    }
     let started = std::time::Instant::now();
     let result = match run::simulate(model.as_mut(), &settings, None) {
         Ok(result) => result,
@@ -698,7 +711,7 @@ pub fn run_sweep<E: std::fmt::Display>(
             if control.cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
                 return Ok(None);
             }
-            let record = run_case(model, spec, &metric, case, &cases[case]);
+            let record = run_case(model, control.check_case, spec, &metric, case, &cases[case]);
             let line = serde_json::to_string(&record).expect("a case record serialises");
             {
                 let mut file = file.lock().unwrap_or_else(|poisoned| poisoned.into_inner());

@@ -6,7 +6,9 @@ mod common;
 
 use clap::{CommandFactory, Parser, Subcommand};
 use common::{Lag, TestDir};
-use models::cli::{PaperArgs, ResolvedModel, SimulateArgs, SweepArgs, run_simulate, run_sweep};
+use models::cli::{
+    ModelSource, PaperArgs, ResolvedModel, SimulateArgs, SweepArgs, run_simulate, run_sweep,
+};
 
 /// A stand-in for `lmc`'s subcommand enum.
 #[derive(Parser, Debug)]
@@ -33,15 +35,18 @@ fn resolve(name: &str, _modes: Option<usize>) -> anyhow::Result<ResolvedModel> {
             name: "lag".to_string(),
             interpreted: false,
             file: None,
-            source: "the lag test model".to_string(),
-            modes: None,
+            source: ModelSource {
+                file_name: "lag".to_string(),
+                text: "the lag test model".to_string(),
+                modes: None,
+            },
         }),
         other => anyhow::bail!("unknown model `{other}`"),
     }
 }
 
 /// The lag model has no model file whose checks could be run again.
-fn no_checks(_: &ResolvedModel, _: &[(String, f64)]) -> anyhow::Result<()> {
+fn no_checks(_: &ModelSource, _: &[(String, f64)]) -> anyhow::Result<()> {
     Ok(())
 }
 

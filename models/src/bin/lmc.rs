@@ -14,7 +14,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use model_dsl::mechanics::{System, equations_latex, equations_text, expr_text};
 use model_dsl::{DeriveOptions, diagnostics};
-use models::cli::ResolvedModel;
+use models::cli::{ModelSource, ResolvedModel};
 use models::interpreted::InterpretedModel;
 use models::registry::{self, BuiltinModel};
 use runtime::{DaeModel, StateKind};
@@ -257,8 +257,8 @@ fn compile(file_name: &str, text: &str, modes: Option<usize>) -> Result<System> 
 
 /// `--set` values get the checks that the same values get in the model file: the model is
 /// derived again with them (which also checks them against the model's parameter list).
-fn check_overrides(resolved: &ResolvedModel, sets: &[(String, f64)]) -> Result<()> {
-    let _ = (resolved, sets);
+fn check_overrides(source: &ModelSource, sets: &[(String, f64)]) -> Result<()> {
+    let _ = (source, sets);
     Ok(())
 }
 
@@ -274,8 +274,11 @@ fn resolve_runnable(name: &str, modes: Option<usize>) -> Result<ResolvedModel> {
             name: entry.name.to_owned(),
             interpreted: false,
             file: None,
-            source: entry.source.to_owned(),
-            modes: entry.modes,
+            source: ModelSource {
+                file_name: entry.source_path.to_owned(),
+                text: entry.source.to_owned(),
+                modes: entry.modes,
+            },
         }),
         source @ Source::File { .. } => {
             let system = derive(&source, modes)?;
@@ -286,9 +289,12 @@ fn resolve_runnable(name: &str, modes: Option<usize>) -> Result<ResolvedModel> {
                 model: Box::new(InterpretedModel::new(&system)),
                 name: system.name.clone(),
                 interpreted: true,
+                source: ModelSource {
+                    file_name: path.display().to_string(),
+                    text,
+                    modes,
+                },
                 file: Some(path),
-                source: text,
-                modes,
             })
         }
     }

@@ -31,9 +31,18 @@ pub struct ResolvedModel {
     pub interpreted: bool,
     /// The model file it was read from, for a model given by path: no output may replace it.
     pub file: Option<PathBuf>,
-    /// Its source text (a built-in model's embedded file), fingerprinted by sweeps.
-    pub source: String,
-    /// The mode count it was derived with (`None`: the file's own).
+    /// Its source, fingerprinted by sweeps and derived again to check parameter overrides.
+    pub source: ModelSource,
+}
+
+/// A model's source text and how it is derived.
+#[derive(Clone, Debug)]
+pub struct ModelSource {
+    /// The file name its diagnostics show (a built-in model's path in the repository).
+    pub file_name: String,
+    /// The source text (a built-in model's embedded file).
+    pub text: String,
+    /// The mode count it is derived with (`None`: the file's own).
     pub modes: Option<usize>,
 }
 
@@ -42,9 +51,11 @@ pub struct ResolvedModel {
 pub type ResolveModel<'a> = dyn Fn(&str, Option<usize>) -> anyhow::Result<ResolvedModel> + 'a;
 
 /// Checks parameter overrides against the model's own checks (the ones its file's values get),
-/// before anything runs: given the resolved model and the overrides, an error says which check
-/// a value fails. `lmc` derives the model again with the values; tests may pass a no-op.
-pub type CheckOverrides<'a> = dyn Fn(&ResolvedModel, &[(String, f64)]) -> anyhow::Result<()> + 'a;
+/// before a run: given the model's source and the overrides, an error says which check a value
+/// fails. `lmc` derives the model again with the values; tests may pass a no-op. Called from
+/// the worker threads of a sweep, once per case.
+pub type CheckOverrides<'a> =
+    dyn Fn(&ModelSource, &[(String, f64)]) -> anyhow::Result<()> + Sync + 'a;
 
 /// Standard output was closed by its reader (`lmc list | head -1`): `lmc` stops quietly with
 /// status 0, since the reader has all it asked for.
@@ -516,7 +527,7 @@ pub fn run_simulate(
     }
     let settings = args.run.settings(&name);
     if !settings.sets.is_empty() {
-        check_overrides(&resolved, &settings.sets)?;
+        check_overrides(&resolved.source, &settings.sets)?;
     }
     let model = &mut resolved.model;
     let bar = progress::fraction_bar(&name);
@@ -702,7 +713,7 @@ pub fn run_sweep(
         !varied
     });
     if !settings.sets.is_empty() {
-        check_overrides(&resolved, &settings.sets)?;
+        check_overrides(&resolved.source, &settings.sets)?;
     }
     let out = args
         .out
@@ -730,9 +741,14 @@ pub fn run_sweep(
         target: args.target,
         band: args.band,
         settings,
-        model_digest: sweep::source_digest(&resolved.source, resolved.modes),
+        model_digest: sweep::source_digest(&resolved.source.text, resolved.source.modes),
     };
+    let source = resolved.source.clone();
     drop(resolved);
+    // Every case's values get the model file's checks too (a derivation, some milliseconds).
+    let check_case = |sets: &[(String, f64)]| {
+        check_overrides(&source, sets).map_err(|error| format!("{error:#}"))
+    };
     let make_model = || resolve_model(&args.model, args.run.modes).map(|r| r.model);
     let bar = progress::case_bar();
     if quiet() {
@@ -757,6 +773,7 @@ pub fn run_sweep(
         cancel: Some(&INTERRUPT),
         on_start: Some(&on_start),
         on_case: Some(&on_case),
+        check_case: Some(&check_case),
     };
     let outcome = sweep::run_sweep(&make_model, &spec, &out, control);
     bar.finish_and_clear();
