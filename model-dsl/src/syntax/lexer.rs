@@ -101,6 +101,7 @@ pub(crate) fn lex(source: &str) -> (Vec<Token>, Vec<Diagnostic>) {
         tokens: Vec::new(),
         diagnostics: Vec::new(),
         depth: 0,
+        next_content: None,
     };
     lexer.run();
     (lexer.tokens, lexer.diagnostics)
@@ -113,6 +114,67 @@ struct Lexer<'a> {
     diagnostics: Vec<Diagnostic>,
     /// The nesting depth of `(` and `[`: line breaks inside brackets do not end statements.
     depth: usize,
+    /// Where the next line with content (neither blank nor only a comment) starts, as last
+    /// found by [`Lexer::next_content_start`]. Every line between a line break that asked and
+    /// that position is blank or a comment, so later line breaks before it reuse the answer:
+    /// without it, a run of n blank lines would be scanned n times (quadratic).
+    next_content: Option<usize>,
+}
+
+/// Why `c` may not appear anywhere in a model file (not even in a comment or a string), or
+/// `None` for an ordinary character.
+///
+/// These characters either end a line for some programs and not for others (so that an
+/// editor, `ariadne` and the lexer would disagree about where a statement or comment ends),
+/// change how text is displayed without being visible (the text-direction controls of
+/// "Trojan Source"), or are terminal controls. Tab, line feed and carriage return are allowed.
+pub(crate) fn hidden_character(c: char) -> Option<&'static str> {
+    match c {
+        '\t' | '\n' | '\r' => None,
+        '\u{2028}' => Some("a line separator"),
+        '\u{2029}' => Some("a paragraph separator"),
+        '\u{0085}' => Some("a next-line control"),
+        '\u{0b}' => Some("a vertical tab"),
+        '\u{0c}' => Some("a form feed"),
+        '\u{202a}'..='\u{202e}'
+        | '\u{2066}'..='\u{2069}'
+        | '\u{200e}'
+        | '\u{200f}'
+        | '\u{061c}' => Some("a text-direction control"),
+        c if c.is_control() => Some("a control character"),
+        _ => None,
+    }
+}
+
+/// How a character is named in a message: as written when it is visible ASCII, with its code
+/// point otherwise (an invisible or control character in a message would hide or act on the
+/// terminal).
+pub(crate) fn describe_char(c: char) -> String {
+    match hidden_character(c) {
+        Some(what) => format!("U+{:04X} ({what})", u32::from(c)),
+        None if c.is_ascii_graphic() => format!("`{c}`"),
+        None if c.is_whitespace() || c.is_control() => format!("U+{:04X}", u32::from(c)),
+        None => format!("`{c}` (U+{:04X})", u32::from(c)),
+    }
+}
+
+/// The help for a hidden character: what to do instead.
+fn hidden_character_help(c: char) -> &'static str {
+    match c {
+        '\u{2028}' | '\u{2029}' | '\u{0085}' | '\u{0b}' | '\u{0c}' => {
+            "end lines with a plain line break (LF, or CR LF); editors and this compiler \
+             disagree about where this character ends a line"
+        }
+        '\u{202a}'..='\u{202e}'
+        | '\u{2066}'..='\u{2069}'
+        | '\u{200e}'
+        | '\u{200f}'
+        | '\u{061c}' => "remove it: it makes the text display in a different order than it is read",
+        _ => {
+            "remove it: a model file is plain text (a tab is the only control character \
+              allowed besides line breaks)"
+        }
+    }
 }
 
 fn is_ident_start(c: char) -> bool {
@@ -151,9 +213,18 @@ impl Lexer<'_> {
         while let Some(c) = self.peek() {
             let start = self.pos;
             match c {
-                '\n' => {
+                // A line break is LF, CR LF, or a lone CR (the line ending of old Mac files);
+                // `ariadne`, which computes the positions in messages, counts the same.
+                '\n' | '\r' => {
                     self.pos += 1;
+                    if c == '\r' && self.peek() == Some('\n') {
+                        self.pos += 1;
+                    }
                     self.line_break(start);
+                }
+                c if hidden_character(c).is_some() => {
+                    self.pos += c.len_utf8();
+                    self.hidden(c, start, "not part of the language");
                 }
                 c if c.is_whitespace() => self.pos += c.len_utf8(),
                 '#' => self.skip_comment(),
@@ -204,7 +275,7 @@ impl Lexer<'_> {
                         ':' => TokenKind::Colon,
                         _ => {
                             self.diagnostics.push(Diagnostic::error(
-                                format!("unexpected character `{c}`"),
+                                format!("unexpected character {}", describe_char(c)),
                                 Span::new(start, self.pos),
                                 "not part of the language",
                             ));
@@ -230,29 +301,87 @@ impl Lexer<'_> {
         });
     }
 
+    /// Reports the hidden character `c` (see [`hidden_character`]) at `start`.
+    fn hidden(&mut self, c: char, start: usize, label: &str) {
+        let what = hidden_character(c).unwrap_or("a control character");
+        self.diagnostics.push(
+            Diagnostic::error(
+                format!("{what} (U+{:04X}) in the model file", u32::from(c)),
+                Span::new(start, start + c.len_utf8()),
+                label,
+            )
+            .with_help(hidden_character_help(c)),
+        );
+    }
+
     fn skip_comment(&mut self) {
-        while self.peek().is_some_and(|c| c != '\n') {
-            self.pos += self.peek().map_or(1, char::len_utf8);
+        // A comment is not code, but a hidden character in it can still make the file read
+        // differently from how it displays (a line separator that an editor shows as a line
+        // break, after which "code" is comment), so it is reported there too.
+        while let Some(c) = self.peek().filter(|&c| c != '\n' && c != '\r') {
+            let at = self.pos;
+            self.pos += c.len_utf8();
+            if hidden_character(c).is_some() {
+                self.hidden(c, at, "in this comment");
+            }
         }
+    }
+
+    /// Where the next line with content starts at or after `self.pos`, which is at the start
+    /// of a line (or the end of the source).
+    fn next_content_start(&mut self) -> usize {
+        if let Some(at) = self.next_content
+            && at >= self.pos
+        {
+            return at;
+        }
+        let bytes = self.source.as_bytes();
+        let mut i = self.pos;
+        loop {
+            // Leading white space (not line breaks).
+            while let Some(c) = self.source[i..].chars().next() {
+                if c == '\n' || c == '\r' || !c.is_whitespace() || hidden_character(c).is_some() {
+                    break;
+                }
+                i += c.len_utf8();
+            }
+            let comment = bytes.get(i) == Some(&b'#')
+                || (bytes.get(i) == Some(&b'/') && bytes.get(i + 1) == Some(&b'/'));
+            if comment {
+                while i < bytes.len() && bytes[i] != b'\n' && bytes[i] != b'\r' {
+                    i += 1;
+                }
+            }
+            match bytes.get(i) {
+                Some(b'\n') => i += 1,
+                Some(b'\r') => {
+                    i += if bytes.get(i + 1) == Some(&b'\n') {
+                        2
+                    } else {
+                        1
+                    }
+                }
+                _ => break,
+            }
+        }
+        self.next_content = Some(i);
+        i
     }
 
     /// Decides whether the line break at `start` ends a statement (see the module doc).
     fn line_break(&mut self, start: usize) {
         // Look at the next line that is neither blank nor a comment.
-        let rest = &self.source[self.pos..];
-        let next_line = rest
-            .lines()
-            .map(str::trim_start)
-            .find(|l| !(l.is_empty() || l.starts_with('#') || l.starts_with("//")))
-            .unwrap_or("");
+        let at = self.next_content_start();
+        let next_line = &self.source[at..];
         // A line that starts with a statement keyword always starts a new statement: a keyword
         // cannot continue an expression, and an unclosed bracket or a dangling operator would
         // otherwise swallow the rest of the file. The parser reports what is missing.
-        let word: String = next_line
+        let word_len: usize = next_line
             .chars()
             .take_while(|c| is_ident_continue(*c))
-            .collect();
-        let keyword_next = STATEMENT_KEYWORDS.contains(&word.as_str());
+            .map(char::len_utf8)
+            .sum();
+        let keyword_next = STATEMENT_KEYWORDS.contains(&&next_line[..word_len]);
         if !keyword_next
             && (self.depth > 0
                 || self.tokens.last().is_some_and(|t| t.kind.continues_line())
@@ -336,7 +465,7 @@ impl Lexer<'_> {
                     value.push(self.peek_at(1).unwrap_or('\\'));
                     self.pos += 2;
                 }
-                Some('\n') | None => {
+                Some('\n' | '\r') | None => {
                     self.diagnostics.push(
                         Diagnostic::error(
                             "unterminated string",
@@ -350,6 +479,18 @@ impl Lexer<'_> {
                     return;
                 }
                 Some(c) => {
+                    if let Some(what) = hidden_character(c) {
+                        // A description is copied into generated code and printed on
+                        // terminals: only visible text and spaces belong in it.
+                        self.diagnostics.push(
+                            Diagnostic::error(
+                                format!("a string cannot contain {what} (U+{:04X})", u32::from(c)),
+                                Span::new(self.pos, self.pos + c.len_utf8()),
+                                "in this string",
+                            )
+                            .with_help(hidden_character_help(c)),
+                        );
+                    }
                     value.push(c);
                     self.pos += c.len_utf8();
                 }
@@ -529,6 +670,113 @@ mod tests {
     #[test]
     fn a_byte_order_mark_is_skipped() {
         assert_eq!(kinds("\u{feff}a"), vec![id("a"), Newline, Eof]);
+    }
+
+    #[test]
+    fn carriage_returns_alone_or_before_line_feeds_end_lines() {
+        let expected = vec![
+            id("a"),
+            Eq,
+            num("1"),
+            Newline,
+            id("b"),
+            Eq,
+            num("2"),
+            Newline,
+            Eof,
+        ];
+        assert_eq!(kinds("a = 1\rb = 2\r"), expected);
+        assert_eq!(kinds("a = 1\r\nb = 2\r\n"), expected);
+        // A comment ends at a lone CR too, and the continuation rule sees the next line.
+        assert_eq!(
+            kinds("a = 1 # note\r\r  # more\r+ 2"),
+            vec![id("a"), Eq, num("1"), Plus, num("2"), Newline, Eof]
+        );
+    }
+
+    /// Every diagnostic of `source`, as (message, the text it points at, has a help line).
+    fn errors(source: &str) -> Vec<(String, String, bool)> {
+        let (_, diagnostics) = lex(source);
+        diagnostics
+            .into_iter()
+            .map(|d| {
+                let at = &source[d.primary.span.start..d.primary.span.end];
+                (d.message, at.to_string(), d.help.is_some())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn hidden_characters_are_refused_in_strings_comments_and_code() {
+        for (c, what) in [
+            ('\0', "a control character"),
+            ('\u{1b}', "a control character"),
+            ('\u{7f}', "a control character"),
+            ('\u{2028}', "a line separator"),
+            ('\u{2029}', "a paragraph separator"),
+            ('\u{85}', "a next-line control"),
+            ('\u{0b}', "a vertical tab"),
+            ('\u{202e}', "a text-direction control"),
+            ('\u{2066}', "a text-direction control"),
+            ('\u{200f}', "a text-direction control"),
+        ] {
+            let code = format!("U+{:04X}", u32::from(c));
+            let string = format!("model m \"a{c}b\"\n");
+            assert_eq!(
+                errors(&string),
+                [(
+                    format!("a string cannot contain {what} ({code})"),
+                    c.to_string(),
+                    true
+                )],
+                "{string:?}"
+            );
+            let comment = format!("a = 1 # x{c}y\n");
+            assert_eq!(
+                errors(&comment),
+                [(
+                    format!("{what} ({code}) in the model file"),
+                    c.to_string(),
+                    true
+                )],
+                "{comment:?}"
+            );
+            let code_line = format!("a = 1 {c} 2\n");
+            assert_eq!(
+                errors(&code_line),
+                [(
+                    format!("{what} ({code}) in the model file"),
+                    c.to_string(),
+                    true
+                )],
+                "{code_line:?}"
+            );
+        }
+        // Tabs are ordinary white space, in strings too.
+        assert!(errors("a =\t1 \"a\tb\"\n").is_empty());
+    }
+
+    #[test]
+    fn a_bare_carriage_return_ends_a_string() {
+        let (_, diagnostics) = lex("model m \"open\rparam a = 1\n");
+        assert_eq!(diagnostics.len(), 1);
+        assert_eq!(diagnostics[0].message, "unterminated string");
+    }
+
+    /// Runs of blank and comment lines are looked ahead through once, not once per line
+    /// (which took 20 s for 40 000 blank lines): these inputs finish quickly only if linear.
+    #[test]
+    fn long_runs_of_blank_and_comment_lines() {
+        for filler in ["\n", "\r\n", "# a comment\n", "   // another\r"] {
+            let source = format!("a = 1{}+ 2\n", filler.repeat(200_000));
+            assert_eq!(
+                kinds(&source),
+                vec![id("a"), Eq, num("1"), Plus, num("2"), Newline, Eof],
+                "{filler:?}"
+            );
+        }
+        let source = format!("a = 1\n# {}\nb = 2\n", "c".repeat(4 << 20));
+        assert_eq!(kinds(&source).len(), 9);
     }
 
     #[test]

@@ -27,10 +27,17 @@ pub(crate) enum Outcome {
     Rejected,
 }
 
-/// Whether `source` contains a character that `ariadne` counts as a line break but our lexer
-/// does not (then the rendered line number may differ from the count of `\n`).
-fn has_exotic_line_breaks(source: &str) -> bool {
-    source.contains(['\r', '\u{0B}', '\u{0C}', '\u{85}', '\u{2028}', '\u{2029}'])
+/// The characters that `ariadne` counts as line breaks (`\r\n` counting once). The lexer ends
+/// lines at `\n`, `\r\n` and a lone `\r` too, and refuses the others as hidden characters,
+/// so both agree on every line number.
+const LINE_BREAKS: [char; 7] = [
+    '\r', '\n', '\u{0B}', '\u{0C}', '\u{85}', '\u{2028}', '\u{2029}',
+];
+
+/// The 1-based line of byte `at` as `ariadne` counts lines.
+fn line_of(source: &str, at: usize) -> usize {
+    let before = &source[..at];
+    before.matches(LINE_BREAKS).count() - before.matches("\r\n").count() + 1
 }
 
 /// Compiles `source` and checks every property; returns a description of the first broken one.
@@ -68,17 +75,13 @@ pub(crate) fn check_source(source: &str) -> Result<Outcome, String> {
                     return Err("a diagnostic without a message".to_string());
                 }
                 let text = render(std::slice::from_ref(d), FILE, source);
-                let line = source[..d.primary.span.start].matches('\n').count() + 1;
+                let line = line_of(source, d.primary.span.start);
                 // `ariadne` shows a span at the very end of a file that ends with a line break
                 // on the last line (the end of that line), not on the empty line after it.
                 let at_final_newline =
-                    d.primary.span.start == source.len() && source.ends_with('\n');
-                let located = if has_exotic_line_breaks(source) {
-                    text.contains(&format!("{FILE}:"))
-                } else {
-                    text.contains(&format!("{FILE}:{line}:"))
-                        || (at_final_newline && text.contains(&format!("{FILE}:{}:", line - 1)))
-                };
+                    d.primary.span.start == source.len() && source.ends_with(LINE_BREAKS);
+                let located = text.contains(&format!("{FILE}:{line}:"))
+                    || (at_final_newline && text.contains(&format!("{FILE}:{}:", line - 1)));
                 if !located || !text.contains(&d.message) {
                     return Err(format!(
                         "the rendering of `{}` lacks `{FILE}:{line}:col` or its message:\n{text}",
