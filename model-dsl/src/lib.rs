@@ -13,6 +13,7 @@ pub mod expr;
 pub mod fields;
 pub mod mechanics;
 pub mod resolve;
+mod stack;
 pub mod syntax;
 pub mod units;
 
@@ -26,6 +27,9 @@ pub fn compile(
     source: &str,
     options: &DeriveOptions,
 ) -> Result<System, Vec<diagnostics::Diagnostic>> {
-    let model = resolve::check(source)?;
-    mechanics::derive(&model, options)
+    // One helper thread for the whole front end (the passes called below run in place on it).
+    stack::with_large_stack(|| {
+        let model = resolve::check(source)?;
+        mechanics::derive(&model, options)
+    })
 }

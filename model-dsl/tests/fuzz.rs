@@ -197,17 +197,49 @@ fn deeply_nested_parentheses() {
 
 #[test]
 fn a_sum_of_fifty_thousand_terms() {
+    // Long chains are balanced trees: a 50 000-term energy compiles (it was refused beyond
+    // 1000 operators before the chains were balanced).
     let sum = vec!["k*x^2"; 50_000].join(" + ");
     let source = embed(&format!("potential = {sum}"));
-    assert_ok_or_diagnosed(&source);
-    assert_eq!(
-        first_error(&source),
-        "expression too long: more than 1000 operators"
-    );
+    assert_eq!(assert_ok_or_diagnosed(&source), Outcome::Compiled);
+    // 100 000 distinct terms, alternating signs, in an output.
+    let sum: String = (0..100_000)
+        .map(|i| format!("{} {}*x", if i % 2 == 0 { "+" } else { "-" }, i % 97 + 1))
+        .collect();
+    let source = embed(&format!("output o = 0 {sum}"));
+    assert_eq!(assert_ok_or_diagnosed(&source), Outcome::Compiled);
     // The same energy as 50 000 statements, which add up: legal, and must not be quadratic.
     let statements = vec!["potential = k*x^2"; 50_000].join("\n");
     let source = embed(&statements);
     assert_eq!(assert_ok_or_diagnosed(&source), Outcome::Compiled);
+}
+
+/// Nesting up to the parser's limit compiles (on the caller's ordinary stack: the passes run
+/// on a thread of their own), and one level more is a located error.
+#[test]
+fn nesting_at_the_depth_limit() {
+    let n = 2_000;
+    let nested = |n: usize| {
+        format!(
+            "output o = {}x/r{}\npotential = k*x^2*({}1{})",
+            "sin(".repeat(n),
+            ")".repeat(n),
+            "(".repeat(n),
+            ")".repeat(n)
+        )
+    };
+    assert_eq!(
+        assert_ok_or_diagnosed(&embed(&nested(n))),
+        Outcome::Compiled
+    );
+    let n = model_dsl::syntax::MAX_DEPTH;
+    let source = embed(&format!(
+        "potential = k*x^2*{}1{}",
+        "(".repeat(n + 1),
+        ")".repeat(n + 1)
+    ));
+    assert_ok_or_diagnosed(&source);
+    assert_eq!(first_error(&source), "expression nested too deeply");
 }
 
 #[test]
@@ -228,7 +260,11 @@ fn a_thousand_nested_derivatives() {
         ")".repeat(1000)
     ));
     assert_ok_or_diagnosed(&source);
-    assert_eq!(first_error(&source), "expression nested too deeply");
+    // Within the depth limit since it was raised: the error is about the meaning.
+    assert_eq!(
+        first_error(&source),
+        "second time derivatives are not supported"
+    );
 }
 
 #[test]

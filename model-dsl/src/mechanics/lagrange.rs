@@ -42,6 +42,12 @@ struct CoordEquation {
 
 /// Derives the equations of motion of a resolved model.
 pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
+    // Lowering and differentiation recurse as deep as the model's expressions nest.
+    crate::stack::with_large_stack(|| derive_here(model, options))
+}
+
+/// [`derive`] on the current thread.
+fn derive_here(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
     let mut low = Lowering::new(model, options.modes);
 
     // The energies and the dissipation function.

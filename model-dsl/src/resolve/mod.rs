@@ -29,6 +29,12 @@ pub fn parse(source: &str) -> (syntax::ast::Model, Vec<Diagnostic>) {
 
 /// Parses and checks a model file, collecting every error of the file, in source order.
 pub fn check(source: &str) -> Result<ResolvedModel, Vec<Diagnostic>> {
+    // Parsing and resolution recurse as deep as the expressions nest.
+    crate::stack::with_large_stack(|| check_here(source))
+}
+
+/// [`check`] on the current thread.
+fn check_here(source: &str) -> Result<ResolvedModel, Vec<Diagnostic>> {
     let (ast, mut diagnostics) = syntax::parse(source);
     let mut resolver = Resolver::default();
     let model = resolver.run(&ast, !diagnostics.is_empty());
@@ -85,7 +91,8 @@ struct Resolver {
     field_var_units: Vec<Option<Unit>>,
     field_bounds: Vec<Option<(RExpr, RExpr)>>,
     field_domain_spans: Vec<Span>,
-    output_names: Vec<String>,
+    /// Every output's name with the span of its first definition.
+    output_names: IndexMap<String, Span>,
     diagnostics: Vec<Diagnostic>,
 }
 

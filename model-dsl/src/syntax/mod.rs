@@ -9,6 +9,8 @@ pub mod ast;
 mod lexer;
 mod parser;
 
+pub use parser::{MAX_DEPTH, MAX_OPERATIONS};
+
 use crate::diagnostics::Diagnostic;
 pub use crate::diagnostics::Span;
 
@@ -46,6 +48,11 @@ pub(crate) fn is_keyword(name: &str) -> bool {
 /// [`ast::StmtKind::Error`]); the diagnostics are every lexical and syntax error, in source
 /// order.
 pub fn parse(source: &str) -> (ast::Model, Vec<Diagnostic>) {
+    crate::stack::with_large_stack(|| parse_here(source))
+}
+
+/// [`parse`] on the current thread.
+fn parse_here(source: &str) -> (ast::Model, Vec<Diagnostic>) {
     let (tokens, mut diagnostics) = lexer::lex(source);
     let mut parser = parser::Parser::new(source, tokens);
     let model = parser.model();
@@ -56,6 +63,11 @@ pub fn parse(source: &str) -> (ast::Model, Vec<Diagnostic>) {
 
 /// Parses one expression alone (for tests of printers: print → parse → print).
 pub fn parse_expr(source: &str) -> Result<ast::Expr, Vec<Diagnostic>> {
+    crate::stack::with_large_stack(|| parse_expr_here(source))
+}
+
+/// [`parse_expr`] on the current thread.
+fn parse_expr_here(source: &str) -> Result<ast::Expr, Vec<Diagnostic>> {
     let (tokens, diagnostics) = lexer::lex(source);
     if !diagnostics.is_empty() {
         return Err(diagnostics);
@@ -169,16 +181,91 @@ mod tests {
 
     #[test]
     fn deep_nesting_is_an_error_not_a_crash() {
-        let text = format!("{}1{}", "(".repeat(5000), ")".repeat(5000));
+        let n = MAX_DEPTH + 1;
+        let text = format!("{}1{}", "(".repeat(n), ")".repeat(n));
         let errors = parse_expr(&text).expect_err("too deep");
         assert_eq!(errors[0].message, "expression nested too deeply");
-        let text = format!("{}1", "-".repeat(5000));
+        assert!(errors[0].help.is_some(), "{:?}", errors[0]);
+        let text = format!("{}1", "-".repeat(n));
         assert!(parse_expr(&text).is_err());
-        let text = vec!["x"; 5000].join(" + ");
+        // Just within the bound, on a caller's ordinary stack.
+        let n = MAX_DEPTH - 1;
+        let text = format!("{}1{}", "(".repeat(n), ")".repeat(n));
+        parse_expr(&text).expect("nesting within the limit parses");
+    }
+
+    #[test]
+    fn long_chains_parse_up_to_the_operator_limit() {
+        let text = vec!["x"; 100_000].join(" + ");
+        let expr = parse_expr(&text).expect("a 100 000-term sum parses");
+        assert_eq!((expr.span.start, expr.span.end), (0, text.len()));
+        let text = format!("1{}", "+1".repeat(MAX_OPERATIONS + 1));
         let errors = parse_expr(&text).expect_err("too long");
         assert_eq!(
             errors[0].message,
-            "expression too long: more than 1000 operators"
+            format!("expression too long: more than {MAX_OPERATIONS} operators")
         );
+        assert!(errors[0].help.is_some());
+    }
+
+    /// The depth of a tree of nested binary operators.
+    fn depth(e: &ast::Expr) -> usize {
+        match &e.kind {
+            ExprKind::Binary(_, a, b) => 1 + depth(a).max(depth(b)),
+            _ => 0,
+        }
+    }
+
+    /// Evaluates a tree of numbers and `+ - * /`.
+    fn value(e: &ast::Expr) -> f64 {
+        match &e.kind {
+            ExprKind::Number(text) => text.parse().expect("a number"),
+            ExprKind::Binary(op, a, b) => {
+                let (a, b) = (value(a), value(b));
+                match op {
+                    ast::BinOp::Add => a + b,
+                    ast::BinOp::Sub => a - b,
+                    ast::BinOp::Mul => a * b,
+                    ast::BinOp::Div => a / b,
+                    ast::BinOp::Pow => a.powf(b),
+                }
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn long_chains_are_balanced_with_the_value_as_written() {
+        // Operators chosen pseudo-randomly; the left fold is the value as written.
+        for ops in ["+-", "*/"] {
+            let additive = ops == "+-";
+            let ops: Vec<char> = ops.chars().collect();
+            let mut text = String::from("1");
+            let mut expected = 1.0_f64;
+            for i in 0..200_u32 {
+                // Small factors, so that the product stays far from overflow.
+                let n = if additive { i + 1 } else { i % 5 + 1 };
+                let op = ops[((i * 7 + i / 3) % 2) as usize];
+                text.push_str(&format!(" {op} {n}"));
+                let n = f64::from(n);
+                expected = match op {
+                    '+' => expected + n,
+                    '-' => expected - n,
+                    '*' => expected * n,
+                    _ => expected / n,
+                };
+            }
+            let expr = parse_expr(&text).expect("parses");
+            assert!(depth(&expr) <= 10, "balanced: depth {}", depth(&expr));
+            let got = value(&expr);
+            assert!(
+                (got - expected).abs() <= 1e-9 * expected.abs().max(1.0),
+                "{text}: {got} ≠ {expected}"
+            );
+        }
+        // A short chain keeps the left-leaning tree of the grammar.
+        let expr = parse_expr("1 - 2 - 3").expect("parses");
+        assert_eq!(depth(&expr), 2);
+        assert_eq!(value(&expr), -4.0);
     }
 }

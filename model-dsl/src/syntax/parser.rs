@@ -13,14 +13,22 @@ use super::{STATEMENT_KEYWORDS, is_keyword};
 use crate::diagnostics::{Diagnostic, Span};
 use crate::resolve::suggest;
 
-/// How deeply expressions may nest before the parser gives up (a guard against stack
-/// exhaustion on absurd inputs, far above anything a model writes).
-const MAX_DEPTH: usize = 200;
+/// How deeply expressions may nest (parentheses, function arguments, unary minus, exponents)
+/// before the parser gives up: a guard against stack exhaustion in the recursive passes after
+/// parsing, far above anything a model writes. Those passes run on a thread with a large
+/// stack ([`crate::stack::with_large_stack`]), sized for this depth.
+pub const MAX_DEPTH: usize = 2500;
 
-/// How many operators one statement may have. With [`MAX_DEPTH`] it bounds the depth of every
-/// tree, so that the recursive passes after parsing cannot exhaust the stack; real energies
-/// have a few dozen.
-const MAX_OPERATIONS: usize = 1000;
+/// How many operators one statement may have: a bound on the work and memory of one
+/// statement, far above anything a model writes (real energies have a few dozen). Long chains
+/// of `+ -` or `* /` are built as balanced trees (see [`balanced`]), so their length does not
+/// add to the depth of the tree.
+pub const MAX_OPERATIONS: usize = 1_000_000;
+
+/// From how many operands a chain of `+ -` or `* /` is built as a balanced tree instead of
+/// the usual left-leaning one. Shorter chains (every real model's) keep the tree of the
+/// left-associative grammar exactly, so that printing and spans stay as written.
+const BALANCE_FROM: usize = 32;
 
 pub(crate) struct Parser<'a> {
     source: &'a str,
@@ -599,11 +607,7 @@ impl<'a> Parser<'a> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
             self.depth -= 1;
-            return Err(Diagnostic::error(
-                "expression nested too deeply",
-                self.span(),
-                "here",
-            ));
+            return Err(too_deep(self.span()));
         }
         let result = self.additive();
         self.depth -= 1;
@@ -611,48 +615,69 @@ impl<'a> Parser<'a> {
     }
 
     fn binary(&mut self, op: BinOp, lhs: Expr, rhs: Expr) -> PResult<Expr> {
+        self.count_operation(lhs.span.to(rhs.span))?;
+        Ok(binary_node(op, lhs, rhs))
+    }
+
+    fn additive(&mut self) -> PResult<Expr> {
+        self.chain(
+            |p| match p.peek() {
+                TokenKind::Plus => Some(BinOp::Add),
+                TokenKind::Minus => Some(BinOp::Sub),
+                _ => None,
+            },
+            Self::multiplicative,
+        )
+    }
+
+    fn multiplicative(&mut self) -> PResult<Expr> {
+        self.chain(
+            |p| match p.peek() {
+                TokenKind::Star => Some(BinOp::Mul),
+                TokenKind::Slash => Some(BinOp::Div),
+                _ => None,
+            },
+            Self::unary,
+        )
+    }
+
+    /// A left-associative chain `a op b op c ...` of operands parsed by `operand` and
+    /// operators recognised by `operator`, read iteratively (no recursion per operand).
+    fn chain(
+        &mut self,
+        operator: impl Fn(&Self) -> Option<BinOp>,
+        operand: impl Fn(&mut Self) -> PResult<Expr>,
+    ) -> PResult<Expr> {
+        let first = operand(self)?;
+        let mut rest: Vec<(BinOp, Expr)> = Vec::new();
+        while let Some(op) = operator(self) {
+            self.bump();
+            let rhs = operand(self)?;
+            self.count_operation(first.span.to(rhs.span))?;
+            rest.push((op, rhs));
+        }
+        if rest.len() + 1 < BALANCE_FROM {
+            let mut lhs = first;
+            for (op, rhs) in rest {
+                lhs = binary_node(op, lhs, rhs);
+            }
+            return Ok(lhs);
+        }
+        Ok(balanced(first, rest))
+    }
+
+    /// Counts one operator of the statement against [`MAX_OPERATIONS`].
+    fn count_operation(&mut self, span: Span) -> PResult<()> {
         self.operations += 1;
-        let span = lhs.span.to(rhs.span);
         if self.operations > MAX_OPERATIONS {
             return Err(Diagnostic::error(
                 format!("expression too long: more than {MAX_OPERATIONS} operators"),
                 span,
                 "in this statement",
             )
-            .with_help("split it into named parts with `let`"));
+            .with_help("split it into named parts with `let`, or into repeated statements (repeats of an energy add up)"));
         }
-        Ok(Expr {
-            kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-            span,
-        })
-    }
-
-    fn additive(&mut self) -> PResult<Expr> {
-        let mut lhs = self.multiplicative()?;
-        loop {
-            let op = match self.peek() {
-                TokenKind::Plus => BinOp::Add,
-                TokenKind::Minus => BinOp::Sub,
-                _ => return Ok(lhs),
-            };
-            self.bump();
-            let rhs = self.multiplicative()?;
-            lhs = self.binary(op, lhs, rhs)?;
-        }
-    }
-
-    fn multiplicative(&mut self) -> PResult<Expr> {
-        let mut lhs = self.unary()?;
-        loop {
-            let op = match self.peek() {
-                TokenKind::Star => BinOp::Mul,
-                TokenKind::Slash => BinOp::Div,
-                _ => return Ok(lhs),
-            };
-            self.bump();
-            let rhs = self.unary()?;
-            lhs = self.binary(op, lhs, rhs)?;
-        }
+        Ok(())
     }
 
     fn unary(&mut self) -> PResult<Expr> {
@@ -661,11 +686,7 @@ impl<'a> Parser<'a> {
             self.depth += 1;
             if self.depth > MAX_DEPTH {
                 self.depth -= 1;
-                return Err(Diagnostic::error(
-                    "expression nested too deeply",
-                    start,
-                    "here",
-                ));
+                return Err(too_deep(start));
             }
             let inner = self.unary();
             self.depth -= 1;
@@ -689,11 +710,7 @@ impl<'a> Parser<'a> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
             self.depth -= 1;
-            return Err(Diagnostic::error(
-                "expression nested too deeply",
-                self.span(),
-                "here",
-            ));
+            return Err(too_deep(self.span()));
         }
         let exponent = self.unary();
         self.depth -= 1;
@@ -821,5 +838,70 @@ impl<'a> Parser<'a> {
         } else {
             Err(self.unexpected("the end of the expression"))
         }
+    }
+}
+
+/// The error for nesting beyond [`MAX_DEPTH`], at `span`.
+fn too_deep(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "expression nested too deeply",
+        span,
+        format!("more than {MAX_DEPTH} levels of nesting here"),
+    )
+    .with_help("name inner parts with `let`, or remove redundant parentheses")
+}
+
+/// The node `lhs op rhs`, spanning both.
+fn binary_node(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+    let span = lhs.span.to(rhs.span);
+    Expr {
+        kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
+        span,
+    }
+}
+
+/// The chain `first op₁ t₁ op₂ t₂ …` (left-associative, operators of one precedence level) as
+/// a balanced tree of the same value, of depth about log₂ of its length, so that a sum of
+/// 100 000 terms does not become a tree 100 000 deep.
+///
+/// The chain is split in the middle: `L opₖ R`, where `L` is the chain before the k-th
+/// operator and `R` the chain after it. Because `a − (b − c) = a − b + c` and
+/// `a / (b / c) = a / b * c`, the operators inside `R` are flipped (`+` ↔ `−`, `*` ↔ `/`)
+/// when `opₖ` is `−` or `/`. Recursion depth is the tree's depth (logarithmic).
+fn balanced(first: Expr, rest: Vec<(BinOp, Expr)>) -> Expr {
+    /// The chain `first rest…` with every operator of `rest` flipped when `flip`.
+    fn build(first: Expr, mut rest: Vec<(BinOp, Expr)>, flip: bool) -> Expr {
+        let op_of = |op: BinOp| if flip { flipped(op) } else { op };
+        match rest.len() {
+            0 => first,
+            1 => {
+                let (op, rhs) = rest.pop().expect("one operand");
+                binary_node(op_of(op), first, rhs)
+            }
+            n => {
+                let right = rest.split_off(n / 2);
+                let left = build(first, rest, flip);
+                let mut right = right.into_iter();
+                let (op, head) = right.next().expect("the right half is not empty");
+                let op = op_of(op);
+                let inverse = matches!(op, BinOp::Sub | BinOp::Div);
+                // Inside the right operand of `−` or `/`, the operators read the other way
+                // round; a flip inside a flip cancels.
+                let right = build(head, right.collect(), flip != inverse);
+                binary_node(op, left, right)
+            }
+        }
+    }
+    build(first, rest, false)
+}
+
+/// The operator of the same level that undoes `op`: `+` ↔ `−`, `*` ↔ `/`.
+fn flipped(op: BinOp) -> BinOp {
+    match op {
+        BinOp::Add => BinOp::Sub,
+        BinOp::Sub => BinOp::Add,
+        BinOp::Mul => BinOp::Div,
+        BinOp::Div => BinOp::Mul,
+        BinOp::Pow => BinOp::Pow,
     }
 }
