@@ -646,14 +646,18 @@ pub(crate) fn decimal_to_rational(text: &str) -> Option<(i64, i64)> {
         return None;
     }
     let mut num: i64 = digits.parse().ok()?;
-    let scale = exponent - frac_part.len() as i32;
+    if num == 0 {
+        // `0e2000000000` is zero: no loop over its exponent.
+        return Some((0, 1));
+    }
+    let scale = exponent.checked_sub(i32::try_from(frac_part.len()).ok()?)?;
     let mut den: i64 = 1;
     if scale >= 0 {
         for _ in 0..scale {
             num = num.checked_mul(10)?;
         }
     } else {
-        for _ in 0..(-scale) {
+        for _ in 0..scale.unsigned_abs() {
             den = den.checked_mul(10)?;
         }
     }

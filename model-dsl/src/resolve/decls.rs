@@ -107,6 +107,36 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
     })
 }
 
+/// The first number literal of `e` that no 64-bit float represents (see
+/// [`super::expr::literal_value`]), as its diagnostic.
+fn bad_literals(e: &Expr, out: &mut Option<Box<Diagnostic>>) {
+    if out.is_some() {
+        return;
+    }
+    match &e.kind {
+        ExprKind::Number(text) => *out = super::expr::literal_value(text, e.span).err(),
+        ExprKind::Name(_) => {}
+        ExprKind::Neg(a) | ExprKind::Paren(a) => bad_literals(a, out),
+        ExprKind::Binary(_, a, b) => {
+            bad_literals(a, out);
+            bad_literals(b, out);
+        }
+        ExprKind::Call { func, args } => {
+            bad_literals(func, out);
+            args.iter().for_each(|a| bad_literals(a, out));
+        }
+        ExprKind::Integral {
+            integrand, bounds, ..
+        } => {
+            bad_literals(integrand, out);
+            if let Some((a, b)) = bounds {
+                bad_literals(a, out);
+                bad_literals(b, out);
+            }
+        }
+    }
+}
+
 /// The let names an expression refers to.
 fn let_refs(e: &Expr, resolver: &Resolver, out: &mut BTreeSet<usize>) {
     match &e.kind {
@@ -340,16 +370,9 @@ impl Resolver {
                     ..
                 } => self.declare(name, Symbol::Poisoned),
                 StmtKind::Output { name, .. } => {
-                    if self.output_names.contains(&name.name) {
-                        let first = statements
-                            .iter()
-                            .find_map(|s| match &s.kind {
-                                StmtKind::Output { name: n, .. } if n.name == name.name => {
-                                    Some(n.span)
-                                }
-                                _ => None,
-                            })
-                            .unwrap_or(name.span);
+                    // A map from name to first definition: a linear scan per output would be
+                    // quadratic in the number of outputs.
+                    if let Some(&first) = self.output_names.get(&name.name) {
                         self.error(
                             Diagnostic::error(
                                 format!("output `{}` is defined twice", name.name),
@@ -359,7 +382,7 @@ impl Resolver {
                             .with_secondary(first, "first defined here"),
                         );
                     } else {
-                        self.output_names.push(name.name.clone());
+                        self.output_names.insert(name.name.clone(), name.span);
                     }
                 }
                 _ => {}
@@ -379,9 +402,21 @@ impl Resolver {
             };
             let unit_text = unit.as_ref().map(|ann| ann.text.trim().to_string());
             let unit = self.unit(unit, Unit::ONE);
-            let value = match evaluate(value) {
-                Ok(v) if v.is_finite() => v,
-                Ok(_) => {
+            // A literal that no 64-bit float represents is reported as such, not evaluated
+            // into infinity or a silent zero.
+            let mut bad_literal = None;
+            bad_literals(value, &mut bad_literal);
+            let evaluated = match bad_literal {
+                Some(diagnostic) => {
+                    self.error(*diagnostic);
+                    Ok(None)
+                }
+                None => evaluate(value).map(Some),
+            };
+            let value = match evaluated {
+                Ok(None) => f64::NAN,
+                Ok(Some(v)) if v.is_finite() => v,
+                Ok(Some(_)) => {
                     self.error(Diagnostic::error(
                         format!("the value of `{}` is not a finite number", name.name),
                         value.span,

@@ -213,16 +213,10 @@ impl Resolver {
     pub(super) fn expr(&mut self, e: &Expr, ctx: Ctx) -> Option<RExpr> {
         let span = e.span;
         match &e.kind {
-            ExprKind::Number(text) => match text.parse::<f64>() {
-                Ok(value) if value.is_finite() => {
-                    Some(node(RExprKind::Num(value, text.clone()), span, Unit::ONE))
-                }
-                _ => {
-                    self.error(Diagnostic::error(
-                        format!("number `{text}` is out of range"),
-                        span,
-                        "too large for a 64-bit float",
-                    ));
+            ExprKind::Number(text) => match literal_value(text, span) {
+                Ok(value) => Some(node(RExprKind::Num(value, text.clone()), span, Unit::ONE)),
+                Err(diagnostic) => {
+                    self.error(*diagnostic);
                     None
                 }
             },
@@ -388,7 +382,7 @@ impl Resolver {
                 .collect();
             let mut diagnostic =
                 Diagnostic::error(format!("unknown name `{name}`"), span, "not defined");
-            if let Some(output) = self.output_names.iter().find(|o| *o == name) {
+            if let Some((output, _)) = self.output_names.get_key_value(name) {
                 diagnostic = diagnostic
                     .with_note(format!(
                         "`{output}` is an output; outputs cannot be used in expressions"
@@ -941,4 +935,36 @@ pub(super) fn same_expr(a: &RExpr, b: &RExpr) -> bool {
     };
     let (ca, cb) = (a.children(), b.children());
     same_node && ca.len() == cb.len() && ca.iter().zip(cb).all(|(x, y)| same_expr(x, y))
+}
+
+/// The value of a number literal, or an error when its 64-bit float is not the number written:
+/// infinity (`1e400`), or zero for a literal that is not zero (`1e-400`). Subnormal values
+/// (`1e-310`) are kept: they are not zero, only less precise.
+pub(super) fn literal_value(text: &str, span: Span) -> Result<f64, Box<Diagnostic>> {
+    let value: f64 = text.parse().unwrap_or(f64::NAN);
+    if value.is_nan() || value.is_infinite() {
+        return Err(Box::new(
+            Diagnostic::error(
+                format!("number `{text}` is out of range"),
+                span,
+                "too large for a 64-bit float (above 1.8e308)",
+            )
+            .with_help("write the quantity in a unit where it is smaller, or check the exponent"),
+        ));
+    }
+    // The digits before the exponent: a literal is zero only when they all are.
+    let mantissa = text.split(['e', 'E']).next().unwrap_or(text);
+    if value == 0.0 && mantissa.bytes().any(|b| matches!(b, b'1'..=b'9')) {
+        return Err(Box::new(
+            Diagnostic::error(
+                format!("number `{text}` is too small: it would be read as 0"),
+                span,
+                "below the smallest 64-bit float (about 4.9e-324)",
+            )
+            .with_help(
+                "write the quantity in a unit where it is larger, or write `0` if zero is meant",
+            ),
+        ));
+    }
+    Ok(value)
 }
