@@ -5,19 +5,22 @@
 //! `mechanics` (lowering into the expression pool, assumed-mode expansion of fields, the
 //! Lagrange–Maxwell derivation, the implicit first-order system) — with `expr` (the hash-consed
 //! expression pool and its algebra), `fields` (basis functions and their integrals), `units`
-//! and `diagnostics` serving them. This crate does no file or terminal IO and depends on no
-//! other crate of the workspace.
+//! and `diagnostics` serving them. This crate does no terminal IO and depends on no other
+//! crate of the workspace; its one file access is [`read_model_file`] (`source`), so that
+//! every program reads model files with the same checks and messages.
 
 pub mod diagnostics;
 pub mod expr;
 pub mod fields;
 pub mod mechanics;
 pub mod resolve;
+pub mod source;
 mod stack;
 pub mod syntax;
 pub mod units;
 
 pub use mechanics::{DeriveOptions, System};
+pub use source::{MAX_MODEL_FILE_BYTES, SourceError, read_model_file};
 
 /// Parses, checks and derives a model file's text: the whole front end in one call.
 ///
