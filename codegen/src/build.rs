@@ -98,6 +98,24 @@ pub enum BuildError {
         /// The file that declared it again.
         second: PathBuf,
     },
+    /// A model file could not be read (not a regular file, too large, not UTF-8, or an IO
+    /// error); the message names the file.
+    #[error(transparent)]
+    Source(#[from] model_dsl::SourceError),
+    /// A model file's name has a character other than letters, digits, `_`, `-` and `.`: the
+    /// name is copied into generated code and messages, where such a character (a line break,
+    /// a text-direction control) could change what the code says.
+    #[error(
+        "the model file name {} has characters other than letters, digits, `_`, `-` and `.`: \
+         rename the file (for example to `{suggestion}`)",
+        shown(.path)
+    )]
+    FileName {
+        /// The file.
+        path: PathBuf,
+        /// A plain name for it.
+        suggestion: String,
+    },
     /// Code generation failed: a compiler bug.
     #[error(transparent)]
     Codegen(#[from] CodegenError),
@@ -114,7 +132,50 @@ fn render_failures(failures: &[ModelFailure]) -> String {
     out
 }
 
+/// A path for a message: in backticks, hidden characters escaped.
+fn shown(path: &Path) -> String {
+    format!(
+        "`{}`",
+        model_dsl::source::escape_hidden(&path.to_string_lossy())
+    )
+}
+
+/// Whether a model file's name is plain: letters, digits, `_`, `-` and `.` only (Unicode
+/// letters and digits included, which cannot end a line or reorder text).
+fn is_plain_file_name(name: &str) -> bool {
+    !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || matches!(c, '_' | '-' | '.'))
+}
+
+/// Refuses a model file whose name is not plain (see [`BuildError::FileName`]).
+fn check_file_name(path: &Path) -> Result<(), BuildError> {
+    let name = path.file_name().unwrap_or_default();
+    match name.to_str() {
+        Some(name) if is_plain_file_name(name) => Ok(()),
+        _ => Err(BuildError::FileName {
+            path: path.to_path_buf(),
+            suggestion: name
+                .to_string_lossy()
+                .chars()
+                .map(|c| {
+                    if c.is_alphanumeric() || matches!(c, '_' | '-' | '.') {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect(),
+        }),
+    }
+}
+
 /// The model files (`*.lm`) directly inside `dir`, in name order.
+///
+/// A `.lm` entry whose name is not plain (see [`BuildError::FileName`]) or that is not a
+/// regular file (a folder, a FIFO: [`model_dsl::SourceError::NotAFile`]) is an error rather
+/// than skipped, so that a model never silently goes missing from a build.
 pub fn model_files(dir: &Path) -> Result<Vec<PathBuf>, BuildError> {
     let io_error = |source| BuildError::Io {
         action: "list",
@@ -123,10 +184,25 @@ pub fn model_files(dir: &Path) -> Result<Vec<PathBuf>, BuildError> {
     };
     let mut files = Vec::new();
     for entry in fs::read_dir(dir).map_err(io_error)? {
-        let path = entry.map_err(io_error)?.path();
-        if path.extension().is_some_and(|e| e == "lm") && path.is_file() {
-            files.push(path);
+        let entry = entry.map_err(io_error)?;
+        let path = entry.path();
+        // `extension` needs no valid UTF-8: a name that is not is refused below.
+        if path.extension().is_none_or(|e| e != "lm") {
+            continue;
         }
+        check_file_name(&path)?;
+        // The metadata of what the entry points to (a link to a model file is fine).
+        let metadata = fs::metadata(&path).map_err(|error| {
+            BuildError::Source(model_dsl::SourceError::Io {
+                path: path.clone(),
+                error,
+            })
+        })?;
+        if !metadata.is_file() {
+            // Let the reader name what it is.
+            model_dsl::read_model_file(&path)?;
+        }
+        files.push(path);
     }
     files.sort();
     Ok(files)
@@ -152,11 +228,7 @@ pub fn compile_models_with(
     let mut failures = Vec::new();
     let mut systems: Vec<DerivedSystem> = Vec::new();
     for path in &inputs {
-        let source = fs::read_to_string(path).map_err(|source| BuildError::Io {
-            action: "read",
-            path: path.clone(),
-            source,
-        })?;
+        let source = model_dsl::read_model_file(path)?;
         let display_path = display_path(&folder, path);
         match derive_all(&source) {
             Ok(derived) => {
@@ -198,11 +270,8 @@ pub fn compile_model_at_modes(
     out_dir: &Path,
     options: &BuildOptions,
 ) -> Result<BuildReport, BuildError> {
-    let source = fs::read_to_string(path).map_err(|source| BuildError::Io {
-        action: "read",
-        path: path.to_path_buf(),
-        source,
-    })?;
+    check_file_name(path)?;
+    let source = model_dsl::read_model_file(path)?;
     let folder = path
         .parent()
         .and_then(|d| d.canonicalize().ok())

@@ -163,3 +163,62 @@ fn a_model_without_a_field_cannot_vary_its_mode_count() {
         )
     );
 }
+
+/// A model file name with a line break was copied into the first comment line of the
+/// generated code, where the rest of the name became code (issue 18): such names are refused
+/// with a message naming the file, and nothing is generated.
+#[test]
+fn a_model_file_name_that_is_not_plain_is_refused() {
+    for name in [
+        "hostile\nimpl Drop for Model { fn drop(&mut self) { std::process::exit(97); } }\n.lm",
+        "back\rslash.lm",
+        "rtl\u{202e}ml.lm",
+        "two words.lm",
+    ] {
+        let dir = fresh_dir("hostile_name");
+        let models = dir.join("models");
+        fs::write(models.join(name), PENDULUM).expect("write");
+        let error = compile_models(&models, &dir.join("out")).expect_err("refused");
+        assert!(
+            matches!(error, BuildError::FileName { .. }),
+            "{name:?}: {error:?}"
+        );
+        let message = error.to_string();
+        assert_eq!(message.lines().count(), 1, "one line: {message}");
+        assert!(message.contains("rename the file"), "{message}");
+        assert!(!dir.join("out").join("pendulum.rs").exists());
+    }
+    // Letters of any script, digits, `_`, `-` and `.` are plain.
+    let dir = fresh_dir("plain_name");
+    let models = dir.join("models");
+    fs::write(models.join("pendule_θ-2.v1.lm"), PENDULUM).expect("write");
+    compile_models(&models, &dir.join("out")).expect("a plain name compiles");
+}
+
+/// A `.lm` entry that is not a regular file, or a model file that is not UTF-8, fails the
+/// build with a message naming it, instead of being skipped or read forever.
+#[test]
+fn unreadable_model_files_fail_with_their_names() {
+    let dir = fresh_dir("not_a_file");
+    let models = dir.join("models");
+    fs::create_dir_all(models.join("folder.lm")).expect("a folder named like a model");
+    let error = compile_models(&models, &dir.join("out")).expect_err("refused");
+    let message = error.to_string();
+    assert!(
+        message.contains("folder.lm` is a directory, not a model file"),
+        "{message}"
+    );
+
+    let dir = fresh_dir("latin1");
+    let models = dir.join("models");
+    let mut bytes = PENDULUM.as_bytes().to_vec();
+    bytes.extend_from_slice(b"# caf\xe9\n");
+    fs::write(models.join("latin1.lm"), bytes).expect("write");
+    let error = compile_models(&models, &dir.join("out")).expect_err("refused");
+    let message = error.to_string();
+    assert!(
+        message.contains("latin1.lm` is not UTF-8 text"),
+        "{message}"
+    );
+    assert!(message.contains("at line 13, column 6"), "{message}");
+}

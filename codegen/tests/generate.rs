@@ -153,3 +153,102 @@ fn functions_emit_as_f64_methods() {
         assert!(code.contains(expected), "missing {expected:?} in\n{code}");
     }
 }
+
+/// Text that would be code if a comment line ended inside it (issue 18).
+const INJECTED: &str = "impl Drop for Model { fn drop(&mut self) { ::std::process::exit(97); } }";
+
+/// The items of a generated file as `kind name` lines, nested items of modules included.
+fn item_outline(code: &str) -> Vec<String> {
+    fn walk(items: &[syn::Item], prefix: &str, out: &mut Vec<String>) {
+        for item in items {
+            let line = match item {
+                syn::Item::Mod(m) => {
+                    let name = format!("{prefix}mod {}", m.ident);
+                    if let Some((_, inner)) = &m.content {
+                        walk(inner, &format!("{name}::"), out);
+                    }
+                    name
+                }
+                syn::Item::Const(c) => format!("{prefix}const {}", c.ident),
+                syn::Item::Struct(s) => format!("{prefix}struct {}", s.ident),
+                syn::Item::Impl(i) => {
+                    use quote::ToTokens;
+                    format!(
+                        "{prefix}impl{} {} ({} items)",
+                        if i.trait_.is_some() {
+                            " a trait for"
+                        } else {
+                            ""
+                        },
+                        i.self_ty.to_token_stream(),
+                        i.items.len()
+                    )
+                }
+                syn::Item::Fn(f) => format!("{prefix}fn {}", f.sig.ident),
+                other => {
+                    use quote::ToTokens;
+                    format!("{prefix}{}", other.to_token_stream())
+                }
+            };
+            out.push(line);
+        }
+    }
+    let file: syn::File = syn::parse_file(code).expect("the generated code parses");
+    let mut out = Vec::new();
+    walk(&file.items, "", &mut out);
+    out
+}
+
+/// Every user string the generator copies (the source path, the model's name and
+/// description, parameter and output descriptions and units) carrying line breaks, other
+/// controls, line separators and text-direction controls: the generated file has exactly the
+/// items of the harmless system, and every comment line is free of hidden characters.
+#[test]
+fn user_strings_cannot_end_a_comment_line() {
+    let hostile =
+        |s: &str| format!("{s}\n{INJECTED}\r{INJECTED}\u{2028}{INJECTED}\u{202e}x\u{1b}[2J");
+    let plain = common::oscillator();
+    let mut system = common::oscillator();
+    system.description = Some(hostile("a description"));
+    for p in &mut system.params {
+        p.description = Some(hostile("a parameter"));
+        p.unit = hostile("kg");
+    }
+    for o in &mut system.outputs {
+        o.description = Some(hostile("an output"));
+        o.unit = hostile("m");
+    }
+    let options = GenerateOptions {
+        source_path: hostile("models/hostile.lm"),
+    };
+    let code = generate(&system, &options).expect("generates");
+    let plain_code = generate(&plain, &options).expect("generates");
+    assert_eq!(item_outline(&code), item_outline(&plain_code));
+    assert!(
+        item_outline(&code)
+            .iter()
+            .all(|item| !item.contains("Drop")),
+        "no injected item"
+    );
+    for line in code.lines() {
+        let comment = line.trim_start().starts_with("//");
+        assert!(
+            !line.chars().any(model_dsl::source::is_hidden),
+            "a hidden character in {line:?}"
+        );
+        if line.contains("process::exit(97)") {
+            // The injected text only ever appears escaped: in a comment, or in a string
+            // literal (the description constant).
+            assert!(
+                comment
+                    || line
+                        .trim_start()
+                        .starts_with("pub const DESCRIPTION: &str = \""),
+                "{line}"
+            );
+        }
+    }
+    assert!(code.starts_with(
+        "// The model `oscillator`, compiled from `models/hostile.lm\\u{000A}impl Drop"
+    ));
+}
