@@ -145,16 +145,30 @@ impl From<Vec<Diagnostic>> for Diagnostics {
 /// Each diagnostic shows `file:line:column`, an excerpt with the labels, its notes and help;
 /// the output ends with `found N errors` when there is more than one.
 /// The output is deterministic (no colour, no terminal width), fit for snapshots.
+///
+/// At most [`MAX_RENDERED`] diagnostics are shown (a line says how many more there are): each
+/// shows its source line, so that a file of many errors on one long line would otherwise give
+/// an output quadratic in its size. The file's line table is built once for all of them.
 pub fn render(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> String {
+    let lines = ariadne::Source::from(source);
     let mut out = String::new();
-    for diagnostic in diagnostics {
-        out.push_str(&render_one(diagnostic, file_name, source));
+    for diagnostic in diagnostics.iter().take(MAX_RENDERED) {
+        out.push_str(&render_one(diagnostic, file_name, source, &lines));
+    }
+    if diagnostics.len() > MAX_RENDERED {
+        out.push_str(&format!(
+            "{} more errors not shown\n",
+            diagnostics.len() - MAX_RENDERED
+        ));
     }
     if diagnostics.len() > 1 {
         out.push_str(&format!("found {} errors\n", diagnostics.len()));
     }
     out
 }
+
+/// How many diagnostics [`render`] shows.
+pub const MAX_RENDERED: usize = 100;
 
 /// Clamps a span into `source`, on character boundaries, so that `ariadne` never sees an
 /// invalid range (a derivation may hand us a span of a different source by mistake).
@@ -170,8 +184,13 @@ fn clamp(span: Span, source: &str) -> std::ops::Range<usize> {
     start..end
 }
 
-fn render_one(diagnostic: &Diagnostic, file_name: &str, source: &str) -> String {
-    use ariadne::{Config, IndexType, Label as ALabel, Report, ReportKind, Source};
+fn render_one(
+    diagnostic: &Diagnostic,
+    file_name: &str,
+    source: &str,
+    lines: &ariadne::Source<&str>,
+) -> String {
+    use ariadne::{Config, IndexType, Label as ALabel, Report, ReportKind};
 
     let name = file_name.to_string();
     let config = Config::new()
@@ -203,9 +222,7 @@ fn render_one(diagnostic: &Diagnostic, file_name: &str, source: &str) -> String 
         builder = builder.with_help(help);
     }
     let mut buffer = Vec::new();
-    let written = builder
-        .finish()
-        .write((name, Source::from(source)), &mut buffer);
+    let written = builder.finish().write((name, lines), &mut buffer);
     match written {
         Ok(()) => String::from_utf8_lossy(&buffer).into_owned(),
         // Writing into a `Vec` cannot fail; if `ariadne` still reports an error, fall back to
@@ -233,6 +250,18 @@ mod tests {
         assert!(text.contains("Help: did you mean `a`?"), "{text}");
         assert!(text.ends_with("found 2 errors\n"), "{text}");
         assert!(!text.contains('\u{1b}'), "no colour escapes: {text}");
+    }
+
+    #[test]
+    fn many_diagnostics_are_rendered_up_to_the_limit() {
+        let source = "x\n".repeat(1000);
+        let all: Vec<Diagnostic> = (0..1000)
+            .map(|i| Diagnostic::error(format!("error {i}"), Span::new(2 * i, 2 * i + 1), ""))
+            .collect();
+        let text = render(&all, "m.lm", &source);
+        assert!(text.contains("m.lm:100:1"), "{text}");
+        assert!(!text.contains("error 100\n"), "{text}");
+        assert!(text.ends_with("900 more errors not shown\nfound 1000 errors\n"));
     }
 
     #[test]

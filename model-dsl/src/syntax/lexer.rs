@@ -102,6 +102,7 @@ pub(crate) fn lex(source: &str) -> (Vec<Token>, Vec<Diagnostic>) {
         diagnostics: Vec::new(),
         depth: 0,
         next_content: None,
+        character_errors: 0,
     };
     lexer.run();
     (lexer.tokens, lexer.diagnostics)
@@ -119,7 +120,12 @@ struct Lexer<'a> {
     /// that position is blank or a comment, so later line breaks before it reuse the answer:
     /// without it, a run of n blank lines would be scanned n times (quadratic).
     next_content: Option<usize>,
+    /// How many character-level diagnostics were recorded (see [`Lexer::report`]).
+    character_errors: usize,
 }
+
+/// How many diagnostics about single characters one file gets at most.
+const MAX_CHARACTER_ERRORS: usize = 1000;
 
 /// Why `c` may not appear anywhere in a model file (not even in a comment or a string), or
 /// `None` for an ordinary character.
@@ -274,7 +280,7 @@ impl Lexer<'_> {
                         '=' => TokenKind::Eq,
                         ':' => TokenKind::Colon,
                         _ => {
-                            self.diagnostics.push(Diagnostic::error(
+                            self.report(Diagnostic::error(
                                 format!("unexpected character {}", describe_char(c)),
                                 Span::new(start, self.pos),
                                 "not part of the language",
@@ -301,10 +307,36 @@ impl Lexer<'_> {
         });
     }
 
+    /// Records a character-level diagnostic. A repeat of the previous one right after it (a
+    /// run of the same bad character) extends that one's span instead, and after
+    /// [`MAX_CHARACTER_ERRORS`] no more are recorded: a file of junk gives a bounded list.
+    fn report(&mut self, diagnostic: Diagnostic) {
+        if let Some(last) = self.diagnostics.last_mut()
+            && last.primary.span.end == diagnostic.primary.span.start
+            && last.message == diagnostic.message
+        {
+            last.primary.span.end = diagnostic.primary.span.end;
+            return;
+        }
+        match self.character_errors {
+            n if n < MAX_CHARACTER_ERRORS => self.diagnostics.push(diagnostic),
+            n if n == MAX_CHARACTER_ERRORS => self.diagnostics.push(
+                Diagnostic::error(
+                    "too many invalid characters",
+                    diagnostic.primary.span,
+                    "the rest of the file is not checked for them",
+                )
+                .with_help("is this a model file? it should be plain UTF-8 text"),
+            ),
+            _ => {}
+        }
+        self.character_errors += 1;
+    }
+
     /// Reports the hidden character `c` (see [`hidden_character`]) at `start`.
     fn hidden(&mut self, c: char, start: usize, label: &str) {
         let what = hidden_character(c).unwrap_or("a control character");
-        self.diagnostics.push(
+        self.report(
             Diagnostic::error(
                 format!("{what} (U+{:04X}) in the model file", u32::from(c)),
                 Span::new(start, start + c.len_utf8()),
@@ -482,7 +514,7 @@ impl Lexer<'_> {
                     if let Some(what) = hidden_character(c) {
                         // A description is copied into generated code and printed on
                         // terminals: only visible text and spaces belong in it.
-                        self.diagnostics.push(
+                        self.report(
                             Diagnostic::error(
                                 format!("a string cannot contain {what} (U+{:04X})", u32::from(c)),
                                 Span::new(self.pos, self.pos + c.len_utf8()),
@@ -754,6 +786,22 @@ mod tests {
         }
         // Tabs are ordinary white space, in strings too.
         assert!(errors("a =\t1 \"a\tb\"\n").is_empty());
+    }
+
+    #[test]
+    fn runs_of_bad_characters_are_one_error_and_junk_is_bounded() {
+        let (_, diagnostics) = lex(&format!("a = 1 {}\n", "@".repeat(100_000)));
+        assert_eq!(diagnostics.len(), 1);
+        assert_eq!(diagnostics[0].primary.span, Span::new(6, 100_006));
+        let junk: String = (0..100_000)
+            .map(|i| if i % 2 == 0 { '@' } else { '\0' })
+            .collect();
+        let (_, diagnostics) = lex(&junk);
+        assert_eq!(diagnostics.len(), MAX_CHARACTER_ERRORS + 1);
+        assert_eq!(
+            diagnostics[MAX_CHARACTER_ERRORS].message,
+            "too many invalid characters"
+        );
     }
 
     #[test]
