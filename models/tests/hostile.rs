@@ -820,3 +820,35 @@ fn a_file_size_limit_kills_the_writer_and_leaves_no_partial_target() {
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert_eq!(entries(dir.path()), ["big.csv", "big.json"]);
 }
+
+// Finding 9: model files that are not files.
+
+#[cfg(unix)]
+#[test]
+fn a_device_or_fifo_as_model_file_is_refused_without_blocking() {
+    let dir = TestDir::new("hostile-model-file");
+    let fifo = dir.path().join("m.lm");
+    let status = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success());
+    // Nobody writes to the FIFO: opening it for reading would wait forever.
+    for (args, expected) in [
+        (
+            vec!["check", "/dev/zero"],
+            "`/dev/zero` is a character device, not a model file",
+        ),
+        (
+            vec!["check", "m.lm"],
+            "`m.lm` is a FIFO (named pipe), not a model file",
+        ),
+        (
+            vec!["simulate", "m.lm"],
+            "`m.lm` is a FIFO (named pipe), not a model file",
+        ),
+        (vec!["equations", "./"], "is a directory, not a model file"),
+    ] {
+        assert_fails_with(&run(Some(dir.path()), &args), expected);
+    }
+}

@@ -226,8 +226,7 @@ fn is_path(arg: &str) -> bool {
 fn find(model: &ModelArg) -> Result<Source> {
     if is_path(&model.model) {
         let path = PathBuf::from(&model.model);
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read `{}`", path.display()))?;
+        let text = model_dsl::read_model_file(&path)?;
         return Ok(Source::File { path, text });
     }
     Ok(Source::Builtin(registry::select(
@@ -350,8 +349,7 @@ fn equations(args: &EquationsArgs) -> Result<()> {
 }
 
 fn check(args: &CheckArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.file)
-        .with_context(|| format!("cannot read `{}`", args.file.display()))?;
+    let text = model_dsl::read_model_file(&args.file)?;
     let system = compile(&args.file.display().to_string(), &text, None)?;
     models::cli::print_out(&format!(
         "{}\n{}",
