@@ -150,6 +150,12 @@ impl From<Vec<Diagnostic>> for Diagnostics {
 /// shows its source line, so that a file of many errors on one long line would otherwise give
 /// an output quadratic in its size. The file's line table is built once for all of them.
 pub fn render(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> String {
+    // The excerpts never show a hidden character (a terminal control, a line separator that
+    // `ariadne` would count as a line break where the lexer does not, a text-direction
+    // control): each is replaced by a visible one of the same length in bytes, so that every
+    // span still points at the same text.
+    let shown = visible(source);
+    let source = shown.as_ref();
     let lines = ariadne::Source::from(source);
     let mut out = String::new();
     for diagnostic in diagnostics.iter().take(MAX_RENDERED) {
@@ -165,6 +171,25 @@ pub fn render(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> Stri
         out.push_str(&format!("found {} errors\n", diagnostics.len()));
     }
     out
+}
+
+/// `source` with every hidden character other than tab, line feed and carriage return
+/// replaced by `?`, `¿` or `�` (one, two or three bytes, as the character it replaces).
+fn visible(source: &str) -> std::borrow::Cow<'_, str> {
+    let hidden = |c: char| !matches!(c, '\t' | '\n' | '\r') && crate::source::is_hidden(c);
+    if !source.chars().any(hidden) {
+        return std::borrow::Cow::Borrowed(source);
+    }
+    source
+        .chars()
+        .map(|c| match (hidden(c), c.len_utf8()) {
+            (false, _) => c,
+            (true, 1) => '?',
+            (true, 2) => '¿',
+            (true, _) => '\u{fffd}',
+        })
+        .collect::<String>()
+        .into()
 }
 
 /// How many diagnostics [`render`] shows.
@@ -192,14 +217,15 @@ fn render_one(
 ) -> String {
     use ariadne::{Config, IndexType, Label as ALabel, Report, ReportKind};
 
-    let name = file_name.to_string();
+    let name = crate::source::escape_hidden(file_name).into_owned();
     let config = Config::new()
         .with_color(false)
         .with_index_type(IndexType::Byte);
     let primary = clamp(diagnostic.primary.span, source);
+    let escape = |text: &str| crate::source::escape_hidden(text).into_owned();
     let mut builder = Report::build(ReportKind::Error, (name.clone(), primary.clone()))
         .with_config(config)
-        .with_message(&diagnostic.message);
+        .with_message(escape(&diagnostic.message));
     // `ariadne` starts a new excerpt whenever a label's line precedes the previous label's (in
     // label order), so the labels go in by position: one excerpt per diagnostic.
     let mut labels: Vec<(std::ops::Range<usize>, &str)> =
@@ -211,15 +237,15 @@ fn render_one(
     for (order, (range, message)) in labels.into_iter().enumerate() {
         let mut label = ALabel::new((name.clone(), range)).with_order(order as i32);
         if !message.is_empty() {
-            label = label.with_message(message);
+            label = label.with_message(escape(message));
         }
         builder = builder.with_label(label);
     }
     for note in &diagnostic.notes {
-        builder = builder.with_note(note);
+        builder = builder.with_note(escape(note));
     }
     if let Some(help) = &diagnostic.help {
-        builder = builder.with_help(help);
+        builder = builder.with_help(escape(help));
     }
     let mut buffer = Vec::new();
     let written = builder.finish().write((name, lines), &mut buffer);
@@ -262,6 +288,27 @@ mod tests {
         assert!(text.contains("m.lm:100:1"), "{text}");
         assert!(!text.contains("error 100\n"), "{text}");
         assert!(text.ends_with("900 more errors not shown\nfound 1000 errors\n"));
+    }
+
+    #[test]
+    fn hidden_characters_are_never_rendered() {
+        let source = "model m \"a\u{1b}[2J\u{202e}b\u{2028}c\"\nparam a\u{85} = 1\n";
+        let at = source.find("param").expect("there");
+        let d = Diagnostic::error("x\u{1b}y", Span::new(at, at + 5), "label\u{2028}")
+            .with_note("n\u{202e}")
+            .with_help("h\r");
+        let text = render(&[d], "m\u{1b}.lm", source);
+        assert!(
+            !text
+                .chars()
+                .any(|c| c != '\n' && crate::source::is_hidden(c)),
+            "{text:?}"
+        );
+        assert!(
+            text.contains("m\\u{001B}.lm:2:1"),
+            "same line as the lexer's: {text}"
+        );
+        assert!(text.contains("x\\u{001B}y"), "{text}");
     }
 
     #[test]

@@ -27,14 +27,12 @@ pub(crate) enum Outcome {
     Rejected,
 }
 
-/// The characters that `ariadne` counts as line breaks (`\r\n` counting once). The lexer ends
-/// lines at `\n`, `\r\n` and a lone `\r` too, and refuses the others as hidden characters,
-/// so both agree on every line number.
-const LINE_BREAKS: [char; 7] = [
-    '\r', '\n', '\u{0B}', '\u{0C}', '\u{85}', '\u{2028}', '\u{2029}',
-];
+/// The line breaks of a model file: `\n`, `\r\n` and a lone `\r`, as the lexer counts them;
+/// `render` shows every other character that `ariadne` would count as a line break (U+2028, a
+/// form feed, …) as a visible one, so rendered line numbers agree with the lexer's.
+const LINE_BREAKS: [char; 2] = ['\r', '\n'];
 
-/// The 1-based line of byte `at` as `ariadne` counts lines.
+/// The 1-based line of byte `at`.
 fn line_of(source: &str, at: usize) -> usize {
     let before = &source[..at];
     before.matches(LINE_BREAKS).count() - before.matches("\r\n").count() + 1
