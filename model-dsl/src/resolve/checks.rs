@@ -11,6 +11,28 @@ use crate::syntax::ast::{self, Expr, ExprKind, Ident, Stmt, StmtKind};
 use crate::units::Unit;
 
 impl Resolver {
+    /// The value of a constant expression of numbers, `pi`, parameters and arithmetic, or
+    /// `None` for anything else (functions are not evaluated here).
+    fn constant_value(&self, e: &RExpr) -> Option<f64> {
+        Some(match &e.kind {
+            RExprKind::Num(value, _) => *value,
+            RExprKind::Pi => std::f64::consts::PI,
+            RExprKind::Param(i) => self.params.get(*i)?.value,
+            RExprKind::Neg(a) => -self.constant_value(a)?,
+            RExprKind::Binary(op, a, b) => {
+                let (a, b) = (self.constant_value(a)?, self.constant_value(b)?);
+                match op {
+                    BinOp::Add => a + b,
+                    BinOp::Sub => a - b,
+                    BinOp::Mul => a * b,
+                    BinOp::Div => a / b,
+                    BinOp::Pow => a.powf(b),
+                }
+            }
+            _ => return None,
+        })
+    }
+
     pub(super) fn fields(&mut self, field_stmts: &[&Stmt]) -> Vec<Option<FieldDecl>> {
         let mut out = Vec::new();
         for (f, stmt) in field_stmts.iter().enumerate() {
@@ -53,6 +75,27 @@ impl Resolver {
                 }
                 _ => None,
             };
+            // An empty or reversed domain is the error; the uses of the spatial variable stay
+            // silent (its unit, taken from `0 .. 0`, would be wrong and cascade).
+            let mut var_unit = var_unit;
+            if let (Some(lo), Some(hi)) = (&lo, &hi)
+                && let (Some(a), Some(b)) = (self.constant_value(lo), self.constant_value(hi))
+                && a.partial_cmp(&b) != Some(std::cmp::Ordering::Less)
+            {
+                let what = if a == b { "empty" } else { "reversed" };
+                self.error(
+                    Diagnostic::error(
+                        format!("the domain of field `{}` is {what}", name.name),
+                        lower.span.to(upper.span),
+                        format!("from {a} to {b}"),
+                    )
+                    .with_help(format!(
+                        "write the domain from its smaller bound to its larger one: `{}({} in 0 .. L)` with L > 0",
+                        name.name, var.name
+                    )),
+                );
+                var_unit = None;
+            }
             self.field_var_units.push(var_unit);
             self.field_bounds.push(lo.clone().zip(hi.clone()));
             let basis_modes = match basis {
@@ -119,10 +162,13 @@ impl Resolver {
     fn mode_count(&mut self, e: &Expr, what: &str) -> Option<usize> {
         match &e.strip_parens().kind {
             ExprKind::Number(text) => match text.parse::<usize>() {
-                Ok(n) if (1..=64).contains(&n) => Some(n),
+                Ok(n) if (1..=crate::fields::MAX_MODES).contains(&n) => Some(n),
                 _ => {
                     self.error(Diagnostic::error(
-                        format!("{what} must be a whole number from 1 to 64, found `{text}`"),
+                        format!(
+                            "{what} must be a whole number from 1 to {}, found `{text}`",
+                            crate::fields::MAX_MODES
+                        ),
                         e.span,
                         "not a valid count",
                     ));
@@ -529,7 +575,7 @@ impl Resolver {
             .iter()
             .filter(|s| matches!(s.kind, StmtKind::Energy { .. }))
             .count();
-        if energy_count == energies.len() {
+        if energy_count == energies.len() && !self.duplicates {
             let mut facts = Facts::default();
             for term in energies {
                 let f = self.facts(&term.expr);
@@ -571,7 +617,7 @@ impl Resolver {
             .iter()
             .filter(|s| matches!(s.kind, StmtKind::Equation { .. }))
             .count();
-        if equation_count == equations.len() {
+        if equation_count == equations.len() && !self.duplicates {
             let mut facts = Facts::default();
             for e in equations {
                 let (l, r) = (self.facts(&e.lhs), self.facts(&e.rhs));

@@ -107,6 +107,13 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
     })
 }
 
+/// The outputs every model may get from the energy audit (`mechanics::lagrange`): user outputs
+/// may not have these names, so that every output column is named once.
+pub(crate) const RESERVED_OUTPUTS: &[&str] = &["energy", "power", "energy_audit"];
+
+/// The states the derivation adds: user declarations may not have these names.
+pub(crate) const RESERVED_STATES: &[&str] = &["W_supplied"];
+
 /// The first number literal of `e` that no 64-bit float represents (see
 /// [`super::expr::literal_value`]), as its diagnostic.
 fn bad_literals(e: &Expr, out: &mut Option<Box<Diagnostic>>) {
@@ -193,6 +200,23 @@ struct LetStmt<'s> {
 
 impl Resolver {
     fn declare(&mut self, name: &Ident, symbol: Symbol) {
+        if RESERVED_STATES.contains(&name.name.as_str()) {
+            self.error(
+                Diagnostic::error(
+                    format!("the name `{}` is reserved", name.name),
+                    name.span,
+                    "an automatic state has this name",
+                )
+                .with_note("the energy audit adds the state `W_supplied` (the supplied work)")
+                .with_help(format!("choose another name, such as `{}_user`", name.name)),
+            );
+            // Poisoned, so that its uses add no "unknown name" errors.
+            self.symbols.entry(name.name.clone()).or_insert(Entry {
+                symbol: Symbol::Poisoned,
+                span: name.span,
+            });
+            return;
+        }
         if BUILTIN_NAMES.contains(&name.name.as_str()) || Builtin::from_name(&name.name).is_some() {
             let what = match name.name.as_str() {
                 "t" => "the time",
@@ -207,16 +231,22 @@ impl Resolver {
             // Still record it as poisoned so that uses do not add errors.
             return;
         }
-        if let Some(previous) = self.symbols.get(&name.name) {
+        if let Some(previous) = self.symbols.get_mut(&name.name) {
             if previous.symbol != Symbol::Poisoned && symbol != Symbol::Poisoned {
                 let previous_span = previous.span;
+                // Which definition a use means is unknown: the name is poisoned, so that its
+                // uses add no errors (a unit error against the wrong definition, "has no
+                // equation" for the one that lost its uses) and the duplicate is the error.
+                previous.symbol = Symbol::Poisoned;
+                self.duplicates = true;
                 self.error(
                     Diagnostic::error(
                         format!("`{}` is defined twice", name.name),
                         name.span,
                         "defined again here",
                     )
-                    .with_secondary(previous_span, "first defined here"),
+                    .with_secondary(previous_span, "first defined here")
+                    .with_help("rename one of them: parameters, lets, coordinates, charges, fields, states and algebraics share one namespace"),
                 );
             }
             return;
@@ -369,6 +399,20 @@ impl Resolver {
                     declares: Some(name),
                     ..
                 } => self.declare(name, Symbol::Poisoned),
+                StmtKind::Output { name, .. } if RESERVED_OUTPUTS.contains(&name.name.as_str()) => {
+                    self.error(
+                        Diagnostic::error(
+                            format!("the output name `{}` is reserved", name.name),
+                            name.span,
+                            "an automatic output has this name",
+                        )
+                        .with_note(
+                            "the energy audit adds the outputs `energy` (E), `power` (P) and \
+                             `energy_audit` (E − E(0) − ∫P dt) to every model",
+                        )
+                        .with_help(format!("choose another name, such as `{}_out`", name.name)),
+                    );
+                }
                 StmtKind::Output { name, .. } => {
                     // A map from name to first definition: a linear scan per output would be
                     // quadratic in the number of outputs.
@@ -389,6 +433,36 @@ impl Resolver {
             }
         }
 
+        // An output named like a state would give a table of results two columns of that
+        // name (states and outputs are recorded side by side).
+        let clashes: Vec<(String, Span, Span)> =
+            self.output_names
+                .iter()
+                .filter_map(|(name, &span)| match self.symbols.get(name) {
+                    Some(Entry {
+                        symbol:
+                            Symbol::Coord(_)
+                            | Symbol::State(_)
+                            | Symbol::Algebraic(_)
+                            | Symbol::Modal(_),
+                        span: declared,
+                    }) => Some((name.clone(), span, *declared)),
+                    _ => None,
+                })
+                .collect();
+        for (name, span, declared) in clashes {
+            self.error(
+                Diagnostic::error(
+                    format!("the output `{name}` has the name of a state"),
+                    span,
+                    "this output",
+                )
+                .with_secondary(declared, "the state")
+                .with_note("every state is recorded under its name, beside the outputs")
+                .with_help(format!("the state is recorded already; to record an expression of it, name the output differently, such as `{name}_out`")),
+            );
+        }
+
         // Parameters.
         for stmt in &param_stmts {
             let StmtKind::Param {
@@ -402,6 +476,9 @@ impl Resolver {
             };
             let unit_text = unit.as_ref().map(|ann| ann.text.trim().to_string());
             let unit = self.unit(unit, Unit::ONE);
+            if unit.is_none() {
+                self.param_unit_unknown.insert(self.params.len());
+            }
             // A literal that no 64-bit float represents is reported as such, not evaluated
             // into infinity or a silent zero.
             let mut bad_literal = None;

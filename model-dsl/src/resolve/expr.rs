@@ -405,6 +405,9 @@ impl Resolver {
             }
         };
         match entry.symbol {
+            // A parameter whose unit annotation failed has no known unit: its uses stay
+            // silent, so that the unit typo is the only error (not every energy it is in).
+            Symbol::Param(i) if self.param_unit_unknown.contains(&i) => None,
             Symbol::Param(i) => Some(node(RExprKind::Param(i), span, self.params[i].unit)),
             Symbol::Let(i) => {
                 if !self.lets_ready {

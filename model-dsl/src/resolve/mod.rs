@@ -78,6 +78,11 @@ struct Entry {
 struct Resolver {
     symbols: IndexMap<String, Entry>,
     params: Vec<ParamDecl>,
+    /// Whether a name was defined twice (then the structural checks, which would count the
+    /// uses of a poisoned name as missing, are skipped).
+    duplicates: bool,
+    /// The parameters whose unit annotation is invalid (reported once; uses stay silent).
+    param_unit_unknown: std::collections::BTreeSet<usize>,
     let_units: Vec<Option<Unit>>,
     let_facts: Vec<Option<Facts>>,
     /// Whether lets may be referred to yet (field domains are resolved before them).
@@ -269,18 +274,18 @@ mod resolution_tests {
     #[test]
     fn did_you_mean_and_outputs_namespace() {
         let source = format!(
-            "{HEAD}kinetic = 1/2*mass*der(x)^2\npotential = 1/2*k*x^2 + 0*xx + 0*energy\n\
-             output energy = 1/2*k*x^2\n"
+            "{HEAD}kinetic = 1/2*mass*der(x)^2\npotential = 1/2*k*x^2 + 0*xx + 0*e_total\n\
+             output e_total = 1/2*k*x^2\n"
         );
         let Err(d) = check(&source) else {
             panic!("should fail")
         };
         assert_eq!(d[0].message, "unknown name `xx`");
         assert_eq!(d[0].help.as_deref(), Some("did you mean `x`?"));
-        assert_eq!(d[1].message, "unknown name `energy`");
+        assert_eq!(d[1].message, "unknown name `e_total`");
         assert_eq!(
             d[1].notes,
-            ["`energy` is an output; outputs cannot be used in expressions"]
+            ["`e_total` is an output; outputs cannot be used in expressions"]
         );
     }
 
