@@ -17,6 +17,10 @@ pub mod modal;
 mod polynomial;
 mod quadrature;
 
+/// The most modes a field may have (`modes N`, `variants`, `DeriveOptions::modes`): the
+/// largest count the derivation and the generated code are tested and measured at.
+pub const MAX_MODES: usize = 64;
+
 pub use cantilever::{cantilever_beta, cantilever_sigma};
 pub use integrals::{SNAP_RELATIVE, integral_of_product, integral_of_product_exact};
 pub use quadrature::{gauss_legendre, gauss_legendre_symmetric};

@@ -134,15 +134,41 @@ pub(crate) fn mass_matrix_checks(
                 .first()
                 .and_then(|c| coordinate_span(model, c))
                 .unwrap_or(model.name_span);
-            let secondary = involved
+            // One label per place: the modal coordinates of a field share its statement.
+            let mut secondary: Vec<Label> = Vec::new();
+            for c in involved.iter().skip(1) {
+                if let Some(at) = coordinate_span(model, c)
+                    && at != span
+                    && secondary.iter().all(|l| l.span != at)
+                {
+                    secondary.push(Label {
+                        span: at,
+                        message: "also involved".to_string(),
+                    });
+                }
+            }
+            // Modal coordinates of a polynomial field only, with a tiny positive eigenvalue:
+            // the monomials ξ², ξ³, … are nearly dependent for many modes (their mass matrix is
+            // as ill-conditioned as a Hilbert matrix), which no energy term can fix.
+            let polynomial_fields: Vec<&str> = model
+                .fields
                 .iter()
-                .skip(1)
-                .filter_map(|c| coordinate_span(model, c))
-                .map(|span| Label {
-                    span,
-                    message: "also involved".to_string(),
-                })
+                .filter(|f| f.basis == crate::fields::Basis::Polynomial)
+                .map(|f| f.name.as_str())
                 .collect();
+            let ill_conditioned = smallest > 0.0
+                && involved.iter().all(|c| {
+                    c.rsplit_once('_').is_some_and(|(field, k)| {
+                        polynomial_fields.contains(&field) && k.parse::<usize>().is_ok()
+                    })
+                });
+            let help = if ill_conditioned {
+                "the polynomial basis ξ^(k+1) is numerically ill-conditioned for this many \
+                 modes: use fewer modes (up to about 7) or `basis cantilever`"
+                    .to_string()
+            } else {
+                format!("give {list} a kinetic (or magnetic) energy that is quadratic in its rate")
+            };
             diagnostics.push(Diagnostic {
                 message: format!(
                     "the {what} matrix is {} at the initial state",
@@ -156,9 +182,7 @@ pub(crate) fn mass_matrix_checks(
                 notes: vec![format!(
                     "its smallest eigenvalue is {smallest:e} (largest {largest:e}): the rates of {list} cannot be solved for"
                 )],
-                help: Some(format!(
-                    "give {list} a kinetic (or magnetic) energy that is quadratic in its rate"
-                )),
+                help: Some(help),
             });
         }
         if electrical {
@@ -289,7 +313,12 @@ pub(crate) fn index_one_checks(
         .map(|&i| system.states[i].name.clone())
         .collect();
     let has_algebraic = system.states.iter().any(|s| !s.differential);
-    if first_order.is_empty() && !has_algebraic {
+    // A user `state` needs the test as much as an algebraic unknown: its equation may not
+    // determine its rate (`der(s) - der(s) = 0` passed when only algebraics and coordinates
+    // without inertia were tested). The mechanical equations alone are covered by the mass
+    // matrix checks.
+    let has_extra = system.states.iter().any(|s| s.role == StateRole::Extra);
+    if first_order.is_empty() && !has_algebraic && !has_extra {
         return Ok(());
     }
     let values = initial_values(system);

@@ -24,12 +24,19 @@ use crate::mechanics::system::{
 use crate::resolve::{EnergyKind, ResetTarget, ResolvedModel};
 
 /// Choices made when deriving a model.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct DeriveOptions {
-    /// Replaces the mode count of every field (a build variant).
+    /// Replaces the mode count of every field (a build variant): 1 to
+    /// [`crate::fields::MAX_MODES`], or the derivation fails with a diagnostic.
     pub modes: Option<usize>,
     /// Leaves out the supplied-work state and the energy-audit outputs.
     pub no_audit: bool,
+    /// Parameter values that replace the model file's (`lmc simulate --set NAME=VALUE`),
+    /// by parameter name. The derivation and every check (the mass matrix at the initial
+    /// state, the index-1 test, field domains, …) use them, as if they were written in the
+    /// file; a failure caused with them says so. An unknown name or a value that is not finite
+    /// is an error.
+    pub overrides: Vec<(String, f64)>,
 }
 
 /// One Lagrange–Maxwell equation before it becomes a residual.
@@ -46,8 +53,115 @@ pub fn derive(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, 
     crate::stack::with_large_stack(|| derive_here(model, options))
 }
 
-/// [`derive`] on the current thread.
+/// [`derive`] on the current thread: the options checked and the overrides applied.
 fn derive_here(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
+    let max = crate::fields::MAX_MODES;
+    if let Some(n) = options.modes
+        && !(1..=max).contains(&n)
+    {
+        // Located at the first field (whose `modes` it replaces), or the model's name.
+        let span = model.fields.first().map_or(model.name_span, |f| f.span);
+        return Err(vec![
+            Diagnostic::error(
+                format!("cannot derive the model with {n} modes: a field has 1 to {max} modes"),
+                span,
+                "the mode count asked for replaces this field's",
+            )
+            .with_help(format!("ask for a mode count from 1 to {max}")),
+        ]);
+    }
+    if options.overrides.is_empty() {
+        return derive_model(model, options);
+    }
+    let (overridden, changed) = apply_overrides(model, &options.overrides)?;
+    derive_model(&overridden, options).map_err(|diagnostics| {
+        // Say which values came from outside the file, on every diagnostic: any check may
+        // have failed because of them.
+        let with: Vec<String> = changed
+            .iter()
+            .map(|&(i, value)| format!("{} = {value}", model.params[i].name))
+            .collect();
+        let with = with.join(", ");
+        diagnostics
+            .into_iter()
+            .map(|mut d| {
+                d.message = format!("with {with} (overriding the model file): {}", d.message);
+                for &(i, _) in &changed {
+                    let p = &model.params[i];
+                    d.secondary.push(Label {
+                        span: p.span,
+                        message: format!("`{}` = {} in the model file", p.name, p.value),
+                    });
+                }
+                d
+            })
+            .collect()
+    })
+}
+
+/// The parameters an override changed: index and new value.
+type Changed = Vec<(usize, f64)>;
+
+/// `model` with the parameter values of `overrides`, and which parameters changed (index and
+/// new value), or the errors of unknown names and non-finite values.
+fn apply_overrides(
+    model: &ResolvedModel,
+    overrides: &[(String, f64)],
+) -> Result<(ResolvedModel, Changed), Vec<Diagnostic>> {
+    let mut overridden = model.clone();
+    let mut changed: Vec<(usize, f64)> = Vec::new();
+    let mut errors = Vec::new();
+    for (name, value) in overrides {
+        let Some(i) = model.params.iter().position(|p| p.name == *name) else {
+            let known: Vec<String> = model
+                .params
+                .iter()
+                .map(|p| format!("`{}`", p.name))
+                .collect();
+            let mut d = Diagnostic::error(
+                format!("cannot set `{name}`: the model has no parameter of that name"),
+                model.name_span,
+                "in this model",
+            );
+            d = if known.is_empty() {
+                d.with_note("the model has no parameters")
+            } else {
+                d.with_note(format!("its parameters are {}", known.join(", ")))
+            };
+            if let Some(best) =
+                crate::resolve::suggest(name, model.params.iter().map(|p| p.name.as_str()))
+            {
+                d = d.with_help(format!("did you mean `{best}`?"));
+            }
+            errors.push(d);
+            continue;
+        };
+        if !value.is_finite() {
+            errors.push(
+                Diagnostic::error(
+                    format!("cannot set `{name}` to {value}: a parameter value must be finite"),
+                    model.params[i].span,
+                    "this parameter",
+                )
+                .with_help("give a finite number"),
+            );
+            continue;
+        }
+        overridden.params[i].value = *value;
+        match changed.iter_mut().find(|(j, _)| *j == i) {
+            Some(entry) => entry.1 = *value,
+            None => changed.push((i, *value)),
+        }
+    }
+    if errors.is_empty() {
+        Ok((overridden, changed))
+    } else {
+        Err(errors)
+    }
+}
+
+/// The derivation proper.
+fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
     let mut low = Lowering::new(model, options.modes);
 
     // The energies and the dissipation function.
@@ -768,6 +882,14 @@ fn derive_here(model: &ResolvedModel, options: &DeriveOptions) -> Result<System,
         switches: Vec::new(),
         events,
     };
+    // Resolution keeps user names apart from the automatic ones; a clash here is a bug.
+    if let Err(bug) = system.verify() {
+        return Err(vec![Diagnostic::error(
+            format!("{bug} (a bug in `model-dsl`)"),
+            model.name_span,
+            "in this model",
+        )]);
+    }
     crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
     crate::mechanics::checks::index_one_checks(&mut system, model)?;
     crate::mechanics::checks::natural_frequencies(&mut system, potential);

@@ -211,6 +211,13 @@ pub enum SystemBug {
         /// The number of equations.
         equations: usize,
     },
+    /// Two states, or two outputs, or a state and an output, have the same name (a table of
+    /// results would have two columns of that name).
+    #[error("internal error: the name `{name}` is used by two states or outputs")]
+    DuplicateName {
+        /// The name.
+        name: String,
+    },
     /// An expression refers to a symbol that is not a state, parameter or time.
     #[error("internal error: {what} refers to the stray symbol `{symbol}` ({id:?})")]
     StraySymbol {
@@ -243,6 +250,17 @@ impl System {
                 states: self.states.len(),
                 equations: self.equations.len(),
             });
+        }
+        let mut names = std::collections::HashSet::new();
+        for name in self
+            .states
+            .iter()
+            .map(|s| &s.name)
+            .chain(self.outputs.iter().map(|o| &o.name))
+        {
+            if !names.insert(name.as_str()) {
+                return Err(SystemBug::DuplicateName { name: name.clone() });
+            }
         }
         let mut allowed = vec![false; self.pool.n_symbols()];
         let mut param_only = vec![false; self.pool.n_symbols()];
