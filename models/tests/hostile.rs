@@ -852,3 +852,52 @@ fn a_device_or_fifo_as_model_file_is_refused_without_blocking() {
         assert_fails_with(&run(Some(dir.path()), &args), expected);
     }
 }
+
+// Finding 10: `--set` values get the model file's checks.
+
+#[test]
+fn overrides_get_the_checks_of_the_model_file() {
+    let dir = TestDir::new("hostile-overrides");
+    for (args, expected) in [
+        (
+            vec!["simulate", "frms", "--set", "m_e=-1", "--t-end", "0.01"],
+            "Error: with m_e = -1 (overriding the model file): the mass matrix is not positive definite at the initial state",
+        ),
+        (
+            vec!["simulate", "rlc", "--set", "Lc=-0.4", "--t-end", "0.01"],
+            "Error: with Lc = -0.4 (overriding the model file): the inductance matrix is not positive definite",
+        ),
+    ] {
+        let output = run(Some(dir.path()), &args);
+        assert_fails_with(&output, expected);
+        assert_eq!(
+            entries(dir.path()),
+            Vec::<String>::new(),
+            "refused before the run"
+        );
+    }
+    // In a sweep, a case with such a value fails with the check's message on one line.
+    let output = run(
+        Some(dir.path()),
+        &[
+            "sweep",
+            "rlc",
+            "--vary",
+            "Lc=-0.1,0.1",
+            "--t-end",
+            "0.001",
+            "--out",
+            "s.csv",
+        ],
+    );
+    assert_fails_with(&output, "1 of 2 cases failed");
+    let table = std::fs::read_to_string(dir.path().join("s.csv")).expect("the table");
+    let failed = table.lines().find(|l| l.starts_with("0,")).expect("case 0");
+    assert!(
+        failed.ends_with(
+            ",failed,,,,,,,,,,,,,0.0,with Lc = -0.1 (overriding the model file): the inductance matrix is not positive definite at the initial state"
+        ),
+        "{failed}"
+    );
+    assert!(table.lines().any(|l| l.starts_with("1,0.1,ok,")), "{table}");
+}

@@ -257,8 +257,14 @@ fn compile(file_name: &str, text: &str, modes: Option<usize>) -> Result<System> 
 /// `--set` values get the checks that the same values get in the model file: the model is
 /// derived again with them (which also checks them against the model's parameter list).
 fn check_overrides(source: &ModelSource, sets: &[(String, f64)]) -> Result<()> {
-    let _ = (source, sets);
-    Ok(())
+    let options = DeriveOptions {
+        modes: source.modes,
+        overrides: sets.to_vec(),
+        ..DeriveOptions::default()
+    };
+    model_dsl::compile(&source.text, &options)
+        .map(drop)
+        .map_err(|d| Diagnostics(diagnostics::render(&d, &source.file_name, &source.text)).into())
 }
 
 /// The resolver of `simulate`, `paper` and `sweep`: a runnable model and where it came from.

@@ -747,7 +747,7 @@ pub fn run_sweep(
     drop(resolved);
     // Every case's values get the model file's checks too (a derivation, some milliseconds).
     let check_case = |sets: &[(String, f64)]| {
-        check_overrides(&source, sets).map_err(|error| format!("{error:#}"))
+        check_overrides(&source, sets).map_err(|error| one_line(&format!("{error:#}")))
     };
     let make_model = || resolve_model(&args.model, args.run.modes).map(|r| r.model);
     let bar = progress::case_bar();
@@ -815,6 +815,20 @@ pub fn run_sweep(
         .into());
     }
     Ok(())
+}
+
+/// A rendered diagnostic on one line, for a table cell: its `Error:` heads joined (the source
+/// excerpts are left out).
+fn one_line(rendered: &str) -> String {
+    let heads: Vec<&str> = rendered
+        .lines()
+        .filter_map(|line| line.strip_prefix("Error: "))
+        .collect();
+    if heads.is_empty() {
+        rendered.lines().next().unwrap_or_default().to_string()
+    } else {
+        heads.join("; ")
+    }
 }
 
 /// The terminal form of the results: one line per case.
