@@ -111,7 +111,7 @@ impl TapeModel {
     pub fn compile(source: &str, modes: Option<usize>) -> TapeModel {
         let options = model_dsl::DeriveOptions {
             modes,
-            no_audit: false,
+            ..model_dsl::DeriveOptions::default()
         };
         let system = match model_dsl::compile(source, &options) {
             Ok(system) => system,
