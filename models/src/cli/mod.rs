@@ -460,6 +460,30 @@ fn keep_partial(
     notes.iter().map(|n| format!("\nnote: {n}")).collect()
 }
 
+/// Checks `--set` values: their names against the model's parameters (a one-line error, as
+/// for every command-line mistake), then the values with the model file's checks.
+fn check_sets(
+    resolved: &ResolvedModel,
+    sets: &[(String, f64)],
+    check_overrides: &CheckOverrides<'_>,
+) -> anyhow::Result<()> {
+    if sets.is_empty() {
+        return Ok(());
+    }
+    for (name, value) in sets {
+        run::find_param(resolved.model.as_ref(), &resolved.name, name)?;
+        if !value.is_finite() {
+            return Err(run::RunError::NonFiniteParameter {
+                model: resolved.name.clone(),
+                name: name.clone(),
+                value: *value,
+            }
+            .into());
+        }
+    }
+    check_overrides(&resolved.source, sets)
+}
+
 /// The hint for a run that failed at the step limit.
 fn step_limit_hint(error: &run::RunError) -> &'static str {
     match error {
@@ -504,6 +528,8 @@ pub fn run_simulate(
             }
         }
     }
+    let settings = args.run.settings(&name);
+    check_sets(&resolved, &settings.sets, check_overrides)?;
     // Every output path is checked before the run: no two the same file, none the model file,
     // each writable.
     let out = args
@@ -524,10 +550,6 @@ pub fn run_simulate(
     report::check_outputs(&outputs, &inputs(&resolved))?;
     for (_, path) in &outputs {
         report::preflight(path)?;
-    }
-    let settings = args.run.settings(&name);
-    if !settings.sets.is_empty() {
-        check_overrides(&resolved.source, &settings.sets)?;
     }
     let model = &mut resolved.model;
     let bar = progress::fraction_bar(&name);
@@ -712,9 +734,7 @@ pub fn run_sweep(
         }
         !varied
     });
-    if !settings.sets.is_empty() {
-        check_overrides(&resolved.source, &settings.sets)?;
-    }
+    check_sets(&resolved, &settings.sets, check_overrides)?;
     let out = args
         .out
         .clone()
