@@ -20,7 +20,7 @@ pub mod syntax;
 pub mod units;
 
 pub use mechanics::{DeriveOptions, System};
-pub use source::{MAX_MODEL_FILE_BYTES, SourceError, read_model_file};
+pub use source::{MAX_MODEL_FILE_BYTES, SourceError, escape_hidden, read_model_file};
 
 /// Parses, checks and derives a model file's text: the whole front end in one call.
 ///

@@ -901,3 +901,38 @@ fn overrides_get_the_checks_of_the_model_file() {
     );
     assert!(table.lines().any(|l| l.starts_with("1,0.1,ok,")), "{table}");
 }
+
+// Finding 12: nothing a user typed drives the terminal.
+
+#[test]
+fn hidden_characters_in_paths_are_escaped_in_messages() {
+    let dir = TestDir::new("hostile-escapes");
+    let name = "x\u{1b}[31mred\u{202e}.csv";
+    let output = run_short(dir.path(), &["--out", name]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("wrote x\\u{001B}[31mred\\u{202E}.csv\n"),
+        "{stdout}"
+    );
+    assert!(
+        !stdout.contains('\u{1b}') && !stdout.contains('\u{202e}'),
+        "{stdout}"
+    );
+    // The file itself has the name asked for.
+    assert!(dir.path().join(name).is_file());
+    // An error naming such a path (two outputs on it).
+    let output = run_short(
+        dir.path(),
+        &["--out", "\u{1b}[2J.csv", "--plot", "\u{1b}[2J.csv"],
+    );
+    assert_fails_with(
+        &output,
+        "--out `\\u{001B}[2J.csv` and --plot `\\u{001B}[2J.csv`",
+    );
+    assert!(
+        !text(&output.stderr).contains('\u{1b}'),
+        "{}",
+        text(&output.stderr)
+    );
+}

@@ -89,9 +89,19 @@ pub fn print_out(text: &str) -> anyhow::Result<()> {
 }
 
 /// Writes a line to standard error, ignoring failure (there is nowhere left to report it).
+/// Hidden characters (ESC, other controls, text-direction controls) that a path or value from
+/// the user may carry are escaped line by line, so that a message cannot drive the terminal.
 pub fn print_err(text: &str) {
     use std::io::Write as _;
-    let _ = writeln!(std::io::stderr().lock(), "{text}");
+    let _ = writeln!(std::io::stderr().lock(), "{}", visible(text));
+}
+
+/// `text` with the hidden characters of each line escaped (see [`model_dsl::escape_hidden`]);
+/// the line breaks stay.
+fn visible(text: &str) -> String {
+    let lines: Vec<std::borrow::Cow<'_, str>> =
+        text.split('\n').map(model_dsl::escape_hidden).collect();
+    lines.join("\n")
 }
 
 /// The summary printer of a command: standard output, or standard error when standard output
@@ -104,7 +114,7 @@ fn say(to_stderr: bool, text: &str) -> anyhow::Result<()> {
         print_err(text.trim_end_matches('\n'));
         Ok(())
     } else {
-        print_out(text)
+        print_out(&visible(text))
     }
 }
 
