@@ -15,28 +15,48 @@ fn grid() -> Vec<f64> {
     (0..=5000).map(|k| k as f64 * 1e-4).collect()
 }
 
-fn plain(model: &dyn DaeModel, config: &BdfConfig, times: &[f64]) -> (Duration, Statistics) {
-    let start = Instant::now();
-    let mut solver = Solver::new(model, 0.0, config).expect("frms sets up");
-    let mut sum = 0.0;
-    for &t in times {
-        solver.step_to(t).expect("frms runs");
-        sum += solver.y()[0];
-    }
-    std::hint::black_box(sum);
-    (start.elapsed(), solver.statistics().clone())
+/// What a timed run needs of a solver; the plain and the hybrid solver both have it.
+trait Stepping {
+    fn advance_to(&mut self, t: f64);
+    fn first_state(&self) -> f64;
+    fn counters(&self) -> Statistics;
 }
 
-fn hybrid(model: &dyn DaeModel, config: &BdfConfig, times: &[f64]) -> (Duration, Statistics) {
+impl Stepping for Solver<'_> {
+    fn advance_to(&mut self, t: f64) {
+        self.step_to(t).expect("frms runs");
+    }
+    fn first_state(&self) -> f64 {
+        self.y()[0]
+    }
+    fn counters(&self) -> Statistics {
+        self.statistics().clone()
+    }
+}
+
+impl Stepping for HybridSolver<'_> {
+    fn advance_to(&mut self, t: f64) {
+        self.step_to(t).expect("frms runs");
+    }
+    fn first_state(&self) -> f64 {
+        self.y()[0]
+    }
+    fn counters(&self) -> Statistics {
+        self.statistics().clone()
+    }
+}
+
+/// Sets a solver up with `make` and steps it over `times`, timing both.
+fn timed<S: Stepping>(make: impl FnOnce() -> S, times: &[f64]) -> (Duration, Statistics) {
     let start = Instant::now();
-    let mut solver = HybridSolver::new(model, 0.0, config).expect("frms sets up");
+    let mut solver = make();
     let mut sum = 0.0;
     for &t in times {
-        solver.step_to(t).expect("frms runs");
-        sum += solver.y()[0];
+        solver.advance_to(t);
+        sum += solver.first_state();
     }
     std::hint::black_box(sum);
-    (start.elapsed(), solver.statistics().clone())
+    (start.elapsed(), solver.counters())
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -61,10 +81,17 @@ fn main() {
         let (mut a, mut b) = (Vec::new(), Vec::new());
         let (mut steps_a, mut steps_b) = (0, 0);
         for _ in 0..reps {
-            let (t, s) = plain(model.as_ref(), &config, &times);
+            let model: &dyn DaeModel = model.as_ref();
+            let (t, s) = timed(
+                || Solver::new(model, 0.0, &config).expect("frms sets up"),
+                &times,
+            );
             a.push(t);
             steps_a = s.steps;
-            let (t, s) = hybrid(model.as_ref(), &config, &times);
+            let (t, s) = timed(
+                || HybridSolver::new(model, 0.0, &config).expect("frms sets up"),
+                &times,
+            );
             b.push(t);
             steps_b = s.steps;
         }
