@@ -281,3 +281,27 @@ fn large_inputs_are_linear() {
     assert_eq!(d.len(), 20_000);
     assert!(render(&d, "m.lm", &source).ends_with("found 20000 errors\n"));
 }
+
+/// The polynomial basis is ill-conditioned from about 8 modes: the error says so, and labels
+/// the field once, instead of asking for a kinetic energy that is already there.
+#[test]
+fn an_ill_conditioned_polynomial_basis_gets_the_right_advice() {
+    let beam = |modes: usize| {
+        format!(
+            "model beam\nparam L = 1 [m]\nparam EI = 2 [N*m^2]\nparam rho_A = 1 [kg/m]\n\
+             field w(x in 0 .. L) [m] basis polynomial modes {modes}\n\
+             kinetic = 1/2*integral(rho_A*der(w)^2, x)\n\
+             potential = 1/2*integral(EI*dx(w, 2)^2, x)\n"
+        )
+    };
+    compile(&beam(6), &DeriveOptions::default()).expect("6 polynomial modes work");
+    let d = errors(&beam(8));
+    assert_eq!(d.len(), 1);
+    let help = d[0].help.as_deref().unwrap_or_default();
+    assert!(help.contains("ill-conditioned"), "{help}");
+    assert!(
+        d[0].secondary.is_empty(),
+        "one label for the field: {:?}",
+        d[0].secondary
+    );
+}

@@ -147,7 +147,8 @@ pub(crate) fn mass_matrix_checks(
                     });
                 }
             }
-            // Modal coordinates of a polynomial field only, with a tiny positive eigenvalue:
+            // Modal coordinates of a polynomial field only, with an eigenvalue that is zero to
+            // rounding (of either sign):
             // the monomials ξ², ξ³, … are nearly dependent for many modes (their mass matrix is
             // as ill-conditioned as a Hilbert matrix), which no energy term can fix.
             let polynomial_fields: Vec<&str> = model
@@ -156,7 +157,7 @@ pub(crate) fn mass_matrix_checks(
                 .filter(|f| f.basis == crate::fields::Basis::Polynomial)
                 .map(|f| f.name.as_str())
                 .collect();
-            let ill_conditioned = smallest > 0.0
+            let ill_conditioned = smallest.abs() <= 1e-8 * largest
                 && involved.iter().all(|c| {
                     c.rsplit_once('_').is_some_and(|(field, k)| {
                         polynomial_fields.contains(&field) && k.parse::<usize>().is_ok()
