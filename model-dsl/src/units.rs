@@ -433,7 +433,11 @@ impl UnitParser<'_> {
                 "numbers other than `1` cannot appear in a unit: write the scale in the value"
                     .into(),
             )),
-            Some(c) => Err(self.error_here(format!("expected a unit symbol, found `{c}`"))),
+            // A hidden character is named by its code point, never copied into the message.
+            Some(c) => Err(self.error_here(format!(
+                "expected a unit symbol, found {}",
+                crate::syntax::describe_char(c)
+            ))),
             None => Err(self.error_here("expected a unit symbol".into())),
         }
     }

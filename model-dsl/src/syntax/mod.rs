@@ -9,7 +9,7 @@ pub mod ast;
 mod lexer;
 mod parser;
 
-pub(crate) use lexer::hidden_character;
+pub(crate) use lexer::{describe_char, hidden_character};
 pub use parser::{MAX_DEPTH, MAX_OPERATIONS};
 
 use crate::diagnostics::Diagnostic;

@@ -80,7 +80,9 @@ pub(crate) fn check_source(source: &str) -> Result<Outcome, String> {
                     d.primary.span.start == source.len() && source.ends_with(LINE_BREAKS);
                 let located = text.contains(&format!("{FILE}:{line}:"))
                     || (at_final_newline && text.contains(&format!("{FILE}:{}:", line - 1)));
-                if !located || !text.contains(&d.message) {
+                // `render` shows messages with hidden characters escaped.
+                let message = model_dsl::source::escape_hidden(&d.message);
+                if !located || !text.contains(message.as_ref()) {
                     return Err(format!(
                         "the rendering of `{}` lacks `{FILE}:{line}:col` or its message:\n{text}",
                         d.message
