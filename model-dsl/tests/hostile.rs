@@ -298,10 +298,50 @@ fn an_ill_conditioned_polynomial_basis_gets_the_right_advice() {
     let d = errors(&beam(8));
     assert_eq!(d.len(), 1);
     let help = d[0].help.as_deref().unwrap_or_default();
-    assert!(help.contains("ill-conditioned"), "{help}");
+    assert!(
+        help.contains("ill-conditioned") && help.contains("write `basis jacobi`"),
+        "{help}"
+    );
     assert!(
         d[0].secondary.is_empty(),
         "one label for the field: {:?}",
         d[0].secondary
+    );
+}
+
+/// The conditioned basis that advice names: `basis jacobi` spans the same polynomials, so with
+/// as many modes it gives the same natural frequencies as `basis polynomial` where both work,
+/// and it works with many more modes, its frequencies converging to the beam's exact ones.
+#[test]
+fn the_jacobi_basis_gives_the_polynomial_ritz_values_and_many_modes() {
+    let beam = |basis: &str, modes: usize| {
+        format!(
+            "model beam\nparam L = 1 [m]\nparam EI = 2 [N*m^2]\nparam rho_A = 1 [kg/m]\n\
+             field w(x in 0 .. L) [m] basis {basis} modes {modes}\n\
+             kinetic = 1/2*integral(rho_A*der(w)^2, x)\n\
+             potential = 1/2*integral(EI*dx(w, 2)^2, x)\n"
+        )
+    };
+    let frequencies = |basis: &str, modes: usize| {
+        let system = compile(&beam(basis, modes), &DeriveOptions::default())
+            .unwrap_or_else(|d| panic!("{basis} {modes}: {d:?}"));
+        system.checks.natural_frequencies_hz.clone()
+    };
+    let (polynomial, jacobi) = (frequencies("polynomial", 5), frequencies("jacobi", 5));
+    assert_eq!(polynomial.len(), 5);
+    for (p, j) in polynomial.iter().zip(&jacobi) {
+        assert!(
+            (p - j).abs() <= 1e-9 * p,
+            "the same Ritz values: {p} vs {j}"
+        );
+    }
+    // Twenty modes: f₁ = β₁²/(2π) √(EI/(ρA L⁴)) with β₁ = 1.8751040687…, to 1e-9.
+    let many = frequencies("jacobi", 20);
+    let beta = model_dsl::fields::cantilever_beta(1);
+    let exact = beta * beta / (2.0 * std::f64::consts::PI) * 2f64.sqrt();
+    assert!(
+        (many[0] - exact).abs() <= 1e-9 * exact,
+        "{} vs {exact}",
+        many[0]
     );
 }

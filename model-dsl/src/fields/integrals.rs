@@ -2,6 +2,12 @@
 //!
 //! Polynomial basis: closed form (`polynomial`), exact as a rational when it fits in `i64`.
 //!
+//! Jacobi basis: the integrand is a polynomial of known degree D (the factors' degrees plus m),
+//! so one Gauss–Legendre rule of ⌈(D + 1)/2⌉ points integrates it exactly up to rounding; the
+//! values come from the basis's recurrences, never from monomial coefficients. The result is
+//! snapped to zero by the same rule as the cantilever basis's (below), so that the
+//! orthogonality relations `∫φₖφⱼ = 0` come out as exact zeros.
+//!
 //! Cantilever basis: composite Gauss–Legendre quadrature. The integrand oscillates with total
 //! frequency at most `Σ βₖᵢ` (the product of modes with frequencies βᵢ contains `cos(Σ ± βᵢ ξ)`),
 //! plus boundary layers `e^(−β(1−ξ))`, `e^(−βξ)` of width `1/β`. The interval is split into
@@ -31,8 +37,10 @@
 
 use std::sync::OnceLock;
 
+use std::sync::Mutex;
+
 use super::cantilever::CantileverMode;
-use super::{Basis, polynomial, quadrature};
+use super::{Basis, jacobi, polynomial, quadrature};
 
 /// The relative threshold of the snapping rule (module doc): a computed cantilever integral whose
 /// magnitude is below `SNAP_RELATIVE` times `∫ ξᵐ Π |φ_{kᵢ}^{(dᵢ)}|` is returned as exactly zero.
@@ -56,6 +64,7 @@ pub fn integral_of_product(basis: Basis, factors: &[(usize, u32)], xi_power: u32
         Basis::Polynomial => polynomial::integral(factors, xi_power),
         Basis::Cantilever if is_known_zero(factors, xi_power) => 0.0,
         Basis::Cantilever => cantilever_integral(factors, xi_power).value,
+        Basis::Jacobi => jacobi_integral(factors, xi_power).value,
     }
 }
 
@@ -84,7 +93,7 @@ pub fn integral_of_product_exact(
 ) -> Option<(i64, i64)> {
     match basis {
         Basis::Polynomial => polynomial::integral_exact(factors, xi_power),
-        Basis::Cantilever => None,
+        Basis::Cantilever | Basis::Jacobi => None,
     }
 }
 
@@ -139,6 +148,70 @@ pub(crate) fn cantilever_integral(factors: &[(usize, u32)], xi_power: u32) -> Qu
         }
         value.add(panel_value * width);
         scale.add(panel_scale * width);
+    }
+    let (unsnapped, scale) = (value.total(), scale.total());
+    let value = if unsnapped.abs() < SNAP_RELATIVE * scale {
+        0.0
+    } else {
+        unsnapped
+    };
+    Quadrature {
+        value,
+        unsnapped,
+        scale,
+    }
+}
+
+/// A quadrature rule on [0, 1]: nodes and weights.
+type Rule = std::sync::Arc<(Vec<f64>, Vec<f64>)>;
+
+/// The Gauss–Legendre rule of `n` points on [0, 1], computed once per `n`.
+fn exact_rule(n: usize) -> Rule {
+    static RULES: Mutex<Vec<Option<Rule>>> = Mutex::new(Vec::new());
+    let mut rules = RULES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if rules.len() <= n {
+        rules.resize(n + 1, None);
+    }
+    rules[n]
+        .get_or_insert_with(|| std::sync::Arc::new(quadrature::gauss_legendre(n)))
+        .clone()
+}
+
+pub(crate) fn jacobi_integral(factors: &[(usize, u32)], xi_power: u32) -> Quadrature {
+    if factors.is_empty() {
+        let value = 1.0 / (f64::from(xi_power) + 1.0);
+        return Quadrature {
+            value,
+            unsnapped: value,
+            scale: value,
+        };
+    }
+    let mut total_degree = xi_power as usize;
+    for &(k, deriv) in factors {
+        match jacobi::degree(k, deriv) {
+            Some(degree) => total_degree += degree,
+            None => {
+                return Quadrature {
+                    value: 0.0,
+                    unsnapped: 0.0,
+                    scale: 0.0,
+                };
+            }
+        }
+    }
+    let rule = exact_rule(total_degree / 2 + 1);
+    let (nodes, weights) = (&rule.0, &rule.1);
+    let mut value = Neumaier::default();
+    let mut scale = Neumaier::default();
+    for (&xi, &weight) in nodes.iter().zip(weights) {
+        let integrand = factors.iter().fold(
+            xi.powi(i32::try_from(xi_power).unwrap_or(i32::MAX)),
+            |acc, &(k, deriv)| acc * jacobi::derivative(k, deriv, xi),
+        );
+        value.add(weight * integrand);
+        scale.add(weight * integrand.abs());
     }
     let (unsnapped, scale) = (value.total(), scale.total());
     let value = if unsnapped.abs() < SNAP_RELATIVE * scale {

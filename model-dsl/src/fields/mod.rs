@@ -13,6 +13,7 @@
 
 mod cantilever;
 mod integrals;
+mod jacobi;
 pub mod modal;
 mod polynomial;
 mod quadrature;
@@ -36,17 +37,22 @@ pub enum Basis {
     /// Admissible monomials `φₖ(ξ) = ξ^(k+1)` (k = 1 → ξ²): they satisfy the geometric
     /// conditions of a clamp at ξ = 0, not the natural ones at ξ = 1, and they are not orthogonal.
     Polynomial,
+    /// Orthonormal admissible polynomials `φₖ(ξ) = √(2k+3) ξ² P_{k−1}^{(0,4)}(2ξ − 1)` (Jacobi
+    /// polynomials): the same span as `Polynomial` with as many modes, so the same Ritz
+    /// approximation, but `∫₀¹ φₖ φⱼ dξ = δₖⱼ` and well-conditioned for any number of modes.
+    Jacobi,
 }
 
 impl Basis {
     /// Every basis, in declaration order (for diagnostics listing the valid names).
-    pub const ALL: [Basis; 2] = [Basis::Cantilever, Basis::Polynomial];
+    pub const ALL: [Basis; 3] = [Basis::Cantilever, Basis::Polynomial, Basis::Jacobi];
 
     /// The name the model language uses for this basis.
     pub fn name(self) -> &'static str {
         match self {
             Basis::Cantilever => "cantilever",
             Basis::Polynomial => "polynomial",
+            Basis::Jacobi => "jacobi",
         }
     }
 
@@ -70,6 +76,7 @@ pub fn basis_value(basis: Basis, k: usize, deriv: u32, xi: f64) -> f64 {
     match basis {
         Basis::Cantilever => cantilever::CantileverMode::new(k).derivative(deriv, xi),
         Basis::Polynomial => polynomial::derivative(k, deriv, xi),
+        Basis::Jacobi => jacobi::derivative(k, deriv, xi),
     }
 }
 

@@ -164,8 +164,9 @@ pub(crate) fn mass_matrix_checks(
                     })
                 });
             let help = if ill_conditioned {
-                "the polynomial basis ξ^(k+1) is numerically ill-conditioned for this many \
-                 modes: use fewer modes (up to about 7) or `basis cantilever`"
+                "the monomials ξ^(k+1) of `basis polynomial` are numerically ill-conditioned for \
+                 this many modes: write `basis jacobi`, orthonormal polynomials with the same span \
+                 (the same approximation), or `basis cantilever`"
                     .to_string()
             } else {
                 format!("give {list} a kinetic (or magnetic) energy that is quadratic in its rate")

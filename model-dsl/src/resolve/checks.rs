@@ -113,18 +113,17 @@ impl Resolver {
                     None
                 }
                 Some(clause) => {
-                    let basis = match clause.basis.name.as_str() {
-                        "cantilever" => Some(Basis::Cantilever),
-                        "polynomial" => Some(Basis::Polynomial),
-                        other => {
+                    let basis = match Basis::from_name(clause.basis.name.as_str()) {
+                        Some(basis) => Some(basis),
+                        None => {
+                            let other = clause.basis.name.as_str();
                             let mut d = Diagnostic::error(
                                 format!("unknown basis `{other}`"),
                                 clause.basis.span,
                                 "not a basis",
                             )
-                            .with_note("the bases are `cantilever` and `polynomial`");
-                            if let Some(best) =
-                                suggest(other, ["cantilever", "polynomial"].into_iter())
+                            .with_note("the bases are `cantilever`, `polynomial` and `jacobi`");
+                            if let Some(best) = suggest(other, Basis::ALL.iter().map(|b| b.name()))
                             {
                                 d = d.with_help(format!("did you mean `{best}`?"));
                             }

@@ -158,10 +158,7 @@ impl ResolvedModel {
             }
         }
         for f in &self.fields {
-            let basis = match f.basis {
-                Basis::Cantilever => "cantilever",
-                Basis::Polynomial => "polynomial",
-            };
+            let basis = f.basis.name();
             let _ = writeln!(
                 out,
                 "field {}({} in {} .. {} [{}]) [{}] basis {basis} modes {}{}",

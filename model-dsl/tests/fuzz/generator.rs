@@ -322,7 +322,7 @@ impl Gen<'_> {
 
     fn field(&mut self) {
         let len = self.param("Lf", "m");
-        let basis = ["cantilever", "polynomial"][self.pick(2)];
+        let basis = ["cantilever", "polynomial", "jacobi"][self.pick(3)];
         let modes = 1 + self.pick(3);
         self.lines.push(format!(
             "field w(s in 0 .. {len}) [m] basis {basis} modes {modes} \"a beam\""

@@ -40,6 +40,7 @@ pub(crate) const VOCABULARY: &[&str] = &[
     "units",
     "cantilever",
     "polynomial",
+    "jacobi",
     "der",
     "dx",
     "t",

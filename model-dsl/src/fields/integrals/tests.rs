@@ -261,3 +261,64 @@ fn polynomial_floating_point_agrees_with_exact_and_with_quadrature() {
     }
     assert_eq!(checked, 36 * 25 * 3);
 }
+
+/// The Jacobi basis is orthonormal: `∫φₖφⱼ = δₖⱼ`, the zeros exact (snapped), for many modes.
+#[test]
+fn the_jacobi_basis_is_orthonormal() {
+    for k in 1..=40 {
+        for j in 1..=40 {
+            let value = integral_of_product(Basis::Jacobi, &[(k, 0), (j, 0)], 0);
+            if k == j {
+                assert!((value - 1.0).abs() < 1e-13, "∫φ_{k}² = {value}");
+            } else {
+                assert_eq!(value, 0.0, "∫φ_{k}φ_{j}");
+            }
+        }
+    }
+}
+
+/// Rayleigh–Ritz for a uniform clamped–free beam: with M = ∫φᵢφⱼ and K = ∫φᵢ''φⱼ'', the
+/// eigenvalues of K M⁻¹ are βₖ⁴ of the exact cantilever modes (cos β cosh β = −1), from above.
+/// Twenty Jacobi modes give the first four to 1e-9 (twelve give the fourth to 2e-7 only: the
+/// error is the approximation's, not rounding); twelve monomials span the same space as twelve
+/// Jacobi modes but their mass matrix has a condition number above 1e13, which is why the
+/// Jacobi basis exists.
+#[test]
+fn twenty_jacobi_modes_give_the_cantilever_frequencies() {
+    let n = 20;
+    let matrix = |d: u32| {
+        nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            integral_of_product(Basis::Jacobi, &[(i + 1, d), (j + 1, d)], 0)
+        })
+    };
+    let (mass, stiffness) = (matrix(0), matrix(2));
+    // Orthonormal: the mass matrix is the identity to rounding.
+    assert!((&mass - nalgebra::DMatrix::identity(n, n)).amax() < 1e-13);
+    let mut eigenvalues: Vec<f64> = stiffness
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
+    eigenvalues.sort_by(f64::total_cmp);
+    for k in 1..=4 {
+        let exact = crate::fields::cantilever_beta(k).powi(4);
+        let ritz = eigenvalues[k - 1];
+        assert!(
+            ritz >= exact * (1.0 - 1e-10),
+            "mode {k}: {ritz} below {exact}"
+        );
+        assert!(
+            (ritz - exact).abs() < 1e-9 * exact,
+            "mode {k}: {ritz} vs {exact}"
+        );
+    }
+    let monomial_mass = nalgebra::DMatrix::from_fn(12, 12, |i, j| {
+        integral_of_product(Basis::Polynomial, &[(i + 1, 0), (j + 1, 0)], 0)
+    });
+    let singular = monomial_mass.singular_values();
+    assert!(
+        singular.max() / singular.min() > 1e13,
+        "the monomials are ill-conditioned"
+    );
+}
