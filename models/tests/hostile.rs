@@ -727,10 +727,12 @@ fn a_sigterm_during_a_simulation_leaves_no_temporary() {
     signal(&child, "TERM");
     let output = child.wait_with_output().expect("lmc ends");
     if output.status.code() == Some(130) {
-        assert_eq!(
-            entries(dir.path()),
-            Vec::<String>::new(),
-            "no temporary, no CSV"
+        // No temporary is left; a target exists only if it was complete (renamed) before the
+        // signal, which the time the run takes makes all but impossible.
+        let names = entries(dir.path());
+        assert!(
+            names.iter().all(|n| !n.starts_with('.')),
+            "no temporary: {names:?}"
         );
     } else {
         // It finished first: then the files are complete.
@@ -777,12 +779,22 @@ fn stale_temporaries_of_killed_runs_are_removed_and_live_ones_kept() {
             .into_iter()
             .find(|n| n.starts_with(".k.csv.tmp-"))
     };
-    while temporary(dir.path()).is_none() && started.elapsed() < Duration::from_secs(120) {
+    // The CSV's temporary once it holds data (the empty one of the check before the run is
+    // removed at once): the process is then killed in the middle of writing its result.
+    let writing = |dir: &Path| {
+        temporary(dir)
+            .is_some_and(|name| std::fs::metadata(dir.join(name)).is_ok_and(|m| m.len() > 0))
+    };
+    while !writing(dir.path()) && started.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(1));
     }
     signal(&child, "KILL");
     let _ = child.wait_with_output();
     assert!(!dir.path().join("k.csv").exists(), "never a partial target");
+    assert!(
+        temporary(dir.path()).is_some(),
+        "the killed writer left its temporary"
+    );
     let output = run_short(dir.path(), &["--out", "k.csv"]);
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert_eq!(
