@@ -16,13 +16,13 @@ use crate::resolve::suggest;
 /// How deeply expressions may nest (parentheses, function arguments, unary minus, exponents)
 /// before the parser gives up: a guard against stack exhaustion in the recursive passes after
 /// parsing, far above anything a model writes. Those passes run on a thread with a large
-/// stack ([`crate::stack::with_large_stack`]), sized for this depth.
+/// stack (`stack::with_large_stack`), sized for this depth.
 pub const MAX_DEPTH: usize = 2500;
 
 /// How many operators one statement may have: a bound on the work and memory of one
 /// statement, far above anything a model writes (real energies have a few dozen). Long chains
-/// of `+ -` or `* /` are built as balanced trees (see [`balanced`]), so their length does not
-/// add to the depth of the tree.
+/// of `+ -` or `* /` are built as balanced trees (see `balanced` in this module), so their
+/// length does not add to the depth of the tree.
 pub const MAX_OPERATIONS: usize = 1_000_000;
 
 /// From how many operands a chain of `+ -` or `* /` is built as a balanced tree instead of
