@@ -22,29 +22,25 @@ trait Stepping {
     fn counters(&self) -> Statistics;
 }
 
-impl Stepping for Solver<'_> {
-    fn advance_to(&mut self, t: f64) {
-        self.step_to(t).expect("frms runs");
-    }
-    fn first_state(&self) -> f64 {
-        self.y()[0]
-    }
-    fn counters(&self) -> Statistics {
-        self.statistics().clone()
-    }
+/// Both solvers have the same three methods; the impls differ only in the type.
+macro_rules! stepping {
+    ($solver:ty) => {
+        impl Stepping for $solver {
+            fn advance_to(&mut self, t: f64) {
+                self.step_to(t).expect("frms runs");
+            }
+            fn first_state(&self) -> f64 {
+                self.y()[0]
+            }
+            fn counters(&self) -> Statistics {
+                self.statistics().clone()
+            }
+        }
+    };
 }
 
-impl Stepping for HybridSolver<'_> {
-    fn advance_to(&mut self, t: f64) {
-        self.step_to(t).expect("frms runs");
-    }
-    fn first_state(&self) -> f64 {
-        self.y()[0]
-    }
-    fn counters(&self) -> Statistics {
-        self.statistics().clone()
-    }
-}
+stepping!(Solver<'_>);
+stepping!(HybridSolver<'_>);
 
 /// Sets a solver up with `make` and steps it over `times`, timing both.
 fn timed<S: Stepping>(make: impl FnOnce() -> S, times: &[f64]) -> (Duration, Statistics) {

@@ -109,6 +109,32 @@ pub(crate) struct Quadrature {
     pub(crate) scale: f64,
 }
 
+impl Quadrature {
+    /// A computed value and its natural scale, with the snapping rule of the module doc.
+    fn snapped(unsnapped: f64, scale: f64) -> Quadrature {
+        let value = if unsnapped.abs() < SNAP_RELATIVE * scale {
+            0.0
+        } else {
+            unsnapped
+        };
+        Quadrature {
+            value,
+            unsnapped,
+            scale,
+        }
+    }
+
+    /// `∫₀¹ ξᵐ dξ = 1/(m + 1)`, the integral without factors.
+    fn of_weight(xi_power: u32) -> Quadrature {
+        let value = 1.0 / (f64::from(xi_power) + 1.0);
+        Quadrature {
+            value,
+            unsnapped: value,
+            scale: value,
+        }
+    }
+}
+
 /// The 20-point rule on [0, 1], computed once.
 fn panel_rule() -> &'static (Vec<f64>, Vec<f64>) {
     static RULE: OnceLock<(Vec<f64>, Vec<f64>)> = OnceLock::new();
@@ -117,12 +143,7 @@ fn panel_rule() -> &'static (Vec<f64>, Vec<f64>) {
 
 pub(crate) fn cantilever_integral(factors: &[(usize, u32)], xi_power: u32) -> Quadrature {
     if factors.is_empty() {
-        let value = 1.0 / (f64::from(xi_power) + 1.0);
-        return Quadrature {
-            value,
-            unsnapped: value,
-            scale: value,
-        };
+        return Quadrature::of_weight(xi_power);
     }
     let modes: Vec<(CantileverMode, u32)> = factors
         .iter()
@@ -149,17 +170,7 @@ pub(crate) fn cantilever_integral(factors: &[(usize, u32)], xi_power: u32) -> Qu
         value.add(panel_value * width);
         scale.add(panel_scale * width);
     }
-    let (unsnapped, scale) = (value.total(), scale.total());
-    let value = if unsnapped.abs() < SNAP_RELATIVE * scale {
-        0.0
-    } else {
-        unsnapped
-    };
-    Quadrature {
-        value,
-        unsnapped,
-        scale,
-    }
+    Quadrature::snapped(value.total(), scale.total())
 }
 
 /// A quadrature rule on [0, 1]: nodes and weights.
@@ -181,12 +192,7 @@ fn exact_rule(n: usize) -> Rule {
 
 pub(crate) fn jacobi_integral(factors: &[(usize, u32)], xi_power: u32) -> Quadrature {
     if factors.is_empty() {
-        let value = 1.0 / (f64::from(xi_power) + 1.0);
-        return Quadrature {
-            value,
-            unsnapped: value,
-            scale: value,
-        };
+        return Quadrature::of_weight(xi_power);
     }
     let mut total_degree = xi_power as usize;
     for &(k, deriv) in factors {
@@ -213,17 +219,7 @@ pub(crate) fn jacobi_integral(factors: &[(usize, u32)], xi_power: u32) -> Quadra
         value.add(weight * integrand);
         scale.add(weight * integrand.abs());
     }
-    let (unsnapped, scale) = (value.total(), scale.total());
-    let value = if unsnapped.abs() < SNAP_RELATIVE * scale {
-        0.0
-    } else {
-        unsnapped
-    };
-    Quadrature {
-        value,
-        unsnapped,
-        scale,
-    }
+    Quadrature::snapped(value.total(), scale.total())
 }
 
 /// Neumaier's improved Kahan–Babuška summation (Neumaier 1974): the running compensation keeps the

@@ -21,13 +21,7 @@ impl Resolver {
             RExprKind::Neg(a) => -self.constant_value(a)?,
             RExprKind::Binary(op, a, b) => {
                 let (a, b) = (self.constant_value(a)?, self.constant_value(b)?);
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                    BinOp::Pow => a.powf(b),
-                }
+                op.apply(a, b)
             }
             _ => return None,
         })

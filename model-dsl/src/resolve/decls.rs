@@ -58,13 +58,7 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
         ExprKind::Neg(inner) => -evaluate(inner)?,
         ExprKind::Binary(op, a, b) => {
             let (a, b) = (evaluate(a)?, evaluate(b)?);
-            match op {
-                BinOp::Add => a + b,
-                BinOp::Sub => a - b,
-                BinOp::Mul => a * b,
-                BinOp::Div => a / b,
-                BinOp::Pow => a.powf(b),
-            }
+            op.apply(a, b)
         }
         ExprKind::Call { func, args } => {
             let ExprKind::Name(name) = &func.strip_parens().kind else {

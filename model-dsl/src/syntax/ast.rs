@@ -245,6 +245,19 @@ pub enum BinOp {
 }
 
 impl BinOp {
+    /// The operation on two numbers (`^` as `powf`).
+    pub fn apply(self, a: f64, b: f64) -> f64 {
+        match self {
+            BinOp::Add => a + b,
+            BinOp::Sub => a - b,
+            BinOp::Mul => a * b,
+            BinOp::Div => a / b,
+            BinOp::Pow => a.powf(b),
+        }
+    }
+}
+
+impl BinOp {
     /// The ASCII symbol.
     pub fn symbol(self) -> &'static str {
         match self {

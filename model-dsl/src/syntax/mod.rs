@@ -223,13 +223,7 @@ mod tests {
             ExprKind::Number(text) => text.parse().expect("a number"),
             ExprKind::Binary(op, a, b) => {
                 let (a, b) = (value(a), value(b));
-                match op {
-                    ast::BinOp::Add => a + b,
-                    ast::BinOp::Sub => a - b,
-                    ast::BinOp::Mul => a * b,
-                    ast::BinOp::Div => a / b,
-                    ast::BinOp::Pow => a.powf(b),
-                }
+                op.apply(a, b)
             }
             other => panic!("unexpected {other:?}"),
         }
