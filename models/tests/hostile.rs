@@ -469,6 +469,19 @@ fn a_closed_standard_output_ends_quietly_and_a_full_one_is_an_error() {
         .expect("lmc runs");
     assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
     assert_eq!(entries(dir.path()), ["r.csv", "r.json", "r.svg"]);
+    // The CSV itself on a closed standard output: the plot is written first.
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let args = short_with(&["--out", "-", "--plot", "s.svg"]);
+    let output = lmc()
+        .args(&args)
+        .current_dir(dir.path())
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("lmc runs");
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(dir.path().join("s.svg").is_file(), "the plot is written");
 }
 
 // Finding 13: the conveniences.

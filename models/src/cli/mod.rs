@@ -585,20 +585,11 @@ pub fn run_simulate(
         }
     };
     // Every file is written before anything is printed, so that a closed standard output
-    // cannot cost a file.
-    let written_json = result.write_csv(&out).map_err(|error| match error {
-        run::RunError::Report(error) => report_error(error),
-        other => other.into(),
-    })?;
-    for stale in [
-        run::partial_path(&out),
-        run::json_path_beside(&run::partial_path(&out)),
-    ] {
-        if !to_stdout {
-            remove_earlier(&stale)?;
-        }
-    }
-    if let Some(plot) = &args.plot {
+    // cannot cost a file; with the CSV on standard output, the plot goes first.
+    let write_plot = || -> anyhow::Result<()> {
+        let Some(plot) = &args.plot else {
+            return Ok(());
+        };
         let series: Vec<Series> = plot_names
             .iter()
             .map(|n| {
@@ -608,7 +599,21 @@ pub fn run_simulate(
             .collect();
         let y_label = plot_names.join(", ");
         report::plot_lines(plot, &name, "time t [s]", &y_label, &series, &[])
-            .with_context(|| format!("plotting `{name}`"))?;
+            .with_context(|| format!("plotting `{name}`"))
+    };
+    if to_stdout {
+        write_plot()?;
+    }
+    let written_json = result.write_csv(&out).map_err(|error| match error {
+        run::RunError::Report(error) => report_error(error),
+        other => other.into(),
+    })?;
+    if !to_stdout {
+        // A complete result replaces what a failed run left beside it.
+        let partial = run::partial_path(&out);
+        remove_earlier(&partial)?;
+        remove_earlier(&run::json_path_beside(&partial))?;
+        write_plot()?;
     }
     if quiet() {
         for warning in &result.warnings {
