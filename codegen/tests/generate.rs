@@ -16,17 +16,24 @@ fn oscillator_code() -> String {
     generate(&common::oscillator(), &options).expect("the oscillator generates")
 }
 
-#[test]
-fn oscillator_code_is_the_committed_file() {
-    let code = oscillator_code();
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/oscillator.rs");
+/// Compares generated code with its committed file (rewriting the file first when
+/// `UPDATE_GENERATED` is set, for a reviewed update).
+fn assert_committed(code: &str, path: &str) {
     if std::env::var_os("UPDATE_GENERATED").is_some() {
-        std::fs::write(path, &code).expect("the committed file can be written");
+        std::fs::write(path, code).expect("the committed file can be written");
     }
     let committed = std::fs::read_to_string(path).expect("the committed file exists");
     assert_eq!(
         committed, code,
         "the generated code changed: rerun with UPDATE_GENERATED=1 and review the diff"
+    );
+}
+
+#[test]
+fn oscillator_code_is_the_committed_file() {
+    assert_committed(
+        &oscillator_code(),
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/oscillator.rs"),
     );
 }
 
@@ -132,15 +139,9 @@ fn functions_code() -> String {
 
 #[test]
 fn functions_code_is_the_committed_file() {
-    let code = functions_code();
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/functions.rs");
-    if std::env::var_os("UPDATE_GENERATED").is_some() {
-        std::fs::write(path, &code).expect("the committed file can be written");
-    }
-    let committed = std::fs::read_to_string(path).expect("the committed file exists");
-    assert_eq!(
-        committed, code,
-        "the generated code changed: rerun with UPDATE_GENERATED=1 and review the diff"
+    assert_committed(
+        &functions_code(),
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/functions.rs"),
     );
 }
 
