@@ -50,6 +50,16 @@ fn assert_fails_with(output: &Output, needle: &str) {
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
+/// Makes a FIFO (named pipe) at `path`.
+#[cfg(unix)]
+fn mkfifo(path: &Path) {
+    let status = Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success(), "mkfifo {}", path.display());
+}
+
 // Finding 2: devices, FIFOs, links and directories as `--out`.
 
 #[cfg(unix)]
@@ -88,11 +98,7 @@ fn a_fifo_receives_the_csv_and_stays_a_fifo() {
     use std::os::unix::fs::FileTypeExt;
     let dir = TestDir::new("hostile-fifo");
     let fifo = dir.path().join("pipe.csv");
-    let status = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(status.success());
+    mkfifo(&fifo);
     let reader = {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).expect("the FIFO reads"))
@@ -853,11 +859,7 @@ fn a_file_size_limit_kills_the_writer_and_leaves_no_partial_target() {
 fn a_device_or_fifo_as_model_file_is_refused_without_blocking() {
     let dir = TestDir::new("hostile-model-file");
     let fifo = dir.path().join("m.lm");
-    let status = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(status.success());
+    mkfifo(&fifo);
     // Nobody writes to the FIFO: opening it for reading would wait forever.
     for (args, expected) in [
         (
