@@ -11,7 +11,6 @@ use bench::frms::{FrmsHand, FrmsParams};
 use bench::measure::{self, compile_frms, frms_config, frms_source, sample_point};
 use bench::tape::TapeModel;
 use criterion::{Criterion, criterion_group, criterion_main};
-use faer::Mat;
 use rayon::prelude::*;
 use runtime::DaeModel;
 
@@ -71,7 +70,6 @@ fn calls(c: &mut Criterion) {
         let (t, y, yp) = sample_point(&hand);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
-        let mut jac = Mat::<f64>::zeros(dim, dim);
         let mut models: Vec<(&str, &dyn DaeModel)> = vec![("hand", &hand), ("tape", &tape)];
         // Generated code exists for frms_m1 … frms_m6 (models), frms_m8 (bench) and, with the
         // feature `large-modes`, frms_m16 … frms_m64.
@@ -82,20 +80,22 @@ fn calls(c: &mut Criterion) {
             group.bench_function(format!("residual/{name}/N={n}"), |b| {
                 b.iter(|| model.residual(black_box(t), black_box(&y), &yp, &mut out))
             });
+            let jacobian = model.jacobian().expect("an analytic Jacobian");
+            let mut values = vec![0.0; jacobian.pattern().nnz()];
             group.bench_function(format!("jacobian/{name}/N={n}"), |b| {
-                b.iter(|| model.jacobian(black_box(t), black_box(&y), &yp, 1e3, jac.as_mut()))
+                b.iter(|| jacobian.values(black_box(t), black_box(&y), &yp, 1e3, &mut values))
             });
             // What the solver calls when it forms G: one pass for the generated code, the
             // residual and then G for the others.
             group.bench_function(format!("residual_and_jacobian/{name}/N={n}"), |b| {
                 b.iter(|| {
-                    model.residual_and_jacobian(
+                    jacobian.residual_and_values(
                         black_box(t),
                         black_box(&y),
                         &yp,
                         1e3,
                         &mut out,
-                        jac.as_mut(),
+                        &mut values,
                     )
                 })
             });

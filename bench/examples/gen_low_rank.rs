@@ -17,7 +17,10 @@ fn main() {
             continue;
         };
         let started = Started::from(generated.as_ref(), &hand);
-        let rank = generated.low_rank().map_or(0, |split| split.rank);
+        let rank = generated
+            .jacobian()
+            .and_then(|jacobian| jacobian.low_rank())
+            .map_or(0, |split| split.split().rank);
         let mut dense_per_step = None;
         for kind in [LinearSolverKind::Dense, LinearSolverKind::LowRank] {
             let config = BdfConfig {

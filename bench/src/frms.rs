@@ -40,8 +40,10 @@
 
 use std::f64::consts::PI;
 
-use faer::MatMut;
-use runtime::{DaeModel, LowRank, LowRankParts, Sparsity};
+use std::cell::RefCell;
+
+use faer::{Mat, MatMut};
+use runtime::{DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern};
 
 /// The parameters of the frms model, with the values of `docs/frms-model.md` as defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -179,6 +181,14 @@ pub struct FrmsHand {
     friction: f64,
     /// Whether `sparsity` reports a pattern (so that the solver may choose the sparse LU).
     report_sparsity: bool,
+    /// A dense n × n matrix that G or S is written into before its pattern's entries are
+    /// gathered (the hand-written code writes densely; generated code writes the values in
+    /// pattern order directly).
+    scratch: RefCell<Mat<f64>>,
+    /// The structural non-zeros of G.
+    full_pattern: Pattern,
+    /// The structural non-zeros of S in the split G = S + U Wᵀ.
+    remainder_pattern: Pattern,
 }
 
 /// The electrical phase offsets φₘ of the magnetic coupling: u, v, w at 0, −2π/3 and +2π/3
@@ -207,7 +217,8 @@ impl FrmsHand {
             tip.push(c_k);
             stiffness.push(p.e * inertia * beta.powi(4) / p.l.powi(3));
         }
-        Self {
+        let dim = 2 * n_modes + 6;
+        let mut model = Self {
             n: n_modes,
             m_tt: p.j_r + j_b + (p.m_s + m_beam + p.m_e) * rr * rr,
             m_tk,
@@ -218,7 +229,14 @@ impl FrmsHand {
             friction: rr * p.mu * p.m_s * p.g,
             params,
             report_sparsity: true,
-        }
+            scratch: RefCell::new(Mat::zeros(dim, dim)),
+            full_pattern: Pattern::dense(0),
+            remainder_pattern: Pattern::dense(0),
+        };
+        model.full_pattern = Pattern::from_entries(dim, model.full_entries()).expect("in range");
+        model.remainder_pattern =
+            Pattern::from_entries(dim, model.remainder_entries()).expect("in range");
+        model
     }
 
     /// The model with the parameters of `docs/frms-model.md`.
@@ -354,18 +372,98 @@ impl DaeModel for FrmsHand {
             yp[work] + p.damping * omega * omega + beam_dissipation + power + omega * friction;
     }
 
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
+}
 
-    fn jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
-        self.write_jacobian(t, y, c_j, jac, false);
-    }
-
-    fn sparsity(&self) -> Option<Sparsity> {
+impl Jacobian for FrmsHand {
+    fn pattern(&self) -> Pattern {
         if !self.report_sparsity {
-            return None;
+            return Pattern::dense(self.n_states());
         }
+        self.full_pattern.clone()
+    }
+
+    fn values(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, values: &mut [f64]) {
+        let dim = self.n_states();
+        if !self.report_sparsity {
+            self.write_jacobian(
+                t,
+                y,
+                c_j,
+                MatMut::from_column_major_slice_mut(values, dim, dim),
+                false,
+            );
+            return;
+        }
+        let mut scratch = self.scratch.borrow_mut();
+        self.write_jacobian(t, y, c_j, scratch.as_mut(), false);
+        gather(&scratch, &self.full_pattern, values);
+    }
+
+    fn low_rank(&self) -> Option<&dyn LowRankJacobian> {
+        Some(self)
+    }
+}
+
+impl LowRankJacobian for FrmsHand {
+    fn split(&self) -> LowRank {
+        LowRank {
+            pattern: self.remainder_pattern.clone(),
+            rank: self.low_rank_rank(),
+        }
+    }
+
+    /// S as `FrmsHand::write_jacobian` writes it without the couplings; U and W as listed
+    /// on `FrmsHand::low_rank_rank`.
+    fn split_values(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
+        let LowRankParts { s, mut u, mut w } = parts;
+        {
+            let mut scratch = self.scratch.borrow_mut();
+            self.write_jacobian(t, y, c_j, scratch.as_mut(), true);
+            gather(&scratch, &self.remainder_pattern, s);
+        }
+        let n = self.n;
+        let (om, work) = (self.omega(), self.work());
+        for k in 0..u.ncols() {
+            for i in 0..u.nrows() {
+                u[(i, k)] = 0.0;
+                w[(i, k)] = 0.0;
+            }
+        }
+        // The rotor row, e_ω (c_j M_θk)ᵀ; the rotor column, (c_j M_θk) e_ωᵀ; the tip mass,
+        // (c_j m_e cⱼ) cₖ: the same products as the dense Jacobian's, so that S + U Wᵀ is G
+        // to the last bit in these entries.
+        u[(om, 0)] = 1.0;
+        w[(om, 1)] = 1.0;
+        for k in 0..n {
+            let qd = om + 1 + k;
+            w[(qd, 0)] = c_j * self.m_tk[k];
+            u[(qd, 1)] = c_j * self.m_tk[k];
+            u[(qd, 2)] = c_j * self.params.m_e * self.tip[k];
+            w[(qd, 2)] = self.tip[k];
+        }
+        // The beam's dissipation in the supplied-work row, e_W (2 η Kₖ q̇ₖ)ᵀ.
+        if self.low_rank_rank() == 4 {
+            u[(work, 3)] = 1.0;
+            for k in 0..n {
+                w[(om + 1 + k, 3)] = 2.0 * self.params.eta * self.stiffness[k] * y[om + 1 + k];
+            }
+        }
+    }
+}
+
+/// The entries of `pattern` from the dense `matrix`, in the pattern's order.
+fn gather(matrix: &Mat<f64>, pattern: &Pattern, values: &mut [f64]) {
+    for ((row, col), v) in pattern.entries().zip(values.iter_mut()) {
+        *v = matrix[(row, col)];
+    }
+}
+
+impl FrmsHand {
+    /// The structural non-zeros of G.
+    fn full_entries(&self) -> Vec<(usize, usize)> {
         let n = self.n;
         let (om, cur, work) = (self.omega(), self.current(), self.work());
         let mut entries = Vec::new();
@@ -399,58 +497,9 @@ impl DaeModel for FrmsHand {
         for m in 0..3 {
             entries.push((work, cur + m));
         }
-        Some(Sparsity {
-            n: self.n_states(),
-            entries,
-        })
+        entries
     }
 
-    fn low_rank(&self) -> Option<LowRank> {
-        Some(LowRank {
-            sparsity: Sparsity {
-                n: self.n_states(),
-                entries: self.remainder_entries(),
-            },
-            rank: self.low_rank_rank(),
-        })
-    }
-
-    /// S as `FrmsHand::write_jacobian` writes it without the couplings; U and W as listed
-    /// on `FrmsHand::low_rank_rank`.
-    fn low_rank_jacobian(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
-        let LowRankParts { s, mut u, mut w } = parts;
-        self.write_jacobian(t, y, c_j, s, true);
-        let n = self.n;
-        let (om, work) = (self.omega(), self.work());
-        for k in 0..u.ncols() {
-            for i in 0..u.nrows() {
-                u[(i, k)] = 0.0;
-                w[(i, k)] = 0.0;
-            }
-        }
-        // The rotor row, e_ω (c_j M_θk)ᵀ; the rotor column, (c_j M_θk) e_ωᵀ; the tip mass,
-        // (c_j m_e cⱼ) cₖ: the same products as the dense Jacobian's, so that S + U Wᵀ is G
-        // to the last bit in these entries.
-        u[(om, 0)] = 1.0;
-        w[(om, 1)] = 1.0;
-        for k in 0..n {
-            let qd = om + 1 + k;
-            w[(qd, 0)] = c_j * self.m_tk[k];
-            u[(qd, 1)] = c_j * self.m_tk[k];
-            u[(qd, 2)] = c_j * self.params.m_e * self.tip[k];
-            w[(qd, 2)] = self.tip[k];
-        }
-        // The beam's dissipation in the supplied-work row, e_W (2 η Kₖ q̇ₖ)ᵀ.
-        if self.low_rank_rank() == 4 {
-            u[(work, 3)] = 1.0;
-            for k in 0..n {
-                w[(om + 1 + k, 3)] = 2.0 * self.params.eta * self.stiffness[k] * y[om + 1 + k];
-            }
-        }
-    }
-}
-
-impl FrmsHand {
     /// The rank r of the split G = S + U Wᵀ ([`DaeModel::low_rank`]): the rotor row
     /// (ω's equation reaches every q̇ₖ through c_j M_θk), the rotor column (every modal
     /// equation reaches ω̇ the same way) and the tip mass's c_j m_e c cᵀ, and with beam damping

@@ -91,38 +91,31 @@ impl DaeModel for Started<'_> {
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.inner.residual(t, y, yp, out);
     }
-    fn provides_jacobian(&self) -> bool {
-        self.inner.provides_jacobian()
+    fn jacobian(&self) -> Option<&dyn runtime::Jacobian> {
+        self.inner.jacobian()
     }
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: faer::MatMut<'_, f64>) {
-        self.inner.jacobian(t, y, yp, c_j, jac);
-    }
-    fn residual_and_jacobian(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        c_j: f64,
-        out: &mut [f64],
-        jac: faer::MatMut<'_, f64>,
-    ) {
-        self.inner.residual_and_jacobian(t, y, yp, c_j, out, jac);
-    }
-    fn sparsity(&self) -> Option<runtime::Sparsity> {
-        self.inner.sparsity()
-    }
-    fn low_rank(&self) -> Option<runtime::LowRank> {
-        self.inner.low_rank()
-    }
-    fn low_rank_jacobian(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        c_j: f64,
-        parts: runtime::LowRankParts<'_>,
-    ) {
-        self.inner.low_rank_jacobian(t, y, yp, c_j, parts);
+}
+
+/// G = ∂F/∂y + c_j·∂F/∂y′ of `model` at (t, y, y′) written densely into `jac` (zeros outside
+/// the model's pattern): for tests and tables that compare matrices entry by entry.
+///
+/// # Panics
+/// When the model has no analytic Jacobian.
+pub fn dense_jacobian(
+    model: &dyn DaeModel,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    c_j: f64,
+    mut jac: faer::MatMut<'_, f64>,
+) {
+    let jacobian = model.jacobian().expect("an analytic Jacobian");
+    let pattern = jacobian.pattern();
+    let mut values = vec![0.0; pattern.nnz()];
+    jacobian.values(t, y, yp, c_j, &mut values);
+    jac.fill(0.0);
+    for ((row, col), v) in pattern.entries().zip(values) {
+        jac[(row, col)] = v;
     }
 }
 

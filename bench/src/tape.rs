@@ -8,10 +8,9 @@
 
 use std::cell::RefCell;
 
-use faer::MatMut;
 use model_dsl::System;
 use model_dsl::expr::Tape;
-use runtime::{DaeModel, Sparsity, StateKind};
+use runtime::{DaeModel, Jacobian, Pattern, StateKind};
 
 /// A structurally non-zero entry of G: (row, column, slot of ∂F/∂y or `None`, slot of ∂F/∂y′
 /// or `None`), slots indexing the Jacobian tape's roots.
@@ -68,6 +67,8 @@ impl TapeModel {
                 }
             }
         }
+        // Column by column, rows ascending: the pattern's order.
+        entries.sort_by_key(|&(row, col, _, _)| (col, row));
         let jacobian = Tape::new(&pool, &roots);
         let scratch = Scratch {
             values: vec![0.0; pool.n_symbols()],
@@ -140,11 +141,18 @@ impl DaeModel for TapeModel {
         self.residual.eval(values, residual_slots, out);
     }
 
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
+    }
+}
+
+impl Jacobian for TapeModel {
+    fn pattern(&self) -> Pattern {
+        Pattern::from_entries(self.n, self.entries.iter().map(|&(r, c, _, _)| (r, c)))
+            .expect("entries of the system's states")
     }
 
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+    fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, out: &mut [f64]) {
         let mut scratch = self.scratch.borrow_mut();
         let Scratch {
             values,
@@ -154,22 +162,10 @@ impl DaeModel for TapeModel {
         } = &mut *scratch;
         self.load(values, t, y, yp);
         self.jacobian.eval(values, jacobian_slots, derivatives);
-        for col in 0..self.n {
-            for row in 0..self.n {
-                jac[(row, col)] = 0.0;
-            }
-        }
-        for &(row, col, dy, dyp) in &self.entries {
+        for (slot, &(_, _, dy, dyp)) in out.iter_mut().zip(&self.entries) {
             let dy = dy.map_or(0.0, |s| derivatives[s]);
             let dyp = dyp.map_or(0.0, |s| derivatives[s]);
-            jac[(row, col)] = dy + c_j * dyp;
+            *slot = dy + c_j * dyp;
         }
-    }
-
-    fn sparsity(&self) -> Option<Sparsity> {
-        Some(Sparsity {
-            n: self.n,
-            entries: self.entries.iter().map(|&(r, c, _, _)| (r, c)).collect(),
-        })
     }
 }

@@ -1,12 +1,12 @@
 //! The hand-written frms model's split of its iteration matrix, G = S + U Wᵀ
-//! (`FrmsHand::low_rank_jacobian`): S + U Wᵀ must equal `jacobian()` at varied states (with and
-//! without beam damping), S must stay within its declared pattern, and a run with
+//! (its `runtime::LowRankJacobian`): S + U Wᵀ must equal G at varied states (with and
+//! without beam damping), S is written in its declared pattern's order, and a run with
 //! `LinearSolverKind::LowRank` must reach the dense LU's peak speed.
 
 use bench::frms::{FrmsHand, FrmsParams};
-use bench::measure::{frms_config, overshoot_percent, run};
+use bench::measure::{dense_jacobian, frms_config, overshoot_percent, run};
 use faer::Mat;
-use runtime::{BdfConfig, DaeModel, LinearSolverKind, LowRankParts};
+use runtime::{BdfConfig, DaeModel, Jacobian, LinearSolverKind, LowRankParts};
 
 /// A state with magnitudes typical of a run (angles of tens of radians, speeds up to
 /// 100 rad/s, deflections of millimetres, modal rates of 0.1 m/s, currents of tens of amperes)
@@ -48,46 +48,40 @@ fn s_plus_u_w_transposed_is_the_iteration_matrix() {
                 },
             );
             let dim = model.n_states();
-            let structure = model.low_rank().expect("frms provides a split");
+            let split = model.low_rank().expect("frms provides a split");
+            let structure = split.split();
             let r = structure.rank;
             assert_eq!(r, if eta == 0.0 { 3 } else { 4 }, "N = {n}, η = {eta}");
-            let in_pattern: std::collections::BTreeSet<(usize, usize)> = structure
-                .sparsity
-                .entries
-                .iter()
-                .copied()
-                .chain((0..dim).map(|i| (i, i)))
-                .collect();
             for seed in 1..=4_u64 {
                 let (t, y, yp, c_j) = point(n, seed * 7919 + n as u64);
                 let mut g = Mat::<f64>::zeros(dim, dim);
-                model.jacobian(t, &y, &yp, c_j, g.as_mut());
+                dense_jacobian(&model, t, &y, &yp, c_j, g.as_mut());
                 // Start from NaN so that an entry the model fails to write shows.
-                let mut s = Mat::<f64>::from_fn(dim, dim, |_, _| f64::NAN);
+                let mut s_values = vec![f64::NAN; structure.pattern.nnz()];
                 let mut u = Mat::<f64>::from_fn(dim, r, |_, _| f64::NAN);
                 let mut w = Mat::<f64>::from_fn(dim, r, |_, _| f64::NAN);
-                model.low_rank_jacobian(
+                split.split_values(
                     t,
                     &y,
                     &yp,
                     c_j,
                     LowRankParts {
-                        s: s.as_mut(),
+                        s: &mut s_values,
                         u: u.as_mut(),
                         w: w.as_mut(),
                     },
                 );
+                assert!(s_values.iter().all(|v| !v.is_nan()), "N = {n}: S unwritten");
+                let mut s = Mat::<f64>::zeros(dim, dim);
+                for ((i, j), v) in structure.pattern.entries().zip(&s_values) {
+                    s[(i, j)] = *v;
+                }
                 let g_max = (0..dim)
                     .flat_map(|i| (0..dim).map(move |j| (i, j)))
                     .fold(0.0_f64, |m, (i, j)| m.max(g[(i, j)].abs()));
                 let mut worst = 0.0_f64;
                 for i in 0..dim {
                     for j in 0..dim {
-                        assert!(
-                            in_pattern.contains(&(i, j)) || s[(i, j)] == 0.0,
-                            "N = {n}, η = {eta}: S[({i}, {j})] = {} outside the pattern",
-                            s[(i, j)]
-                        );
                         let sum = s[(i, j)] + (0..r).map(|k| u[(i, k)] * w[(j, k)]).sum::<f64>();
                         let difference = (sum - g[(i, j)]).abs() / g_max;
                         assert!(

@@ -2,7 +2,7 @@
 //! same iteration matrix (from symbolic derivatives of the compiled residuals) at random points.
 
 use bench::frms::FrmsHand;
-use bench::measure::{compile_frms, frms_source};
+use bench::measure::{compile_frms, dense_jacobian, frms_source};
 use bench::tape::TapeModel;
 use faer::Mat;
 use proptest::prelude::*;
@@ -76,8 +76,8 @@ fn mismatch(
     }
     let mut g_hand = Mat::<f64>::zeros(dim, dim);
     let mut g_other = Mat::<f64>::zeros(dim, dim);
-    hand.jacobian(t, y, yp, c_j, g_hand.as_mut());
-    other.jacobian(t, y, yp, c_j, g_other.as_mut());
+    dense_jacobian(hand, t, y, yp, c_j, g_hand.as_mut());
+    dense_jacobian(other, t, y, yp, c_j, g_other.as_mut());
     for row in 0..dim {
         for col in 0..dim {
             let (a, b) = (g_hand[(row, col)], g_other[(row, col)]);
@@ -107,11 +107,11 @@ proptest! {
         let found = mismatch(&hand, &tape, (t, &y, &yp), c_j);
         prop_assert!(found.is_none(), "{:?}", found);
         let mut g_tape = Mat::<f64>::zeros(dim, dim);
-        tape.jacobian(t, &y, &yp, c_j, g_tape.as_mut());
+        dense_jacobian(&tape, t, &y, &yp, c_j, g_tape.as_mut());
         // The reported pattern covers every non-zero of G.
         let pattern = hand.sparsity().expect("the hand-written model reports its pattern");
         let mut covered = vec![false; dim * dim];
-        for &(r, c) in &pattern.entries {
+        for (r, c) in pattern.entries() {
             covered[r * dim + c] = true;
         }
         for row in 0..dim {

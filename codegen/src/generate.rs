@@ -413,10 +413,10 @@ impl<'a> Generator<'a> {
                 quote! { ::runtime::StateKind::Algebraic }
             }
         });
-        let sparsity = self.jacobians.pattern().into_iter().map(|(r, c)| {
-            let (r, c) = (Literal::usize_unsuffixed(r), Literal::usize_unsuffixed(c));
-            quote! { (#r, #c) }
-        });
+        let (col_ptr, rows) = self.jacobians.pattern(self.n_states());
+        let nnz = Literal::usize_unsuffixed(rows.len());
+        let col_ptr = col_ptr.into_iter().map(Literal::usize_unsuffixed);
+        let rows = rows.into_iter().map(Literal::usize_unsuffixed);
         let low_rank_constants = self.low_rank_constants();
         let switch_constants = if system.switches.is_empty() {
             quote! {}
@@ -456,8 +456,14 @@ impl<'a> Generator<'a> {
                 pub const PARAM_NAMES: &[&str] = &[#(#param_names),*];
                 /// Whether each state is differential or algebraic.
                 pub const STATE_KINDS: &[::runtime::StateKind] = &[#(#state_kinds),*];
-                /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
-                pub const SPARSITY: &[(usize, usize)] = &[#(#sparsity),*];
+                /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
+                pub const NNZ: usize = #nnz;
+                /// G's pattern in compressed sparse columns: the rows of column j are
+                /// `PATTERN_ROWS[PATTERN_COLUMNS[j]..PATTERN_COLUMNS[j + 1]]`, ascending, and
+                /// value k of `Jacobian::values` belongs to row `PATTERN_ROWS[k]`.
+                pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [#(#col_ptr),*];
+                /// The row of every structural non-zero of G, column by column.
+                pub const PATTERN_ROWS: [usize; NNZ] = [#(#rows),*];
                 #low_rank_constants
                 #switch_constants
                 #blank
@@ -804,6 +810,18 @@ impl<'a> Generator<'a> {
         let residual_and_jacobian = self.residual_and_jacobian();
         let jacobian_parts = self.jacobian_parts();
         let low_rank = self.low_rank_functions();
+        let low_rank_capability = if self.low_rank.is_some() {
+            quote! {
+                #blank
+                fn low_rank(
+                    &self,
+                ) -> ::core::option::Option<&dyn ::runtime::LowRankJacobian> {
+                    ::core::option::Option::Some(self)
+                }
+            }
+        } else {
+            quote! {}
+        };
         let outputs = self.outputs();
         let switches = self.switch_functions();
         quote! {
@@ -863,24 +881,10 @@ impl<'a> Generator<'a> {
                 #blank
                 #residual
                 #blank
-                fn provides_jacobian(&self) -> bool {
-                    true
+                fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+                    ::core::option::Option::Some(self)
                 }
                 #blank
-                #jacobian
-                #blank
-                #residual_and_jacobian
-                #blank
-                #jacobian_parts
-                #blank
-                fn sparsity(&self) -> ::core::option::Option<::runtime::Sparsity> {
-                    ::core::option::Option::Some(::runtime::Sparsity {
-                        n: N_STATES,
-                        entries: SPARSITY.to_vec(),
-                    })
-                }
-                #blank
-                #low_rank
                 fn n_outputs(&self) -> usize {
                     N_OUTPUTS
                 }
@@ -895,6 +899,25 @@ impl<'a> Generator<'a> {
                 #switches
                 #outputs
             }
+            #blank
+            impl ::runtime::Jacobian for Model {
+                fn pattern(&self) -> ::runtime::Pattern {
+                    ::runtime::Pattern::new(
+                        N_STATES,
+                        PATTERN_COLUMNS.to_vec(),
+                        PATTERN_ROWS.to_vec(),
+                    )
+                    .expect("the generated pattern is valid compressed sparse columns")
+                }
+                #blank
+                #jacobian
+                #blank
+                #residual_and_jacobian
+                #blank
+                #jacobian_parts
+                #low_rank_capability
+            }
+            #low_rank
         }
     }
 
@@ -995,16 +1018,9 @@ impl<'a> Generator<'a> {
     /// G alone: the shared evaluation below, its residual written to scratch on the stack.
     fn jacobian(&self) -> TokenStream {
         quote! {
-            fn jacobian(
-                &self,
-                t: f64,
-                y: &[f64],
-                yp: &[f64],
-                c_j: f64,
-                jac: ::faer::MatMut<'_, f64>,
-            ) {
+            fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
                 let mut out = [0.0; N_STATES];
-                self.residual_and_jacobian(t, y, yp, c_j, &mut out, jac);
+                ::runtime::Jacobian::residual_and_values(self, t, y, yp, c_j, &mut out, values);
             }
         }
     }
@@ -1027,43 +1043,46 @@ impl<'a> Generator<'a> {
             list.iter().any(|e| e.row == row && e.col == col)
         };
         let c_j_binding = self.c_j_binding(&roots);
-        let jacobian_writes = entries.iter().zip(jacobian_values).map(|(entry, value)| {
-            let (row, col) = (entry.row, entry.col);
-            let mut parts = Vec::new();
-            if has(&self.jacobians.dfdy, row, col) {
-                parts.push(self.partial_name(row, col, false));
-            }
-            if has(&self.jacobians.dfdyp, row, col) {
-                parts.push(format!("c_j·{}", self.partial_name(row, col, true)));
-            }
-            let comment = self.comments.marker(parts.join(" + "));
-            let (r, c) = (
-                Literal::usize_unsuffixed(row),
-                Literal::usize_unsuffixed(col),
-            );
-            quote! { #comment jac[(#r, #c)] = #value; }
-        });
+        // The entries are in the pattern's order: entry k is value k.
+        let jacobian_writes =
+            entries
+                .iter()
+                .zip(jacobian_values)
+                .enumerate()
+                .map(|(k, (entry, value))| {
+                    let (row, col) = (entry.row, entry.col);
+                    let mut parts = Vec::new();
+                    if has(&self.jacobians.dfdy, row, col) {
+                        parts.push(self.partial_name(row, col, false));
+                    }
+                    if has(&self.jacobians.dfdyp, row, col) {
+                        parts.push(format!("c_j·{}", self.partial_name(row, col, true)));
+                    }
+                    let comment = self
+                        .comments
+                        .marker(format!("G({row}, {col}) = {}", parts.join(" + ")));
+                    let k = Literal::usize_unsuffixed(k);
+                    quote! { #comment values[#k] = #value; }
+                });
         quote! {
-            fn residual_and_jacobian(
+            fn residual_and_values(
                 &self,
                 t: f64,
                 y: &[f64],
                 yp: &[f64],
                 c_j: f64,
                 out: &mut [f64],
-                mut jac: ::faer::MatMut<'_, f64>,
+                values: &mut [f64],
             ) {
                 if y.len() != N_STATES
                     || yp.len() != N_STATES
                     || out.len() != N_STATES
-                    || jac.nrows() != N_STATES
-                    || jac.ncols() != N_STATES
+                    || values.len() != NNZ
                 {
                     out.fill(f64::NAN);
-                    jac.fill(f64::NAN);
+                    values.fill(f64::NAN);
                     return;
                 }
-                jac.fill(0.0);
                 #c_j_binding
                 #bindings
                 #(#residual_writes)*
@@ -1086,42 +1105,43 @@ impl<'a> Generator<'a> {
         for (entries, rate) in [(dfdy, false), (dfdyp, true)] {
             for entry in entries {
                 let value = values.next().expect("one lowered value per root");
-                let comment = self
-                    .comments
-                    .marker(self.partial_name(entry.row, entry.col, rate));
-                let (r, c) = (
-                    Literal::usize_unsuffixed(entry.row),
-                    Literal::usize_unsuffixed(entry.col),
-                );
+                let comment = self.comments.marker(format!(
+                    "({}, {}) = {}",
+                    entry.row,
+                    entry.col,
+                    self.partial_name(entry.row, entry.col, rate)
+                ));
+                let k = self
+                    .jacobians
+                    .position(entry.row, entry.col)
+                    .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G");
+                let k = Literal::usize_unsuffixed(k);
                 let target = if rate { ident("dfdyp") } else { ident("dfdy") };
-                writes.push(quote! { #comment #target[(#r, #c)] = #value; });
+                writes.push(quote! { #comment #target[#k] = #value; });
             }
         }
         quote! {
-            fn jacobian_parts(
+            fn parts(
                 &self,
                 t: f64,
                 y: &[f64],
                 yp: &[f64],
-                mut dfdy: ::faer::MatMut<'_, f64>,
-                mut dfdyp: ::faer::MatMut<'_, f64>,
-            ) -> bool {
+                dfdy: &mut [f64],
+                dfdyp: &mut [f64],
+            ) {
                 if y.len() != N_STATES
                     || yp.len() != N_STATES
-                    || dfdy.nrows() != N_STATES
-                    || dfdy.ncols() != N_STATES
-                    || dfdyp.nrows() != N_STATES
-                    || dfdyp.ncols() != N_STATES
+                    || dfdy.len() != NNZ
+                    || dfdyp.len() != NNZ
                 {
                     dfdy.fill(f64::NAN);
                     dfdyp.fill(f64::NAN);
-                    return true;
+                    return;
                 }
                 dfdy.fill(0.0);
                 dfdyp.fill(0.0);
                 #bindings
                 #(#writes)*
-                true
             }
         }
     }

@@ -4,7 +4,8 @@
 //! This module owns [`Interpreter`], which compiles the residual, the symbolic Jacobians (the
 //! very expressions that `generate` emits, from `jacobian`), the outputs and the initial
 //! values into `model_dsl::expr::Tape`s and evaluates them on plain slices. It knows nothing
-//! of the runtime: matrices are row-major `&mut [f64]` buffers, and the adapter to
+//! of the runtime: Jacobians are value slices in the order of the pattern
+//! ([`Interpreter::pattern`], compressed sparse columns), and the adapter to
 //! `runtime::DaeModel` lives in the `models` crate.
 
 use std::cell::Cell;
@@ -40,9 +41,14 @@ pub struct Interpreter {
     residual: Tape,
     outputs: Tape,
     init: Tape,
-    dfdy: (Vec<(usize, usize)>, Tape),
-    dfdyp: (Vec<(usize, usize)>, Tape),
-    iteration: (Vec<(usize, usize)>, Tape),
+    /// G's pattern: column pointers and rows (compressed sparse columns).
+    col_ptr: Vec<usize>,
+    rows: Vec<usize>,
+    /// ∂F/∂y and ∂F/∂y′: the position in G's pattern of each entry, and their tape.
+    dfdy: (Vec<usize>, Tape),
+    dfdyp: (Vec<usize>, Tape),
+    /// G's values in its pattern's order.
+    iteration: Tape,
     /// The switches of the frozen system: names, mode symbols, the switching functions, and
     /// the (slope, offset) tapes of those affine in time alone.
     switch_names: Vec<String>,
@@ -65,10 +71,19 @@ impl Interpreter {
         let pool = &jacobians.pool;
         let tape = |roots: &[ExprId]| Tape::new(pool, roots);
         let entries = |list: &[Entry]| {
-            let pattern = list.iter().map(|e| (e.row, e.col)).collect();
+            let positions = list
+                .iter()
+                .map(|e| {
+                    jacobians
+                        .position(e.row, e.col)
+                        .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G")
+                })
+                .collect();
             let roots: Vec<ExprId> = list.iter().map(|e| e.expr).collect();
-            (pattern, Tape::new(pool, &roots))
+            (positions, Tape::new(pool, &roots))
         };
+        let (col_ptr, rows) = jacobians.pattern(system.states.len());
+        let iteration: Vec<ExprId> = jacobians.iteration.iter().map(|e| e.expr).collect();
         let residuals: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
         let outputs: Vec<ExprId> = system.outputs.iter().map(|o| o.expr).collect();
         let inits: Vec<ExprId> = system.states.iter().map(|s| s.init).collect();
@@ -118,7 +133,9 @@ impl Interpreter {
             init: tape(&inits),
             dfdy: entries(&jacobians.dfdy),
             dfdyp: entries(&jacobians.dfdyp),
-            iteration: entries(&jacobians.iteration),
+            iteration: tape(&iteration),
+            col_ptr,
+            rows,
         }
     }
 
@@ -177,9 +194,11 @@ impl Interpreter {
         &self.differential
     }
 
-    /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
-    pub fn sparsity(&self) -> &[(usize, usize)] {
-        &self.iteration.0
+    /// The structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′ in compressed sparse columns: the
+    /// column pointers (n + 1 offsets) and the row of every entry, column by column, rows
+    /// ascending. The Jacobians' values are written in this order.
+    pub fn pattern(&self) -> (&[usize], &[usize]) {
+        (&self.col_ptr, &self.rows)
     }
 
     /// The symbol values for one evaluation, or `None` when a slice has the wrong length.
@@ -288,7 +307,8 @@ impl Interpreter {
         }
     }
 
-    /// Writes ∂F/∂y and ∂F/∂y′ as row-major n × n buffers (every entry written).
+    /// Writes ∂F/∂y and ∂F/∂y′ in the order of [`Interpreter::pattern`] (every value
+    /// written, zeros included).
     pub fn jacobian_parts(
         &self,
         t: f64,
@@ -298,11 +318,11 @@ impl Interpreter {
         dfdy: &mut [f64],
         dfdyp: &mut [f64],
     ) {
-        let n = self.n_states();
+        let nnz = self.rows.len();
         match self.symbols(t, y, yp, p, 0.0) {
-            Some(values) if dfdy.len() == n * n && dfdyp.len() == n * n => {
-                scatter(&self.dfdy, &values, n, dfdy);
-                scatter(&self.dfdyp, &values, n, dfdyp);
+            Some(values) if dfdy.len() == nnz && dfdyp.len() == nnz => {
+                scatter(&self.dfdy, &values, dfdy);
+                scatter(&self.dfdyp, &values, dfdyp);
             }
             _ => {
                 dfdy.fill(f64::NAN);
@@ -311,11 +331,10 @@ impl Interpreter {
         }
     }
 
-    /// Writes G = ∂F/∂y + c_j·∂F/∂y′ as a row-major n × n buffer (every entry written).
+    /// Writes the values of G = ∂F/∂y + c_j·∂F/∂y′ in the order of [`Interpreter::pattern`].
     pub fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64, g: &mut [f64]) {
-        let n = self.n_states();
         match self.symbols(t, y, yp, p, c_j) {
-            Some(values) if g.len() == n * n => scatter(&self.iteration, &values, n, g),
+            Some(values) if g.len() == self.rows.len() => run(&self.iteration, &values, g),
             _ => g.fill(f64::NAN),
         }
     }
@@ -326,14 +345,14 @@ fn run(tape: &Tape, values: &[f64], out: &mut [f64]) {
     tape.eval(values, &mut slots, out);
 }
 
-/// Evaluates the entries of a sparse pattern and writes them into a zeroed dense row-major
-/// matrix.
-fn scatter(entries: &(Vec<(usize, usize)>, Tape), values: &[f64], n: usize, out: &mut [f64]) {
-    let (pattern, tape) = entries;
-    let mut dense = vec![0.0; pattern.len()];
-    run(tape, values, &mut dense);
+/// Evaluates the entries of a sub-pattern of G and writes them at their positions in G's
+/// order, zeros elsewhere.
+fn scatter(entries: &(Vec<usize>, Tape), values: &[f64], out: &mut [f64]) {
+    let (positions, tape) = entries;
+    let mut computed = vec![0.0; positions.len()];
+    run(tape, values, &mut computed);
     out.fill(0.0);
-    for (&(row, col), v) in pattern.iter().zip(dense) {
-        out[row * n + col] = v;
+    for (&k, v) in positions.iter().zip(computed) {
+        out[k] = v;
     }
 }

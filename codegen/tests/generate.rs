@@ -47,9 +47,14 @@ fn oscillator_code_has_banner_comments_and_cse() {
     // One comment per residual component and per Jacobian entry.
     assert!(code.contains("            // equation of motion of x\n            out[1] = "));
     assert!(code.contains(
-        "// ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′\n"
+        "// G(1, 1) = ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′\n"
     ));
-    assert!(code.contains("// ∂(kinematic equation of x)/∂x′\n            dfdyp[(0, 0)] = 1.0;"));
+    // Values in the pattern's order (compressed sparse columns): ∂F₀/∂x′ is entry 0.
+    assert!(
+        code.contains("// (0, 0) = ∂(kinematic equation of x)/∂x′\n            dfdyp[0] = 1.0;")
+    );
+    assert!(code.contains("pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [0, 2, 4];"));
+    assert!(code.contains("pub const PATTERN_ROWS: [usize; NNZ] = [0, 1, 0, 1];"));
     // v² is shared by the energy and the dissipated power: computed once.
     assert_eq!(code.matches(".powi(2)").count(), 2, "{code}");
     assert!(code.contains("let t_"), "{code}");

@@ -1,5 +1,5 @@
 //! Times the generated code of one built-in model: the per-call cost of `residual`, `jacobian`
-//! and `jacobian_parts` at a fixed state near its initial state, over `CALLS` calls, the
+//! and `Jacobian::parts` at a fixed state near its initial state, over `CALLS` calls, the
 //! median of `RUNS` runs. Build it in release:
 //!
 //! ```text
@@ -10,8 +10,6 @@
 
 use std::hint::black_box;
 use std::time::Instant;
-
-use faer::Mat;
 
 const CALLS: u32 = 1_000_000;
 const RUNS: usize = 5;
@@ -53,30 +51,34 @@ fn main() {
         model.residual(black_box(t), black_box(&y), black_box(&yp), &mut out);
         black_box(&out);
     });
-    let mut jac = Mat::<f64>::zeros(n, n);
+    let jac = model
+        .jacobian()
+        .expect("generated models have an analytic Jacobian");
+    let nnz = jac.pattern().nnz();
+    let mut values = vec![0.0; nnz];
     let jacobian = per_call_ns(|| {
-        model.jacobian(
+        jac.values(
             black_box(t),
             black_box(&y),
             black_box(&yp),
             1e3,
-            jac.as_mut(),
+            &mut values,
         );
-        black_box(&jac);
+        black_box(&values);
     });
-    let (mut dfdy, mut dfdyp) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+    let (mut dfdy, mut dfdyp) = (vec![0.0; nnz], vec![0.0; nnz]);
     let parts = per_call_ns(|| {
-        model.jacobian_parts(
+        jac.parts(
             black_box(t),
             black_box(&y),
             black_box(&yp),
-            dfdy.as_mut(),
-            dfdyp.as_mut(),
+            &mut dfdy,
+            &mut dfdyp,
         );
         black_box((&dfdy, &dfdyp));
     });
     println!(
-        "{name}: residual {residual:.1} ns, jacobian {jacobian:.1} ns, jacobian_parts {parts:.1} ns \
+        "{name}: residual {residual:.1} ns, jacobian {jacobian:.1} ns, parts {parts:.1} ns \
          per call (median of {RUNS} runs of {CALLS} calls)"
     );
 }

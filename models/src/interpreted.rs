@@ -7,9 +7,8 @@
 //! is given, and nothing of the solver beyond the `DaeModel` contract.
 
 use codegen::interpret::Interpreter;
-use faer::MatMut;
 use model_dsl::mechanics::System;
-use runtime::{DaeModel, Sparsity, StateKind};
+use runtime::{DaeModel, Jacobian, Pattern, StateKind};
 
 /// A model evaluated by the interpreter, with its own parameter values.
 #[derive(Clone, Debug)]
@@ -37,19 +36,6 @@ impl InterpretedModel {
     /// The current parameter values, in declaration order.
     pub fn params(&self) -> &[f64] {
         &self.params
-    }
-}
-
-/// Copies a row-major n × n buffer into a matrix of the same size.
-fn copy_into(dense: &[f64], n: usize, mut out: MatMut<'_, f64>) {
-    if out.nrows() != n || out.ncols() != n || dense.len() != n * n {
-        out.fill(f64::NAN);
-        return;
-    }
-    for row in 0..n {
-        for col in 0..n {
-            out[(row, col)] = dense[row * n + col];
-        }
     }
 }
 
@@ -113,40 +99,8 @@ impl DaeModel for InterpretedModel {
         self.interpreter.residual(t, y, yp, &self.params, out);
     }
 
-    fn provides_jacobian(&self) -> bool {
-        true
-    }
-
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
-        let n = self.n_states();
-        let mut g = vec![0.0; n * n];
-        self.interpreter
-            .jacobian(t, y, yp, &self.params, c_j, &mut g);
-        copy_into(&g, n, jac);
-    }
-
-    fn jacobian_parts(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        dfdy: MatMut<'_, f64>,
-        dfdyp: MatMut<'_, f64>,
-    ) -> bool {
-        let n = self.n_states();
-        let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * n]);
-        self.interpreter
-            .jacobian_parts(t, y, yp, &self.params, &mut a, &mut b);
-        copy_into(&a, n, dfdy);
-        copy_into(&b, n, dfdyp);
-        true
-    }
-
-    fn sparsity(&self) -> Option<Sparsity> {
-        Some(Sparsity {
-            n: self.n_states(),
-            entries: self.interpreter.sparsity().to_vec(),
-        })
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
 
     fn n_outputs(&self) -> usize {
@@ -192,5 +146,23 @@ impl DaeModel for InterpretedModel {
 
     fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64]) -> bool {
         self.interpreter.reset(switch_idx, mode, t, y, &self.params)
+    }
+}
+
+impl Jacobian for InterpretedModel {
+    fn pattern(&self) -> Pattern {
+        let (col_ptr, rows) = self.interpreter.pattern();
+        Pattern::new(self.n_states(), col_ptr.to_vec(), rows.to_vec())
+            .expect("the interpreter's pattern is valid compressed sparse columns")
+    }
+
+    fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
+        self.interpreter
+            .jacobian(t, y, yp, &self.params, c_j, values);
+    }
+
+    fn parts(&self, t: f64, y: &[f64], yp: &[f64], dfdy: &mut [f64], dfdyp: &mut [f64]) {
+        self.interpreter
+            .jacobian_parts(t, y, yp, &self.params, dfdy, dfdyp);
     }
 }

@@ -1,15 +1,20 @@
-//! The compiler's split of the iteration matrix, G = S + U Wᵀ (`DaeModel::low_rank`,
-//! `low_rank_jacobian` of the generated models): which built-in models get one, that
-//! S + U Wᵀ is the generated `jacobian()` at random points with S inside its declared pattern,
+//! The compiler's split of the iteration matrix, G = S + U Wᵀ (the generated models'
+//! `runtime::LowRankJacobian`): which built-in models get one, that S + U Wᵀ is the generated
+//! G at random points with S written in its declared pattern's order,
 //! and that a run with `LinearSolverKind::LowRank` reaches the dense LU's peak speed.
 
 mod common;
 
-use std::collections::BTreeSet;
-
 use faer::Mat;
 use models::registry;
-use runtime::{Atol, BdfConfig, LinearSolverKind, LowRankParts, Solver, StepOutcome};
+use runtime::{
+    Atol, BdfConfig, DaeModel, LinearSolverKind, LowRankJacobian, LowRankParts, Solver, StepOutcome,
+};
+
+/// The model's split, if it has one.
+fn split_of(model: &dyn DaeModel) -> Option<&dyn LowRankJacobian> {
+    model.jacobian().and_then(|jacobian| jacobian.low_rank())
+}
 
 /// The built-in models with a split and its rank: the frms variants from 16 states on (N = 5
 /// and 6 modes: 2N + 6 states). Each has the tip acceleration shared by the rotor's and every
@@ -22,10 +27,10 @@ fn exactly_the_large_frms_variants_have_a_split() {
     for entry in registry::builtin_models() {
         let model = (entry.make)();
         let expected = SPLIT.iter().find(|(name, _)| *name == entry.name);
-        match (model.low_rank(), expected) {
+        match (split_of(model.as_ref()).map(|s| s.split()), expected) {
             (Some(split), Some(&(_, rank))) => {
                 assert_eq!(split.rank, rank, "{}", entry.name);
-                assert_eq!(split.sparsity.n, model.n_states(), "{}", entry.name);
+                assert_eq!(split.pattern.n(), model.n_states(), "{}", entry.name);
             }
             (None, None) => assert!(
                 model.n_states() < 16,
@@ -48,18 +53,13 @@ fn s_plus_u_w_transposed_is_the_generated_jacobian() {
     for &(name, _) in SPLIT {
         let model = registry::builtin(name).expect("built in");
         let n = model.n_states();
-        let structure = model.low_rank().expect("a split");
+        let split = split_of(model.as_ref()).expect("a split");
+        let structure = split.split();
         let r = structure.rank;
-        let pattern: BTreeSet<(usize, usize)> =
-            structure.sparsity.entries.iter().copied().collect();
-        assert_eq!(
-            pattern.len(),
-            structure.sparsity.entries.len(),
-            "{name}: duplicates"
-        );
+        let pattern = &structure.pattern;
         // S is sparse: at most K = max(6, n/4) entries in a row (the compiler's threshold).
         for row in 0..n {
-            let in_row = pattern.iter().filter(|e| e.0 == row).count();
+            let in_row = pattern.entries().filter(|e| e.0 == row).count();
             assert!(
                 in_row <= 6.max(n / 4),
                 "{name}: row {row} of S has {in_row}"
@@ -69,26 +69,27 @@ fn s_plus_u_w_transposed_is_the_generated_jacobian() {
         for point in 0..20 {
             let (t, y, yp) = common::random_point(model.as_ref(), &mut rng);
             let c_j = 10f64.powf(1.0 + 3.0 * (1.0 + rng.symmetric()));
-            let mut g = Mat::<f64>::zeros(n, n);
-            model.jacobian(t, &y, &yp, c_j, g.as_mut());
+            let g = common::dense_g(model.as_ref(), t, &y, &yp, c_j);
+            let g = Mat::<f64>::from_fn(n, n, |i, j| g[i * n + j]);
             // NaN everywhere first, so that an entry the model fails to write shows.
-            let mut s = Mat::<f64>::from_fn(n, n, |_, _| f64::NAN);
+            let mut s_values = vec![f64::NAN; pattern.nnz()];
             let mut u = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
             let mut w = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
             let parts = LowRankParts {
-                s: s.as_mut(),
+                s: &mut s_values,
                 u: u.as_mut(),
                 w: w.as_mut(),
             };
-            model.low_rank_jacobian(t, &y, &yp, c_j, parts);
+            split.split_values(t, &y, &yp, c_j, parts);
+            assert!(
+                s_values.iter().all(|v| !v.is_nan()),
+                "{name}: an entry of S left unwritten"
+            );
+            let s_dense = common::dense(pattern, &s_values);
+            let s = Mat::<f64>::from_fn(n, n, |i, j| s_dense[i * n + j]);
             let mut s_differs = false;
             for i in 0..n {
                 for j in 0..n {
-                    assert!(
-                        pattern.contains(&(i, j)) || s[(i, j)] == 0.0,
-                        "{name}: S[({i}, {j})] = {} outside the pattern",
-                        s[(i, j)]
-                    );
                     s_differs |= s[(i, j)] != g[(i, j)];
                     let product: f64 = (0..r).map(|k| u[(i, k)] * w[(j, k)]).sum();
                     // Relative to the entry, with a floor of the row's largest term, which
@@ -114,18 +115,20 @@ fn s_plus_u_w_transposed_is_the_generated_jacobian() {
 fn the_split_outside_its_dimensions_writes_nan() {
     let model = registry::builtin("frms_m6").expect("built in");
     let n = model.n_states();
-    let r = model.low_rank().expect("a split").rank;
+    let split = split_of(model.as_ref()).expect("a split");
+    let r = split.split().rank;
+    let nnz = split.split().pattern.nnz();
     let (y, yp) = (vec![0.0; n], vec![0.0; n]);
-    let mut s = Mat::<f64>::zeros(n, n);
+    let mut s = vec![0.0; nnz];
     let mut u = Mat::<f64>::zeros(n, r + 1);
     let mut w = Mat::<f64>::zeros(n, r + 1);
     let parts = LowRankParts {
-        s: s.as_mut(),
+        s: &mut s,
         u: u.as_mut(),
         w: w.as_mut(),
     };
-    model.low_rank_jacobian(0.0, &y, &yp, 1.0, parts);
-    assert!(s[(0, 0)].is_nan() && u[(0, r)].is_nan() && w[(n - 1, 0)].is_nan());
+    split.split_values(0.0, &y, &yp, 1.0, parts);
+    assert!(s[0].is_nan() && u[(0, r)].is_nan() && w[(n - 1, 0)].is_nan());
 }
 
 /// The peak rotor speed of frms_m6 over the first 0.2 s (the start-up overshoot) with

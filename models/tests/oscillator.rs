@@ -49,9 +49,10 @@ fn wrong_lengths_give_nan_not_a_panic() {
     let mut out = [0.0; 2];
     model.residual(0.0, &[1.0], &[0.0, 0.0], &mut out);
     assert!(out.iter().all(|v| v.is_nan()));
-    let mut jac = faer::Mat::<f64>::zeros(3, 3);
-    model.jacobian(0.0, &[0.0; 2], &[0.0; 2], 1.0, jac.as_mut());
-    assert!(jac[(2, 2)].is_nan());
+    let mut values = [0.0; 5];
+    let jacobian = model.jacobian().expect("an analytic Jacobian");
+    jacobian.values(0.0, &[0.0; 2], &[0.0; 2], 1.0, &mut values);
+    assert!(values.iter().all(|v| v.is_nan()));
 }
 
 #[test]

@@ -35,8 +35,9 @@ mod frms;
 use std::time::Instant;
 
 use common::{Problem, config_for, mixed_error};
-use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Formula, Solver, StateKind, Statistics, StepOutcome};
+use runtime::{
+    Atol, BdfConfig, DaeModel, Formula, Jacobian, Solver, StateKind, Statistics, StepOutcome,
+};
 
 /// A problem's model started from a given consistent y′(t₀).
 struct Given<'m> {
@@ -77,22 +78,8 @@ impl DaeModel for Given<'_> {
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.inner.residual(t, y, yp, out);
     }
-    fn provides_jacobian(&self) -> bool {
-        self.inner.provides_jacobian()
-    }
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
-        self.inner.jacobian(t, y, yp, c_j, jac);
-    }
-    fn residual_and_jacobian(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        c_j: f64,
-        out: &mut [f64],
-        jac: MatMut<'_, f64>,
-    ) {
-        self.inner.residual_and_jacobian(t, y, yp, c_j, out, jac);
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        self.inner.jacobian()
     }
 }
 
@@ -276,7 +263,14 @@ fn frms_check(n_modes: usize) {
         for (i, v) in out.iter().enumerate() {
             println!("F {which} {i} {v:.17e}");
         }
-        model.jacobian(t, &y, &yp, 1234.5, jac.as_mut());
+        let jacobian = model.jacobian().expect("an analytic Jacobian");
+        let pattern = jacobian.pattern();
+        let mut values = vec![0.0; pattern.nnz()];
+        jacobian.values(t, &y, &yp, 1234.5, &mut values);
+        jac.fill(0.0);
+        for ((r, c), v) in pattern.entries().zip(values) {
+            jac[(r, c)] = v;
+        }
         for c in 0..dim {
             for r in 0..dim {
                 println!("G {which} {r} {c} {:.17e}", jac[(r, c)]);

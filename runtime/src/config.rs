@@ -17,7 +17,7 @@ pub enum Atol {
 /// Which LU factorises the iteration matrix.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LinearSolverKind {
-    /// Sparse when the model reports a [`crate::Sparsity`] pattern, has at least 64 states, and
+    /// Sparse when the model reports a [`crate::Pattern`], has at least 64 states, and
     /// the pattern's LU factors are bound to fill at most 40 % of a triangle (George and Ng's
     /// bound with faer's column ordering; above it the sparse LU measured 1.1–19× slower per
     /// step than the dense one, below 0.33 it measured 0.07–0.7×); dense otherwise (the

@@ -52,6 +52,14 @@ pub enum SolveError {
         /// The offending value.
         value: f64,
     },
+    /// The model's pattern is not that of an n × n matrix.
+    #[error("the model's Jacobian pattern is {found} × {found}, the model has {expected} states")]
+    PatternMismatch {
+        /// The model's `n_states`.
+        expected: usize,
+        /// The dimension of its pattern.
+        found: usize,
+    },
     /// A vector has the wrong length.
     #[error("{what} has length {found}, the model has {expected} states")]
     LengthMismatch {

@@ -5,8 +5,9 @@
 //!
 //! The unknowns u mix y′ (differential columns) and y (algebraic columns); the Newton matrix
 //! has column j equal to ∂F/∂y′_j or ∂F/∂y_j accordingly. With an analytic model Jacobian these
-//! columns come from two evaluations of G(c) = ∂F/∂y + c ∂F/∂y′ (c = 0 and c = 1, exact because
-//! G is affine in c); otherwise from difference quotients in u. The iteration is damped by a
+//! columns come from [`crate::Jacobian::parts`] (∂F/∂y and ∂F/∂y′ in the pattern's order);
+//! otherwise from difference quotients in u, one residual per group of structurally orthogonal
+//! columns of the model's pattern. The iteration is damped by a
 //! backtracking line search on the merit ‖J⁻¹F‖ (IDA's `IDALineSrch` uses the same merit) and
 //! has converged when the Newton step is below 0.0033 in the weighted norm (IDA's `epsiccon` =
 //! 0.01 · epsNewt), or below the step that the round-off of F alone causes (estimated from the
@@ -14,8 +15,6 @@
 //! ask for more digits than F has. Allocation here is fine: this runs once, before stepping.
 //!
 //! This module must not know about the BDF history beyond writing φ₀ = y(t₀) and y′(t₀).
-
-use faer::Mat;
 
 use crate::error::{EquationResidual, SolveError};
 use crate::model::DaeModel;
@@ -49,10 +48,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         // rates of 1e4 A/s with atol = 1e-10).
         let mut weights = vec![0.0; n];
         self.ic_weights(&yp, &mut weights);
-        let mut parts = self
-            .model
-            .provides_jacobian()
-            .then(|| Mat::<f64>::zeros(n, n));
+        let nnz = self.pattern.nnz();
+        let mut parts = self.jacobian.map(|_| (vec![0.0; nnz], vec![0.0; nnz]));
 
         self.ic_residual(t0, &y, &yp, &mut res)?;
         let noise = self.residual_noise(t0, &y, &yp, &res);
@@ -193,47 +190,52 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         yp: &[f64],
         res: &[f64],
         weights: &[f64],
-        parts: Option<&mut Mat<f64>>,
+        parts: Option<&mut (Vec<f64>, Vec<f64>)>,
     ) -> Result<(), SolveError> {
         let n = self.n;
-        if let Some(g1) = parts {
-            // G(0) = ∂F/∂y into the LU storage, G(1) = ∂F/∂y + ∂F/∂y′ into `g1`; the y′
-            // columns are their difference.
-            self.model.jacobian(t0, y, yp, 0.0, self.lin.matrix_mut());
-            self.model.jacobian(t0, y, yp, 1.0, g1.as_mut());
+        if let (Some((dfdy, dfdyp)), Some(jacobian)) = (parts, self.jacobian) {
+            jacobian.parts(t0, y, yp, dfdy, dfdyp);
+            let col_ptr = self.pattern.col_ptr();
+            let values = self.lin.values_mut();
             for j in 0..n {
-                if self.differential[j] {
-                    let g1_col = g1.col_as_slice(j);
-                    for (c, g) in self.lin.column_mut(j).iter_mut().zip(g1_col) {
-                        *c = g - *c;
-                    }
-                }
+                let range = col_ptr[j]..col_ptr[j + 1];
+                let from = if self.differential[j] {
+                    &*dfdyp
+                } else {
+                    &*dfdy
+                };
+                values[range.clone()].copy_from_slice(&from[range]);
             }
         } else {
             let srur = UROUND.sqrt();
             let mut y_pert = y.to_vec();
             let mut yp_pert = yp.to_vec();
             let mut res_pert = vec![0.0; n];
+            let mut incs = vec![0.0; n];
             // Increments as IDA's difference quotients, max(√u |u_j|, 1/w_j); a y′ unknown
             // also at least √u ‖F‖∞, because F is of the size of y′ near the guess and a
             // smaller change would drown in the rounding of F.
             let res_max = res.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
-            for j in 0..n {
-                let base = if self.differential[j] { yp[j] } else { y[j] };
-                let mut inc = (srur * base.abs()).max(1.0 / weights[j]);
-                if self.differential[j] {
-                    inc = inc.max(srur * res_max);
-                }
-                let inc = (base + inc) - base;
-                if self.differential[j] {
-                    yp_pert[j] = yp[j] + inc;
-                } else {
-                    y_pert[j] = y[j] + inc;
+            for g in 0..self.colouring.len() {
+                for &j in &self.colouring.groups()[g] {
+                    let base = if self.differential[j] { yp[j] } else { y[j] };
+                    let mut inc = (srur * base.abs()).max(1.0 / weights[j]);
+                    if self.differential[j] {
+                        inc = inc.max(srur * res_max);
+                    }
+                    incs[j] = (base + inc) - base;
+                    if self.differential[j] {
+                        yp_pert[j] = yp[j] + incs[j];
+                    } else {
+                        y_pert[j] = y[j] + incs[j];
+                    }
                 }
                 self.model.residual(t0, &y_pert, &yp_pert, &mut res_pert);
                 self.stats.ic_residual_evals += 1;
-                y_pert[j] = y[j];
-                yp_pert[j] = yp[j];
+                for &j in &self.colouring.groups()[g] {
+                    y_pert[j] = y[j];
+                    yp_pert[j] = yp[j];
+                }
                 if let Some(eqn_idx) = first_non_finite(&res_pert) {
                     return Err(SolveError::NonFiniteInitialResidual {
                         t: t0,
@@ -242,8 +244,13 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                         value: res_pert[eqn_idx],
                     });
                 }
-                for ((c, r), r0) in self.lin.column_mut(j).iter_mut().zip(&res_pert).zip(res) {
-                    *c = (r - r0) / inc;
+                let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
+                let values = self.lin.values_mut();
+                for &j in &self.colouring.groups()[g] {
+                    for k in col_ptr[j]..col_ptr[j + 1] {
+                        let row = row_idx[k];
+                        values[k] = (res_pert[row] - res[row]) / incs[j];
+                    }
                 }
             }
         }

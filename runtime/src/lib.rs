@@ -24,7 +24,7 @@
 //! same quantity as α_s/h_n with the opposite sign convention for α_s).
 //! Each step solves G(y_n) = F(t_n, y_n, y′⁽⁰⁾ + c_j (y_n − y⁽⁰⁾)) = 0 by a modified Newton
 //! iteration with the iteration matrix ∂F/∂y + c_j ∂F/∂y′ (the convention of
-//! [`DaeModel::jacobian`]). The matrix and its LU factorisation are kept while c_j stays within
+//! [`Jacobian::values`]). The matrix and its LU factorisation are kept while c_j stays within
 //! the ratio band (0.6, 5/3) of the c_j they were formed with (IDA: `XRATE` = 0.25, band
 //! ((1 − XRATE)/(1 + XRATE), its inverse)); in between, Newton corrections are scaled by
 //! 2/(1 + c_j/c_j,old) as IDA's dense linear solver does.
@@ -105,6 +105,7 @@ mod ic;
 mod linear;
 mod model;
 mod newton;
+mod pattern;
 mod roots;
 mod solve;
 mod solver;
@@ -115,7 +116,10 @@ pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
 pub use linear::{DenseLu, ZeroPivot};
-pub use model::{DaeModel, LowRank, LowRankParts, Sparsity, StateKind};
+pub use model::{
+    Colouring, DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, PatternError,
+    StateKind,
+};
 pub use roots::{RootDirection, RootEvent, RootFunctions};
 pub use solve::{Solution, solve, solve_with_roots};
 pub use solver::{Solver, StepOutcome};

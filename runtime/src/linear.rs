@@ -1,17 +1,17 @@
-//! The linear solver behind the Newton iteration: a dense LU with partial pivoting on faer,
-//! factorised in place into storage allocated once, and solved in straight loops for the small
-//! systems the runtime mostly sees (faer's blocked solve above [`SMALL_N`]).
+//! The linear solver behind the Newton iteration: an LU of the iteration matrix G, fed with G's
+//! values in the order of a fixed input [`Pattern`] (the model's, or every entry for a model
+//! without one).
 //!
-//! [`LinearSolver`] has three variants: the dense LU (the default), a sparse LU on faer's
-//! sparse module for models that expose a [`crate::Sparsity`] pattern, and the Woodbury solve
-//! of a split G = S + U Wᵀ over the sparse LU of S (`woodbury`, for models that expose a
-//! [`crate::LowRank`] structure). Because the model trait
-//! writes the iteration matrix densely, the sparse variant keeps a dense n × n buffer and
-//! gathers the pattern's entries from it before each numeric factorisation; the symbolic
-//! analysis (fill-reducing column ordering) is done once. Neither variant allocates after
-//! construction: the dense one works in the matrix it was given, the sparse one sizes faer's
-//! factor storage for the worst possible fill when it is built (see [`SparseLu`]). This module
-//! knows matrices and right-hand sides, never models or time.
+//! [`LinearSolver`] has three variants: the dense LU with partial pivoting on faer, factorised
+//! in place and solved in straight loops for the small systems the runtime mostly sees; a
+//! sparse LU on faer's sparse module, on the input pattern with the diagonal added; and the
+//! Woodbury solve of a split G = S + U Wᵀ over the sparse LU of S (`woodbury`, for models that
+//! describe a [`crate::LowRank`] split). The sparse variant's storage is O(nnz of its factors'
+//! bound), never O(n²): the values go from the input order to faer's through a map, the
+//! symbolic analysis (fill-reducing column ordering) is done once, and the factor storage is
+//! sized once for the worst fill that partial pivoting can produce on the pattern (see
+//! [`SparseLu`]). No variant allocates after construction. This module knows matrices and
+//! right-hand sides, never models or time.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
@@ -23,7 +23,8 @@ use faer::sparse::linalg::{LuError, SupernodalThreshold};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par};
 
-use crate::model::{LowRank, LowRankParts, Sparsity};
+use crate::model::{LowRank, LowRankParts};
+use crate::pattern::Pattern;
 
 mod woodbury;
 
@@ -41,41 +42,40 @@ pub struct ZeroPivot {
 
 /// The linear solver of the iteration matrix.
 pub(crate) enum LinearSolver {
-    /// Dense LU with partial pivoting.
-    Dense(DenseLu),
-    /// Sparse LU (faer's simplicial or supernodal LU with partial pivoting) on a fixed pattern.
-    Sparse(Box<SparseLu>),
+    /// An LU of G whole (dense or sparse).
+    Whole(MatrixLu),
     /// Sherman–Morrison–Woodbury on a split G = S + U Wᵀ, S factorised by the sparse LU.
     LowRank(Box<LowRankLu>),
 }
 
 impl LinearSolver {
-    /// A dense solver for n × n systems.
-    pub(crate) fn dense(n: usize) -> Self {
-        Self::Dense(DenseLu::new(n))
+    /// A dense solver for matrices written in `input`'s order.
+    pub(crate) fn dense(input: &Pattern) -> Self {
+        Self::Whole(MatrixLu::dense(input))
     }
 
-    /// A sparse solver for the given pattern (the diagonal is added), or `None` when the
-    /// pattern is unusable (wrong size, out-of-range entries) or faer's analysis fails.
-    pub(crate) fn sparse(n: usize, sparsity: &Sparsity) -> Option<Self> {
-        SparseLu::new(n, sparsity, None).map(|lu| Self::Sparse(Box::new(lu)))
+    /// A sparse solver for matrices written in `input`'s order (the diagonal is added), or
+    /// `None` when faer's analysis fails.
+    pub(crate) fn sparse(input: &Pattern) -> Option<Self> {
+        MatrixLu::sparse(input, None).map(Self::Whole)
     }
 
     /// A sparse solver as [`LinearSolver::sparse`], but only when the factors are bound to
-    /// stay sparse: `None` also when [`SparseLu::fill_bound`] exceeds [`SPARSE_MAX_FILL`].
-    pub(crate) fn sparse_if_it_pays(n: usize, sparsity: &Sparsity) -> Option<Self> {
-        SparseLu::new(n, sparsity, Some(SPARSE_MAX_FILL)).map(|lu| Self::Sparse(Box::new(lu)))
+    /// stay sparse: `None` also when the George–Ng fill bound exceeds [`SPARSE_MAX_FILL`].
+    pub(crate) fn sparse_if_it_pays(input: &Pattern) -> Option<Self> {
+        MatrixLu::sparse(input, Some(SPARSE_MAX_FILL)).map(Self::Whole)
     }
 
-    /// A low-rank solver for `structure`'s split of n × n matrices, or `None` when its pattern
-    /// is unusable or faer's analysis fails.
-    pub(crate) fn low_rank(n: usize, structure: &LowRank) -> Option<Self> {
-        LowRankLu::new(n, structure).map(|lu| Self::LowRank(Box::new(lu)))
+    /// A low-rank solver for `structure`'s split, with G whole written in `input`'s order
+    /// (for the initial-value iteration and the fallback), or `None` when S's pattern does not
+    /// fit `input` or faer's analysis fails.
+    pub(crate) fn low_rank(input: &Pattern, structure: &LowRank) -> Option<Self> {
+        LowRankLu::new(input, structure).map(|lu| Self::LowRank(Box::new(lu)))
     }
 
     /// Whether this is the sparse variant.
     pub(crate) fn is_sparse(&self) -> bool {
-        matches!(self, Self::Sparse(_))
+        matches!(self, Self::Whole(lu) if matches!(lu.factor, Factor::Sparse(_)))
     }
 
     /// Whether this is the low-rank variant.
@@ -83,51 +83,37 @@ impl LinearSolver {
         matches!(self, Self::LowRank(_))
     }
 
-    /// How many factorisations of the low-rank variant fell back to the dense LU because S
-    /// or the capacitance matrix was singular (0 for the other variants).
+    /// How many factorisations of the low-rank variant fell back to an LU of S + U Wᵀ because
+    /// S or the capacitance matrix was singular (0 for the other variants).
     pub(crate) fn dense_fallbacks(&self) -> usize {
         match self {
             Self::LowRank(lu) => lu.dense_fallbacks(),
-            Self::Dense(_) | Self::Sparse(_) => 0,
+            Self::Whole(_) => 0,
         }
     }
 
-    /// The matrix to be filled before [`LinearSolver::factor`] (for the low-rank variant, G
-    /// whole, which is then factorised densely).
-    pub(crate) fn matrix_mut(&mut self) -> MatMut<'_, f64> {
+    /// The values of G in the input pattern's order, to be written before
+    /// [`LinearSolver::factor`] (for the low-rank variant: G whole, factorised as such).
+    pub(crate) fn values_mut(&mut self) -> &mut [f64] {
         match self {
-            Self::Dense(lu) => lu.matrix.as_mut(),
-            Self::Sparse(lu) => lu.dense.as_mut(),
-            Self::LowRank(lu) => lu.matrix_mut(),
+            Self::Whole(lu) => &mut lu.values,
+            Self::LowRank(lu) => lu.values_mut(),
         }
     }
 
     /// The storage of the split G = S + U Wᵀ, to be filled before [`LinearSolver::factor`]
-    /// instead of [`LinearSolver::matrix_mut`]; `None` unless this is the low-rank variant.
+    /// instead of [`LinearSolver::values_mut`]; `None` unless this is the low-rank variant.
     pub(crate) fn split_mut(&mut self) -> Option<LowRankParts<'_>> {
         match self {
-            Self::LowRank(lu) => {
-                let (s, u, w) = lu.split_mut();
-                Some(LowRankParts { s, u, w })
-            }
-            Self::Dense(_) | Self::Sparse(_) => None,
+            Self::LowRank(lu) => Some(lu.split_mut()),
+            Self::Whole(_) => None,
         }
     }
 
-    /// Column `col` of the matrix, as a slice (the dense matrix is column major).
-    pub(crate) fn column_mut(&mut self, col: usize) -> &mut [f64] {
-        match self {
-            Self::Dense(lu) => lu.matrix.col_as_slice_mut(col),
-            Self::Sparse(lu) => lu.dense.col_as_slice_mut(col),
-            Self::LowRank(lu) => lu.column_mut(col),
-        }
-    }
-
-    /// Factorises the matrix (in place for the dense variant).
+    /// Factorises what was written last.
     pub(crate) fn factor(&mut self) -> Result<(), ZeroPivot> {
         match self {
-            Self::Dense(lu) => lu.factor(),
-            Self::Sparse(lu) => lu.factor(),
+            Self::Whole(lu) => lu.factor(),
             Self::LowRank(lu) => lu.factor(),
         }
     }
@@ -135,40 +121,105 @@ impl LinearSolver {
     /// Overwrites `rhs` with the solution x of A x = rhs, for the last factorisation.
     pub(crate) fn solve_in_place(&mut self, rhs: &mut [f64]) {
         match self {
-            Self::Dense(lu) => lu.solve_in_place(rhs),
-            Self::Sparse(lu) => lu.solve_in_place(rhs),
+            Self::Whole(lu) => lu.solve_in_place(rhs),
             Self::LowRank(lu) => lu.solve_in_place(rhs),
         }
     }
 }
 
-/// Sparse LU on a fixed pattern, fed from a dense buffer.
+/// An LU of a matrix whose values arrive in the order of a fixed input pattern.
+pub(crate) struct MatrixLu {
+    /// The values in the input pattern's order.
+    values: Vec<f64>,
+    factor: Factor,
+}
+
+/// The factorisation behind a [`MatrixLu`].
+enum Factor {
+    /// Dense: the values are scattered into the n × n matrix (`input` says where).
+    Dense { lu: Box<DenseLu>, input: Pattern },
+    /// Sparse: the values go to the LU's own order through `SparseLu::map`.
+    Sparse(Box<SparseLu>),
+}
+
+impl MatrixLu {
+    pub(crate) fn dense(input: &Pattern) -> Self {
+        Self {
+            values: vec![0.0; input.nnz()],
+            factor: Factor::Dense {
+                lu: Box::new(DenseLu::new(input.n())),
+                input: input.clone(),
+            },
+        }
+    }
+
+    pub(crate) fn sparse(input: &Pattern, max_fill: Option<f64>) -> Option<Self> {
+        Some(Self {
+            values: vec![0.0; input.nnz()],
+            factor: Factor::Sparse(Box::new(SparseLu::new(input, max_fill)?)),
+        })
+    }
+
+    pub(crate) fn factor(&mut self) -> Result<(), ZeroPivot> {
+        match &mut self.factor {
+            Factor::Dense { lu, input } => {
+                if !input.is_dense() {
+                    lu.matrix.fill(0.0);
+                }
+                for col in 0..input.n() {
+                    let range = input.col_ptr()[col]..input.col_ptr()[col + 1];
+                    let dst = lu.matrix.col_as_slice_mut(col);
+                    for k in range {
+                        dst[input.row_idx()[k]] = self.values[k];
+                    }
+                }
+                lu.factor()
+            }
+            Factor::Sparse(lu) => lu.factor_from(&self.values),
+        }
+    }
+
+    pub(crate) fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        match &mut self.factor {
+            Factor::Dense { lu, .. } => lu.solve_in_place(rhs),
+            Factor::Sparse(lu) => lu.solve_in_place(rhs),
+        }
+    }
+}
+
+/// Sparse LU on a fixed pattern: the input pattern with the diagonal added.
 ///
 /// faer's simplicial LU (a left-looking Gilbert–Peierls LU with partial pivoting, Gilbert &
 /// Peierls, "Sparse partial pivoting in time proportional to arithmetic operations", SIAM J.
 /// Sci. Stat. Comput. 9(5), 1988) is always chosen, never the supernodal one, because only the
 /// simplicial factor storage can be sized in advance through faer's interface: its L and U
-/// arrays only ever grow, so factorising one *dense* n × n matrix over the same symbolic
-/// analysis while setting up leaves them with room for the worst fill any matrix can produce
-/// (column j of L holds at most n − j entries and column j of U at most j + 1, which the dense
-/// matrix reaches in every column). The supernodal storage depends on the pattern's supernodes
-/// and is grown by pivoting in ways that no single warm-up covers. The price is memory: about
-/// n² values and n² row indices (16 n² bytes, up to twice that with `Vec`'s growth), the same
-/// order as the dense n × n buffer this variant keeps anyway. faer's automatic choice picked
-/// the simplicial variant for every frms pattern (n = 10 … 134) in any case. Before this,
-/// the factor storage grew twice between steps 20 and 46 of the frms runs with N = 8 … 32,
-/// when a later factorisation pivoted into more fill than the first.
+/// arrays only ever grow, column by column, to the fill of the factorisation at hand. Whatever
+/// rows partial pivoting picks, L lies within Rᵀ and U within R, for R the symbolic Cholesky
+/// factor of (AQ)ᵀ(AQ) with Q faer's column ordering (George & Ng, "Symbolic factorization for
+/// sparse Gaussian elimination with partial pivoting", SIAM J. Sci. Stat. Comput. 8(6), 1987).
+/// So, while setting up, this variant factorises one matrix whose structure (in elimination
+/// order) is R + Rᵀ, strictly column diagonally dominant so that partial pivoting keeps its
+/// rows in place and the factors are exactly Rᵀ and R: at every column it reaches the largest
+/// storage any later matrix can ask for, and no factorisation allocates after it. The price is
+/// O(nnz(R)) memory, which a dense LU would exceed by far. Before this, the factor storage grew
+/// twice between steps 20 and 46 of the frms runs with N = 8 … 32, when a later factorisation
+/// pivoted into more fill than the first.
 pub(crate) struct SparseLu {
     n: usize,
-    dense: Mat<f64>,
+    /// The position in `values` of every input value; `None` when the input pattern is the
+    /// LU's (it already holds the diagonal).
+    map: Option<Vec<usize>>,
     pattern: SymbolicSparseColMat<usize>,
     values: Vec<f64>,
     symbolic: SymbolicLu<usize>,
     numeric: NumericLu<usize, f64>,
     scratch: MemBuffer,
+    /// The George–Ng bound on the fraction of the triangle the factors fill.
+    #[cfg_attr(not(test), expect(dead_code, reason = "read by the measurements"))]
+    fill_bound: f64,
 }
 
-/// The largest [`SparseLu::fill_bound`] at which the automatic choice takes the sparse LU.
+/// The largest George–Ng fill bound at which the automatic choice takes the sparse LU.
 ///
 /// The ignored test `tests::measure_dense_against_sparse` times both LUs on banded and random
 /// patterns for n = 64 … 512 and compares the cost of a step (one factorisation per 20 steps,
@@ -179,82 +230,95 @@ pub(crate) struct SparseLu {
 /// and win. The threshold sits between the two groups.
 pub(crate) const SPARSE_MAX_FILL: f64 = 0.4;
 
-/// Above this n the fill bound (O(n³/64) at worst) is not computed and the sparse LU is taken:
-/// a dense LU of that size costs seconds per factorisation.
-const FILL_BOUND_MAX_N: usize = 3000;
-
 impl SparseLu {
-    /// The sparse LU of `sparsity`'s pattern; with `max_fill`, `None` when the factors may
-    /// fill more than that fraction of the triangle ([`SparseLu::fill_bound`]).
-    fn new(n: usize, sparsity: &Sparsity, max_fill: Option<f64>) -> Option<Self> {
-        if sparsity.n != n || sparsity.entries.iter().any(|&(r, c)| r >= n || c >= n) {
-            return None;
-        }
-        // Column-major order without duplicates; the diagonal is always present so that the
-        // c_j ∂F/∂y′ term has room even if a pattern forgot it.
-        let mut entries: Vec<(usize, usize)> = sparsity
-            .entries
-            .iter()
-            .map(|&(r, c)| (c, r))
-            .chain((0..n).map(|i| (i, i)))
-            .collect();
-        entries.sort_unstable();
-        entries.dedup();
-        let mut col_ptr = vec![0_usize; n + 1];
-        for &(c, _) in &entries {
-            col_ptr[c + 1] += 1;
-        }
-        for c in 0..n {
-            col_ptr[c + 1] += col_ptr[c];
-        }
-        let row_idx: Vec<usize> = entries.iter().map(|&(_, r)| r).collect();
-        let nnz = row_idx.len();
-        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+    /// The sparse LU of `input`'s pattern with the diagonal added; with `max_fill`, `None`
+    /// when the factors may fill more than that fraction of the triangle.
+    pub(crate) fn new(input: &Pattern, max_fill: Option<f64>) -> Option<Self> {
+        let n = input.n();
+        let own = input.with_diagonal();
+        let map = (own.nnz() != input.nnz()).then(|| {
+            input
+                .positions_in(&own)
+                .expect("the input lies in its widening")
+        });
+        let nnz = own.nnz();
+        let pattern = SymbolicSparseColMat::new_checked(
+            n,
+            n,
+            own.col_ptr().to_vec(),
+            None,
+            own.row_idx().to_vec(),
+        );
         let params = LuSymbolicParams {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).ok()?;
+        let (fill_bound, structure) = {
+            let position = symbolic.col_perm().arrays().1;
+            own.lu_fill_bound(position)
+        };
+        if let Some(max_fill) = max_fill
+            && fill_bound > max_fill
+        {
+            return None;
+        }
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let mut lu = Self {
             n,
-            dense: Mat::zeros(n, n),
+            map,
             pattern,
             values: vec![0.0; nnz],
             symbolic,
             numeric: NumericLu::new(),
             scratch: MemBuffer::new(req),
+            fill_bound,
         };
-        if let Some(max_fill) = max_fill
-            && n <= FILL_BOUND_MAX_N
-            && lu.fill_bound() > max_fill
-        {
-            return None;
-        }
-        lu.reserve_worst_fill().ok()?;
+        lu.reserve_worst_fill(&structure).ok()?;
         Some(lu)
     }
 
-    /// Factorises a dense, strictly column diagonally dominant n × n matrix (n on the diagonal,
-    /// 1 elsewhere: nonsingular, and partial pivoting keeps its rows in place) so that faer's
-    /// simplicial factor storage reaches its largest possible size; see [`SparseLu`]. The
-    /// factors it leaves behind are overwritten by the first real factorisation.
-    fn reserve_worst_fill(&mut self) -> Result<(), LuError> {
+    /// Factorises a matrix whose structure in elimination order is R + Rᵀ (`lower[k]` the rows
+    /// below k of column k of Rᵀ, in positions), strictly column diagonally dominant, so that
+    /// faer's simplicial factor storage reaches its largest possible size; see [`SparseLu`].
+    /// The factors it leaves behind are overwritten by the first real factorisation.
+    fn reserve_worst_fill(&mut self, lower: &[Vec<usize>]) -> Result<(), LuError> {
         let n = self.n;
-        let col_ptr: Vec<usize> = (0..=n).map(|col| col * n).collect();
-        let row_idx: Vec<usize> = (0..n * n).map(|k| k % n).collect();
-        let values: Vec<f64> = (0..n * n)
-            .map(|k| if k % n == k / n { n as f64 } else { 1.0 })
-            .collect();
-        let full = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let column_of = self.symbolic.col_perm().arrays().0;
+        // Column k of R + Rᵀ: the diagonal, the rows below (Rᵀ) and the rows above (R).
+        let mut columns: Vec<Vec<usize>> = lower.iter().map(Clone::clone).collect();
+        for (k, below) in lower.iter().enumerate() {
+            for &i in below {
+                columns[i].push(k);
+            }
+        }
+        // Position i is given the original row column_of[i], so that the rows of column k in
+        // elimination order are the positions of R + Rᵀ.
+        let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+        for (k, rows) in columns.iter().enumerate() {
+            let col = column_of[k];
+            entries.push((col, column_of[k], 2.0 * rows.len() as f64 + 1.0));
+            entries.extend(rows.iter().map(|&i| (col, column_of[i], 1.0)));
+        }
+        entries.sort_unstable_by_key(|&(col, row, _)| (col, row));
+        let mut col_ptr = vec![0_usize; n + 1];
+        for &(col, _, _) in &entries {
+            col_ptr[col + 1] += 1;
+        }
+        for col in 0..n {
+            col_ptr[col + 1] += col_ptr[col];
+        }
+        let row_idx: Vec<usize> = entries.iter().map(|&(_, row, _)| row).collect();
+        let values: Vec<f64> = entries.iter().map(|&(_, _, v)| v).collect();
+        let worst = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         let stack = MemStack::new(&mut self.scratch);
         self.symbolic
             .factorize_numeric_lu(
                 &mut self.numeric,
-                SparseColMatRef::new(full.as_ref(), &values),
+                SparseColMatRef::new(worst.as_ref(), &values),
                 Par::Seq,
                 stack,
                 Default::default(),
@@ -262,78 +326,29 @@ impl SparseLu {
             .map(|_| ())
     }
 
-    /// An upper bound on the fraction of the triangle that the LU factors fill: nnz(R) /
-    /// (n(n + 1)/2) for R the symbolic Cholesky factor of (AQ)ᵀ(AQ), Q faer's column
-    /// ordering. Whatever rows partial pivoting picks, the structures of L and U lie within
-    /// those of Rᵀ and R (George & Ng, "Symbolic factorization for sparse Gaussian elimination
-    /// with partial pivoting", SIAM J. Sci. Stat. Comput. 8(6), 1987), so a bound near 1 means
-    /// the sparse LU does dense work through sparse data structures. Computed on bit sets,
-    /// O(n³/64) word operations at worst.
-    fn fill_bound(&self) -> f64 {
-        let n = self.n;
-        let words = n.div_ceil(64);
-        let position = self.symbolic.col_perm().arrays().1;
-        let pattern = self.pattern.as_ref();
-        // The columns (as elimination positions) of every row of A.
-        let mut row_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (col, &pos) in position.iter().enumerate() {
-            for &row in pattern.row_idx_of_col_raw(col) {
-                row_cols[row].push(pos);
-            }
-        }
-        // B = pattern of (AQ)ᵀ(AQ): positions a and b are linked when a row holds both.
-        let mut b = vec![0_u64; n * words];
-        let mut row_bits = vec![0_u64; words];
-        for cols in &row_cols {
-            row_bits.fill(0);
-            for &c in cols {
-                row_bits[c / 64] |= 1 << (c % 64);
-            }
-            for &c in cols {
-                for (dst, src) in b[c * words..(c + 1) * words].iter_mut().zip(&row_bits) {
-                    *dst |= src;
+    /// The George–Ng bound on the fraction of the triangle that the factors fill.
+    #[cfg(test)]
+    pub(crate) fn fill_bound(&self) -> f64 {
+        self.fill_bound
+    }
+
+    /// Factorises the matrix whose values are `input_values`, in the input pattern's order.
+    pub(crate) fn factor_from(&mut self, input_values: &[f64]) -> Result<(), ZeroPivot> {
+        match &self.map {
+            None => self.values.copy_from_slice(input_values),
+            Some(map) => {
+                self.values.fill(0.0);
+                for (&k, &v) in map.iter().zip(input_values) {
+                    self.values[k] = v;
                 }
             }
         }
-        // Symbolic Cholesky: eliminating k links all of its later neighbours.
-        let mut nnz = 0_usize;
-        let mut below = vec![0_u64; words];
-        for k in 0..n {
-            below.copy_from_slice(&b[k * words..(k + 1) * words]);
-            // Keep only positions after k.
-            for (w, word) in below.iter_mut().enumerate() {
-                let first = w * 64;
-                if first + 64 <= k + 1 {
-                    *word = 0;
-                } else if first <= k {
-                    *word &= !0_u64 << (k + 1 - first);
-                }
-            }
-            nnz += 1;
-            for w in 0..words {
-                let mut word = below[w];
-                while word != 0 {
-                    let i = w * 64 + word.trailing_zeros() as usize;
-                    word &= word - 1;
-                    nnz += 1;
-                    for (dst, src) in b[i * words..(i + 1) * words].iter_mut().zip(&below) {
-                        *dst |= src;
-                    }
-                }
-            }
-        }
-        nnz as f64 / (n * (n + 1) / 2) as f64
+        self.factor()
     }
 
     fn factor(&mut self) -> Result<(), ZeroPivot> {
         let pattern = self.pattern.as_ref();
         let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
-        for col in 0..self.n {
-            let dense_col = self.dense.col_as_slice(col);
-            for k in col_ptr[col]..col_ptr[col + 1] {
-                self.values[k] = dense_col[row_idx[k]];
-            }
-        }
         if let Some(k) = self.values.iter().position(|v| !v.is_finite()) {
             let col = col_ptr.partition_point(|&p| p <= k) - 1;
             return Err(ZeroPivot {
@@ -366,7 +381,7 @@ impl SparseLu {
         }
     }
 
-    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+    pub(crate) fn solve_in_place(&mut self, rhs: &mut [f64]) {
         let stack = MemStack::new(&mut self.scratch);
         LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
             Conj::No,
@@ -542,17 +557,23 @@ impl DenseLu {
 mod tests {
     use super::*;
 
+    /// Writes the dense matrix `a` into `lin` in the order of `input`.
+    pub(super) fn write(lin: &mut LinearSolver, input: &Pattern, a: &Mat<f64>) {
+        for ((row, col), v) in input.entries().zip(lin.values_mut()) {
+            *v = a[(row, col)];
+        }
+    }
+
     #[test]
     fn dense_lu_solves_a_pivoting_system() {
         // [[0, 2], [3, 1]] x = [4, 5] needs a row swap; x = (1, 2).
-        let mut lin = LinearSolver::dense(2);
-        {
-            let mut a = lin.matrix_mut();
-            a[(0, 0)] = 0.0;
-            a[(0, 1)] = 2.0;
-            a[(1, 0)] = 3.0;
-            a[(1, 1)] = 1.0;
-        }
+        let input = Pattern::dense(2);
+        let mut lin = LinearSolver::dense(&input);
+        write(
+            &mut lin,
+            &input,
+            &Mat::from_fn(2, 2, |i, j| [[0.0, 2.0], [3.0, 1.0]][i][j]),
+        );
         lin.factor().expect("nonsingular");
         let mut rhs = [4.0, 5.0];
         lin.solve_in_place(&mut rhs);
@@ -661,23 +682,32 @@ mod tests {
                 }
             }
         }
-        let sparsity = Sparsity { n, entries };
-        let mut sparse = LinearSolver::sparse(n, &sparsity).expect("a valid pattern");
-        let mut dense = LinearSolver::dense(n);
+        let input = Pattern::from_entries(n, entries).expect("in range");
+        let mut sparse = LinearSolver::sparse(&input).expect("a valid pattern");
+        let mut dense = LinearSolver::dense(&input);
         let mut rng = Uniform(11);
         for diagonal in [4.0 * n as f64, 1e-3] {
             let mut a = Mat::<f64>::zeros(n, n);
-            for &(i, j) in &sparsity.entries {
+            for (i, j) in input.entries() {
                 a[(i, j)] = if i == j { diagonal } else { rng.next() };
             }
             let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             let mut x = [b.clone(), b.clone()];
             for (lin, x) in [&mut sparse, &mut dense].into_iter().zip(&mut x) {
-                lin.matrix_mut().copy_from(&a);
-                lin.factor().expect("nonsingular");
-                lin.solve_in_place(x);
+                write(lin, &input, &a);
+                // The storage was sized for the worst fill when the solver was built: neither
+                // factorisation allocates, whatever rows partial pivoting moves.
+                let info = allocation_counter::measure(|| {
+                    lin.factor().expect("nonsingular");
+                    lin.solve_in_place(x);
+                });
+                assert_eq!(info.count_total, 0, "diagonal {diagonal}: allocations");
             }
-            let LinearSolver::Dense(lu) = &dense else {
+            let LinearSolver::Whole(MatrixLu {
+                factor: Factor::Dense { lu, .. },
+                ..
+            }) = &dense
+            else {
                 unreachable!("built dense")
             };
             let moved = lu.perm.iter().enumerate().any(|(i, &p)| p != i);
@@ -757,35 +787,6 @@ mod tests {
         }
     }
 
-    /// The George–Ng bound on patterns whose fill does not depend on the column ordering: a
-    /// diagonal stays diagonal (n of the n(n + 1)/2 entries of a triangle), a full pattern
-    /// fills it; a tridiagonal one lies in between, well below half.
-    #[test]
-    fn fill_bound_of_diagonal_tridiagonal_and_full_patterns() {
-        let n = 50;
-        let bound = |entries: Vec<(usize, usize)>| {
-            let sparse = LinearSolver::sparse(n, &Sparsity { n, entries }).expect("usable");
-            let LinearSolver::Sparse(lu) = sparse else {
-                unreachable!("built sparse")
-            };
-            lu.fill_bound()
-        };
-        let triangle = (n * (n + 1) / 2) as f64;
-        let diagonal = bound((0..n).map(|i| (i, i)).collect());
-        assert!((diagonal - n as f64 / triangle).abs() < 1e-12, "{diagonal}");
-        let full = bound((0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect());
-        assert!((full - 1.0).abs() < 1e-12, "{full}");
-        let tridiagonal = bound(
-            (0..n)
-                .flat_map(|i| (i.saturating_sub(1)..(i + 2).min(n)).map(move |j| (i, j)))
-                .collect(),
-        );
-        assert!(
-            tridiagonal > diagonal && tridiagonal < 0.5,
-            "tridiagonal {tridiagonal}"
-        );
-    }
-
     /// A measurement, not a check of speed: the dense and the sparse LU on patterns of growing
     /// density (the numbers behind the automatic choice in `solver.rs`). Prints factor and
     /// solve times and the cost of one step at one factorisation per 20 steps and 1.2 solves
@@ -821,23 +822,23 @@ mod tests {
                 kinds.push((format!("random {density}"), entries));
             }
             for (name, entries) in kinds {
-                let sparsity = Sparsity {
-                    n,
-                    entries: entries.clone(),
-                };
+                let input = Pattern::from_entries(n, entries.clone()).expect("in range");
                 let mut values = Mat::<f64>::zeros(n, n);
                 for &(i, j) in &entries {
                     values[(i, j)] = rng.next() + if i == j { n as f64 } else { 0.0 };
                 }
                 let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-                let mut dense = LinearSolver::dense(n);
-                let mut sparse = LinearSolver::sparse(n, &sparsity).expect("a usable pattern");
+                let mut dense = LinearSolver::dense(&Pattern::dense(n));
+                let mut sparse = LinearSolver::sparse(&input).expect("a usable pattern");
                 let batch = (2_000_000 / (n * n * n / 64 + 1)).clamp(3, 2000);
                 let mut times = Vec::new();
-                for lin in [&mut dense, &mut sparse] {
+                for (lin, input) in [
+                    (&mut dense, Pattern::dense(n)),
+                    (&mut sparse, input.clone()),
+                ] {
                     let factor_time = median_seconds(
                         || {
-                            lin.matrix_mut().copy_from(&values);
+                            write(lin, &input, &values);
                             black_box(lin.factor()).expect("regular");
                         },
                         batch,
@@ -859,7 +860,11 @@ mod tests {
                     assert!((x_dense[i] - x_sparse[i]).abs() <= 1e-10 * (1.0 + x_dense[i].abs()));
                 }
                 let step = |(f, s): (f64, f64)| f / 20.0 + 1.2 * s;
-                let LinearSolver::Sparse(sparse_lu) = &sparse else {
+                let LinearSolver::Whole(MatrixLu {
+                    factor: Factor::Sparse(sparse_lu),
+                    ..
+                }) = &sparse
+                else {
                     unreachable!("built sparse")
                 };
                 println!(
@@ -880,12 +885,9 @@ mod tests {
     fn dense_lu_reports_the_zero_pivot_column() {
         // [[1, 0], [2, 0]]: partial pivoting moves row 1 up for column 0, so the zero pivot of
         // column 1 sits in original row 0.
-        let mut lin = LinearSolver::dense(2);
-        {
-            let mut a = lin.matrix_mut();
-            a[(0, 0)] = 1.0;
-            a[(1, 0)] = 2.0;
-        }
+        let input = Pattern::from_entries(2, [(0, 0), (1, 0)]).expect("in range");
+        let mut lin = LinearSolver::dense(&input);
+        lin.values_mut().copy_from_slice(&[1.0, 2.0]);
         assert_eq!(
             lin.factor(),
             Err(ZeroPivot {

@@ -11,13 +11,19 @@
 //! that the caller owns, so that the solver can size everything once and never allocate while
 //! stepping.
 //!
-//! API boundary: the trait is object safe (`&dyn DaeModel`, `Box<dyn DaeModel>` both work) and
-//! uses faer's `MatMut<f64>` for dense matrices. A model that exposes a [`Sparsity`] pattern
-//! lets the solver choose a sparse LU without any change to this trait; a model whose G is
-//! dense only through a few rank-one couplings may describe the split G = S + U Wᵀ
-//! ([`LowRank`]) for the solver's Sherman–Morrison–Woodbury solve.
+//! API boundary: the traits are object safe (`&dyn DaeModel`, `Box<dyn DaeModel>` both work).
+//! What a model can do beyond its residual is typed, not flagged: a model with an analytic
+//! iteration matrix returns itself as a [`Jacobian`] from [`DaeModel::jacobian`] — a trait whose
+//! methods it must implement to compile — which gives the matrix's [`Pattern`] once and writes
+//! its values in the pattern's order; a model whose G is dense only through a few rank-one
+//! couplings also returns a [`LowRankJacobian`] (G = S + U Wᵀ) for the solver's
+//! Sherman–Morrison–Woodbury solve. A model without an analytic Jacobian may still state its
+//! pattern ([`DaeModel::sparsity`]) so that difference quotients need one residual per group
+//! of structurally orthogonal columns instead of one per column.
 
 use faer::MatMut;
+
+pub use crate::pattern::{Colouring, Pattern, PatternError};
 
 /// Whether a state component appears differentiated in F.
 ///
@@ -32,17 +38,6 @@ pub enum StateKind {
     Algebraic,
 }
 
-/// The non-zero pattern of the iteration matrix G = ∂F/∂y + c_j·∂F/∂y′, as (row, column)
-/// pairs in any order, without duplicates. Entries outside the pattern are structurally zero
-/// for every (t, y, y′, c_j).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Sparsity {
-    /// The dimension of the (square) iteration matrix.
-    pub n: usize,
-    /// The structurally non-zero entries (row, column).
-    pub entries: Vec<(usize, usize)>,
-}
-
 /// The structure of a split of the iteration matrix G = S + U Wᵀ into a sparse n × n part S
 /// and the product of two thin n × r matrices U and W (r ≪ n).
 ///
@@ -50,33 +45,95 @@ pub struct Sparsity {
 /// couples every pair of beam modes, a rotor whose row and column reach every mode. The solver
 /// then factorises S sparsely and solves with G by the Sherman–Morrison–Woodbury identity
 /// (see [`crate::LinearSolverKind::LowRank`]). S must be nonsingular wherever G is used; the
-/// solver falls back to a dense LU of S + U Wᵀ for any factorisation where it is not.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+/// solver falls back to an LU of S + U Wᵀ for any factorisation where it is not.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LowRank {
-    /// The structural non-zeros of S (the diagonal is always added). Entries that
-    /// [`DaeModel::low_rank_jacobian`] writes outside this pattern are ignored.
-    pub sparsity: Sparsity,
+    /// The structural non-zeros of S; [`LowRankJacobian::split_values`] writes S's values in
+    /// this pattern's order.
+    pub pattern: Pattern,
     /// The rank r: the number of columns of U and W.
     pub rank: usize,
 }
 
-/// The storage that [`DaeModel::low_rank_jacobian`] writes the split G = S + U Wᵀ into.
+/// The storage that [`LowRankJacobian::split_values`] writes the split G = S + U Wᵀ into.
 #[derive(Debug)]
 pub struct LowRankParts<'a> {
-    /// S, n × n: every entry written, non-zero only within [`LowRank::sparsity`].
-    pub s: MatMut<'a, f64>,
+    /// The values of S in the order of [`LowRank::pattern`].
+    pub s: &'a mut [f64],
     /// U, n × r: every entry written.
     pub u: MatMut<'a, f64>,
     /// W, n × r: every entry written.
     pub w: MatMut<'a, f64>,
 }
 
+/// An analytic iteration matrix G = ∂F/∂y + c_j·∂F/∂y′ in a fixed sparsity pattern.
+///
+/// The pattern is the model's promise: entries outside it are zero for every (t, y, y′, c_j)
+/// and every parameter value. Values are exchanged in the pattern's order (column by column,
+/// rows ascending), so that neither side ever touches the n² entries of a dense matrix unless
+/// the pattern is dense.
+pub trait Jacobian: DaeModel {
+    /// The structural non-zeros of G (the same on every call; the solver asks once).
+    fn pattern(&self) -> Pattern;
+
+    /// Writes the values of G at (t, y, y′, c_j) into `values`, in the order of
+    /// [`Jacobian::pattern`] (length nnz, every value written).
+    fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]);
+
+    /// Evaluates F(t, y, y′) into `out` and G's values into `values` at the same point, as
+    /// [`DaeModel::residual`] followed by [`Jacobian::values`] (the default does exactly that).
+    /// A model whose residual and Jacobian share subexpressions (angles' sines, mass-matrix
+    /// entries) overrides it to compute them once; generated models do. The solver calls it
+    /// whenever it forms a new iteration matrix, which is always at a point where it also
+    /// needs F.
+    fn residual_and_values(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        c_j: f64,
+        out: &mut [f64],
+        values: &mut [f64],
+    ) {
+        self.residual(t, y, yp, out);
+        self.values(t, y, yp, c_j, values);
+    }
+
+    /// Writes ∂F/∂y into `dfdy` and ∂F/∂y′ into `dfdyp`, each in the order of
+    /// [`Jacobian::pattern`] (which holds both). The default forms them from G at c_j = 0 and
+    /// c_j = 1 (∂F/∂y′ then carries the round-off of one subtraction); generated models write
+    /// them exactly. Used by the consistent-initial-value iteration and by tools that inspect a
+    /// model.
+    fn parts(&self, t: f64, y: &[f64], yp: &[f64], dfdy: &mut [f64], dfdyp: &mut [f64]) {
+        self.values(t, y, yp, 0.0, dfdy);
+        self.values(t, y, yp, 1.0, dfdyp);
+        for (b, a) in dfdyp.iter_mut().zip(dfdy.iter()) {
+            *b -= a;
+        }
+    }
+
+    /// The split G = S + U Wᵀ of the iteration matrix, when the model provides one.
+    fn low_rank(&self) -> Option<&dyn LowRankJacobian> {
+        None
+    }
+}
+
+/// A split G = S + U Wᵀ of an analytic iteration matrix (see [`LowRank`]).
+pub trait LowRankJacobian: Jacobian {
+    /// The pattern of S and the rank r (the same on every call; the solver asks once).
+    fn split(&self) -> LowRank;
+
+    /// Writes the split at (t, y, y′, c_j) into `parts` (see [`LowRankParts`]). S + U Wᵀ must
+    /// equal what [`Jacobian::values`] describes, up to round-off.
+    fn split_values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>);
+}
+
 /// A fully implicit differential-algebraic system F(t, y, y′; p) = 0.
 ///
 /// Only [`DaeModel::n_states`] and [`DaeModel::residual`] are required. A model that can supply
-/// the iteration matrix analytically overrides [`DaeModel::provides_jacobian`] to return `true`
-/// together with [`DaeModel::jacobian`]; otherwise the solver forms G by finite differences of
-/// the residual.
+/// the iteration matrix analytically implements [`Jacobian`] and returns itself from
+/// [`DaeModel::jacobian`]; otherwise the solver forms G by difference quotients of the residual,
+/// coloured by [`DaeModel::sparsity`] when the model states one.
 pub trait DaeModel {
     /// The number of states, equations and residual components.
     fn n_states(&self) -> usize;
@@ -130,70 +187,17 @@ pub trait DaeModel {
     /// non-finite component signals a failed evaluation to the solver.
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]);
 
-    /// Whether [`DaeModel::jacobian`] is implemented.
-    fn provides_jacobian(&self) -> bool {
-        false
-    }
-
-    /// Writes the iteration matrix G = ∂F/∂y + c_j·∂F/∂y′ into `jac` (n × n, every entry
-    /// written, zeros included). Only called when [`DaeModel::provides_jacobian`] is true.
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
-        let _ = (t, y, yp, c_j, jac);
-    }
-
-    /// Evaluates F(t, y, y′) into `out` and the iteration matrix G into `jac` at the same
-    /// point, as [`DaeModel::residual`] followed by [`DaeModel::jacobian`] (the default does
-    /// exactly that). A model whose residual and Jacobian share subexpressions (angles' sines,
-    /// mass-matrix entries) overrides it to compute them once; generated models do. The solver
-    /// calls it whenever it forms a new iteration matrix, which is always at a point where it
-    /// also needs F. Only called when [`DaeModel::provides_jacobian`] is true.
-    fn residual_and_jacobian(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        c_j: f64,
-        out: &mut [f64],
-        jac: MatMut<'_, f64>,
-    ) {
-        self.residual(t, y, yp, out);
-        self.jacobian(t, y, yp, c_j, jac);
-    }
-
-    /// Writes ∂F/∂y and ∂F/∂y′ separately (each n × n, every entry written). Returns `false`
-    /// when the model does not provide them. Used by tools that inspect a model; the solver
-    /// needs only [`DaeModel::jacobian`].
-    fn jacobian_parts(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        dfdy: MatMut<'_, f64>,
-        dfdyp: MatMut<'_, f64>,
-    ) -> bool {
-        let _ = (t, y, yp, dfdy, dfdyp);
-        false
-    }
-
-    /// The structural non-zeros of G, when the model knows them.
-    fn sparsity(&self) -> Option<Sparsity> {
+    /// The model's analytic iteration matrix, if it has one: `Some(self)` for a model that
+    /// implements [`Jacobian`].
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
         None
     }
 
-    /// The split G = S + U Wᵀ of the iteration matrix, when the model provides one (see
-    /// [`LowRank`]); then [`DaeModel::low_rank_jacobian`] writes its parts. Only used together
-    /// with an analytic Jacobian ([`DaeModel::provides_jacobian`] true), which the solver still
-    /// calls where it needs G whole (consistent initial values).
-    fn low_rank(&self) -> Option<LowRank> {
-        None
-    }
-
-    /// Writes the split G = ∂F/∂y + c_j·∂F/∂y′ = S + U Wᵀ at (t, y, y′, c_j) into `parts`
-    /// (see [`LowRankParts`] for what must be written). S + U Wᵀ must equal what
-    /// [`DaeModel::jacobian`] writes, up to round-off. Only called when
-    /// [`DaeModel::low_rank`] returns a split.
-    fn low_rank_jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
-        let _ = (t, y, yp, c_j, parts);
+    /// The structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′, when known: the analytic
+    /// Jacobian's pattern by default. A model without an analytic Jacobian may state one so
+    /// that difference quotients are coloured (one residual per group of columns).
+    fn sparsity(&self) -> Option<Pattern> {
+        self.jacobian().map(Jacobian::pattern)
     }
 
     /// The number of named outputs.

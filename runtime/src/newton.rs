@@ -2,7 +2,9 @@
 //! G(y) = F(t_n, y, y′⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0, and the iteration matrix
 //! ∂F/∂y + c_j ∂F/∂y′ (analytic from the model, or by difference quotients). An analytic matrix
 //! is always formed together with the residual at the predictor, in one call of
-//! [`DaeModel::residual_and_jacobian`], so that a model can share their subexpressions.
+//! [`Jacobian::residual_and_values`], so that a model can share their subexpressions; a
+//! difference-quotient matrix costs one residual per group of structurally orthogonal columns
+//! of the model's pattern (Curtis–Powell–Reid, [`crate::Colouring`]).
 //!
 //! The rules follow IDA (`IDANls` and the `idaNls*` functions of ida_nls.c, and the dense
 //! difference-quotient Jacobian `idaLsDenseDQJac`): the matrix is re-formed on the first step,
@@ -15,6 +17,8 @@
 
 use crate::linear::ZeroPivot;
 use crate::model::DaeModel;
+#[cfg(doc)]
+use crate::model::{Jacobian, LowRankJacobian};
 use crate::solver::{Solver, UROUND, worst_component, wrms};
 
 /// Newton's convergence constant (IDA `epsNewt`).
@@ -105,7 +109,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             self.ee.fill(0.0);
             if !call_setup {
                 self.corrector_residual()?;
-            } else if self.model.provides_jacobian() {
+            } else if self.jacobian.is_some() {
                 // F and G at the same point: one call lets the model share their work.
                 self.residual_and_matrix()?;
             } else {
@@ -194,26 +198,25 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     }
 
     /// Evaluates F into `delta` and forms G at the predictor (yy, yp) in one model call
-    /// ([`DaeModel::residual_and_jacobian`]), then factorises G.
+    /// ([`Jacobian::residual_and_values`]), then factorises G.
     ///
     /// With the low-rank linear solver the model writes the split G = S + U Wᵀ instead
-    /// ([`DaeModel::low_rank_jacobian`], after its residual).
+    /// ([`LowRankJacobian::split_values`], after its residual).
     fn residual_and_matrix(&mut self) -> Result<(), StepFailure> {
         self.stats.residual_evals += 1;
         self.stats.jacobian_evals += 1;
-        if let Some(parts) = self.lin.split_mut() {
-            self.model
-                .residual(self.tn, &self.yy, &self.yp, &mut self.delta);
-            self.model
-                .low_rank_jacobian(self.tn, &self.yy, &self.yp, self.cj, parts);
-        } else {
-            self.model.residual_and_jacobian(
-                self.tn,
+        let (t, cj) = (self.tn, self.cj);
+        if let (Some(split), Some(parts)) = (self.low_rank, self.lin.split_mut()) {
+            self.model.residual(t, &self.yy, &self.yp, &mut self.delta);
+            split.split_values(t, &self.yy, &self.yp, cj, parts);
+        } else if let Some(jacobian) = self.jacobian {
+            jacobian.residual_and_values(
+                t,
                 &self.yy,
                 &self.yp,
-                self.cj,
+                cj,
                 &mut self.delta,
-                self.lin.matrix_mut(),
+                self.lin.values_mut(),
             );
         }
         if let Some(component) = first_non_finite(&self.delta) {
@@ -232,35 +235,49 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         self.lin.factor().map_err(StepFailure::Singular)
     }
 
-    /// Column j of G by one residual difference: y_j += Δ, y′_j += c_j Δ with
-    /// Δ = max(√u · max(|y_j|, |h y′_j|), 1/w_j), signed like h y′_j (IDA `idaLsDenseDQJac`).
+    /// G by difference quotients of F, one residual per group of structurally orthogonal
+    /// columns (`colouring`; a group of one column for a model without a pattern): every
+    /// column j of the group moves y_j += Δ_j, y′_j += c_j Δ_j with
+    /// Δ_j = max(√u · max(|y_j|, |h y′_j|), 1/w_j), signed like h y′_j (IDA
+    /// `idaLsDenseDQJac`), and the rows of column j in the pattern take their quotient from
+    /// the one residual (no other column of the group reaches those rows).
     fn difference_quotient_matrix(&mut self) -> Result<(), StepFailure> {
         let srur = UROUND.sqrt();
         let (hh, cj) = (self.hh, self.cj);
-        for j in 0..self.n {
-            let yj = self.yy[j];
-            let ypj = self.yp[j];
-            let mut inc = (srur * yj.abs().max((hh * ypj).abs())).max(1.0 / self.ewt[j]);
-            if hh * ypj < 0.0 {
-                inc = -inc;
+        for group in self.colouring.groups() {
+            for &j in group {
+                let yj = self.yy[j];
+                let ypj = self.yp[j];
+                let mut inc = (srur * yj.abs().max((hh * ypj).abs())).max(1.0 / self.ewt[j]);
+                if hh * ypj < 0.0 {
+                    inc = -inc;
+                }
+                // Make the increment exactly representable so that the quotient divides by
+                // the change actually made.
+                inc = (yj + inc) - yj;
+                self.dq_inc[j] = inc;
+                self.yy[j] = yj + inc;
+                self.yp[j] = ypj + cj * inc;
             }
-            // Make the increment exactly representable so that the quotient divides by the
-            // change actually made.
-            inc = (yj + inc) - yj;
-            self.yy[j] = yj + inc;
-            self.yp[j] = ypj + cj * inc;
             self.model
                 .residual(self.tn, &self.yy, &self.yp, &mut self.work);
             self.stats.jac_residual_evals += 1;
-            self.yy[j] = yj;
-            self.yp[j] = ypj;
+            // The matrix is formed at the predictor: restore it exactly.
+            for &j in group {
+                self.yy[j] = self.yy_pred[j];
+                self.yp[j] = self.yp_pred[j];
+            }
             if let Some(component) = first_non_finite(&self.work) {
                 return Err(StepFailure::NonFiniteResidual { component });
             }
-            let inv = 1.0 / inc;
-            let col = self.lin.column_mut(j);
-            for ((c, r), r0) in col.iter_mut().zip(&self.work).zip(&self.delta) {
-                *c = (r - r0) * inv;
+            let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
+            let values = self.lin.values_mut();
+            for &j in group {
+                let inv = 1.0 / self.dq_inc[j];
+                for k in col_ptr[j]..col_ptr[j + 1] {
+                    let row = row_idx[k];
+                    values[k] = (self.work[row] - self.delta[row]) * inv;
+                }
             }
         }
         Ok(())

@@ -11,8 +11,9 @@
 use crate::config::{BdfConfig, LinearSolverKind};
 use crate::error::SolveError;
 use crate::linear::LinearSolver;
-use crate::model::{DaeModel, StateKind};
+use crate::model::{DaeModel, Jacobian, LowRankJacobian, StateKind};
 use crate::newton::StepFailure;
+use crate::pattern::{Colouring, Pattern};
 use crate::roots::{RootEvent, RootFunctions, RootState};
 use crate::stats::Statistics;
 
@@ -116,6 +117,17 @@ pub struct Solver<'m, M: DaeModel + ?Sized = dyn DaeModel> {
     pub(crate) delta: Vec<f64>,
     pub(crate) work: Vec<f64>,
     pub(crate) lin: LinearSolver,
+    /// The model's analytic iteration matrix, if it has one.
+    pub(crate) jacobian: Option<&'m dyn Jacobian>,
+    /// Its split G = S + U Wᵀ, when the low-rank linear solver uses it.
+    pub(crate) low_rank: Option<&'m dyn LowRankJacobian>,
+    /// The order in which G's values are written: the model's pattern, or every entry.
+    pub(crate) pattern: Pattern,
+    /// The groups of structurally orthogonal columns of `pattern`, for difference quotients
+    /// (only formed for a model without an analytic Jacobian).
+    pub(crate) colouring: Colouring,
+    /// The increment of every column of the last difference quotients.
+    pub(crate) dq_inc: Vec<f64>,
     pub(crate) stats: Statistics,
     t_out: f64,
     y_out: Vec<f64>,
@@ -201,23 +213,44 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             .map(|i| model.state_kind(i) == StateKind::Differential)
             .collect();
         let max_order = config.fixed_order.unwrap_or(config.max_order);
+        let jacobian = model.jacobian();
+        // An analytic Jacobian writes its values in its own pattern's order.
+        let known = match jacobian {
+            Some(jacobian) => Some(jacobian.pattern()),
+            None => model.sparsity(),
+        };
+        if let Some(pattern) = &known
+            && pattern.n() != n
+        {
+            return Err(SolveError::PatternMismatch {
+                expected: n,
+                found: pattern.n(),
+            });
+        }
+        let pattern = known.clone().unwrap_or_else(|| Pattern::dense(n));
+        let split = jacobian.and_then(|jacobian| jacobian.low_rank());
+        let mut low_rank = None;
         let lin = match config.linear_solver {
             LinearSolverKind::Dense => None,
-            LinearSolverKind::Sparse => model
-                .sparsity()
-                .and_then(|pattern| LinearSolver::sparse(n, &pattern)),
-            LinearSolverKind::Auto if n >= SPARSE_AUTO_MIN_STATES => model
-                .sparsity()
-                .and_then(|pattern| LinearSolver::sparse_if_it_pays(n, &pattern)),
+            LinearSolverKind::Sparse => known.as_ref().and_then(LinearSolver::sparse),
+            LinearSolverKind::Auto if n >= SPARSE_AUTO_MIN_STATES => {
+                known.as_ref().and_then(LinearSolver::sparse_if_it_pays)
+            }
             LinearSolverKind::Auto => None,
             // The split is only formed analytically (see `newton.rs`).
-            LinearSolverKind::LowRank => model
-                .provides_jacobian()
-                .then(|| model.low_rank())
-                .flatten()
-                .and_then(|structure| LinearSolver::low_rank(n, &structure)),
+            LinearSolverKind::LowRank => split.and_then(|split| {
+                let lin = LinearSolver::low_rank(&pattern, &split.split())?;
+                low_rank = Some(split);
+                Some(lin)
+            }),
         }
-        .unwrap_or_else(|| LinearSolver::dense(n));
+        .unwrap_or_else(|| LinearSolver::dense(&pattern));
+        // Difference quotients: one residual per group of structurally orthogonal columns when
+        // the pattern is known, one per column otherwise.
+        let colouring = match (jacobian, &known) {
+            (None, Some(pattern)) => Colouring::of(pattern),
+            _ => Colouring::singletons(n),
+        };
         let mut kappa = [0.0; N_PHI];
         let mut error_scale = [1.0; N_PHI];
         for order in 1..=MAX_ORDER {
@@ -272,6 +305,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             delta: vec![0.0; n],
             work: vec![0.0; n],
             lin,
+            jacobian,
+            low_rank,
+            pattern,
+            colouring,
+            dq_inc: vec![0.0; n],
             stats: Statistics::default(),
             t_out: t0,
             y_out: vec![0.0; n],

@@ -3,10 +3,11 @@
 //! (the test harness's own thread allocates at random moments while a test runs, which made a
 //! process-wide counter fail one run in five), and a reallocation counts as an allocation.
 
+#[macro_use]
 mod common;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Solver, StepOutcome};
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver, StepOutcome};
 
 /// A 10-state stiff linear chain y_i′ = −(i + 1)^2 y_i + y_{i−1}.
 struct Chain {
@@ -28,10 +29,13 @@ impl DaeModel for Chain {
             out[i] = yp[i] + k * y[i] - coupling;
         }
     }
-    fn provides_jacobian(&self) -> bool {
-        self.jacobian
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        self.jacobian.then_some(self as &dyn Jacobian)
     }
-    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Chain {
+    fn dense_jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         for i in 0..10 {
             for j in 0..10 {
                 jac[(i, j)] = 0.0;
@@ -43,6 +47,8 @@ impl DaeModel for Chain {
         }
     }
 }
+
+dense_jacobian!(Chain);
 
 /// Sets the solver up (allowed to allocate), then counts allocations while it steps.
 fn allocations_while_stepping(model: &dyn DaeModel, config: &BdfConfig, outputs: &[f64]) -> u64 {

@@ -1,12 +1,13 @@
 //! Root finding, consistent initial values, stop times, step limits and every error the solver
 //! reports (with their exact messages).
 
+#[macro_use]
 mod common;
 
 use faer::MatMut;
 use runtime::{
-    Atol, BdfConfig, DaeModel, RootDirection, RootFunctions, SolveError, Solver, StateKind,
-    StepOutcome, solve, solve_with_roots,
+    Atol, BdfConfig, DaeModel, Jacobian, RootDirection, RootFunctions, SolveError, Solver,
+    StateKind, StepOutcome, solve, solve_with_roots,
 };
 
 /// A model from a residual closure, with optional algebraic components and a Jacobian.
@@ -319,16 +320,28 @@ fn a_singular_iteration_matrix_is_reported_with_the_pivot() {
             out[0] = yp[0] + y[0];
             out[1] = y[1] * y[1] * y[1];
         }
-        fn provides_jacobian(&self) -> bool {
-            true
+        fn jacobian(&self) -> Option<&dyn Jacobian> {
+            Some(self)
         }
-        fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+    }
+
+    impl Degenerate {
+        fn dense_jacobian(
+            &self,
+            _t: f64,
+            y: &[f64],
+            _yp: &[f64],
+            c_j: f64,
+            mut jac: MatMut<'_, f64>,
+        ) {
             jac[(0, 0)] = c_j + 1.0;
             jac[(0, 1)] = 0.0;
             jac[(1, 0)] = 0.0;
             jac[(1, 1)] = 3.0 * y[1] * y[1];
         }
     }
+
+    dense_jacobian!(Degenerate);
     let config = BdfConfig {
         calc_ic: false,
         initial_step: Some(0.1),

@@ -3,7 +3,10 @@
 //! remaining round-off relative to y′ itself, not to atol (a regression: a motor started at
 //! rest with currents rising at 1e5 A/s and atol = 1e-10 was reported inconsistent).
 
-use runtime::{Atol, BdfConfig, DaeModel, Solver};
+#[macro_use]
+mod common;
+
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver};
 
 /// Three coupled inductive circuits L·i′ + R·i = u with mutual inductance, started from rest.
 struct Coils;
@@ -28,11 +31,20 @@ impl DaeModel for Coils {
         }
     }
 
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
+}
 
-    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: faer::MatMut<'_, f64>) {
+impl Coils {
+    fn dense_jacobian(
+        &self,
+        _t: f64,
+        _y: &[f64],
+        _yp: &[f64],
+        c_j: f64,
+        mut jac: faer::MatMut<'_, f64>,
+    ) {
         for k in 0..3 {
             for j in 0..3 {
                 let inductance = if j == k { L_SELF } else { L_MUTUAL };
@@ -41,6 +53,8 @@ impl DaeModel for Coils {
         }
     }
 }
+
+dense_jacobian!(Coils);
 
 #[test]
 fn large_initial_rates_with_a_tiny_atol_are_consistent() {

@@ -5,6 +5,7 @@
 //! (`common::work_at_ida_accuracy`). The report (`bench`'s `report`, BENCHMARKS.md) prints the
 //! same rows.
 
+#[macro_use]
 mod common;
 
 use runtime::{BdfConfig, Formula};

@@ -5,10 +5,11 @@
 // Dense matrix arithmetic reads more clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+#[macro_use]
 mod common;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Formula, LinearSolverKind, Solver, solve};
+use runtime::{Atol, BdfConfig, DaeModel, Formula, Jacobian, LinearSolverKind, Solver, solve};
 
 /// z′ = S A S⁻¹ z with A block diagonal of five damped rotations [[−a, w], [−w, −a]] and
 /// S = I + ½ (superdiagonal): a coupled, stiff (a up to 1000) 10-state system whose solution
@@ -88,10 +89,13 @@ impl DaeModel for Linear10 {
             out[i] = yp[i] - (0..10).map(|j| self.m[i][j] * y[j]).sum::<f64>();
         }
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Linear10 {
+    fn dense_jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         for i in 0..10 {
             for j in 0..10 {
                 jac[(i, j)] = -self.m[i][j] + if i == j { c_j } else { 0.0 };
@@ -99,6 +103,8 @@ impl DaeModel for Linear10 {
         }
     }
 }
+
+dense_jacobian!(Linear10);
 
 fn max_abs_error(y: &[f64], exact: &[f64]) -> f64 {
     y.iter()
@@ -155,13 +161,18 @@ impl DaeModel for Forced {
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         out[0] = yp[0] + 10.0 * (y[0] - t.sin()) - t.cos();
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Forced {
+    fn dense_jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         jac[(0, 0)] = 10.0 + c_j;
     }
 }
+
+dense_jacobian!(Forced);
 
 /// The end of the [`Forced`] runs.
 const FORCED_T_END: f64 = 5.0;
@@ -326,6 +337,46 @@ fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
     );
 }
 
+/// Difference quotients on a known pattern: the heat equation's tridiagonal G is coloured into
+/// three groups of columns, so every matrix costs three residuals instead of n (Curtis, Powell &
+/// Reid), and the run matches the analytic-Jacobian run closely (the quotients of a linear
+/// residual are exact up to round-off) and the closed form.
+#[test]
+fn coloured_difference_quotients_cost_three_residuals_per_matrix_on_a_tridiagonal_pattern() {
+    let n = 200;
+    let heat = common::Heat { n };
+    let coloured = common::PatternOnly(common::Heat { n });
+    let config = BdfConfig {
+        rtol: 1e-8,
+        atol: Atol::Scalar(1e-10),
+        linear_solver: LinearSolverKind::Sparse,
+        ..BdfConfig::default()
+    };
+    let times = [0.02, 0.05];
+    let analytic = solve(&heat, 0.0, 0.05, &times, &config).expect("solves");
+    let dq = solve(&coloured, 0.0, 0.05, &times, &config).expect("solves");
+    let stats = &dq.statistics;
+    assert!(stats.jacobian_evals > 0);
+    assert_eq!(
+        stats.jac_residual_evals,
+        3 * stats.jacobian_evals,
+        "{stats}"
+    );
+    assert_eq!(analytic.statistics.jac_residual_evals, 0);
+    for (k, &t) in times.iter().enumerate() {
+        let exact = heat.exact(t);
+        let scale = exact.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(
+            max_abs_error(&dq.y[k + 1], &exact) < 1e-6 * scale,
+            "t = {t}"
+        );
+        assert!(
+            max_abs_error(&dq.y[k + 1], &analytic.y[k + 1]) < 1e-8 * scale,
+            "t = {t}"
+        );
+    }
+}
+
 /// The heat equation with a full pattern reported (every entry "structurally non-zero"): the
 /// LU factors of such a pattern fill the whole triangle, so the automatic choice must keep
 /// the dense LU; asking for the sparse one still gets it.
@@ -342,20 +393,31 @@ fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
         fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
             self.0.residual(t, y, yp, out);
         }
-        fn provides_jacobian(&self) -> bool {
-            true
-        }
-        fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, jac: MatMut<'_, f64>) {
-            self.0.jacobian(t, y, yp, c_j, jac);
-        }
-        fn sparsity(&self) -> Option<runtime::Sparsity> {
-            let n = self.n_states();
-            Some(runtime::Sparsity {
-                n,
-                entries: (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect(),
-            })
+        fn jacobian(&self) -> Option<&dyn Jacobian> {
+            Some(self)
         }
     }
+
+    impl FullPattern {
+        fn dense_jacobian(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            c_j: f64,
+            mut jac: MatMut<'_, f64>,
+        ) {
+            let pattern = self.0.pattern();
+            let mut values = vec![0.0; pattern.nnz()];
+            self.0.values(t, y, yp, c_j, &mut values);
+            jac.fill(0.0);
+            for ((i, j), v) in pattern.entries().zip(values) {
+                jac[(i, j)] = v;
+            }
+        }
+    }
+
+    dense_jacobian!(FullPattern);
     let model = FullPattern(common::Heat { n: 100 });
     let uses_sparse = |kind: LinearSolverKind| {
         let config = BdfConfig {

@@ -5,8 +5,8 @@
 
 use faer::MatMut;
 use runtime::{
-    Atol, BdfConfig, DaeModel, LinearSolverKind, LowRank, LowRankParts, Solver, Sparsity,
-    StepOutcome,
+    Atol, BdfConfig, DaeModel, Jacobian, LinearSolverKind, LowRank, LowRankJacobian, LowRankParts,
+    Pattern, Solver, StepOutcome,
 };
 
 const N: usize = 12;
@@ -37,15 +37,19 @@ fn stiffness(i: usize, j: usize) -> f64 {
     }
 }
 
+/// The tridiagonal pattern of S.
+fn tridiagonal() -> Pattern {
+    Pattern::from_entries(
+        N,
+        (0..N).flat_map(|i| (i.saturating_sub(1)..(i + 2).min(N)).map(move |j| (i, j))),
+    )
+    .expect("in range")
+}
+
 impl Coupled {
-    /// S at (y, c_j) into `s` (every entry written).
-    fn write_s(y: &[f64], c_j: f64, mut s: MatMut<'_, f64>) {
-        for i in 0..N {
-            for j in 0..N {
-                s[(i, j)] = stiffness(i, j);
-            }
-            s[(i, i)] += 0.3 * y[i] * y[i] + c_j;
-        }
+    /// S at (y, c_j), entry (i, j).
+    fn s(y: &[f64], c_j: f64, i: usize, j: usize) -> f64 {
+        stiffness(i, j) + if i == j { 0.3 * y[i] * y[i] + c_j } else { 0.0 }
     }
 }
 
@@ -69,41 +73,48 @@ impl DaeModel for Coupled {
         out[0] += b_y;
         out[1] -= (5.0 * t).sin();
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
-        Self::write_s(y, c_j, jac.as_mut());
+}
+
+impl Jacobian for Coupled {
+    fn pattern(&self) -> Pattern {
+        Pattern::dense(N)
+    }
+    fn values(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, values: &mut [f64]) {
+        let mut jac = MatMut::from_column_major_slice_mut(values, N, N);
         for i in 0..N {
             for j in 0..N {
-                jac[(i, j)] += c_j * a(i) * a(j);
+                jac[(i, j)] = Self::s(y, c_j, i, j) + c_j * a(i) * a(j);
             }
         }
         for j in 0..N {
             jac[(0, j)] += b(j);
         }
     }
-    fn low_rank(&self) -> Option<LowRank> {
-        self.split.then(|| LowRank {
-            sparsity: Sparsity {
-                n: N,
-                entries: (0..N)
-                    .flat_map(|i| (i.saturating_sub(1)..(i + 2).min(N)).map(move |j| (i, j)))
-                    .collect(),
-            },
-            rank: 2,
-        })
+    fn low_rank(&self) -> Option<&dyn LowRankJacobian> {
+        self.split.then_some(self as &dyn LowRankJacobian)
     }
-    fn low_rank_jacobian(
-        &self,
-        _t: f64,
-        y: &[f64],
-        _yp: &[f64],
-        c_j: f64,
-        parts: LowRankParts<'_>,
-    ) {
+}
+
+impl LowRankJacobian for Coupled {
+    fn split(&self) -> LowRank {
+        LowRank {
+            pattern: tridiagonal(),
+            rank: 2,
+        }
+    }
+    fn split_values(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
         let LowRankParts { s, mut u, mut w } = parts;
-        Self::write_s(y, c_j, s);
+        // Column by column, rows ascending (the pattern's order), without allocating.
+        let mut k = 0;
+        for j in 0..N {
+            for i in j.saturating_sub(1)..(j + 2).min(N) {
+                s[k] = Self::s(y, c_j, i, j);
+                k += 1;
+            }
+        }
         for i in 0..N {
             u[(i, 0)] = c_j * a(i);
             w[(i, 0)] = a(i);

@@ -1,6 +1,7 @@
 //! Robertson's problem as an ODE and as an index-1 DAE, on [0, 1e5] and on the Test Set's
 //! [0, 1e11], at three tolerances, against references and SUNDIALS IDA's work counts.
 
+#[macro_use]
 mod common;
 
 use common::{check, robertson};

@@ -245,7 +245,7 @@ fn dense_lu_table() -> Vec<(Duration, Duration)> {
             let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
             let dim = hand.n_states();
             let mut jac = Mat::<f64>::zeros(dim, dim);
-            hand.jacobian(t, &y, &yp, 1e3, jac.as_mut());
+            measure::dense_jacobian(&hand, t, &y, &yp, 1e3, jac.as_mut());
             dense_lu_times(jac.as_ref())
         })
         .collect()
@@ -268,7 +268,7 @@ fn per_call_table(
          process (later, after the compiler and the tape interpreter had run, the LU of \
          n = 134 took 3–6× as long, an effect of where its storage lands in memory). gen.: the generated code \
          (`bench::measure::generated_frms`: N = 1 … 6 built into `models`, N ≥ 8 by \
-         `bench/build.rs`). \"F & G gen.\" is its one-pass `residual_and_jacobian`, the call \
+         `bench/build.rs`). \"F & G gen.\" is its one-pass `Jacobian::residual_and_values`, the call \
          the solver makes whenever it forms G (the residual's and G's common subexpressions \
          computed once), against the hand-written residual plus G; the generated G alone is \
          that same call.\n\n\
@@ -284,7 +284,6 @@ fn per_call_table(
         let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
-        let mut jac = Mat::<f64>::zeros(dim, dim);
         let res = |m: &dyn DaeModel, out: &mut [f64]| {
             per_call(15, || m.residual(std::hint::black_box(t), &y, &yp, out))
         };
@@ -292,22 +291,27 @@ fn per_call_table(
         let res_hand = res(&hand, &mut out);
         let res_tape = res(&tape, &mut out);
         let res_gen = generated.as_ref().map(|g| res(g.as_ref(), &mut out));
-        let mut jac_time = |m: &dyn DaeModel| {
+        // G's values in each model's pattern order, into storage sized once.
+        let jac_time = |m: &dyn DaeModel| {
+            let jacobian = m.jacobian().expect("an analytic Jacobian");
+            let mut values = vec![0.0; jacobian.pattern().nnz()];
             per_call(15, || {
-                m.jacobian(std::hint::black_box(t), &y, &yp, 1e3, jac.as_mut())
+                jacobian.values(std::hint::black_box(t), &y, &yp, 1e3, &mut values)
             })
         };
         let jac_hand = jac_time(&hand);
         let jac_tape = jac_time(&tape);
         let both_gen = generated.as_ref().map(|g| {
+            let jacobian = g.jacobian().expect("an analytic Jacobian");
+            let mut values = vec![0.0; jacobian.pattern().nnz()];
             per_call(15, || {
-                g.residual_and_jacobian(
+                jacobian.residual_and_values(
                     std::hint::black_box(t),
                     &y,
                     &yp,
                     1e3,
                     &mut out,
-                    jac.as_mut(),
+                    &mut values,
                 )
             })
         });
@@ -582,7 +586,7 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
             .into_iter()
             .map(|e| system.pool.node(e).children().count().saturating_sub(1))
             .sum();
-        let entries = tape.sparsity().map_or(0, |s| s.entries.len());
+        let entries = tape.sparsity().map_or(0, |s| s.nnz());
         let gen_options = codegen::GenerateOptions {
             source_path: "models/frms.lm".into(),
         };

@@ -1,11 +1,12 @@
-//! The generated model's split G = S + U Wᵀ (`DaeModel::low_rank` and
-//! `DaeModel::low_rank_jacobian`), from the split that `crate::low_rank` found.
+//! The generated model's split G = S + U Wᵀ (its `runtime::LowRankJacobian` implementation),
+//! from the split that `crate::low_rank` found.
 //!
 //! This module owns the shape of those two functions and of the `LOW_RANK_*` constants: the
 //! pattern and rank are static data, and the one evaluation function lowers S's entries and
 //! U's and W's entries together, so that the CSE of `emit` shares their subexpressions (the
-//! hub itself, the sines of the motor angle). S, U and W are zero-filled first, so S is zero
-//! outside its pattern and U, W are zero where no entry is written. It knows nothing of how
+//! hub itself, the sines of the motor angle). S's values are written in its pattern's order
+//! (compressed sparse columns); U and W are zero-filled first, so they are zero where no
+//! entry is written. It knows nothing of how
 //! the split was found.
 
 use model_dsl::expr::ExprId;
@@ -14,32 +15,42 @@ use quote::quote;
 
 use super::{Generator, Signature};
 use crate::emit::Named;
+use crate::jacobian::compressed_columns;
 use crate::low_rank::{Coupling, LowRankSplit, Term};
 
+/// S's entries (row, column) in its pattern's order: column by column, rows ascending.
+fn s_order(split: &LowRankSplit) -> Vec<(usize, usize)> {
+    let mut order: Vec<(usize, usize)> = split.s.iter().map(|e| (e.col, e.row)).collect();
+    order.sort_unstable();
+    order.dedup();
+    order.into_iter().map(|(col, row)| (row, col)).collect()
+}
+
 impl Generator<'_> {
-    /// The `LOW_RANK_SPARSITY` and `LOW_RANK` constants, or nothing without a split.
+    /// The `LOW_RANK_*` constants (S's pattern in compressed sparse columns and the rank), or
+    /// nothing without a split.
     pub(super) fn low_rank_constants(&self) -> TokenStream {
         let Some(split) = &self.low_rank else {
             return quote! {};
         };
         let rank = Literal::usize_unsuffixed(split.terms.len());
-        let entries = split.s.iter().map(|e| {
-            let (r, c) = (
-                Literal::usize_unsuffixed(e.row),
-                Literal::usize_unsuffixed(e.col),
-            );
-            quote! { (#r, #c) }
-        });
+        let (col_ptr, rows) = compressed_columns(self.n_states(), s_order(split).into_iter());
+        let nnz = Literal::usize_unsuffixed(rows.len());
+        let col_ptr = col_ptr.into_iter().map(Literal::usize_unsuffixed);
+        let rows = rows.into_iter().map(Literal::usize_unsuffixed);
         quote! {
-            /// The structural non-zeros (row, column) of S in the split G = S + U Wᵀ, row-major.
-            pub const LOW_RANK_SPARSITY: &[(usize, usize)] = &[#(#entries),*];
+            /// The number of structural non-zeros of S in the split G = S + U Wᵀ.
+            pub const LOW_RANK_NNZ: usize = #nnz;
+            /// S's pattern in compressed sparse columns (as `PATTERN_COLUMNS`).
+            pub const LOW_RANK_COLUMNS: [usize; N_STATES + 1] = [#(#col_ptr),*];
+            /// The row of every structural non-zero of S, column by column.
+            pub const LOW_RANK_ROWS: [usize; LOW_RANK_NNZ] = [#(#rows),*];
             /// The rank r of the split: the number of columns of U and W.
             pub const LOW_RANK: usize = #rank;
         }
     }
 
-    /// `low_rank` and `low_rank_jacobian`, or nothing without a split (the trait's defaults
-    /// then say there is none).
+    /// The `runtime::LowRankJacobian` implementation, or nothing without a split.
     pub(super) fn low_rank_functions(&self) -> TokenStream {
         let Some(split) = &self.low_rank else {
             return quote! {};
@@ -47,17 +58,22 @@ impl Generator<'_> {
         let blank = self.comments.blank();
         let evaluation = self.low_rank_jacobian(split);
         quote! {
-            fn low_rank(&self) -> ::core::option::Option<::runtime::LowRank> {
-                ::core::option::Option::Some(::runtime::LowRank {
-                    sparsity: ::runtime::Sparsity {
-                        n: N_STATES,
-                        entries: LOW_RANK_SPARSITY.to_vec(),
-                    },
-                    rank: LOW_RANK,
-                })
-            }
             #blank
-            #evaluation
+            impl ::runtime::LowRankJacobian for Model {
+                fn split(&self) -> ::runtime::LowRank {
+                    ::runtime::LowRank {
+                        pattern: ::runtime::Pattern::new(
+                            N_STATES,
+                            LOW_RANK_COLUMNS.to_vec(),
+                            LOW_RANK_ROWS.to_vec(),
+                        )
+                        .expect("the generated pattern is valid compressed sparse columns"),
+                        rank: LOW_RANK,
+                    }
+                }
+                #blank
+                #evaluation
+            }
         }
     }
 
@@ -95,13 +111,14 @@ impl Generator<'_> {
                     .to_owned(),
             ),
         );
+        let order = s_order(split);
         for entry in &split.s {
             let value = next();
-            let (r, c) = (
-                Literal::usize_unsuffixed(entry.row),
-                Literal::usize_unsuffixed(entry.col),
-            );
-            writes.push(quote! { parts.s[(#r, #c)] = #value; });
+            let k = order
+                .binary_search_by_key(&(entry.col, entry.row), |&(row, col)| (col, row))
+                .expect("every entry of S is in its pattern");
+            let k = Literal::usize_unsuffixed(k);
+            writes.push(quote! { parts.s[#k] = #value; });
         }
         for (k, term) in split.terms.iter().enumerate() {
             writes.push(self.comments.marker(self.coupling_comment(k, term)));
@@ -119,7 +136,7 @@ impl Generator<'_> {
         }
         let c_j_binding = self.c_j_binding(&roots);
         quote! {
-            fn low_rank_jacobian(
+            fn split_values(
                 &self,
                 t: f64,
                 y: &[f64],
@@ -129,8 +146,7 @@ impl Generator<'_> {
             ) {
                 if y.len() != N_STATES
                     || yp.len() != N_STATES
-                    || parts.s.nrows() != N_STATES
-                    || parts.s.ncols() != N_STATES
+                    || parts.s.len() != LOW_RANK_NNZ
                     || parts.u.nrows() != N_STATES
                     || parts.u.ncols() != LOW_RANK
                     || parts.w.nrows() != N_STATES
@@ -141,7 +157,6 @@ impl Generator<'_> {
                     parts.w.fill(f64::NAN);
                     return;
                 }
-                parts.s.fill(0.0);
                 parts.u.fill(0.0);
                 parts.w.fill(0.0);
                 #c_j_binding

@@ -59,25 +59,15 @@ pub mod functions {
         ::runtime::StateKind::Differential,
         ::runtime::StateKind::Differential,
     ];
-    /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
-    pub const SPARSITY: &[(usize, usize)] = &[
-        (0, 0),
-        (0, 2),
-        (1, 1),
-        (1, 3),
-        (2, 0),
-        (2, 1),
-        (2, 2),
-        (2, 3),
-        (3, 0),
-        (3, 1),
-        (3, 2),
-        (3, 3),
-        (4, 0),
-        (4, 1),
-        (4, 2),
-        (4, 3),
-        (4, 4),
+    /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
+    pub const NNZ: usize = 17;
+    /// G's pattern in compressed sparse columns: the rows of column j are
+    /// `PATTERN_ROWS[PATTERN_COLUMNS[j]..PATTERN_COLUMNS[j + 1]]`, ascending, and
+    /// value k of `Jacobian::values` belongs to row `PATTERN_ROWS[k]`.
+    pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [0, 4, 8, 12, 16, 17];
+    /// The row of every structural non-zero of G, column by column.
+    pub const PATTERN_ROWS: [usize; NNZ] = [
+        0, 2, 3, 4, 1, 2, 3, 4, 0, 2, 3, 4, 1, 2, 3, 4, 4,
     ];
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
@@ -217,19 +207,19 @@ pub mod functions {
             let d_16 = -0.5 * m * d_l2;
             let d_c_inv_v0 = c * d_inv_v0;
             let d_18 = -0.5 * tau * d_inv_w0;
+            let d_19 = -2.0 * m * l;
             let d_neg_c_inv_v03 = -c / v0.powi(3);
-            let d_20 = 2.0 * c * d_inv_v0;
-            let d_21 = 0.5 * c * d_inv_v0;
-            let d_22 = -0.5 * F0 * d_inv_b;
+            let d_21 = 2.0 * c * d_inv_v0;
+            let d_22 = 0.5 * c * d_inv_v0;
             let d_23 = -2.0 * t_296 * kt;
             let d_neg_l_kt = -l * kt;
             let d_l2_kt = d_l2 * kt;
             let d_m_l_g = m * l * g;
-            let d_27 = -2.0 * l * kt;
+            let d_27 = 2.0 * t_296 * kt;
             let d_neg_l2_kt = -d_l2 * kt;
+            let d_29 = -0.5 * F0 * d_inv_b;
+            let d_30 = -2.0 * l * kt;
             let d_l_kt = l * kt;
-            let d_30 = -2.0 * m * l;
-            let d_31 = 2.0 * t_296 * kt;
             let d_32 = 2.0 * l * kt;
             let d_k_a = k * a;
             self.derived = [
@@ -252,8 +242,8 @@ pub mod functions {
                 d_16,
                 d_c_inv_v0,
                 d_18,
+                d_19,
                 d_neg_c_inv_v03,
-                d_20,
                 d_21,
                 d_22,
                 d_23,
@@ -262,9 +252,9 @@ pub mod functions {
                 d_m_l_g,
                 d_27,
                 d_neg_l2_kt,
-                d_l_kt,
+                d_29,
                 d_30,
-                d_31,
+                d_l_kt,
                 d_32,
                 d_k_a,
             ];
@@ -400,10 +390,10 @@ pub mod functions {
             let d_m_l2 = self.derived[10];
             let d_neg_m_l = self.derived[15];
             let d_c_inv_v0 = self.derived[17];
-            let d_21 = self.derived[21];
+            let d_22 = self.derived[22];
             let d_neg_l_kt = self.derived[24];
             let d_m_l_g = self.derived[26];
-            let d_l_kt = self.derived[29];
+            let d_l_kt = self.derived[31];
             let d_k_a = self.derived[33];
             let y_x = y[0];
             let yp_x = yp[0];
@@ -435,7 +425,7 @@ pub mod functions {
             out[2] = -F0 * t_81 + F0 * t_88 + d_0 * yp_der_x + d_m_l * yp_der_phi * t_21
                 + d_neg_m_l * y_der_phi.powi(2) * t_50 + d_neg_l_kt * t_50 * t_54 * t_142
                 + d_k_a * (y_x * d_inv_a).sinh() + y_der_x * c * t_64
-                + d_21 * t_14 * t_152;
+                + d_22 * t_14 * t_152;
             // equation of motion of phi
             out[3] = 0.1 * tau * t_111 - 0.5 * tau * t_106 + d_m_l * yp_der_x * t_21
                 + d_m_l2 * yp_der_phi + d_m_l_g * t_50
@@ -446,328 +436,8 @@ pub mod functions {
                 + 0.1 * y_der_phi * (tau * t_111 - 5.0 * tau * t_106) + yp_W_supplied;
         }
 
-        fn provides_jacobian(&self) -> bool {
-            true
-        }
-
-        fn jacobian(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            c_j: f64,
-            jac: ::faer::MatMut<'_, f64>,
-        ) {
-            let mut out = [0.0; N_STATES];
-            self.residual_and_jacobian(t, y, yp, c_j, &mut out, jac);
-        }
-
-        fn residual_and_jacobian(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            c_j: f64,
-            out: &mut [f64],
-            mut jac: ::faer::MatMut<'_, f64>,
-        ) {
-            if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES
-                || jac.nrows() != N_STATES || jac.ncols() != N_STATES
-            {
-                out.fill(f64::NAN);
-                jac.fill(f64::NAN);
-                return;
-            }
-            jac.fill(0.0);
-            let l = self.params.l;
-            let k = self.params.k;
-            let a = self.params.a;
-            let c = self.params.c;
-            let tau = self.params.tau;
-            let F0 = self.params.F0;
-            let omega = self.params.omega;
-            let phi0 = self.params.phi0;
-            // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
-            let d_m_l = self.derived[1];
-            let d_l2 = self.derived[2];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_neg_m_l = self.derived[15];
-            let d_c_inv_v0 = self.derived[17];
-            let d_18 = self.derived[18];
-            let d_neg_c_inv_v03 = self.derived[19];
-            let d_20 = self.derived[20];
-            let d_21 = self.derived[21];
-            let d_22 = self.derived[22];
-            let d_23 = self.derived[23];
-            let d_neg_l_kt = self.derived[24];
-            let d_l2_kt = self.derived[25];
-            let d_m_l_g = self.derived[26];
-            let d_27 = self.derived[27];
-            let d_neg_l2_kt = self.derived[28];
-            let d_l_kt = self.derived[29];
-            let d_30 = self.derived[30];
-            let d_31 = self.derived[31];
-            let d_32 = self.derived[32];
-            let d_k_a = self.derived[33];
-            let y_x = y[0];
-            let yp_x = yp[0];
-            let y_phi = y[1];
-            let yp_phi = yp[1];
-            let y_der_x = y[2];
-            let yp_der_x = yp[2];
-            let y_der_phi = y[3];
-            let yp_der_phi = yp[3];
-            let yp_W_supplied = yp[4];
-            let t_14 = y_der_x.powi(2);
-            let t_21 = y_phi.cos();
-            let t_28 = y_der_phi.powi(2);
-            let t_42 = y_x * d_inv_a;
-            let t_50 = y_phi.sin();
-            let t_53 = y_x + l + a;
-            let t_54 = (l * t_50).atan2(t_53);
-            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
-            let t_81 = (omega * t).sin();
-            let t_86 = (y_x * d_inv_b).tanh();
-            let t_88 = (0.5 * t_86).asin();
-            let t_89 = F0 * t_88;
-            let t_99 = (y_der_phi * d_inv_w0).tanh();
-            let t_106 = 2.0 * (0.5 * t_99).acos() - ::core::f64::consts::PI;
-            let t_110 = y_phi - phi0;
-            let t_111 = t_110.sinh();
-            let t_115 = 0.1 * tau * t_111;
-            let t_138 = t_53.powi(2);
-            let t_139 = t_50.powi(2);
-            let t_141 = t_138 + d_l2 * t_139;
-            let t_142 = 1.0 / t_141;
-            let t_151 = t_14 * d_inv_v02 + 1.0;
-            let t_152 = 1.0 / t_151;
-            let t_154 = y_der_x * c * t_64;
-            let t_155 = d_21 * t_14 * t_152;
-            let t_163 = -F0 * t_81;
-            let t_189 = -0.5 * tau * t_106;
-            let t_281 = 1.0 / t_141.powi(2);
-            let t_294 = d_neg_l2_kt * t_21 * t_50 * t_53 * t_281;
-            let t_306 = t_21.powi(2);
-            let t_314 = t_86.powi(2);
-            let t_317 = t_314 - 1.0;
-            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
-            let t_339 = c * t_64;
-            let t_345 = d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
-            let t_348 = d_20 * y_der_x * t_152;
-            let t_354 = d_m_l * t_21 * c_j;
-            let t_356 = t_110.cosh();
-            let t_362 = t_99.powi(2);
-            let t_365 = t_362 - 1.0;
-            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
-            // kinematic equation of x
-            out[0] = -y_der_x + yp_x;
-            // kinematic equation of phi
-            out[1] = -y_der_phi + yp_phi;
-            // equation of motion of x
-            out[2] = t_163 + t_89 + d_0 * yp_der_x + d_m_l * yp_der_phi * t_21
-                + d_neg_m_l * t_28 * t_50 + d_neg_l_kt * t_50 * t_54 * t_142
-                + d_k_a * t_42.sinh() + t_154 + t_155;
-            // equation of motion of phi
-            out[3] = t_115 + t_189 + d_m_l * yp_der_x * t_21 + d_m_l2 * yp_der_phi
-                + d_m_l_g * t_50 + d_l_kt * t_21 * t_53 * t_54 * t_142;
-            // supplied work
-            out[4] = -y_der_x * (F0 * t_81 - F0 * t_88)
-                + 0.5 * y_der_x * (2.0 * y_der_x * c * t_64 + d_c_inv_v0 * t_14 * t_152)
-                + 0.1 * y_der_phi * (tau * t_111 - 5.0 * tau * t_106) + yp_W_supplied;
-            // c_j·∂(kinematic equation of x)/∂x′
-            jac[(0, 0)] = c_j;
-            // ∂(kinematic equation of x)/∂der(x)
-            jac[(0, 2)] = -1.0;
-            // c_j·∂(kinematic equation of phi)/∂phi′
-            jac[(1, 1)] = c_j;
-            // ∂(kinematic equation of phi)/∂der(phi)
-            jac[(1, 3)] = -1.0;
-            // ∂(equation of motion of x)/∂x
-            jac[(2, 0)] = k * t_42.cosh() + d_l2_kt * t_139 * t_281
-                + d_32 * t_50 * t_53 * t_54 * t_281 + d_22 * t_317 * t_325;
-            // ∂(equation of motion of x)/∂phi
-            jac[(2, 1)] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_31 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
-                + d_neg_m_l * t_28 * t_21;
-            // ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′
-            jac[(2, 2)] = t_339 + t_348 + t_345 + d_0 * c_j;
-            // ∂(equation of motion of x)/∂der(phi) + c_j·∂(equation of motion of x)/∂der(phi)′
-            jac[(2, 3)] = d_30 * y_der_phi * t_50 + t_354;
-            // ∂(equation of motion of phi)/∂x
-            jac[(3, 0)] = d_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_27 * t_21 * t_138 * t_54 * t_281;
-            // ∂(equation of motion of phi)/∂phi
-            jac[(3, 1)] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
-                + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
-                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
-                + d_neg_m_l * yp_der_x * t_50;
-            // c_j·∂(equation of motion of phi)/∂der(x)′
-            jac[(3, 2)] = t_354;
-            // ∂(equation of motion of phi)/∂der(phi) + c_j·∂(equation of motion of phi)/∂der(phi)′
-            jac[(3, 3)] = d_18 * t_365 * t_371 + d_m_l2 * c_j;
-            // ∂(supplied work)/∂x
-            jac[(4, 0)] = d_22 * y_der_x * t_317 * t_325;
-            // ∂(supplied work)/∂phi
-            jac[(4, 1)] = 0.1 * y_der_phi * tau * t_356;
-            // ∂(supplied work)/∂der(x)
-            jac[(4, 2)] = t_163 + t_89 + t_154 + t_155
-                + y_der_x * (t_339 + t_348 + t_345);
-            // ∂(supplied work)/∂der(phi)
-            jac[(4, 3)] = t_115 + t_189 + d_18 * y_der_phi * t_365 * t_371;
-            // c_j·∂(supplied work)/∂W_supplied′
-            jac[(4, 4)] = c_j;
-        }
-
-        fn jacobian_parts(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            mut dfdy: ::faer::MatMut<'_, f64>,
-            mut dfdyp: ::faer::MatMut<'_, f64>,
-        ) -> bool {
-            if y.len() != N_STATES || yp.len() != N_STATES || dfdy.nrows() != N_STATES
-                || dfdy.ncols() != N_STATES || dfdyp.nrows() != N_STATES
-                || dfdyp.ncols() != N_STATES
-            {
-                dfdy.fill(f64::NAN);
-                dfdyp.fill(f64::NAN);
-                return true;
-            }
-            dfdy.fill(0.0);
-            dfdyp.fill(0.0);
-            let l = self.params.l;
-            let k = self.params.k;
-            let a = self.params.a;
-            let c = self.params.c;
-            let tau = self.params.tau;
-            let F0 = self.params.F0;
-            let omega = self.params.omega;
-            let phi0 = self.params.phi0;
-            // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
-            let d_m_l = self.derived[1];
-            let d_l2 = self.derived[2];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_neg_m_l = self.derived[15];
-            let d_18 = self.derived[18];
-            let d_neg_c_inv_v03 = self.derived[19];
-            let d_20 = self.derived[20];
-            let d_21 = self.derived[21];
-            let d_22 = self.derived[22];
-            let d_23 = self.derived[23];
-            let d_neg_l_kt = self.derived[24];
-            let d_l2_kt = self.derived[25];
-            let d_m_l_g = self.derived[26];
-            let d_27 = self.derived[27];
-            let d_neg_l2_kt = self.derived[28];
-            let d_l_kt = self.derived[29];
-            let d_30 = self.derived[30];
-            let d_31 = self.derived[31];
-            let d_32 = self.derived[32];
-            let y_x = y[0];
-            let y_phi = y[1];
-            let y_der_x = y[2];
-            let yp_der_x = yp[2];
-            let y_der_phi = y[3];
-            let yp_der_phi = yp[3];
-            let t_14 = y_der_x.powi(2);
-            let t_21 = y_phi.cos();
-            let t_50 = y_phi.sin();
-            let t_53 = y_x + l + a;
-            let t_54 = (l * t_50).atan2(t_53);
-            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
-            let t_86 = (y_x * d_inv_b).tanh();
-            let t_99 = (y_der_phi * d_inv_w0).tanh();
-            let t_110 = y_phi - phi0;
-            let t_138 = t_53.powi(2);
-            let t_139 = t_50.powi(2);
-            let t_141 = t_138 + d_l2 * t_139;
-            let t_142 = 1.0 / t_141;
-            let t_151 = t_14 * d_inv_v02 + 1.0;
-            let t_152 = 1.0 / t_151;
-            let t_201 = d_m_l * t_21;
-            let t_281 = 1.0 / t_141.powi(2);
-            let t_294 = d_neg_l2_kt * t_21 * t_50 * t_53 * t_281;
-            let t_306 = t_21.powi(2);
-            let t_314 = t_86.powi(2);
-            let t_317 = t_314 - 1.0;
-            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
-            let t_349 = c * t_64 + d_20 * y_der_x * t_152
-                + d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
-            let t_356 = t_110.cosh();
-            let t_362 = t_99.powi(2);
-            let t_365 = t_362 - 1.0;
-            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
-            // ∂(kinematic equation of x)/∂der(x)
-            dfdy[(0, 2)] = -1.0;
-            // ∂(kinematic equation of phi)/∂der(phi)
-            dfdy[(1, 3)] = -1.0;
-            // ∂(equation of motion of x)/∂x
-            dfdy[(2, 0)] = k * (y_x * d_inv_a).cosh() + d_l2_kt * t_139 * t_281
-                + d_32 * t_50 * t_53 * t_54 * t_281 + d_22 * t_317 * t_325;
-            // ∂(equation of motion of x)/∂phi
-            dfdy[(2, 1)] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_31 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
-                + d_neg_m_l * y_der_phi.powi(2) * t_21;
-            // ∂(equation of motion of x)/∂der(x)
-            dfdy[(2, 2)] = t_349;
-            // ∂(equation of motion of x)/∂der(phi)
-            dfdy[(2, 3)] = d_30 * y_der_phi * t_50;
-            // ∂(equation of motion of phi)/∂x
-            dfdy[(3, 0)] = d_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_27 * t_21 * t_138 * t_54 * t_281;
-            // ∂(equation of motion of phi)/∂phi
-            dfdy[(3, 1)] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
-                + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
-                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
-                + d_neg_m_l * yp_der_x * t_50;
-            // ∂(equation of motion of phi)/∂der(phi)
-            dfdy[(3, 3)] = d_18 * t_365 * t_371;
-            // ∂(supplied work)/∂x
-            dfdy[(4, 0)] = d_22 * y_der_x * t_317 * t_325;
-            // ∂(supplied work)/∂phi
-            dfdy[(4, 1)] = 0.1 * y_der_phi * tau * t_356;
-            // ∂(supplied work)/∂der(x)
-            dfdy[(4, 2)] = -F0 * (omega * t).sin() + F0 * (0.5 * t_86).asin()
-                + y_der_x * c * t_64 + d_21 * t_14 * t_152 + y_der_x * t_349;
-            // ∂(supplied work)/∂der(phi)
-            dfdy[(4, 3)] = 0.1 * tau * t_110.sinh()
-                - 0.5 * tau * (2.0 * (0.5 * t_99).acos() - ::core::f64::consts::PI)
-                + d_18 * y_der_phi * t_365 * t_371;
-            // ∂(kinematic equation of x)/∂x′
-            dfdyp[(0, 0)] = 1.0;
-            // ∂(kinematic equation of phi)/∂phi′
-            dfdyp[(1, 1)] = 1.0;
-            // ∂(equation of motion of x)/∂der(x)′
-            dfdyp[(2, 2)] = d_0;
-            // ∂(equation of motion of x)/∂der(phi)′
-            dfdyp[(2, 3)] = t_201;
-            // ∂(equation of motion of phi)/∂der(x)′
-            dfdyp[(3, 2)] = t_201;
-            // ∂(equation of motion of phi)/∂der(phi)′
-            dfdyp[(3, 3)] = d_m_l2;
-            // ∂(supplied work)/∂W_supplied′
-            dfdyp[(4, 4)] = 1.0;
-            true
-        }
-
-        fn sparsity(&self) -> ::core::option::Option<::runtime::Sparsity> {
-            ::core::option::Option::Some(::runtime::Sparsity {
-                n: N_STATES,
-                entries: SPARSITY.to_vec(),
-            })
+        fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
         }
 
         fn n_outputs(&self) -> usize {
@@ -854,6 +524,328 @@ pub mod functions {
             // output `energy_audit` [J]: E(t) − E(0) − ∫ P dt, zero along exact solutions
             out[5] = t_220 + t_221 + t_222 + t_45 + t_36 + t_56 + d_11 + t_205 + t_211
                 + d_13 + d_12 + d_14 - y_W_supplied;
+        }
+    }
+
+    impl ::runtime::Jacobian for Model {
+        fn pattern(&self) -> ::runtime::Pattern {
+            ::runtime::Pattern::new(
+                    N_STATES,
+                    PATTERN_COLUMNS.to_vec(),
+                    PATTERN_ROWS.to_vec(),
+                )
+                .expect("the generated pattern is valid compressed sparse columns")
+        }
+
+        fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
+            let mut out = [0.0; N_STATES];
+            ::runtime::Jacobian::residual_and_values(
+                self,
+                t,
+                y,
+                yp,
+                c_j,
+                &mut out,
+                values,
+            );
+        }
+
+        fn residual_and_values(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            c_j: f64,
+            out: &mut [f64],
+            values: &mut [f64],
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES
+                || values.len() != NNZ
+            {
+                out.fill(f64::NAN);
+                values.fill(f64::NAN);
+                return;
+            }
+            let l = self.params.l;
+            let k = self.params.k;
+            let a = self.params.a;
+            let c = self.params.c;
+            let tau = self.params.tau;
+            let F0 = self.params.F0;
+            let omega = self.params.omega;
+            let phi0 = self.params.phi0;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_m_l = self.derived[1];
+            let d_l2 = self.derived[2];
+            let d_inv_a = self.derived[5];
+            let d_inv_v0 = self.derived[6];
+            let d_inv_b = self.derived[7];
+            let d_inv_w0 = self.derived[8];
+            let d_inv_v02 = self.derived[9];
+            let d_m_l2 = self.derived[10];
+            let d_neg_m_l = self.derived[15];
+            let d_c_inv_v0 = self.derived[17];
+            let d_18 = self.derived[18];
+            let d_19 = self.derived[19];
+            let d_neg_c_inv_v03 = self.derived[20];
+            let d_21 = self.derived[21];
+            let d_22 = self.derived[22];
+            let d_23 = self.derived[23];
+            let d_neg_l_kt = self.derived[24];
+            let d_l2_kt = self.derived[25];
+            let d_m_l_g = self.derived[26];
+            let d_27 = self.derived[27];
+            let d_neg_l2_kt = self.derived[28];
+            let d_29 = self.derived[29];
+            let d_30 = self.derived[30];
+            let d_l_kt = self.derived[31];
+            let d_32 = self.derived[32];
+            let d_k_a = self.derived[33];
+            let y_x = y[0];
+            let yp_x = yp[0];
+            let y_phi = y[1];
+            let yp_phi = yp[1];
+            let y_der_x = y[2];
+            let yp_der_x = yp[2];
+            let y_der_phi = y[3];
+            let yp_der_phi = yp[3];
+            let yp_W_supplied = yp[4];
+            let t_14 = y_der_x.powi(2);
+            let t_21 = y_phi.cos();
+            let t_28 = y_der_phi.powi(2);
+            let t_42 = y_x * d_inv_a;
+            let t_50 = y_phi.sin();
+            let t_53 = y_x + l + a;
+            let t_54 = (l * t_50).atan2(t_53);
+            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
+            let t_81 = (omega * t).sin();
+            let t_86 = (y_x * d_inv_b).tanh();
+            let t_88 = (0.5 * t_86).asin();
+            let t_89 = F0 * t_88;
+            let t_99 = (y_der_phi * d_inv_w0).tanh();
+            let t_106 = 2.0 * (0.5 * t_99).acos() - ::core::f64::consts::PI;
+            let t_110 = y_phi - phi0;
+            let t_111 = t_110.sinh();
+            let t_115 = 0.1 * tau * t_111;
+            let t_138 = t_53.powi(2);
+            let t_139 = t_50.powi(2);
+            let t_141 = t_138 + d_l2 * t_139;
+            let t_142 = 1.0 / t_141;
+            let t_151 = t_14 * d_inv_v02 + 1.0;
+            let t_152 = 1.0 / t_151;
+            let t_154 = y_der_x * c * t_64;
+            let t_155 = d_22 * t_14 * t_152;
+            let t_163 = -F0 * t_81;
+            let t_189 = -0.5 * tau * t_106;
+            let t_281 = 1.0 / t_141.powi(2);
+            let t_294 = d_neg_l2_kt * t_21 * t_50 * t_53 * t_281;
+            let t_306 = t_21.powi(2);
+            let t_314 = t_86.powi(2);
+            let t_317 = t_314 - 1.0;
+            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
+            let t_339 = c * t_64;
+            let t_345 = d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
+            let t_348 = d_21 * y_der_x * t_152;
+            let t_354 = d_m_l * t_21 * c_j;
+            let t_356 = t_110.cosh();
+            let t_362 = t_99.powi(2);
+            let t_365 = t_362 - 1.0;
+            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
+            // kinematic equation of x
+            out[0] = -y_der_x + yp_x;
+            // kinematic equation of phi
+            out[1] = -y_der_phi + yp_phi;
+            // equation of motion of x
+            out[2] = t_163 + t_89 + d_0 * yp_der_x + d_m_l * yp_der_phi * t_21
+                + d_neg_m_l * t_28 * t_50 + d_neg_l_kt * t_50 * t_54 * t_142
+                + d_k_a * t_42.sinh() + t_154 + t_155;
+            // equation of motion of phi
+            out[3] = t_115 + t_189 + d_m_l * yp_der_x * t_21 + d_m_l2 * yp_der_phi
+                + d_m_l_g * t_50 + d_l_kt * t_21 * t_53 * t_54 * t_142;
+            // supplied work
+            out[4] = -y_der_x * (F0 * t_81 - F0 * t_88)
+                + 0.5 * y_der_x * (2.0 * y_der_x * c * t_64 + d_c_inv_v0 * t_14 * t_152)
+                + 0.1 * y_der_phi * (tau * t_111 - 5.0 * tau * t_106) + yp_W_supplied;
+            // G(0, 0) = c_j·∂(kinematic equation of x)/∂x′
+            values[0] = c_j;
+            // G(2, 0) = ∂(equation of motion of x)/∂x
+            values[1] = k * t_42.cosh() + d_l2_kt * t_139 * t_281
+                + d_32 * t_50 * t_53 * t_54 * t_281 + d_29 * t_317 * t_325;
+            // G(3, 0) = ∂(equation of motion of phi)/∂x
+            values[2] = d_l_kt * t_21 * t_54 * t_142 + t_294
+                + d_30 * t_21 * t_138 * t_54 * t_281;
+            // G(4, 0) = ∂(supplied work)/∂x
+            values[3] = d_29 * y_der_x * t_317 * t_325;
+            // G(1, 1) = c_j·∂(kinematic equation of phi)/∂phi′
+            values[4] = c_j;
+            // G(2, 1) = ∂(equation of motion of x)/∂phi
+            values[5] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
+                + d_27 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
+                + d_neg_m_l * t_28 * t_21;
+            // G(3, 1) = ∂(equation of motion of phi)/∂phi
+            values[6] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
+                + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
+                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
+                + d_neg_m_l * yp_der_x * t_50;
+            // G(4, 1) = ∂(supplied work)/∂phi
+            values[7] = 0.1 * y_der_phi * tau * t_356;
+            // G(0, 2) = ∂(kinematic equation of x)/∂der(x)
+            values[8] = -1.0;
+            // G(2, 2) = ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′
+            values[9] = t_339 + t_348 + t_345 + d_0 * c_j;
+            // G(3, 2) = c_j·∂(equation of motion of phi)/∂der(x)′
+            values[10] = t_354;
+            // G(4, 2) = ∂(supplied work)/∂der(x)
+            values[11] = t_163 + t_89 + t_154 + t_155
+                + y_der_x * (t_339 + t_348 + t_345);
+            // G(1, 3) = ∂(kinematic equation of phi)/∂der(phi)
+            values[12] = -1.0;
+            // G(2, 3) = ∂(equation of motion of x)/∂der(phi) + c_j·∂(equation of motion of x)/∂der(phi)′
+            values[13] = d_19 * y_der_phi * t_50 + t_354;
+            // G(3, 3) = ∂(equation of motion of phi)/∂der(phi) + c_j·∂(equation of motion of phi)/∂der(phi)′
+            values[14] = d_18 * t_365 * t_371 + d_m_l2 * c_j;
+            // G(4, 3) = ∂(supplied work)/∂der(phi)
+            values[15] = t_115 + t_189 + d_18 * y_der_phi * t_365 * t_371;
+            // G(4, 4) = c_j·∂(supplied work)/∂W_supplied′
+            values[16] = c_j;
+        }
+
+        fn parts(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            dfdy: &mut [f64],
+            dfdyp: &mut [f64],
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdy.len() != NNZ
+                || dfdyp.len() != NNZ
+            {
+                dfdy.fill(f64::NAN);
+                dfdyp.fill(f64::NAN);
+                return;
+            }
+            dfdy.fill(0.0);
+            dfdyp.fill(0.0);
+            let l = self.params.l;
+            let k = self.params.k;
+            let a = self.params.a;
+            let c = self.params.c;
+            let tau = self.params.tau;
+            let F0 = self.params.F0;
+            let omega = self.params.omega;
+            let phi0 = self.params.phi0;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_m_l = self.derived[1];
+            let d_l2 = self.derived[2];
+            let d_inv_a = self.derived[5];
+            let d_inv_v0 = self.derived[6];
+            let d_inv_b = self.derived[7];
+            let d_inv_w0 = self.derived[8];
+            let d_inv_v02 = self.derived[9];
+            let d_m_l2 = self.derived[10];
+            let d_neg_m_l = self.derived[15];
+            let d_18 = self.derived[18];
+            let d_19 = self.derived[19];
+            let d_neg_c_inv_v03 = self.derived[20];
+            let d_21 = self.derived[21];
+            let d_22 = self.derived[22];
+            let d_23 = self.derived[23];
+            let d_neg_l_kt = self.derived[24];
+            let d_l2_kt = self.derived[25];
+            let d_m_l_g = self.derived[26];
+            let d_27 = self.derived[27];
+            let d_neg_l2_kt = self.derived[28];
+            let d_29 = self.derived[29];
+            let d_30 = self.derived[30];
+            let d_l_kt = self.derived[31];
+            let d_32 = self.derived[32];
+            let y_x = y[0];
+            let y_phi = y[1];
+            let y_der_x = y[2];
+            let yp_der_x = yp[2];
+            let y_der_phi = y[3];
+            let yp_der_phi = yp[3];
+            let t_14 = y_der_x.powi(2);
+            let t_21 = y_phi.cos();
+            let t_50 = y_phi.sin();
+            let t_53 = y_x + l + a;
+            let t_54 = (l * t_50).atan2(t_53);
+            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
+            let t_86 = (y_x * d_inv_b).tanh();
+            let t_99 = (y_der_phi * d_inv_w0).tanh();
+            let t_110 = y_phi - phi0;
+            let t_138 = t_53.powi(2);
+            let t_139 = t_50.powi(2);
+            let t_141 = t_138 + d_l2 * t_139;
+            let t_142 = 1.0 / t_141;
+            let t_151 = t_14 * d_inv_v02 + 1.0;
+            let t_152 = 1.0 / t_151;
+            let t_201 = d_m_l * t_21;
+            let t_281 = 1.0 / t_141.powi(2);
+            let t_294 = d_neg_l2_kt * t_21 * t_50 * t_53 * t_281;
+            let t_306 = t_21.powi(2);
+            let t_314 = t_86.powi(2);
+            let t_317 = t_314 - 1.0;
+            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
+            let t_349 = c * t_64 + d_21 * y_der_x * t_152
+                + d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
+            let t_356 = t_110.cosh();
+            let t_362 = t_99.powi(2);
+            let t_365 = t_362 - 1.0;
+            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
+            // (2, 0) = ∂(equation of motion of x)/∂x
+            dfdy[1] = k * (y_x * d_inv_a).cosh() + d_l2_kt * t_139 * t_281
+                + d_32 * t_50 * t_53 * t_54 * t_281 + d_29 * t_317 * t_325;
+            // (3, 0) = ∂(equation of motion of phi)/∂x
+            dfdy[2] = d_l_kt * t_21 * t_54 * t_142 + t_294
+                + d_30 * t_21 * t_138 * t_54 * t_281;
+            // (4, 0) = ∂(supplied work)/∂x
+            dfdy[3] = d_29 * y_der_x * t_317 * t_325;
+            // (2, 1) = ∂(equation of motion of x)/∂phi
+            dfdy[5] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
+                + d_27 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
+                + d_neg_m_l * y_der_phi.powi(2) * t_21;
+            // (3, 1) = ∂(equation of motion of phi)/∂phi
+            dfdy[6] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
+                + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
+                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
+                + d_neg_m_l * yp_der_x * t_50;
+            // (4, 1) = ∂(supplied work)/∂phi
+            dfdy[7] = 0.1 * y_der_phi * tau * t_356;
+            // (0, 2) = ∂(kinematic equation of x)/∂der(x)
+            dfdy[8] = -1.0;
+            // (2, 2) = ∂(equation of motion of x)/∂der(x)
+            dfdy[9] = t_349;
+            // (4, 2) = ∂(supplied work)/∂der(x)
+            dfdy[11] = -F0 * (omega * t).sin() + F0 * (0.5 * t_86).asin()
+                + y_der_x * c * t_64 + d_22 * t_14 * t_152 + y_der_x * t_349;
+            // (1, 3) = ∂(kinematic equation of phi)/∂der(phi)
+            dfdy[12] = -1.0;
+            // (2, 3) = ∂(equation of motion of x)/∂der(phi)
+            dfdy[13] = d_19 * y_der_phi * t_50;
+            // (3, 3) = ∂(equation of motion of phi)/∂der(phi)
+            dfdy[14] = d_18 * t_365 * t_371;
+            // (4, 3) = ∂(supplied work)/∂der(phi)
+            dfdy[15] = 0.1 * tau * t_110.sinh()
+                - 0.5 * tau * (2.0 * (0.5 * t_99).acos() - ::core::f64::consts::PI)
+                + d_18 * y_der_phi * t_365 * t_371;
+            // (0, 0) = ∂(kinematic equation of x)/∂x′
+            dfdyp[0] = 1.0;
+            // (1, 1) = ∂(kinematic equation of phi)/∂phi′
+            dfdyp[4] = 1.0;
+            // (2, 2) = ∂(equation of motion of x)/∂der(x)′
+            dfdyp[9] = d_0;
+            // (3, 2) = ∂(equation of motion of phi)/∂der(x)′
+            dfdyp[10] = t_201;
+            // (2, 3) = ∂(equation of motion of x)/∂der(phi)′
+            dfdyp[13] = t_201;
+            // (3, 3) = ∂(equation of motion of phi)/∂der(phi)′
+            dfdyp[14] = d_m_l2;
+            // (4, 4) = ∂(supplied work)/∂W_supplied′
+            dfdyp[16] = 1.0;
         }
     }
 }

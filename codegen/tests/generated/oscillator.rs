@@ -30,8 +30,14 @@ pub mod oscillator {
         ::runtime::StateKind::Differential,
         ::runtime::StateKind::Differential,
     ];
-    /// The structural non-zeros (row, column) of ∂F/∂y + c_j·∂F/∂y′, row-major.
-    pub const SPARSITY: &[(usize, usize)] = &[(0, 0), (0, 1), (1, 0), (1, 1)];
+    /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
+    pub const NNZ: usize = 4;
+    /// G's pattern in compressed sparse columns: the rows of column j are
+    /// `PATTERN_ROWS[PATTERN_COLUMNS[j]..PATTERN_COLUMNS[j + 1]]`, ascending, and
+    /// value k of `Jacobian::values` belongs to row `PATTERN_ROWS[k]`.
+    pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [0, 2, 4];
+    /// The row of every structural non-zero of G, column by column.
+    pub const PATTERN_ROWS: [usize; NNZ] = [0, 1, 0, 1];
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
@@ -210,102 +216,8 @@ pub mod oscillator {
             out[1] = m * yp_der_x + c * y_der_x + k * y_x - F * (omega * t).sin();
         }
 
-        fn provides_jacobian(&self) -> bool {
-            true
-        }
-
-        fn jacobian(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            c_j: f64,
-            jac: ::faer::MatMut<'_, f64>,
-        ) {
-            let mut out = [0.0; N_STATES];
-            self.residual_and_jacobian(t, y, yp, c_j, &mut out, jac);
-        }
-
-        fn residual_and_jacobian(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            c_j: f64,
-            out: &mut [f64],
-            mut jac: ::faer::MatMut<'_, f64>,
-        ) {
-            if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES
-                || jac.nrows() != N_STATES || jac.ncols() != N_STATES
-            {
-                out.fill(f64::NAN);
-                jac.fill(f64::NAN);
-                return;
-            }
-            jac.fill(0.0);
-            let m = self.params.m;
-            let c = self.params.c;
-            let k = self.params.k;
-            let F = self.params.F;
-            let omega = self.params.omega;
-            let y_x = y[0];
-            let yp_x = yp[0];
-            let y_der_x = y[1];
-            let yp_der_x = yp[1];
-            // kinematic equation of x
-            out[0] = yp_x - y_der_x;
-            // equation of motion of x
-            out[1] = m * yp_der_x + c * y_der_x + k * y_x - F * (omega * t).sin();
-            // c_j·∂(kinematic equation of x)/∂x′
-            jac[(0, 0)] = c_j;
-            // ∂(kinematic equation of x)/∂der(x)
-            jac[(0, 1)] = -1.0;
-            // ∂(equation of motion of x)/∂x
-            jac[(1, 0)] = k;
-            // ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′
-            jac[(1, 1)] = c + m * c_j;
-        }
-
-        fn jacobian_parts(
-            &self,
-            t: f64,
-            y: &[f64],
-            yp: &[f64],
-            mut dfdy: ::faer::MatMut<'_, f64>,
-            mut dfdyp: ::faer::MatMut<'_, f64>,
-        ) -> bool {
-            if y.len() != N_STATES || yp.len() != N_STATES || dfdy.nrows() != N_STATES
-                || dfdy.ncols() != N_STATES || dfdyp.nrows() != N_STATES
-                || dfdyp.ncols() != N_STATES
-            {
-                dfdy.fill(f64::NAN);
-                dfdyp.fill(f64::NAN);
-                return true;
-            }
-            dfdy.fill(0.0);
-            dfdyp.fill(0.0);
-            let _ = t;
-            let m = self.params.m;
-            let c = self.params.c;
-            let k = self.params.k;
-            // ∂(kinematic equation of x)/∂der(x)
-            dfdy[(0, 1)] = -1.0;
-            // ∂(equation of motion of x)/∂x
-            dfdy[(1, 0)] = k;
-            // ∂(equation of motion of x)/∂der(x)
-            dfdy[(1, 1)] = c;
-            // ∂(kinematic equation of x)/∂x′
-            dfdyp[(0, 0)] = 1.0;
-            // ∂(equation of motion of x)/∂der(x)′
-            dfdyp[(1, 1)] = m;
-            true
-        }
-
-        fn sparsity(&self) -> ::core::option::Option<::runtime::Sparsity> {
-            ::core::option::Option::Some(::runtime::Sparsity {
-                n: N_STATES,
-                entries: SPARSITY.to_vec(),
-            })
+        fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
         }
 
         fn n_outputs(&self) -> usize {
@@ -342,6 +254,102 @@ pub mod oscillator {
             out[1] = F * y_der_x * (omega * t).sin() - c * t_27;
             // output `stiff_x`
             out[2] = d_0 * y_x;
+        }
+    }
+
+    impl ::runtime::Jacobian for Model {
+        fn pattern(&self) -> ::runtime::Pattern {
+            ::runtime::Pattern::new(
+                    N_STATES,
+                    PATTERN_COLUMNS.to_vec(),
+                    PATTERN_ROWS.to_vec(),
+                )
+                .expect("the generated pattern is valid compressed sparse columns")
+        }
+
+        fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
+            let mut out = [0.0; N_STATES];
+            ::runtime::Jacobian::residual_and_values(
+                self,
+                t,
+                y,
+                yp,
+                c_j,
+                &mut out,
+                values,
+            );
+        }
+
+        fn residual_and_values(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            c_j: f64,
+            out: &mut [f64],
+            values: &mut [f64],
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES
+                || values.len() != NNZ
+            {
+                out.fill(f64::NAN);
+                values.fill(f64::NAN);
+                return;
+            }
+            let m = self.params.m;
+            let c = self.params.c;
+            let k = self.params.k;
+            let F = self.params.F;
+            let omega = self.params.omega;
+            let y_x = y[0];
+            let yp_x = yp[0];
+            let y_der_x = y[1];
+            let yp_der_x = yp[1];
+            // kinematic equation of x
+            out[0] = yp_x - y_der_x;
+            // equation of motion of x
+            out[1] = m * yp_der_x + c * y_der_x + k * y_x - F * (omega * t).sin();
+            // G(0, 0) = c_j·∂(kinematic equation of x)/∂x′
+            values[0] = c_j;
+            // G(1, 0) = ∂(equation of motion of x)/∂x
+            values[1] = k;
+            // G(0, 1) = ∂(kinematic equation of x)/∂der(x)
+            values[2] = -1.0;
+            // G(1, 1) = ∂(equation of motion of x)/∂der(x) + c_j·∂(equation of motion of x)/∂der(x)′
+            values[3] = c + m * c_j;
+        }
+
+        fn parts(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            dfdy: &mut [f64],
+            dfdyp: &mut [f64],
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdy.len() != NNZ
+                || dfdyp.len() != NNZ
+            {
+                dfdy.fill(f64::NAN);
+                dfdyp.fill(f64::NAN);
+                return;
+            }
+            dfdy.fill(0.0);
+            dfdyp.fill(0.0);
+            let _ = t;
+            let m = self.params.m;
+            let c = self.params.c;
+            let k = self.params.k;
+            // (1, 0) = ∂(equation of motion of x)/∂x
+            dfdy[1] = k;
+            // (0, 1) = ∂(kinematic equation of x)/∂der(x)
+            dfdy[2] = -1.0;
+            // (1, 1) = ∂(equation of motion of x)/∂der(x)
+            dfdy[3] = c;
+            // (0, 0) = ∂(kinematic equation of x)/∂x′
+            dfdyp[0] = 1.0;
+            // (1, 1) = ∂(equation of motion of x)/∂der(x)′
+            dfdyp[3] = m;
         }
     }
 }

@@ -511,14 +511,19 @@ fn residual(args: &ResidualArgs) -> Result<()> {
     }
     model.set_modes(&modes);
     model.residual(args.t, &y, &yp, &mut f);
-    let (mut dfdy, mut dfdyp) = (faer::Mat::<f64>::zeros(n, n), faer::Mat::<f64>::zeros(n, n));
-    if !model.jacobian_parts(args.t, &y, &yp, dfdy.as_mut(), dfdyp.as_mut()) {
+    let Some(jacobian) = model.jacobian() else {
         bail!("the model does not provide its Jacobians");
-    }
-    let rows = |m: &faer::Mat<f64>| -> Vec<Vec<f64>> {
-        (0..n)
-            .map(|i| (0..n).map(|j| m[(i, j)]).collect())
-            .collect()
+    };
+    let pattern = jacobian.pattern();
+    let (mut dfdy, mut dfdyp) = (vec![0.0; pattern.nnz()], vec![0.0; pattern.nnz()]);
+    jacobian.parts(args.t, &y, &yp, &mut dfdy, &mut dfdyp);
+    // Dense rows for the JSON, zeros outside the pattern.
+    let rows = |values: &[f64]| -> Vec<Vec<f64>> {
+        let mut dense = vec![vec![0.0; n]; n];
+        for ((i, j), &v) in pattern.entries().zip(values) {
+            dense[i][j] = v;
+        }
+        dense
     };
     let json = ResidualJson {
         states,

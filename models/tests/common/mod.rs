@@ -2,8 +2,7 @@
 
 #![allow(dead_code)]
 
-use faer::Mat;
-use runtime::DaeModel;
+use runtime::{DaeModel, Jacobian, Pattern};
 
 /// A small deterministic generator (SplitMix64, Steele, Lea and Flood 2014), so that the
 /// random points of every run are the same.
@@ -53,20 +52,47 @@ pub(crate) fn random_point(model: &dyn DaeModel, rng: &mut SplitMix) -> (f64, Ve
     (t, y, yp)
 }
 
-fn dense(m: &Mat<f64>) -> Vec<f64> {
-    let n = m.nrows();
+/// Values in `pattern`'s order as a dense row-major n × n matrix (zeros outside it).
+pub(crate) fn dense(pattern: &Pattern, values: &[f64]) -> Vec<f64> {
+    let n = pattern.n();
     let mut out = vec![0.0; n * n];
-    for row in 0..n {
-        for col in 0..m.ncols() {
-            out[row * n + col] = m[(row, col)];
-        }
+    for ((row, col), &v) in pattern.entries().zip(values) {
+        out[row * n + col] = v;
     }
     out
 }
 
+/// The model's analytic Jacobian, which every compiled and interpreted model has.
+pub(crate) fn analytic(model: &dyn DaeModel) -> &dyn Jacobian {
+    model.jacobian().expect("an analytic Jacobian")
+}
+
+/// G = ∂F/∂y + c_j·∂F/∂y′ at (t, y, y′) as a dense row-major matrix.
+pub(crate) fn dense_g(model: &dyn DaeModel, t: f64, y: &[f64], yp: &[f64], c_j: f64) -> Vec<f64> {
+    let jacobian = analytic(model);
+    let pattern = jacobian.pattern();
+    let mut values = vec![0.0; pattern.nnz()];
+    jacobian.values(t, y, yp, c_j, &mut values);
+    dense(&pattern, &values)
+}
+
+/// ∂F/∂y and ∂F/∂y′ at (t, y, y′) as dense row-major matrices.
+pub(crate) fn dense_parts(
+    model: &dyn DaeModel,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let jacobian = analytic(model);
+    let pattern = jacobian.pattern();
+    let (mut a, mut b) = (vec![0.0; pattern.nnz()], vec![0.0; pattern.nnz()]);
+    jacobian.parts(t, y, yp, &mut a, &mut b);
+    (dense(&pattern, &a), dense(&pattern, &b))
+}
+
 /// Residual, Jacobian parts, iteration matrix and outputs of `compiled` equal those of
 /// `reference` (the interpreter) to `1e-12` relative at `n_points` seeded random points, the
-/// one-pass `residual_and_jacobian` equals the separate residual and iteration matrix exactly,
+/// one-pass `residual_and_values` equals the separate residual and iteration matrix exactly,
 /// and the Jacobians equal central finite differences of the compiled residual to `1e-6`.
 pub(crate) fn compare_with_reference(
     name: &str,
@@ -82,7 +108,7 @@ pub(crate) fn compare_with_reference(
         reference.n_outputs(),
         "{name}: output counts"
     );
-    assert!(compiled.provides_jacobian());
+    let pattern = analytic(compiled).pattern();
     let mut rng = SplitMix::new(seed);
     for point in 0..n_points {
         let (t, y, yp) = random_point(compiled, &mut rng);
@@ -108,45 +134,37 @@ pub(crate) fn compare_with_reference(
             );
             assert_close(&what, oa[i], ob[i], 1e-12, 1e-300);
         }
-        let mut parts = [
-            Mat::<f64>::zeros(n, n),
-            Mat::zeros(n, n),
-            Mat::zeros(n, n),
-            Mat::zeros(n, n),
-        ];
-        let [a_y, a_yp, b_y, b_yp] = &mut parts;
-        assert!(compiled.jacobian_parts(t, &y, &yp, a_y.as_mut(), a_yp.as_mut()));
-        assert!(reference.jacobian_parts(t, &y, &yp, b_y.as_mut(), b_yp.as_mut()));
-        let (mut ga, mut gb) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
-        compiled.jacobian(t, &y, &yp, c_j, ga.as_mut());
-        reference.jacobian(t, &y, &yp, c_j, gb.as_mut());
+        let (a_y, a_yp) = dense_parts(compiled, t, &y, &yp);
+        let (b_y, b_yp) = dense_parts(reference, t, &y, &yp);
+        let ga = dense_g(compiled, t, &y, &yp, c_j);
+        let gb = dense_g(reference, t, &y, &yp, c_j);
         // The one-pass F and G that the solver calls are the separate ones, bit for bit (the
         // generated code lowers them together to share subexpressions).
         let mut f_both = vec![0.0; n];
-        let mut g_both = Mat::<f64>::zeros(n, n);
-        compiled.residual_and_jacobian(t, &y, &yp, c_j, &mut f_both, g_both.as_mut());
+        let mut g_both = vec![0.0; pattern.nnz()];
+        analytic(compiled).residual_and_values(t, &y, &yp, c_j, &mut f_both, &mut g_both);
         for i in 0..n {
             assert_eq!(
                 f_both[i].to_bits(),
                 fa[i].to_bits(),
-                "{name}: F[{i}] of residual_and_jacobian at point {point}: {:e} vs {:e}",
+                "{name}: F[{i}] of residual_and_values at point {point}: {:e} vs {:e}",
                 f_both[i],
                 fa[i]
             );
         }
-        let g_both = dense(&g_both);
-        let [a_y, a_yp, b_y, b_yp] = parts.map(|m| dense(&m));
-        let (ga, gb) = (dense(&ga), dense(&gb));
+        let g_both = dense(&pattern, &g_both);
         for (k, (both, alone)) in g_both.iter().zip(&ga).enumerate() {
             assert_eq!(
                 both.to_bits(),
                 alone.to_bits(),
-                "{name}: G entry {k} of residual_and_jacobian at point {point}"
+                "{name}: G entry {k} of residual_and_values at point {point}"
             );
         }
-        let pattern = compiled
-            .sparsity()
-            .expect("compiled models know their sparsity");
+        assert_eq!(
+            analytic(reference).pattern(),
+            pattern,
+            "{name}: the interpreter's pattern"
+        );
         for i in 0..n {
             for j in 0..n {
                 let k = i * n + j;
@@ -176,7 +194,7 @@ pub(crate) fn compare_with_reference(
                 );
                 if ga[k] != 0.0 || a_y[k] != 0.0 || a_yp[k] != 0.0 {
                     assert!(
-                        pattern.entries.contains(&(i, j)),
+                        pattern.position(i, j).is_some(),
                         "{name}: ({i}, {j}) outside the sparsity pattern"
                     );
                 }

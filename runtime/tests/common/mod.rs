@@ -7,7 +7,27 @@
 #![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Sparsity, StateKind, Statistics};
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Pattern, StateKind, Statistics};
+
+/// Implements [`runtime::Jacobian`] with every entry in the pattern for a hand-written test
+/// model whose inherent `dense_jacobian(t, y, yp, c_j, jac)` writes G into an n × n matrix
+/// (every entry, zeros included): the values of a dense pattern are G in column-major order,
+/// so the matrix is a view of the solver's value slice and nothing is copied or allocated.
+#[macro_export]
+macro_rules! dense_jacobian {
+    ($model:ty) => {
+        impl ::runtime::Jacobian for $model {
+            fn pattern(&self) -> ::runtime::Pattern {
+                ::runtime::Pattern::dense(::runtime::DaeModel::n_states(self))
+            }
+            fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
+                let n = ::runtime::DaeModel::n_states(self);
+                let jac = ::faer::MatMut::from_column_major_slice_mut(values, n, n);
+                self.dense_jacobian(t, y, yp, c_j, jac);
+            }
+        }
+    };
+}
 
 /// Robertson's chemical kinetics, as an ODE or (with `dae`) with the third equation replaced
 /// by the conservation law y1 + y2 + y3 − 1 = 0.
@@ -54,10 +74,13 @@ impl DaeModel for Robertson {
             yp[2] - r3
         };
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Robertson {
+    fn dense_jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         jac[(0, 0)] = c_j + 0.04;
         jac[(0, 1)] = -1e4 * y[2];
         jac[(0, 2)] = -1e4 * y[1];
@@ -76,6 +99,8 @@ impl DaeModel for Robertson {
     }
 }
 
+dense_jacobian!(Robertson);
+
 /// Van der Pol in the Test Set's scaled form: y1′ = y2, y2′ = ((1 − y1²) y2 − y1)/ε.
 pub struct VanDerPol {
     pub eps: f64,
@@ -93,16 +118,21 @@ impl DaeModel for VanDerPol {
         out[0] = yp[0] - y[1];
         out[1] = yp[1] - ((1.0 - y[0] * y[0]) * y[1] - y[0]) / self.eps;
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl VanDerPol {
+    fn dense_jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         jac[(0, 0)] = c_j;
         jac[(0, 1)] = -1.0;
         jac[(1, 0)] = (2.0 * y[0] * y[1] + 1.0) / self.eps;
         jac[(1, 1)] = c_j - (1.0 - y[0] * y[0]) / self.eps;
     }
 }
+
+dense_jacobian!(VanDerPol);
 
 /// HIRES: high irradiance responses of photomorphogenesis, 8 states.
 pub struct Hires;
@@ -134,10 +164,13 @@ impl DaeModel for Hires {
             *o = p - *o;
         }
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Hires {
+    fn dense_jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         let mut dfdy = [[0.0_f64; 8]; 8];
         dfdy[0][0] = -1.71;
         dfdy[0][1] = 0.43;
@@ -171,6 +204,8 @@ impl DaeModel for Hires {
         }
     }
 }
+
+dense_jacobian!(Hires);
 
 /// Chemical Akzo Nobel: index-1 DAE with 5 differential and 1 algebraic state.
 pub struct ChemAkzo;
@@ -213,10 +248,13 @@ impl DaeModel for ChemAkzo {
         out[4] = yp[4] - (r2 - r3 + r5);
         out[5] = AKZO_KS * y[0] * y[3] - y[5];
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl ChemAkzo {
+    fn dense_jacobian(&self, _t: f64, y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
         let [k1, k2, k3, k4] = AKZO_K;
         let sq = y[1].sqrt();
         // Partial derivatives of the rates (Test Set chemakzo.f, `jeval`).
@@ -269,6 +307,8 @@ impl DaeModel for ChemAkzo {
     }
 }
 
+dense_jacobian!(ChemAkzo);
+
 /// Forwards the residual of a model but hides its Jacobian, so the solver must use difference
 /// quotients.
 pub struct NoJacobian<M>(pub M);
@@ -288,6 +328,29 @@ impl<M: DaeModel> DaeModel for NoJacobian<M> {
     }
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.0.residual(t, y, yp, out)
+    }
+}
+
+/// Forwards the residual of a model and states its Jacobian's pattern but hides the values, so
+/// the solver forms coloured difference quotients (one residual per group of structurally
+/// orthogonal columns).
+pub struct PatternOnly<M>(pub M);
+
+impl<M: DaeModel> DaeModel for PatternOnly<M> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn state_kind(&self, state_idx: usize) -> StateKind {
+        self.0.state_kind(state_idx)
+    }
+    fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
+        self.0.initial_state(t0, y0, yp0)
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.0.residual(t, y, yp, out)
+    }
+    fn sparsity(&self) -> Option<Pattern> {
+        self.0.sparsity()
     }
 }
 
@@ -674,30 +737,30 @@ impl DaeModel for Heat {
             out[i] = yp[i] - k * (left - 2.0 * y[i] + right);
         }
     }
-    fn provides_jacobian(&self) -> bool {
-        true
+    fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
     }
-    fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, mut jac: MatMut<'_, f64>) {
+}
+
+impl Jacobian for Heat {
+    /// Tridiagonal.
+    fn pattern(&self) -> Pattern {
+        let n = self.n;
+        Pattern::from_entries(
+            n,
+            (0..n).flat_map(|i| (i.saturating_sub(1)..(i + 2).min(n)).map(move |j| (i, j))),
+        )
+        .expect("in range")
+    }
+    fn values(&self, _t: f64, _y: &[f64], _yp: &[f64], c_j: f64, values: &mut [f64]) {
+        // Column by column, rows ascending.
         let k = 1.0 / (self.dx() * self.dx());
+        let mut slot = 0;
         for j in 0..self.n {
-            for i in 0..self.n {
-                jac[(i, j)] = if i == j {
-                    c_j + 2.0 * k
-                } else if i.abs_diff(j) == 1 {
-                    -k
-                } else {
-                    0.0
-                };
+            for i in j.saturating_sub(1)..(j + 2).min(self.n) {
+                values[slot] = if i == j { c_j + 2.0 * k } else { -k };
+                slot += 1;
             }
         }
-    }
-    fn sparsity(&self) -> Option<Sparsity> {
-        let mut entries = Vec::new();
-        for i in 0..self.n {
-            for j in i.saturating_sub(1)..(i + 2).min(self.n) {
-                entries.push((i, j));
-            }
-        }
-        Some(Sparsity { n: self.n, entries })
     }
 }
