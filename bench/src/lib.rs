@@ -2,12 +2,14 @@
 //! baseline of the model ([`frms`]), an interpreted evaluation of the compiler's output
 //! ([`tape`]), the generated model at more modes than `models` builds in ([`generated`]), the
 //! measurements shared by the criterion benches and the `report` program ([`measure`]), and
-//! the build cost of generated code ([`build_cost`]).
+//! the build cost of generated code ([`build_cost`]), and the sparse scaling problem, a chain
+//! of n masses ([`chain`]).
 //!
 //! This crate only measures; it owns no part of the compiler, the code generator or the solver
 //! and must not be a dependency of any of them.
 
 pub mod build_cost;
+pub mod chain;
 pub mod frms;
 pub mod generated;
 pub mod measure;

@@ -138,8 +138,8 @@ pub(crate) struct MatrixLu {
 enum Factor {
     /// Dense: the values are scattered into the n × n matrix (`input` says where).
     Dense { lu: Box<DenseLu>, input: Pattern },
-    /// Sparse: the values go to the LU's own order through `SparseLu::map`.
-    Sparse(Box<SparseLu>),
+    /// Sparse: the LUs of the diagonal blocks of the block triangular form.
+    Sparse(Box<BlockLu>),
 }
 
 impl MatrixLu {
@@ -156,7 +156,7 @@ impl MatrixLu {
     pub(crate) fn sparse(input: &Pattern, max_fill: Option<f64>) -> Option<Self> {
         Some(Self {
             values: vec![0.0; input.nnz()],
-            factor: Factor::Sparse(Box::new(SparseLu::new(input, max_fill)?)),
+            factor: Factor::Sparse(Box::new(BlockLu::new(input, max_fill)?)),
         })
     }
 
@@ -175,7 +175,7 @@ impl MatrixLu {
                 }
                 lu.factor()
             }
-            Factor::Sparse(lu) => lu.factor_from(&self.values),
+            Factor::Sparse(lu) => lu.factor(&self.values),
         }
     }
 
@@ -183,6 +183,206 @@ impl MatrixLu {
         match &mut self.factor {
             Factor::Dense { lu, .. } => lu.solve_in_place(rhs),
             Factor::Sparse(lu) => lu.solve_in_place(rhs),
+        }
+    }
+}
+
+/// The sparse LU of a matrix by the blocks of its block triangular form
+/// ([`Pattern::block_triangular`]): each diagonal block is factorised alone (a 1 × 1 block by
+/// one division, a larger one by [`SparseLu`]), and a solve substitutes block by block, the
+/// entries left of the diagonal blocks used as they are. A pattern whose diagonal is not
+/// zero-free is one block, the [`SparseLu`] of the whole (partial pivoting then finds the
+/// transversal numerically).
+pub(crate) struct BlockLu {
+    /// The original index at every position.
+    order: Vec<usize>,
+    /// The position ranges of the blocks.
+    bounds: Vec<usize>,
+    blocks: Vec<Block>,
+    /// The entries left of the diagonal blocks, by row position: the column positions and
+    /// the input positions of their values (`off_ptr` indexes both by row position).
+    off_ptr: Vec<usize>,
+    off_col: Vec<usize>,
+    off_from: Vec<usize>,
+    /// Their values at the last factorisation.
+    off_values: Vec<f64>,
+    /// The right-hand side and solution in positions.
+    work: Vec<f64>,
+    /// The George–Ng bound on the entries of the blocks' factors, summed.
+    #[cfg_attr(
+        not(test),
+        expect(dead_code, reason = "read by the tests and measurements")
+    )]
+    fill_entries: usize,
+}
+
+/// One diagonal block of a [`BlockLu`].
+enum Block {
+    /// A 1 × 1 block: the input position of its value, and 1/value once factorised.
+    Scalar { from: usize, inverse: f64 },
+    /// A larger block: its LU, the input position of each of its values and their storage.
+    Sparse {
+        lu: Box<SparseLu>,
+        from: Vec<usize>,
+        values: Vec<f64>,
+    },
+}
+
+impl BlockLu {
+    /// The block LU of matrices of pattern `input`; with `max_fill`, `None` when the blocks'
+    /// factors may fill more than that fraction of the whole triangle n(n + 1)/2.
+    fn new(input: &Pattern, max_fill: Option<f64>) -> Option<Self> {
+        let n = input.n();
+        let budget = max_fill.map_or(usize::MAX, |f| (f * (n * (n + 1) / 2) as f64) as usize);
+        let Some(btf) = input.block_triangular() else {
+            // One block: the whole matrix, in the input's own order.
+            let lu = SparseLu::new(input, budget)?;
+            let fill_entries = lu.fill_entries();
+            return Some(Self {
+                order: (0..n).collect(),
+                bounds: vec![0, n],
+                blocks: vec![Block::Sparse {
+                    lu: Box::new(lu),
+                    from: (0..input.nnz()).collect(),
+                    values: vec![0.0; input.nnz()],
+                }],
+                off_ptr: vec![0; n + 1],
+                off_col: Vec::new(),
+                off_from: Vec::new(),
+                off_values: Vec::new(),
+                work: vec![0.0; n],
+                fill_entries,
+            });
+        };
+        let mut position = vec![0; n];
+        for (p, &i) in btf.order.iter().enumerate() {
+            position[i] = p;
+        }
+        let mut block_of = vec![0; n];
+        for (b, bounds) in btf.blocks.windows(2).enumerate() {
+            block_of[bounds[0]..bounds[1]].fill(b);
+        }
+        let mut blocks = Vec::with_capacity(btf.blocks.len() - 1);
+        let mut fill_entries = 0_usize;
+        for b in 0..btf.blocks.len() - 1 {
+            let members = &btf.order[btf.blocks[b]..btf.blocks[b + 1]];
+            if let [i] = members {
+                let from = input.position(*i, *i).expect("a zero-free diagonal");
+                blocks.push(Block::Scalar { from, inverse: 0.0 });
+                fill_entries += 1;
+                continue;
+            }
+            let (local, from) = input.principal(members);
+            let lu = SparseLu::new(&local, budget.saturating_sub(fill_entries))?;
+            fill_entries += lu.fill_entries();
+            blocks.push(Block::Sparse {
+                lu: Box::new(lu),
+                values: vec![0.0; from.len()],
+                from,
+            });
+        }
+        if fill_entries > budget {
+            return None;
+        }
+        // The entries between blocks, grouped by row position.
+        let mut off: Vec<(usize, usize, usize)> = input
+            .entries()
+            .enumerate()
+            .filter_map(|(k, (row, col))| {
+                let (p, q) = (position[row], position[col]);
+                (block_of[p] != block_of[q]).then_some((p, q, k))
+            })
+            .collect();
+        off.sort_unstable();
+        let mut off_ptr = vec![0; n + 1];
+        for &(p, _, _) in &off {
+            off_ptr[p + 1] += 1;
+        }
+        for p in 0..n {
+            off_ptr[p + 1] += off_ptr[p];
+        }
+        Some(Self {
+            order: btf.order,
+            bounds: btf.blocks,
+            blocks,
+            off_ptr,
+            off_col: off.iter().map(|&(_, q, _)| q).collect(),
+            off_from: off.iter().map(|&(_, _, k)| k).collect(),
+            off_values: vec![0.0; off.len()],
+            work: vec![0.0; n],
+            fill_entries,
+        })
+    }
+
+    /// The George–Ng bound on the entries of the blocks' factors, summed.
+    #[cfg(test)]
+    pub(crate) fn fill_entries(&self) -> usize {
+        self.fill_entries
+    }
+
+    /// The number of diagonal blocks.
+    #[cfg(test)]
+    pub(crate) fn n_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Factorises the diagonal blocks of the matrix whose values are `input`, in the input
+    /// pattern's order.
+    fn factor(&mut self, input: &[f64]) -> Result<(), ZeroPivot> {
+        for (v, &k) in self.off_values.iter_mut().zip(&self.off_from) {
+            *v = input[k];
+        }
+        for (b, block) in self.blocks.iter_mut().enumerate() {
+            let start = self.bounds[b];
+            match block {
+                Block::Scalar { from, inverse } => {
+                    let value = input[*from];
+                    if value == 0.0 || !value.is_finite() {
+                        let i = self.order[start];
+                        return Err(ZeroPivot {
+                            column: i,
+                            pivot_row: i,
+                        });
+                    }
+                    *inverse = value.recip();
+                }
+                Block::Sparse { lu, from, values } => {
+                    for (v, &k) in values.iter_mut().zip(from.iter()) {
+                        *v = input[k];
+                    }
+                    lu.factor_from(values).map_err(|pivot| ZeroPivot {
+                        column: self.order[start + pivot.column],
+                        pivot_row: self.order[start + pivot.pivot_row],
+                    })?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Overwrites `rhs` with the solution for the last factorisation: block by block in
+    /// order, each block's right-hand side less the entries left of it times the solution
+    /// already found.
+    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        for (w, &i) in self.work.iter_mut().zip(&self.order) {
+            *w = rhs[i];
+        }
+        for (b, block) in self.blocks.iter_mut().enumerate() {
+            let (start, end) = (self.bounds[b], self.bounds[b + 1]);
+            for p in start..end {
+                let mut sum = self.work[p];
+                for k in self.off_ptr[p]..self.off_ptr[p + 1] {
+                    sum -= self.off_values[k] * self.work[self.off_col[k]];
+                }
+                self.work[p] = sum;
+            }
+            match block {
+                Block::Scalar { inverse, .. } => self.work[start] *= *inverse,
+                Block::Sparse { lu, .. } => lu.solve_in_place(&mut self.work[start..end]),
+            }
+        }
+        for (w, &i) in self.work.iter().zip(&self.order) {
+            rhs[i] = *w;
         }
     }
 }
@@ -214,9 +414,8 @@ pub(crate) struct SparseLu {
     symbolic: SymbolicLu<usize>,
     numeric: NumericLu<usize, f64>,
     scratch: MemBuffer,
-    /// The George–Ng bound on the fraction of the triangle the factors fill.
-    #[cfg_attr(not(test), expect(dead_code, reason = "read by the measurements"))]
-    fill_bound: f64,
+    /// The George–Ng bound nnz(R) on the entries of each factor.
+    fill_entries: usize,
 }
 
 /// The largest George–Ng fill bound at which the automatic choice takes the sparse LU.
@@ -231,9 +430,9 @@ pub(crate) struct SparseLu {
 pub(crate) const SPARSE_MAX_FILL: f64 = 0.4;
 
 impl SparseLu {
-    /// The sparse LU of `input`'s pattern with the diagonal added; with `max_fill`, `None`
-    /// when the factors may fill more than that fraction of the triangle.
-    pub(crate) fn new(input: &Pattern, max_fill: Option<f64>) -> Option<Self> {
+    /// The sparse LU of `input`'s pattern with the diagonal added; `None` when the George–Ng
+    /// bound on its factors exceeds `fill_limit` entries, or faer's analysis fails.
+    pub(crate) fn new(input: &Pattern, fill_limit: usize) -> Option<Self> {
         let n = input.n();
         let own = input.with_diagonal();
         let map = (own.nnz() != input.nnz()).then(|| {
@@ -254,15 +453,10 @@ impl SparseLu {
             ..Default::default()
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).ok()?;
-        let (fill_bound, structure) = {
+        let (fill_entries, structure) = {
             let position = symbolic.col_perm().arrays().1;
-            own.lu_fill_bound(position)
+            own.lu_fill_structure(position, fill_limit)?
         };
-        if let Some(max_fill) = max_fill
-            && fill_bound > max_fill
-        {
-            return None;
-        }
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -275,7 +469,7 @@ impl SparseLu {
             symbolic,
             numeric: NumericLu::new(),
             scratch: MemBuffer::new(req),
-            fill_bound,
+            fill_entries,
         };
         lu.reserve_worst_fill(&structure).ok()?;
         Some(lu)
@@ -326,10 +520,9 @@ impl SparseLu {
             .map(|_| ())
     }
 
-    /// The George–Ng bound on the fraction of the triangle that the factors fill.
-    #[cfg(test)]
-    pub(crate) fn fill_bound(&self) -> f64 {
-        self.fill_bound
+    /// The George–Ng bound nnz(R) on the entries of each factor.
+    pub(crate) fn fill_entries(&self) -> usize {
+        self.fill_entries
     }
 
     /// Factorises the matrix whose values are `input_values`, in the input pattern's order.
@@ -725,6 +918,61 @@ mod tests {
         }
     }
 
+    /// A tridiagonal system with a dense last row whose column holds only its diagonal (the
+    /// supplied work of the energy audit): two diagonal blocks, the dense row left of the
+    /// second, so the factors stay tridiagonal; the block solve equals the dense one, neither
+    /// factorisation nor solve allocates, and a zero in the 1 × 1 block is reported at its
+    /// original index.
+    #[test]
+    fn a_dense_integral_row_stays_outside_the_factors() {
+        let n = 40;
+        let entries = (0..n - 1)
+            .flat_map(|i: usize| (i.saturating_sub(1)..(i + 2).min(n - 1)).map(move |j| (i, j)))
+            .chain((0..n).map(|j| (n - 1, j)));
+        let input = Pattern::from_entries(n, entries).expect("in range");
+        let mut sparse = LinearSolver::sparse_if_it_pays(&input).expect("pays");
+        let LinearSolver::Whole(MatrixLu {
+            factor: Factor::Sparse(block),
+            ..
+        }) = &sparse
+        else {
+            unreachable!("built sparse")
+        };
+        assert_eq!(block.n_blocks(), 2);
+        // The tridiagonal block's R has three entries per column at most.
+        assert!(block.fill_entries() <= 3 * n, "{}", block.fill_entries());
+        let mut dense = LinearSolver::dense(&input);
+        let mut rng = Uniform(5);
+        let mut a = Mat::<f64>::zeros(n, n);
+        for (i, j) in input.entries() {
+            a[(i, j)] = rng.next() + if i == j { 4.0 } else { 0.0 };
+        }
+        let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let (mut x_sparse, mut x_dense) = (b.clone(), b.clone());
+        write(&mut sparse, &input, &a);
+        write(&mut dense, &input, &a);
+        dense.factor().expect("regular");
+        dense.solve_in_place(&mut x_dense);
+        let info = allocation_counter::measure(|| {
+            sparse.factor().expect("regular");
+            sparse.solve_in_place(&mut x_sparse);
+        });
+        assert_eq!(info.count_total, 0);
+        for i in 0..n {
+            assert!((x_sparse[i] - x_dense[i]).abs() <= 1e-12 * (1.0 + x_dense[i].abs()));
+        }
+        assert!(backward_error(&a, &x_sparse, &b) < 1e-14);
+        a[(n - 1, n - 1)] = 0.0;
+        write(&mut sparse, &input, &a);
+        assert_eq!(
+            sparse.factor(),
+            Err(ZeroPivot {
+                column: n - 1,
+                pivot_row: n - 1
+            })
+        );
+    }
+
     /// The median over 15 samples of the time of one call of `f`, each sample timing `batch`
     /// calls in a row (for the ignored measurements below).
     fn median_seconds(mut f: impl FnMut(), batch: usize) -> f64 {
@@ -870,7 +1118,7 @@ mod tests {
                 println!(
                     "| {n} | {name} | {:.3} | {:.3} | {:.1} µs | {:.1} µs | {:.2} µs | {:.2} µs | {:.2} |",
                     entries.len() as f64 / (n * n) as f64,
-                    sparse_lu.fill_bound(),
+                    sparse_lu.fill_entries() as f64 / (n * (n + 1) / 2) as f64,
                     times[0].0 * 1e6,
                     times[1].0 * 1e6,
                     times[0].1 * 1e6,

@@ -1,7 +1,8 @@
 //! The structure of a sparse square matrix: [`Pattern`], in compressed sparse column form, and
 //! the two things the solver computes from it once — a column colouring for difference
-//! quotients ([`Colouring`], Curtis, Powell & Reid) and an upper bound on the fill of an LU
-//! with partial pivoting (`Pattern::lu_fill_bound`, George & Ng).
+//! quotients ([`Colouring`], Curtis, Powell & Reid), the block triangular form
+//! (`Pattern::block_triangular`, Tarjan) and an upper bound on the fill of an LU with partial
+//! pivoting (`Pattern::lu_fill_structure`, George & Ng).
 //!
 //! Everything here is O(nnz) or O(Σ rowᵢ²) in work and O(nnz) in memory, never O(n²), so that
 //! a model of ten thousand states with three entries per column costs what its entries cost.
@@ -202,24 +203,34 @@ impl Pattern {
         rows
     }
 
-    /// An upper bound on the fraction of the triangle that the factors of an LU with partial
-    /// pivoting of any matrix of this pattern fill, after the symmetric column ordering
-    /// `position` (`position[col]` the elimination step of column `col`): nnz(R) /
-    /// (n(n + 1)/2) for R the symbolic Cholesky factor of (AQ)ᵀ(AQ). Whatever rows partial
-    /// pivoting picks, L lies within Rᵀ and U within R (George & Ng, "Symbolic factorization
-    /// for sparse Gaussian elimination with partial pivoting", SIAM J. Sci. Stat. Comput.
-    /// 8(6), 1987); so a bound near 1 means a sparse LU would do dense work through sparse
-    /// data structures. Also returns the structure of R, column by column (rows ascending, in
-    /// elimination positions), which sizes the factors' storage.
+    /// The structure of R, the symbolic Cholesky factor of (AQ)ᵀ(AQ) for the symmetric column
+    /// ordering `position` (`position[col]` the elimination step of column `col`): for every
+    /// step k the later steps of column k of Rᵀ, ascending. Whatever rows partial pivoting
+    /// picks, L lies within Rᵀ and U within R (George & Ng, "Symbolic factorization for
+    /// sparse Gaussian elimination with partial pivoting", SIAM J. Sci. Stat. Comput. 8(6),
+    /// 1987), so nnz(R) (counting the diagonal) bounds each factor's size, and nnz(R) /
+    /// (n(n + 1)/2) near 1 means an LU would do dense work through sparse data structures.
     ///
-    /// Work O(Σᵢ rᵢ² + nnz(R)·d) with rᵢ the entries of row i and d the longest column of R;
-    /// memory O(nnz(R)).
-    pub(crate) fn lu_fill_bound(&self, position: &[usize]) -> (f64, Vec<Vec<usize>>) {
+    /// `None` as soon as more than `limit` entries of R (or of (AQ)ᵀ(AQ) below its diagonal,
+    /// which R contains) are found, so that a dense pattern costs no more than the limit. Work
+    /// O(Σᵢ rᵢ² + nnz(R)·d) otherwise, with rᵢ the entries of row i and d the longest column
+    /// of R; memory O(nnz(R)).
+    pub(crate) fn lu_fill_structure(
+        &self,
+        position: &[usize],
+        limit: usize,
+    ) -> Option<(usize, Vec<Vec<usize>>)> {
         let n = self.n;
         // B = (AQ)ᵀ(AQ) in positions: a and b are linked when some row holds both. Only the
         // entries below the diagonal of B are kept, column by column.
         let mut b_lower: Vec<Vec<usize>> = vec![Vec::new(); n];
+        let mut b_entries = 0_usize;
         for cols in self.rows() {
+            let r = cols.len();
+            b_entries = b_entries.saturating_add(r * r.saturating_sub(1) / 2);
+            if b_entries > limit.saturating_mul(2) {
+                return None;
+            }
             let mut positions: Vec<usize> = cols.iter().map(|&c| position[c]).collect();
             positions.sort_unstable();
             for (i, &a) in positions.iter().enumerate() {
@@ -228,12 +239,12 @@ impl Pattern {
         }
         // Symbolic Cholesky by the elimination tree: the structure of column k of R is that
         // of B's column k merged with the structures of its children, less k itself; its
-        // parent is its first entry below k.
+        // parent is its first entry below k. Children are formed before their parent (a
+        // parent's position is larger).
         let mut columns: Vec<Vec<usize>> = vec![Vec::new(); n];
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
         let mut nnz = 0_usize;
         let mut mark = vec![usize::MAX; n];
-        // Children are formed before their parent (a parent's position is larger).
         for k in 0..n {
             let mut structure = std::mem::take(&mut b_lower[k]);
             for &child in &children[k] {
@@ -246,12 +257,155 @@ impl Pattern {
             });
             structure.sort_unstable();
             nnz += 1 + structure.len();
+            if nnz > limit {
+                return None;
+            }
             if let Some(&parent) = structure.first() {
                 children[parent].push(k);
             }
             columns[k] = structure;
         }
-        (nnz as f64 / (n * (n + 1) / 2).max(1) as f64, columns)
+        Some((nnz, columns))
+    }
+}
+
+/// A symmetric permutation of a matrix with a zero-free diagonal to block lower triangular
+/// form: position p holds row and column `order[p]`, and the diagonal blocks are the position
+/// ranges `blocks[b] .. blocks[b + 1]`. Every entry (i, j) lies in a diagonal block or left of
+/// it (block(j) < block(i)), so a system is solved block by block in order and only the
+/// diagonal blocks are ever factorised — the off-diagonal part, a dense row of an integral
+/// state such as the supplied work, never fills (Duff & Reid, "An implementation of Tarjan's
+/// algorithm for the block triangularization of a matrix", ACM TOMS 4(2), 1978; KLU does the
+/// same, Davis & Palamadai Natarajan, ACM TOMS 37(3), 2010).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct BlockTriangular {
+    /// The original index at every position.
+    pub(crate) order: Vec<usize>,
+    /// The block boundaries in positions (length blocks + 1, from 0 to n).
+    pub(crate) blocks: Vec<usize>,
+}
+
+impl Pattern {
+    /// The block triangular form of this pattern (the strongly connected components of its
+    /// graph, row i → column j for every entry, by Tarjan's algorithm, iteratively so that a
+    /// long chain cannot exhaust the stack), or `None` when the diagonal is not zero-free
+    /// (then the diagonal is not a transversal and the blocks would not be square and
+    /// nonsingular). O(n + nnz).
+    pub(crate) fn block_triangular(&self) -> Option<BlockTriangular> {
+        let n = self.n;
+        if (0..n).any(|i| self.position(i, i).is_none()) {
+            return None;
+        }
+        // Row i's neighbours are the columns of its entries: the transposed structure.
+        let mut row_ptr = vec![0_usize; n + 1];
+        for &row in &self.row_idx {
+            row_ptr[row + 1] += 1;
+        }
+        for i in 0..n {
+            row_ptr[i + 1] += row_ptr[i];
+        }
+        let mut cols = vec![0_usize; self.nnz()];
+        let mut fill = row_ptr.clone();
+        for (row, col) in self.entries() {
+            cols[fill[row]] = col;
+            fill[row] += 1;
+        }
+        const UNSEEN: usize = usize::MAX;
+        let mut index = vec![UNSEEN; n];
+        let mut low = vec![0_usize; n];
+        let mut on_stack = vec![false; n];
+        let mut stack: Vec<usize> = Vec::new();
+        // The depth-first path: (node, next neighbour to visit).
+        let mut path: Vec<(usize, usize)> = Vec::new();
+        let mut order = Vec::with_capacity(n);
+        let mut blocks = vec![0_usize];
+        let mut counter = 0;
+        for root in 0..n {
+            if index[root] != UNSEEN {
+                continue;
+            }
+            path.push((root, row_ptr[root]));
+            index[root] = counter;
+            low[root] = counter;
+            counter += 1;
+            stack.push(root);
+            on_stack[root] = true;
+            while let Some(top) = path.last_mut() {
+                let v = top.0;
+                if top.1 < row_ptr[v + 1] {
+                    let w = cols[top.1];
+                    top.1 += 1;
+                    if index[w] == UNSEEN {
+                        index[w] = counter;
+                        low[w] = counter;
+                        counter += 1;
+                        stack.push(w);
+                        on_stack[w] = true;
+                        path.push((w, row_ptr[w]));
+                    } else if on_stack[w] {
+                        low[v] = low[v].min(index[w]);
+                    }
+                    continue;
+                }
+                path.pop();
+                if let Some(&(parent, _)) = path.last() {
+                    low[parent] = low[parent].min(low[v]);
+                }
+                if low[v] == index[v] {
+                    // v is the root of a component: everything above it on the stack. Its
+                    // members keep their original order inside the block.
+                    let start = order.len();
+                    while let Some(w) = stack.pop() {
+                        on_stack[w] = false;
+                        order.push(w);
+                        if w == v {
+                            break;
+                        }
+                    }
+                    order[start..].sort_unstable();
+                    blocks.push(order.len());
+                }
+            }
+        }
+        Some(BlockTriangular { order, blocks })
+    }
+
+    /// The pattern of the principal submatrix of the given original indices (ascending), in
+    /// their local numbering, and for each of its entries the position of the entry in this
+    /// pattern's value order.
+    pub(crate) fn principal(&self, indices: &[usize]) -> (Pattern, Vec<usize>) {
+        let mut local = std::collections::HashMap::with_capacity(indices.len());
+        for (k, &i) in indices.iter().enumerate() {
+            local.insert(i, k);
+        }
+        let m = indices.len();
+        let mut col_ptr = Vec::with_capacity(m + 1);
+        col_ptr.push(0);
+        let mut rows = Vec::new();
+        let mut from = Vec::new();
+        for &col in indices {
+            let start = self.col_ptr[col];
+            let mut column: Vec<(usize, usize)> = self
+                .rows_of(col)
+                .iter()
+                .enumerate()
+                .filter_map(|(k, row)| local.get(row).map(|&r| (r, start + k)))
+                .collect();
+            column.sort_unstable();
+            for (r, k) in column {
+                rows.push(r);
+                from.push(k);
+            }
+            col_ptr.push(rows.len());
+        }
+        (
+            Pattern {
+                n: m,
+                col_ptr,
+                row_idx: rows,
+            },
+            from,
+        )
     }
 }
 
@@ -440,22 +594,112 @@ mod tests {
         assert_eq!(colouring.len(), 2);
     }
 
+    /// Checks that `btf` is a valid block lower triangular form of `pattern`.
+    fn assert_block_lower(pattern: &Pattern, btf: &BlockTriangular) {
+        let n = pattern.n();
+        let mut sorted = btf.order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..n).collect::<Vec<_>>(), "a permutation");
+        let mut block_of = vec![0; n];
+        for b in 0..btf.blocks.len() - 1 {
+            for p in btf.blocks[b]..btf.blocks[b + 1] {
+                block_of[btf.order[p]] = b;
+            }
+        }
+        for (row, col) in pattern.entries() {
+            assert!(
+                block_of[col] <= block_of[row],
+                "entry ({row}, {col}) above the diagonal blocks"
+            );
+        }
+    }
+
+    #[test]
+    fn a_dense_integral_row_becomes_its_own_block_and_cycles_stay_together() {
+        // A tridiagonal system of 6 plus a last row reaching every column and only its own
+        // diagonal in its column (the supplied work of the energy audit): two blocks, the
+        // tridiagonal one first.
+        let n = 7;
+        let entries = (0..6)
+            .flat_map(|i: usize| (i.saturating_sub(1)..(i + 2).min(6)).map(move |j| (i, j)))
+            .chain((0..7).map(|j| (6, j)));
+        let pattern = Pattern::from_entries(n, entries).unwrap();
+        let btf = pattern.block_triangular().expect("zero-free diagonal");
+        assert_block_lower(&pattern, &btf);
+        assert_eq!(btf.blocks, [0, 6, 7]);
+        assert_eq!(btf.order[6], 6);
+        // A lower triangular matrix: every index its own block, dependencies first.
+        let lower =
+            Pattern::from_entries(5, (0..5).flat_map(|i| (0..=i).map(move |j| (i, j)))).unwrap();
+        let btf = lower.block_triangular().unwrap();
+        assert_block_lower(&lower, &btf);
+        assert_eq!(btf.blocks.len(), 6);
+        // Upper triangular: the same, in the opposite order.
+        let upper =
+            Pattern::from_entries(5, (0..5).flat_map(|i| (i..5).map(move |j| (i, j)))).unwrap();
+        let btf = upper.block_triangular().unwrap();
+        assert_block_lower(&upper, &btf);
+        assert_eq!(btf.order, [4, 3, 2, 1, 0]);
+        // A zero on the diagonal: no form.
+        assert!(
+            Pattern::from_entries(2, [(0, 1), (1, 0)])
+                .unwrap()
+                .block_triangular()
+                .is_none()
+        );
+        // A long chain does not exhaust the stack.
+        let long = Pattern::from_entries(
+            200_000,
+            (0..200_000).flat_map(|i: usize| [(i, i), (i, i.saturating_sub(1))]),
+        )
+        .unwrap();
+        let btf = long.block_triangular().unwrap();
+        assert_eq!(btf.blocks.len(), 200_001);
+        assert_eq!(btf.order[..3], [0, 1, 2]);
+    }
+
+    #[test]
+    fn principal_submatrices_keep_their_entries_positions() {
+        let pattern =
+            Pattern::from_entries(4, [(0, 0), (2, 0), (1, 1), (3, 1), (2, 2), (0, 3), (3, 3)])
+                .unwrap();
+        let (sub, from) = pattern.principal(&[0, 2, 3]);
+        assert_eq!(
+            sub,
+            Pattern::from_entries(3, [(0, 0), (1, 0), (1, 1), (0, 2), (2, 2)]).unwrap()
+        );
+        assert_eq!(from, [0, 1, 4, 5, 6]);
+    }
+
     #[test]
     fn fill_bound_of_diagonal_tridiagonal_and_full_patterns() {
         let n = 50;
         let identity: Vec<usize> = (0..n).collect();
         let triangle = (n * (n + 1) / 2) as f64;
-        let (diagonal, _) = band(n, 0).lu_fill_bound(&identity);
+        let bound = |p: &Pattern| {
+            let (nnz, _) = p
+                .lu_fill_structure(&identity, usize::MAX)
+                .expect("no limit");
+            nnz as f64 / triangle
+        };
+        let diagonal = bound(&band(n, 0));
         assert!((diagonal - n as f64 / triangle).abs() < 1e-12, "{diagonal}");
-        let (full, _) = Pattern::dense(n).lu_fill_bound(&identity);
+        let full = bound(&Pattern::dense(n));
         assert!((full - 1.0).abs() < 1e-12, "{full}");
         // A tridiagonal A: AᵀA is pentadiagonal, and its Cholesky factor has two entries
         // below the diagonal per column (fewer in the last two).
-        let (tridiagonal, _) = band(n, 1).lu_fill_bound(&identity);
+        let tridiagonal = bound(&band(n, 1));
         let expected = (n + 2 * (n - 2) + 1) as f64 / triangle;
         assert!(
             (tridiagonal - expected).abs() < 1e-12,
             "{tridiagonal} against {expected}"
         );
+        // A limit stops the analysis of a dense pattern early.
+        assert!(
+            Pattern::dense(n)
+                .lu_fill_structure(&identity, 100)
+                .is_none()
+        );
+        assert!(band(n, 1).lu_fill_structure(&identity, 3 * n).is_some());
     }
 }

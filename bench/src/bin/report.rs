@@ -62,9 +62,20 @@ fn main() -> anyhow::Result<()> {
         started.elapsed().as_secs_f64()
     )?;
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
-    let reading = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|old| old.find(READING_MARK).map(|i| old[i..].to_string()))
+    let old = std::fs::read_to_string(&path).unwrap_or_default();
+    // The section of the `chain` program is its own: kept verbatim.
+    if let Some(start) = old.find(CHAIN_MARK) {
+        let after = start + CHAIN_MARK.len();
+        let end = old[after..]
+            .find("\n## ")
+            .map_or(old.len(), |i| after + i + 1);
+        md.push('\n');
+        md.push_str(old[start..end].trim_end());
+        md.push('\n');
+    }
+    let reading = old
+        .find(READING_MARK)
+        .map(|i| old[i..].to_string())
         .unwrap_or_else(|| format!("{READING_MARK}\n\n(to be written)\n"));
     md.push('\n');
     md.push_str(&reading);
@@ -76,6 +87,9 @@ fn main() -> anyhow::Result<()> {
 /// The hand-written reading of the numbers starts at this heading and is kept verbatim when the
 /// tables above it are regenerated.
 const READING_MARK: &str = "## Reading";
+
+/// The section that `cargo run --release -p bench --bin chain` writes, kept verbatim too.
+const CHAIN_MARK: &str = "## Sparse chains";
 
 fn progress(what: &str) {
     eprintln!("[report] {what}");

@@ -73,7 +73,7 @@ impl LowRankLu {
             MatrixLu::sparse(g, Some(SPARSE_MAX_FILL)).unwrap_or_else(|| MatrixLu::dense(g));
         Some(Self {
             rank: r,
-            s: SparseLu::new(&structure.pattern, None)?,
+            s: SparseLu::new(&structure.pattern, usize::MAX)?,
             s_values: vec![0.0; structure.pattern.nnz()],
             s_in_g: structure.pattern.positions_in(g)?,
             g: g.clone(),

@@ -1,0 +1,153 @@
+//! The sparse scaling benchmark: the chain of n masses (`bench::chain`) for n = 100 … 6,400,
+//! interpreted (the path of `lmc simulate FILE.lm`), each n in its own child process so that
+//! its peak resident memory is its own. Writes the section "Sparse chains" of BENCHMARKS.md
+//! (replacing it, or appending it before the "Reading" section), or with `--print` only
+//! prints it.
+//!
+//! ```text
+//! cargo run --release -p bench --bin chain            # all n, writes BENCHMARKS.md
+//! cargo run --release -p bench --bin chain -- --one 400   # one n, one JSON line
+//! ```
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::Command;
+
+use anyhow::{Context, bail};
+use bench::chain;
+use models::interpreted::InterpretedModel;
+use runtime::DaeModel;
+
+/// The chain lengths measured.
+const SIZES: [usize; 7] = [100, 200, 400, 800, 1600, 3200, 6400];
+
+/// The heading of the section this program owns in BENCHMARKS.md.
+const HEADING: &str = "## Sparse chains";
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let [flag, n] = args.as_slice()
+        && flag == "--one"
+    {
+        let n: usize = n.parse().context("--one N")?;
+        println!("{}", one(n));
+        return Ok(());
+    }
+    let print_only = args.iter().any(|a| a == "--print");
+    let me = std::env::current_exe()?;
+    let mut rows = Vec::new();
+    for n in SIZES {
+        eprintln!("[chain] n = {n}");
+        let output = Command::new(&me).args(["--one", &n.to_string()]).output()?;
+        if !output.status.success() {
+            bail!(
+                "n = {n} failed: {}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        let line: serde_json::Value = serde_json::from_slice(&output.stdout)?;
+        rows.push(line);
+    }
+    let section = table(&rows)?;
+    if print_only {
+        print!("{section}");
+        return Ok(());
+    }
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
+    let old =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let new = splice(&old, &section);
+    std::fs::write(&path, new).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Derives, builds and integrates the chain of `n` masses: one JSON object.
+fn one(n: usize) -> serde_json::Value {
+    let (system, derive) = chain::derive(n);
+    let started = std::time::Instant::now();
+    let model = InterpretedModel::new(&system);
+    let prepare = started.elapsed();
+    let nnz = model.jacobian().map_or(0, |j| j.pattern().nnz());
+    let (stats, solve, sparse) = chain::run(&model, 1.0);
+    serde_json::json!({
+        "n": n,
+        "states": model.n_states(),
+        "nnz": nnz,
+        "derive_s": derive.as_secs_f64(),
+        "prepare_s": prepare.as_secs_f64(),
+        "solve_s": solve.as_secs_f64(),
+        "steps": stats.steps,
+        "residual_evals": stats.residual_evals,
+        "jacobian_evals": stats.jacobian_evals,
+        "lu": stats.lu_factorizations,
+        "sparse": sparse,
+        "peak_rss_bytes": chain::peak_resident_bytes(),
+    })
+}
+
+/// The section's markdown from the children's measurements.
+fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
+    let mut md = String::new();
+    writeln!(
+        md,
+        "{HEADING}\n\n\
+         A chain of n masses joined by springs and dampers (`bench::chain`: m = 1 kg, k = 1e4 N/m, \
+         c = 0.5 N·s/m, fixed at one end, driven by F₀ sin 10t at the other), written in the model \
+         language and run by the interpreter (`lmc simulate FILE.lm`'s path) over [0, 1] s at \
+         rtol 1e-6, atol 1e-8, the automatic linear solver. 2n states, a block-tridiagonal \
+         iteration matrix. One process per n, so \"peak RSS\" is that run's own (parse, derive, \
+         prepare and solve). \"derive\" is text to equations (`model_dsl::compile`), \
+         \"prepare\" the interpreter's symbolic Jacobians and tapes. Regenerate with \
+         `cargo run --release -p bench --bin chain`.\n\n\
+         | n | states | nnz(G) | derive | prepare | solve | steps | nre | nje | nlu | LU | time/step | step ratio to n/4 | peak RSS |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"
+    )?;
+    let mut per_step = std::collections::BTreeMap::new();
+    for row in rows {
+        let get = |key: &str| row[key].as_f64().unwrap_or(f64::NAN);
+        let n = row["n"].as_u64().unwrap_or(0);
+        let step = get("solve_s") / get("steps");
+        per_step.insert(n, step);
+        let ratio = per_step
+            .get(&(n / 4))
+            .map_or_else(|| "–".to_string(), |q| format!("{:.2}", step / q));
+        writeln!(
+            md,
+            "| {n} | {} | {} | {:.2} s | {:.2} s | {:.2} s | {} | {} | {} | {} | {} | {:.1} µs | {ratio} | {:.0} MB |",
+            row["states"],
+            row["nnz"],
+            get("derive_s"),
+            get("prepare_s"),
+            get("solve_s"),
+            row["steps"],
+            row["residual_evals"],
+            row["jacobian_evals"],
+            row["lu"],
+            if row["sparse"].as_bool() == Some(true) {
+                "sparse"
+            } else {
+                "dense"
+            },
+            step * 1e6,
+            get("peak_rss_bytes") / 1e6,
+        )?;
+    }
+    Ok(md)
+}
+
+/// `old` with its section under [`HEADING`] replaced by `section` (up to the next `## `
+/// heading), or with `section` inserted before the "Reading" section.
+fn splice(old: &str, section: &str) -> String {
+    if let Some(start) = old.find(HEADING) {
+        let after = start + HEADING.len();
+        let end = old[after..]
+            .find("\n## ")
+            .map_or(old.len(), |i| after + i + 1);
+        return format!("{}{section}\n{}", &old[..start], &old[end..]);
+    }
+    match old.find("## Reading") {
+        Some(reading) => format!("{}{section}\n{}", &old[..reading], &old[reading..]),
+        None => format!("{old}\n{section}"),
+    }
+}
