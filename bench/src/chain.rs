@@ -75,25 +75,39 @@ pub fn config() -> BdfConfig {
     }
 }
 
-/// Integrates `model` over [0, `t_end`]: the solver's counters, the wall time, and whether
-/// the sparse LU was used.
+/// What one integration of the chain cost.
+#[derive(Clone, Debug)]
+pub struct ChainRun {
+    /// The solver's counters.
+    pub stats: Statistics,
+    /// Setting the solver up: the linear solver's analysis and consistent initial values.
+    pub setup: Duration,
+    /// The steps over the whole interval.
+    pub stepping: Duration,
+    /// Whether the sparse LU was used.
+    pub sparse: bool,
+}
+
+/// Integrates `model` over [0, `t_end`].
 ///
 /// # Panics
 /// When the solver fails (the chain is a linear, damped system: it must not).
-pub fn run(model: &dyn DaeModel, t_end: f64) -> (Statistics, Duration, bool) {
+pub fn run(model: &dyn DaeModel, t_end: f64) -> ChainRun {
     let config = BdfConfig {
         stop_time: Some(t_end),
         ..config()
     };
     let started = Instant::now();
     let mut solver = runtime::Solver::new(model, 0.0, &config).expect("set up");
+    let setup = started.elapsed();
+    let started = Instant::now();
     solver.step_to(t_end).expect("the chain integrates");
-    let elapsed = started.elapsed();
-    (
-        solver.statistics().clone(),
-        elapsed,
-        solver.uses_sparse_lu(),
-    )
+    ChainRun {
+        stats: solver.statistics().clone(),
+        setup,
+        stepping: started.elapsed(),
+        sparse: solver.uses_sparse_lu(),
+    }
 }
 
 /// The peak resident set of this process (`VmHWM` of /proc/self/status) in bytes, where

@@ -323,6 +323,10 @@ pub struct RunSummary {
     pub atol_states: OrderedValues,
     /// The fraction of the tolerances each step's local error is held to.
     pub tolerance_fraction: f64,
+    /// The relative tolerance each step's local error is held to: `tolerance_fraction`·`rtol`.
+    pub step_rtol: f64,
+    /// The absolute tolerance each step's local error is held to: `tolerance_fraction`·`atol`.
+    pub step_atol: f64,
     /// The highest order.
     pub max_order: usize,
     /// The multistep formulas, `"ndf"` or `"bdf"`.
@@ -402,6 +406,8 @@ impl RunResult {
             atol: self.settings.atol,
             atol_states: OrderedValues(self.settings.atol_states.clone()),
             tolerance_fraction: self.settings.tolerance_fraction,
+            step_rtol: self.settings.tolerance_fraction * self.settings.rtol,
+            step_atol: self.settings.tolerance_fraction * self.settings.atol,
             max_order: self.settings.max_order,
             formula: self.settings.formula,
             stop_at: self.settings.stop_at.clone(),
@@ -776,6 +782,22 @@ pub fn summary_text(result: &RunResult) -> String {
             let _ = writeln!(text, "  {name:<24} {value:.6e} (final)");
         }
     }
+    let settings = &result.settings;
+    let kappa = settings.tolerance_fraction;
+    let _ = writeln!(
+        text,
+        "tolerances                 rtol {:e}, atol {:e}{}; each step's local error held to \
+         {kappa} of them (rtol {:e}, atol {:e}; --tolerance-fraction 1 is SUNDIALS IDA's)",
+        settings.rtol,
+        settings.atol,
+        if settings.atol_states.is_empty() {
+            ""
+        } else {
+            " (and per state)"
+        },
+        kappa * settings.rtol,
+        kappa * settings.atol,
+    );
     let _ = writeln!(text, "{}", result.statistics);
     for warning in &result.warnings {
         let _ = writeln!(text, "warning: {warning}");

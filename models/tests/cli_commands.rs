@@ -245,6 +245,14 @@ fn solver_options_reach_the_solver() {
         )
     };
     assert_eq!(recorded(&[]), ("ndf".into(), 5.into(), 0.5.into()));
+    // The effective per-step tolerances are recorded beside the requested ones.
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("lag.json")).expect("the JSON exists"),
+    )
+    .expect("the JSON parses");
+    let number = |key: &str| json[key].as_f64().unwrap_or_else(|| panic!("{key}"));
+    assert_eq!(number("step_rtol"), 0.5 * number("rtol"));
+    assert_eq!(number("step_atol"), 0.5 * number("atol"));
     assert_eq!(
         recorded(&[
             "--formula",

@@ -7,6 +7,7 @@
 //! ```text
 //! cargo run --release -p bench --bin chain            # all n, writes BENCHMARKS.md
 //! cargo run --release -p bench --bin chain -- --one 400   # one n, one JSON line
+//! cargo run --release -p bench --bin chain -- --code 10   # the generated Rust of one n
 //! ```
 
 use std::fmt::Write as _;
@@ -31,6 +32,18 @@ fn main() -> anyhow::Result<()> {
     {
         let n: usize = n.parse().context("--one N")?;
         println!("{}", one(n));
+        return Ok(());
+    }
+    if let [flag, n] = args.as_slice()
+        && flag == "--code"
+    {
+        // The generated Rust of the chain, for a look at its size and shape.
+        let n: usize = n.parse().context("--code N")?;
+        let (system, _) = chain::derive(n);
+        let options = codegen::GenerateOptions {
+            source_path: format!("chain of {n} masses (bench::chain)"),
+        };
+        print!("{}", codegen::generate(&system, &options)?);
         return Ok(());
     }
     let print_only = args.iter().any(|a| a == "--print");
@@ -69,19 +82,21 @@ fn one(n: usize) -> serde_json::Value {
     let model = InterpretedModel::new(&system);
     let prepare = started.elapsed();
     let nnz = model.jacobian().map_or(0, |j| j.pattern().nnz());
-    let (stats, solve, sparse) = chain::run(&model, 1.0);
+    let run = chain::run(&model, 1.0);
+    let stats = &run.stats;
     serde_json::json!({
         "n": n,
         "states": model.n_states(),
         "nnz": nnz,
         "derive_s": derive.as_secs_f64(),
         "prepare_s": prepare.as_secs_f64(),
-        "solve_s": solve.as_secs_f64(),
+        "setup_s": run.setup.as_secs_f64(),
+        "solve_s": run.stepping.as_secs_f64(),
         "steps": stats.steps,
         "residual_evals": stats.residual_evals,
         "jacobian_evals": stats.jacobian_evals,
         "lu": stats.lu_factorizations,
-        "sparse": sparse,
+        "sparse": run.sparse,
         "peak_rss_bytes": chain::peak_resident_bytes(),
     })
 }
