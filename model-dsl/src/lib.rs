@@ -4,8 +4,8 @@
 //! `syntax` (lexer, parser, AST with spans) → `resolve` (names, units, dependency order) →
 //! `mechanics` (lowering into the expression pool, assumed-mode expansion of fields, the
 //! Lagrange–Maxwell derivation, the implicit first-order system) — with `expr` (the hash-consed
-//! expression pool and its algebra), `fields` (basis functions and their integrals), `units`
-//! and `diagnostics` serving them. This crate does no terminal IO and depends on no other
+//! expression pool and its algebra), `fields` (basis functions and their integrals), `units`,
+//! `rational` (the one exact number type and decimal parser) and `diagnostics` serving them. This crate does no terminal IO and depends on no other
 //! crate of the workspace; its one file access is [`read_model_file`] (`source`), so that
 //! every program reads model files with the same checks and messages.
 
@@ -13,6 +13,7 @@ pub mod diagnostics;
 pub mod expr;
 pub mod fields;
 pub mod mechanics;
+pub mod rational;
 pub mod resolve;
 pub mod source;
 mod stack;

@@ -1,139 +1,13 @@
 //! Physical dimensions over the SI base, their parsing from the `[...]` notation and printing.
 //!
-//! A [`Unit`] is a vector of small rational exponents over kg, m, s, A, K, mol, cd (rational so
-//! that `sqrt` has a unit). Units here are dimensions only: every value is in coherent SI, so
+//! A [`Unit`] is a vector of small rational exponents ([`Rational`], the crate's one exact
+//! number type) over kg, m, s, A, K, mol, cd (rational so that `sqrt` has a unit). Units here are dimensions only: every value is in coherent SI, so
 //! there are no scale factors and `rad` is the dimensionless `1`.
 //! This module knows nothing about the language's expressions or statements.
 
 use std::fmt;
 
-/// A reduced fraction `num/den` with `den > 0`, for unit exponents.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Rational {
-    num: i64,
-    den: i64,
-}
-
-fn gcd(a: i64, b: i64) -> i64 {
-    let (mut a, mut b) = (a.abs(), b.abs());
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a
-}
-
-impl Rational {
-    /// Zero.
-    pub const ZERO: Rational = Rational { num: 0, den: 1 };
-    /// One.
-    pub const ONE: Rational = Rational { num: 1, den: 1 };
-
-    /// `num/den` reduced; `None` when `den` is zero.
-    pub fn new(num: i64, den: i64) -> Option<Rational> {
-        if den == 0 {
-            return None;
-        }
-        let g = gcd(num, den).max(1);
-        let sign = if den < 0 { -1 } else { 1 };
-        Some(Rational {
-            num: sign * num / g,
-            den: sign * den / g,
-        })
-    }
-
-    /// The integer `n`.
-    pub fn int(n: i64) -> Rational {
-        Rational { num: n, den: 1 }
-    }
-
-    /// The numerator (carrying the sign).
-    pub fn num(self) -> i64 {
-        self.num
-    }
-
-    /// The denominator (positive).
-    pub fn den(self) -> i64 {
-        self.den
-    }
-
-    /// Whether this is zero.
-    pub fn is_zero(self) -> bool {
-        self.num == 0
-    }
-
-    /// The value as `f64`.
-    pub fn to_f64(self) -> f64 {
-        self.num as f64 / self.den as f64
-    }
-
-    /// `self + other`; `None` on overflow.
-    pub fn checked_add(self, other: Rational) -> Option<Rational> {
-        let num = self
-            .num
-            .checked_mul(other.den)?
-            .checked_add(other.num.checked_mul(self.den)?)?;
-        Rational::new(num, self.den.checked_mul(other.den)?)
-    }
-
-    /// `self * other`; `None` on overflow.
-    pub fn checked_mul(self, other: Rational) -> Option<Rational> {
-        Rational::new(
-            self.num.checked_mul(other.num)?,
-            self.den.checked_mul(other.den)?,
-        )
-    }
-
-    /// `self / other`; `None` on overflow or division by zero.
-    pub fn checked_div(self, other: Rational) -> Option<Rational> {
-        Rational::new(
-            self.num.checked_mul(other.den)?,
-            self.den.checked_mul(other.num)?,
-        )
-    }
-
-    /// `-self`.
-    pub fn negated(self) -> Rational {
-        Rational {
-            num: -self.num,
-            den: self.den,
-        }
-    }
-
-    /// The exact value of a decimal literal such as `0.4`, `25.24e9` or `1e-3`, when it fits.
-    pub fn from_decimal(text: &str) -> Option<Rational> {
-        let (mantissa, exponent) = match text.find(['e', 'E']) {
-            Some(i) => (&text[..i], text[i + 1..].parse::<i32>().ok()?),
-            None => (text, 0),
-        };
-        let (int_part, frac_part) = mantissa.split_once('.').unwrap_or((mantissa, ""));
-        let digits = format!("{int_part}{frac_part}");
-        let mut num: i64 = digits.parse().ok()?;
-        if num == 0 {
-            // Also keeps `0e2000000000` from looping over its exponent.
-            return Some(Rational::ZERO);
-        }
-        let mut den: i64 = 1;
-        let shift = exponent - frac_part.len() as i32;
-        for _ in 0..shift.unsigned_abs() {
-            if shift > 0 {
-                num = num.checked_mul(10)?;
-            } else {
-                den = den.checked_mul(10)?;
-            }
-        }
-        Rational::new(num, den)
-    }
-}
-
-impl fmt::Display for Rational {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.den == 1 {
-            write!(f, "{}", self.num)
-        } else {
-            write!(f, "{}/{}", self.num, self.den)
-        }
-    }
-}
+pub use crate::rational::Rational;
 
 /// The SI base symbols, in the order of a [`Unit`]'s exponents and of printing.
 const BASE: [&str; 7] = ["kg", "m", "s", "A", "K", "mol", "cd"];
@@ -145,7 +19,7 @@ pub struct Unit {
 }
 
 /// The named derived units, as (symbol, exponents over kg m s A K mol cd).
-const NAMED: [(&str, [i64; 7]); 13] = [
+const NAMED: [(&str, [i32; 7]); 13] = [
     ("N", [1, 1, -2, 0, 0, 0, 0]),
     ("J", [1, 2, -2, 0, 0, 0, 0]),
     ("W", [1, 2, -3, 0, 0, 0, 0]),
@@ -171,9 +45,9 @@ impl Unit {
         exps: [Rational::ZERO; 7],
     };
 
-    fn from_ints(exps: [i64; 7]) -> Unit {
+    fn from_ints(exps: [i32; 7]) -> Unit {
         Unit {
-            exps: exps.map(Rational::int),
+            exps: exps.map(Rational::from),
         }
     }
 
@@ -211,7 +85,7 @@ impl Unit {
 
     /// `self / other`.
     pub fn div(&self, other: &Unit) -> Unit {
-        self.combine(other, Rational::ONE.negated())
+        self.combine(other, -Rational::ONE)
     }
 
     fn combine(&self, other: &Unit, sign: Rational) -> Unit {
@@ -344,9 +218,13 @@ impl UnitParser<'_> {
         if self.peek() == Some('(') {
             self.pos += 1;
             self.skip_space();
+            let num_start = self.pos;
             let num = self.integer()?;
+            let mut value = Rational::integer(num).ok_or(UnitError {
+                message: "unit exponent too large".into(),
+                range: (num_start, self.pos),
+            })?;
             self.skip_space();
-            let mut value = Rational::int(num);
             if self.peek() == Some('/') {
                 self.pos += 1;
                 self.skip_space();
@@ -364,7 +242,12 @@ impl UnitParser<'_> {
             self.pos += 1;
             Ok(value)
         } else {
-            Ok(Rational::int(self.integer()?))
+            let start = self.pos;
+            let n = self.integer()?;
+            Rational::integer(n).ok_or(UnitError {
+                message: "unit exponent too large".into(),
+                range: (start, self.pos),
+            })
         }
     }
 
@@ -476,7 +359,7 @@ impl fmt::Display for Unit {
             .iter()
             .zip(self.exps)
             .filter(|(_, e)| e.num() < 0)
-            .map(|(s, e)| factor(s, e.negated()))
+            .map(|(s, e)| factor(s, -e))
             .collect();
         let top = if numerator.is_empty() {
             "1".to_string()
@@ -594,19 +477,5 @@ mod tests {
         assert_eq!(e.range, (32, 33));
         let fine = format!("{}kg{}", "(".repeat(32), ")".repeat(32));
         assert_eq!(Unit::parse(&fine), Ok(u("kg")));
-    }
-
-    #[test]
-    fn decimal_literals_are_exact() {
-        assert_eq!(Rational::from_decimal("0.4"), Rational::new(2, 5));
-        assert_eq!(
-            Rational::from_decimal("25.24e9"),
-            Some(Rational::int(25_240_000_000))
-        );
-        assert_eq!(Rational::from_decimal("1e-3"), Rational::new(1, 1000));
-        assert_eq!(Rational::from_decimal("12"), Some(Rational::int(12)));
-        assert_eq!(Rational::from_decimal("0e2000000000"), Some(Rational::ZERO));
-        assert_eq!(Rational::from_decimal("1e2000000000"), None);
-        assert_eq!(Rational::from_decimal("1e-2000000000"), None);
     }
 }

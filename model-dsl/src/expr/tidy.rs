@@ -522,24 +522,7 @@ fn long_rational(pool: &mut ExprPool, r: Rational) -> Option<ExprId> {
         return Some(c);
     }
     let text = format!("{x:?}");
-    (decimal(&text)? == r).then(|| pool.float(x))
-}
-
-/// The exact value of a decimal such as `-1.25`, `3e-7` or `1.5e10`, when it fits.
-fn decimal(text: &str) -> Option<Rational> {
-    let (mantissa, exponent) = match text.split_once('e') {
-        Some((m, e)) => (m, e.parse::<i32>().ok()?),
-        None => (text, 0),
-    };
-    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
-    let digits: i64 = format!("{int}{frac}").parse().ok()?;
-    let scale = exponent - i32::try_from(frac.len()).ok()?;
-    let ten = |k: i32| 10i64.checked_pow(u32::try_from(k).ok()?);
-    if scale >= 0 {
-        Rational::new(digits.checked_mul(ten(scale)?)?, 1)
-    } else {
-        Rational::new(digits, ten(-scale)?)
-    }
+    (Rational::from_decimal(&text)? == r).then(|| pool.float(x))
 }
 
 /// Whether `a` and `b` differ by at most two units in the last place.

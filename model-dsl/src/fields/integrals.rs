@@ -41,6 +41,7 @@ use std::sync::Mutex;
 
 use super::cantilever::CantileverMode;
 use super::{Basis, jacobi, polynomial, quadrature};
+use crate::rational::Rational;
 
 /// The relative threshold of the snapping rule (module doc): a computed cantilever integral whose
 /// magnitude is below `SNAP_RELATIVE` times `∫ ξᵐ Π |φ_{kᵢ}^{(dᵢ)}|` is returned as exactly zero.
@@ -80,9 +81,9 @@ fn is_known_zero(factors: &[(usize, u32)], xi_power: u32) -> bool {
     }
 }
 
-/// The exact rational value of [`integral_of_product`] for the polynomial basis, as a reduced
-/// `(numerator, denominator)` with `denominator > 0`; `None` for the cantilever basis (its
-/// integrals are transcendental) and when the reduced fraction does not fit in `i64`.
+/// The exact rational value of [`integral_of_product`] for the polynomial basis; `None` for the
+/// cantilever and Jacobi bases (their integrals are computed by quadrature) and when the
+/// reduced fraction does not fit in `i64`.
 ///
 /// # Panics
 /// If some `k_i == 0`.
@@ -90,7 +91,7 @@ pub fn integral_of_product_exact(
     basis: Basis,
     factors: &[(usize, u32)],
     xi_power: u32,
-) -> Option<(i64, i64)> {
+) -> Option<Rational> {
     match basis {
         Basis::Polynomial => polynomial::integral_exact(factors, xi_power),
         Basis::Cantilever | Basis::Jacobi => None,

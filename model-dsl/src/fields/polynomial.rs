@@ -4,6 +4,8 @@
 //! `nᵈ̲ = n (n−1) ⋯ (n−d+1)` (zero when d > n), and the integral of a product of such terms times
 //! `ξᵐ` is the product of the coefficients over `(total exponent + 1)`.
 
+use crate::rational::Rational;
+
 /// The exponent and the integer coefficient of `φₖ⁽ᵈ⁾`, or `None` when the derivative vanishes
 /// identically (d > k + 1).
 fn monomial(k: usize, deriv: u32) -> Option<(u64, u128)> {
@@ -54,16 +56,11 @@ fn unreduced(factors: &[(usize, u32)], xi_power: u32) -> Result<Option<(u128, u1
     Ok(Some((numerator, exponent + 1)))
 }
 
-/// `∫₀¹ ξᵐ Π φ_{kᵢ}^{(dᵢ)} dξ` as a reduced fraction, `None` if it does not fit in `i64`.
-pub(crate) fn integral_exact(factors: &[(usize, u32)], xi_power: u32) -> Option<(i64, i64)> {
+/// `∫₀¹ ξᵐ Π φ_{kᵢ}^{(dᵢ)} dξ` exactly, `None` if the reduced fraction does not fit in `i64`.
+pub(crate) fn integral_exact(factors: &[(usize, u32)], xi_power: u32) -> Option<Rational> {
     match unreduced(factors, xi_power).ok()? {
-        None => Some((0, 1)),
-        Some((numerator, denominator)) => {
-            let divisor = gcd(numerator, denominator);
-            let numerator = i64::try_from(numerator / divisor).ok()?;
-            let denominator = i64::try_from(denominator / divisor).ok()?;
-            Some((numerator, denominator))
-        }
+        None => Some(Rational::ZERO),
+        Some((numerator, denominator)) => Rational::from_u128(numerator, denominator),
     }
 }
 
@@ -91,13 +88,6 @@ pub(crate) fn integral(factors: &[(usize, u32)], xi_power: u32) -> f64 {
             value / (exponent + 1.0)
         }
     }
-}
-
-fn gcd(mut a: u128, mut b: u128) -> u128 {
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a
 }
 
 #[cfg(test)]

@@ -26,6 +26,7 @@ use std::collections::BTreeMap;
 use crate::diagnostics::{Diagnostic, Label, Span};
 use crate::expr::{ExpansionError, ExprId, ExprPool, Func, SymId, Tangent};
 use crate::fields::{self, Basis};
+use crate::rational::Rational;
 use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
 
 /// The most terms the expansion of one integrand may have (before like monomials are
@@ -512,7 +513,7 @@ impl<'m> Lowering<'m> {
                 }
             }
             let value = match fields::integral_of_product_exact(basis, &factors, xi_power) {
-                Some((n, d)) => self.pool.rational(n, d),
+                Some(r) => self.pool.rational(r.num(), r.den()),
                 None => {
                     let v = fields::integral_of_product(basis, &factors, xi_power);
                     float_or_exact(&mut self.pool, v)
@@ -622,52 +623,11 @@ fn polynomial_point_value(pool: &mut ExprPool, k: usize, d: u32, xi0: ExprId, v:
     }
 }
 
-/// A number literal, exactly when its decimal text allows it.
+/// A number literal, exactly when its decimal text has an exact [`Rational`], else its
+/// (already checked finite) float value.
 fn number(pool: &mut ExprPool, value: f64, text: &str) -> ExprId {
-    match decimal_to_rational(text) {
-        Some((n, d)) => pool.rational(n, d),
+    match Rational::from_decimal(text) {
+        Some(r) => pool.rational(r.num(), r.den()),
         None => pool.float(value),
     }
-}
-
-/// "0.4" → (2, 5), "25.24e9" → (25240000000, 1), "1e-3" → (1, 1000); None when it overflows.
-pub(crate) fn decimal_to_rational(text: &str) -> Option<(i64, i64)> {
-    let text = text.trim();
-    let (mantissa, exponent) = match text.find(['e', 'E']) {
-        Some(i) => (&text[..i], text[i + 1..].parse::<i32>().ok()?),
-        None => (text, 0),
-    };
-    let (int_part, frac_part) = match mantissa.find('.') {
-        Some(i) => (&mantissa[..i], &mantissa[i + 1..]),
-        None => (mantissa, ""),
-    };
-    let digits = format!("{int_part}{frac_part}");
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    let mut num: i64 = digits.parse().ok()?;
-    if num == 0 {
-        // `0e2000000000` is zero: no loop over its exponent.
-        return Some((0, 1));
-    }
-    let scale = exponent.checked_sub(i32::try_from(frac_part.len()).ok()?)?;
-    let mut den: i64 = 1;
-    if scale >= 0 {
-        for _ in 0..scale {
-            num = num.checked_mul(10)?;
-        }
-    } else {
-        for _ in 0..scale.unsigned_abs() {
-            den = den.checked_mul(10)?;
-        }
-    }
-    let g = gcd(num, den);
-    Some((num / g, den / g))
-}
-
-fn gcd(mut a: i64, mut b: i64) -> i64 {
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a.abs().max(1)
 }

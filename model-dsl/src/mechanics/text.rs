@@ -6,8 +6,8 @@
 //! there is one (a velocity or current), and otherwise the rate y′ of the state `x`.
 
 use crate::expr::{ExprId, ExprPool, Func};
-use crate::mechanics::lower::decimal_to_rational;
 use crate::mechanics::system::System;
+use crate::rational::Rational;
 use crate::syntax::ast::{BinOp, Expr, ExprKind};
 
 /// Parses `text` and lowers it against the names of `system` (parameters, states, `t`, `pi`).
@@ -61,8 +61,8 @@ pub fn lower_ast(
     lookup: &mut dyn FnMut(&str, &mut ExprPool) -> Option<ExprId>,
 ) -> Result<ExprId, String> {
     match &e.kind {
-        ExprKind::Number(text) => match decimal_to_rational(text) {
-            Some((n, d)) => Ok(pool.rational(n, d)),
+        ExprKind::Number(text) => match Rational::from_decimal(text) {
+            Some(r) => Ok(pool.rational(r.num(), r.den())),
             None => text
                 .parse::<f64>()
                 .map(|v| pool.float(v))

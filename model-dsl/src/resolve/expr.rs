@@ -80,7 +80,7 @@ pub(super) const BUILTIN_NAMES: &[&str] = &["t", "pi", "der", "dx"];
 fn constant_rational(e: &RExpr) -> Option<Rational> {
     match &e.kind {
         RExprKind::Num(_, text) => Rational::from_decimal(text),
-        RExprKind::Neg(inner) => constant_rational(inner).map(Rational::negated),
+        RExprKind::Neg(inner) => constant_rational(inner).map(|r| -r),
         RExprKind::Binary(BinOp::Div, a, b) => {
             constant_rational(a)?.checked_div(constant_rational(b)?)
         }
@@ -91,7 +91,7 @@ fn constant_rational(e: &RExpr) -> Option<Rational> {
             constant_rational(a)?.checked_add(constant_rational(b)?)
         }
         RExprKind::Binary(BinOp::Sub, a, b) => {
-            constant_rational(a)?.checked_add(constant_rational(b)?.negated())
+            constant_rational(a)?.checked_sub(constant_rational(b)?)
         }
         _ => None,
     }
@@ -597,7 +597,7 @@ impl Resolver {
                 }
                 let f = field_of(&inner)?;
                 let var_unit = self.field_var_units[f]?;
-                let unit = inner.unit.div(&var_unit.pow(Rational::int(order.into()))?);
+                let unit = inner.unit.div(&var_unit.pow(Rational::from(order))?);
                 Some(node(RExprKind::Dx(Box::new(inner), order), span, unit))
             }
             Some(name) if Builtin::from_name(name).is_some() => {

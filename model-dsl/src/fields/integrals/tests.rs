@@ -190,7 +190,7 @@ fn no_factors_integrate_the_weight_alone() {
     }
     assert_eq!(
         integral_of_product_exact(Basis::Polynomial, &[], 4),
-        Some((1, 5))
+        Rational::new(1, 5)
     );
     assert_eq!(
         integral_of_product_exact(Basis::Cantilever, &[(1, 0)], 0),
@@ -204,12 +204,12 @@ fn polynomial_integrals_are_exact() {
         integral_of_product_exact(Basis::Polynomial, factors, xi_power)
     };
     // ∫ξ²·ξ³ = 1/6; ∫(ξ²)''·(ξ³)'' = ∫2·6ξ = 6; ∫ξ·(ξ⁴)' = ∫4ξ⁴ = 4/5; ∫(ξ²)''' = 0.
-    assert_eq!(exact(&[(1, 0), (2, 0)], 0), Some((1, 6)));
-    assert_eq!(exact(&[(1, 2), (2, 2)], 0), Some((6, 1)));
-    assert_eq!(exact(&[(3, 1)], 1), Some((4, 5)));
-    assert_eq!(exact(&[(1, 3)], 0), Some((0, 1)));
+    assert_eq!(exact(&[(1, 0), (2, 0)], 0), Rational::new(1, 6));
+    assert_eq!(exact(&[(1, 2), (2, 2)], 0), Rational::new(6, 1));
+    assert_eq!(exact(&[(3, 1)], 1), Rational::new(4, 5));
+    assert_eq!(exact(&[(1, 3)], 0), Some(Rational::ZERO));
     // ∫(ξ³)''(ξ³)''(ξ⁴)' ξ² = ∫ 6ξ·6ξ·4ξ³·ξ² = 144/8 = 18.
-    assert_eq!(exact(&[(2, 2), (2, 2), (3, 1)], 2), Some((18, 1)));
+    assert_eq!(exact(&[(2, 2), (2, 2), (3, 1)], 2), Rational::new(18, 1));
     assert_eq!(
         integral_of_product(Basis::Polynomial, &[(1, 0), (2, 0)], 0),
         1.0 / 6.0
@@ -232,10 +232,14 @@ fn polynomial_floating_point_agrees_with_exact_and_with_quadrature() {
                     for xi_power in [0, 1, 3] {
                         let factors = [(k1, d1), (k2, d2), (1, 0)];
                         let value = integral_of_product(Basis::Polynomial, &factors, xi_power);
-                        let (num, den) =
+                        let exact =
                             integral_of_product_exact(Basis::Polynomial, &factors, xi_power)
                                 .expect("small products fit in i64");
-                        assert_eq!(value, num as f64 / den as f64, "{factors:?}");
+                        assert_eq!(
+                            value,
+                            exact.num() as f64 / exact.den() as f64,
+                            "{factors:?}"
+                        );
                         let quadrature: f64 = nodes
                             .iter()
                             .zip(&weights)
