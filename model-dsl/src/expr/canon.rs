@@ -7,9 +7,11 @@
 use super::number::{Num, Rational};
 use super::{ExprId, ExprPool, Func, Node};
 
-/// Bound on the merge rounds of `product`: merging powers can expose new mergeable factors (a
-/// collected power of a product is a product again), but only a few times in practice.
-const MAX_PRODUCT_ROUNDS: usize = 64;
+/// A safety net on the merge rounds of [`ExprPool::product`], which settle by themselves (see
+/// there): far beyond any nesting of powers a model writes. Were it ever reached, the factors
+/// still waiting would be kept in the product unmerged — a correct, if less canonical, result —
+/// never dropped.
+const MAX_PRODUCT_ROUNDS: usize = 10_000;
 
 impl ExprPool {
     /// `a + b`.
@@ -239,7 +241,27 @@ impl ExprPool {
     }
 
     /// The product of `factors` in canonical form (1 when empty).
+    ///
+    /// Powers of one base are merged (`X^a·X^b = X^(a + b)`), and a merged power can expose new
+    /// factors to merge: `(x·y)^(1/2)·(x·y)^(1/2)` is `x·y`, whose `x` may meet another `x`. So
+    /// merging runs in rounds until no base repeats. The rounds end. Measure a base by the size
+    /// of its tree without numbers, a product `c·f` of a number and one factor counting as `f`
+    /// (so that a sum and its primitive part measure alike, and so do `2*x` and `x`).
+    /// By the rules of [`pow`](Self::pow), merging the k ≥ 2 factors of a base B of measure s
+    /// gives a number, or one factor whose base measures s (B, its primitive part, `f` of
+    /// `B = c·f`), and otherwise only factors whose bases come from B's children, which measure
+    /// less. So every merge makes the multiset of the measures of the factors strictly smaller
+    /// in the multiset order, which is well founded (Dershowitz–Manna): k entries of measure s
+    /// give way to at most one of s and any number of smaller ones. `MAX_PRODUCT_ROUNDS` is
+    /// only a safety net in case a future rule of `pow` breaks this argument; it never drops a
+    /// factor.
     pub fn product(&mut self, factors: &[ExprId]) -> ExprId {
+        self.product_within(factors, MAX_PRODUCT_ROUNDS)
+    }
+
+    /// [`product`](Self::product) with at most `max_rounds` merge rounds; the factors a last
+    /// round leaves to merge are kept as they are (sorted in, their bases possibly repeated).
+    pub(crate) fn product_within(&mut self, factors: &[ExprId], max_rounds: usize) -> ExprId {
         match factors {
             [] => return self.one,
             [f] => return *f,
@@ -249,7 +271,8 @@ impl ExprPool {
         // (base, exponent, the factor itself)
         let mut entries: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(factors.len());
         let mut work: Vec<ExprId> = factors.to_vec();
-        for _ in 0..MAX_PRODUCT_ROUNDS {
+        let mut rounds = 0;
+        loop {
             while let Some(f) = work.pop() {
                 if let Some(n) = self.as_num(f) {
                     coeff = coeff.mul(n);
@@ -272,6 +295,10 @@ impl ExprPool {
                 return self.zero;
             }
             entries.sort_by_key(|&(base, _, _)| self.base_key(base));
+            if rounds == max_rounds {
+                break;
+            }
+            rounds += 1;
             let mut kept = Vec::with_capacity(entries.len());
             let mut i = 0;
             while i < entries.len() {
@@ -295,7 +322,6 @@ impl ExprPool {
                 break;
             }
         }
-        debug_assert!(work.is_empty(), "product merging did not settle");
         let mut out: Vec<ExprId> = Vec::with_capacity(entries.len() + 1);
         if !coeff.is_one() {
             out.push(self.number(coeff));

@@ -2,5 +2,6 @@
 
 mod parse;
 mod props;
+mod soundness;
 mod tidy;
 mod unit;

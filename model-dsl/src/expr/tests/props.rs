@@ -166,6 +166,132 @@ fn build(pool: &mut ExprPool, syms: &[SymId; 3], r: &Recipe) -> ExprId {
     }
 }
 
+/// The value of a recipe evaluated as written, without the pool's canonical form, with the
+/// largest magnitude of its intermediate values and whether a discontinuity (`sign`, `step`,
+/// the cut of `atan2`) is within rounding of its argument.
+#[derive(Default)]
+struct Literal {
+    largest: f64,
+    near_jump: bool,
+}
+
+impl Literal {
+    fn value(&mut self, r: &Recipe, at: &[f64; 3]) -> f64 {
+        let one_plus_square = |a: f64| 1.0 + a * a;
+        let v = match r {
+            Recipe::Sym(i) => at[*i],
+            Recipe::Int(n) => *n as f64,
+            Recipe::Rational(n, d) => *n as f64 / *d as f64,
+            Recipe::Float(x) => *x,
+            Recipe::Pi => std::f64::consts::PI,
+            Recipe::Add(a, b) => self.value(a, at) + self.value(b, at),
+            Recipe::Sub(a, b) => self.value(a, at) - self.value(b, at),
+            Recipe::Mul(a, b) => self.value(a, at) * self.value(b, at),
+            Recipe::Neg(a) => -self.value(a, at),
+            Recipe::Div(a, b) => self.value(a, at) / one_plus_square(self.value(b, at)),
+            Recipe::Powi(a, n) => self.value(a, at).powi(*n as i32),
+            Recipe::SafePow(a, p, q) => {
+                one_plus_square(self.value(a, at)).powf(*p as f64 / *q as f64)
+            }
+            Recipe::Call(f, a) => {
+                let a = self.value(a, at);
+                let arg = match f {
+                    Func::Ln => one_plus_square(a),
+                    Func::Exp | Func::Sinh | Func::Cosh => a.tanh(),
+                    Func::Tan | Func::Asin | Func::Acos => a / one_plus_square(a),
+                    _ => a,
+                };
+                if matches!(f, Func::Sign | Func::Step) && arg.abs() <= 1e-9 * (1.0 + self.largest)
+                {
+                    self.near_jump = true;
+                }
+                f.apply(&[arg])
+            }
+            Recipe::Call2(f, a, b) => {
+                let (a, b) = (self.value(a, at), self.value(b, at));
+                if *f == Func::Atan2 && b <= 0.0 && a.abs() <= 1e-9 * (1.0 + self.largest) {
+                    self.near_jump = true;
+                }
+                f.apply(&[a, b])
+            }
+        };
+        self.largest = self.largest.max(v.abs());
+        v
+    }
+}
+
+/// A factor of a product for `product_matches_the_plain_product`, over two shared recipes
+/// (so that bases repeat and merge).
+#[derive(Clone, Debug)]
+enum Factor {
+    /// `r^n`, `0 ≤ n ≤ 3`.
+    Plain(usize, i64),
+    /// `(1 + r²)^(p/q)`: positive.
+    Positive(usize, i64, i64),
+    /// `(Π factors)^(p/q)` of positive factors.
+    Root(Vec<Factor>, i64, i64),
+}
+
+fn positive_factor(depth: u32) -> BoxedStrategy<Factor> {
+    let leaf = (0..2usize, -3i64..=3, 1i64..=3).prop_map(|(i, p, q)| Factor::Positive(i, p, q));
+    if depth == 0 {
+        return leaf.boxed();
+    }
+    prop_oneof![
+        2 => leaf,
+        1 => (prop::collection::vec(positive_factor(depth - 1), 1..4), -3i64..=3, 1i64..=2)
+            .prop_map(|(fs, p, q)| Factor::Root(fs, p, q)),
+    ]
+    .boxed()
+}
+
+fn factor() -> BoxedStrategy<Factor> {
+    prop_oneof![
+        1 => (0..2usize, 0i64..=3).prop_map(|(i, n)| Factor::Plain(i, n)),
+        3 => positive_factor(2),
+    ]
+    .boxed()
+}
+
+fn build_factor(pool: &mut ExprPool, recipes: &[ExprId; 2], f: &Factor) -> ExprId {
+    match f {
+        Factor::Plain(i, n) => pool.powi(recipes[*i], *n),
+        Factor::Positive(i, p, q) => {
+            let base = one_plus_square(pool, recipes[*i]);
+            let e = pool.rational(*p, *q);
+            pool.pow(base, e)
+        }
+        Factor::Root(fs, p, q) => {
+            let fs: Vec<ExprId> = fs.iter().map(|f| build_factor(pool, recipes, f)).collect();
+            let base = pool.product(&fs);
+            let e = pool.rational(*p, *q);
+            pool.pow(base, e)
+        }
+    }
+}
+
+/// A factor's value from the recipes' literal values (`values`), with the largest magnitude
+/// of its intermediate values.
+fn factor_value(values: &[f64; 2], f: &Factor) -> (f64, f64) {
+    let (v, largest) = match f {
+        Factor::Plain(i, n) => (values[*i].powi(*n as i32), values[*i].abs()),
+        Factor::Positive(i, p, q) => {
+            let base = 1.0 + values[*i] * values[*i];
+            (base.powf(*p as f64 / *q as f64), base)
+        }
+        Factor::Root(fs, p, q) => {
+            let (mut base, mut largest) = (1.0, 0.0f64);
+            for f in fs {
+                let (v, l) = factor_value(values, f);
+                base *= v;
+                largest = largest.max(l).max(base.abs());
+            }
+            (base.powf(*p as f64 / *q as f64), largest)
+        }
+    };
+    (v, largest.max(v.abs()))
+}
+
 fn setup() -> (ExprPool, [SymId; 3]) {
     let mut pool = ExprPool::new();
     let syms = [
@@ -277,6 +403,41 @@ proptest! {
         let len = pool.len();
         prop_assert_eq!(pool.diff_along(e, &mut tangent), along);
         prop_assert_eq!(pool.len(), len);
+    }
+
+    /// Merging the powers of a product changes its value by no more than rounding: the
+    /// canonical product of factors whose bases repeat and nest (powers of products of powers)
+    /// evaluates as the product of the factors' values, computed without the canonical form.
+    /// No factor is dropped, whatever the number of merge rounds.
+    #[test]
+    fn product_matches_the_plain_product(
+        r in recipe(false),
+        s in recipe(false),
+        factors in prop::collection::vec(factor(), 2..7),
+        at in point(),
+    ) {
+        let (mut pool, syms) = setup();
+        let recipes = [build(&mut pool, &syms, &r), build(&mut pool, &syms, &s)];
+        let built: Vec<ExprId> = factors.iter().map(|f| build_factor(&mut pool, &recipes, f)).collect();
+        let product = pool.product(&built);
+        let mut literal = Literal::default();
+        let values = [literal.value(&r, &at), literal.value(&s, &at)];
+        prop_assume!(!literal.near_jump && literal.largest < 1e4);
+        let (mut plain, mut bound) = (1.0, 1.0);
+        for f in &factors {
+            let (v, largest) = factor_value(&values, f);
+            plain *= v;
+            bound *= 1.0 + largest * (1.0 + literal.largest);
+        }
+        prop_assume!(plain.is_finite() && bound < 1e12);
+        let got = pool.eval(product, &at);
+        prop_assert!(
+            (got - plain).abs() <= 1e-9 * bound,
+            "{} = {got}, the factors {:?} give {plain}",
+            pool.display(product),
+            built.iter().map(|&f| pool.display(f).to_string()).collect::<Vec<_>>()
+        );
+        prop_assert_eq!(pool.rebuild(product), product);
     }
 
     /// Rebuilding a canonical expression through the constructors changes nothing.
