@@ -79,6 +79,12 @@ impl ExprPool {
     /// `b'`, one of the two one-sided derivatives, rather than 0;
     /// `atan(u)' = u'/(1 + u²)`, `asin(u)' = u'/sqrt(1 - u²)`, `acos(u)' = -u'/sqrt(1 - u²)`,
     /// `sinh' = cosh`, `cosh' = sinh`, and `atan2(y, x)' = (x·y' - y·x')/(x² + y²)`.
+    ///
+    /// Domain: where a function is not differentiable these rules pick a value (`abs'(0) = 0`,
+    /// no impulse for `sign` and `step`, the second argument's derivative at a tie of `min` or
+    /// `max`), and the rule for `u^v` with `v` depending on `s` contains `ln(u)`, so it assumes
+    /// `u > 0` (a negative `u` has a power only at whole `v`, where the derivative along `v`
+    /// does not exist; the formula gives NaN there).
     pub fn diff(&mut self, e: ExprId, s: SymId) -> ExprId {
         if !self.depends_on(e, s) {
             return self.zero;

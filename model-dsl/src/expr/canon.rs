@@ -130,6 +130,9 @@ impl ExprPool {
                 coeff = coeff.add(parts[j].1);
                 j += 1;
             }
+            // Domain: `X - X = 0` also where X is undefined (`ln(x) - ln(x)` at x ≤ 0); an
+            // identity wherever the sum as written is defined (see "What the canonical form
+            // assumes" in the module doc of `expr`).
             if !coeff.is_zero() {
                 out.push(self.scale(coeff, rest));
             }
@@ -248,13 +251,20 @@ impl ExprPool {
     /// of its tree without numbers, a product `c·f` of a number and one factor counting as `f`
     /// (so that a sum and its primitive part measure alike, and so do `2*x` and `x`).
     /// By the rules of [`pow`](Self::pow), merging the k ≥ 2 factors of a base B of measure s
-    /// gives a number, or one factor whose base measures s (B, its primitive part, `f` of
-    /// `B = c·f`), and otherwise only factors whose bases come from B's children, which measure
-    /// less. So every merge makes the multiset of the measures of the factors strictly smaller
+    /// gives at most one factor whose base measures s (B, its primitive part, or `f` of
+    /// `B = c·f`), and otherwise numbers and factors whose bases come from B's children, which
+    /// measure less. So every merge makes the multiset of the measures of the factors strictly smaller
     /// in the multiset order, which is well founded (Dershowitz–Manna): k entries of measure s
     /// give way to at most one of s and any number of smaller ones. `MAX_PRODUCT_ROUNDS` is
     /// only a safety net in case a future rule of `pow` breaks this argument; it never drops a
     /// factor.
+    ///
+    /// Domain: merging is an identity wherever the product as written is defined (a negative
+    /// base has a value only to integer powers, where `X^a·X^b = X^(a + b)` holds; a zero base
+    /// only to non-negative ones), and it extends the domain: `x/x = 1` also at `x = 0`,
+    /// `sqrt(x)·sqrt(x) = x` also for `x < 0`; likewise a zero coefficient gives 0 whatever the
+    /// other factors (`0·ln(x)` at `x ≤ 0`). Powers of *different* bases are never merged, so
+    /// `sqrt(x)·sqrt(y)` is not `sqrt(x·y)`, which is defined for `x, y < 0`.
     pub fn product(&mut self, factors: &[ExprId]) -> ExprId {
         self.product_within(factors, MAX_PRODUCT_ROUNDS)
     }
@@ -335,6 +345,15 @@ impl ExprPool {
     }
 
     /// `base^exponent` in canonical form.
+    ///
+    /// Domain: a power of a power, a product or a sum is only rewritten for an integer exponent
+    /// `n`, where `(X^a)^n = X^(a·n)`, `(X·Y)^n = X^n·Y^n` and `(c·S)^n = c^n·S^n` hold wherever
+    /// the left side is defined; `(X^a)^n` extends the domain (`sqrt(x)^2 = x` also for
+    /// `x < 0`). For a non-integer exponent those identities need non-negative bases and are not
+    /// applied: `(x^2)^(1/2)` is `|x|`, `sqrt(x·y)` is defined for `x, y < 0`, and
+    /// `sqrt(-x - y)` is not `sqrt(-1)·sqrt(x + y)`. A numeric power folds only when exact or
+    /// in floats (`Num::pow`): a negative number to a fractional power stays symbolic and is
+    /// NaN, as `powf` makes it (`(-8)^(1/3)` is not −2).
     pub fn pow(&mut self, base: ExprId, exponent: ExprId) -> ExprId {
         let exponent_num = self.as_num(exponent);
         if let Some(e) = exponent_num {

@@ -70,6 +70,34 @@
 //!   `atan2(sin(x), cos(x))` only for |x| < π).
 //! - `neg(a) = (-1)·a`, `sub(a, b) = a + (-1)·b`, `div(a, b) = a·b^(-1)`.
 //!
+//! # What the canonical form assumes
+//!
+//! Values are `f64` reals with the meaning of [`ExprPool::eval`]: `x^y` is `powi` for an
+//! integer `y` and `powf` otherwise, so a negative number to a non-integer power is NaN (also
+//! `(-8)^(1/3)`: there is no real odd root), `0^0 = 1` and `0^(-1)` is infinite.
+//! Every rewrite of the constructors is an identity *wherever the expression as written is
+//! defined* (evaluates to a finite number): it never changes a defined value, beyond the
+//! rounding of floats. Some extend the domain, giving a value where the expression as written
+//! is NaN or infinite:
+//!
+//! - like terms cancel and a zero coefficient absorbs its factors: `x - x = 0`,
+//!   `ln(x) - ln(x) = 0` and `0·ln(x) = 0`, also for `x ≤ 0`;
+//! - powers of one base merge, `X^a·X^b = X^(a + b)`: `x/x = 1`, also at 0;
+//!   `sqrt(x)·sqrt(x) = x` and `sqrt(x)/sqrt(x) = 1`, also for `x < 0`;
+//! - an integer power of a power multiplies the exponents, `(X^a)^n = X^(a·n)`:
+//!   `sqrt(x)^2 = x`, also for `x < 0`.
+//!
+//! So an expression is treated as if it were defined wherever its canonical form is; nothing
+//! checks that a value stays inside the domain of what was written.
+//! The rewrites that would change a defined value are not made: `(X^a)^b = X^(a·b)` and
+//! `(X·Y)^b = X^b·Y^b` for a non-integer `b` (`(x^2)^(1/2)` is `|x|`, `sqrt(x*y)` is defined
+//! for `x, y < 0`), the content of a sum leaves integer powers only, and calls are never
+//! rewritten (see **Call**: an inverse does not cancel its function, `ln(x^2)` is not
+//! `2·ln(x)`). [`ExprPool::diff`] states what its rules assume where a derivative does not
+//! exist. `model-dsl/src/expr/tests/soundness.rs` tests each of these statements, and by a
+//! property test that the canonical form of random unguarded expressions has the value of
+//! the expression as written wherever that is finite.
+//!
 //! # Example
 //!
 //! ```

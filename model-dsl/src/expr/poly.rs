@@ -121,8 +121,10 @@ impl ExprPool {
             acc = next;
         }
         let total = self.sum(&acc);
-        // Collecting powers can recreate a sum (`(x + 1)^(1/2)·(x + 1)^(1/2) = x + 1`); such a
-        // sum is smaller than the product it came from, so expanding it again terminates.
+        // Collecting powers can recreate a sum (`(x + 1)^(1/2)·(x + 1)^(1/2) = x + 1`, which
+        // extends the domain to x < -1, see "What the canonical form assumes" in the module
+        // doc of `expr`); such a sum is smaller than the product it came from, so expanding it
+        // again terminates.
         let reexpand = match self.node(total) {
             Node::Add(ts) => ts.iter().any(|&t| self.needs_expansion(t)),
             _ => self.needs_expansion(total),

@@ -26,7 +26,11 @@
 //! otherwise print as their decimal when that is exact.
 //!
 //! Every rewrite is an identity of real arithmetic (up to the rounding of floats), so the
-//! result evaluates to the same value as the input wherever the input is defined; this is
+//! result evaluates to the same value as the input wherever the input is defined (and, through
+//! the canonical constructors, may be defined where the input is not: the expansion of
+//! `(sqrt(x) + 1)·(sqrt(x) - 1)` is `x - 1`, see "What the canonical form assumes" in the
+//! module doc of `expr`); the closed forms of floats differ from them by at most two units in
+//! the last place, for display. This is
 //! checked by a property test (`model-dsl/tests/roundtrip.rs`) through the printer and the
 //! parser. The work is bounded: expansion by term counts, factoring by the number of terms.
 
