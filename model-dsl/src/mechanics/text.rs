@@ -63,10 +63,20 @@ pub fn lower_ast(
     match &e.kind {
         ExprKind::Number(text) => match Rational::from_decimal(text) {
             Some(r) => Ok(pool.rational(r.num(), r.den())),
-            None => text
-                .parse::<f64>()
-                .map(|v| pool.float(v))
-                .map_err(|_| format!("bad number `{text}`")),
+            None => {
+                // As the checks of a model file: no infinity, and no zero for a literal that is
+                // not zero (`1e-400`; `0e-400` is exact above).
+                let value: f64 = text.parse().map_err(|_| format!("bad number `{text}`"))?;
+                if !value.is_finite() {
+                    Err(format!("number `{text}` is out of range"))
+                } else if value == 0.0 {
+                    Err(format!(
+                        "number `{text}` is too small: it would be read as 0"
+                    ))
+                } else {
+                    Ok(pool.float(value))
+                }
+            }
         },
         ExprKind::Name(name) if name == "pi" || name == "π" => Ok(pool.pi()),
         ExprKind::Name(name) => lookup(name, pool).ok_or_else(|| format!("unknown name `{name}`")),
@@ -114,5 +124,47 @@ pub fn lower_ast(
             }
         }
         ExprKind::Integral { .. } => Err("integrals are not allowed here".to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lower_ast;
+    use crate::expr::{ExprId, ExprPool};
+
+    fn lower(pool: &mut ExprPool, text: &str) -> Result<ExprId, String> {
+        let ast = crate::syntax::parse_expr(text).expect("an expression");
+        lower_ast(pool, &ast, &mut |_, _| None)
+    }
+
+    #[test]
+    fn literals_are_exact_floats_or_refused() {
+        let mut pool = ExprPool::new();
+        let zero = pool.zero();
+        for text in ["0", "0e2000000000", "0.0e999999999", "0e-400"] {
+            assert_eq!(lower(&mut pool, text), Ok(zero), "{text}");
+        }
+        let two_fifths = pool.rational(2, 5);
+        assert_eq!(lower(&mut pool, "0.4"), Ok(two_fifths));
+        assert_eq!(lower(&mut pool, "4e-1"), Ok(two_fifths));
+        // Not exact in i64: the nearest float (a subnormal one too).
+        let big = pool.float(1e19);
+        assert_eq!(lower(&mut pool, "1e19"), Ok(big));
+        let tiny = pool.float(1e-310);
+        assert_eq!(lower(&mut pool, "1e-310"), Ok(tiny));
+        assert_ne!(tiny, zero);
+        // What no float represents is an error, not infinity or a silent zero.
+        assert_eq!(
+            lower(&mut pool, "1e400"),
+            Err("number `1e400` is out of range".to_string())
+        );
+        assert_eq!(
+            lower(&mut pool, "1e2000000000"),
+            Err("number `1e2000000000` is out of range".to_string())
+        );
+        assert_eq!(
+            lower(&mut pool, "1e-400"),
+            Err("number `1e-400` is too small: it would be read as 0".to_string())
+        );
     }
 }
