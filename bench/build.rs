@@ -5,9 +5,20 @@
 //! N = 8 is always built, so that the tests check a generated model beyond the built-in ones;
 //! the feature `large-modes` adds N = 16, 32 and 64 (about 1.6 MB of Rust), which the report
 //! enables and the default build (`cargo test --workspace`, clippy) does not pay for.
+//! The feature `chains` also generates the chain of n masses (`src/chain_source.rs`) at
+//! n = 100, 400 and 1600 into `OUT_DIR/chains/`, for the compiled columns of the sparse
+//! scaling benchmark (`src/bin/chain.rs`): about 10 MB of Rust, minutes of rustc, so only on
+//! request.
 //! Set `LMC_CODEGEN_DUMP_DIR` to a folder to get a readable copy of every generated file.
 
 use std::path::PathBuf;
+
+#[path = "src/chain_source.rs"]
+#[allow(unreachable_pub)]
+mod chain_source;
+
+/// The chain lengths compiled with the feature `chains`.
+const CHAINS: [usize; 3] = [100, 400, 1600];
 
 fn main() {
     let manifest = PathBuf::from(
@@ -31,5 +42,26 @@ fn main() {
     {
         eprintln!("{error}");
         std::process::exit(1);
+    }
+    println!("cargo:rerun-if-changed=src/chain_source.rs");
+    let chains = out_dir.join("chains");
+    if std::env::var_os("CARGO_FEATURE_CHAINS").is_some() {
+        let sources = out_dir.join("chain_models");
+        let written = std::fs::create_dir_all(&sources).and_then(|()| {
+            CHAINS.iter().try_for_each(|&n| {
+                std::fs::write(
+                    sources.join(format!("chain_{n}.lm")),
+                    chain_source::chain_source(n),
+                )
+            })
+        });
+        if let Err(error) = written {
+            eprintln!("writing the chain models: {error}");
+            std::process::exit(1);
+        }
+        if let Err(error) = codegen::build::compile_models_with(&sources, &chains, &options) {
+            eprintln!("{error}");
+            std::process::exit(1);
+        }
     }
 }

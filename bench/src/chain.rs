@@ -8,52 +8,12 @@
 //! the 50 ms steps at n = 1,600) and reports the wall time per step, the solver's counters and
 //! the peak resident memory of the process that ran it.
 
-use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 
 use model_dsl::{DeriveOptions, System};
 use runtime::{Atol, BdfConfig, DaeModel, Statistics};
 
-/// The model file of the chain of `n` masses.
-pub fn chain_source(n: usize) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "model chain \"a chain of {n} masses and springs\"");
-    s.push_str(
-        "param m = 1 [kg] \"each mass\"\n\
-         param k = 1e4 [N/m] \"each spring\"\n\
-         param c = 0.5 [N*s/m] \"each damper\"\n\
-         param F0 = 1 [N] \"drive amplitude at the free end\"\n\
-         param w = 10 [rad/s] \"drive frequency\"\n",
-    );
-    for i in 1..=n {
-        let _ = writeln!(s, "coord x_{i} [m] = 0 \"position of mass {i}\"");
-    }
-    let terms = |f: &dyn Fn(usize) -> String, range: std::ops::RangeInclusive<usize>| {
-        range.map(f).collect::<Vec<_>>().join("\n    + ")
-    };
-    let _ = writeln!(
-        s,
-        "kinetic = {}",
-        terms(&|i| format!("m/2*der(x_{i})^2"), 1..=n)
-    );
-    let _ = writeln!(
-        s,
-        "potential = k/2*x_1^2{}",
-        (1..n)
-            .map(|i| format!("\n    + k/2*(x_{} - x_{i})^2", i + 1))
-            .collect::<String>()
-    );
-    let _ = writeln!(
-        s,
-        "dissipation = c/2*der(x_1)^2{}",
-        (1..n)
-            .map(|i| format!("\n    + c/2*(der(x_{}) - der(x_{i}))^2", i + 1))
-            .collect::<String>()
-    );
-    let _ = writeln!(s, "force x_{n} = F0*sin(w*t)");
-    let _ = writeln!(s, "output tip = x_{n} \"position of the free end\"");
-    s
-}
+pub use crate::chain_source::chain_source;
 
 /// Parses, checks and derives the chain of `n` masses; also returns the time it took.
 ///
@@ -107,6 +67,30 @@ pub fn run(model: &dyn DaeModel, t_end: f64) -> ChainRun {
         setup,
         stepping: started.elapsed(),
         sparse: solver.uses_sparse_lu(),
+    }
+}
+
+/// The compiled chains (feature `chains`; see `build.rs`).
+#[cfg(feature = "chains")]
+mod compiled {
+    include!(concat!(env!("OUT_DIR"), "/chains/registry.rs"));
+}
+
+/// The generated, compiled chain of `n` masses, when it was built (feature `chains`, n = 100,
+/// 400, 1600).
+pub fn compiled_chain(n: usize) -> Option<Box<dyn DaeModel + Send>> {
+    #[cfg(feature = "chains")]
+    {
+        let name = format!("chain_{n}");
+        compiled::BUILTIN_MODELS
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| (m.make)())
+    }
+    #[cfg(not(feature = "chains"))]
+    {
+        let _ = n;
+        None
     }
 }
 

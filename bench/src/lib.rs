@@ -10,6 +10,7 @@
 
 pub mod build_cost;
 pub mod chain;
+pub mod chain_source;
 pub mod frms;
 pub mod generated;
 pub mod measure;

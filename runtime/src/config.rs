@@ -48,6 +48,15 @@ pub enum Formula {
     /// 73°, 51°). Measured on the Bari Test Set against SUNDIALS IDA at equal achieved accuracy
     /// (`bench/ida/RESULTS.md`): 0.90× IDA's steps and 0.93× its residual evaluations in
     /// geometric mean (plain BDF: 1.00 and 1.00). The default.
+    ///
+    /// At changing steps this is not ode15s's method: ode15s keeps the NDF in quasi-constant
+    /// step form (it interpolates the history onto the new constant step whenever h changes),
+    /// whereas this solver keeps IDA's variable-coefficient history and adds the κ term to it
+    /// (c_j scaled by 1 − κ_k, the error estimates by the ratio of the error constants). At
+    /// constant steps the two are the same formula (`runtime/tests/linear.rs` measures the
+    /// error ratios); the stability of this variable-step extension has been measured on the
+    /// test problems but not analysed as Shampine & Reichelt analysed theirs, so
+    /// [`Formula::Bdf`], IDA's analysed method, is the reference when a run is in doubt.
     #[default]
     Ndf,
     /// The plain BDF of orders 1 … 5 in IDA's fixed-leading-coefficient form: with every other

@@ -1,12 +1,13 @@
 //! The sparse scaling benchmark: the chain of n masses (`bench::chain`) for n = 100 … 6,400,
-//! interpreted (the path of `lmc simulate FILE.lm`), each n in its own child process so that
+//! interpreted (the path of `lmc simulate FILE.lm`) and, with the feature `chains`, compiled
+//! (n = 100, 400, 1600), each run in its own child process so that
 //! its peak resident memory is its own. Writes the section "Sparse chains" of BENCHMARKS.md
 //! (replacing it, or appending it before the "Reading" section), or with `--print` only
 //! prints it.
 //!
 //! ```text
-//! cargo run --release -p bench --bin chain            # all n, writes BENCHMARKS.md
-//! cargo run --release -p bench --bin chain -- --one 400   # one n, one JSON line
+//! cargo run --release -p bench --features chains --bin chain   # all n, writes BENCHMARKS.md
+//! cargo run --release -p bench --bin chain -- --one 400 interpreted   # one run, one JSON line
 //! cargo run --release -p bench --bin chain -- --code 10   # the generated Rust of one n
 //! ```
 
@@ -27,11 +28,11 @@ const HEADING: &str = "## Sparse chains";
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let [flag, n] = args.as_slice()
+    if let [flag, n, kind] = args.as_slice()
         && flag == "--one"
     {
-        let n: usize = n.parse().context("--one N")?;
-        println!("{}", one(n));
+        let n: usize = n.parse().context("--one N KIND")?;
+        println!("{}", one(n, kind == "compiled")?);
         return Ok(());
     }
     if let [flag, n] = args.as_slice()
@@ -49,17 +50,24 @@ fn main() -> anyhow::Result<()> {
     let print_only = args.iter().any(|a| a == "--print");
     let me = std::env::current_exe()?;
     let mut rows = Vec::new();
-    for n in SIZES {
-        eprintln!("[chain] n = {n}");
-        let output = Command::new(&me).args(["--one", &n.to_string()]).output()?;
-        if !output.status.success() {
-            bail!(
-                "n = {n} failed: {}",
-                String::from_utf8_lossy(&output.stderr)
-            );
+    for kind in ["interpreted", "compiled"] {
+        for n in SIZES {
+            if kind == "compiled" && chain::compiled_chain(n).is_none() {
+                continue;
+            }
+            eprintln!("[chain] {kind}, n = {n}");
+            let output = Command::new(&me)
+                .args(["--one", &n.to_string(), kind])
+                .output()?;
+            if !output.status.success() {
+                bail!(
+                    "{kind}, n = {n} failed: {}",
+                    String::from_utf8_lossy(&output.stderr)
+                );
+            }
+            let line: serde_json::Value = serde_json::from_slice(&output.stdout)?;
+            rows.push(line);
         }
-        let line: serde_json::Value = serde_json::from_slice(&output.stdout)?;
-        rows.push(line);
     }
     let section = table(&rows)?;
     if print_only {
@@ -75,21 +83,33 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Derives, builds and integrates the chain of `n` masses: one JSON object.
-fn one(n: usize) -> serde_json::Value {
-    let (system, derive) = chain::derive(n);
-    let started = std::time::Instant::now();
-    let model = InterpretedModel::new(&system);
-    let prepare = started.elapsed();
+/// Derives, builds and integrates the chain of `n` masses, interpreted or compiled: one JSON
+/// object.
+fn one(n: usize, compiled: bool) -> anyhow::Result<serde_json::Value> {
+    let (model, derive, prepare): (Box<dyn DaeModel>, f64, f64) = if compiled {
+        let started = std::time::Instant::now();
+        let model = chain::compiled_chain(n).context("not built: --features chains")?;
+        (model, f64::NAN, started.elapsed().as_secs_f64())
+    } else {
+        let (system, derive) = chain::derive(n);
+        let started = std::time::Instant::now();
+        let model = InterpretedModel::new(&system);
+        (
+            Box::new(model),
+            derive.as_secs_f64(),
+            started.elapsed().as_secs_f64(),
+        )
+    };
     let nnz = model.jacobian().map_or(0, |j| j.pattern().nnz());
-    let run = chain::run(&model, 1.0);
+    let run = chain::run(model.as_ref(), 1.0);
     let stats = &run.stats;
-    serde_json::json!({
+    Ok(serde_json::json!({
         "n": n,
+        "kind": if compiled { "compiled" } else { "interpreted" },
         "states": model.n_states(),
         "nnz": nnz,
-        "derive_s": derive.as_secs_f64(),
-        "prepare_s": prepare.as_secs_f64(),
+        "derive_s": derive,
+        "prepare_s": prepare,
         "setup_s": run.setup.as_secs_f64(),
         "solve_s": run.stepping.as_secs_f64(),
         "steps": stats.steps,
@@ -98,7 +118,7 @@ fn one(n: usize) -> serde_json::Value {
         "lu": stats.lu_factorizations,
         "sparse": run.sparse,
         "peak_rss_bytes": chain::peak_resident_bytes(),
-    })
+    }))
 }
 
 /// The section's markdown from the children's measurements.
@@ -108,37 +128,50 @@ fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
         md,
         "{HEADING}\n\n\
          A chain of n masses joined by springs and dampers (`bench::chain`: m = 1 kg, k = 1e4 N/m, \
-         c = 0.5 N·s/m, fixed at one end, driven by F₀ sin 10t at the other), written in the model \
-         language and run by the interpreter (`lmc simulate FILE.lm`'s path) over [0, 1] s at \
-         rtol 1e-6, atol 1e-8, the automatic linear solver. 2n states, a block-tridiagonal \
-         iteration matrix. One process per n, so \"peak RSS\" is that run's own (parse, derive, \
-         prepare and solve). \"derive\" is text to equations (`model_dsl::compile`), \
-         \"prepare\" the interpreter's symbolic Jacobians and tapes. Regenerate with \
-         `cargo run --release -p bench --bin chain`.\n\n\
-         | n | states | nnz(G) | derive | prepare | solve | steps | nre | nje | nlu | LU | time/step | step ratio to n/4 | peak RSS |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"
+         c = 0.5 N·s/m, fixed at one end, driven by F₀ sin ωt at the other), written in the model \
+         language, over [0, 1] s at rtol 1e-6, atol 1e-8, the automatic linear solver: 2n \
+         states plus the energy audit's supplied work, a block-tridiagonal iteration matrix with \
+         the work's dense row (kept out of the factors by the block triangular form). \
+         \"interpreted\" is the path of `lmc simulate FILE.lm` (`codegen::interpret`), \
+         \"compiled\" the generated Rust (feature `chains` of `bench`, n = 100, 400, 1600). One \
+         process per run, so \"peak RSS\" is that run's own (parse, derive, prepare and solve). \
+         \"derive\" is text to equations (`model_dsl::compile`), \"prepare\" the interpreter's \
+         symbolic Jacobians and tapes, \"setup\" the solver's (sparse analysis, consistent \
+         initial values), \"time/step\" the stepping alone. Regenerate with \
+         `cargo run --release -p bench --features chains --bin chain`.\n\n\
+         | model | n | states | nnz(G) | derive | prepare | setup | solve | steps | nre | nje | LU | time/step | ×(n/4) | peak RSS |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"
     )?;
     let mut per_step = std::collections::BTreeMap::new();
     for row in rows {
         let get = |key: &str| row[key].as_f64().unwrap_or(f64::NAN);
+        let seconds = |key: &str| {
+            let v = get(key);
+            if v.is_nan() {
+                "–".to_string()
+            } else {
+                format!("{v:.3} s")
+            }
+        };
         let n = row["n"].as_u64().unwrap_or(0);
+        let kind = row["kind"].as_str().unwrap_or("?").to_string();
         let step = get("solve_s") / get("steps");
-        per_step.insert(n, step);
+        per_step.insert((kind.clone(), n), step);
         let ratio = per_step
-            .get(&(n / 4))
+            .get(&(kind.clone(), n / 4))
             .map_or_else(|| "–".to_string(), |q| format!("{:.2}", step / q));
         writeln!(
             md,
-            "| {n} | {} | {} | {:.2} s | {:.2} s | {:.2} s | {} | {} | {} | {} | {} | {:.1} µs | {ratio} | {:.0} MB |",
+            "| {kind} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} µs | {ratio} | {:.0} MB |",
             row["states"],
             row["nnz"],
-            get("derive_s"),
-            get("prepare_s"),
-            get("solve_s"),
+            seconds("derive_s"),
+            seconds("prepare_s"),
+            seconds("setup_s"),
+            seconds("solve_s"),
             row["steps"],
             row["residual_evals"],
             row["jacobian_evals"],
-            row["lu"],
             if row["sparse"].as_bool() == Some(true) {
                 "sparse"
             } else {
