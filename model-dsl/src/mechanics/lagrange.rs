@@ -123,14 +123,23 @@ fn apply_overrides(
                 model.name_span,
                 "in this model",
             );
+            let a_let = model.lets.iter().find(|l| l.name == *name);
+            if let Some(l) = a_let {
+                d = d
+                    .with_secondary(l.span, format!("`{name}` is a `let`"))
+                    .with_note(format!(
+                        "`{name}` is a `let`, a constant of the model file: only parameters can be set (the bounds of indexed families and sums are lets, so that the model's structure cannot change with a setting)"
+                    ));
+            }
             d = if known.is_empty() {
                 d.with_note("the model has no parameters")
             } else {
                 d.with_note(format!("its parameters are {}", known.join(", ")))
             };
-            if let Some(best) =
-                crate::resolve::suggest(name, model.params.iter().map(|p| p.name.as_str()))
-            {
+            if let (None, Some(best)) = (
+                a_let,
+                crate::resolve::suggest(name, model.params.iter().map(|p| p.name.as_str())),
+            ) {
                 d = d.with_help(format!("did you mean `{best}`?"));
             }
             errors.push(d);

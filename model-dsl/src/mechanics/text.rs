@@ -114,5 +114,7 @@ pub fn lower_ast(
             }
         }
         ExprKind::Integral { .. } => Err("integrals are not allowed here".to_string()),
+        ExprKind::Index { .. } => Err(format!("an indexed name `{e}` is not allowed here")),
+        ExprKind::Sum { .. } => Err("sums are not allowed here".to_string()),
     }
 }

@@ -4,6 +4,7 @@
 
 use super::decls::{is_number_literal, reason, set_unit, text, unit_c, zero};
 use super::expr::{Ctx, Facts};
+use super::index::{CoordSlot, is_numeric, range_of};
 use super::model::*;
 use super::{Resolver, Symbol, suggest};
 use crate::diagnostics::{Diagnostic, Span};
@@ -226,10 +227,10 @@ impl Resolver {
 
     pub(super) fn coords(
         &mut self,
-        coord_stmts: &[&Stmt],
+        slots: &[CoordSlot],
         statements: &[Stmt],
     ) -> Vec<Option<CoordDecl>> {
-        let mut rates: Vec<Option<(RExpr, Span)>> = vec![None; coord_stmts.len()];
+        let mut rates: Vec<Option<(RExpr, Span)>> = vec![None; slots.len()];
         for stmt in statements {
             let StmtKind::Initial { target, value } = &stmt.kind else {
                 continue;
@@ -239,13 +240,16 @@ impl Resolver {
                     if matches!(&func.kind, ExprKind::Name(n) if n == "der") && args.len() == 1 =>
                 {
                     match &args[0].strip_parens().kind {
-                        ExprKind::Name(n) => Some(n.clone()),
+                        ExprKind::Name(n) => Some((n.clone(), None)),
+                        ExprKind::Index { name, index } => {
+                            Some((name.name.clone(), Some((name, index))))
+                        }
                         _ => None,
                     }
                 }
                 _ => None,
             };
-            let Some(coord) = coord else {
+            let Some((coord, member)) = coord else {
                 self.error(
                     Diagnostic::error("`initial` sets the initial rate of a coordinate", target.span, "expected `der(NAME)`")
                         .with_help(match &target.strip_parens().kind {
@@ -255,9 +259,22 @@ impl Resolver {
                 );
                 continue;
             };
-            let i = match self.symbols.get(&coord).map(|e| e.symbol) {
+            let symbol = match member {
+                Some((name, index)) => match self.member(name, index) {
+                    Some(slot) => Some(Symbol::Coord(slot)),
+                    None => continue,
+                },
+                None => self.symbols.get(&coord).map(|e| e.symbol),
+            };
+            let i = match symbol {
                 Some(Symbol::Coord(i)) => i,
                 Some(Symbol::Poisoned) => continue,
+                Some(Symbol::Family(_) | Symbol::Element(_)) => {
+                    if let Some(d) = self.family_misuse(&coord, target.span) {
+                        self.error(d);
+                    }
+                    continue;
+                }
                 Some(_) => {
                     self.error(Diagnostic::error(
                         format!("`initial der({coord})`: `{coord}` is not a coordinate or charge"),
@@ -280,6 +297,7 @@ impl Resolver {
                     continue;
                 }
             };
+            let coord = self.written(i, &coord);
             let Some(mut value) = self.expr(value, Ctx::constant("an initial value")) else {
                 continue;
             };
@@ -310,8 +328,10 @@ impl Resolver {
             rates[i] = Some((value, stmt.span));
         }
         let mut out = Vec::new();
-        for (i, stmt) in coord_stmts.iter().enumerate() {
-            let (name, init, description, kind) = match &stmt.kind {
+        // Whether the initial value of the family being declared checked (for every index).
+        let mut family_checked: Option<(usize, bool)> = None;
+        for (i, slot) in slots.iter().enumerate() {
+            let (name, init, description, kind) = match &slot.stmt.kind {
                 StmtKind::Coord {
                     name,
                     init,
@@ -330,22 +350,82 @@ impl Resolver {
                 out.push(None);
                 continue;
             };
-            let init = self.initial(init, unit, &name.name, name.span);
+            let (coord_name, init) = match slot.member {
+                None => (
+                    name.name.clone(),
+                    self.initial(init, unit, &name.name, name.span),
+                ),
+                Some(k) => {
+                    let var = range_of(slot.stmt)
+                        .and_then(|r| r.var.as_ref())
+                        .map(|v| v.name.clone());
+                    let written = format!("{}[{k}]", name.name);
+                    // The initial value is checked once for the whole family, then evaluated
+                    // with each member's index.
+                    let checked = match family_checked {
+                        Some((stmt, ok)) if stmt == slot.stmt_index => ok,
+                        _ => {
+                            self.symbolic += 1;
+                            let ok = self
+                                .with_index(var.as_deref(), None, |this| {
+                                    this.family_initial(init, unit, &name.name, name.span)
+                                })
+                                .is_some();
+                            self.symbolic -= 1;
+                            family_checked = Some((slot.stmt_index, ok));
+                            ok
+                        }
+                    };
+                    let init = if checked {
+                        self.expanding += 1;
+                        let init = self.with_index(var.as_deref(), Some(k), |this| {
+                            this.family_initial(init, unit, &written, name.span)
+                        });
+                        self.expanding -= 1;
+                        init
+                    } else {
+                        None
+                    };
+                    (format!("{}_{k}", name.name), init)
+                }
+            };
             let rate_unit = unit.div(&Unit::symbol("s").expect("base unit"));
             let init_rate = rates[i]
                 .take()
                 .map_or_else(|| zero(name.span, rate_unit), |(e, _)| e);
             out.push(init.map(|init| CoordDecl {
-                name: name.name.clone(),
+                name: coord_name,
                 kind,
                 unit,
                 init,
                 init_rate,
                 description: text(description),
-                span: stmt.span,
+                span: slot.stmt.span,
             }));
         }
         out
+    }
+
+    /// The initial value of a member of a family: as [`Self::initial`], except that a value
+    /// written with numbers and the index alone (`0.01*i`) is in the declared unit, as a bare
+    /// number is.
+    fn family_initial(
+        &mut self,
+        init: &Option<Expr>,
+        unit: Unit,
+        name: &str,
+        span: Span,
+    ) -> Option<RExpr> {
+        let Some(e) = init else {
+            return Some(zero(span, unit));
+        };
+        let mut value = self.expr(e, Ctx::constant("an initial value"))?;
+        if is_numeric(&value) {
+            set_unit(&mut value, unit);
+            return Some(value);
+        }
+        self.expect_unit(&value, &unit, &format!("the initial value of `{name}`"))
+            .then_some(value)
     }
 
     fn initial(
@@ -412,6 +492,7 @@ impl Resolver {
     pub(super) fn generalised(
         &mut self,
         target: &Ident,
+        index: Option<&Expr>,
         expr: &Expr,
         allow: &Option<ast::AllowUnits>,
         kind: CoordKind,
@@ -423,9 +504,18 @@ impl Resolver {
             CoordKind::Charge => ("voltage", "a charge"),
         };
         let resolved = self.expr(expr, Ctx::TOP);
-        let i = match self.symbols.get(&target.name).map(|e| e.symbol) {
+        let symbol = match index {
+            Some(index) => Some(Symbol::Coord(self.member(target, index)?)),
+            None => self.symbols.get(&target.name).map(|e| e.symbol),
+        };
+        let i = match symbol {
             Some(Symbol::Coord(i)) => i,
             Some(Symbol::Poisoned) => return None,
+            Some(Symbol::Family(_) | Symbol::Element(_)) => {
+                let d = self.family_misuse(&target.name, target.span)?;
+                self.error(d.with_note(format!("`{statement}` acts on one coordinate")));
+                return None;
+            }
             Some(symbol) => {
                 let what = match symbol {
                     Symbol::Param(_) => "a parameter",
@@ -454,7 +544,7 @@ impl Resolver {
                 let candidates: Vec<String> = self
                     .symbols
                     .iter()
-                    .filter(|(_, e)| matches!(e.symbol, Symbol::Coord(_)))
+                    .filter(|(_, e)| matches!(e.symbol, Symbol::Coord(_) | Symbol::Family(_)))
                     .map(|(n, _)| n.clone())
                     .collect();
                 let mut d = Diagnostic::error(
@@ -469,6 +559,7 @@ impl Resolver {
                 return None;
             }
         };
+        let written = self.written(i, &target.name);
         let actual_kind = coords.get(i).and_then(Option::as_ref).map(|c| c.kind);
         let declared_charge = self.coord_units[i] == Some(unit_c()) && actual_kind.is_none();
         let actual_kind = actual_kind.unwrap_or(if declared_charge {
@@ -481,26 +572,26 @@ impl Resolver {
                 CoordKind::Mechanical => Diagnostic::error(
                     format!(
                         "`force` acts on a mechanical coordinate, but `{}` is a charge",
-                        target.name
+                        written
                     ),
                     target.span,
                     "a charge",
                 )
                 .with_help(format!(
                     "a source in the circuit of `{}` is written `voltage {} = ...`",
-                    target.name, target.name
+                    written, written
                 )),
                 CoordKind::Charge => Diagnostic::error(
                     format!(
                         "`voltage` acts on a charge, but `{}` is a mechanical coordinate",
-                        target.name
+                        written
                     ),
                     target.span,
                     "a mechanical coordinate",
                 )
                 .with_help(format!(
                     "a generalised force on `{}` is written `force {} = ...`",
-                    target.name, target.name
+                    written, written
                 )),
             };
             self.error(d);
@@ -512,11 +603,11 @@ impl Resolver {
             let (wanted, what) = match kind {
                 CoordKind::Mechanical => (
                     Unit::symbol("J").expect("known unit").div(&coord_unit),
-                    format!("a force on `{}`", target.name),
+                    format!("a force on `{}`", written),
                 ),
                 CoordKind::Charge => (
                     Unit::symbol("V").expect("known unit"),
-                    format!("a voltage on `{}`", target.name),
+                    format!("a voltage on `{}`", written),
                 ),
             };
             if !Self::same_unit(&resolved, &wanted) {
@@ -530,7 +621,7 @@ impl Resolver {
                 );
                 if kind == CoordKind::Mechanical {
                     d = d.with_note(if coord_unit.is_dimensionless() {
-                        format!("`{}` is dimensionless (an angle), so its generalised force is a torque, in `J` = `N*m`", target.name)
+                        format!("`{}` is dimensionless (an angle), so its generalised force is a torque, in `J` = `N*m`", written)
                     } else {
                         format!("the generalised force on a coordinate in `{coord_unit}` is in `J` per `{coord_unit}`")
                     });
@@ -774,17 +865,18 @@ impl Resolver {
 
     /// The state a `reinit` sets, its unit (when known) and its name as written.
     fn reset_target(&mut self, target: &Expr) -> Option<(ResetTarget, Option<Unit>, String)> {
-        let (name, rate) = match &target.strip_parens().kind {
-            ExprKind::Name(n) => (n.clone(), false),
+        let (inner, rate) = match &target.strip_parens().kind {
             ExprKind::Call { func, args }
                 if matches!(&func.kind, ExprKind::Name(n) if n == "der") && args.len() == 1 =>
             {
-                match &args[0].strip_parens().kind {
-                    ExprKind::Name(n) => (n.clone(), true),
-                    _ => (String::new(), true),
-                }
+                (args[0].strip_parens(), true)
             }
-            _ => (String::new(), false),
+            _ => (target.strip_parens(), false),
+        };
+        let (name, member) = match &inner.kind {
+            ExprKind::Name(n) => (n.clone(), None),
+            ExprKind::Index { name, index } => (name.name.clone(), Some((name, index))),
+            _ => (String::new(), None),
         };
         let invalid = |this: &mut Self, message: String, label: &str| {
             this.error(
@@ -801,12 +893,21 @@ impl Resolver {
                 "expected `NAME` or `der(NAME)`",
             );
         }
-        let written = if rate {
-            format!("der({name})")
-        } else {
-            name.clone()
+        let symbol = match member {
+            Some((family, index)) => Some(Symbol::Coord(self.member(family, index)?)),
+            None => self.symbols.get(&name).map(|e| e.symbol),
         };
-        match self.symbols.get(&name).map(|e| e.symbol) {
+        let coord = match symbol {
+            Some(Symbol::Coord(i)) => self.written(i, &name),
+            _ => name.clone(),
+        };
+        let written = if rate { format!("der({coord})") } else { coord };
+        match symbol {
+            Some(Symbol::Family(_) | Symbol::Element(_)) => {
+                let d = self.family_misuse(&name, inner.span)?;
+                self.error(d);
+                None
+            }
             Some(Symbol::Coord(i)) => {
                 let unit = self.coord_units[i];
                 if rate {

@@ -53,7 +53,10 @@ fn evaluate(e: &Expr) -> Result<f64, Span> {
     Ok(match &e.kind {
         ExprKind::Number(text) => text.parse().map_err(|_| e.span)?,
         ExprKind::Name(name) if name == "pi" => std::f64::consts::PI,
-        ExprKind::Name(_) | ExprKind::Integral { .. } => return Err(e.span),
+        ExprKind::Name(_)
+        | ExprKind::Integral { .. }
+        | ExprKind::Index { .. }
+        | ExprKind::Sum { .. } => return Err(e.span),
         ExprKind::Paren(inner) => evaluate(inner)?,
         ExprKind::Neg(inner) => -evaluate(inner)?,
         ExprKind::Binary(op, a, b) => {
@@ -135,6 +138,14 @@ fn bad_literals(e: &Expr, out: &mut Option<Box<Diagnostic>>) {
                 bad_literals(b, out);
             }
         }
+        ExprKind::Index { index, .. } => bad_literals(index, out),
+        ExprKind::Sum {
+            lower, upper, body, ..
+        } => {
+            bad_literals(lower, out);
+            bad_literals(upper, out);
+            bad_literals(body, out);
+        }
     }
 }
 
@@ -169,6 +180,10 @@ fn let_refs(e: &Expr, resolver: &Resolver, out: &mut BTreeSet<usize>) {
                 let_refs(b, resolver, out);
             }
         }
+        // Whole numbers in bounds and indices are evaluated from the lets' text, not from
+        // their resolved forms: they add no dependency.
+        ExprKind::Index { .. } => {}
+        ExprKind::Sum { body, .. } => let_refs(body, resolver, out),
     }
 }
 
@@ -215,6 +230,7 @@ impl Resolver {
             let what = match name.name.as_str() {
                 "t" => "the time",
                 "pi" => "the constant π",
+                "sum" => "the sum over an index range",
                 _ => "a built-in function",
             };
             self.error(Diagnostic::error(
@@ -364,6 +380,9 @@ impl Resolver {
                     allow,
                 } => {
                     self.declare(name, Symbol::Let(lets.len()));
+                    self.let_asts
+                        .push((expr.clone(), unit.as_ref().map(|u| u.text.clone())));
+                    self.let_wholes.push(super::index::LetWhole::Unknown);
                     lets.push(LetStmt {
                         stmt,
                         name,
@@ -427,23 +446,27 @@ impl Resolver {
             }
         }
 
+        // The coordinates, with the members of indexed families.
+        let slots = self.declare_coordinates(&coord_stmts);
+
         // An output named like a state would give a table of results two columns of that
         // name (states and outputs are recorded side by side).
-        let clashes: Vec<(String, Span, Span)> =
-            self.output_names
-                .iter()
-                .filter_map(|(name, &span)| match self.symbols.get(name) {
-                    Some(Entry {
-                        symbol:
-                            Symbol::Coord(_)
-                            | Symbol::State(_)
-                            | Symbol::Algebraic(_)
-                            | Symbol::Modal(_),
-                        span: declared,
-                    }) => Some((name.clone(), span, *declared)),
-                    _ => None,
-                })
-                .collect();
+        let clashes: Vec<(String, Span, Span)> = self
+            .output_names
+            .iter()
+            .filter_map(|(name, &span)| match self.symbols.get(name) {
+                Some(Entry {
+                    symbol:
+                        Symbol::Coord(_)
+                        | Symbol::Element(_)
+                        | Symbol::State(_)
+                        | Symbol::Algebraic(_)
+                        | Symbol::Modal(_),
+                    span: declared,
+                }) => Some((name.clone(), span, *declared)),
+                _ => None,
+            })
+            .collect();
         for (name, span, declared) in clashes {
             self.error(
                 Diagnostic::error(
@@ -524,6 +547,7 @@ impl Resolver {
         }
 
         // Units of coordinates, states, algebraics and fields.
+        let mut stmt_units = Vec::with_capacity(coord_stmts.len());
         for stmt in &coord_stmts {
             let unit = match &stmt.kind {
                 StmtKind::Coord { unit, .. } => self.unit(unit, Unit::ONE),
@@ -547,8 +571,9 @@ impl Resolver {
                 }
                 _ => None,
             };
-            self.coord_units.push(unit);
+            stmt_units.push(unit);
         }
+        self.coord_units = slots.iter().map(|s| stmt_units[s.stmt_index]).collect();
         for stmt in &state_stmts {
             let StmtKind::State { unit, .. } = &stmt.kind else {
                 continue;
@@ -639,7 +664,7 @@ impl Resolver {
             ));
         }
 
-        let coords = self.coords(&coord_stmts, statements);
+        let coords = self.coords(&slots, statements);
         let states = self.extras(&state_stmts, "state");
         let algebraics = self.extras(&algebraic_stmts, "algebraic");
 
@@ -677,9 +702,15 @@ impl Resolver {
                         span: stmt.span,
                     });
                 }
-                StmtKind::Force { coord, expr, allow } => {
+                StmtKind::Force {
+                    coord,
+                    index,
+                    expr,
+                    allow,
+                } => {
                     if let Some(g) = self.generalised(
                         coord,
+                        index.as_ref(),
                         expr,
                         allow,
                         CoordKind::Mechanical,
@@ -691,12 +722,19 @@ impl Resolver {
                 }
                 StmtKind::Voltage {
                     charge,
+                    index,
                     expr,
                     allow,
                 } => {
-                    if let Some(g) =
-                        self.generalised(charge, expr, allow, CoordKind::Charge, &coords, stmt.span)
-                    {
+                    if let Some(g) = self.generalised(
+                        charge,
+                        index.as_ref(),
+                        expr,
+                        allow,
+                        CoordKind::Charge,
+                        &coords,
+                        stmt.span,
+                    ) {
                         voltages.push(g);
                     }
                 }

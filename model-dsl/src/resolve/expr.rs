@@ -69,12 +69,12 @@ impl Facts {
     }
 }
 
-fn node(kind: RExprKind, span: Span, unit: Unit) -> RExpr {
+pub(super) fn node(kind: RExprKind, span: Span, unit: Unit) -> RExpr {
     RExpr { kind, span, unit }
 }
 
 /// The built-in names that are not functions.
-pub(super) const BUILTIN_NAMES: &[&str] = &["t", "pi", "der", "dx"];
+pub(super) const BUILTIN_NAMES: &[&str] = &["t", "pi", "der", "dx", "sum"];
 
 /// The exact value of a constant exponent written with literals, or `None`.
 fn constant_rational(e: &RExpr) -> Option<Rational> {
@@ -238,6 +238,13 @@ impl Resolver {
                 var,
                 bounds,
             } => self.integral(integrand, &var.name, var.span, bounds.as_ref(), span, ctx),
+            ExprKind::Index { name, index } => self.indexed(name, index, span, ctx),
+            ExprKind::Sum {
+                var,
+                lower,
+                upper,
+                body,
+            } => self.sum(var, lower, upper, body, span, ctx),
         }
     }
 
@@ -307,7 +314,7 @@ impl Resolver {
         ))
     }
 
-    fn not_constant(&mut self, name: &str, what: &str, span: Span, place: &str) {
+    pub(super) fn not_constant(&mut self, name: &str, what: &str, span: Span, place: &str) {
         self.error(
             Diagnostic::error(
                 format!("{place} must be constant, but `{name}` is {what}"),
@@ -321,6 +328,9 @@ impl Resolver {
     }
 
     fn name(&mut self, name: &str, span: Span, ctx: Ctx) -> Option<RExpr> {
+        if let Some(value) = self.bound_variable(name, span) {
+            return Some(value);
+        }
         match name {
             "t" => {
                 if let Some(place) = ctx.constant {
@@ -339,6 +349,14 @@ impl Resolver {
                     format!("`{name}` must be called: `{name}(...)`"),
                     span,
                     "a built-in function",
+                ));
+                return None;
+            }
+            "sum" => {
+                self.error(Diagnostic::error(
+                    "`sum` must be called: `sum(i in A .. B, E)`",
+                    span,
+                    "the sum over an index range",
                 ));
                 return None;
             }
@@ -492,6 +510,11 @@ impl Resolver {
                     )
                     .with_help(format!("write the physics in terms of `{field}` itself")),
                 );
+                None
+            }
+            Symbol::Family(_) | Symbol::Element(_) => {
+                let diagnostic = self.family_misuse(name, span)?;
+                self.error(diagnostic);
                 None
             }
             Symbol::Poisoned => None,
@@ -911,6 +934,8 @@ fn collect_field_names(e: &Expr, fields: &[String], out: &mut BTreeSet<usize>) {
             }
         }
         ExprKind::Integral { integrand, .. } => collect_field_names(integrand, fields, out),
+        ExprKind::Index { .. } => {}
+        ExprKind::Sum { body, .. } => collect_field_names(body, fields, out),
     }
 }
 

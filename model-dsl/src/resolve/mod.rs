@@ -10,11 +10,13 @@
 mod checks;
 mod decls;
 mod expr;
+mod index;
 mod model;
 mod summary;
 
 use indexmap::IndexMap;
 
+pub use index::{MAX_EXPANSION, MAX_FAMILY_MEMBERS};
 pub use model::*;
 
 use crate::diagnostics::{Diagnostic, Span};
@@ -63,6 +65,11 @@ enum Symbol {
     Field(usize),
     /// A modal coordinate `w_k` of a field.
     Modal(usize),
+    /// An indexed family of coordinates `x[A .. B]` (`Resolver::families`).
+    Family(usize),
+    /// The name `x_k` of a family's member, which is the coordinate `Coord(i)`; the model
+    /// file writes it `x[k]`.
+    Element(usize),
     /// The name of a statement that failed to parse: uses stay silent.
     Poisoned,
 }
@@ -98,6 +105,21 @@ struct Resolver {
     field_domain_spans: Vec<Span>,
     /// Every output's name with the span of its first definition.
     output_names: IndexMap<String, Span>,
+    /// The indexed families of coordinates, in source order.
+    families: Vec<index::Family>,
+    /// The variables of the enclosing sums, innermost last.
+    bindings: Vec<index::Binding>,
+    /// Whether a summand is being checked for every index at once (the depth of such checks).
+    symbolic: usize,
+    /// Whether a checked summand is being expanded (the depth of expansions).
+    expanding: usize,
+    /// The syntax nodes produced by expanding sums so far ([`MAX_EXPANSION`]).
+    expanded: usize,
+    /// Whether the expansion limit was reported.
+    expansion_reported: bool,
+    /// Every let's expression and unit text, for the whole numbers of bounds and indices.
+    let_asts: Vec<(syntax::ast::Expr, Option<String>)>,
+    let_wholes: Vec<index::LetWhole>,
     diagnostics: Vec<Diagnostic>,
 }
 

@@ -111,16 +111,20 @@ pub enum StmtKind {
         description: Option<StrLit>,
         allow: Option<AllowUnits>,
     },
-    /// `coord NAME [UNIT] = INIT "description"`.
+    /// `coord NAME [UNIT] = INIT "description"`, or an indexed family
+    /// `coord NAME[A .. B] [UNIT] = INIT "description"` (`range` is `[A .. B]`).
     Coord {
         name: Ident,
+        range: Option<IndexRange>,
         unit: Option<UnitAnn>,
         init: Option<Expr>,
         description: Option<StrLit>,
     },
-    /// `charge NAME [UNIT] = INIT "description"`.
+    /// `charge NAME [UNIT] = INIT "description"`, or an indexed family
+    /// `charge NAME[A .. B] = INIT "description"`.
     Charge {
         name: Ident,
+        range: Option<IndexRange>,
         unit: Option<UnitAnn>,
         init: Option<Expr>,
         description: Option<StrLit>,
@@ -154,15 +158,17 @@ pub enum StmtKind {
         expr: Expr,
         allow: Option<AllowUnits>,
     },
-    /// `force COORD = EXPR`.
+    /// `force COORD = EXPR` (`force COORD[INDEX] = EXPR` for a member of a family).
     Force {
         coord: Ident,
+        index: Option<Expr>,
         expr: Expr,
         allow: Option<AllowUnits>,
     },
-    /// `voltage CHARGE = EXPR`.
+    /// `voltage CHARGE = EXPR` (`voltage CHARGE[INDEX] = EXPR` for a member of a family).
     Voltage {
         charge: Ident,
+        index: Option<Expr>,
         expr: Expr,
         allow: Option<AllowUnits>,
     },
@@ -207,6 +213,19 @@ pub enum StmtKind {
         keyword: Option<Ident>,
         declares: Option<Ident>,
     },
+}
+
+/// The index range `[A .. B]` or `[VAR in A .. B]` of an indexed family of coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IndexRange {
+    /// The index variable that the initial value may use (`i` in `x[i in 1 .. N]`).
+    pub var: Option<Ident>,
+    /// The first index.
+    pub lower: Expr,
+    /// The last index (inclusive).
+    pub upper: Expr,
+    /// The whole range, brackets included.
+    pub span: Span,
 }
 
 /// `basis BASIS modes N`.
@@ -292,6 +311,15 @@ pub enum ExprKind {
         var: Ident,
         bounds: Option<(Box<Expr>, Box<Expr>)>,
     },
+    /// `NAME[INDEX]`: a member of an indexed family of coordinates.
+    Index { name: Ident, index: Box<Expr> },
+    /// `sum(VAR in A .. B, E)`: E summed over the whole numbers A ≤ VAR ≤ B (0 when B < A).
+    Sum {
+        var: Ident,
+        lower: Box<Expr>,
+        upper: Box<Expr>,
+        body: Box<Expr>,
+    },
 }
 
 impl Expr {
@@ -338,6 +366,13 @@ impl fmt::Display for Expr {
                 Some((a, b)) => write!(f, "integral({integrand}, {} = {a} .. {b})", var.name),
                 None => write!(f, "integral({integrand}, {})", var.name),
             },
+            ExprKind::Index { name, index } => write!(f, "{}[{index}]", name.name),
+            ExprKind::Sum {
+                var,
+                lower,
+                upper,
+                body,
+            } => write!(f, "sum({} in {lower} .. {upper}, {body})", var.name),
         }
     }
 }

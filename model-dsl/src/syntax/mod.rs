@@ -140,6 +140,85 @@ mod tests {
     }
 
     #[test]
+    fn indexed_names_and_sums() {
+        let e = parse_expr("sum(i in 1 .. N - 1, k/2*(x[i+1] - x[i])^2)").expect("parses");
+        let ExprKind::Sum {
+            var,
+            lower,
+            upper,
+            body,
+        } = &e.kind
+        else {
+            panic!("{e:?}")
+        };
+        assert_eq!(var.name, "i");
+        assert_eq!(
+            (lower.to_string(), upper.to_string()),
+            ("1".into(), "N - 1".into())
+        );
+        assert!(body.to_string().contains("x[i + 1]"), "{body}");
+        for text in [
+            "sum(i in 1 .. N, m/2*der(x[i])^2)",
+            "sum(i in 1 .. N, sum(j in i .. N, x[i]*x[j]))",
+            "x[N] + der(q[2*k - 1])",
+        ] {
+            round_trip(text);
+        }
+        let errors = parse_expr("sum(i = 1 .. N, x[i])").expect_err("not a sum");
+        assert_eq!(errors[0].message, "expected `in`, found `=`");
+        assert!(
+            errors[0]
+                .help
+                .as_deref()
+                .is_some_and(|h| h.contains("sum(i in A .. B, E)"))
+        );
+        let errors = parse_expr("x[1").expect_err("unclosed");
+        assert_eq!(errors[0].message, "unclosed `[`");
+    }
+
+    #[test]
+    fn families_are_declared_with_a_range_and_units_stay_units() {
+        let (model, diagnostics) = parse(
+            "model m\ncoord x[i in 1 .. N] [m] = 0.01*i \"d\"\ncharge q[0 .. 3]\n\
+             coord y [m]\nparam phi = pi [rad]\nforce x[N] = 1\nstate s[1 .. 2]\n",
+        );
+        assert_eq!(diagnostics.len(), 1, "{diagnostics:?}");
+        assert!(
+            diagnostics[0]
+                .help
+                .as_deref()
+                .is_some_and(|h| h.contains("only `coord` and `charge`"))
+        );
+        let StmtKind::Coord {
+            range: Some(range),
+            unit: Some(unit),
+            ..
+        } = &model.statements[1].kind
+        else {
+            panic!("{:?}", model.statements[1])
+        };
+        assert_eq!(range.var.as_ref().map(|v| v.name.as_str()), Some("i"));
+        assert_eq!(range.upper.to_string(), "N");
+        assert_eq!(unit.text, "m");
+        assert!(matches!(
+            &model.statements[2].kind,
+            StmtKind::Charge { range: Some(r), unit: None, .. } if r.var.is_none()
+        ));
+        assert!(matches!(
+            &model.statements[3].kind,
+            StmtKind::Coord { range: None, unit: Some(u), .. } if u.text == "m"
+        ));
+        assert!(matches!(
+            &model.statements[4].kind,
+            StmtKind::Param { unit: Some(u), .. } if u.text == "rad"
+        ));
+        assert!(matches!(
+            &model.statements[5].kind,
+            StmtKind::Force { index: Some(i), .. } if i.to_string() == "N"
+        ));
+    }
+
+    #[test]
     fn spans_cover_the_written_text() {
         let text = "1 + der(w)(L)";
         let e = parse_expr(text).expect("parses");

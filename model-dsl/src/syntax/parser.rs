@@ -5,8 +5,8 @@
 //! It knows the statement grammar of `docs/language.md` but nothing about what names mean.
 
 use super::ast::{
-    AllowUnits, BasisClause, BinOp, EnergyKind, Expr, ExprKind, Ident, Model, Reinit, Stmt,
-    StmtKind, StrLit, UnitAnn,
+    AllowUnits, BasisClause, BinOp, EnergyKind, Expr, ExprKind, Ident, IndexRange, Model, Reinit,
+    Stmt, StmtKind, StrLit, UnitAnn,
 };
 use super::lexer::{Token, TokenKind};
 use super::{STATEMENT_KEYWORDS, is_keyword};
@@ -39,6 +39,9 @@ pub(crate) struct Parser<'a> {
     operations: usize,
     /// The name the current statement declares, once parsed (for [`StmtKind::Error`]).
     declares: Option<Ident>,
+    /// Whether `NAME[...]` is read as an index: not in a parameter's value, where a bracket
+    /// after the value is its unit (`param phi = pi [rad]`).
+    indexing: bool,
     pub(crate) diagnostics: Vec<Diagnostic>,
 }
 
@@ -57,6 +60,7 @@ impl<'a> Parser<'a> {
             depth: 0,
             operations: 0,
             declares: None,
+            indexing: true,
             diagnostics: Vec::new(),
         }
     }
@@ -266,7 +270,10 @@ impl<'a> Parser<'a> {
                 self.bump();
                 let name = self.declared_name("a parameter name")?;
                 self.expect(&TokenKind::Eq, "`=` and the parameter's value")?;
-                let value = self.expr()?;
+                self.indexing = false;
+                let value = self.expr();
+                self.indexing = true;
+                let value = value?;
                 let unit = self.unit()?;
                 let description = self.description();
                 Ok(StmtKind::Param {
@@ -300,6 +307,16 @@ impl<'a> Parser<'a> {
                     _ => "a variable name",
                 };
                 let name = self.declared_name(what)?;
+                let range = if self.at_index_range() {
+                    if matches!(word.as_str(), "state" | "algebraic") {
+                        return Err(self.unexpected("a unit or `=`").with_help(
+                            "only `coord` and `charge` declare indexed families (`coord x[1 .. N]`)",
+                        ));
+                    }
+                    Some(self.index_range()?)
+                } else {
+                    None
+                };
                 let unit = self.unit()?;
                 let init = if self.at(&TokenKind::Eq) {
                     self.bump();
@@ -311,12 +328,14 @@ impl<'a> Parser<'a> {
                 Ok(match word.as_str() {
                     "coord" => StmtKind::Coord {
                         name,
+                        range,
                         unit,
                         init,
                         description,
                     },
                     "charge" => StmtKind::Charge {
                         name,
+                        range,
                         unit,
                         init,
                         description,
@@ -398,18 +417,28 @@ impl<'a> Parser<'a> {
                     "a charge name"
                 };
                 let target = self.name(what)?;
+                let index = if self.at(&TokenKind::LBracket) {
+                    let open = self.bump().span;
+                    let index = self.expr()?;
+                    self.close_bracket(open)?;
+                    Some(index)
+                } else {
+                    None
+                };
                 self.expect(&TokenKind::Eq, "`=`")?;
                 let expr = self.expr()?;
                 let allow = self.allow_units()?;
                 Ok(if word == "force" {
                     StmtKind::Force {
                         coord: target,
+                        index,
                         expr,
                         allow,
                     }
                 } else {
                     StmtKind::Voltage {
                         charge: target,
+                        index,
                         expr,
                         allow,
                     }
@@ -493,6 +522,72 @@ impl<'a> Parser<'a> {
                 Err(diagnostic)
             }
         }
+    }
+
+    /// Whether the bracket at the current token holds an index range (a `..` inside it),
+    /// rather than a unit: `coord x[1 .. N] [m]`.
+    fn at_index_range(&self) -> bool {
+        if !self.at(&TokenKind::LBracket) {
+            return false;
+        }
+        let mut depth = 0usize;
+        for token in &self.tokens[self.pos..] {
+            match token.kind {
+                TokenKind::LBracket | TokenKind::LParen => depth += 1,
+                TokenKind::RBracket | TokenKind::RParen => {
+                    depth = depth.saturating_sub(1);
+                    if depth == 0 {
+                        return false;
+                    }
+                }
+                TokenKind::DotDot if depth == 1 => return true,
+                TokenKind::Newline | TokenKind::Eof => return false,
+                _ => {}
+            }
+        }
+        false
+    }
+
+    /// `[A .. B]` or `[VAR in A .. B]` after the name of an indexed family.
+    fn index_range(&mut self) -> PResult<IndexRange> {
+        let open = self.expect(&TokenKind::LBracket, "`[`")?;
+        let var = if matches!(self.peek(), TokenKind::Ident(_))
+            && matches!(self.peek_at(1), TokenKind::Ident(word) if word == "in")
+        {
+            let var = self.name("the index variable")?;
+            self.bump();
+            Some(var)
+        } else {
+            None
+        };
+        let lower = self.expr()?;
+        self.expect(
+            &TokenKind::DotDot,
+            "`..` between the first and the last index",
+        )?;
+        let upper = self.expr()?;
+        let close = self.close_bracket(open)?;
+        Ok(IndexRange {
+            var,
+            lower,
+            upper,
+            span: open.to(close),
+        })
+    }
+
+    /// The `]` that closes the bracket opened at `open`.
+    fn close_bracket(&mut self, open: Span) -> PResult<Span> {
+        if self.at(&TokenKind::RBracket) {
+            return Ok(self.bump().span);
+        }
+        let diagnostic = if matches!(self.peek(), TokenKind::Newline | TokenKind::Eof) {
+            Diagnostic::error("unclosed `[`", open, "this `[` is not closed")
+                .with_secondary(self.span(), "expected `]` here")
+        } else {
+            self.unexpected("`]`")
+                .with_secondary(open, "to close this `[`")
+        };
+        Err(diagnostic)
     }
 
     fn field(&mut self) -> PResult<StmtKind> {
@@ -719,6 +814,25 @@ impl<'a> Parser<'a> {
 
     fn postfix(&mut self) -> PResult<Expr> {
         let mut expr = self.primary()?;
+        if self.indexing
+            && self.at(&TokenKind::LBracket)
+            && let ExprKind::Name(name) = &expr.kind
+        {
+            let name = Ident {
+                name: name.clone(),
+                span: expr.span,
+            };
+            let open = self.bump().span;
+            let index = self.expr()?;
+            let close = self.close_bracket(open)?;
+            expr = Expr {
+                kind: ExprKind::Index {
+                    name,
+                    index: Box::new(index),
+                },
+                span: expr.span.to(close),
+            };
+        }
         while self.at(&TokenKind::LParen) {
             let open = self.bump().span;
             let mut args = Vec::new();
@@ -775,6 +889,10 @@ impl<'a> Parser<'a> {
                 self.bump();
                 self.integral(span)
             }
+            TokenKind::Ident(name) if name == "sum" && self.peek_at(1) == &TokenKind::LParen => {
+                self.bump();
+                self.sum(span)
+            }
             TokenKind::Ident(name) if is_keyword(name.as_str()) => Err(Diagnostic::error(
                 format!("expected an expression, found keyword `{name}`"),
                 span,
@@ -823,6 +941,40 @@ impl<'a> Parser<'a> {
                 integrand: Box::new(integrand),
                 var,
                 bounds,
+            },
+            span: start.to(close),
+        })
+    }
+
+    /// `sum(VAR in A .. B, E)`, after `sum`.
+    fn sum(&mut self, start: Span) -> PResult<Expr> {
+        let open = self.bump().span;
+        let form =
+            "a sum is written `sum(i in A .. B, E)`: E summed over the whole numbers i from A to B";
+        let var = self
+            .name("the index variable")
+            .map_err(|d| d.with_help(form))?;
+        if !self.at_word("in") {
+            return Err(self.unexpected("`in`").with_help(form));
+        }
+        self.bump();
+        let lower = self.expr()?;
+        self.expect(
+            &TokenKind::DotDot,
+            "`..` between the first and the last index",
+        )
+        .map_err(|d| d.with_help(form))?;
+        let upper = self.expr()?;
+        self.expect(&TokenKind::Comma, "`,` and the summand")
+            .map_err(|d| d.with_help(form))?;
+        let body = self.expr()?;
+        let close = self.close_paren(open)?;
+        Ok(Expr {
+            kind: ExprKind::Sum {
+                var,
+                lower: Box::new(lower),
+                upper: Box::new(upper),
+                body: Box::new(body),
             },
             span: start.to(close),
         })
