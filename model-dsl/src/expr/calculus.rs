@@ -12,6 +12,10 @@ use std::collections::BTreeMap;
 use super::pool::{FxHashMap, FxHashSet};
 use super::{ExprId, ExprPool, Func, Node, SymId};
 
+/// From how many terms a sum is differentiated through its index of terms by symbol
+/// (`ExprPool::term_index`) rather than term by term.
+const INDEXED_SUM: usize = 32;
+
 /// A derivation on the pool for [`ExprPool::diff_along`]: the derivative of each symbol it
 /// names, and the memo of the derivatives computed so far.
 ///
@@ -86,12 +90,22 @@ impl ExprPool {
         if let Some(&d) = self.diff_memo.get(&(e, s)) {
             return d;
         }
-        let todo = {
-            let memo = &self.diff_memo;
-            self.collect_sorted(&[e], |n| {
-                self.depends_on(n, s) && !memo.contains_key(&(n, s))
-            })
-        };
+        // The nodes to differentiate: those that mention `s` and are not memoised, reached
+        // through a long sum only by its terms that mention `s`.
+        let mut todo = Vec::new();
+        let mut seen = FxHashSet::default();
+        let mut stack = vec![e];
+        while let Some(n) = stack.pop() {
+            if !seen.insert(n) || !self.depends_on(n, s) || self.diff_memo.contains_key(&(n, s)) {
+                continue;
+            }
+            todo.push(n);
+            match self.terms_with(n, s) {
+                Some(terms) => stack.extend(terms),
+                None => stack.extend(self.node(n).children()),
+            }
+        }
+        todo.sort_unstable();
         for n in todo {
             let d = match *self.node(n) {
                 Node::Sym(t) => {
@@ -100,6 +114,14 @@ impl ExprPool {
                     } else {
                         self.zero
                     }
+                }
+                // A long sum: the sum of the derivatives of its terms that mention `s`, in
+                // their order (the other terms' derivatives are zeros, which a sum drops).
+                Node::Add(ref terms) if terms.len() >= INDEXED_SUM => {
+                    let terms = self.terms_with(n, s).expect("an indexed sum");
+                    let d_terms: Vec<ExprId> =
+                        terms.iter().map(|&c| self.diff_memo[&(c, s)]).collect();
+                    self.sum(&d_terms)
                 }
                 _ => {
                     let d_children: Vec<ExprId> = self
@@ -113,6 +135,35 @@ impl ExprPool {
             self.diff_memo.insert((n, s), d);
         }
         self.diff_memo[&(e, s)]
+    }
+
+    /// The terms of a sum of at least [`INDEXED_SUM`] terms that mention `s`, in their order
+    /// (from the sum's index, made on first use); `None` for any other node.
+    fn terms_with(&mut self, n: ExprId, s: SymId) -> Option<Vec<ExprId>> {
+        let Node::Add(terms) = self.node(n) else {
+            return None;
+        };
+        if terms.len() < INDEXED_SUM {
+            return None;
+        }
+        if !self.term_index.contains_key(&n) {
+            let mut index: FxHashMap<SymId, Vec<u32>> = FxHashMap::default();
+            for (position, &term) in terms.iter().enumerate() {
+                for symbol in self.symbols_in(term) {
+                    index.entry(symbol).or_default().push(position as u32);
+                }
+            }
+            let index = index
+                .into_iter()
+                .map(|(symbol, positions)| (symbol, positions.into_boxed_slice()))
+                .collect();
+            self.term_index.insert(n, index);
+        }
+        let Node::Add(terms) = self.node(n) else {
+            unreachable!("checked above")
+        };
+        let positions = self.term_index[&n].get(&s).map_or(&[][..], |p| &p[..]);
+        Some(positions.iter().map(|&p| terms[p as usize]).collect())
     }
 
     /// The derivative of a child whose own derivative is memoised (or zero).

@@ -1,5 +1,7 @@
 //! The pool's storage: nodes, the interning table, the symbol table and the per-node sets of
-//! free symbols.
+//! free symbols (sorted lists while small, bit sets beyond, so that a node in a few of many
+//! symbols — a term of a chain of thousands of coordinates — costs its few symbols, not a bit
+//! per symbol of the model).
 //!
 //! This module owns insertion (`intern`) and the read-only accessors; it does not canonicalise
 //! (that is `canon`), so nothing outside this folder may call `intern` directly.
@@ -55,6 +57,43 @@ impl Hasher for FxHasher {
 }
 
 pub(crate) type FxBuild = BuildHasherDefault<FxHasher>;
+
+/// Up to how many symbols a node's set of free symbols is a sorted list ([`SymSet::Sparse`]).
+const SPARSE_SYMBOLS: usize = 16;
+
+/// A node's set of free symbols, in one canonical form per set (so that equal sets are equal
+/// values): the ascending symbol indices for at most [`SPARSE_SYMBOLS`] symbols, a bit set
+/// without trailing zero words for more.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(super) enum SymSet {
+    Sparse(Box<[u32]>),
+    Dense(Box<[u64]>),
+}
+
+/// The symbols of a [`SymSet`], ascending.
+struct Symbols<'a> {
+    sparse: std::slice::Iter<'a, u32>,
+    dense: &'a [u64],
+    word: usize,
+    bits: u64,
+}
+
+impl Iterator for Symbols<'_> {
+    type Item = SymId;
+
+    fn next(&mut self) -> Option<SymId> {
+        if let Some(&s) = self.sparse.next() {
+            return Some(SymId(s));
+        }
+        while self.bits == 0 {
+            self.word += 1;
+            self.bits = *self.dense.get(self.word)?;
+        }
+        let b = self.bits.trailing_zeros();
+        self.bits &= self.bits - 1;
+        Some(SymId(self.word as u32 * 64 + b))
+    }
+}
 pub(crate) type FxHashMap<K, V> = HashMap<K, V, FxBuild>;
 pub(crate) type FxHashSet<K> = HashSet<K, FxBuild>;
 
@@ -65,13 +104,17 @@ pub struct ExprPool {
     pub(super) nodes: Vec<Node>,
     pub(super) interned: FxHashMap<Node, ExprId>,
     pub(super) symbol_names: Vec<String>,
-    /// Distinct free-symbol sets as bit sets without trailing zero words; set 0 is empty.
-    pub(super) symsets: Vec<Box<[u64]>>,
-    symset_ids: FxHashMap<Box<[u64]>, u32>,
+    /// Distinct free-symbol sets; set 0 is empty.
+    symsets: Vec<SymSet>,
+    symset_ids: FxHashMap<SymSet, u32>,
     /// For each node, the index of its free-symbol set in `symsets`.
-    pub(super) node_symset: Vec<u32>,
+    node_symset: Vec<u32>,
     /// The memo of `diff`, kept across calls so that repeated derivatives are cheap.
     pub(super) diff_memo: FxHashMap<(ExprId, SymId), ExprId>,
+    /// For a sum of many terms, the positions of its terms by the symbols they mention, made
+    /// on first use by `diff`: the derivative of a sum of n terms, each in a few of n
+    /// coordinates, then costs its few terms, not n, and all n derivatives O(n), not O(n²).
+    pub(super) term_index: FxHashMap<ExprId, FxHashMap<SymId, Box<[u32]>>>,
     pub(super) zero: ExprId,
     pub(super) one: ExprId,
     pub(super) minus_one: ExprId,
@@ -87,15 +130,16 @@ impl ExprPool {
     /// An empty pool (holding only the constants 0, 1 and -1).
     pub fn new() -> Self {
         let mut symset_ids = FxHashMap::default();
-        symset_ids.insert(Box::from([]), 0);
+        symset_ids.insert(SymSet::Sparse(Box::from([])), 0);
         let mut pool = ExprPool {
             nodes: Vec::new(),
             interned: FxHashMap::default(),
             symbol_names: Vec::new(),
-            symsets: vec![Box::from([])],
+            symsets: vec![SymSet::Sparse(Box::from([]))],
             symset_ids,
             node_symset: Vec::new(),
             diff_memo: FxHashMap::default(),
+            term_index: FxHashMap::default(),
             zero: ExprId(0),
             one: ExprId(0),
             minus_one: ExprId(0),
@@ -210,31 +254,55 @@ impl ExprPool {
         self.node_symset[e.index()] == 0
     }
 
+    /// The free-symbol set of `e`.
+    fn symset(&self, e: ExprId) -> &SymSet {
+        &self.symsets[self.node_symset[e.index()] as usize]
+    }
+
     /// Whether `s` occurs in `e`; O(1), from the per-node symbol sets.
     pub fn depends_on(&self, e: ExprId, s: SymId) -> bool {
-        let set = &self.symsets[self.node_symset[e.index()] as usize];
-        let word = s.index() / 64;
-        word < set.len() && (set[word] >> (s.index() % 64)) & 1 == 1
+        match self.symset(e) {
+            SymSet::Sparse(list) => list.contains(&s.0),
+            SymSet::Dense(set) => {
+                let word = s.index() / 64;
+                word < set.len() && (set[word] >> (s.index() % 64)) & 1 == 1
+            }
+        }
     }
 
     /// The symbols occurring in `e`.
     pub fn free_symbols(&self, e: ExprId) -> BTreeSet<SymId> {
-        let set = &self.symsets[self.node_symset[e.index()] as usize];
-        let mut out = BTreeSet::new();
-        for (w, &bits) in set.iter().enumerate() {
-            for b in 0..64 {
-                if (bits >> b) & 1 == 1 {
-                    out.insert(SymId((w * 64 + b) as u32));
-                }
-            }
+        self.symbols_in(e).collect()
+    }
+
+    /// The symbols occurring in `e`, in ascending order: as many steps as symbols for an
+    /// expression of a few symbols, a 64th of the symbols up to the largest for more.
+    pub fn symbols_in(&self, e: ExprId) -> impl Iterator<Item = SymId> + '_ {
+        match self.symset(e) {
+            SymSet::Sparse(list) => Symbols {
+                sparse: list.iter(),
+                dense: &[],
+                word: 0,
+                bits: 0,
+            },
+            SymSet::Dense(set) => Symbols {
+                sparse: [].iter(),
+                dense: set,
+                word: 0,
+                bits: set.first().copied().unwrap_or(0),
+            },
         }
-        out
     }
 
     /// Whether `e` contains any symbol of the bit set `keys`.
     pub(super) fn mentions_any(&self, e: ExprId, keys: &[u64]) -> bool {
-        let set = &self.symsets[self.node_symset[e.index()] as usize];
-        set.iter().zip(keys).any(|(a, b)| a & b != 0)
+        match self.symset(e) {
+            SymSet::Sparse(list) => list.iter().any(|&s| {
+                keys.get(s as usize / 64)
+                    .is_some_and(|w| (w >> (s % 64)) & 1 == 1)
+            }),
+            SymSet::Dense(set) => set.iter().zip(keys).any(|(a, b)| a & b != 0),
+        }
     }
 
     /// The numeric value of a number node.
@@ -272,12 +340,8 @@ impl ExprPool {
     }
 
     fn symset_of(&mut self, node: &Node) -> u32 {
-        let mut bits: Vec<u64> = match node {
-            Node::Sym(s) => {
-                let mut bits = vec![0; s.index() / 64 + 1];
-                bits[s.index() / 64] |= 1 << (s.index() % 64);
-                bits
-            }
+        let set = match node {
+            Node::Sym(s) => SymSet::Sparse(Box::from([s.0])),
             _ => {
                 // Most parents share their children's set; only take the union when they differ.
                 let mut sets = node.children().map(|c| self.node_symset[c.index()]);
@@ -285,29 +349,60 @@ impl ExprPool {
                 if sets.all(|s| s == first) {
                     return first;
                 }
-                let mut bits = Vec::new();
+                // Children of few symbols each: merge their lists.
+                let mut symbols: Vec<u32> = Vec::new();
+                let mut dense = false;
                 for c in node.children() {
-                    let set = &self.symsets[self.node_symset[c.index()] as usize];
-                    if bits.len() < set.len() {
-                        bits.resize(set.len(), 0);
-                    }
-                    for (b, s) in bits.iter_mut().zip(set.iter()) {
-                        *b |= s;
+                    match self.symset(c) {
+                        SymSet::Sparse(list) => symbols.extend_from_slice(list),
+                        SymSet::Dense(_) => {
+                            dense = true;
+                            break;
+                        }
                     }
                 }
-                bits
+                if !dense {
+                    symbols.sort_unstable();
+                    symbols.dedup();
+                }
+                if !dense && symbols.len() <= SPARSE_SYMBOLS {
+                    SymSet::Sparse(symbols.into_boxed_slice())
+                } else {
+                    let mut bits: Vec<u64> = Vec::new();
+                    for c in node.children() {
+                        match self.symset(c) {
+                            SymSet::Sparse(list) => {
+                                for &s in list.iter() {
+                                    let word = s as usize / 64;
+                                    if bits.len() <= word {
+                                        bits.resize(word + 1, 0);
+                                    }
+                                    bits[word] |= 1 << (s % 64);
+                                }
+                            }
+                            SymSet::Dense(set) => {
+                                if bits.len() < set.len() {
+                                    bits.resize(set.len(), 0);
+                                }
+                                for (b, s) in bits.iter_mut().zip(set.iter()) {
+                                    *b |= s;
+                                }
+                            }
+                        }
+                    }
+                    while bits.last() == Some(&0) {
+                        bits.pop();
+                    }
+                    SymSet::Dense(bits.into_boxed_slice())
+                }
             }
         };
-        while bits.last() == Some(&0) {
-            bits.pop();
-        }
-        let bits = bits.into_boxed_slice();
-        if let Some(&id) = self.symset_ids.get(&bits) {
+        if let Some(&id) = self.symset_ids.get(&set) {
             return id;
         }
         let id = u32::try_from(self.symsets.len()).expect("fewer than 2^32 symbol sets");
-        self.symsets.push(bits.clone());
-        self.symset_ids.insert(bits, id);
+        self.symsets.push(set.clone());
+        self.symset_ids.insert(set, id);
         id
     }
 }

@@ -694,3 +694,70 @@ fn inverse_and_hyperbolic_functions_print() {
          + \\frac{\\sinh\\left(x\\right)^{2}}{\\cosh\\left(2 y\\right)}"
     );
 }
+
+/// A chain's worth of terms: `c·xᵢ·xᵢ₊₁` for i < n, over symbols made for them (with a
+/// parameter `c` first), and the symbols.
+fn chain_terms(pool: &mut ExprPool, n: usize) -> (Vec<crate::expr::ExprId>, Vec<SymId>) {
+    let c = pool.new_symbol("c");
+    let x: Vec<SymId> = (0..n).map(|i| pool.new_symbol(&format!("x_{i}"))).collect();
+    let c = pool.sym(c);
+    let terms = (0..n - 1)
+        .map(|i| {
+            let a = pool.sym(x[i]);
+            let b = pool.sym(x[i + 1]);
+            pool.product(&[c, a, b])
+        })
+        .collect();
+    (terms, x)
+}
+
+#[test]
+fn symbol_sets_of_few_and_many_symbols_are_the_symbols_used() {
+    let mut pool = ExprPool::new();
+    let (terms, x) = chain_terms(&mut pool, 300);
+    // Sums of 1 to 299 terms: their sets grow from a few symbols (sorted lists) to many
+    // (bit sets); both forms answer alike.
+    for len in [1, 2, 7, 8, 9, 20, 64, 65, 299] {
+        let sum = pool.sum(&terms[..len]);
+        let used: Vec<SymId> = std::iter::once(SymId(0))
+            .chain(x[..=len].iter().copied())
+            .collect();
+        assert_eq!(
+            pool.symbols_in(sum).collect::<Vec<_>>(),
+            used,
+            "{len} terms"
+        );
+        assert_eq!(
+            pool.free_symbols(sum),
+            used.iter().copied().collect(),
+            "{len} terms"
+        );
+        for (i, &s) in x.iter().enumerate() {
+            assert_eq!(pool.depends_on(sum, s), i <= len, "x_{i} in {len} terms");
+        }
+    }
+    // Equal sets are one set, whichever form: the sum and its derivative by the parameter
+    // (each term divided by it) mention the same symbols but `c`.
+    let sum = pool.sum(&terms);
+    let d = pool.diff(sum, SymId(0));
+    assert!(!pool.depends_on(d, SymId(0)));
+    assert_eq!(pool.symbols_in(d).count(), 300);
+}
+
+#[test]
+fn the_derivative_of_a_long_sum_is_the_sum_of_its_terms_derivatives() {
+    let mut pool = ExprPool::new();
+    let (terms, x) = chain_terms(&mut pool, 200);
+    let sum = pool.sum(&terms);
+    for k in [0, 1, 100, 198, 199] {
+        let d = pool.diff(sum, x[k]);
+        let by_terms: Vec<_> = terms.iter().map(|&t| pool.diff(t, x[k])).collect();
+        assert_eq!(d, pool.sum(&by_terms), "∂/∂x_{k}");
+        // xₖ is in at most two terms: its derivative has at most two.
+        let n_terms = match pool.node(d) {
+            Node::Add(t) => t.len(),
+            _ => 1,
+        };
+        assert!(n_terms <= 2, "∂/∂x_{k} has {n_terms} terms");
+    }
+}
