@@ -69,6 +69,12 @@ pub fn natural_frequencies_hz(
     mass: &[Vec<f64>],
     stiffness: &[Vec<f64>],
 ) -> Result<Vec<f64>, ModalError> {
+    frequencies_hz(omega_squared(mass, stiffness)?)
+}
+
+/// The generalised eigenvalues ω² of `K v = ω² M v`, ascending, as computed (a rigid-body
+/// mode may be slightly negative): [`natural_frequencies_hz`] before [`frequencies_hz`].
+pub fn omega_squared(mass: &[Vec<f64>], stiffness: &[Vec<f64>]) -> Result<Vec<f64>, ModalError> {
     let n = mass.len();
     let mass = to_matrix("mass", mass, n)?;
     let stiffness = to_matrix("stiffness", stiffness, n)?;
@@ -87,6 +93,12 @@ pub fn natural_frequencies_hz(
     let reduced = (&reduced + reduced.transpose()) * 0.5;
     let mut omega_squared: Vec<f64> = reduced.symmetric_eigenvalues().iter().copied().collect();
     omega_squared.sort_by(f64::total_cmp);
+    Ok(omega_squared)
+}
+
+/// The frequencies `ω/2π` of ascending eigenvalues ω²: one within rounding below zero (relative
+/// to the largest) is a rigid-body mode, 0; a clearly negative one is an error.
+pub fn frequencies_hz(omega_squared: Vec<f64>) -> Result<Vec<f64>, ModalError> {
     let largest = omega_squared.iter().fold(0.0f64, |acc, w| acc.max(w.abs()));
     omega_squared
         .into_iter()

@@ -16,7 +16,7 @@
 use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
-use crate::expr::{ExprId, SymId};
+use crate::expr::{ExprId, ExprPool, SymId};
 use crate::mechanics::lower::{CoordClass, CoordSyms, Lowering};
 use crate::mechanics::system::{
     Checks, EquationKind, StateRole, SysEquation, SysEvent, SysOutput, SysParam, SysState, System,
@@ -256,13 +256,12 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     everything.extend(&user_equations);
     everything.extend(&user_outputs);
     everything.extend(coord_equations.iter().map(|c| c.equation));
+    let mentioned = mentioned_symbols(&low.pool, &everything);
     let cyclic: Vec<bool> = (0..n_coords)
         .map(|c| {
             low.coords[c].kind == CoordClass::Charge
                 && !first_order[c]
-                && !everything
-                    .iter()
-                    .any(|&e| low.pool.depends_on(e, low.coords[c].pos))
+                && !mentioned[low.coords[c].pos.index()]
         })
         .collect();
 
@@ -437,14 +436,13 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     // (the rate symbol itself), with the coordinate's own equation, first order in it. When
     // the rate appears in no equation at all (a capacitor divider without resistance), the
     // coordinate is an algebraic unknown instead.
-    let rate_appears = |low: &Lowering<'_>, c: usize| {
-        let vel = low.coords[c].vel;
-        coord_equations
-            .iter()
-            .map(|ce| ce.equation)
-            .chain(user_equations.iter().copied())
-            .any(|e| low.pool.depends_on(e, vel))
-    };
+    let in_equations: Vec<ExprId> = coord_equations
+        .iter()
+        .map(|ce| ce.equation)
+        .chain(user_equations.iter().copied())
+        .collect();
+    let in_equations = mentioned_symbols(&low.pool, &in_equations);
+    let rate_appears = |low: &Lowering<'_>, c: usize| in_equations[low.coords[c].vel.index()];
     let mut first_order_rows: Vec<(usize, usize)> = Vec::new();
     for &c in &first_order_coords {
         let coord = low.coords[c].clone();
@@ -522,14 +520,31 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     // in the remaining terms.
     let first_order_rates: BTreeMap<SymId, ExprId> =
         rate_state.iter().map(|&(_, yp)| (yp, zero)).collect();
+    // The velocity state of each acceleration symbol, and the first-order state of each rate
+    // symbol, so that an equation's coefficients are found from the symbols it mentions
+    // (a few in a chain), not by trying every coordinate.
+    let mut state_of_acceleration = vec![None; low.pool.n_symbols()];
+    for (c, &state) in velocity_state.iter().enumerate() {
+        if state != usize::MAX {
+            state_of_acceleration[low.coords[c].acc.index()] = Some((c, state));
+        }
+    }
+    let mut rate_position = vec![None; low.pool.n_symbols()];
+    for (k, &(_, yp)) in rate_state.iter().enumerate() {
+        rate_position[yp.index()] = Some(k);
+    }
     for (&(eq_idx, c), &without_accelerations) in dynamic_rows.iter().zip(&without_rates_all) {
         let ce = &coord_equations[c];
         let mut rates = Vec::new();
-        for (s, &state) in velocity_state.iter().enumerate() {
-            if state == usize::MAX {
-                continue;
-            }
-            let coef = low.pool.diff(ce.equation, low.coords[s].acc);
+        // In the order of the coordinates, as the states are.
+        let mut accelerations: Vec<(usize, usize)> = low
+            .pool
+            .symbols_in(ce.equation)
+            .filter_map(|sym| state_of_acceleration[sym.index()])
+            .collect();
+        accelerations.sort_unstable();
+        for (c, state) in accelerations {
+            let coef = low.pool.diff(ce.equation, low.coords[c].acc);
             if !low.pool.is_zero(coef) {
                 rates.push((state, coef));
             }
@@ -537,14 +552,22 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
         let mut without_rates = without_accelerations;
         let mut first_order_terms = Vec::new();
         let mut affine = true;
-        for &(state, yp) in &rate_state {
+        let mut first_order_rates_in: Vec<usize> = low
+            .pool
+            .symbols_in(without_accelerations)
+            .filter_map(|sym| rate_position[sym.index()])
+            .collect();
+        first_order_rates_in.sort_unstable();
+        for k in first_order_rates_in {
+            let (state, yp) = rate_state[k];
             let coef = low.pool.diff(without_accelerations, yp);
             if low.pool.is_zero(coef) {
                 continue;
             }
-            if rate_state
-                .iter()
-                .any(|&(_, r)| low.pool.depends_on(coef, r))
+            if low
+                .pool
+                .symbols_in(coef)
+                .any(|r| rate_position[r.index()].is_some())
             {
                 affine = false;
             }
@@ -905,6 +928,18 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     Ok(system)
 }
 
+/// Which symbols (by index) the expressions `roots` mention, in one pass over their symbol
+/// sets.
+fn mentioned_symbols(pool: &ExprPool, roots: &[ExprId]) -> Vec<bool> {
+    let mut mentioned = vec![false; pool.n_symbols()];
+    for &e in roots {
+        for sym in pool.symbols_in(e) {
+            mentioned[sym.index()] = true;
+        }
+    }
+    mentioned
+}
+
 /// Why the energy audit E(t) − E(0) − ∫P dt cannot be formed for this model, if it cannot:
 /// E or P would need a rate the system does not have (that of an algebraic unknown, of an
 /// algebraic coordinate, or the second rate of a user state). The audit is then left out, with
@@ -932,13 +967,18 @@ fn audit_obstacle(
             ));
         }
     }
-    let allowed = |sym: SymId| {
-        sym == low.time
-            || low.params.contains(&sym)
-            || states.iter().any(|s| s.y == sym || s.yp == sym)
-    };
+    let mut allowed = vec![false; low.pool.n_symbols()];
+    allowed[low.time.index()] = true;
+    for sym in low
+        .params
+        .iter()
+        .copied()
+        .chain(states.iter().flat_map(|s| [s.y, s.yp]))
+    {
+        allowed[sym.index()] = true;
+    }
     for e in [energy, power] {
-        if let Some(stray) = low.pool.free_symbols(e).into_iter().find(|&s| !allowed(s)) {
+        if let Some(stray) = low.pool.symbols_in(e).find(|s| !allowed[s.index()]) {
             let name = low.pool.symbol_name(stray);
             return Some(format!(
                 "the energy balance needs {name}, the rate of a coordinate whose rate appears in no equation (an algebraic coordinate); the energy audit is left out"
@@ -991,20 +1031,30 @@ fn first_order_coordinates(
         let diagonal = pool.diff(momentum, vel);
         first_order[c] = vanishes(&mut pool, diagonal);
     }
+    let mut coordinate_of_rate = vec![None; pool.n_symbols()];
+    for (c, coord) in low.coords.iter().enumerate() {
+        coordinate_of_rate[coord.vel.index()] = Some(c);
+    }
     for c in (0..n).filter(|&c| first_order[c]) {
         let momentum = coord_equations[c].momentum;
-        for s in (0..n).filter(|&s| s != c) {
+        // The coordinates whose rates the momentum mentions, in their order.
+        let mut coupled: Vec<usize> = pool
+            .symbols_in(momentum)
+            .filter_map(|sym| coordinate_of_rate[sym.index()])
+            .filter(|&s| s != c)
+            .collect();
+        coupled.sort_unstable();
+        for s in coupled {
             let vel_s = low.coords[s].vel;
-            if !pool.depends_on(momentum, vel_s) {
-                continue;
-            }
             let coupling = pool.diff(momentum, vel_s);
             if vanishes(&mut pool, coupling) {
                 continue;
             }
             let (name, other) = (low.coords[c].name.clone(), low.coords[s].name.clone());
-            let span = coordinate_span(model, &name).unwrap_or(low.coords[c].span);
-            let secondary = coordinate_span(model, &other)
+            let spans = CoordinateSpans::new(model);
+            let span = spans.get(&name).unwrap_or(low.coords[c].span);
+            let secondary = spans
+                .get(&other)
                 .map(|span| Label {
                     span,
                     message: "coupled through its rate".to_string(),
@@ -1055,15 +1105,34 @@ fn rate_unit(unit: &str) -> String {
     }
 }
 
-/// Where in the source a coordinate is declared (for diagnostics of later phases).
-pub(crate) fn coordinate_span(model: &ResolvedModel, name: &str) -> Option<Span> {
-    model
-        .coords
-        .iter()
-        .find(|c| c.name == name)
-        .map(|c| c.span)
-        .or_else(|| {
-            model
+/// Where in the source each coordinate (and each `state` and `algebraic`) is declared, by
+/// name, for the diagnostics of later phases: made once, so that naming many coordinates
+/// (the members of a family) costs no search each.
+pub(crate) struct CoordinateSpans<'m> {
+    model: &'m ResolvedModel,
+    spans: BTreeMap<&'m str, Span>,
+}
+
+impl<'m> CoordinateSpans<'m> {
+    pub(crate) fn new(model: &'m ResolvedModel) -> Self {
+        let mut spans = BTreeMap::new();
+        let declared = model
+            .coords
+            .iter()
+            .map(|c| (c.name.as_str(), c.span))
+            .chain(model.algebraics.iter().map(|a| (a.name.as_str(), a.span)))
+            .chain(model.states.iter().map(|s| (s.name.as_str(), s.span)));
+        for (name, span) in declared {
+            spans.entry(name).or_insert(span);
+        }
+        CoordinateSpans { model, spans }
+    }
+
+    /// The declaration of `name`: a coordinate, a modal coordinate (its field's), a `state`
+    /// or an `algebraic`.
+    pub(crate) fn get(&self, name: &str) -> Option<Span> {
+        self.spans.get(name).copied().or_else(|| {
+            self.model
                 .fields
                 .iter()
                 .find(|f| {
@@ -1072,4 +1141,5 @@ pub(crate) fn coordinate_span(model: &ResolvedModel, name: &str) -> Option<Span>
                 })
                 .map(|f| f.span)
         })
+    }
 }

@@ -35,6 +35,31 @@ use crate::resolve::{BinOp, Builtin, RExpr, RExprKind, ResolvedModel};
 /// when its monomials are not orthogonality zeros).
 const MAX_INTEGRAND_TERMS: usize = 200_000;
 
+/// From how many terms a tree of `+` and `-` is lowered as one sum (the length from which the
+/// parser and the expansion of `sum` build balanced trees; shorter chains are lowered operator
+/// by operator, as written).
+const LONG_SUM: usize = 32;
+
+/// The terms of the tree of `+` and `-` at `e`, from left to right, each with whether it is
+/// subtracted, when there are at least [`LONG_SUM`] of them.
+fn long_sum(e: &RExpr) -> Option<Vec<(bool, &RExpr)>> {
+    // The walk stops at the terms, so a short chain costs its few operators (and a chain
+    // inside it is walked again when that is lowered: fewer than LONG_SUM² steps).
+    let mut terms = Vec::new();
+    let mut pending = vec![(false, e)];
+    while let Some((negated, e)) = pending.pop() {
+        match &e.kind {
+            RExprKind::Binary(op @ (BinOp::Add | BinOp::Sub), a, b) => {
+                // Right operand first on the stack, so that the left one is taken first.
+                pending.push((negated != (*op == BinOp::Sub), b));
+                pending.push((negated, a));
+            }
+            _ => terms.push((negated, e)),
+        }
+    }
+    (terms.len() >= LONG_SUM).then_some(terms)
+}
+
 /// The pool symbols of one generalised coordinate.
 #[derive(Clone, Debug)]
 pub(crate) struct CoordSyms {
@@ -248,6 +273,18 @@ impl<'m> Lowering<'m> {
             RExprKind::Neg(inner) => {
                 let inner = self.lower(inner);
                 self.pool.neg(inner)
+            }
+            RExprKind::Binary(BinOp::Add | BinOp::Sub, ..) if let Some(terms) = long_sum(e) => {
+                // One canonical sum of all the terms, rather than a merge of two sums at
+                // every level of the (balanced) tree.
+                let terms: Vec<ExprId> = terms
+                    .into_iter()
+                    .map(|(negated, term)| {
+                        let value = self.lower(term);
+                        if negated { self.pool.neg(value) } else { value }
+                    })
+                    .collect();
+                self.pool.sum(&terms)
             }
             RExprKind::Binary(op, a, b) => {
                 let a = self.lower(a);

@@ -14,6 +14,7 @@ mod switches;
 mod system;
 mod text;
 
+pub use checks::MAX_MODAL_BLOCK;
 pub use lagrange::{DeriveOptions, derive};
 pub use print::{Tidied, WIDTH, equations_latex, equations_text, expr_text, latex_name};
 pub use system::{

@@ -89,6 +89,10 @@ pub struct Checks {
     /// no potential energy, or when the pair has no real frequencies: M singular or the initial
     /// state an unstable equilibrium).
     pub natural_frequencies_hz: Vec<f64>,
+    /// Why the natural frequencies were left out although the model has a potential energy,
+    /// when the reason is the model's size (a coupled block of M and K larger than
+    /// `mechanics::MAX_MODAL_BLOCK` coordinates).
+    pub natural_frequencies_note: Option<String>,
 }
 
 /// A parameter of the system.
