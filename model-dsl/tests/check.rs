@@ -41,12 +41,31 @@ fn bad_models_report_their_errors() {
 /// prefixes cut statements, strings, brackets and multi-line expressions at every point).
 #[test]
 fn check_never_panics_on_prefixes() {
-    insta::glob!("../../models", "*.lm", |path| {
+    let prefixes = |path: &std::path::Path| {
         let source = std::fs::read_to_string(path).expect("readable test file");
         for (end, _) in source.char_indices() {
             let _ = check(&source[..end]);
         }
-    });
+    };
+    insta::glob!("../../models", "*.lm", prefixes);
+    // The example chain: families, members and sums cut anywhere.
+    insta::glob!("../../examples", "*.lm", prefixes);
+}
+
+/// The example chain checks: 400 coordinates named by their index, and no sum left.
+#[test]
+fn the_example_chain_checks() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/chain.lm");
+    let source = std::fs::read_to_string(path).expect("the example chain");
+    let model = match check(&source) {
+        Ok(model) => model,
+        Err(diagnostics) => panic!("{}", render(&diagnostics, "chain.lm", &source)),
+    };
+    assert_eq!(model.coords.len(), 400);
+    assert_eq!(model.coords[399].name, "x_400");
+    assert_eq!(model.expr_to_string(&model.outputs[0].expr), "x_400");
+    let summary = model.summary();
+    assert!(!summary.contains("sum("), "expanded: {summary}");
 }
 
 /// `check` must not panic when single characters of a valid model are replaced by characters

@@ -775,3 +775,161 @@ voltage q = U
         "{text}"
     );
 }
+
+/// `examples/chain.lm`, the chain of N masses written with an indexed family and sums, with
+/// `N` set to `n`.
+fn chain_indexed(n: usize) -> String {
+    let path = format!("{}/../examples/chain.lm", env!("CARGO_MANIFEST_DIR"));
+    let source = std::fs::read_to_string(path).expect("the example chain");
+    assert!(source.contains("let N = 400\n"), "the example's size");
+    source.replace("let N = 400\n", &format!("let N = {n}\n"))
+}
+
+/// The same chain written out, coordinate by coordinate and term by term, with parentheses
+/// where the example has a sum.
+fn chain_flat(n: usize) -> String {
+    let mut s = String::from(
+        "model chain \"a chain of N masses between two walls, joined by springs and dampers\"\n\
+         param m = 0.1 [kg] \"mass of each body\"\n\
+         param k = 1000 [N/m] \"stiffness of each spring\"\n\
+         param c = 0.05 [N*s/m] \"damping of each spring\"\n",
+    );
+    for i in 1..=n {
+        s.push_str(&format!("coord x_{i} [m] = 0 \"displacement of a mass\"\n"));
+    }
+    s.push_str("initial der(x_1) = 1\n");
+    let kinetic: Vec<String> = (1..=n).map(|i| format!("m/2*der(x_{i})^2")).collect();
+    s.push_str(&format!("kinetic = {}\n", kinetic.join(" + ")));
+    let springs: Vec<String> = (1..n)
+        .map(|i| format!("k/2*(x_{} - x_{i})^2", i + 1))
+        .collect();
+    s.push_str(&format!(
+        "potential = k/2*x_1^2 + ({}) + k/2*x_{n}^2\n",
+        springs.join(" + ")
+    ));
+    let dampers: Vec<String> = (1..n)
+        .map(|i| format!("c/2*(der(x_{}) - der(x_{i}))^2", i + 1))
+        .collect();
+    s.push_str(&format!(
+        "dissipation = c/2*der(x_1)^2 + ({}) + c/2*der(x_{n})^2\n",
+        dampers.join(" + ")
+    ));
+    s.push_str(&format!(
+        "output tip = x_{n} \"displacement of the last mass\"\n"
+    ));
+    s
+}
+
+fn compile_text(source: &str) -> System {
+    match model_dsl::compile(source, &DeriveOptions::default()) {
+        Ok(system) => system,
+        Err(d) => panic!("{}", model_dsl::diagnostics::render(&d, "chain.lm", source)),
+    }
+}
+
+/// A chain written with `coord x[1 .. N]` and `sum` derives the very system of the chain
+/// written out: the same states, equations and checks, and the same pool node for node (its
+/// `Debug` form holds them all), for a short sum and for one long enough to be lowered as a
+/// balanced tree.
+#[test]
+fn an_indexed_chain_is_the_chain_written_out() {
+    for n in [5, 40] {
+        let indexed = compile_text(&chain_indexed(n));
+        let flat = compile_text(&chain_flat(n));
+        assert_eq!(indexed.states.len(), 2 * n + 1);
+        assert_eq!(
+            mechanics::equations_text(&indexed),
+            mechanics::equations_text(&flat),
+            "N = {n}"
+        );
+        assert_eq!(format!("{indexed:?}"), format!("{flat:?}"), "N = {n}");
+    }
+}
+
+/// The chain's natural frequencies are those of the textbook chain fixed at both ends,
+/// fⱼ = (1/π)·√(k/m)·sin(jπ/(2(N + 1))), j = 1 … N (the example's 400 masses, one coupled
+/// block of the size that is still decomposed).
+#[test]
+fn the_example_chain_has_the_textbook_frequencies() {
+    let system = compile_text(&chain_indexed(400));
+    let (m, k) = (param(&system, "m"), param(&system, "k"));
+    let got = &system.checks.natural_frequencies_hz;
+    assert_eq!(got.len(), 400);
+    for (j, &f) in got.iter().enumerate() {
+        let expected = (k / m).sqrt() / std::f64::consts::PI
+            * (((j + 1) as f64) * std::f64::consts::PI / 802.0).sin();
+        assert!(
+            (f - expected).abs() < 1e-9 * expected,
+            "mode {}: {f} vs {expected}",
+            j + 1
+        );
+    }
+    assert_eq!(system.checks.mechanical_eigenvalues, vec![0.1; 400]);
+    assert!(system.checks.natural_frequencies_note.is_none());
+}
+
+/// 6 400 masses derive (the limit of the expansion and the derivation's cost are far away):
+/// every coordinate has its equation of motion with one mass-matrix entry, and the coupled
+/// block being larger than the one decomposed for frequencies, they are left out with a note.
+#[test]
+fn a_chain_of_6400_masses_derives() {
+    let system = compile_text(&chain_indexed(6400));
+    assert_eq!(system.states.len(), 2 * 6400 + 1);
+    let motion: Vec<_> = system
+        .equations
+        .iter()
+        .filter(|e| e.kind == mechanics::EquationKind::Motion)
+        .collect();
+    assert_eq!(motion.len(), 6400);
+    assert!(motion.iter().all(|e| e.rates.len() == 1));
+    assert_eq!(system.checks.mechanical_eigenvalues.len(), 6400);
+    assert!(system.checks.natural_frequencies_hz.is_empty());
+    let note = system.checks.natural_frequencies_note.as_deref();
+    assert!(
+        note.is_some_and(|n| n.contains("6400 coordinates are coupled")),
+        "{note:?}"
+    );
+    system.verify().expect("system invariants");
+}
+
+/// A singular mass matrix inside a long chain is still found, and named: the kinetic energy of
+/// two neighbours is that of their sum alone (m·(ẋ₃ + ẋ₄)²/2 − ...), which no other term fixes.
+#[test]
+fn a_singular_mass_matrix_in_a_long_chain_is_reported() {
+    let source = chain_indexed(2000).replace(
+        "kinetic = sum(i in 1 .. N, m/2*der(x[i])^2)",
+        "kinetic = sum(i in 1 .. N, m/2*der(x[i])^2) + m*der(x[3])*der(x[4])",
+    );
+    let errors = match model_dsl::compile(&source, &DeriveOptions::default()) {
+        Ok(_) => panic!("a singular mass matrix must be reported"),
+        Err(errors) => errors,
+    };
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(
+        errors[0].message,
+        "the mass matrix is singular at the initial state"
+    );
+    assert_eq!(errors[0].primary.message, "involves `x_3`, `x_4`");
+}
+
+/// The number of members is a `let`, a constant of the file: `--set N=...` is refused and
+/// says so.
+#[test]
+fn the_size_of_a_family_cannot_be_set() {
+    let model = model_dsl::resolve::check(&chain_indexed(5)).expect("checks");
+    let options = DeriveOptions {
+        overrides: vec![("N".to_string(), 6.0)],
+        ..DeriveOptions::default()
+    };
+    let errors = mechanics::derive(&model, &options).expect_err("N is not a parameter");
+    assert_eq!(
+        errors[0].message,
+        "cannot set `N`: the model has no parameter of that name"
+    );
+    assert!(
+        errors[0].notes[0].starts_with("`N` is a `let`, a constant of the model file"),
+        "{:?}",
+        errors[0].notes
+    );
+    assert_eq!(errors[0].help, None, "no parameter is suggested for a let");
+}
