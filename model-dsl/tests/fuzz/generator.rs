@@ -1,6 +1,6 @@
 //! A generator of random well-formed models: parameters, coordinates, charges, a field with a
-//! basis, energies, dissipation, forces, voltages, states with equations, algebraics, lets and
-//! outputs, with correct units most of the time and a deliberate unit error sometimes.
+//! basis, an indexed family with sums, energies, dissipation, forces, voltages, states with
+//! equations, algebraics, lets and outputs, with correct units most of the time and a deliberate unit error sometimes.
 //!
 //! The generator reads its random choices from a *choice tape* (a vector of integers that
 //! proptest generates and shrinks, as Hypothesis does): a smaller choice is always the
@@ -366,6 +366,50 @@ impl Gen<'_> {
         }
     }
 
+    /// An indexed family of masses on springs, written with sums; a tenth of the time one
+    /// sum reaches past the last member (an index out of range, which `check` must report).
+    fn chain(&mut self) {
+        let n = 1 + self.pick(4);
+        self.lines.push(format!("let n_y = {n}"));
+        let init = if self.one_in(2) {
+            let r = self.param("ry", "m");
+            format!(" = 0.001*i*{r}")
+        } else {
+            String::new()
+        };
+        self.lines
+            .push(format!("coord y[i in 1 .. n_y] [m]{init} \"a chain\""));
+        let m = self.param("my", "kg");
+        let m = self.coefficient(m, ("wrong_mass", "N"));
+        self.statement(format!("kinetic = sum(i in 1 .. n_y, 1/2*{m}*der(y[i])^2)"));
+        let k = self.param("ky", "N/m");
+        let k = self.coefficient(k, ("wrong_stiffness", "kg"));
+        let last = if self.one_in(10) {
+            self.inner_wrong = true;
+            "n_y"
+        } else {
+            "n_y - 1"
+        };
+        self.statement(format!(
+            "potential = 1/2*{k}*y[1]^2 + sum(i in 1 .. {last}, 1/2*{k}*(y[i+1] - y[i])^2)"
+        ));
+        if self.one_in(2) {
+            let c = self.param("cy", "N*s/m");
+            let c = self.coefficient(c, ("wrong_damping", "kg/s^2"));
+            self.statement(format!(
+                "dissipation = sum(i in 1 .. n_y, sum(j in i .. i, 1/2*{c}*der(y[j])^2))"
+            ));
+        }
+        if self.one_in(3) {
+            let f = self.param("Fy", "N");
+            let f = self.coefficient(f, ("wrong_force", "kg"));
+            self.statement(format!("force y[n_y] = {f}*sin({}*t)", self.omega));
+        }
+        if self.one_in(3) {
+            self.lines.push("output y_tip = y[n_y]".to_string());
+        }
+    }
+
     fn extras(&mut self) {
         if self.one_in(3) {
             let tau = self.param("tau", "s");
@@ -432,6 +476,9 @@ pub(crate) fn generate(tape: &[u32]) -> Generated {
     }
     if g.one_in(3) {
         g.field();
+    }
+    if g.one_in(3) {
+        g.chain();
     }
     g.extras();
     g.lets_and_outputs();

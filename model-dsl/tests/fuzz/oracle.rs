@@ -144,5 +144,12 @@ pub(crate) fn shipped_models() -> Vec<(String, String)> {
         })
         .collect();
     out.sort();
+    // The example chain, at a size whose mutations derive in milliseconds.
+    let chain = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/chain.lm");
+    let text = std::fs::read_to_string(chain).expect("the example chain");
+    out.push((
+        "chain.lm".to_string(),
+        text.replace("let N = 400", "let N = 4"),
+    ));
     out
 }

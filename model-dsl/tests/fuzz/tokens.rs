@@ -43,6 +43,7 @@ pub(crate) const VOCABULARY: &[&str] = &[
     "jacobi",
     "der",
     "dx",
+    "sum",
     "t",
     "pi",
     "π",
