@@ -22,6 +22,9 @@ use crate::mechanics::system::{EquationKind, System};
 /// The column width that printed equations are broken at.
 pub const WIDTH: usize = 100;
 
+/// Up to how many states the header of [`equations_text`] names them all.
+const STATES_LISTED: usize = 24;
+
 /// The rendered width that LaTeX equations are broken at.
 const LATEX_WIDTH: usize = 100;
 
@@ -97,7 +100,18 @@ pub fn equations_text(system: &System) -> String {
         let _ = writeln!(out, "  {d}");
     }
     let names: Vec<&str> = system.states.iter().map(|s| s.name.as_str()).collect();
-    let _ = writeln!(out, "states ({}): {}", names.len(), names.join(", "));
+    // A large model (a family of thousands of coordinates) shows the first and last states;
+    // `lmc states` and the results' columns list them all.
+    let listed = if names.len() > STATES_LISTED {
+        format!(
+            "{}, …, {}",
+            names[..STATES_LISTED - 4].join(", "),
+            names[names.len() - 3..].join(", ")
+        )
+    } else {
+        names.join(", ")
+    };
+    let _ = writeln!(out, "states ({}): {listed}", names.len());
     let _ = writeln!(
         out,
         "(der(x) of a coordinate x is its velocity state; der(der(x)) its rate)"

@@ -24,9 +24,10 @@ use crate::units::Unit;
 pub const MAX_FAMILY_MEMBERS: usize = 100_000;
 
 /// The most syntax nodes that expanding the sums of one model may produce (a chain of
-/// 6 400 masses needs about 200 000): a bound on the memory and time of a sum whose range is
-/// far larger than any model needs.
-pub const MAX_EXPANSION: usize = 10_000_000;
+/// 6 400 masses needs about 300 000, one of 40 000 masses about this many): a bound on the
+/// memory (a few hundred MB) and time of sums whose ranges are far larger than any model
+/// needs.
+pub const MAX_EXPANSION: usize = 2_000_000;
 
 /// A chain of `+` of fewer terms than this is built left-leaning, like the same sum written
 /// out; a longer one as a balanced tree (as the parser builds long written chains).
