@@ -388,6 +388,14 @@ impl Resolver {
     /// reported.
     pub(super) fn index_variable_ok(&mut self, var: &Ident) -> bool {
         let name = var.name.as_str();
+        let known = self.symbols.contains_key(name) || self.binding(name).is_some();
+        if !known
+            && !BUILTIN_NAMES.contains(&name)
+            && Builtin::from_name(name).is_none()
+            && !self.field_vars.iter().any(|v| v == name)
+        {
+            return true;
+        }
         let free = ["i", "j", "k", "l", "n"]
             .into_iter()
             .find(|c| !self.symbols.contains_key(*c) && self.binding(c).is_none())
@@ -485,11 +493,15 @@ impl Resolver {
         };
         let what = format!("an index of `{}`", name.name);
         let k = self.whole(index, &what)?;
-        let family = self.families[f].clone();
-        let Some(k) = k else {
-            return Some(family.first);
+        let (lower, upper, first) = {
+            let family = &self.families[f];
+            (family.lower, family.upper, family.first)
         };
-        if !(family.lower..=family.upper).contains(&k) {
+        let Some(k) = k else {
+            return Some(first);
+        };
+        if !(lower..=upper).contains(&k) {
+            let family = self.families[f].clone();
             let (lo, hi) = (family.lower, family.upper);
             let mut d = Diagnostic::error(
                 format!(
@@ -520,7 +532,7 @@ impl Resolver {
             self.error(d);
             return None;
         }
-        Some(family.first + usize::try_from(k - family.lower).ok()?)
+        Some(first + usize::try_from(k - lower).ok()?)
     }
 
     /// `name[index]` in an expression: the member's coordinate.
