@@ -364,17 +364,35 @@ fn check(args: &CheckArgs) -> Result<()> {
     ))
 }
 
+/// Up to how many items a list of `lmc check` is printed whole; a longer one (the members of a
+/// large family) shows its first and last items and its length.
+const LIST_ITEMS: usize = 12;
+
+/// `items` joined by commas, or for more than [`LIST_ITEMS`] the first and the last ones
+/// around `…`, with the count.
+fn abbreviated(items: &[String]) -> String {
+    if items.len() <= LIST_ITEMS {
+        return items.join(", ");
+    }
+    format!(
+        "{}, …, {} ({} in all)",
+        items[..LIST_ITEMS - 3].join(", "),
+        items[items.len() - 2..].join(", "),
+        items.len()
+    )
+}
+
 /// The consistency checks of a derived system, one per line.
 fn checks_text(system: &System) -> String {
     let checks = &system.checks;
     let list = |v: &[f64]| {
         let items: Vec<String> = v.iter().map(|x| format!("{x:.6e}")).collect();
-        format!("[{}]", items.join(", "))
+        format!("[{}]", abbreviated(&items))
     };
     let mut out = String::from("checks:\n");
     out.push_str(&format!(
         "  mass matrix coordinates: {}\n",
-        checks.mass_coordinates.join(", ")
+        abbreviated(&checks.mass_coordinates)
     ));
     if checks.asymmetric_pairs.is_empty() {
         out.push_str("  mass matrix symmetric: yes\n");
@@ -386,7 +404,7 @@ fn checks_text(system: &System) -> String {
             .collect();
         out.push_str(&format!(
             "  mass matrix symmetric: NO, differs at {}\n",
-            pairs.join(", ")
+            abbreviated(&pairs)
         ));
     }
     let positive = |v: &[f64]| v.iter().all(|&x| x > 0.0);
@@ -409,12 +427,12 @@ fn checks_text(system: &System) -> String {
     if !checks.first_order_coordinates.is_empty() {
         out.push_str(&format!(
             "  first-order coordinates (no inertia): {}\n",
-            checks.first_order_coordinates.join(", ")
+            abbreviated(&checks.first_order_coordinates)
         ));
         if !checks.algebraic_coordinates.is_empty() {
             out.push_str(&format!(
                 "    algebraic (rate in no equation): {}\n",
-                checks.algebraic_coordinates.join(", ")
+                abbreviated(&checks.algebraic_coordinates)
             ));
         }
     }
@@ -453,6 +471,8 @@ fn checks_text(system: &System) -> String {
             "  natural frequencies [Hz]: {}\n",
             list(&checks.natural_frequencies_hz)
         ));
+    } else if let Some(note) = &checks.natural_frequencies_note {
+        out.push_str(&format!("  natural frequencies [Hz]: {note}\n"));
     }
     // Simplified for reading and broken into lines; continuation lines start with the operator.
     let show = |label: &str, e: Option<model_dsl::expr::ExprId>| {
