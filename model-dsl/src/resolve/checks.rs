@@ -676,7 +676,7 @@ impl Resolver {
                 } else {
                     "coordinate"
                 };
-                let name = &coord.name;
+                let name = &self.written(i, &coord.name);
                 self.error(
                     Diagnostic::error(format!("{what} `{name}` has no equation"), coord.span, format!("`{name}` is declared here"))
                         .with_note(format!("`{name}` appears in no energy and no dissipation function, so its Lagrange equation is empty"))

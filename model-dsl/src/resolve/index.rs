@@ -831,12 +831,12 @@ impl Resolver {
         (k <= family.upper).then_some((family, k))
     }
 
-    /// How coordinate `slot`, declared as `name`, is written in the model file: `x`, or
-    /// `x[3]` for a member of the family `x`.
+    /// How coordinate `slot`, named `name`, is written in the model file: `x[3]` for a
+    /// member of the family `x`, else its name.
     pub(super) fn written(&self, slot: usize, name: &str) -> String {
         match self.member_of(slot) {
-            Some((family, k)) if family.name == name => format!("{name}[{k}]"),
-            _ => name.to_string(),
+            Some((family, k)) => format!("{}[{k}]", family.name),
+            None => name.to_string(),
         }
     }
 }
