@@ -814,15 +814,14 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         let n = y.len();
         let model = self.model;
         model.switching_functions(t, y, yp, g);
-        let cfg = &self.inner.config;
-        let kappa = cfg.tolerance_fraction;
-        let tol = |i: usize, v: f64| kappa * (cfg.rtol * v.abs() + self.inner.atol[i]);
+        let weights = &self.inner.weights;
+        let tol = |i: usize, v: f64| weights.tolerance(i, v);
         // δ: the time in which y moves by half its tolerance (weighted RMS over the
         // differential components), at most 1e-3 max(|t|, 1).
         let mut sum = 0.0;
         let mut count = 0;
         for i in 0..n {
-            if self.inner.differential[i] {
+            if weights.is_differential(i) {
                 let r = yp[i] / tol(i, y[i]);
                 sum += r * r;
                 count += 1;

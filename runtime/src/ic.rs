@@ -14,12 +14,17 @@
 //! sizes of F's terms, see `residual_noise`): a tight atol on a y′ that is zero would otherwise
 //! ask for more digits than F has. Allocation here is fine: this runs once, before stepping.
 //!
-//! This module must not know about the BDF history beyond writing φ₀ = y(t₀) and y′(t₀).
+//! This module must not know about the BDF history beyond its initial values
+//! ([`crate::history::History::initial_values_mut`]: φ₀ = y(t₀) and y′(t₀)); it borrows the
+//! corrector's iteration matrix and linear solver ([`crate::newton::IterationMatrix`]) for its
+//! own Newton matrix.
 
 use crate::error::{EquationResidual, SolveError};
+use crate::linear::LinearSolver;
 use crate::model::DaeModel;
 use crate::newton::first_non_finite;
-use crate::solver::{Solver, UROUND, wrms};
+use crate::solver::{Solver, UROUND};
+use crate::weights::wrms;
 
 /// The convergence limit of the Newton step (IDA `epsiccon` = 0.01 · 0.33).
 const EPS_IC: f64 = 0.0033;
@@ -30,12 +35,13 @@ const MAX_IC_ITERS: usize = 16;
 const MIN_LAMBDA: f64 = 1e-5;
 
 impl<M: DaeModel + ?Sized> Solver<'_, M> {
-    /// Makes (φ₀, `yp_init`) consistent at t₀.
+    /// Makes the history's initial values (φ₀, y′(t₀)) consistent at t₀ (IDA's `IDACalcIC`).
     pub(crate) fn calc_ic(&mut self) -> Result<(), SolveError> {
         let n = self.n;
         let t0 = self.t0;
-        let mut y = self.phi[..n].to_vec();
-        let mut yp = self.yp_init.clone();
+        let (y0, yp0) = self.history.initial_values();
+        let mut y = y0.to_vec();
+        let mut yp = yp0.to_vec();
         let mut res = vec![0.0; n];
         let mut step = vec![0.0; n];
         let mut y_try = vec![0.0; n];
@@ -48,8 +54,12 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         // rates of 1e4 A/s with atol = 1e-10).
         let mut weights = vec![0.0; n];
         self.ic_weights(&yp, &mut weights);
-        let nnz = self.pattern.nnz();
-        let mut parts = self.jacobian.map(|_| (vec![0.0; nnz], vec![0.0; nnz]));
+        let nnz = self.newton.matrix().pattern().nnz();
+        let mut parts = self
+            .newton
+            .matrix()
+            .jacobian()
+            .map(|_| (vec![0.0; nnz], vec![0.0; nnz]));
 
         self.ic_residual(t0, &y, &yp, &mut res)?;
         let noise = self.residual_noise(t0, &y, &yp, &res);
@@ -57,12 +67,12 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         for iteration in 1..=MAX_IC_ITERS {
             self.ic_matrix(t0, &y, &yp, &res, &weights, parts.as_mut())?;
             step.copy_from_slice(&res);
-            self.lin.solve_in_place(&mut step);
+            self.lin().solve_in_place(&mut step);
             let merit = wrms(&step, &weights);
             // The Newton step that round-off in F alone would cause: below it the iterate
             // cannot be improved, and there it is consistent as far as F can tell.
             noise_step.copy_from_slice(&noise);
-            self.lin.solve_in_place(&mut noise_step);
+            self.lin().solve_in_place(&mut noise_step);
             let limit = EPS_IC.max(wrms(&noise_step, &weights));
             if merit <= limit {
                 // Consistent: IDA's `idaNewtonIC` stops here too (the first step's norm below
@@ -75,7 +85,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 for i in 0..n {
                     y_try[i] = y[i];
                     yp_try[i] = yp[i];
-                    if self.differential[i] {
+                    if self.weights.is_differential(i) {
                         yp_try[i] -= lambda * step[i];
                     } else {
                         y_try[i] -= lambda * step[i];
@@ -86,7 +96,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 if first_non_finite(&res_try).is_none() {
                     // The merit at the trial point, with the current factorisation.
                     let mut next = res_try.clone();
-                    self.lin.solve_in_place(&mut next);
+                    self.lin().solve_in_place(&mut next);
                     let merit_try = wrms(&next, &weights);
                     if merit_try <= (1.0 - 1e-4 * lambda) * merit {
                         y.copy_from_slice(&y_try);
@@ -110,6 +120,11 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         Err(self.inconsistent(t0, MAX_IC_ITERS, &res))
     }
 
+    /// The linear solver of the iteration matrix, which holds the initial-value matrix here.
+    fn lin(&mut self) -> &mut LinearSolver {
+        self.newton.matrix_mut().linear_solver_mut()
+    }
+
     /// An estimate of the round-off in each F_i near the solution: a few units of round-off of
     /// the sizes of the terms F_i is made of, taken as |F_i(t₀, y, 0)| (the sources and the
     /// terms in y, with every differential y′ set to 0) plus |F_i(t₀, y, y′) − F_i(t₀, y, 0)|
@@ -118,7 +133,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     fn residual_noise(&mut self, t0: f64, y: &[f64], yp: &[f64], res: &[f64]) -> Vec<f64> {
         let yp_zero: Vec<f64> = yp
             .iter()
-            .zip(&self.differential)
+            .zip(self.weights.differential())
             .map(|(&v, &d)| if d { 0.0 } else { v })
             .collect();
         let mut base = vec![0.0; self.n];
@@ -140,24 +155,24 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// The weights of the unknowns at the iterate y′ (the y weights are the solver's).
     fn ic_weights(&self, yp: &[f64], weights: &mut [f64]) {
         for (i, w) in weights.iter_mut().enumerate() {
-            *w = if self.differential[i] {
-                self.weight(i, yp[i])
+            *w = if self.weights.is_differential(i) {
+                self.weights.weight(i, yp[i])
             } else {
-                self.ewt[i]
+                self.weights.ewt()[i]
             };
         }
     }
 
     /// Writes u − correction into the solver's initial values.
     fn accept_ic(&mut self, y: &[f64], yp: &[f64], correction: &[f64]) {
-        let n = self.n;
-        for i in 0..n {
-            if self.differential[i] {
-                self.phi[i] = y[i];
-                self.yp_init[i] = yp[i] - correction[i];
+        let (y0, yp0) = self.history.initial_values_mut();
+        for i in 0..self.n {
+            if self.weights.is_differential(i) {
+                y0[i] = y[i];
+                yp0[i] = yp[i] - correction[i];
             } else {
-                self.phi[i] = y[i] - correction[i];
-                self.yp_init[i] = yp[i];
+                y0[i] = y[i] - correction[i];
+                yp0[i] = yp[i];
             }
         }
     }
@@ -193,13 +208,13 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         parts: Option<&mut (Vec<f64>, Vec<f64>)>,
     ) -> Result<(), SolveError> {
         let n = self.n;
-        if let (Some((dfdy, dfdyp)), Some(jacobian)) = (parts, self.jacobian) {
+        if let (Some((dfdy, dfdyp)), Some(jacobian)) = (parts, self.newton.matrix().jacobian()) {
             jacobian.parts(t0, y, yp, dfdy, dfdyp);
-            let col_ptr = self.pattern.col_ptr();
-            let values = self.lin.values_mut();
+            let (pattern, _, values) = self.newton.matrix_mut().structure_and_values_mut();
+            let col_ptr = pattern.col_ptr();
             for j in 0..n {
                 let range = col_ptr[j]..col_ptr[j + 1];
-                let from = if self.differential[j] {
+                let from = if self.weights.is_differential(j) {
                     &*dfdyp
                 } else {
                     &*dfdy
@@ -216,15 +231,16 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             // also at least √u ‖F‖∞, because F is of the size of y′ near the guess and a
             // smaller change would drown in the rounding of F.
             let res_max = res.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
-            for g in 0..self.colouring.len() {
-                for &j in &self.colouring.groups()[g] {
-                    let base = if self.differential[j] { yp[j] } else { y[j] };
+            for g in 0..self.newton.matrix().colouring().len() {
+                for &j in &self.newton.matrix().colouring().groups()[g] {
+                    let differential = self.weights.is_differential(j);
+                    let base = if differential { yp[j] } else { y[j] };
                     let mut inc = (srur * base.abs()).max(1.0 / weights[j]);
-                    if self.differential[j] {
+                    if differential {
                         inc = inc.max(srur * res_max);
                     }
                     incs[j] = (base + inc) - base;
-                    if self.differential[j] {
+                    if differential {
                         yp_pert[j] = yp[j] + incs[j];
                     } else {
                         y_pert[j] = y[j] + incs[j];
@@ -232,7 +248,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 }
                 self.model.residual(t0, &y_pert, &yp_pert, &mut res_pert);
                 self.stats.ic_residual_evals += 1;
-                for &j in &self.colouring.groups()[g] {
+                for &j in &self.newton.matrix().colouring().groups()[g] {
                     y_pert[j] = y[j];
                     yp_pert[j] = yp[j];
                 }
@@ -244,9 +260,10 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                         value: res_pert[eqn_idx],
                     });
                 }
-                let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
-                let values = self.lin.values_mut();
-                for &j in &self.colouring.groups()[g] {
+                let (pattern, colouring, values) =
+                    self.newton.matrix_mut().structure_and_values_mut();
+                let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+                for &j in &colouring.groups()[g] {
                     for k in col_ptr[j]..col_ptr[j + 1] {
                         let row = row_idx[k];
                         values[k] = (res_pert[row] - res[row]) / incs[j];
@@ -254,7 +271,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 }
             }
         }
-        self.lin
+        self.lin()
             .factor()
             .map_err(|pivot| SolveError::SingularInitialMatrix {
                 t: t0,

@@ -90,16 +90,20 @@
 //! # Ok::<(), runtime::SolveError>(())
 //! ```
 //!
-//! Module map: `config` (plain data configuration), `solver` (the solver's state, its public
-//! driver and the interpolant), `step` (coefficients, error test, step and order selection),
-//! `newton` (corrector iteration and iteration matrix), `linear` (the dense or sparse LU behind
-//! it, or the low-rank Woodbury solve, see [`LinearSolverKind`]), `ic`
+//! Module map: `config` (plain data configuration), `solver` ([`Solver`]: the public driver,
+//! holding the method's state in parts that each module below keeps), `history` (φ, ψ and the
+//! step-history arrays, order and step; predictor and interpolant), `step` (coefficients,
+//! error test, step and order selection), `newton` (corrector iteration, c_j bookkeeping and
+//! iteration matrix), `weights` (tolerances, error weights and norms), `linear` (the dense or
+//! sparse LU behind the iteration matrix, or the low-rank Woodbury solve, see
+//! [`LinearSolverKind`]), `ic`
 //! (consistent initial values), `roots` (event location), `hybrid` ([`HybridSolver`]: models
 //! with switches, restarted at every time and state event), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`.
 
 mod config;
 mod error;
+mod history;
 mod hybrid;
 mod ic;
 mod linear;
@@ -111,6 +115,7 @@ mod solve;
 mod solver;
 mod stats;
 mod step;
+mod weights;
 
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};

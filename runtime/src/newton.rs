@@ -14,12 +14,17 @@
 //! after a new matrix, 100 when c_j changed, carried over between steps otherwise); ρ > 0.9 or
 //! four iterations without convergence is a failure. This module is time-unaware except for
 //! passing t_n to the model, and must not know about step-size selection.
+//!
+//! Its state is [`NewtonState`] (c_j and its companions, the convergence rate, the predicted and
+//! corrected iterates) with the [`IterationMatrix`] (where G's values come from, the order they
+//! are written in, and the linear solver); the predictor itself is
+//! [`crate::history::History::predict`].
 
-use crate::linear::ZeroPivot;
-use crate::model::DaeModel;
-#[cfg(doc)]
-use crate::model::{Jacobian, LowRankJacobian};
-use crate::solver::{Solver, UROUND, worst_component, wrms};
+use crate::linear::{LinearSolver, ZeroPivot};
+use crate::model::{DaeModel, Jacobian, LowRankJacobian};
+use crate::pattern::{Colouring, Pattern};
+use crate::solver::{Solver, UROUND};
+use crate::weights::{worst_component, wrms};
 
 /// Newton's convergence constant (IDA `epsNewt`).
 const EPS_NEWT: f64 = 0.33;
@@ -59,57 +64,212 @@ pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
     v.iter().position(|x| !x.is_finite())
 }
 
-impl<M: DaeModel + ?Sized> Solver<'_, M> {
-    /// The predictor: y⁽⁰⁾ = Σ_{j=0}^{k} φ_j, y′⁽⁰⁾ = Σ_{j=1}^{k} γ_j φ_j.
-    fn predict(&mut self) {
-        let n = self.n;
-        self.yy_pred.copy_from_slice(&self.phi[..n]);
-        self.yp_pred.fill(0.0);
-        for j in 1..=self.kk {
-            let gamma = self.gamma[j];
-            let phi_j = &self.phi[j * n..(j + 1) * n];
-            for ((y, yp), p) in self.yy_pred.iter_mut().zip(&mut self.yp_pred).zip(phi_j) {
-                *y += p;
-                *yp += gamma * p;
-            }
+/// The iteration matrix G = ∂F/∂y + c_j ∂F/∂y′: where its values come from (the model's
+/// analytic Jacobian, its low-rank split, or difference quotients over a colouring), the order
+/// they are written in, and the linear solver that factorises it (IDA's linear solver
+/// interface `IDALs`: `lsetup`/`lsolve`, with `idaLsDenseDQJac` for the quotients).
+///
+/// `ic` borrows it for the Newton matrix of the initial values.
+pub(crate) struct IterationMatrix<'m> {
+    /// The LU of G (or the Woodbury solve of its split), fed with values in `pattern`'s order.
+    lin: LinearSolver,
+    /// The model's analytic iteration matrix, if it has one.
+    jacobian: Option<&'m dyn Jacobian>,
+    /// Its split G = S + U Wᵀ, when the low-rank linear solver uses it.
+    low_rank: Option<&'m dyn LowRankJacobian>,
+    /// The order in which G's values are written: the model's pattern, or every entry.
+    pattern: Pattern,
+    /// The groups of structurally orthogonal columns of `pattern`, for difference quotients
+    /// (only formed for a model without an analytic Jacobian).
+    colouring: Colouring,
+    /// The increment of every column of the last difference quotients.
+    dq_inc: Vec<f64>,
+}
+
+impl<'m> IterationMatrix<'m> {
+    /// The matrix for the given sources of values, solved by `lin`.
+    pub(crate) fn new(
+        lin: LinearSolver,
+        jacobian: Option<&'m dyn Jacobian>,
+        low_rank: Option<&'m dyn LowRankJacobian>,
+        pattern: Pattern,
+        colouring: Colouring,
+    ) -> Self {
+        let n = pattern.n();
+        Self {
+            lin,
+            jacobian,
+            low_rank,
+            pattern,
+            colouring,
+            dq_inc: vec![0.0; n],
         }
     }
 
+    /// The linear solver.
+    pub(crate) fn linear_solver(&self) -> &LinearSolver {
+        &self.lin
+    }
+
+    /// The linear solver, to factorise or solve with.
+    pub(crate) fn linear_solver_mut(&mut self) -> &mut LinearSolver {
+        &mut self.lin
+    }
+
+    /// The model's analytic Jacobian, if it has one.
+    pub(crate) fn jacobian(&self) -> Option<&'m dyn Jacobian> {
+        self.jacobian
+    }
+
+    /// The order in which the matrix's values are written.
+    pub(crate) fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// The groups of structurally orthogonal columns, for difference quotients.
+    pub(crate) fn colouring(&self) -> &Colouring {
+        &self.colouring
+    }
+
+    /// The pattern and the colouring together with the linear solver's values in the
+    /// pattern's order, to be written.
+    pub(crate) fn structure_and_values_mut(&mut self) -> (&Pattern, &Colouring, &mut [f64]) {
+        (&self.pattern, &self.colouring, self.lin.values_mut())
+    }
+}
+
+/// The corrector's state: the c_j bookkeeping and convergence rate that decide when the
+/// iteration matrix is re-formed, the predicted and corrected iterates, and the matrix (IDA's
+/// `cj`, `cjold`, `cjlast`, `cjratio`, `ss`, `oldnrm`, the `yypredict`/`yppredict`,
+/// `yy`/`yp`, `ee` and `delta` vectors of `idaNls`).
+///
+/// Only this module changes c_j's companions: `step` sets c_j for each attempt through
+/// [`NewtonState::set_cj`] and reads the accepted correction through
+/// [`NewtonState::correction`].
+pub(crate) struct NewtonState<'m> {
+    /// c_j of the current attempt (IDA's `cj`).
+    cj: f64,
+    /// c_j of the previous attempt (IDA's `cjlast`): a change sets s = 100.
+    cjlast: f64,
+    /// c_j at which the matrix was last formed (IDA's `cjold`).
+    cjold: f64,
+    /// c_j / c_j,old (IDA's `cjratio`): outside (0.6, 5/3) the matrix is re-formed, in between
+    /// corrections are scaled by 2/(1 + c_j/c_j,old).
+    cjratio: f64,
+    /// The convergence-rate factor s = ρ/(1 − ρ) of the Newton test (IDA's `ss`).
+    ss: f64,
+    /// The norm of the first correction of the current iteration (IDA's `oldnrm`).
+    oldnrm: f64,
+    /// Whether the next attempt must re-form the matrix (after a Newton failure; IDA's
+    /// `nsetups` trigger on `IDA_NCONV_FAIL`).
+    force_setup: bool,
+    /// The iterate y (IDA's `yy`).
+    yy: Vec<f64>,
+    /// The iterate y′ (IDA's `yp`).
+    yp: Vec<f64>,
+    /// The predictor y⁽⁰⁾ (IDA's `yypredict`).
+    yy_pred: Vec<f64>,
+    /// The predictor y′⁽⁰⁾ (IDA's `yppredict`).
+    yp_pred: Vec<f64>,
+    /// The accumulated corrector correction y_n − y⁽⁰⁾ (IDA's `ee`).
+    ee: Vec<f64>,
+    /// The residual at the current iterate (IDA's `delta`).
+    delta: Vec<f64>,
+    /// Scratch: the Newton step, and the perturbed residual of a difference quotient.
+    work: Vec<f64>,
+    /// The iteration matrix and its linear solver.
+    matrix: IterationMatrix<'m>,
+}
+
+impl<'m> NewtonState<'m> {
+    /// The state for n components around the given iteration matrix.
+    pub(crate) fn new(n: usize, matrix: IterationMatrix<'m>) -> Self {
+        Self {
+            cj: 0.0,
+            cjlast: 0.0,
+            cjold: 0.0,
+            cjratio: 1.0,
+            ss: 20.0,
+            oldnrm: 0.0,
+            force_setup: false,
+            yy: vec![0.0; n],
+            yp: vec![0.0; n],
+            yy_pred: vec![0.0; n],
+            yp_pred: vec![0.0; n],
+            ee: vec![0.0; n],
+            delta: vec![0.0; n],
+            work: vec![0.0; n],
+            matrix,
+        }
+    }
+
+    /// c_j for the first step h (IDA: `cj = 1/hh` on the first call of `IDASolve`).
+    pub(crate) fn start(&mut self, h: f64) {
+        self.cj = 1.0 / h;
+    }
+
+    /// Sets c_j for a new attempt, keeping the previous one as `cjlast` (the end of IDA's
+    /// `IDASetCoeffs`).
+    pub(crate) fn set_cj(&mut self, cj: f64) {
+        self.cjlast = self.cj;
+        self.cj = cj;
+    }
+
+    /// The accepted step's correction y_n − y⁽⁰⁾ (IDA's `ee`), after a successful
+    /// [`Solver::nonlinear_solve`].
+    pub(crate) fn correction(&self) -> &[f64] {
+        &self.ee
+    }
+
+    /// The iteration matrix.
+    pub(crate) fn matrix(&self) -> &IterationMatrix<'m> {
+        &self.matrix
+    }
+
+    /// The iteration matrix, for `ic` to form its own Newton matrix in.
+    pub(crate) fn matrix_mut(&mut self) -> &mut IterationMatrix<'m> {
+        &mut self.matrix
+    }
+}
+
+impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// Evaluates F at (t_n, yy, yp) into `delta`.
     fn corrector_residual(&mut self) -> Result<(), StepFailure> {
-        self.model
-            .residual(self.tn, &self.yy, &self.yp, &mut self.delta);
+        let nw = &mut self.newton;
+        self.model.residual(self.tn, &nw.yy, &nw.yp, &mut nw.delta);
         self.stats.residual_evals += 1;
-        match first_non_finite(&self.delta) {
+        match first_non_finite(&nw.delta) {
             Some(component) => Err(StepFailure::NonFiniteResidual { component }),
             None => Ok(()),
         }
     }
 
-    /// Predicts and corrects one step; on success `ee` holds y_n − y⁽⁰⁾ and (yy, yp) the new
-    /// solution.
+    /// Predicts and corrects one step (IDA's `idaNls`); on success `ee` holds y_n − y⁽⁰⁾ and
+    /// (yy, yp) the new solution.
     pub(crate) fn nonlinear_solve(&mut self) -> Result<(), StepFailure> {
-        self.predict();
+        let nw = &mut self.newton;
+        self.history.predict(&mut nw.yy_pred, &mut nw.yp_pred);
         let mut call_setup = false;
         if self.stats.steps == 0 {
-            self.cjold = self.cj;
-            self.ss = 20.0;
+            nw.cjold = nw.cj;
+            nw.ss = 20.0;
             call_setup = true;
         }
-        self.cjratio = self.cj / self.cjold;
-        if !(CJ_RATIO_LOW..=CJ_RATIO_HIGH).contains(&self.cjratio) || self.force_setup {
+        nw.cjratio = nw.cj / nw.cjold;
+        if !(CJ_RATIO_LOW..=CJ_RATIO_HIGH).contains(&nw.cjratio) || nw.force_setup {
             call_setup = true;
         }
-        if self.cj != self.cjlast {
-            self.ss = 100.0;
+        if nw.cj != nw.cjlast {
+            nw.ss = 100.0;
         }
         loop {
-            self.yy.copy_from_slice(&self.yy_pred);
-            self.yp.copy_from_slice(&self.yp_pred);
-            self.ee.fill(0.0);
+            let nw = &mut self.newton;
+            nw.yy.copy_from_slice(&nw.yy_pred);
+            nw.yp.copy_from_slice(&nw.yp_pred);
+            nw.ee.fill(0.0);
             if !call_setup {
                 self.corrector_residual()?;
-            } else if self.jacobian.is_some() {
+            } else if nw.matrix.jacobian.is_some() {
                 // F and G at the same point: one call lets the model share their work.
                 self.residual_and_matrix()?;
             } else {
@@ -127,65 +287,68 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                         continue;
                     }
                     // A later attempt of this step must not trust the matrix either.
-                    self.force_setup = true;
+                    self.newton.force_setup = true;
                     return Err(failure);
                 }
             }
         }
     }
 
-    /// The Newton iterations from the predictor, `delta` holding F there.
+    /// The Newton iterations from the predictor, `delta` holding F there (IDA's
+    /// `idaNlsConvTest` and the iteration of the nonlinear solver it drives).
     fn newton_iterations(&mut self) -> Result<(), StepFailure> {
-        let scale = if self.cjratio != 1.0 {
-            2.0 / (1.0 + self.cjratio)
+        let scale = if self.newton.cjratio != 1.0 {
+            2.0 / (1.0 + self.newton.cjratio)
         } else {
             1.0
         };
         let max_iters = self.config.max_newton_iters;
         for m in 0..max_iters {
             self.stats.newton_iters += 1;
-            self.work.copy_from_slice(&self.delta);
-            self.lin.solve_in_place(&mut self.work);
-            let cj = self.cj;
+            let nw = &mut self.newton;
+            let ewt = self.weights.ewt();
+            nw.work.copy_from_slice(&nw.delta);
+            nw.matrix.lin.solve_in_place(&mut nw.work);
+            let cj = nw.cj;
             for i in 0..self.n {
-                let step = -scale * self.work[i];
-                self.work[i] = step;
-                self.ee[i] += step;
-                self.yy[i] = self.yy_pred[i] + self.ee[i];
-                self.yp[i] = self.yp_pred[i] + cj * self.ee[i];
+                let step = -scale * nw.work[i];
+                nw.work[i] = step;
+                nw.ee[i] += step;
+                nw.yy[i] = nw.yy_pred[i] + nw.ee[i];
+                nw.yp[i] = nw.yp_pred[i] + cj * nw.ee[i];
             }
-            let delnrm = wrms(&self.work, &self.ewt);
+            let delnrm = wrms(&nw.work, ewt);
             if !delnrm.is_finite() {
                 return Err(StepFailure::Convergence {
-                    component: worst_component(&self.work, &self.ewt),
+                    component: worst_component(&nw.work, ewt),
                 });
             }
             if m == 0 {
-                self.oldnrm = delnrm;
+                nw.oldnrm = delnrm;
                 if delnrm <= 0.0001 * 0.0001 * EPS_NEWT {
                     return Ok(());
                 }
             } else {
-                let rate = (delnrm / self.oldnrm).powf(1.0 / m as f64);
+                let rate = (delnrm / nw.oldnrm).powf(1.0 / m as f64);
                 if rate > RATE_MAX {
                     return Err(StepFailure::Convergence {
-                        component: worst_component(&self.work, &self.ewt),
+                        component: worst_component(&nw.work, ewt),
                     });
                 }
-                self.ss = rate / (1.0 - rate);
+                nw.ss = rate / (1.0 - rate);
             }
-            if self.ss * delnrm <= EPS_NEWT {
+            if nw.ss * delnrm <= EPS_NEWT {
                 return Ok(());
             }
             if m + 1 == max_iters {
                 return Err(StepFailure::Convergence {
-                    component: worst_component(&self.work, &self.ewt),
+                    component: worst_component(&nw.work, ewt),
                 });
             }
             self.corrector_residual()?;
         }
         Err(StepFailure::Convergence {
-            component: worst_component(&self.work, &self.ewt),
+            component: worst_component(&self.newton.work, self.weights.ewt()),
         })
     }
 
@@ -205,21 +368,23 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     fn residual_and_matrix(&mut self) -> Result<(), StepFailure> {
         self.stats.residual_evals += 1;
         self.stats.jacobian_evals += 1;
-        let (t, cj) = (self.tn, self.cj);
-        if let (Some(split), Some(parts)) = (self.low_rank, self.lin.split_mut()) {
-            self.model.residual(t, &self.yy, &self.yp, &mut self.delta);
-            split.split_values(t, &self.yy, &self.yp, cj, parts);
-        } else if let Some(jacobian) = self.jacobian {
+        let nw = &mut self.newton;
+        let (t, cj) = (self.tn, nw.cj);
+        let matrix = &mut nw.matrix;
+        if let (Some(split), Some(parts)) = (matrix.low_rank, matrix.lin.split_mut()) {
+            self.model.residual(t, &nw.yy, &nw.yp, &mut nw.delta);
+            split.split_values(t, &nw.yy, &nw.yp, cj, parts);
+        } else if let Some(jacobian) = matrix.jacobian {
             jacobian.residual_and_values(
                 t,
-                &self.yy,
-                &self.yp,
+                &nw.yy,
+                &nw.yp,
                 cj,
-                &mut self.delta,
-                self.lin.values_mut(),
+                &mut nw.delta,
+                matrix.lin.values_mut(),
             );
         }
-        if let Some(component) = first_non_finite(&self.delta) {
+        if let Some(component) = first_non_finite(&nw.delta) {
             return Err(StepFailure::NonFiniteResidual { component });
         }
         self.factor_matrix()
@@ -228,11 +393,12 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// Factorises the freshly formed G and restarts the c_j and rate bookkeeping from it.
     fn factor_matrix(&mut self) -> Result<(), StepFailure> {
         self.stats.lu_factorizations += 1;
-        self.force_setup = false;
-        self.cjold = self.cj;
-        self.cjratio = 1.0;
-        self.ss = 20.0;
-        self.lin.factor().map_err(StepFailure::Singular)
+        let nw = &mut self.newton;
+        nw.force_setup = false;
+        nw.cjold = nw.cj;
+        nw.cjratio = 1.0;
+        nw.ss = 20.0;
+        nw.matrix.lin.factor().map_err(StepFailure::Singular)
     }
 
     /// G by difference quotients of F, one residual per group of structurally orthogonal
@@ -243,40 +409,42 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// the one residual (no other column of the group reaches those rows).
     fn difference_quotient_matrix(&mut self) -> Result<(), StepFailure> {
         let srur = UROUND.sqrt();
-        let (hh, cj) = (self.hh, self.cj);
-        for group in self.colouring.groups() {
+        let nw = &mut self.newton;
+        let (hh, cj) = (self.history.step(), nw.cj);
+        let ewt = self.weights.ewt();
+        let matrix = &mut nw.matrix;
+        for group in matrix.colouring.groups() {
             for &j in group {
-                let yj = self.yy[j];
-                let ypj = self.yp[j];
-                let mut inc = (srur * yj.abs().max((hh * ypj).abs())).max(1.0 / self.ewt[j]);
+                let yj = nw.yy[j];
+                let ypj = nw.yp[j];
+                let mut inc = (srur * yj.abs().max((hh * ypj).abs())).max(1.0 / ewt[j]);
                 if hh * ypj < 0.0 {
                     inc = -inc;
                 }
                 // Make the increment exactly representable so that the quotient divides by
                 // the change actually made.
                 inc = (yj + inc) - yj;
-                self.dq_inc[j] = inc;
-                self.yy[j] = yj + inc;
-                self.yp[j] = ypj + cj * inc;
+                matrix.dq_inc[j] = inc;
+                nw.yy[j] = yj + inc;
+                nw.yp[j] = ypj + cj * inc;
             }
-            self.model
-                .residual(self.tn, &self.yy, &self.yp, &mut self.work);
+            self.model.residual(self.tn, &nw.yy, &nw.yp, &mut nw.work);
             self.stats.jac_residual_evals += 1;
             // The matrix is formed at the predictor: restore it exactly.
             for &j in group {
-                self.yy[j] = self.yy_pred[j];
-                self.yp[j] = self.yp_pred[j];
+                nw.yy[j] = nw.yy_pred[j];
+                nw.yp[j] = nw.yp_pred[j];
             }
-            if let Some(component) = first_non_finite(&self.work) {
+            if let Some(component) = first_non_finite(&nw.work) {
                 return Err(StepFailure::NonFiniteResidual { component });
             }
-            let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
-            let values = self.lin.values_mut();
+            let (col_ptr, row_idx) = (matrix.pattern.col_ptr(), matrix.pattern.row_idx());
+            let values = matrix.lin.values_mut();
             for &j in group {
-                let inv = 1.0 / self.dq_inc[j];
+                let inv = 1.0 / matrix.dq_inc[j];
                 for k in col_ptr[j]..col_ptr[j + 1] {
                     let row = row_idx[k];
-                    values[k] = (self.work[row] - self.delta[row]) * inv;
+                    values[k] = (nw.work[row] - nw.delta[row]) * inv;
                 }
             }
         }

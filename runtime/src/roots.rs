@@ -8,10 +8,11 @@
 //! 100 u (|t_n| + |h|). The reported time is the bracket end past the crossing, so that the
 //! function has changed sign (or is zero) there. Functions that are exactly zero at t_lo are
 //! inactive until they become non-zero, so a root is never reported twice. This module knows
-//! the interpolant only through [`crate::solver::interpolate_history`].
+//! the interpolant only through [`History::interpolate`].
 
+use crate::history::History;
 use crate::model::DaeModel;
-use crate::solver::{Solver, StepOutcome, UROUND, interpolate_history};
+use crate::solver::{Solver, StepOutcome, UROUND};
 
 /// Which crossings of a root function are reported.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -165,7 +166,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         if stop {
             state.events.clear();
         }
-        let ttol = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
+        let ttol = 100.0 * UROUND * (self.tn.abs() + self.history.step().abs());
         loop {
             let Some(state) = self.roots.as_mut() else {
                 return Ok(None);
@@ -173,9 +174,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             if t_hi <= state.t_lo {
                 return Ok(None);
             }
-            match root_search(
-                state, &self.phi, &self.psi, self.n, self.kused, self.tn, t_hi, ttol,
-            ) {
+            match root_search(state, &self.history, self.tn, t_hi, ttol) {
                 None => return Ok(None),
                 Some(t_root) => {
                     if stop {
@@ -189,20 +188,17 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
 }
 
 /// One search of [t_lo, t_hi]: returns the root time, having recorded its events and moved
-/// t_lo to it, or `None` after moving t_lo to t_hi.
-#[allow(clippy::too_many_arguments)]
+/// t_lo to it, or `None` after moving t_lo to t_hi. The interpolant is that of `history`, whose
+/// φ₀ belongs to t_n = `tn`.
 fn root_search(
     state: &mut RootState<'_>,
-    phi: &[f64],
-    psi: &[f64; 6],
-    n: usize,
-    kused: usize,
+    history: &History,
     tn: f64,
     t_hi: f64,
     ttol: f64,
 ) -> Option<f64> {
     let eval = |state: &mut RootState<'_>, t: f64, into_hi: bool| {
-        interpolate_history(phi, psi, n, kused, tn, t, &mut state.y, &mut state.yp);
+        history.interpolate(tn, t, &mut state.y, &mut state.yp);
         let out = if into_hi {
             &mut state.g_hi
         } else {

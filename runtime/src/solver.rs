@@ -1,31 +1,35 @@
-//! The solver's state and its public driver: [`Solver`] holds the method's state (history
-//! array, order, step size, weights, work storage), advances it step by step (`advance`, the
-//! loop of IDA's `IDAStep`: coefficients, predict and correct in `newton`, error test, and on
-//! failure restore and retry, all in `step`), and serves output from the interpolating
-//! polynomial of the history (`interpolate_history`, IDA's `IDAGetSolution`) rather than by
-//! stepping to output times. Forward integration (t increasing) only.
+//! The solver and its public driver: [`Solver`] puts together the method's state, each part
+//! owned by the module that keeps its invariants — [`History`] (φ, ψ and the step-history
+//! arrays, order and step: `history`), [`StepControl`] (the formula's tables, start-up phase,
+//! order limits and error estimates: `step`), [`NewtonState`] (c_j bookkeeping, the corrector's
+//! iterates and the iteration matrix with its linear solver: `newton`) and [`Weights`]
+//! (tolerances and error weights: `weights`) — with the times t₀ and t_n, the statistics, the
+//! root finder's state and the last returned solution. It advances the state step by step
+//! (`advance`, the loop of IDA's `IDAStep`: coefficients, predict and correct in `newton`, error
+//! test, and on failure restore and retry, all in `step`), and serves output from the
+//! interpolating polynomial of the history ([`History::interpolate`], IDA's `IDAGetSolution`)
+//! rather than by stepping to output times. Forward integration (t increasing) only.
 //!
 //! This module must not know how a model is written or how Jacobians are obtained; it talks to
 //! the model only through [`DaeModel`].
 
 use crate::config::{BdfConfig, LinearSolverKind};
 use crate::error::SolveError;
+use crate::history::History;
 use crate::linear::LinearSolver;
-use crate::model::{DaeModel, Jacobian, LowRankJacobian, StateKind};
-use crate::newton::StepFailure;
+use crate::model::{DaeModel, StateKind};
+use crate::newton::{IterationMatrix, NewtonState, StepFailure};
 use crate::pattern::{Colouring, Pattern};
 use crate::roots::{RootEvent, RootFunctions, RootState};
 use crate::stats::Statistics;
+use crate::step::StepControl;
+use crate::weights::{Weights, wrms};
 
-/// The highest BDF order.
-pub(crate) const MAX_ORDER: usize = 5;
-/// The number of history vectors φ₀ … φ₅.
-const N_PHI: usize = MAX_ORDER + 1;
 /// [`LinearSolverKind::Auto`] considers the sparse LU from this many states on (when the model
 /// has a pattern, and its fill bound is low enough: `linear::SPARSE_MAX_FILL`): below it the
 /// dense LU's lower overhead wins.
 const SPARSE_AUTO_MIN_STATES: usize = 64;
-/// The unit round-off of f64.
+/// The unit round-off of f64 (IDA's `UNIT_ROUNDOFF`).
 pub(crate) const UROUND: f64 = f64::EPSILON;
 
 /// What a call of [`Solver::step_to`] or [`Solver::step`] ended with. The solution at the
@@ -58,134 +62,41 @@ pub enum StepOutcome {
 /// The BDF method and its state for one model: reusable ([`Solver::reinit`]) and inspectable.
 ///
 /// All work storage is sized in [`Solver::new`]; stepping does not allocate (except to record
-/// root events).
+/// root events). The state is split by owner (see the module documentation); this type keeps
+/// only what every part reads: the model, the configuration, t₀ and t_n.
 pub struct Solver<'m, M: DaeModel + ?Sized = dyn DaeModel> {
     pub(crate) model: &'m M,
     pub(crate) config: BdfConfig,
     pub(crate) n: usize,
-    pub(crate) atol: Vec<f64>,
-    pub(crate) differential: Vec<bool>,
-    /// Error weights w_i = 1/(rtol |y_i| + atol_i).
-    pub(crate) ewt: Vec<f64>,
-    /// The weights of the local error test: `ewt`, with zeros for suppressed algebraic
-    /// components.
-    pub(crate) ewt_err: Vec<f64>,
-    /// The modified divided differences φ_j, j = 0..=5, each of length n, one after another.
-    pub(crate) phi: Vec<f64>,
-    pub(crate) psi: [f64; N_PHI],
-    pub(crate) alpha: [f64; N_PHI],
-    pub(crate) beta: [f64; N_PHI],
-    pub(crate) sigma: [f64; N_PHI],
-    pub(crate) gamma: [f64; N_PHI],
-    /// The formula's κ_k by order k (index 0 unused): c_j = (1 − κ_k) γ_k / h.
-    pub(crate) kappa: [f64; N_PHI],
-    /// The formula's local error constant relative to BDF's by order q (index 0 unused):
-    /// 1 + (q + 1) κ_q γ_q, multiplying every error estimate at order q.
-    pub(crate) error_scale: [f64; N_PHI],
+    /// The initial time t₀.
     pub(crate) t0: f64,
+    /// The time the history belongs to, t_n (IDA's `tn`); during an attempt the end of the
+    /// attempted step.
     pub(crate) tn: f64,
-    pub(crate) hh: f64,
-    pub(crate) hused: f64,
-    pub(crate) kk: usize,
-    pub(crate) kused: usize,
-    pub(crate) knew: usize,
-    pub(crate) ns: usize,
-    pub(crate) phase_one: bool,
-    pub(crate) max_order: usize,
-    pub(crate) order_locked: bool,
-    pub(crate) cj: f64,
-    pub(crate) cjlast: f64,
-    pub(crate) cjold: f64,
-    pub(crate) cjratio: f64,
-    /// The convergence-rate factor s = ρ/(1 − ρ) of the Newton test.
-    pub(crate) ss: f64,
-    pub(crate) oldnrm: f64,
-    pub(crate) force_setup: bool,
-    pub(crate) hmax_inv: f64,
+    /// Whether the first step has been chosen (`start`).
     started: bool,
-    /// y′(t₀), until the first step turns it into φ₁ = h y′(t₀).
-    pub(crate) yp_init: Vec<f64>,
-    pub(crate) err_k: f64,
-    pub(crate) err_km1: f64,
-    pub(crate) yy: Vec<f64>,
-    pub(crate) yp: Vec<f64>,
-    pub(crate) yy_pred: Vec<f64>,
-    pub(crate) yp_pred: Vec<f64>,
-    /// The accumulated corrector correction y_n − y⁽⁰⁾.
-    pub(crate) ee: Vec<f64>,
-    /// The residual at the current iterate.
-    pub(crate) delta: Vec<f64>,
-    pub(crate) work: Vec<f64>,
-    pub(crate) lin: LinearSolver,
-    /// The model's analytic iteration matrix, if it has one.
-    pub(crate) jacobian: Option<&'m dyn Jacobian>,
-    /// Its split G = S + U Wᵀ, when the low-rank linear solver uses it.
-    pub(crate) low_rank: Option<&'m dyn LowRankJacobian>,
-    /// The order in which G's values are written: the model's pattern, or every entry.
-    pub(crate) pattern: Pattern,
-    /// The groups of structurally orthogonal columns of `pattern`, for difference quotients
-    /// (only formed for a model without an analytic Jacobian).
-    pub(crate) colouring: Colouring,
-    /// The increment of every column of the last difference quotients.
-    pub(crate) dq_inc: Vec<f64>,
+    /// φ, ψ and the step-history arrays, order and step (`history`).
+    pub(crate) history: History,
+    /// The step and order controller (`step`).
+    pub(crate) control: StepControl,
+    /// The corrector's state and the iteration matrix (`newton`).
+    pub(crate) newton: NewtonState<'m>,
+    /// The tolerances and error weights (`weights`).
+    pub(crate) weights: Weights,
+    /// The work counters (IDA's `nst`, `nre`, `nni`, … ).
     pub(crate) stats: Statistics,
-    t_out: f64,
-    y_out: Vec<f64>,
-    yp_out: Vec<f64>,
+    /// The solution last returned.
+    output: Output,
+    /// The root finder's state, when root functions are installed (`roots`).
     pub(crate) roots: Option<RootState<'m>>,
 }
 
-/// The weighted root-mean-square norm sqrt(Σ (w_i v_i)² / n).
-pub(crate) fn wrms(v: &[f64], w: &[f64]) -> f64 {
-    let sum: f64 = v.iter().zip(w).map(|(vi, wi)| (vi * wi) * (vi * wi)).sum();
-    (sum / v.len().max(1) as f64).sqrt()
-}
-
-/// The index of the largest |w_i v_i|.
-pub(crate) fn worst_component(v: &[f64], w: &[f64]) -> usize {
-    let mut best = 0;
-    let mut best_val = -1.0;
-    for (idx, (vi, wi)) in v.iter().zip(w).enumerate() {
-        let val = (vi * wi).abs();
-        if val > best_val || val.is_nan() {
-            best = idx;
-            best_val = if val.is_nan() { f64::INFINITY } else { val };
-        }
-    }
-    best
-}
-
-/// Evaluates the interpolating polynomial of the history at t (IDA's `IDAGetSolution`): with
-/// Δ = t − t_n, y(t) = Σ_j c_j φ_j and y′(t) = Σ_j d_j φ_j, where c and d follow the product
-/// recurrence over the ψ of the last `kused` steps.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn interpolate_history(
-    phi: &[f64],
-    psi: &[f64; N_PHI],
-    n: usize,
-    kused: usize,
-    tn: f64,
+/// The solution last returned to the caller: y and y′ at t (IDA's `tretlast` and the output
+/// vectors of `IDASolve`).
+struct Output {
     t: f64,
-    y: &mut [f64],
-    yp: &mut [f64],
-) {
-    let order = kused.max(1);
-    let delt = t - tn;
-    let mut c = 1.0;
-    let mut d = 0.0;
-    let mut gam = delt / psi[0];
-    y.copy_from_slice(&phi[..n]);
-    yp.fill(0.0);
-    for j in 1..=order {
-        d = d * gam + c / psi[j - 1];
-        c *= gam;
-        gam = (delt + psi[j - 1]) / psi[j];
-        let phi_j = &phi[j * n..(j + 1) * n];
-        for ((yi, ypi), p) in y.iter_mut().zip(yp.iter_mut()).zip(phi_j) {
-            *yi += c * p;
-            *ypi += d * p;
-        }
-    }
+    y: Vec<f64>,
+    yp: Vec<f64>,
 }
 
 impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
@@ -212,7 +123,6 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         let differential = (0..n)
             .map(|i| model.state_kind(i) == StateKind::Differential)
             .collect();
-        let max_order = config.fixed_order.unwrap_or(config.max_order);
         let jacobian = model.jacobian();
         // An analytic Jacobian writes its values in its own pattern's order.
         let known = match jacobian {
@@ -251,69 +161,24 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             (None, Some(pattern)) => Colouring::of(pattern),
             _ => Colouring::singletons(n),
         };
-        let mut kappa = [0.0; N_PHI];
-        let mut error_scale = [1.0; N_PHI];
-        for order in 1..=MAX_ORDER {
-            let harmonic: f64 = (1..=order).map(|j| 1.0 / j as f64).sum();
-            kappa[order] = config.formula.kappa(order);
-            error_scale[order] = 1.0 + (order + 1) as f64 * kappa[order] * harmonic;
-        }
+        let matrix = IterationMatrix::new(lin, jacobian, low_rank, pattern, colouring);
         let mut solver = Self {
             model,
             config: config.clone(),
             n,
-            atol,
-            differential,
-            ewt: vec![0.0; n],
-            ewt_err: vec![0.0; n],
-            phi: vec![0.0; N_PHI * n],
-            psi: [0.0; N_PHI],
-            alpha: [0.0; N_PHI],
-            beta: [0.0; N_PHI],
-            sigma: [0.0; N_PHI],
-            gamma: [0.0; N_PHI],
-            kappa,
-            error_scale,
             t0,
             tn: t0,
-            hh: 0.0,
-            hused: 0.0,
-            kk: 1,
-            kused: 0,
-            knew: 1,
-            ns: 0,
-            phase_one: false,
-            max_order,
-            order_locked: config.fixed_order.is_some(),
-            cj: 0.0,
-            cjlast: 0.0,
-            cjold: 0.0,
-            cjratio: 1.0,
-            ss: 20.0,
-            oldnrm: 0.0,
-            force_setup: false,
-            hmax_inv: 1.0 / config.max_step,
             started: false,
-            yp_init: vec![0.0; n],
-            err_k: 0.0,
-            err_km1: 0.0,
-            yy: vec![0.0; n],
-            yp: vec![0.0; n],
-            yy_pred: vec![0.0; n],
-            yp_pred: vec![0.0; n],
-            ee: vec![0.0; n],
-            delta: vec![0.0; n],
-            work: vec![0.0; n],
-            lin,
-            jacobian,
-            low_rank,
-            pattern,
-            colouring,
-            dq_inc: vec![0.0; n],
+            history: History::new(n),
+            control: StepControl::new(config, n),
+            newton: NewtonState::new(n, matrix),
+            weights: Weights::new(config, atol, differential),
             stats: Statistics::default(),
-            t_out: t0,
-            y_out: vec![0.0; n],
-            yp_out: vec![0.0; n],
+            output: Output {
+                t: t0,
+                y: vec![0.0; n],
+                yp: vec![0.0; n],
+            },
             roots: None,
         };
         solver.reinit(t0, y0, yp0)?;
@@ -352,23 +217,19 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         }
         self.t0 = t0;
         self.tn = t0;
-        self.hused = 0.0;
-        self.kused = 0;
-        self.kk = 1;
         self.started = false;
-        self.phase_one = false;
+        self.control.restart();
         self.stats = Statistics::default();
-        self.phi.fill(0.0);
-        self.phi[..n].copy_from_slice(y0);
-        self.yp_init.copy_from_slice(yp0);
+        self.history.reset(y0, yp0);
         self.set_weights();
         if self.config.calc_ic {
             self.calc_ic()?;
             self.set_weights();
         }
-        self.t_out = t0;
-        self.y_out.copy_from_slice(&self.phi[..n]);
-        self.yp_out.copy_from_slice(&self.yp_init);
+        self.output.t = t0;
+        let (y0, yp0) = self.history.initial_values();
+        self.output.y.copy_from_slice(y0);
+        self.output.yp.copy_from_slice(yp0);
         if self.roots.is_some() {
             self.init_roots();
         }
@@ -399,19 +260,17 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
 
     /// The time of the last returned solution ([`Solver::y`]).
     pub fn t(&self) -> f64 {
-        self.t_out
+        self.output.t
     }
 
     /// The solution y at [`Solver::t`].
-    #[allow(clippy::misnamed_getters)] // `yy` is the Newton iterate; the output is `y_out`.
     pub fn y(&self) -> &[f64] {
-        &self.y_out
+        &self.output.y
     }
 
     /// The derivative y′ at [`Solver::t`].
-    #[allow(clippy::misnamed_getters)] // `yp` is the Newton iterate; the output is `yp_out`.
     pub fn yp(&self) -> &[f64] {
-        &self.yp_out
+        &self.output.yp
     }
 
     /// The time the integration has reached internally (the end of the last step, which may
@@ -422,29 +281,29 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
 
     /// The order of the last step (0 before the first step).
     pub fn order(&self) -> usize {
-        self.kused
+        self.history.order_used()
     }
 
     /// The step size the solver will try next.
     pub fn step_size(&self) -> f64 {
-        self.hh
+        self.history.step()
     }
 
     /// Whether the iteration matrix is factorised by the sparse LU.
     pub fn uses_sparse_lu(&self) -> bool {
-        self.lin.is_sparse()
+        self.newton.matrix().linear_solver().is_sparse()
     }
 
     /// Whether the iteration matrix is solved as a low-rank split G = S + U Wᵀ
     /// ([`LinearSolverKind::LowRank`] with a model that provides the split).
     pub fn uses_low_rank(&self) -> bool {
-        self.lin.is_low_rank()
+        self.newton.matrix().linear_solver().is_low_rank()
     }
 
     /// How many factorisations of the low-rank split fell back to the dense LU of
     /// S + U Wᵀ because S or the capacitance matrix was singular (0 for the other solvers).
     pub fn low_rank_dense_fallbacks(&self) -> usize {
-        self.lin.dense_fallbacks()
+        self.newton.matrix().linear_solver().dense_fallbacks()
     }
 
     /// The work counters.
@@ -485,8 +344,9 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         }
         if self.stats.steps == 0 {
             if t == self.t0 {
-                y.copy_from_slice(&self.phi[..self.n]);
-                yp.copy_from_slice(&self.yp_init);
+                let (y0, yp0) = self.history.initial_values();
+                y.copy_from_slice(y0);
+                yp.copy_from_slice(yp0);
                 return Ok(());
             }
             return Err(SolveError::OutsideLastStep {
@@ -495,8 +355,8 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 t_hi: self.t0,
             });
         }
-        let fuzz = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
-        let t_lo = self.tn - self.hused;
+        let fuzz = 100.0 * UROUND * (self.tn.abs() + self.history.step().abs());
+        let t_lo = self.tn - self.history.step_used();
         if !(t >= t_lo - fuzz && t <= self.tn + fuzz) {
             return Err(SolveError::OutsideLastStep {
                 t_out: t,
@@ -504,41 +364,31 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 t_hi: self.tn,
             });
         }
-        self.interpolate_unchecked(t, y, yp);
+        self.history.interpolate(self.tn, t, y, yp);
         Ok(())
-    }
-
-    pub(crate) fn interpolate_unchecked(&self, t: f64, y: &mut [f64], yp: &mut [f64]) {
-        interpolate_history(&self.phi, &self.psi, self.n, self.kused, self.tn, t, y, yp);
     }
 
     /// Sets the returned solution to the interpolant at t.
     pub(crate) fn set_output(&mut self, t: f64) {
-        self.t_out = t;
+        let out = &mut self.output;
+        out.t = t;
         if self.stats.steps == 0 {
-            self.y_out.copy_from_slice(&self.phi[..self.n]);
-            self.yp_out.copy_from_slice(&self.yp_init);
+            let (y0, yp0) = self.history.initial_values();
+            out.y.copy_from_slice(y0);
+            out.yp.copy_from_slice(yp0);
         } else {
-            interpolate_history(
-                &self.phi,
-                &self.psi,
-                self.n,
-                self.kused,
-                self.tn,
-                t,
-                &mut self.y_out,
-                &mut self.yp_out,
-            );
+            self.history
+                .interpolate(self.tn, t, &mut out.y, &mut out.yp);
         }
     }
 
     /// Advances until `t_out` is reached and returns the interpolated solution there (no step
     /// lands on `t_out` on purpose), or stops earlier at the stop time or at a root.
     pub fn step_to(&mut self, t_out: f64) -> Result<StepOutcome, SolveError> {
-        if !t_out.is_finite() || t_out < self.t_out {
+        if !t_out.is_finite() || t_out < self.output.t {
             return Err(SolveError::InvalidOutputTime {
                 t_out,
-                t: self.t_out,
+                t: self.output.t,
                 stop_time: self.config.stop_time,
             });
         }
@@ -595,21 +445,22 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         Ok(StepOutcome::InternalStep { t: self.tn })
     }
 
-    /// Chooses the first step as IDA does and initialises the history for it.
+    /// Chooses the first step as IDA does (the first call of `IDASolve`) and initialises the
+    /// history and c_j for it.
     fn start(&mut self, t_out: f64) -> Result<(), SolveError> {
         let mut h = match self.config.fixed_step.or(self.config.initial_step) {
             Some(h0) => h0,
             None => {
                 // IDA: h₀ = 0.001 |t_out − t₀|, then limited so that ‖h₀ y′(t₀)‖ ≤ 1/2.
                 let mut h = 0.001 * (t_out - self.t0);
-                let ypnorm = wrms(&self.yp_init, &self.ewt_err);
+                let ypnorm = wrms(self.history.initial_values().1, self.weights.ewt_err());
                 if ypnorm > 0.5 / h {
                     h = 0.5 / ypnorm;
                 }
                 h
             }
         };
-        let rh = h * self.hmax_inv;
+        let rh = h * self.control.hmax_inv();
         if rh > 1.0 {
             h /= rh;
         }
@@ -625,39 +476,16 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 h = ts - self.t0;
             }
         }
-        self.hh = h;
-        let n = self.n;
-        for (p, yp) in self.phi[n..2 * n].iter_mut().zip(&self.yp_init) {
-            *p = h * yp;
-        }
-        self.kk = 1;
-        self.kused = 0;
-        self.hused = 0.0;
-        self.psi[0] = h;
-        self.cj = 1.0 / h;
-        self.phase_one = false;
-        self.ns = 0;
+        self.history.start(h);
+        self.newton.start(h);
+        self.control.restart();
         self.started = true;
         Ok(())
     }
 
-    /// The weight 1/(κ (rtol |v| + atol_i)) of component i at the value v, with κ the
-    /// configuration's `tolerance_fraction`.
-    pub(crate) fn weight(&self, i: usize, v: f64) -> f64 {
-        1.0 / (self.config.tolerance_fraction * (self.config.rtol * v.abs() + self.atol[i]))
-    }
-
     /// Sets the error weights from y = φ₀.
     pub(crate) fn set_weights(&mut self) {
-        for i in 0..self.n {
-            let w = self.weight(i, self.phi[i]);
-            self.ewt[i] = w;
-            self.ewt_err[i] = if self.config.suppress_algebraic && !self.differential[i] {
-                0.0
-            } else {
-                w
-            };
-        }
+        self.weights.set(self.history.phi(0));
     }
 
     /// Takes one step from t_n, retrying with smaller steps or orders after failures.
@@ -674,11 +502,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         let saved_t = self.tn;
         let stop_time = self.config.stop_time;
         if let Some(ts) = stop_time
-            && saved_t + self.hh > ts
+            && saved_t + self.history.step() > ts
         {
-            self.hh = ts - saved_t;
+            self.history.set_step(ts - saved_t);
             if self.stats.steps == 0 {
-                self.rescale_first_step();
+                self.history.rescale_first_step();
             }
         }
         let mut ncf = 0;
@@ -690,10 +518,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         let mut non_finite: Option<(usize, f64)> = None;
         loop {
             let ck = self.set_coefficients();
-            self.tn = saved_t + self.hh;
+            let hh = self.history.step();
+            self.tn = saved_t + hh;
             // Land exactly on the stop time when the step was cut to it.
             if let Some(ts) = stop_time
-                && (self.tn - ts).abs() <= 4.0 * UROUND * ts.abs().max(self.hh.abs())
+                && (self.tn - ts).abs() <= 4.0 * UROUND * ts.abs().max(hh.abs())
             {
                 self.tn = ts;
             }
@@ -705,14 +534,15 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             self.restore(saved_t);
             self.handle_failure(failure, &mut ncf, &mut nef, saved_t)?;
             if self.stats.steps == 0 {
-                self.rescale_first_step();
+                self.history.rescale_first_step();
             }
-            if self.hh.abs() <= 10.0 * UROUND * saved_t.abs().max(UROUND) {
+            let (hh, order) = (self.history.step(), self.history.order());
+            if hh.abs() <= 10.0 * UROUND * saved_t.abs().max(UROUND) {
                 if let Some((component, t_failed)) = non_finite {
                     return Err(SolveError::NonFiniteResidual {
                         t: t_failed,
-                        h: self.hh,
-                        order: self.kk,
+                        h: hh,
+                        order,
                         component,
                         equation: self.model.equation_name(component),
                     });
@@ -720,8 +550,8 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 let component = failure.component();
                 return Err(SolveError::StepSizeTooSmall {
                     t: saved_t,
-                    h: self.hh,
-                    order: self.kk,
+                    h: hh,
+                    order,
                     component,
                     equation: self.model.equation_name(component),
                 });
@@ -729,14 +559,5 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         }
         self.complete_step();
         Ok(())
-    }
-
-    /// Before the first step φ₁ = h y′(t₀): a new h rescales it (IDA does the same).
-    fn rescale_first_step(&mut self) {
-        let n = self.n;
-        self.psi[0] = self.hh;
-        for (p, yp) in self.phi[n..2 * n].iter_mut().zip(&self.yp_init) {
-            *p = self.hh * yp;
-        }
     }
 }
