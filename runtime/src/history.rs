@@ -89,8 +89,8 @@ impl History {
         (&mut self.phi[..n], &mut self.yp_init)
     }
 
-    /// Initialises the history for a first step h at order 1 (IDA's `IDAInitialSetup` and the
-    /// start of `IDASolve`): φ₁ = h y′(t₀), ψ₀ = h.
+    /// Initialises the history for a first step h at order 1 (as the first call of IDA's
+    /// `IDASolve` does): φ₁ = h y′(t₀), ψ₀ = h.
     pub(crate) fn start(&mut self, h: f64) {
         self.hh = h;
         let n = self.n;

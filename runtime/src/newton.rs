@@ -160,8 +160,8 @@ pub(crate) struct NewtonState<'m> {
     ss: f64,
     /// The norm of the first correction of the current iteration (IDA's `oldnrm`).
     oldnrm: f64,
-    /// Whether the next attempt must re-form the matrix (after a Newton failure; IDA's
-    /// `nsetups` trigger on `IDA_NCONV_FAIL`).
+    /// Whether the next attempt must re-form the matrix (set after a Newton failure, cleared
+    /// by a factorisation).
     force_setup: bool,
     /// The iterate y (IDA's `yy`).
     yy: Vec<f64>,

@@ -52,7 +52,7 @@ pub(crate) struct StepControl {
     err_k: f64,
     /// The estimate at order k − 1 (IDA's `err_km1`).
     err_km1: f64,
-    /// Scratch for the error estimates at other orders (IDA's `tempv1`).
+    /// Scratch for the error estimates at the neighbouring orders.
     work: Vec<f64>,
 }
 
