@@ -6,9 +6,10 @@
 //! the feature `large-modes` adds N = 16, 32 and 64 (about 1.6 MB of Rust), which the report
 //! enables and the default build (`cargo test --workspace`, clippy) does not pay for.
 //! The feature `chains` also generates the chain of n masses (`src/chain_source.rs`) at
-//! n = 100, 400 and 1600 into `OUT_DIR/chains/`, for the compiled columns of the sparse
-//! scaling benchmark (`src/bin/chain.rs`): about 10 MB of Rust, minutes of rustc, so only on
-//! request.
+//! n = 100 and 400 into `OUT_DIR/chains/`, for the compiled columns of the sparse scaling
+//! benchmark (`src/bin/chain.rs`): 2.4 MB of Rust and about 90 s of rustc for n = 400 alone,
+//! so only on request. The unrolled code of n = 1600 (8 MB) did not compile within 35 minutes
+//! on this machine: compiled code for long chains needs the generator to emit loops.
 //! Set `LMC_CODEGEN_DUMP_DIR` to a folder to get a readable copy of every generated file.
 
 use std::path::PathBuf;
@@ -18,7 +19,7 @@ use std::path::PathBuf;
 mod chain_source;
 
 /// The chain lengths compiled with the feature `chains`.
-const CHAINS: [usize; 3] = [100, 400, 1600];
+const CHAINS: [usize; 2] = [100, 400];
 
 fn main() {
     let manifest = PathBuf::from(

@@ -752,19 +752,42 @@ fn into_partial(
 
 /// The states whose absolute tolerance is at least as large as the largest magnitude they
 /// reached: their error was not controlled at all (`--atol 1e300`), which the user must hear.
+/// More than [`MAX_STATE_WARNINGS`] such states make one warning naming the first of them and
+/// the count, so that a model of thousands of states does not print thousands of lines.
 fn tolerance_warnings(result: &RunResult, atol: &[f64]) -> Vec<String> {
-    let mut warnings = Vec::new();
+    let mut uncontrolled = Vec::new();
     for (i, name) in result.state_names.iter().enumerate() {
         let largest = result.y.iter().map(|y| y[i].abs()).fold(0.0, f64::max);
         if largest > 0.0 && atol[i] >= largest {
-            warnings.push(format!(
-                "the absolute tolerance of `{name}` ({:e}) is not below the largest |{name}| reached ({largest:e}): its error was not controlled; choose a smaller --atol",
-                atol[i]
-            ));
+            uncontrolled.push((name, atol[i], largest));
         }
     }
-    warnings
+    if uncontrolled.len() > MAX_STATE_WARNINGS {
+        let first: Vec<String> = uncontrolled
+            .iter()
+            .take(MAX_STATE_WARNINGS)
+            .map(|(name, _, _)| format!("`{name}`"))
+            .collect();
+        return vec![format!(
+            "the absolute tolerance of {} states is not below the largest magnitude each reached \
+             ({}, …): their error was not controlled; choose a smaller --atol, or --atol NAME=A \
+             per state",
+            uncontrolled.len(),
+            first.join(", ")
+        )];
+    }
+    uncontrolled
+        .into_iter()
+        .map(|(name, atol, largest)| {
+            format!(
+                "the absolute tolerance of `{name}` ({atol:e}) is not below the largest |{name}| reached ({largest:e}): its error was not controlled; choose a smaller --atol"
+            )
+        })
+        .collect()
 }
+
+/// The most states [`tolerance_warnings`] names one by one.
+const MAX_STATE_WARNINGS: usize = 5;
 
 /// A short text summary of a run for the terminal: samples, final output values, statistics.
 pub fn summary_text(result: &RunResult) -> String {

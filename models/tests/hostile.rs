@@ -307,6 +307,39 @@ fn tolerances_and_overrides_out_of_range_are_refused_or_warned() {
     );
     let json = std::fs::read_to_string(dir.path().join("a.json")).expect("read");
     assert!(json.contains("its error was not controlled"), "{json}");
+    // Many such states (a chain of 40 masses barely moving in a millisecond): one warning
+    // with the count, not one line per state.
+    let source = "model many \"forty masses\"
+let N = 40
+param m = 1 [kg]
+param k = 100 [N/m]
+param F = 1e-9 [N]
+coord x[1 .. N] [m] = 0
+kinetic = sum(i in 1 .. N, m/2*der(x[i])^2)
+potential = k/2*x[1]^2 + sum(i in 1 .. N-1, k/2*(x[i+1] - x[i])^2)
+force x[N] = F
+";
+    let file = dir.path().join("many.lm");
+    std::fs::write(&file, source).expect("write");
+    let output = lmc()
+        .current_dir(dir.path())
+        .args([
+            "simulate", "many.lm", "--t-end", "0.001", "--atol", "1e-3", "--out", "m.csv",
+        ])
+        .output()
+        .expect("runs");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    let warnings: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("warning:"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{stdout}");
+    assert!(
+        warnings[0].contains(" states is not below the largest magnitude each reached (`"),
+        "{}",
+        warnings[0]
+    );
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! The sparse scaling benchmark: the chain of n masses (`bench::chain`) for n = 100 … 6,400,
 //! interpreted (the path of `lmc simulate FILE.lm`) and, with the feature `chains`, compiled
-//! (n = 100, 400, 1600), each run in its own child process so that
+//! (n = 100, 400), each run in its own child process so that
 //! its peak resident memory is its own. Writes the section "Sparse chains" of BENCHMARKS.md
 //! (replacing it, or appending it before the "Reading" section), or with `--print` only
 //! prints it.
@@ -133,7 +133,7 @@ fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
          states plus the energy audit's supplied work, a block-tridiagonal iteration matrix with \
          the work's dense row (kept out of the factors by the block triangular form). \
          \"interpreted\" is the path of `lmc simulate FILE.lm` (`codegen::interpret`), \
-         \"compiled\" the generated Rust (feature `chains` of `bench`, n = 100, 400, 1600). One \
+         \"compiled\" the generated Rust (feature `chains` of `bench`, n = 100 and 400: the unrolled code of n = 1600 did not compile within 35 minutes). One \
          process per run, so \"peak RSS\" is that run's own (parse, derive, prepare and solve). \
          \"derive\" is text to equations (`model_dsl::compile`), \"prepare\" the interpreter's \
          symbolic Jacobians and tapes, \"setup\" the solver's (sparse analysis, consistent \
