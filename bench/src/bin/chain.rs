@@ -137,7 +137,8 @@ fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
          process per run, so \"peak RSS\" is that run's own (parse, derive, prepare and solve). \
          \"derive\" is text to equations (`model_dsl::compile`), \"prepare\" the interpreter's \
          symbolic Jacobians and tapes, \"setup\" the solver's (sparse analysis, consistent \
-         initial values), \"time/step\" the stepping alone. Regenerate with \
+         initial values), \"time/step\" the stepping alone, \"×(n/4)\" it over the same model's at a quarter of \
+         n (4 for a cost linear in n). Regenerate with \
          `cargo run --release -p bench --features chains --bin chain`.\n\n\
          | model | n | states | nnz(G) | derive | prepare | setup | solve | steps | nre | nje | LU | time/step | ×(n/4) | peak RSS |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"
