@@ -256,25 +256,6 @@ fn singular_mass_diagnostic(
         .map(|c| format!("`{c}`"))
         .collect::<Vec<_>>()
         .join(", ");
-    let spans = CoordinateSpans::new(model);
-    let span = involved
-        .first()
-        .and_then(|c| spans.get(c))
-        .unwrap_or(model.name_span);
-    // One label per place: the modal coordinates of a field, and the members of a family,
-    // share their statement.
-    let mut secondary: Vec<Label> = Vec::new();
-    for c in involved.iter().skip(1) {
-        if let Some(at) = spans.get(c)
-            && at != span
-            && secondary.iter().all(|l| l.span != at)
-        {
-            secondary.push(Label {
-                span: at,
-                message: "also involved".to_string(),
-            });
-        }
-    }
     // Modal coordinates of a polynomial field only, with an eigenvalue that is zero to
     // rounding (of either sign):
     // the monomials ξ², ξ³, … are nearly dependent for many modes (their mass matrix is
@@ -299,25 +280,18 @@ fn singular_mass_diagnostic(
     } else {
         format!("give {list} a kinetic (or magnetic) energy that is quadratic in its rate")
     };
-    Diagnostic {
-        message: format!(
-            "the {what} matrix is {} at the initial state",
-            if smallest < 0.0 {
-                "not positive definite"
-            } else {
-                "singular"
-            }
-        ),
-        primary: Label {
-            span,
-            message: format!("involves {list}"),
-        },
-        secondary,
-        notes: vec![format!(
-            "its smallest eigenvalue is {smallest:e} (largest {largest:e}): the rates of {list} cannot be solved for"
-        )],
-        help: Some(help),
-    }
+    let message = format!(
+        "the {what} matrix is {} at the initial state",
+        if smallest < 0.0 {
+            "not positive definite"
+        } else {
+            "singular"
+        }
+    );
+    let note = format!(
+        "its smallest eigenvalue is {smallest:e} (largest {largest:e}): the rates of {list} cannot be solved for"
+    );
+    singular_diagnostic(model, involved, &message, note, &help)
 }
 
 /// Fills `system.checks.natural_frequencies_hz`: the frequencies of M q̈ + K q = 0 over the
@@ -674,7 +648,8 @@ fn singular_diagnostic(
         .first()
         .and_then(|c| spans.get(c))
         .unwrap_or(model.name_span);
-    // One label per place: the members of a family share their statement.
+    // One label per place: the modal coordinates of a field, and the members of a family,
+    // share their statement.
     let mut secondary: Vec<Label> = Vec::new();
     for at in involved.iter().skip(1).filter_map(|c| spans.get(c)) {
         if at != span && secondary.iter().all(|l| l.span != at) {
