@@ -1,5 +1,5 @@
 //! Benchmarks of the frms model (see `BENCHMARKS.md` at the workspace root): a hand-written
-//! baseline of the model ([`frms`]), an interpreted evaluation of the compiler's output
+//! baseline of the model ([`frms`], from the `test-support` crate), an interpreted evaluation of the compiler's output
 //! ([`tape`]), the generated model at more modes than `models` builds in ([`generated`]), the
 //! measurements shared by the criterion benches and the `report` program ([`measure`]), and
 //! the build cost of generated code ([`build_cost`]), and the sparse scaling problem, a chain
@@ -10,7 +10,9 @@
 
 pub mod build_cost;
 pub mod chain;
-pub mod frms;
+/// The hand-written frms model, which lives in `test-support` so that the runtime's examples
+/// can use it too.
+pub use test_support::frms;
 pub mod generated;
 pub mod measure;
 pub mod tape;

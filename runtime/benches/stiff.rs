@@ -4,9 +4,6 @@
 //! and setting (BDF, 1), and SUNDIALS IDA's published counts beside them — and lets criterion time the default solves
 //! with a small sample count.
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -14,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use runtime::{BdfConfig, Formula};
 
 fn bench_stiff(c: &mut Criterion) {
-    let problems = common::test_set();
+    let problems = test_support::test_set();
     println!("| problem | rtol | solver | steps | nre | nje | nlu | netf | error | error/rtol |");
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for problem in &problems {
@@ -26,9 +23,9 @@ fn bench_stiff(c: &mut Criterion) {
                 let config = BdfConfig {
                     formula,
                     tolerance_fraction: kappa,
-                    ..common::config_for(problem, rtol)
+                    ..test_support::config_for(problem, rtol)
                 };
-                let (stats, error) = common::run(problem, &config);
+                let (stats, error) = test_support::run(problem, &config);
                 println!(
                     "| {} | {rtol:e} | {label} | {} | {} | {} | {} | {} | {error:.2e} | {:.2} |",
                     problem.name,
@@ -55,22 +52,22 @@ fn bench_stiff(c: &mut Criterion) {
     for problem in &problems {
         for rtol in [1e-4, 1e-8] {
             group.bench_function(format!("{}/{rtol:e}", problem.name), |b| {
-                let config = common::config_for(problem, rtol);
-                b.iter(|| common::run(black_box(problem), black_box(&config)))
+                let config = test_support::config_for(problem, rtol);
+                b.iter(|| test_support::run(black_box(problem), black_box(&config)))
             });
         }
     }
     group.finish();
 }
 
-/// Work at equal accuracy (`common::work_at_ida_accuracy`), a row per published IDA run.
+/// Work at equal accuracy (`test_support::work_at_ida_accuracy`), a row per published IDA run.
 fn work_precision() {
     println!();
     println!(
         "| problem | IDA rtol | IDA error | IDA steps | ours at that error | ratio | IDA nre | ours | ratio |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for (name, row) in common::at_ida_accuracy(&BdfConfig::default()).rows {
+    for (name, row) in test_support::at_ida_accuracy(&BdfConfig::default()).rows {
         println!(
             "| {name} | {:e} | {:.2e} | {} | {:.0} | {:.2} | {} | {:.0} | {:.2} |",
             row.rtol,

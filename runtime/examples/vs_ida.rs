@@ -1,9 +1,9 @@
-//! Times our BDF solver on the Bari Test Set problems of `runtime/tests/common/mod.rs`, with
+//! Times our BDF solver on the Bari Test Set problems of the `test-support` crate, with
 //! the same setup as `bench/ida/ida_stiff.c` runs SUNDIALS IDA, so that the two tables can be
 //! put side by side (`bench/ida/run.sh` does).
 //!
 //! This example owns only the timing loop and the printing; the problems, references and
-//! scales are the tests' own (`tests/common/mod.rs`). The setup mirrors the C program: the
+//! scales are the tests' own (`test_support`). The setup mirrors the C program: the
 //! consistent y′(0) is given (y′ᵢ = fᵢ(0, y₀) for the differential components, 0 for the
 //! algebraic ones) and the solver's own initial-value computation is off, atol_i = rtol · s_i,
 //! the integration stops exactly at t_end (IDA: `IDASetStopTime`), and each timed run is one
@@ -12,7 +12,7 @@
 //! κ = 0.5 with the NDF (our defaults), and the first with the initial-value computation on
 //! (what the start costs).
 //!
-//! The `frms` mode times the hand-written frms baseline (`bench/src/frms.rs`, N = 2 modes) as
+//! The `frms` mode times the hand-written frms baseline (`test-support/src/frms.rs`, N = 2 modes) as
 //! `bench::measure::run` integrates it, against `bench/ida/ida_frms.c`, its C transliteration
 //! under IDA; `frms-check` prints the residual and iteration matrix at fixed states for the
 //! comparison with `ida_frms check`.
@@ -23,18 +23,10 @@
 //! prints work-precision rows of the Test Set, `vs_ida frms-wp N η [ndf|bdf]` those of frms
 //! (see the functions).
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
-// The baseline model itself, not a copy: the bench crate depends on runtime, so an example of
-// runtime can only include its source. Only `FrmsHand` is used here.
-#[allow(dead_code, unreachable_pub)]
-#[path = "../../bench/src/frms.rs"]
-mod frms;
-
 use std::time::Instant;
 
-use common::{Problem, config_for, mixed_error};
+use test_support::frms;
+use test_support::{Problem, config_for, mixed_error};
 use runtime::{
     Atol, BdfConfig, DaeModel, Formula, Jacobian, Solver, StateKind, Statistics, StepOutcome,
 };
@@ -128,7 +120,7 @@ fn solve_once(problem: &Problem, model: &dyn DaeModel, config: &BdfConfig) -> (S
 /// IDA; rows `problem | rtol | steps | nre | error` (bench/ida/wp.py fits and compares the
 /// lines).
 fn work_precision(formula: Formula) {
-    for problem in &common::test_set() {
+    for problem in &test_support::test_set() {
         let given = Given::new(problem.model.as_ref());
         for quarter in 12..=38 {
             let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
@@ -235,7 +227,7 @@ fn frms_table(reps: usize, n_modes: usize) {
         times.sort_by(f64::total_cmp);
         println!(
             "| {label} | {n_modes} | {rtol:.0e} | {} | {peak:.6} | {:.1} | {:.1} |",
-            common::count_cells(&stats),
+            test_support::count_cells(&stats),
             1e6 * median(&times),
             1e6 * times[0],
         );
@@ -298,7 +290,7 @@ fn main() {
         _ => {}
     }
     let reps = number(0, 21);
-    let problems = common::test_set();
+    let problems = test_support::test_set();
     println!(
         "| problem | rtol | solver | steps | nre | nje | nlu | nni | ncfn | netf | error | median us | min us |"
     );
@@ -328,7 +320,7 @@ fn main() {
                     "| {} | {rtol:.0e} | {} | {} | {error:.2e} | {:.1} | {:.1} |",
                     problem.name,
                     variant.label,
-                    common::count_cells(&stats),
+                    test_support::count_cells(&stats),
                     1e6 * median(&times),
                     1e6 * times[0],
                 );

@@ -3,8 +3,7 @@
 //! (the test harness's own thread allocates at random moments while a test runs, which made a
 //! process-wide counter fail one run in five), and a reallocation counts as an allocation.
 
-#[macro_use]
-mod common;
+use test_support::dense_jacobian;
 
 use faer::MatMut;
 use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver, StepOutcome};
@@ -89,8 +88,8 @@ fn stepping_does_not_allocate() {
         "the counting allocator is installed"
     );
 
-    let rober = common::Robertson { dae: false };
-    let rober_dae = common::Robertson { dae: true };
+    let rober = test_support::Robertson { dae: false };
+    let rober_dae = test_support::Robertson { dae: true };
     let config = BdfConfig {
         rtol: 1e-6,
         atol: Atol::Vector(vec![1e-10, 1e-16, 1e-8]),
@@ -109,7 +108,7 @@ fn stepping_does_not_allocate() {
     );
     // The sparse LU reuses its factor storage once the first factorisation (made while setting
     // up, for the initial values) has sized it.
-    let heat = common::Heat { n: 100 };
+    let heat = test_support::Heat { n: 100 };
     let sparse = BdfConfig {
         linear_solver: runtime::LinearSolverKind::Sparse,
         ..BdfConfig::default()

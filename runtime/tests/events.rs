@@ -1,8 +1,7 @@
 //! Root finding, consistent initial values, stop times, step limits and every error the solver
 //! reports (with their exact messages).
 
-#[macro_use]
-mod common;
+use test_support::dense_jacobian;
 
 use faer::MatMut;
 use runtime::{
@@ -357,7 +356,7 @@ fn a_singular_iteration_matrix_is_reported_with_the_pivot() {
 
 #[test]
 fn bad_input_is_rejected_before_stepping() {
-    let model = common::Robertson { dae: false };
+    let model = test_support::Robertson { dae: false };
     let with = |f: &dyn Fn(&mut BdfConfig)| {
         let mut config = BdfConfig::default();
         f(&mut config);
@@ -400,7 +399,7 @@ fn bad_input_is_rejected_before_stepping() {
 
 #[test]
 fn the_step_limit_is_an_error() {
-    let model = common::Robertson { dae: false };
+    let model = test_support::Robertson { dae: false };
     let config = BdfConfig {
         max_steps: 10,
         ..BdfConfig::default()
@@ -478,11 +477,11 @@ fn step_to_reports_the_stop_time() {
 
 #[test]
 fn suppressing_algebraic_components_in_the_error_test_keeps_the_dae_accurate() {
-    let problem = common::robertson(true, false);
-    let mut config = common::config_for(&problem, 1e-6);
+    let problem = test_support::robertson(true, false);
+    let mut config = test_support::config_for(&problem, 1e-6);
     config.suppress_algebraic = true;
     let solution = solve(problem.model.as_ref(), 0.0, problem.t_end, &[], &config).expect("solves");
-    let error = common::mixed_error(
+    let error = test_support::mixed_error(
         solution.y.last().expect("end"),
         &problem.reference,
         &problem.scale,

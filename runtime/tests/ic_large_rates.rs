@@ -3,8 +3,7 @@
 //! remaining round-off relative to y′ itself, not to atol (a regression: a motor started at
 //! rest with currents rising at 1e5 A/s and atol = 1e-10 was reported inconsistent).
 
-#[macro_use]
-mod common;
+use test_support::dense_jacobian;
 
 use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver};
 

@@ -2,16 +2,13 @@
 //! Set runs, the default solver needs no more steps and residual evaluations. Same tolerance is
 //! not same accuracy (the default holds each step's error to half the tolerances), so the work
 //! is compared at IDA's achieved error on our work-precision line
-//! (`common::work_at_ida_accuracy`). The report (`bench`'s `report`, BENCHMARKS.md) prints the
+//! (`test_support::work_at_ida_accuracy`). The report (`bench`'s `report`, BENCHMARKS.md) prints the
 //! same rows.
-
-#[macro_use]
-mod common;
 
 use runtime::{BdfConfig, Formula};
 
 /// The comparison's rows, one line per published run.
-fn table(summary: &common::AtIdaSummary) -> String {
+fn table(summary: &test_support::AtIdaSummary) -> String {
     summary
         .rows
         .iter()
@@ -28,7 +25,7 @@ fn table(summary: &common::AtIdaSummary) -> String {
 
 #[test]
 fn default_needs_less_work_than_ida_at_its_accuracy() {
-    let summary = common::at_ida_accuracy(&BdfConfig::default());
+    let summary = test_support::at_ida_accuracy(&BdfConfig::default());
     let (steps, nre) = (summary.steps_mean, summary.nre_mean);
     let table = table(&summary);
     println!("{table}geometric means: steps {steps:.3}, nre {nre:.3}");
@@ -57,7 +54,7 @@ fn bdf_with_idas_setting_is_on_par_with_ida_at_its_accuracy() {
         tolerance_fraction: 1.0,
         ..BdfConfig::default()
     };
-    let summary = common::at_ida_accuracy(&settings);
+    let summary = test_support::at_ida_accuracy(&settings);
     let (steps, nre) = (summary.steps_mean, summary.nre_mean);
     let table = table(&summary);
     println!(

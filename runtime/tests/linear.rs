@@ -5,8 +5,7 @@
 // Dense matrix arithmetic reads more clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-#[macro_use]
-mod common;
+use test_support::dense_jacobian;
 
 use faer::MatMut;
 use runtime::{Atol, BdfConfig, DaeModel, Formula, Jacobian, LinearSolverKind, Solver, solve};
@@ -138,7 +137,7 @@ fn stiff_linear_system_matches_the_closed_form_at_output_times() {
 
 #[test]
 fn the_same_problem_without_a_jacobian_uses_difference_quotients() {
-    let model = common::NoJacobian(Linear10::new());
+    let model = test_support::NoJacobian(Linear10::new());
     let config = BdfConfig {
         rtol: 1e-7,
         atol: Atol::Scalar(1e-9),
@@ -305,7 +304,7 @@ fn step_to_returns_interpolated_values_and_keeps_going() {
 
 #[test]
 fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
-    let model = common::Heat { n: 100 };
+    let model = test_support::Heat { n: 100 };
     let run = |kind: LinearSolverKind| {
         let config = BdfConfig {
             rtol: 1e-7,
@@ -344,8 +343,8 @@ fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
 #[test]
 fn coloured_difference_quotients_cost_three_residuals_per_matrix_on_a_tridiagonal_pattern() {
     let n = 200;
-    let heat = common::Heat { n };
-    let coloured = common::PatternOnly(common::Heat { n });
+    let heat = test_support::Heat { n };
+    let coloured = test_support::PatternOnly(test_support::Heat { n });
     let config = BdfConfig {
         rtol: 1e-8,
         atol: Atol::Scalar(1e-10),
@@ -382,7 +381,7 @@ fn coloured_difference_quotients_cost_three_residuals_per_matrix_on_a_tridiagona
 /// the dense LU; asking for the sparse one still gets it.
 #[test]
 fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
-    struct FullPattern(common::Heat);
+    struct FullPattern(test_support::Heat);
     impl DaeModel for FullPattern {
         fn n_states(&self) -> usize {
             self.0.n_states()
@@ -418,7 +417,7 @@ fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
     }
 
     dense_jacobian!(FullPattern);
-    let model = FullPattern(common::Heat { n: 100 });
+    let model = FullPattern(test_support::Heat { n: 100 });
     let uses_sparse = |kind: LinearSolverKind| {
         let config = BdfConfig {
             linear_solver: kind,
@@ -432,7 +431,7 @@ fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
     assert!(uses_sparse(LinearSolverKind::Sparse));
     // The same equations with their true (tridiagonal) pattern go sparse.
     let config = BdfConfig::default();
-    let heat = common::Heat { n: 100 };
+    let heat = test_support::Heat { n: 100 };
     assert!(
         Solver::new(&heat, 0.0, &config)
             .expect("set up")

@@ -1,10 +1,10 @@
 //! Robertson's problem as an ODE and as an index-1 DAE, on [0, 1e5] and on the Test Set's
 //! [0, 1e11], at three tolerances, against references and SUNDIALS IDA's work counts.
 
-#[macro_use]
 mod common;
 
-use common::{check, robertson};
+use common::check;
+use test_support::robertson;
 
 #[test]
 fn robertson_ode_to_1e5() {
@@ -34,13 +34,13 @@ fn robertson_dae_to_1e11() {
 fn robertson_with_difference_quotient_jacobians() {
     for dae in [false, true] {
         let analytic = robertson(dae, false);
-        let dq = common::Problem {
-            model: Box::new(common::NoJacobian(common::Robertson { dae })),
+        let dq = test_support::Problem {
+            model: Box::new(test_support::NoJacobian(test_support::Robertson { dae })),
             ..robertson(dae, false)
         };
         let rtol = 1e-6;
-        let (stats_a, _) = common::run(&analytic, &common::config_for(&analytic, rtol));
-        let (stats_dq, error) = common::run(&dq, &common::config_for(&dq, rtol));
+        let (stats_a, _) = test_support::run(&analytic, &test_support::config_for(&analytic, rtol));
+        let (stats_dq, error) = test_support::run(&dq, &test_support::config_for(&dq, rtol));
         assert!(error <= 10.0 * rtol, "dae {dae}: error {error:e}");
         assert_eq!(stats_dq.jac_residual_evals, 3 * stats_dq.jacobian_evals);
         let ratio = stats_dq.steps as f64 / stats_a.steps as f64;

@@ -1,10 +1,10 @@
 //! Van der Pol (ε = 1e-6), HIRES and Chemical Akzo Nobel from the Bari Test Set, at three
 //! tolerances, against the published final values and SUNDIALS IDA's work counts.
 
-#[macro_use]
 mod common;
 
-use common::{check, chemakzo, hires, vdpol};
+use common::check;
+use test_support::{chemakzo, hires, vdpol};
 
 #[test]
 fn van_der_pol() {

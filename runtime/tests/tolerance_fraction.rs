@@ -7,10 +7,7 @@
 //! with `--nocapture` to see the table that `BdfConfig::tolerance_fraction`'s documentation
 //! quotes.
 
-#[macro_use]
-mod common;
-
-use common::{Problem, config_for, run, test_set};
+use test_support::{Problem, config_for, run, test_set};
 use runtime::{BdfConfig, Formula};
 
 /// One κ over every problem and tolerance.

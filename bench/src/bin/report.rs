@@ -22,10 +22,6 @@ use model_dsl::DeriveOptions;
 use rayon::prelude::*;
 use runtime::{BdfConfig, DaeModel, DenseLu, LinearSolverKind, Statistics};
 
-// The runtime's Test Set problems, as its accuracy tests and its criterion bench use them.
-#[path = "../../../runtime/tests/common/mod.rs"]
-mod test_set;
-
 const MODES: [usize; 8] = [1, 2, 4, 6, 8, 16, 32, 64];
 
 /// The mode counts of the build-cost table.
@@ -138,7 +134,7 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          generated columns for N ≥ 16 say \"not built\"). Criterion \
          timings of the same scenarios: `cargo bench -p bench`.\n\n\
          Models compared:\n\
-         - **hand**: `bench/src/frms.rs`, the equations derived by hand from the model of \
+         - **hand**: `test-support/src/frms.rs`, the equations derived by hand from the model of \
          `docs/frms-model.md`, O(N) residual, analytic iteration matrix (checked against the \
          compiler's residual and the symbolic derivatives of it in `bench/tests/residual.rs`);\n\
          - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
@@ -764,7 +760,7 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
     writeln!(
         md,
         "\n## The standard stiff problems (Bari Test Set)\n\n\
-         The runtime's accuracy-test problems (`runtime/tests/common/mod.rs`: Robertson as ODE and \
+         The runtime's accuracy-test problems (the `test-support` crate: Robertson as ODE and \
          as DAE on [0, 1e5] and [0, 1e11], van der Pol ε = 1e-6, HIRES, Chemical Akzo Nobel) with \
          the default settings (NDF, `tolerance_fraction` 0.5), atol_i = rtol·s_i with the scales \
          s of `docs/reference-counts.md`, analytic iteration matrices, dense LU; \
@@ -778,11 +774,11 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let (mut steps, mut nre, mut ida_steps, mut ida_nre) = (0, 0, 0, 0);
-    for problem in test_set::test_set() {
+    for problem in test_support::test_set() {
         progress(&format!("Test Set {}", problem.name));
         for (pos, rtol) in [1e-4, 1e-6, 1e-8].into_iter().enumerate() {
-            let config = test_set::config_for(&problem, rtol);
-            let (time, (stats, error)) = median_of(21, || test_set::run(&problem, &config));
+            let config = test_support::config_for(&problem, rtol);
+            let (time, (stats, error)) = median_of(21, || test_support::run(&problem, &config));
             let evals = stats.residual_evals + stats.jac_residual_evals;
             write!(
                 md,
@@ -833,7 +829,7 @@ fn stiff_problems(md: &mut String) -> anyhow::Result<()> {
          ours | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     progress("Test Set at IDA's accuracy");
-    let summary = test_set::at_ida_accuracy(&BdfConfig::default());
+    let summary = test_support::at_ida_accuracy(&BdfConfig::default());
     for (name, row) in &summary.rows {
         writeln!(
             md,
