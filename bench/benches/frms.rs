@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use bench::frms::{FrmsHand, FrmsParams};
 use bench::measure::{self, compile_frms, frms_config, frms_source, sample_point};
-use bench::tape::TapeModel;
 use criterion::{Criterion, criterion_group, criterion_main};
+use models::interpreted::InterpretedModel;
 use rayon::prelude::*;
 use runtime::DaeModel;
 
@@ -26,11 +26,11 @@ fn runs(c: &mut Criterion) {
             b.iter(|| measure::run(black_box(&hand), &config, omega))
         });
     }
-    let tape = TapeModel::new(&compile_frms(&frms_source(), 2));
-    let tape = measure::Started::from(&tape, &hand);
+    let interpreted = InterpretedModel::new(&compile_frms(&frms_source(), 2));
+    let interpreted = measure::Started::from(&interpreted, &hand);
     let config = frms_config(1e-6);
-    group.bench_function("tape/1e-6", |b| {
-        b.iter(|| measure::run(black_box(&tape), &config, omega))
+    group.bench_function("interpreted/1e-6", |b| {
+        b.iter(|| measure::run(black_box(&interpreted), &config, omega))
     });
     let generated = measure::generated_frms(2).expect("frms_m2 is built in");
     let generated = measure::Started::from(generated.as_ref(), &hand);
@@ -65,12 +65,13 @@ fn calls(c: &mut Criterion) {
     let source = frms_source();
     for n in [2, 8, 32] {
         let hand = FrmsHand::with_modes(n);
-        let tape = TapeModel::new(&compile_frms(&source, n));
+        let interpreted = InterpretedModel::new(&compile_frms(&source, n));
         let generated = measure::generated_frms(n);
         let (t, y, yp) = sample_point(&hand);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
-        let mut models: Vec<(&str, &dyn DaeModel)> = vec![("hand", &hand), ("tape", &tape)];
+        let mut models: Vec<(&str, &dyn DaeModel)> =
+            vec![("hand", &hand), ("interpreted", &interpreted)];
         // Generated code exists for frms_m1 … frms_m6 (models), frms_m8 (bench) and, with the
         // feature `large-modes`, frms_m16 … frms_m64.
         if let Some(g) = &generated {

@@ -3,8 +3,8 @@
 
 use bench::frms::FrmsHand;
 use bench::measure::{compile_frms, dense_jacobian, frms_source};
-use bench::tape::TapeModel;
 use faer::Mat;
+use models::interpreted::InterpretedModel;
 use proptest::prelude::*;
 use runtime::DaeModel;
 
@@ -99,15 +99,15 @@ proptest! {
     ) {
         let source = frms_source();
         let system = compile_frms(&source, n);
-        let tape = TapeModel::new(&system);
+        let interpreted = InterpretedModel::new(&system);
         let hand = FrmsHand::with_modes(n);
         let dim = hand.n_states();
-        prop_assert_eq!(tape.n_states(), dim);
+        prop_assert_eq!(interpreted.n_states(), dim);
         let (t, y, yp) = point(n, &seed);
-        let found = mismatch(&hand, &tape, (t, &y, &yp), c_j);
+        let found = mismatch(&hand, &interpreted, (t, &y, &yp), c_j);
         prop_assert!(found.is_none(), "{:?}", found);
-        let mut g_tape = Mat::<f64>::zeros(dim, dim);
-        dense_jacobian(&tape, t, &y, &yp, c_j, g_tape.as_mut());
+        let mut g_interpreted = Mat::<f64>::zeros(dim, dim);
+        dense_jacobian(&interpreted, t, &y, &yp, c_j, g_interpreted.as_mut());
         // The reported pattern covers every non-zero of G.
         let pattern = hand.sparsity().expect("the hand-written model reports its pattern");
         let mut covered = vec![false; dim * dim];
@@ -116,8 +116,8 @@ proptest! {
         }
         for row in 0..dim {
             for col in 0..dim {
-                prop_assert!(covered[row * dim + col] || g_tape[(row, col)] == 0.0,
-                    "G[{}, {}] = {} outside the pattern", row, col, g_tape[(row, col)]);
+                prop_assert!(covered[row * dim + col] || g_interpreted[(row, col)] == 0.0,
+                    "G[{}, {}] = {} outside the pattern", row, col, g_interpreted[(row, col)]);
             }
         }
     }

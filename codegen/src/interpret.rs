@@ -201,6 +201,13 @@ impl Interpreter {
         (&self.col_ptr, &self.rows)
     }
 
+    /// The number of instructions of the residual's tape and of the iteration matrix's tape
+    /// (G's values with c_j as a symbol): the size of one evaluation of each, for the
+    /// measurements of the benchmarks.
+    pub fn tape_sizes(&self) -> (usize, usize) {
+        (self.residual.n_slots(), self.iteration.n_slots())
+    }
+
     /// The symbol values for one evaluation, or `None` when a slice has the wrong length.
     fn symbols(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64) -> Option<Vec<f64>> {
         let n = self.n_states();

@@ -15,10 +15,11 @@ use bench::frms::{FrmsHand, FrmsParams};
 use bench::measure::{
     self, compile_frms, embed_point, frms_config, frms_source, generated_frms, sample_point,
 };
-use bench::tape::TapeModel;
 use bench::timing::{human, median_of, per_call};
+use codegen::interpret::Interpreter;
 use faer::{Mat, MatRef};
 use model_dsl::DeriveOptions;
+use models::interpreted::InterpretedModel;
 use rayon::prelude::*;
 use runtime::{BdfConfig, DaeModel, DenseLu, LinearSolverKind, Statistics};
 
@@ -38,7 +39,7 @@ fn main() -> anyhow::Result<()> {
              (run `cargo run --release -p bench --features large-modes --bin report`)"
         );
     }
-    // First, before the compiler and the tape interpreter have run in this process: faer's LU
+    // First, before the compiler and the interpreter have run in this process: faer's LU
     // of n = 134 measured 3–6× slower per call after them (placement in memory, cause not
     // found), which would misstate what a solver run pays.
     let lu_times = dense_lu_table();
@@ -137,9 +138,11 @@ fn header(md: &mut String) -> anyhow::Result<()> {
          - **hand**: `test-support/src/frms.rs`, the equations derived by hand from the model of \
          `docs/frms-model.md`, O(N) residual, analytic iteration matrix (checked against the \
          compiler's residual and the symbolic derivatives of it in `bench/tests/residual.rs`);\n\
-         - **tape**: the compiler's `System` evaluated by `model_dsl::expr::Tape` (residual \
-         tape; Jacobian from `ExprPool::diff` of every residual by every y and y′, on a second \
-         tape) — the interpreter stand-in;\n\
+         - **interpreted**: the compiler's `System` run by `codegen::interpret::Interpreter` \
+         through `models::interpreted::InterpretedModel`, the path of `lmc simulate FILE.lm` \
+         (the frozen system's residual and the iteration matrix of `codegen`'s symbolic \
+         Jacobians, each on a `model_dsl::expr::Tape`; every evaluation allocates its scratch \
+         space, which the times include);\n\
          - **generated**: `codegen` output, `frms_m1` … `frms_m6` as built into `models`, \
          `frms_m8` … `frms_m64` as built into `bench` by `bench/build.rs` \
          (`codegen::build::compile_model_at_modes`; N = 16, 32, 64 with the feature \
@@ -179,19 +182,22 @@ fn frms_m2(md: &mut String) -> anyhow::Result<()> {
     )?;
     let mut ic_notes = Vec::new();
     let hand = FrmsHand::with_modes(2);
-    let tape = TapeModel::new(&compile_frms(&frms_source(), 2));
-    let tape = measure::Started::from(&tape, &hand);
+    let interpreted = InterpretedModel::new(&compile_frms(&frms_source(), 2));
+    let interpreted = measure::Started::from(&interpreted, &hand);
     let generated = models::registry::builtin("frms_m2").context("frms_m2 is built in")?;
     let generated = measure::Started::from(generated.as_ref(), &hand);
-    let models: [(&str, &dyn DaeModel); 3] =
-        [("hand", &hand), ("tape", &tape), ("generated", &generated)];
-    let bare = TapeModel::new(&compile_frms(&frms_source(), 2));
+    let models: [(&str, &dyn DaeModel); 3] = [
+        ("hand", &hand),
+        ("interpreted", &interpreted),
+        ("generated", &generated),
+    ];
+    let bare = InterpretedModel::new(&compile_frms(&frms_source(), 2));
     for rtol in [1e-6, 1e-8] {
         let outcome = runtime::Solver::new(&bare, 0.0, &frms_config(rtol))
             .map(|_| "sets up".to_string())
             .unwrap_or_else(|e| format!("fails: {e}"));
         ic_notes.push(format!(
-            "- tape model, y′(0) = 0 guess, rtol {rtol:e}: {outcome}"
+            "- interpreted model, y′(0) = 0 guess, rtol {rtol:e}: {outcome}"
         ));
     }
     for (name, model) in models {
@@ -218,7 +224,8 @@ fn frms_m2(md: &mut String) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Per-call times of one N: residual and iteration matrix of hand and tape, and the dense LU.
+/// Per-call times of one N: residual and iteration matrix of the hand-written model, and the
+/// dense LU.
 struct CallTimes {
     res_hand: Duration,
     jac_hand: Duration,
@@ -275,14 +282,14 @@ fn per_call_table(
          faer's blocked partial-pivoting LU in place (sequential, storage allocated once; the \
          time includes copying the matrix in) and one forward and back substitution, the \
          solver's work per Newton iteration; both measured first thing in the report's \
-         process (later, after the compiler and the tape interpreter had run, the LU of \
+         process (later, after the compiler and the interpreter had run, the LU of \
          n = 134 took 3–6× as long, an effect of where its storage lands in memory). gen.: the generated code \
          (`bench::measure::generated_frms`: N = 1 … 6 built into `models`, N ≥ 8 by \
          `bench/build.rs`). \"F & G gen.\" is its one-pass `Jacobian::residual_and_values`, the call \
          the solver makes whenever it forms G (the residual's and G's common subexpressions \
          computed once), against the hand-written residual plus G; the generated G alone is \
          that same call.\n\n\
-         | N | states | residual hand | residual tape | tape/hand | G hand | G tape | tape/hand | dense LU | dense solve | residual gen. | gen./hand | F & G gen. | gen./(F + G hand) |\n\
+         | N | states | residual hand | residual interp. | interp./hand | G hand | G interp. | interp./hand | dense LU | dense solve | residual gen. | gen./hand | F & G gen. | gen./(F + G hand) |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let source = frms_source();
@@ -290,7 +297,7 @@ fn per_call_table(
     let mut all = Vec::new();
     for (&n, &(lu, solve)) in MODES.iter().zip(lu_times) {
         let hand = FrmsHand::with_modes(n);
-        let tape = TapeModel::new(&compile_frms(&source, n));
+        let interpreted = InterpretedModel::new(&compile_frms(&source, n));
         let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
         let dim = hand.n_states();
         let mut out = vec![0.0; dim];
@@ -299,7 +306,7 @@ fn per_call_table(
         };
         let generated = generated_frms(n);
         let res_hand = res(&hand, &mut out);
-        let res_tape = res(&tape, &mut out);
+        let res_interpreted = res(&interpreted, &mut out);
         let res_gen = generated.as_ref().map(|g| res(g.as_ref(), &mut out));
         // G's values in each model's pattern order, into storage sized once.
         let jac_time = |m: &dyn DaeModel| {
@@ -310,7 +317,7 @@ fn per_call_table(
             })
         };
         let jac_hand = jac_time(&hand);
-        let jac_tape = jac_time(&tape);
+        let jac_interpreted = jac_time(&interpreted);
         let both_gen = generated.as_ref().map(|g| {
             let jacobian = g.jacobian().expect("an analytic Jacobian");
             let mut values = vec![0.0; jacobian.pattern().nnz()];
@@ -340,11 +347,11 @@ fn per_call_table(
             md,
             "| {n} | {dim} | {} | {} | {:.1} | {} | {} | {:.1} | {} | {} | {generated_cells} |",
             human(res_hand),
-            human(res_tape),
-            ratio(res_tape, res_hand),
+            human(res_interpreted),
+            ratio(res_interpreted, res_hand),
             human(jac_hand),
-            human(jac_tape),
-            ratio(jac_tape, jac_hand),
+            human(jac_interpreted),
+            ratio(jac_interpreted, jac_hand),
             human(lu),
             human(solve)
         )?;
@@ -566,11 +573,13 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
          Parse + check (`resolve::check`) and derive (`mechanics::derive`, including the \
          assumed-mode expansion and the Lagrange–Maxwell derivation), median of 3 (1 for \
          N = 64). Pool: nodes in the `System`'s expression pool; residual tape: instructions \
-         of the residual tape (distinct nodes reachable from the residuals); G tape: \
-         instructions of the tape of every non-zero ∂F/∂y and ∂F/∂y′, with the time of the \
-         symbolic differentiation; generate: `codegen::generate` (its own symbolic Jacobian, CSE \
+         of the interpreter's residual tape (distinct nodes reachable from the residuals of the \
+         frozen system); G entries: the structural non-zeros of G = ∂F/∂y + c_j ∂F/∂y′; G tape: \
+         instructions of the interpreter's tape of G's values (c_j a symbol; \
+         `Interpreter::tape_sizes`); prepare: `Interpreter::new` (the frozen form, the symbolic \
+         Jacobians of `codegen::jacobian` and every tape); generate: `codegen::generate` (its own symbolic Jacobian, CSE \
          and formatting) with the lines and bytes of the Rust it emits.\n\n\
-         | N | parse + check | derive | pool nodes | residual tape | residual ops | G entries | G tape | differentiate | generate | lines | bytes |\n\
+         | N | parse + check | derive | pool nodes | residual tape | residual ops | G entries | G tape | prepare | generate | lines | bytes |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let source = frms_source();
@@ -587,8 +596,8 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
         let (derive, system) = median_of(reps, || {
             model_dsl::mechanics::derive(&model, &options).expect("models/frms.lm derives")
         });
-        let (diff, tape) = median_of(1, || TapeModel::new(&system));
-        let (res_tape, jac_tape) = tape.tape_sizes();
+        let (prepare, interpreter) = median_of(1, || Interpreter::new(&system));
+        let (res_tape, jac_tape) = interpreter.tape_sizes();
         let residuals: Vec<_> = system.equations.iter().map(|e| e.residual).collect();
         let res_ops: usize = system
             .pool
@@ -596,7 +605,7 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
             .into_iter()
             .map(|e| system.pool.node(e).children().count().saturating_sub(1))
             .sum();
-        let entries = tape.sparsity().map_or(0, |s| s.nnz());
+        let entries = interpreter.pattern().1.len();
         let gen_options = codegen::GenerateOptions {
             source_path: "models/frms.lm".into(),
         };
@@ -608,7 +617,7 @@ fn compiler(md: &mut String) -> anyhow::Result<()> {
             human(check),
             human(derive),
             system.pool.len(),
-            human(diff),
+            human(prepare),
             human(generate),
             code.lines().count(),
             code.len(),
