@@ -1,9 +1,9 @@
 /* SUNDIALS IDA on the frms motor + beam model with N beam modes, transliterated from the
- * hand-written Rust baseline bench/src/frms.rs (its residual, its iteration matrix, its
+ * hand-written Rust baseline test-support/src/frms.rs (its residual, its iteration matrix, its
  * parameters and its exact consistent initial state), timed.
  *
  * This file owns only the transliteration and the timing loop; the equations and their
- * derivation are documented in bench/src/frms.rs and must be changed there first. The run is
+ * derivation are documented in test-support/src/frms.rs and must be changed there first. The run is
  * that of bench::measure::frms_config: from rest over [0, 0.5] s, f = 50 Hz, rtol 1e-6, scalar
  * atol = 1e-3 rtol, stopping exactly at t_end (IDASetStopTime), dense LU, analytic Jacobian,
  * y'(0) given (IDA does not run IDACalcIC here).

@@ -1,9 +1,9 @@
-/* SUNDIALS IDA on the Bari Test Set problems of runtime/tests/common/mod.rs, timed.
+/* SUNDIALS IDA on the Bari Test Set problems of test-support/src/test_set.rs, timed.
  *
  * This file owns only the C transcription of those problems (residual F = M y' - f(t, y) and
  * the analytic iteration matrix dF/dy + cj dF/dy'), their references and scales, and the
  * timing loop; it must not know anything about our Rust solver. Every problem is the one of
- * runtime/tests/common/mod.rs verbatim: same y0, same reference, same scale s (atol_i =
+ * test-support/src/test_set.rs verbatim: same y0, same reference, same scale s (atol_i =
  * rtol * s_i). The consistent y'(0) is computed as our solver's IDACalcIC-like start does:
  * y'_i = f_i(t0, y0) for every differential component (F is linear in y' with unit mass),
  * y'_i = 0 for every algebraic one. IDA then runs with its defaults (dense LU, analytic

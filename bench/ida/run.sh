@@ -125,7 +125,7 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
     echo
     echo "## frms, N = 2, 8 and 16 modes (10, 22 and 38 states)"
     echo
-    echo "The hand-written baseline \`bench/src/frms.rs\` against its C transliteration"
+    echo "The hand-written baseline \`test-support/src/frms.rs\` against its C transliteration"
     echo "\`bench/ida/ida_frms.c\` under IDA: from rest over [0, 0.5] s, f = 50 Hz, rtol 1e-6,"
     echo "scalar atol 1e-9, stop time 0.5, dense LU, analytic G, one internal step at a time"
     echo "recording the peak of ω (as \`bench::measure::run\`). IDA gets the model's exact y'(0)"

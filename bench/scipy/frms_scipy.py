@@ -1,6 +1,6 @@
 """The frms model (N modes, parameters of docs/frms-model.md) as an explicit ODE for SciPy's
 BDF and Radau, for a rough comparison with our solver: the same hand-derived equations as
-bench/src/frms.rs, with the constant mass and inductance matrices inverted once.
+test-support/src/frms.rs, with the constant mass and inductance matrices inverted once.
 Run: python3 bench/scipy/frms_scipy.py
 """
 import sys, time

@@ -25,11 +25,11 @@
 
 use std::time::Instant;
 
-use test_support::frms;
-use test_support::{Problem, config_for, mixed_error};
 use runtime::{
     Atol, BdfConfig, DaeModel, Formula, Jacobian, Solver, StateKind, Statistics, StepOutcome,
 };
+use test_support::frms;
+use test_support::{Problem, config_for, mixed_error};
 
 /// A problem's model started from a given consistent y′(t₀).
 struct Given<'m> {

@@ -7,8 +7,8 @@
 //! with `--nocapture` to see the table that `BdfConfig::tolerance_fraction`'s documentation
 //! quotes.
 
-use test_support::{Problem, config_for, run, test_set};
 use runtime::{BdfConfig, Formula};
+use test_support::{Problem, config_for, run, test_set};
 
 /// One κ over every problem and tolerance.
 struct Sweep {
