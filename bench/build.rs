@@ -6,10 +6,11 @@
 //! the feature `large-modes` adds N = 16, 32 and 64 (about 1.6 MB of Rust), which the report
 //! enables and the default build (`cargo test --workspace`, clippy) does not pay for.
 //! The feature `chains` also generates the chain of n masses (`src/chain_source.rs`) at
-//! n = 100 and 400 into `OUT_DIR/chains/`, for the compiled columns of the sparse scaling
-//! benchmark (`src/bin/chain.rs`): 2.4 MB of Rust and about 90 s of rustc for n = 400 alone,
-//! so only on request. The unrolled code of n = 1600 (8 MB) did not compile within 35 minutes
-//! on this machine: compiled code for long chains needs the generator to emit loops.
+//! n = 100, 400 and 1600 into `OUT_DIR/chains/`, for the compiled columns of the sparse
+//! scaling benchmark (`src/bin/chain.rs`), only on request. The generator writes the
+//! chain's repeated equations and Jacobian entries as loops, so the code grows with the
+//! chain only through its dense rows (the supplied work and the energy outputs, sums over
+//! every mass).
 //! Set `LMC_CODEGEN_DUMP_DIR` to a folder to get a readable copy of every generated file.
 
 use std::path::PathBuf;
@@ -19,7 +20,7 @@ use std::path::PathBuf;
 mod chain_source;
 
 /// The chain lengths compiled with the feature `chains`.
-const CHAINS: [usize; 2] = [100, 400];
+const CHAINS: [usize; 3] = [100, 400, 1600];
 
 fn main() {
     let manifest = PathBuf::from(

@@ -77,7 +77,7 @@ mod compiled {
 }
 
 /// The generated, compiled chain of `n` masses, when it was built (feature `chains`, n = 100,
-/// 400).
+/// 400, 1600).
 pub fn compiled_chain(n: usize) -> Option<Box<dyn DaeModel + Send>> {
     #[cfg(feature = "chains")]
     {

@@ -15,13 +15,14 @@ use model_dsl::expr::{ExprId, ExprPool, Node, SymId};
 use model_dsl::mechanics::{System, SystemBug};
 use model_dsl::source::escape_hidden;
 use proc_macro2::{Ident, Literal, TokenStream};
-use quote::quote;
+use quote::{ToTokens, quote};
 
 use crate::derived;
 use crate::emit::{self, Named, ident};
 use crate::jacobian::Jacobians;
 use crate::low_rank::{self, LowRankSplit};
 use crate::namer::{Namer, sanitize};
+use crate::reroll;
 
 mod low_rank_code;
 
@@ -172,7 +173,50 @@ const RESERVED: &[&str] = &[
     "Params",
     "Model",
     "parts",
+    "values",
+    "slope",
+    "crossing",
+    "switch_idx",
+    "mode",
 ];
+
+/// A function's lowering: its bindings and root values, the names of its symbols, and the
+/// names taken in its scope.
+struct FunctionLowering {
+    bindings: TokenStream,
+    values: Vec<TokenStream>,
+    symbols: BTreeMap<SymId, Ident>,
+    namer: Namer,
+}
+
+/// The writes into one output of a generated function.
+struct Target<'c> {
+    /// The place of a slot (`out[slot]`, `parts.u[(slot, 0)]`).
+    place: Box<dyn Fn(TokenStream) -> TokenStream + 'c>,
+    /// What the writes' anchor is: `row` or `col`.
+    anchor: &'static str,
+    writes: Vec<reroll::Write>,
+    /// The comment of write `w`, if it has one.
+    comment: Box<dyn Fn(usize) -> Option<String> + 'c>,
+}
+
+impl<'c> Target<'c> {
+    /// Writes into the slice `name`, `name[slot]`.
+    fn slice(
+        name: &str,
+        anchor: &'static str,
+        writes: Vec<reroll::Write>,
+        comment: impl Fn(usize) -> String + 'c,
+    ) -> Target<'c> {
+        let name = ident(name);
+        Target {
+            place: Box::new(move |slot| quote! { #name[#slot] }),
+            anchor,
+            writes,
+            comment: Box::new(move |w| Some(comment(w))),
+        }
+    }
+}
 
 struct Generator<'a> {
     system: &'a System,
@@ -299,27 +343,54 @@ impl<'a> Generator<'a> {
         signature: Signature,
         mode: Named,
     ) -> (TokenStream, Vec<TokenStream>) {
+        let lowered = self.lower_with(roots, &[], signature, mode);
+        (lowered.bindings, lowered.values)
+    }
+
+    /// The cached values a lowering reads by name and the product split it evaluates by.
+    fn given_and_split(
+        &self,
+        signature: Signature,
+        mode: Named,
+    ) -> (BTreeMap<ExprId, Ident>, &emit::Split) {
+        static NO_SPLIT: std::sync::OnceLock<emit::Split> = std::sync::OnceLock::new();
+        if mode == Named::Given && signature.states && !self.derived.is_empty() {
+            (self.derived.clone(), &self.split)
+        } else {
+            (BTreeMap::new(), NO_SPLIT.get_or_init(emit::Split::new))
+        }
+    }
+
+    /// As [`Generator::lower`], and besides the bindings of the symbols other than states and
+    /// rates that the `looped` expressions use (those are evaluated in loops, each binding its
+    /// own states); also the symbols' names and the names taken in the function's scope.
+    fn lower_with(
+        &self,
+        roots: &[ExprId],
+        looped: &[ExprId],
+        signature: Signature,
+        mode: Named,
+    ) -> FunctionLowering {
         let pool = &self.jacobians.pool;
-        let none = BTreeMap::new();
-        let given = if mode == Named::Given && signature.states {
-            &self.derived
-        } else {
-            &none
+        let (given, split) = self.given_and_split(signature, mode);
+        let all: Vec<ExprId> = roots.iter().chain(looped).copied().collect();
+        let reached = emit::reachable(pool, &all, &given, split);
+        let symbols_of = |nodes: &[ExprId]| -> std::collections::BTreeSet<SymId> {
+            nodes
+                .iter()
+                .filter_map(|&n| match pool.node(n) {
+                    model_dsl::expr::Node::Sym(s) => Some(*s),
+                    _ => None,
+                })
+                .collect()
         };
-        let no_split = emit::Split::new();
-        let split = if given.is_empty() {
-            &no_split
+        let used = symbols_of(&reached);
+        // States and rates are bound once per function only for the unrolled roots.
+        let used_unrolled = if looped.is_empty() {
+            used.clone()
         } else {
-            &self.split
+            symbols_of(&emit::reachable(pool, roots, &given, split))
         };
-        let reached = emit::reachable(pool, roots, given, split);
-        let used: std::collections::BTreeSet<SymId> = reached
-            .iter()
-            .filter_map(|&n| match pool.node(n) {
-                model_dsl::expr::Node::Sym(s) => Some(*s),
-                _ => None,
-            })
-            .collect();
         let mut namer = Namer::with_reserved(RESERVED);
         // The cached values keep their names in every scope; user names step aside.
         for name in self.derived.values() {
@@ -359,12 +430,12 @@ impl<'a> Generator<'a> {
         }
         for (state_idx, state) in self.system.states.iter().enumerate() {
             let idx = Literal::usize_unsuffixed(state_idx);
-            if signature.states && used.contains(&state.y) {
+            if signature.states && used_unrolled.contains(&state.y) {
                 let local = ident(&namer.fresh(&format!("y_{}", state.name)));
                 bindings.extend(quote! { let #local = y[#idx]; });
                 symbols.insert(state.y, local);
             }
-            if signature.rates && used.contains(&state.yp) {
+            if signature.rates && used_unrolled.contains(&state.yp) {
                 let local = ident(&namer.fresh(&format!("yp_{}", state.name)));
                 bindings.extend(quote! { let #local = yp[#idx]; });
                 symbols.insert(state.yp, local);
@@ -381,12 +452,198 @@ impl<'a> Generator<'a> {
         let named = if mode == Named::Defined {
             &self.derived
         } else {
-            given
+            &given
         };
         let lowered = emit::lower(pool, roots, &symbols, named, split, mode);
         let temporaries = lowered.temporaries;
         bindings.extend(quote! { #(#temporaries)* });
-        (bindings, lowered.roots)
+        FunctionLowering {
+            bindings,
+            values: lowered.roots,
+            symbols,
+            namer,
+        }
+    }
+
+    /// What a symbol is to the shape of a write (see `reroll`).
+    fn role(&self) -> impl Fn(SymId) -> reroll::Role + '_ {
+        let states: BTreeMap<SymId, reroll::Role> = self
+            .system
+            .states
+            .iter()
+            .enumerate()
+            .flat_map(|(j, s)| [(s.y, reroll::Role::Value(j)), (s.yp, reroll::Role::Rate(j))])
+            .collect();
+        move |s| states.get(&s).copied().unwrap_or(reroll::Role::Other)
+    }
+
+    /// The statements of a function that writes `targets`, target by target: one
+    /// (commented) assignment per write, except the runs of writes of one shape (`reroll`),
+    /// which become loops after the target's other writes. The unrolled writes of all targets
+    /// share their subexpressions; a loop's body has its own.
+    fn lower_writes(
+        &self,
+        targets: &[Target],
+        signature: Signature,
+    ) -> (TokenStream, Vec<Vec<TokenStream>>) {
+        let (given, split) = self.given_and_split(signature, Named::Given);
+        let role = self.role();
+        let runs: Vec<Vec<reroll::Run>> = targets
+            .iter()
+            .map(|target| reroll::runs(&self.jacobians.pool, split, &given, &role, &target.writes))
+            .collect();
+        let mut reps = Vec::new();
+        let mut singles: Vec<(usize, usize)> = Vec::new();
+        for (t, (target, runs)) in targets.iter().zip(&runs).enumerate() {
+            let mut inside = vec![false; target.writes.len()];
+            for run in runs {
+                reps.push(target.writes[run.writes[0]].expr);
+                for &w in &run.writes {
+                    inside[w] = true;
+                }
+            }
+            singles.extend(
+                (0..target.writes.len())
+                    .filter(|&w| !inside[w])
+                    .map(|w| (t, w)),
+            );
+        }
+        let roots: Vec<ExprId> = singles
+            .iter()
+            .map(|&(t, w)| targets[t].writes[w].expr)
+            .collect();
+        let lowered = self.lower_with(&roots, &reps, signature, Named::Given);
+        let mut statements: Vec<Vec<TokenStream>> = targets.iter().map(|_| Vec::new()).collect();
+        for (&(t, w), value) in singles.iter().zip(lowered.values) {
+            let target = &targets[t];
+            let comment = (target.comment)(w).map(|c| self.comments.marker(c));
+            let place = (target.place)(
+                Literal::usize_unsuffixed(target.writes[w].slot).into_token_stream(),
+            );
+            statements[t].push(quote! { #comment #place = #value; });
+        }
+        for (t, (target, runs)) in targets.iter().zip(&runs).enumerate() {
+            for run in runs {
+                statements[t].push(self.write_loop(
+                    target,
+                    run,
+                    signature,
+                    (&given, split),
+                    &lowered.symbols,
+                    &lowered.namer,
+                ));
+            }
+        }
+        (lowered.bindings, statements)
+    }
+
+    /// [`Generator::lower_writes`] with the statements of all targets in one list.
+    fn lower_writes_flat(
+        &self,
+        targets: &[Target],
+        signature: Signature,
+    ) -> (TokenStream, Vec<TokenStream>) {
+        let (bindings, statements) = self.lower_writes(targets, signature);
+        (bindings, statements.into_iter().flatten().collect())
+    }
+
+    /// One run of writes as a loop: the first write's expression with its states counted
+    /// from the loop's anchor.
+    fn write_loop(
+        &self,
+        target: &Target,
+        run: &reroll::Run,
+        signature: Signature,
+        (given, split): (&BTreeMap<ExprId, Ident>, &emit::Split),
+        symbols: &BTreeMap<SymId, Ident>,
+        namer: &Namer,
+    ) -> TokenStream {
+        let pool = &self.jacobians.pool;
+        let first = target.writes[run.writes[0]];
+        let last = run.writes[run.writes.len() - 1];
+        let mut namer = namer.clone();
+        let anchor = ident(&namer.fresh(target.anchor));
+        let mut symbols = symbols.clone();
+        let role = self.role();
+        // The states the expression reads, values before rates, by their offset from the anchor.
+        let mut reads: Vec<(bool, i64, SymId)> = pool
+            .free_symbols(first.expr)
+            .into_iter()
+            .filter_map(|s| match role(s) {
+                reroll::Role::Value(j) if signature.states => Some((false, j, s)),
+                reroll::Role::Rate(j) if signature.rates => Some((true, j, s)),
+                _ => None,
+            })
+            .map(|(rate, j, s)| (rate, j as i64 - first.anchor as i64, s))
+            .collect();
+        reads.sort();
+        let mut states = TokenStream::new();
+        for (rate, offset, s) in reads {
+            let (slice, prefix) = if rate {
+                (ident("yp"), "yp")
+            } else {
+                (ident("y"), "y")
+            };
+            let name = match offset {
+                0 => format!("{prefix}_at"),
+                d if d > 0 => format!("{prefix}_at_plus_{d}"),
+                d => format!("{prefix}_at_minus_{}", d.unsigned_abs()),
+            };
+            let index = affine(&anchor, 1, offset);
+            let local = ident(&namer.fresh(&name));
+            states.extend(quote! { let #local = #slice[#index]; });
+            symbols.insert(s, local);
+        }
+        let lowered = emit::lower(pool, &[first.expr], &symbols, given, split, Named::Given);
+        let temporaries = lowered.temporaries;
+        let value = &lowered.roots[0];
+        let len = run.writes.len();
+        let comment = self.comments.marker(
+            match ((target.comment)(run.writes[0]), (target.comment)(last)) {
+                (Some(a), Some(b)) => format!("{a} … {b} ({len} writes in a loop)"),
+                _ => format!("{len} writes in a loop"),
+            },
+        );
+        // The loop runs over the anchor itself when it steps by one, the slot being an affine
+        // function of it; otherwise over a counter.
+        let (head, anchor_binding, slot) = if run.anchor_step == 0 {
+            // The expression reads no state: a counter over the slots.
+            let i = ident(&namer.fresh("i"));
+            let len = Literal::usize_unsuffixed(len);
+            (
+                quote! { for #i in 0..#len },
+                quote! {},
+                affine(&i, run.slot_step, first.slot as i64),
+            )
+        } else if run.anchor_step == 1 {
+            let (a, b) = (first.anchor, first.anchor + len);
+            let (a, b) = (Literal::usize_unsuffixed(a), Literal::usize_unsuffixed(b));
+            let offset = first.slot as i64 - (run.slot_step * first.anchor) as i64;
+            (
+                quote! { for #anchor in #a..#b },
+                quote! {},
+                affine(&anchor, run.slot_step, offset),
+            )
+        } else {
+            let i = ident(&namer.fresh("i"));
+            let len = Literal::usize_unsuffixed(len);
+            let anchor_value = affine(&i, run.anchor_step, first.anchor as i64);
+            (
+                quote! { for #i in 0..#len },
+                quote! { let #anchor = #anchor_value; },
+                affine(&i, run.slot_step, first.slot as i64),
+            )
+        };
+        let place = (target.place)(slot);
+        quote! {
+            #comment
+            #head {
+                #anchor_binding
+                #states
+                #(#temporaries)*
+                #place = #value;
+            }
+        }
     }
 
     fn module(&self) -> TokenStream {
@@ -922,25 +1179,26 @@ impl<'a> Generator<'a> {
     }
 
     fn initial_state(&self) -> TokenStream {
-        let roots: Vec<ExprId> = self.system.states.iter().map(|s| s.init).collect();
+        let states = &self.system.states;
+        let target = Target::slice(
+            "y0",
+            "state",
+            states
+                .iter()
+                .enumerate()
+                .map(|(j, s)| reroll::Write {
+                    slot: j,
+                    anchor: j,
+                    expr: s.init,
+                })
+                .collect(),
+            |j| format!("initial value of `{}`", states[j].name),
+        );
         let no_states = Signature {
             states: false,
             rates: false,
         };
-        let (bindings, values) = self.lower(&roots, no_states, Named::Given);
-        let writes =
-            self.system
-                .states
-                .iter()
-                .zip(values)
-                .enumerate()
-                .map(|(state_idx, (state, value))| {
-                    let comment = self
-                        .comments
-                        .marker(format!("initial value of `{}`", state.name));
-                    let i = Literal::usize_unsuffixed(state_idx);
-                    quote! { #comment y0[#i] = #value; }
-                });
+        let (bindings, writes) = self.lower_writes_flat(&[target], no_states);
         quote! {
             fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
                 let _ = t0;
@@ -955,19 +1213,23 @@ impl<'a> Generator<'a> {
         }
     }
 
-    /// The residual's `out[i] = …;` writes from its lowered values, in equation order.
-    fn residual_writes(&self, values: Vec<TokenStream>) -> Vec<TokenStream> {
-        self.system
-            .equations
-            .iter()
-            .zip(values)
-            .enumerate()
-            .map(|(eqn_idx, (equation, value))| {
-                let comment = self.comments.marker(equation.name.clone());
-                let i = Literal::usize_unsuffixed(eqn_idx);
-                quote! { #comment out[#i] = #value; }
-            })
-            .collect()
+    /// The residual's writes `out[row] = …`, in equation order.
+    fn residual_target(&self) -> Target<'_> {
+        let equations = &self.system.equations;
+        Target::slice(
+            "out",
+            "row",
+            equations
+                .iter()
+                .enumerate()
+                .map(|(row, e)| reroll::Write {
+                    slot: row,
+                    anchor: row,
+                    expr: e.residual,
+                })
+                .collect(),
+            |row| equations[row].name.clone(),
+        )
     }
 
     /// The residual components' expressions, in equation order.
@@ -980,8 +1242,7 @@ impl<'a> Generator<'a> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&self.residual_roots(), all, Named::Given);
-        let writes = self.residual_writes(values);
+        let (bindings, writes) = self.lower_writes_flat(&[self.residual_target()], all);
         quote! {
             fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
                 if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_STATES {
@@ -1030,40 +1291,41 @@ impl<'a> Generator<'a> {
     fn residual_and_jacobian(&self) -> TokenStream {
         let entries = &self.jacobians.iteration;
         let mut roots = self.residual_roots();
-        let n_residual = roots.len();
         roots.extend(entries.iter().map(|e| e.expr));
         let all = Signature {
             states: true,
             rates: true,
         };
-        let (bindings, mut values) = self.lower(&roots, all, Named::Given);
-        let jacobian_values = values.split_off(n_residual);
-        let residual_writes = self.residual_writes(values);
         let has = |list: &[crate::jacobian::Entry], row, col| {
             list.iter().any(|e| e.row == row && e.col == col)
         };
         let c_j_binding = self.c_j_binding(&roots);
         // The entries are in the pattern's order: entry k is value k.
-        let jacobian_writes =
+        let values = Target::slice(
+            "values",
+            "col",
             entries
                 .iter()
-                .zip(jacobian_values)
                 .enumerate()
-                .map(|(k, (entry, value))| {
-                    let (row, col) = (entry.row, entry.col);
-                    let mut parts = Vec::new();
-                    if has(&self.jacobians.dfdy, row, col) {
-                        parts.push(self.partial_name(row, col, false));
-                    }
-                    if has(&self.jacobians.dfdyp, row, col) {
-                        parts.push(format!("c_j·{}", self.partial_name(row, col, true)));
-                    }
-                    let comment = self
-                        .comments
-                        .marker(format!("G({row}, {col}) = {}", parts.join(" + ")));
-                    let k = Literal::usize_unsuffixed(k);
-                    quote! { #comment values[#k] = #value; }
-                });
+                .map(|(k, e)| reroll::Write {
+                    slot: k,
+                    anchor: e.col,
+                    expr: e.expr,
+                })
+                .collect(),
+            |k| {
+                let (row, col) = (entries[k].row, entries[k].col);
+                let mut parts = Vec::new();
+                if has(&self.jacobians.dfdy, row, col) {
+                    parts.push(self.partial_name(row, col, false));
+                }
+                if has(&self.jacobians.dfdyp, row, col) {
+                    parts.push(format!("c_j·{}", self.partial_name(row, col, true)));
+                }
+                format!("G({row}, {col}) = {}", parts.join(" + "))
+            },
+        );
+        let (bindings, writes) = self.lower_writes_flat(&[self.residual_target(), values], all);
         quote! {
             fn residual_and_values(
                 &self,
@@ -1085,41 +1347,46 @@ impl<'a> Generator<'a> {
                 }
                 #c_j_binding
                 #bindings
-                #(#residual_writes)*
-                #(#jacobian_writes)*
+                #(#writes)*
             }
         }
     }
 
     fn jacobian_parts(&self) -> TokenStream {
-        let dfdy = &self.jacobians.dfdy;
-        let dfdyp = &self.jacobians.dfdyp;
-        let roots: Vec<ExprId> = dfdy.iter().chain(dfdyp).map(|e| e.expr).collect();
         let all = Signature {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
-        let mut values = values.into_iter();
-        let mut writes = Vec::new();
-        for (entries, rate) in [(dfdy, false), (dfdyp, true)] {
-            for entry in entries {
-                let value = values.next().expect("one lowered value per root");
-                let comment = self.comments.marker(format!(
-                    "({}, {}) = {}",
-                    entry.row,
-                    entry.col,
-                    self.partial_name(entry.row, entry.col, rate)
-                ));
-                let k = self
-                    .jacobians
-                    .position(entry.row, entry.col)
-                    .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G");
-                let k = Literal::usize_unsuffixed(k);
-                let target = if rate { ident("dfdyp") } else { ident("dfdy") };
-                writes.push(quote! { #comment #target[#k] = #value; });
-            }
-        }
+        let targets: Vec<Target> = [(&self.jacobians.dfdy, false), (&self.jacobians.dfdyp, true)]
+            .into_iter()
+            .map(|(entries, rate)| {
+                Target::slice(
+                    if rate { "dfdyp" } else { "dfdy" },
+                    "col",
+                    entries
+                        .iter()
+                        .map(|e| reroll::Write {
+                            slot: self
+                                .jacobians
+                                .position(e.row, e.col)
+                                .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G"),
+                            anchor: e.col,
+                            expr: e.expr,
+                        })
+                        .collect(),
+                    move |w| {
+                        let e = &entries[w];
+                        format!(
+                            "({}, {}) = {}",
+                            e.row,
+                            e.col,
+                            self.partial_name(e.row, e.col, rate)
+                        )
+                    },
+                )
+            })
+            .collect();
+        let (bindings, writes) = self.lower_writes_flat(&targets, all);
         quote! {
             fn parts(
                 &self,
@@ -1147,14 +1414,21 @@ impl<'a> Generator<'a> {
     }
 
     fn outputs(&self) -> TokenStream {
-        let roots: Vec<ExprId> = self.system.outputs.iter().map(|o| o.expr).collect();
-        let all = Signature {
-            states: true,
-            rates: true,
-        };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
-        let writes = self.system.outputs.iter().zip(values).enumerate().map(
-            |(output_idx, (output, value))| {
+        let outputs = &self.system.outputs;
+        let target = Target::slice(
+            "out",
+            "output",
+            outputs
+                .iter()
+                .enumerate()
+                .map(|(k, o)| reroll::Write {
+                    slot: k,
+                    anchor: k,
+                    expr: o.expr,
+                })
+                .collect(),
+            |k| {
+                let output = &outputs[k];
                 let mut text = format!("output `{}`", output.name);
                 if !output.unit.is_empty() {
                     text.push_str(&format!(" [{}]", output.unit));
@@ -1162,11 +1436,14 @@ impl<'a> Generator<'a> {
                 if let Some(d) = &output.description {
                     text.push_str(&format!(": {d}"));
                 }
-                let comment = self.comments.marker(text);
-                let i = Literal::usize_unsuffixed(output_idx);
-                quote! { #comment out[#i] = #value; }
+                text
             },
         );
+        let all = Signature {
+            states: true,
+            rates: true,
+        };
+        let (bindings, writes) = self.lower_writes_flat(&[target], all);
         quote! {
             fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
                 if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_OUTPUTS {
@@ -1177,6 +1454,22 @@ impl<'a> Generator<'a> {
                 #(#writes)*
             }
         }
+    }
+}
+
+/// `scale · index + offset` as an index expression, without the parts that are 1 or 0.
+fn affine(index: &Ident, scale: usize, offset: i64) -> TokenStream {
+    let scaled = if scale == 1 {
+        quote! { #index }
+    } else {
+        let scale = Literal::usize_unsuffixed(scale);
+        quote! { #scale * #index }
+    };
+    let magnitude = Literal::u64_unsuffixed(offset.unsigned_abs());
+    match offset {
+        0 => scaled,
+        d if d > 0 => quote! { #scaled + #magnitude },
+        _ => quote! { #scaled - #magnitude },
     }
 }
 

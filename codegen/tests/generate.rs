@@ -150,6 +150,54 @@ fn functions_code_is_the_committed_file() {
     );
 }
 
+/// The code generated for `tests/data/loops.lm` (a chain of 24 masses on hardening springs):
+/// the committed file `tests/generated/loops.rs`, which the `models` tests compile and run
+/// against the interpreter (`models/tests/loops.rs`).
+fn loops_code() -> String {
+    let source = include_str!("data/loops.lm");
+    let system = model_dsl::compile(source, &model_dsl::DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("loops.lm compiles: {}", d[0].message));
+    let options = GenerateOptions {
+        source_path: "codegen/tests/data/loops.lm".to_owned(),
+    };
+    generate(&system, &options).expect("the loops model generates")
+}
+
+#[test]
+fn loops_code_is_the_committed_file() {
+    assert_committed(
+        &loops_code(),
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/loops.rs"),
+    );
+}
+
+/// The interior equations and Jacobian entries of the chain repeat one shape along the
+/// chain: each such run is one loop, the boundary masses and the dense rows stay unrolled
+/// statements with their comments. (That the loops compute what the statements would is
+/// `models/tests/loops.rs`, against the interpreter.)
+#[test]
+fn repeated_writes_become_loops() {
+    let code = loops_code();
+    for expected in [
+        // The 24 kinematic equations and the interior equations of motion (x_2's has the
+        // same terms in another order: the pool's canonical order follows node creation).
+        "// kinematic equation of x_1 … kinematic equation of x_24 (24 writes in a loop)",
+        "for row in 0..24 {",
+        "// equation of motion of x_3 … equation of motion of x_23 (21 writes in a loop)",
+        "for row in 26..47 {",
+        // States read relative to the loop's row or column.
+        "let y_at_minus_1 = y[row - 1];",
+        "let y_at_plus_1 = y[col + 1];",
+        // The boundary equations stay single statements.
+        "// equation of motion of x_1\n",
+        "// equation of motion of x_24\n",
+    ] {
+        assert!(code.contains(expected), "missing {expected:?} in\n{code}");
+    }
+    // No equation of motion of an interior mass is written on its own.
+    assert!(!code.contains("// equation of motion of x_12\n"), "{code}");
+}
+
 #[test]
 fn functions_emit_as_f64_methods() {
     let code = functions_code();

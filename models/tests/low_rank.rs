@@ -52,62 +52,7 @@ fn exactly_the_large_frms_variants_have_a_split() {
 fn s_plus_u_w_transposed_is_the_generated_jacobian() {
     for &(name, _) in SPLIT {
         let model = registry::builtin(name).expect("built in");
-        let n = model.n_states();
-        let split = split_of(model.as_ref()).expect("a split");
-        let structure = split.split();
-        let r = structure.rank;
-        let pattern = &structure.pattern;
-        // S is sparse: at most K = max(6, n/4) entries in a row (the compiler's threshold).
-        for row in 0..n {
-            let in_row = pattern.entries().filter(|e| e.0 == row).count();
-            assert!(
-                in_row <= 6.max(n / 4),
-                "{name}: row {row} of S has {in_row}"
-            );
-        }
-        let mut rng = common::SplitMix::new(11);
-        for point in 0..20 {
-            let (t, y, yp) = common::random_point(model.as_ref(), &mut rng);
-            let c_j = 10f64.powf(1.0 + 3.0 * (1.0 + rng.symmetric()));
-            let g = common::dense_g(model.as_ref(), t, &y, &yp, c_j);
-            let g = Mat::<f64>::from_fn(n, n, |i, j| g[i * n + j]);
-            // NaN everywhere first, so that an entry the model fails to write shows.
-            let mut s_values = vec![f64::NAN; pattern.nnz()];
-            let mut u = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
-            let mut w = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
-            let parts = LowRankParts {
-                s: &mut s_values,
-                u: u.as_mut(),
-                w: w.as_mut(),
-            };
-            split.split_values(t, &y, &yp, c_j, parts);
-            assert!(
-                s_values.iter().all(|v| !v.is_nan()),
-                "{name}: an entry of S left unwritten"
-            );
-            let s_dense = common::dense(pattern, &s_values);
-            let s = Mat::<f64>::from_fn(n, n, |i, j| s_dense[i * n + j]);
-            let mut s_differs = false;
-            for i in 0..n {
-                for j in 0..n {
-                    s_differs |= s[(i, j)] != g[(i, j)];
-                    let product: f64 = (0..r).map(|k| u[(i, k)] * w[(j, k)]).sum();
-                    // Relative to the entry, with a floor of the row's largest term, which
-                    // is what round-off in a sum of cancelling terms can reach.
-                    let scale = (0..r)
-                        .map(|k| (u[(i, k)] * w[(j, k)]).abs())
-                        .fold(g[(i, j)].abs().max(s[(i, j)].abs()), f64::max);
-                    common::assert_close(
-                        &format!("{name}: (S + U Wᵀ)[({i}, {j})] at point {point}"),
-                        s[(i, j)] + product,
-                        g[(i, j)],
-                        1e-12,
-                        scale.max(1e-300),
-                    );
-                }
-            }
-            assert!(s_differs, "{name}: S is G itself");
-        }
+        common::assert_split_is_g(name, model.as_ref(), 20, 11);
     }
 }
 

@@ -1,7 +1,8 @@
 //! The sparse scaling benchmark: the chain of n masses (`bench::chain`) for n = 100 … 6,400,
 //! interpreted (the path of `lmc simulate FILE.lm`) and, with the feature `chains`, compiled
-//! (n = 100, 400), each run in its own child process so that
-//! its peak resident memory is its own. Writes the section "Sparse chains" of BENCHMARKS.md
+//! (n = 100, 400, 1600), each run in its own child process so that
+//! its peak resident memory is its own, and the build cost of the generated code (rustc on
+//! the module of n = 100 … 6,400 alone). Writes the section "Sparse chains" of BENCHMARKS.md
 //! (replacing it, or appending it before the "Reading" section), or with `--print` only
 //! prints it.
 //!
@@ -16,6 +17,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use anyhow::{Context, bail};
+use bench::build_cost::{Externs, compile_module};
 use bench::chain;
 use models::interpreted::InterpretedModel;
 use runtime::DaeModel;
@@ -69,7 +71,8 @@ fn main() -> anyhow::Result<()> {
             rows.push(line);
         }
     }
-    let section = table(&rows)?;
+    let mut section = table(&rows)?;
+    build_cost(&mut section)?;
     if print_only {
         print!("{section}");
         return Ok(());
@@ -133,7 +136,8 @@ fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
          states plus the energy audit's supplied work, a block-tridiagonal iteration matrix with \
          the work's dense row (kept out of the factors by the block triangular form). \
          \"interpreted\" is the path of `lmc simulate FILE.lm` (`codegen::interpret`), \
-         \"compiled\" the generated Rust (feature `chains` of `bench`, n = 100 and 400: the unrolled code of n = 1600 did not compile within 35 minutes). One \
+         \"compiled\" the generated Rust (feature `chains` of `bench`, n = 100, 400 and 1600; \
+         its build cost is the second table). One \
          process per run, so \"peak RSS\" is that run's own (parse, derive, prepare and solve). \
          \"derive\" is text to equations (`model_dsl::compile`), \"prepare\" the interpreter's \
          symbolic Jacobians and tapes, \"setup\" the solver's (sparse analysis, consistent \
@@ -183,6 +187,65 @@ fn table(rows: &[serde_json::Value]) -> anyhow::Result<String> {
         )?;
     }
     Ok(md)
+}
+
+/// The chain lengths whose generated module is compiled alone for the build-cost table.
+const BUILT: [usize; 4] = [100, 400, 1600, 6400];
+
+/// The build cost of the generated chains: `rustc -C opt-level=3` on the module alone
+/// (`bench::build_cost`), once per n, with its size.
+fn build_cost(md: &mut String) -> anyhow::Result<()> {
+    let cargo = std::env::var_os("CARGO").map_or_else(|| PathBuf::from("cargo"), PathBuf::from);
+    let rustc = std::env::var_os("RUSTC").map_or_else(|| PathBuf::from("rustc"), PathBuf::from);
+    let features: &[&str] = if cfg!(feature = "chains") {
+        &["chains"]
+    } else {
+        &[]
+    };
+    let externs = Externs::from_cargo(&cargo, !cfg!(debug_assertions), features)?;
+    writeln!(
+        md,
+        "\nThe build cost of the generated chain: its module (`codegen::generate`) compiled alone \
+         as a library crate, `rustc --edition 2024 --crate-type lib -C opt-level=3` against the \
+         compiled `runtime` and `faer` (`bench::build_cost`), one run each, with the peak \
+         resident memory of rustc. The repeated equations and Jacobian entries are loops \
+         (`codegen::reroll`); what grows with n are the dense rows (the supplied work, the \
+         energy outputs: sums over every mass). Before the loops, the module of n = 400 took \
+         89 s and that of n = 1600 (8 MB) did not compile within 35 minutes.\n\n\
+         | n | lines | bytes | loops | rustc -O | ×(n/4) | rustc peak RSS |\n\
+         |---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let dir = std::env::temp_dir().join(format!("lmc-chain-build-{}", std::process::id()));
+    let mut times = std::collections::BTreeMap::new();
+    for n in BUILT {
+        eprintln!("[chain] build cost, n = {n}");
+        let (system, _) = chain::derive(n);
+        let options = codegen::GenerateOptions {
+            source_path: format!("chain of {n} masses (bench::chain)"),
+        };
+        let code = codegen::generate(&system, &options)?;
+        let compiled = compile_module(&rustc, &code, 3, &externs, &dir)?;
+        let seconds = compiled.time.as_secs_f64();
+        times.insert(n, seconds);
+        let ratio = times
+            .get(&(n / 4))
+            .map_or_else(|| "–".to_string(), |q| format!("{:.2}", seconds / q));
+        let loops = code
+            .lines()
+            .filter(|l| l.trim_start().starts_with("for "))
+            .count();
+        writeln!(
+            md,
+            "| {n} | {} | {} | {loops} | {seconds:.1} s | {ratio} | {} |",
+            code.lines().count(),
+            code.len(),
+            compiled
+                .peak_rss
+                .map_or_else(|| "–".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6)),
+        )?;
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    Ok(())
 }
 
 /// `old` with its section under [`HEADING`] replaced by `section` (up to the next `## `

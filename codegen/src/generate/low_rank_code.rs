@@ -13,10 +13,11 @@ use model_dsl::expr::ExprId;
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
-use super::{Generator, Signature};
-use crate::emit::Named;
+use super::{Generator, Signature, Target};
+use crate::emit::ident;
 use crate::jacobian::compressed_columns;
 use crate::low_rank::{Coupling, LowRankSplit, Term};
+use crate::reroll;
 
 /// S's entries (row, column) in its pattern's order: column by column, rows ascending.
 fn s_order(split: &LowRankSplit) -> Vec<(usize, usize)> {
@@ -100,9 +101,46 @@ impl Generator<'_> {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
-        let mut values = values.into_iter();
-        let mut next = || values.next().expect("one lowered value per root");
+        let order = s_order(split);
+        let no_comment = || -> Box<dyn Fn(usize) -> Option<String>> { Box::new(|_| None) };
+        let mut targets = vec![Target {
+            place: Box::new(|slot| quote! { parts.s[#slot] }),
+            anchor: "col",
+            writes: split
+                .s
+                .iter()
+                .map(|entry| reroll::Write {
+                    slot: order
+                        .binary_search_by_key(&(entry.col, entry.row), |&(row, col)| (col, row))
+                        .expect("every entry of S is in its pattern"),
+                    anchor: entry.col,
+                    expr: entry.expr,
+                })
+                .collect(),
+            comment: no_comment(),
+        }];
+        for (k, term) in split.terms.iter().enumerate() {
+            let column = Literal::usize_unsuffixed(k);
+            for (entries, factor) in [(&term.u, "u"), (&term.w, "w")] {
+                let column = column.clone();
+                let factor = ident(factor);
+                targets.push(Target {
+                    place: Box::new(move |slot| quote! { parts.#factor[(#slot, #column)] }),
+                    anchor: "row",
+                    writes: entries
+                        .iter()
+                        .map(|&(slot, expr)| reroll::Write {
+                            slot,
+                            anchor: slot,
+                            expr,
+                        })
+                        .collect(),
+                    comment: no_comment(),
+                });
+            }
+        }
+        let (bindings, mut statements) = self.lower_writes(&targets, all);
+        let mut statements = statements.drain(..);
         let mut writes = Vec::new();
         writes.push(
             self.comments.marker(
@@ -111,27 +149,11 @@ impl Generator<'_> {
                     .to_owned(),
             ),
         );
-        let order = s_order(split);
-        for entry in &split.s {
-            let value = next();
-            let k = order
-                .binary_search_by_key(&(entry.col, entry.row), |&(row, col)| (col, row))
-                .expect("every entry of S is in its pattern");
-            let k = Literal::usize_unsuffixed(k);
-            writes.push(quote! { parts.s[#k] = #value; });
-        }
+        writes.extend(statements.next().expect("the statements of S"));
         for (k, term) in split.terms.iter().enumerate() {
             writes.push(self.comments.marker(self.coupling_comment(k, term)));
-            let column = Literal::usize_unsuffixed(k);
-            for &(row, _) in &term.u {
-                let value = next();
-                let row = Literal::usize_unsuffixed(row);
-                writes.push(quote! { parts.u[(#row, #column)] = #value; });
-            }
-            for &(state, _) in &term.w {
-                let value = next();
-                let state = Literal::usize_unsuffixed(state);
-                writes.push(quote! { parts.w[(#state, #column)] = #value; });
+            for _ in 0..2 {
+                writes.extend(statements.next().expect("the statements of U and W"));
             }
         }
         let c_j_binding = self.c_j_binding(&roots);

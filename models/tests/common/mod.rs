@@ -2,7 +2,8 @@
 
 #![allow(dead_code)]
 
-use runtime::{DaeModel, Jacobian, Pattern};
+use faer::Mat;
+use runtime::{DaeModel, Jacobian, LowRankParts, Pattern};
 
 /// A small deterministic generator (SplitMix64, Steele, Lea and Flood 2014), so that the
 /// random points of every run are the same.
@@ -237,5 +238,67 @@ pub(crate) fn compare_with_reference(
                 );
             }
         }
+    }
+}
+
+/// The model's split G = S + U Wᵀ is its iteration matrix G at `n_points` seeded random
+/// points (1e-12 relative, with the floor of the largest term of the product), every entry of
+/// S is written, S is sparse (at most max(6, n/4) entries in a row, the compiler's threshold)
+/// and differs from G. Panics if the model has no split.
+pub(crate) fn assert_split_is_g(name: &str, model: &dyn DaeModel, n_points: usize, seed: u64) {
+    let n = model.n_states();
+    let split = analytic(model).low_rank().expect("a split");
+    let structure = split.split();
+    let r = structure.rank;
+    let pattern = &structure.pattern;
+    for row in 0..n {
+        let in_row = pattern.entries().filter(|e| e.0 == row).count();
+        assert!(
+            in_row <= 6.max(n / 4),
+            "{name}: row {row} of S has {in_row}"
+        );
+    }
+    let mut rng = SplitMix::new(seed);
+    for point in 0..n_points {
+        let (t, y, yp) = random_point(model, &mut rng);
+        let c_j = 10f64.powf(1.0 + 3.0 * (1.0 + rng.symmetric()));
+        let g = dense_g(model, t, &y, &yp, c_j);
+        let g = Mat::<f64>::from_fn(n, n, |i, j| g[i * n + j]);
+        // NaN everywhere first, so that an entry the model fails to write shows.
+        let mut s_values = vec![f64::NAN; pattern.nnz()];
+        let mut u = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+        let mut w = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+        let parts = LowRankParts {
+            s: &mut s_values,
+            u: u.as_mut(),
+            w: w.as_mut(),
+        };
+        split.split_values(t, &y, &yp, c_j, parts);
+        assert!(
+            s_values.iter().all(|v| !v.is_nan()),
+            "{name}: an entry of S left unwritten"
+        );
+        let s_dense = dense(pattern, &s_values);
+        let s = Mat::<f64>::from_fn(n, n, |i, j| s_dense[i * n + j]);
+        let mut s_differs = false;
+        for i in 0..n {
+            for j in 0..n {
+                s_differs |= s[(i, j)] != g[(i, j)];
+                let product: f64 = (0..r).map(|k| u[(i, k)] * w[(j, k)]).sum();
+                // Relative to the entry, with a floor of the row's largest term, which is
+                // what round-off in a sum of cancelling terms can reach.
+                let scale = (0..r)
+                    .map(|k| (u[(i, k)] * w[(j, k)]).abs())
+                    .fold(g[(i, j)].abs().max(s[(i, j)].abs()), f64::max);
+                assert_close(
+                    &format!("{name}: (S + U Wᵀ)[({i}, {j})] at point {point}"),
+                    s[(i, j)] + product,
+                    g[(i, j)],
+                    1e-12,
+                    scale.max(1e-300),
+                );
+            }
+        }
+        assert!(s_differs, "{name}: S is G itself");
     }
 }
