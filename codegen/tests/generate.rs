@@ -129,6 +129,52 @@ fn a_parameter_named_like_a_cached_value_does_not_shadow_it() {
     );
 }
 
+/// Parameters named like the generated code's own locals (`values`, the output slice of
+/// `residual_and_values`; `row`, `col` and `i`, the loops' indices; `slope`, of
+/// `time_switch`) are bound under other names, so that no binding shadows the code's own
+/// (shadowing would compile and silently compute with the wrong value).
+#[test]
+fn parameters_named_like_the_code_s_locals_do_not_shadow_them() {
+    let source = "model m\nlet N = 20\nparam values = 2 [kg]\nparam row = 3 [N/m]\n\
+                  param col = 0.1 [N*s/m]\nparam i = 1 [N]\nparam slope = 2 [1/s]\n\
+                  coord x[1 .. N] [m] = 0\n\
+                  kinetic = sum(k in 1 .. N, values/2*der(x[k])^2)\n\
+                  potential = sum(k in 1 .. N-1, row/2*(x[k+1] - x[k])^2)\n\
+                  dissipation = sum(k in 1 .. N-1, col/2*(der(x[k+1]) - der(x[k]))^2)\n\
+                  force x[N] = i*sin(slope*t)\n";
+    let system = model_dsl::compile(source, &model_dsl::DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("compiles: {}", d[0].message));
+    let code = generate(&system, &GenerateOptions::default()).expect("generates");
+    for expected in [
+        // Reserved names: the parameter steps aside.
+        "let values_2 = self.params.values;",
+        "let slope_2 = self.params.slope;",
+        // The loops' indices are fresh names in their function's scope.
+        "let row = self.params.row;",
+        "for row_2 in ",
+        "let col = self.params.col;",
+        "for col_2 in ",
+        "let i = self.params.i;",
+        "for i_2 in 0..",
+    ] {
+        assert!(code.contains(expected), "missing {expected:?} in\n{code}");
+    }
+    for absent in ["let values = self.params", "let slope = self.params"] {
+        assert!(!code.contains(absent), "{absent:?} in\n{code}");
+    }
+    // No function that binds a parameter `row`, `col` or `i` loops over that name.
+    for function in code.split("        fn ") {
+        for name in ["row", "col", "i"] {
+            if function.contains(&format!("let {name} = self.params.{name};")) {
+                assert!(
+                    !function.contains(&format!("for {name} in ")),
+                    "{name} shadowed in\n{function}"
+                );
+            }
+        }
+    }
+}
+
 /// The code generated for `model-dsl/tests/data/functions.lm` (inverse and hyperbolic
 /// functions): the committed file `tests/generated/functions.rs`, which the `models` tests
 /// compile and run against the interpreter (`models/tests/functions.rs`).
