@@ -24,6 +24,9 @@ use model_dsl::expr::{ExprId, ExprPool, Func, Node, Rational, SymId};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
+use crate::namer::Namer;
+use crate::reroll::{Role, Rolled, Segment};
+
 /// Operator precedence of an emitted expression, weakest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Prec {
@@ -62,11 +65,19 @@ pub(crate) enum Named {
 /// product of some of its factors and the remaining factors, in order.
 pub(crate) type Split = BTreeMap<ExprId, (ExprId, Vec<ExprId>)>;
 
-/// The operands of `n` as the lowering evaluates them (see [`Split`]).
-fn operands(pool: &ExprPool, split: &Split, n: ExprId) -> Vec<ExprId> {
+/// The operands of `n` as the lowering evaluates them where it stands (see [`Split`]; the
+/// terms of a sum that `rolled` evaluates in a loop are not among them).
+fn operands(pool: &ExprPool, split: &Split, rolled: &Rolled, n: ExprId) -> Vec<ExprId> {
     match split.get(&n) {
         Some((group, rest)) => std::iter::once(*group)
             .chain(rest.iter().copied())
+            .collect(),
+        None if rolled.sums.contains_key(&n) => pool
+            .node(n)
+            .children()
+            .enumerate()
+            .filter(|&(k, _)| !rolled.in_loop(n, k))
+            .map(|(_, c)| c)
             .collect(),
         None => pool.node(n).children().collect(),
     }
@@ -79,6 +90,7 @@ pub(crate) fn reachable(
     roots: &[ExprId],
     given: &BTreeMap<ExprId, Ident>,
     split: &Split,
+    rolled: &Rolled,
 ) -> Vec<ExprId> {
     let mut seen = std::collections::BTreeSet::new();
     let mut stack: Vec<ExprId> = roots.to_vec();
@@ -86,25 +98,51 @@ pub(crate) fn reachable(
         if !seen.insert(n) || given.contains_key(&n) {
             continue;
         }
-        stack.extend(operands(pool, split, n));
+        stack.extend(operands(pool, split, rolled, n));
     }
     seen.into_iter().collect()
 }
 
+/// How one function evaluates its expressions beyond their nodes: the products evaluated by
+/// groups, the sums evaluated partly in loops, and the names taken in its scope (the loops'
+/// locals are fresh among them).
+#[derive(Clone, Copy)]
+pub(crate) struct Context<'a> {
+    pub(crate) split: &'a Split,
+    pub(crate) rolled: &'a Rolled,
+    pub(crate) namer: &'a Namer,
+}
+
 /// Lowers `roots` with the symbols named by `symbols` (every free symbol of the roots must be
-/// there, except inside nodes `named` as [`Named::Given`]), evaluating the products of
-/// `split` by their groups.
+/// there, except inside nodes `named` as [`Named::Given`] and the states and rates of the
+/// sums that `context.rolled` loops over), evaluating the products of `context.split` by
+/// their groups.
 pub(crate) fn lower(
     pool: &ExprPool,
     roots: &[ExprId],
     symbols: &BTreeMap<SymId, Ident>,
     named: &BTreeMap<ExprId, Ident>,
-    split: &Split,
+    context: Context<'_>,
     mode: Named,
 ) -> Lowered {
-    let empty = BTreeMap::new();
+    let (emitter, temporaries) = prepare(pool, roots, symbols, named, context, mode);
+    let roots = roots.iter().map(|&r| emitter.expr(r).0).collect();
+    Lowered { temporaries, roots }
+}
+
+/// The emitter of `roots` with its temporaries bound (see [`lower`]).
+fn prepare<'a>(
+    pool: &'a ExprPool,
+    roots: &[ExprId],
+    symbols: &'a BTreeMap<SymId, Ident>,
+    named: &'a BTreeMap<ExprId, Ident>,
+    context: Context<'a>,
+    mode: Named,
+) -> (Emitter<'a>, Vec<TokenStream>) {
+    let Context { split, rolled, .. } = context;
+    let empty: BTreeMap<ExprId, Ident> = BTreeMap::new();
     let given = if mode == Named::Given { named } else { &empty };
-    let order = reachable(pool, roots, given, split);
+    let order = reachable(pool, roots, given, split, rolled);
     let mut uses: BTreeMap<ExprId, usize> = BTreeMap::new();
     for &n in &order {
         if given.contains_key(&n) {
@@ -116,7 +154,7 @@ pub(crate) fn lower(
             Node::Call(Func::Sign | Func::Step, _) => 2,
             _ => 1,
         };
-        for c in operands(pool, split, n) {
+        for c in operands(pool, split, rolled, n) {
             *uses.entry(c).or_default() += weight;
         }
     }
@@ -126,7 +164,10 @@ pub(crate) fn lower(
     let mut emitter = Emitter {
         pool,
         symbols,
-        split,
+        context,
+        // With `Named::Defined` nothing is bound outside and no sum is rolled (the cache
+        // reads no state), so the loops' lowerings never see these names.
+        given: named,
         temporaries: given.clone(),
     };
     let mut temporaries = Vec::new();
@@ -143,8 +184,7 @@ pub(crate) fn lower(
         temporaries.push(quote! { let #name = #value; });
         emitter.temporaries.insert(n, name);
     }
-    let roots = roots.iter().map(|&r| emitter.expr(r).0).collect();
-    Lowered { temporaries, roots }
+    (emitter, temporaries)
 }
 
 fn is_leaf(node: &Node) -> bool {
@@ -157,7 +197,9 @@ fn is_leaf(node: &Node) -> bool {
 struct Emitter<'a> {
     pool: &'a ExprPool,
     symbols: &'a BTreeMap<SymId, Ident>,
-    split: &'a Split,
+    context: Context<'a>,
+    /// The nodes bound outside the function (see [`Named::Given`]).
+    given: &'a BTreeMap<ExprId, Ident>,
     temporaries: BTreeMap<ExprId, Ident>,
 }
 
@@ -210,7 +252,10 @@ impl Emitter<'_> {
                     .expect("every free symbol of a lowered expression has a name");
                 (quote! { #name }, Prec::Atom)
             }
-            Node::Add(terms) => self.sum(terms),
+            Node::Add(terms) => match self.context.rolled.sums.get(&e) {
+                Some(segments) => self.rolled_sum(terms, segments),
+                None => self.sum(terms),
+            },
             Node::Mul(_) => {
                 let (negative, magnitude, prec) = self.signed_product(e);
                 if negative {
@@ -238,6 +283,124 @@ impl Emitter<'_> {
         (out, Prec::Sum)
     }
 
+    /// A sum some of whose terms are evaluated in loops: a block accumulating the terms in
+    /// their order (so that it rounds as the unrolled sum), each segment's first term where
+    /// it stands and its others in a loop over their anchors.
+    fn rolled_sum(&self, terms: &[ExprId], segments: &[Segment]) -> (TokenStream, Prec) {
+        let mut namer = self.context.namer.clone();
+        let acc = format_ident!("{}", namer.fresh("sum"));
+        // The terms before the first loop (the first segment's first block included).
+        let first = segments[0].start + segments[0].period;
+        let (init, _) = self.sum(&terms[..first]);
+        let mut body = quote! { let mut #acc = #init; };
+        let mut next = first;
+        for segment in segments {
+            let block_end = segment.start + segment.period;
+            for &term in &terms[next.min(block_end)..block_end] {
+                body.extend(self.accumulate(&acc, term));
+            }
+            let pattern = &terms[segment.start..block_end];
+            body.extend(self.sum_loop(&namer, &acc, pattern, segment));
+            next = segment.end();
+        }
+        for &term in &terms[next..] {
+            body.extend(self.accumulate(&acc, term));
+        }
+        (quote! { { #body #acc } }, Prec::Atom)
+    }
+
+    /// `acc += term;` (or `acc -= magnitude;`).
+    fn accumulate(&self, acc: &Ident, term: ExprId) -> TokenStream {
+        let (negative, magnitude) = self.signed_term(term);
+        if negative {
+            quote! { #acc -= #magnitude; }
+        } else {
+            quote! { #acc += #magnitude; }
+        }
+    }
+
+    /// The loop adding a segment's terms after its first, `pattern`, with its states counted
+    /// from each term's anchor.
+    fn sum_loop(
+        &self,
+        namer: &Namer,
+        acc: &Ident,
+        pattern: &[ExprId],
+        segment: &Segment,
+    ) -> TokenStream {
+        let mut namer = namer.clone();
+        let anchor = format_ident!("{}", namer.fresh("j"));
+        let mut symbols = self.symbols.clone();
+        let mut reads: Vec<(bool, i64, SymId)> = pattern
+            .iter()
+            .flat_map(|&term| self.pool.symbols_in(term))
+            .collect::<std::collections::BTreeSet<SymId>>()
+            .into_iter()
+            .filter_map(|s| match self.context.rolled.roles.get(&s) {
+                Some(Role::Value(j)) => Some((false, *j, s)),
+                Some(Role::Rate(j)) => Some((true, *j, s)),
+                _ => None,
+            })
+            .map(|(rate, j, s)| (rate, j as i64 - segment.anchor as i64, s))
+            .collect();
+        reads.sort();
+        let mut states = TokenStream::new();
+        for (rate, offset, s) in reads {
+            let (slice, prefix) = if rate {
+                (format_ident!("yp"), "yp")
+            } else {
+                (format_ident!("y"), "y")
+            };
+            let name = match offset {
+                0 => format!("{prefix}_j"),
+                d => format!("{prefix}_j_plus_{d}"),
+            };
+            let local = format_ident!("{}", namer.fresh(&name));
+            let index = if offset == 0 {
+                quote! { #anchor }
+            } else {
+                let d = Literal::u64_unsuffixed(offset as u64);
+                quote! { #anchor + #d }
+            };
+            states.extend(quote! { let #local = #slice[#index]; });
+            symbols.insert(s, local);
+        }
+        let context = Context {
+            namer: &namer,
+            ..self.context
+        };
+        let (emitter, temporaries) = prepare(
+            self.pool,
+            pattern,
+            &symbols,
+            self.given,
+            context,
+            Named::Given,
+        );
+        let add: Vec<TokenStream> = pattern
+            .iter()
+            .map(|&term| emitter.accumulate(acc, term))
+            .collect();
+        let step = segment.anchor_step;
+        let head = if step == 1 {
+            let (a, b) = (segment.anchor + 1, segment.anchor + segment.blocks);
+            let (a, b) = (Literal::usize_unsuffixed(a), Literal::usize_unsuffixed(b));
+            quote! { for #anchor in #a..#b }
+        } else {
+            let a = Literal::usize_unsuffixed(segment.anchor + step);
+            let b = Literal::usize_unsuffixed(segment.anchor + step * segment.blocks);
+            let step = Literal::usize_unsuffixed(step);
+            quote! { for #anchor in (#a..#b).step_by(#step) }
+        };
+        quote! {
+            #head {
+                #states
+                #(#temporaries)*
+                #(#add)*
+            }
+        }
+    }
+
     /// A term of a sum as (is negative, its magnitude at product precedence or tighter), so
     /// that `a + (-1)·b` prints as `a - b`.
     fn signed_term(&self, term: ExprId) -> (bool, TokenStream) {
@@ -262,7 +425,7 @@ impl Emitter<'_> {
         let Node::Mul(factors) = self.pool.node(e) else {
             unreachable!("signed_product is only called on products")
         };
-        let factors = match self.split.get(&e) {
+        let factors = match self.context.split.get(&e) {
             Some((group, rest)) => std::iter::once(*group)
                 .chain(rest.iter().copied())
                 .collect(),

@@ -187,6 +187,8 @@ struct FunctionLowering {
     values: Vec<TokenStream>,
     symbols: BTreeMap<SymId, Ident>,
     namer: Namer,
+    /// The sums evaluated partly in loops.
+    rolled: reroll::Rolled,
 }
 
 /// The writes into one output of a generated function.
@@ -374,7 +376,12 @@ impl<'a> Generator<'a> {
         let pool = &self.jacobians.pool;
         let (given, split) = self.given_and_split(signature, mode);
         let all: Vec<ExprId> = roots.iter().chain(looped).copied().collect();
-        let reached = emit::reachable(pool, &all, &given, split);
+        let rolled = if signature.states && mode == Named::Given {
+            reroll::sums(pool, split, &given, self.roles(), &all)
+        } else {
+            reroll::Rolled::default()
+        };
+        let reached = emit::reachable(pool, &all, &given, split, &rolled);
         let symbols_of = |nodes: &[ExprId]| -> std::collections::BTreeSet<SymId> {
             nodes
                 .iter()
@@ -389,7 +396,7 @@ impl<'a> Generator<'a> {
         let used_unrolled = if looped.is_empty() {
             used.clone()
         } else {
-            symbols_of(&emit::reachable(pool, roots, &given, split))
+            symbols_of(&emit::reachable(pool, roots, &given, split, &rolled))
         };
         let mut namer = Namer::with_reserved(RESERVED);
         // The cached values keep their names in every scope; user names step aside.
@@ -454,7 +461,12 @@ impl<'a> Generator<'a> {
         } else {
             &given
         };
-        let lowered = emit::lower(pool, roots, &symbols, named, split, mode);
+        let context = emit::Context {
+            split,
+            rolled: &rolled,
+            namer: &namer,
+        };
+        let lowered = emit::lower(pool, roots, &symbols, named, context, mode);
         let temporaries = lowered.temporaries;
         bindings.extend(quote! { #(#temporaries)* });
         FunctionLowering {
@@ -462,18 +474,23 @@ impl<'a> Generator<'a> {
             values: lowered.roots,
             symbols,
             namer,
+            rolled,
         }
     }
 
-    /// What a symbol is to the shape of a write (see `reroll`).
-    fn role(&self) -> impl Fn(SymId) -> reroll::Role + '_ {
-        let states: BTreeMap<SymId, reroll::Role> = self
-            .system
+    /// The states' and rates' symbols as `reroll` sees them.
+    fn roles(&self) -> BTreeMap<SymId, reroll::Role> {
+        self.system
             .states
             .iter()
             .enumerate()
             .flat_map(|(j, s)| [(s.y, reroll::Role::Value(j)), (s.yp, reroll::Role::Rate(j))])
-            .collect();
+            .collect()
+    }
+
+    /// What a symbol is to the shape of a write (see `reroll`).
+    fn role(&self) -> impl Fn(SymId) -> reroll::Role + '_ {
+        let states = self.roles();
         move |s| states.get(&s).copied().unwrap_or(reroll::Role::Other)
     }
 
@@ -512,9 +529,9 @@ impl<'a> Generator<'a> {
             .iter()
             .map(|&(t, w)| targets[t].writes[w].expr)
             .collect();
-        let lowered = self.lower_with(&roots, &reps, signature, Named::Given);
+        let mut lowered = self.lower_with(&roots, &reps, signature, Named::Given);
         let mut statements: Vec<Vec<TokenStream>> = targets.iter().map(|_| Vec::new()).collect();
-        for (&(t, w), value) in singles.iter().zip(lowered.values) {
+        for (&(t, w), value) in singles.iter().zip(std::mem::take(&mut lowered.values)) {
             let target = &targets[t];
             let comment = (target.comment)(w).map(|c| self.comments.marker(c));
             let place = (target.place)(
@@ -529,8 +546,7 @@ impl<'a> Generator<'a> {
                     run,
                     signature,
                     (&given, split),
-                    &lowered.symbols,
-                    &lowered.namer,
+                    &lowered,
                 ));
             }
         }
@@ -555,9 +571,9 @@ impl<'a> Generator<'a> {
         run: &reroll::Run,
         signature: Signature,
         (given, split): (&BTreeMap<ExprId, Ident>, &emit::Split),
-        symbols: &BTreeMap<SymId, Ident>,
-        namer: &Namer,
+        function: &FunctionLowering,
     ) -> TokenStream {
+        let (symbols, namer) = (&function.symbols, &function.namer);
         let pool = &self.jacobians.pool;
         let first = target.writes[run.writes[0]];
         let last = run.writes[run.writes.len() - 1];
@@ -594,7 +610,12 @@ impl<'a> Generator<'a> {
             states.extend(quote! { let #local = #slice[#index]; });
             symbols.insert(s, local);
         }
-        let lowered = emit::lower(pool, &[first.expr], &symbols, given, split, Named::Given);
+        let context = emit::Context {
+            split,
+            rolled: &function.rolled,
+            namer: &namer,
+        };
+        let lowered = emit::lower(pool, &[first.expr], &symbols, given, context, Named::Given);
         let temporaries = lowered.temporaries;
         let value = &lowered.roots[0];
         let len = run.writes.len();

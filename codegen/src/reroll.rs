@@ -155,6 +155,167 @@ fn progressions(writes: &[Write], members: &[usize], anchored: bool) -> Vec<Run>
     runs
 }
 
+/// Consecutive blocks of `period` terms of one sum that share a shape, counted from each
+/// block's anchor (the smallest index of a state it reads): `blocks` blocks from term
+/// `start`, their anchors `anchor`, `anchor + anchor_step`, …. The first block is evaluated
+/// where it stands; the others in a loop, term by term in their order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Segment {
+    pub(crate) start: usize,
+    pub(crate) period: usize,
+    pub(crate) blocks: usize,
+    pub(crate) anchor: usize,
+    pub(crate) anchor_step: usize,
+}
+
+impl Segment {
+    /// One past the segment's last term.
+    pub(crate) fn end(&self) -> usize {
+        self.start + self.period * self.blocks
+    }
+}
+
+/// The longest period of a repeated block of terms looked for (a spring's quadratic and
+/// quartic energy terms alternate: period 2).
+const MAX_PERIOD: usize = 4;
+
+/// The sums of a function that are evaluated partly in loops, and what each symbol is.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Rolled {
+    pub(crate) sums: BTreeMap<ExprId, Vec<Segment>>,
+    pub(crate) roles: BTreeMap<SymId, Role>,
+}
+
+impl Rolled {
+    /// Whether term `k` of the sum `e` is evaluated in a loop (not where it stands).
+    pub(crate) fn in_loop(&self, e: ExprId, k: usize) -> bool {
+        self.sums.get(&e).is_some_and(|segments| {
+            segments
+                .iter()
+                .any(|s| k >= s.start + s.period && k < s.end())
+        })
+    }
+}
+
+/// The segments of at least [`MIN_RUN`] terms of one shape in the sums reachable from
+/// `roots` (through the operands the emission sees: `split`'s groups, not into `given`).
+/// `roles` tells states from other symbols.
+pub(crate) fn sums(
+    pool: &ExprPool,
+    split: &Split,
+    given: &BTreeMap<ExprId, proc_macro2::Ident>,
+    roles: BTreeMap<SymId, Role>,
+    roots: &[ExprId],
+) -> Rolled {
+    let role = |s: SymId| roles.get(&s).copied().unwrap_or(Role::Other);
+    let shaper = Shaper {
+        pool,
+        split,
+        given,
+        role: &role,
+    };
+    let mut sums = BTreeMap::new();
+    let mut seen = std::collections::BTreeSet::new();
+    let mut stack = roots.to_vec();
+    while let Some(n) = stack.pop() {
+        if !seen.insert(n) || given.contains_key(&n) {
+            continue;
+        }
+        match split.get(&n) {
+            Some((group, rest)) => {
+                stack.push(*group);
+                stack.extend(rest.iter().copied());
+            }
+            None => stack.extend(pool.node(n).children()),
+        }
+        let Node::Add(terms) = pool.node(n) else {
+            continue;
+        };
+        if terms.len() < MIN_RUN {
+            continue;
+        }
+        let segments = segments_of(&shaper, &role, terms);
+        if !segments.is_empty() {
+            sums.insert(n, segments);
+        }
+    }
+    Rolled { sums, roles }
+}
+
+/// The segments of a sum's `terms`: from each term, the period whose run of equal blocks
+/// covers the most terms (at least [`MIN_RUN`] terms in at least two blocks).
+fn segments_of(
+    shaper: &Shaper<'_>,
+    role: &dyn Fn(SymId) -> Role,
+    terms: &[ExprId],
+) -> Vec<Segment> {
+    let pool = shaper.pool;
+    // A block's anchor and shape (None: it reads no state, or is too large).
+    let block = |start: usize, period: usize| -> Option<(usize, Vec<i64>)> {
+        let block = terms.get(start..start + period)?;
+        let anchor = block
+            .iter()
+            .flat_map(|&term| pool.free_symbols(term))
+            .filter_map(|s| match role(s) {
+                Role::Value(j) | Role::Rate(j) => Some(j),
+                Role::Other => None,
+            })
+            .min()?;
+        let mut shape = Vec::new();
+        let mut anchored = false;
+        block
+            .iter()
+            .all(|&term| shaper.shape(term, anchor, &mut shape, &mut anchored))
+            .then_some((anchor, shape))
+    };
+    let mut segments = Vec::new();
+    let mut start = 0;
+    while start + MIN_RUN <= terms.len() {
+        let mut best: Option<Segment> = None;
+        for period in 1..=MAX_PERIOD {
+            let Some((a0, shape)) = block(start, period) else {
+                continue;
+            };
+            let Some((a1, next)) = block(start + period, period) else {
+                continue;
+            };
+            if next != shape || a1 <= a0 {
+                continue;
+            }
+            let step = a1 - a0;
+            let mut blocks = 2;
+            let mut last = a1;
+            while let Some((a, sh)) = block(start + blocks * period, period) {
+                if sh != shape || a != last + step {
+                    break;
+                }
+                blocks += 1;
+                last = a;
+            }
+            let segment = Segment {
+                start,
+                period,
+                blocks,
+                anchor: a0,
+                anchor_step: step,
+            };
+            let covered = |s: &Segment| s.end() - s.start;
+            if covered(&segment) >= MIN_RUN && best.is_none_or(|b| covered(&segment) > covered(&b))
+            {
+                best = Some(segment);
+            }
+        }
+        match best {
+            Some(segment) => {
+                start = segment.end();
+                segments.push(segment);
+            }
+            None => start += 1,
+        }
+    }
+    segments
+}
+
 struct Shaper<'a> {
     pool: &'a ExprPool,
     split: &'a Split,
@@ -302,5 +463,52 @@ mod tests {
         // Fifteen writes of one shape are too few.
         let short = &writes[..3 * 15];
         assert!(runs(&pool, &Split::new(), &BTreeMap::new(), &role, short).is_empty());
+    }
+
+    /// A sum of alternating squares and fourth powers of differences along a chain, after
+    /// one odd term: one segment of period 2 from the second term; a sum of too few terms
+    /// has none.
+    #[test]
+    fn alternating_terms_of_a_sum_are_one_segment_of_period_two() {
+        let mut pool = ExprPool::new();
+        let n = 20;
+        let ys: Vec<SymId> = (0..=n).map(|i| pool.new_symbol(&format!("y{i}"))).collect();
+        let leaves: Vec<ExprId> = ys.iter().map(|&y| pool.sym(y)).collect();
+        let mut terms = vec![pool.int(7)];
+        for i in 0..n {
+            let d = pool.sub(leaves[i + 1], leaves[i]);
+            terms.push(pool.powi(d, 2));
+            terms.push(pool.powi(d, 4));
+        }
+        let sum = pool.sum(&terms);
+        let roles: BTreeMap<SymId, Role> = ys
+            .iter()
+            .enumerate()
+            .map(|(j, &y)| (y, Role::Value(j)))
+            .collect();
+        let Node::Add(canonical) = pool.node(sum).clone() else {
+            panic!("a sum")
+        };
+        let rolled = sums(
+            &pool,
+            &Split::new(),
+            &BTreeMap::new(),
+            roles.clone(),
+            &[sum],
+        );
+        let segments = &rolled.sums[&sum];
+        assert_eq!(segments.len(), 1, "{segments:?}");
+        let segment = segments[0];
+        assert_eq!((segment.period, segment.anchor_step), (2, 1));
+        assert!(segment.blocks >= n - 1, "{segment:?}");
+        assert!(rolled.in_loop(sum, segment.start + 2));
+        assert!(!rolled.in_loop(sum, segment.start + 1));
+        assert_eq!(segment.end(), canonical.len().min(segment.end()));
+        let short = pool.sum(&terms[..9]);
+        assert!(
+            sums(&pool, &Split::new(), &BTreeMap::new(), roles, &[short])
+                .sums
+                .is_empty()
+        );
     }
 }

@@ -427,25 +427,6 @@ pub mod loops {
             let y_der_x_2 = y[25];
             let yp_der_x_2 = yp[25];
             let y_der_x_3 = y[26];
-            let y_der_x_4 = y[27];
-            let y_der_x_5 = y[28];
-            let y_der_x_6 = y[29];
-            let y_der_x_7 = y[30];
-            let y_der_x_8 = y[31];
-            let y_der_x_9 = y[32];
-            let y_der_x_10 = y[33];
-            let y_der_x_11 = y[34];
-            let y_der_x_12 = y[35];
-            let y_der_x_13 = y[36];
-            let y_der_x_14 = y[37];
-            let y_der_x_15 = y[38];
-            let y_der_x_16 = y[39];
-            let y_der_x_17 = y[40];
-            let y_der_x_18 = y[41];
-            let y_der_x_19 = y[42];
-            let y_der_x_20 = y[43];
-            let y_der_x_21 = y[44];
-            let y_der_x_22 = y[45];
             let y_der_x_23 = y[46];
             let y_der_x_24 = y[47];
             let yp_der_x_24 = yp[47];
@@ -455,26 +436,6 @@ pub mod loops {
             let t_339 = y_x_23 - y_x_24;
             let t_402 = y_der_x_1 - y_der_x_2;
             let t_407 = y_der_x_2 - y_der_x_3;
-            let t_413 = y_der_x_3 - y_der_x_4;
-            let t_419 = y_der_x_4 - y_der_x_5;
-            let t_425 = y_der_x_5 - y_der_x_6;
-            let t_431 = y_der_x_6 - y_der_x_7;
-            let t_437 = y_der_x_7 - y_der_x_8;
-            let t_443 = y_der_x_8 - y_der_x_9;
-            let t_449 = y_der_x_9 - y_der_x_10;
-            let t_455 = y_der_x_10 - y_der_x_11;
-            let t_461 = y_der_x_11 - y_der_x_12;
-            let t_467 = y_der_x_12 - y_der_x_13;
-            let t_473 = y_der_x_13 - y_der_x_14;
-            let t_479 = y_der_x_14 - y_der_x_15;
-            let t_485 = y_der_x_15 - y_der_x_16;
-            let t_491 = y_der_x_16 - y_der_x_17;
-            let t_497 = y_der_x_17 - y_der_x_18;
-            let t_503 = y_der_x_18 - y_der_x_19;
-            let t_509 = y_der_x_19 - y_der_x_20;
-            let t_515 = y_der_x_20 - y_der_x_21;
-            let t_521 = y_der_x_21 - y_der_x_22;
-            let t_527 = y_der_x_22 - y_der_x_23;
             let t_533 = y_der_x_23 - y_der_x_24;
             let t_618 = (w * t).sin();
             let t_648 = t_181.powi(3);
@@ -489,31 +450,23 @@ pub mod loops {
             out[47] = -F0 * t_618 - k * t_339 - k3 * t_339.powi(3) + d_3 * t_533
                 + m * yp_der_x_24;
             // supplied work
-            out[48] = -y_der_x_24 * F0 * t_618
-                + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407)
-                - 2.0 * y_der_x_3 * (d_1 * t_407 + d_4 * t_413)
-                - 2.0 * y_der_x_4 * (d_1 * t_413 + d_4 * t_419)
-                - 2.0 * y_der_x_5 * (d_1 * t_419 + d_4 * t_425)
-                - 2.0 * y_der_x_6 * (d_1 * t_425 + d_4 * t_431)
-                - 2.0 * y_der_x_7 * (d_1 * t_431 + d_4 * t_437)
-                - 2.0 * y_der_x_8 * (d_1 * t_437 + d_4 * t_443)
-                - 2.0 * y_der_x_9 * (d_1 * t_443 + d_4 * t_449)
-                - 2.0 * y_der_x_10 * (d_1 * t_449 + d_4 * t_455)
-                - 2.0 * y_der_x_11 * (d_1 * t_455 + d_4 * t_461)
-                - 2.0 * y_der_x_12 * (d_1 * t_461 + d_4 * t_467)
-                - 2.0 * y_der_x_13 * (d_1 * t_467 + d_4 * t_473)
-                - 2.0 * y_der_x_14 * (d_1 * t_473 + d_4 * t_479)
-                - 2.0 * y_der_x_15 * (d_1 * t_479 + d_4 * t_485)
-                - 2.0 * y_der_x_16 * (d_1 * t_485 + d_4 * t_491)
-                - 2.0 * y_der_x_17 * (d_1 * t_491 + d_4 * t_497)
-                - 2.0 * y_der_x_18 * (d_1 * t_497 + d_4 * t_503)
-                - 2.0 * y_der_x_19 * (d_1 * t_503 + d_4 * t_509)
-                - 2.0 * y_der_x_20 * (d_1 * t_509 + d_4 * t_515)
-                - 2.0 * y_der_x_21 * (d_1 * t_515 + d_4 * t_521)
-                - 2.0 * y_der_x_22 * (d_1 * t_521 + d_4 * t_527)
-                - 2.0 * y_der_x_23 * (d_1 * t_527 + d_4 * t_533)
-                + d_3 * y_der_x_24 * t_533 + yp_W_supplied;
+            out[48] = {
+                let mut sum = -y_der_x_24 * F0 * t_618
+                    + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
+                    - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        -= 2.0 * y_j_plus_1
+                            * (d_1 * (y_j - y_j_plus_1)
+                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_3 * y_der_x_24 * t_533;
+                sum += yp_W_supplied;
+                sum
+            };
             // kinematic equation of x_1 … kinematic equation of x_24 (24 writes in a loop)
             for row in 0..24 {
                 let y_at_plus_24 = y[row + 24];
@@ -571,243 +524,95 @@ pub mod loops {
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
-            let y_x_4 = y[3];
-            let y_x_5 = y[4];
-            let y_x_6 = y[5];
-            let y_x_7 = y[6];
-            let y_x_8 = y[7];
-            let y_x_9 = y[8];
-            let y_x_10 = y[9];
-            let y_x_11 = y[10];
-            let y_x_12 = y[11];
-            let y_x_13 = y[12];
-            let y_x_14 = y[13];
-            let y_x_15 = y[14];
-            let y_x_16 = y[15];
-            let y_x_17 = y[16];
-            let y_x_18 = y[17];
-            let y_x_19 = y[18];
-            let y_x_20 = y[19];
-            let y_x_21 = y[20];
-            let y_x_22 = y[21];
-            let y_x_23 = y[22];
             let y_x_24 = y[23];
             let y_der_x_1 = y[24];
             let y_der_x_2 = y[25];
             let y_der_x_3 = y[26];
-            let y_der_x_4 = y[27];
-            let y_der_x_5 = y[28];
-            let y_der_x_6 = y[29];
-            let y_der_x_7 = y[30];
-            let y_der_x_8 = y[31];
-            let y_der_x_9 = y[32];
-            let y_der_x_10 = y[33];
-            let y_der_x_11 = y[34];
-            let y_der_x_12 = y[35];
-            let y_der_x_13 = y[36];
-            let y_der_x_14 = y[37];
-            let y_der_x_15 = y[38];
-            let y_der_x_16 = y[39];
-            let y_der_x_17 = y[40];
-            let y_der_x_18 = y[41];
-            let y_der_x_19 = y[42];
-            let y_der_x_20 = y[43];
-            let y_der_x_21 = y[44];
-            let y_der_x_22 = y[45];
             let y_der_x_23 = y[46];
             let y_der_x_24 = y[47];
             let y_W_supplied = y[48];
             let t_57 = 0.5 * m * y_der_x_1.powi(2);
-            let t_60 = 0.5 * m * y_der_x_2.powi(2);
-            let t_66 = 0.5 * m * y_der_x_3.powi(2);
-            let t_71 = 0.5 * m * y_der_x_4.powi(2);
-            let t_76 = 0.5 * m * y_der_x_5.powi(2);
-            let t_81 = 0.5 * m * y_der_x_6.powi(2);
-            let t_86 = 0.5 * m * y_der_x_7.powi(2);
-            let t_91 = 0.5 * m * y_der_x_8.powi(2);
-            let t_96 = 0.5 * m * y_der_x_9.powi(2);
-            let t_101 = 0.5 * m * y_der_x_10.powi(2);
-            let t_106 = 0.5 * m * y_der_x_11.powi(2);
-            let t_111 = 0.5 * m * y_der_x_12.powi(2);
-            let t_116 = 0.5 * m * y_der_x_13.powi(2);
-            let t_121 = 0.5 * m * y_der_x_14.powi(2);
-            let t_126 = 0.5 * m * y_der_x_15.powi(2);
-            let t_131 = 0.5 * m * y_der_x_16.powi(2);
-            let t_136 = 0.5 * m * y_der_x_17.powi(2);
-            let t_141 = 0.5 * m * y_der_x_18.powi(2);
-            let t_146 = 0.5 * m * y_der_x_19.powi(2);
-            let t_151 = 0.5 * m * y_der_x_20.powi(2);
-            let t_156 = 0.5 * m * y_der_x_21.powi(2);
-            let t_161 = 0.5 * m * y_der_x_22.powi(2);
-            let t_166 = 0.5 * m * y_der_x_23.powi(2);
-            let t_171 = 0.5 * m * y_der_x_24.powi(2);
             let t_177 = 0.5 * y_x_1.powi(2) * k;
             let t_181 = y_x_1 - y_x_2;
             let t_182 = t_181.powi(2);
             let t_183 = 0.5 * k * t_182;
             let t_189 = 0.25 * t_181.powi(4) * k3;
             let t_192 = y_x_2 - y_x_3;
-            let t_193 = t_192.powi(2);
-            let t_194 = 0.5 * k * t_193;
+            let t_194 = 0.5 * k * t_192.powi(2);
             let t_196 = 0.25 * k3 * t_192.powi(4);
-            let t_199 = y_x_3 - y_x_4;
-            let t_200 = t_199.powi(2);
-            let t_201 = 0.5 * k * t_200;
-            let t_203 = 0.25 * k3 * t_199.powi(4);
-            let t_206 = y_x_4 - y_x_5;
-            let t_207 = t_206.powi(2);
-            let t_208 = 0.5 * k * t_207;
-            let t_210 = 0.25 * k3 * t_206.powi(4);
-            let t_213 = y_x_5 - y_x_6;
-            let t_214 = t_213.powi(2);
-            let t_215 = 0.5 * k * t_214;
-            let t_217 = 0.25 * k3 * t_213.powi(4);
-            let t_220 = y_x_6 - y_x_7;
-            let t_221 = t_220.powi(2);
-            let t_222 = 0.5 * k * t_221;
-            let t_224 = 0.25 * k3 * t_220.powi(4);
-            let t_227 = y_x_7 - y_x_8;
-            let t_228 = t_227.powi(2);
-            let t_229 = 0.5 * k * t_228;
-            let t_231 = 0.25 * k3 * t_227.powi(4);
-            let t_234 = y_x_8 - y_x_9;
-            let t_235 = t_234.powi(2);
-            let t_236 = 0.5 * k * t_235;
-            let t_238 = 0.25 * k3 * t_234.powi(4);
-            let t_241 = y_x_9 - y_x_10;
-            let t_242 = t_241.powi(2);
-            let t_243 = 0.5 * k * t_242;
-            let t_245 = 0.25 * k3 * t_241.powi(4);
-            let t_248 = y_x_10 - y_x_11;
-            let t_249 = t_248.powi(2);
-            let t_250 = 0.5 * k * t_249;
-            let t_252 = 0.25 * k3 * t_248.powi(4);
-            let t_255 = y_x_11 - y_x_12;
-            let t_256 = t_255.powi(2);
-            let t_257 = 0.5 * k * t_256;
-            let t_259 = 0.25 * k3 * t_255.powi(4);
-            let t_262 = y_x_12 - y_x_13;
-            let t_263 = t_262.powi(2);
-            let t_264 = 0.5 * k * t_263;
-            let t_266 = 0.25 * k3 * t_262.powi(4);
-            let t_269 = y_x_13 - y_x_14;
-            let t_270 = t_269.powi(2);
-            let t_271 = 0.5 * k * t_270;
-            let t_273 = 0.25 * k3 * t_269.powi(4);
-            let t_276 = y_x_14 - y_x_15;
-            let t_277 = t_276.powi(2);
-            let t_278 = 0.5 * k * t_277;
-            let t_280 = 0.25 * k3 * t_276.powi(4);
-            let t_283 = y_x_15 - y_x_16;
-            let t_284 = t_283.powi(2);
-            let t_285 = 0.5 * k * t_284;
-            let t_287 = 0.25 * k3 * t_283.powi(4);
-            let t_290 = y_x_16 - y_x_17;
-            let t_291 = t_290.powi(2);
-            let t_292 = 0.5 * k * t_291;
-            let t_294 = 0.25 * k3 * t_290.powi(4);
-            let t_297 = y_x_17 - y_x_18;
-            let t_298 = t_297.powi(2);
-            let t_299 = 0.5 * k * t_298;
-            let t_301 = 0.25 * k3 * t_297.powi(4);
-            let t_304 = y_x_18 - y_x_19;
-            let t_305 = t_304.powi(2);
-            let t_306 = 0.5 * k * t_305;
-            let t_308 = 0.25 * k3 * t_304.powi(4);
-            let t_311 = y_x_19 - y_x_20;
-            let t_312 = t_311.powi(2);
-            let t_313 = 0.5 * k * t_312;
-            let t_315 = 0.25 * k3 * t_311.powi(4);
-            let t_318 = y_x_20 - y_x_21;
-            let t_319 = t_318.powi(2);
-            let t_320 = 0.5 * k * t_319;
-            let t_322 = 0.25 * k3 * t_318.powi(4);
-            let t_325 = y_x_21 - y_x_22;
-            let t_326 = t_325.powi(2);
-            let t_327 = 0.5 * k * t_326;
-            let t_329 = 0.25 * k3 * t_325.powi(4);
-            let t_332 = y_x_22 - y_x_23;
-            let t_333 = t_332.powi(2);
-            let t_334 = 0.5 * k * t_333;
-            let t_336 = 0.25 * k3 * t_332.powi(4);
-            let t_339 = y_x_23 - y_x_24;
-            let t_340 = t_339.powi(2);
-            let t_341 = 0.5 * k * t_340;
-            let t_343 = 0.25 * k3 * t_339.powi(4);
-            let t_407 = y_der_x_2 - y_der_x_3;
-            let t_413 = y_der_x_3 - y_der_x_4;
-            let t_419 = y_der_x_4 - y_der_x_5;
-            let t_425 = y_der_x_5 - y_der_x_6;
-            let t_431 = y_der_x_6 - y_der_x_7;
-            let t_437 = y_der_x_7 - y_der_x_8;
-            let t_443 = y_der_x_8 - y_der_x_9;
-            let t_449 = y_der_x_9 - y_der_x_10;
-            let t_455 = y_der_x_10 - y_der_x_11;
-            let t_461 = y_der_x_11 - y_der_x_12;
-            let t_467 = y_der_x_12 - y_der_x_13;
-            let t_473 = y_der_x_13 - y_der_x_14;
-            let t_479 = y_der_x_14 - y_der_x_15;
-            let t_485 = y_der_x_15 - y_der_x_16;
-            let t_491 = y_der_x_16 - y_der_x_17;
-            let t_497 = y_der_x_17 - y_der_x_18;
-            let t_503 = y_der_x_18 - y_der_x_19;
-            let t_509 = y_der_x_19 - y_der_x_20;
-            let t_515 = y_der_x_20 - y_der_x_21;
-            let t_521 = y_der_x_21 - y_der_x_22;
-            let t_527 = y_der_x_22 - y_der_x_23;
-            let t_533 = y_der_x_23 - y_der_x_24;
             let t_661 = d_1 * (y_der_x_1 - y_der_x_2);
             // output `tip` [m]: displacement of the last mass
             out[0] = y_x_24;
             // output `stretch` [m^2]: sum of the squared spring stretches
-            out[1] = t_182 + t_193 + t_200 + t_207 + t_214 + t_221 + t_228 + t_235
-                + t_242 + t_249 + t_256 + t_263 + t_270 + t_277 + t_284 + t_291 + t_298
-                + t_305 + t_312 + t_319 + t_326 + t_333 + t_340;
+            out[1] = {
+                let mut sum = t_182;
+                for j in 1..23 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    sum += (y_j - y_j_plus_1).powi(2);
+                }
+                sum
+            };
             // output `energy` [J]: E = Σ ṙ·∂L/∂ṙ − L
-            out[2] = t_57 + t_60 + t_66 + t_71 + t_76 + t_81 + t_86 + t_91 + t_96 + t_101
-                + t_106 + t_111 + t_116 + t_121 + t_126 + t_131 + t_136 + t_141 + t_146
-                + t_151 + t_156 + t_161 + t_166 + t_171 + t_177 + t_183 + t_189 + t_194
-                + t_196 + t_201 + t_203 + t_208 + t_210 + t_215 + t_217 + t_222 + t_224
-                + t_229 + t_231 + t_236 + t_238 + t_243 + t_245 + t_250 + t_252 + t_257
-                + t_259 + t_264 + t_266 + t_271 + t_273 + t_278 + t_280 + t_285 + t_287
-                + t_292 + t_294 + t_299 + t_301 + t_306 + t_308 + t_313 + t_315 + t_320
-                + t_322 + t_327 + t_329 + t_334 + t_336 + t_341 + t_343;
+            out[2] = {
+                let mut sum = t_57;
+                for j in 25..48 {
+                    let y_j = y[j];
+                    sum += 0.5 * m * y_j.powi(2);
+                }
+                sum += t_177;
+                sum += t_183;
+                sum += t_189;
+                sum += t_194;
+                sum += t_196;
+                for j in 2..23 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let t_192 = y_j - y_j_plus_1;
+                    sum += 0.5 * k * t_192.powi(2);
+                    sum += 0.25 * k3 * t_192.powi(4);
+                }
+                sum
+            };
             // output `power` [W]: P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P
-            out[3] = y_der_x_24 * F0 * (w * t).sin()
-                - 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                + 2.0 * y_der_x_2 * (t_661 + d_4 * t_407)
-                + 2.0 * y_der_x_3 * (d_1 * t_407 + d_4 * t_413)
-                + 2.0 * y_der_x_4 * (d_1 * t_413 + d_4 * t_419)
-                + 2.0 * y_der_x_5 * (d_1 * t_419 + d_4 * t_425)
-                + 2.0 * y_der_x_6 * (d_1 * t_425 + d_4 * t_431)
-                + 2.0 * y_der_x_7 * (d_1 * t_431 + d_4 * t_437)
-                + 2.0 * y_der_x_8 * (d_1 * t_437 + d_4 * t_443)
-                + 2.0 * y_der_x_9 * (d_1 * t_443 + d_4 * t_449)
-                + 2.0 * y_der_x_10 * (d_1 * t_449 + d_4 * t_455)
-                + 2.0 * y_der_x_11 * (d_1 * t_455 + d_4 * t_461)
-                + 2.0 * y_der_x_12 * (d_1 * t_461 + d_4 * t_467)
-                + 2.0 * y_der_x_13 * (d_1 * t_467 + d_4 * t_473)
-                + 2.0 * y_der_x_14 * (d_1 * t_473 + d_4 * t_479)
-                + 2.0 * y_der_x_15 * (d_1 * t_479 + d_4 * t_485)
-                + 2.0 * y_der_x_16 * (d_1 * t_485 + d_4 * t_491)
-                + 2.0 * y_der_x_17 * (d_1 * t_491 + d_4 * t_497)
-                + 2.0 * y_der_x_18 * (d_1 * t_497 + d_4 * t_503)
-                + 2.0 * y_der_x_19 * (d_1 * t_503 + d_4 * t_509)
-                + 2.0 * y_der_x_20 * (d_1 * t_509 + d_4 * t_515)
-                + 2.0 * y_der_x_21 * (d_1 * t_515 + d_4 * t_521)
-                + 2.0 * y_der_x_22 * (d_1 * t_521 + d_4 * t_527)
-                + 2.0 * y_der_x_23 * (d_1 * t_527 + d_4 * t_533)
-                + d_0 * y_der_x_24 * t_533;
+            out[3] = {
+                let mut sum = y_der_x_24 * F0 * (w * t).sin()
+                    - 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
+                    + 2.0 * y_der_x_2 * (t_661 + d_4 * (y_der_x_2 - y_der_x_3));
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        += 2.0 * y_j_plus_1
+                            * (d_1 * (y_j - y_j_plus_1)
+                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_0 * y_der_x_24 * (y_der_x_23 - y_der_x_24);
+                sum
+            };
             // output `energy_audit` [J]: E(t) − E(0) − ∫ P dt, zero along exact solutions
-            out[4] = -0.045 * m + t_57 + t_60 + t_66 + t_71 + t_76 + t_81 + t_86 + t_91
-                + t_96 + t_101 + t_106 + t_111 + t_116 + t_121 + t_126 + t_131 + t_136
-                + t_141 + t_146 + t_151 + t_156 + t_161 + t_166 + t_171 + t_177 + t_183
-                + t_189 + t_194 + t_196 + t_201 + t_203 + t_208 + t_210 + t_215 + t_217
-                + t_222 + t_224 + t_229 + t_231 + t_236 + t_238 + t_243 + t_245 + t_250
-                + t_252 + t_257 + t_259 + t_264 + t_266 + t_271 + t_273 + t_278 + t_280
-                + t_285 + t_287 + t_292 + t_294 + t_299 + t_301 + t_306 + t_308 + t_313
-                + t_315 + t_320 + t_322 + t_327 + t_329 + t_334 + t_336 + t_341 + t_343
-                - y_W_supplied;
+            out[4] = {
+                let mut sum = -0.045 * m + t_57;
+                for j in 25..48 {
+                    let y_j = y[j];
+                    sum += 0.5 * m * y_j.powi(2);
+                }
+                sum += t_177;
+                sum += t_183;
+                sum += t_189;
+                sum += t_194;
+                sum += t_196;
+                for j in 2..23 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let t_192 = y_j - y_j_plus_1;
+                    sum += 0.5 * k * t_192.powi(2);
+                    sum += 0.25 * k3 * t_192.powi(4);
+                }
+                sum -= y_W_supplied;
+                sum
+            };
         }
     }
 
@@ -872,25 +677,6 @@ pub mod loops {
             let y_der_x_2 = y[25];
             let yp_der_x_2 = yp[25];
             let y_der_x_3 = y[26];
-            let y_der_x_4 = y[27];
-            let y_der_x_5 = y[28];
-            let y_der_x_6 = y[29];
-            let y_der_x_7 = y[30];
-            let y_der_x_8 = y[31];
-            let y_der_x_9 = y[32];
-            let y_der_x_10 = y[33];
-            let y_der_x_11 = y[34];
-            let y_der_x_12 = y[35];
-            let y_der_x_13 = y[36];
-            let y_der_x_14 = y[37];
-            let y_der_x_15 = y[38];
-            let y_der_x_16 = y[39];
-            let y_der_x_17 = y[40];
-            let y_der_x_18 = y[41];
-            let y_der_x_19 = y[42];
-            let y_der_x_20 = y[43];
-            let y_der_x_21 = y[44];
-            let y_der_x_22 = y[45];
             let y_der_x_23 = y[46];
             let y_der_x_24 = y[47];
             let yp_der_x_24 = yp[47];
@@ -901,26 +687,6 @@ pub mod loops {
             let t_339 = y_x_23 - y_x_24;
             let t_402 = y_der_x_1 - y_der_x_2;
             let t_407 = y_der_x_2 - y_der_x_3;
-            let t_413 = y_der_x_3 - y_der_x_4;
-            let t_419 = y_der_x_4 - y_der_x_5;
-            let t_425 = y_der_x_5 - y_der_x_6;
-            let t_431 = y_der_x_6 - y_der_x_7;
-            let t_437 = y_der_x_7 - y_der_x_8;
-            let t_443 = y_der_x_8 - y_der_x_9;
-            let t_449 = y_der_x_9 - y_der_x_10;
-            let t_455 = y_der_x_10 - y_der_x_11;
-            let t_461 = y_der_x_11 - y_der_x_12;
-            let t_467 = y_der_x_12 - y_der_x_13;
-            let t_473 = y_der_x_13 - y_der_x_14;
-            let t_479 = y_der_x_14 - y_der_x_15;
-            let t_485 = y_der_x_15 - y_der_x_16;
-            let t_491 = y_der_x_16 - y_der_x_17;
-            let t_497 = y_der_x_17 - y_der_x_18;
-            let t_503 = y_der_x_18 - y_der_x_19;
-            let t_509 = y_der_x_19 - y_der_x_20;
-            let t_515 = y_der_x_20 - y_der_x_21;
-            let t_521 = y_der_x_21 - y_der_x_22;
-            let t_527 = y_der_x_22 - y_der_x_23;
             let t_533 = y_der_x_23 - y_der_x_24;
             let t_618 = (w * t).sin();
             let t_648 = t_181.powi(3);
@@ -942,31 +708,23 @@ pub mod loops {
             // equation of motion of x_24
             out[47] = t_1163 - k * t_339 - k3 * t_339.powi(3) + t_1159 + m * yp_der_x_24;
             // supplied work
-            out[48] = -y_der_x_24 * F0 * t_618
-                + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407)
-                - 2.0 * y_der_x_3 * (d_1 * t_407 + d_4 * t_413)
-                - 2.0 * y_der_x_4 * (d_1 * t_413 + d_4 * t_419)
-                - 2.0 * y_der_x_5 * (d_1 * t_419 + d_4 * t_425)
-                - 2.0 * y_der_x_6 * (d_1 * t_425 + d_4 * t_431)
-                - 2.0 * y_der_x_7 * (d_1 * t_431 + d_4 * t_437)
-                - 2.0 * y_der_x_8 * (d_1 * t_437 + d_4 * t_443)
-                - 2.0 * y_der_x_9 * (d_1 * t_443 + d_4 * t_449)
-                - 2.0 * y_der_x_10 * (d_1 * t_449 + d_4 * t_455)
-                - 2.0 * y_der_x_11 * (d_1 * t_455 + d_4 * t_461)
-                - 2.0 * y_der_x_12 * (d_1 * t_461 + d_4 * t_467)
-                - 2.0 * y_der_x_13 * (d_1 * t_467 + d_4 * t_473)
-                - 2.0 * y_der_x_14 * (d_1 * t_473 + d_4 * t_479)
-                - 2.0 * y_der_x_15 * (d_1 * t_479 + d_4 * t_485)
-                - 2.0 * y_der_x_16 * (d_1 * t_485 + d_4 * t_491)
-                - 2.0 * y_der_x_17 * (d_1 * t_491 + d_4 * t_497)
-                - 2.0 * y_der_x_18 * (d_1 * t_497 + d_4 * t_503)
-                - 2.0 * y_der_x_19 * (d_1 * t_503 + d_4 * t_509)
-                - 2.0 * y_der_x_20 * (d_1 * t_509 + d_4 * t_515)
-                - 2.0 * y_der_x_21 * (d_1 * t_515 + d_4 * t_521)
-                - 2.0 * y_der_x_22 * (d_1 * t_521 + d_4 * t_527)
-                - 2.0 * y_der_x_23 * (d_1 * t_527 + d_4 * t_533)
-                + d_3 * y_der_x_24 * t_533 + yp_W_supplied;
+            out[48] = {
+                let mut sum = -y_der_x_24 * F0 * t_618
+                    + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
+                    - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        -= 2.0 * y_j_plus_1
+                            * (d_1 * (y_j - y_j_plus_1)
+                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_3 * y_der_x_24 * t_533;
+                sum += yp_W_supplied;
+                sum
+            };
             // kinematic equation of x_1 … kinematic equation of x_24 (24 writes in a loop)
             for row in 0..24 {
                 let y_at_plus_24 = y[row + 24];
