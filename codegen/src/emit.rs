@@ -365,8 +365,12 @@ impl Emitter<'_> {
             states.extend(quote! { let #local = #slice[#index]; });
             symbols.insert(s, local);
         }
+        // The loop's terms are evaluated whole: a sum inside the pattern, rolled where the
+        // pattern stands, is written over the pattern's own states and would not shift.
+        let unrolled = Rolled::default();
         let context = Context {
             namer: &namer,
+            rolled: &unrolled,
             ..self.context
         };
         let (emitter, temporaries) = prepare(

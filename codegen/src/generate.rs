@@ -187,8 +187,6 @@ struct FunctionLowering {
     values: Vec<TokenStream>,
     symbols: BTreeMap<SymId, Ident>,
     namer: Namer,
-    /// The sums evaluated partly in loops.
-    rolled: reroll::Rolled,
 }
 
 /// The writes into one output of a generated function.
@@ -474,7 +472,6 @@ impl<'a> Generator<'a> {
             values: lowered.roots,
             symbols,
             namer,
-            rolled,
         }
     }
 
@@ -612,7 +609,9 @@ impl<'a> Generator<'a> {
         }
         let context = emit::Context {
             split,
-            rolled: &function.rolled,
+            // Inside the loop every state is counted from the anchor: a sum rolled for the
+            // first write (its loops over that write's own states) must not be rolled here.
+            rolled: &reroll::Rolled::default(),
             namer: &namer,
         };
         let lowered = emit::lower(pool, &[first.expr], &symbols, given, context, Named::Given);

@@ -217,6 +217,30 @@ fn loops_code_is_the_committed_file() {
     );
 }
 
+/// The code generated for `tests/data/window.lm` (each of 60 masses coupled to the 17 after
+/// it): the interior equations of motion are one loop whose body has a sum over the window,
+/// written out term by term (a sum rolled where it stands counts its states from the first
+/// write's and would not shift with the loop). The committed file
+/// `tests/generated/window.rs` is compiled and compared with the interpreter by
+/// `models/tests/loops.rs`.
+fn window_code() -> String {
+    let source = include_str!("data/window.lm");
+    let system = model_dsl::compile(source, &model_dsl::DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("window.lm compiles: {}", d[0].message));
+    let options = GenerateOptions {
+        source_path: "codegen/tests/data/window.lm".to_owned(),
+    };
+    generate(&system, &options).expect("the window model generates")
+}
+
+#[test]
+fn window_code_is_the_committed_file() {
+    assert_committed(
+        &window_code(),
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/generated/window.rs"),
+    );
+}
+
 /// The interior equations and Jacobian entries of the chain repeat one shape along the
 /// chain: each such run is one loop, the boundary masses and the dense rows stay unrolled
 /// statements with their comments. (That the loops compute what the statements would is

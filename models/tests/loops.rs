@@ -2,15 +2,18 @@
 //! of 24 masses whose interior equations and Jacobian entries the generator writes as loops;
 //! committed by the codegen tests as `codegen/tests/generated/loops.rs`) compiles and agrees
 //! with the interpreter, which evaluates every equation on its own, and with finite
-//! differences; its split G = S + U Wᵀ is its G; both run to the same solution.
+//! differences; its split G = S + U Wᵀ is its G; both run to the same solution. The same for
+//! `codegen/tests/data/window.lm`, whose looped equations each hold a sum over a window of
+//! 17 masses.
 
 mod common;
 
 mod generated {
     include!("../../codegen/tests/generated/loops.rs");
+    include!("../../codegen/tests/generated/window.rs");
 }
 
-use generated::loops;
+use generated::{loops, window};
 use model_dsl::DeriveOptions;
 use models::interpreted::InterpretedModel;
 use models::run::{RunSettings, simulate};
@@ -73,4 +76,15 @@ fn compiled_and_interpreted_runs_agree() {
     // The chain moves: the first mass starts at 0.3 m/s.
     let tip = a.column("tip").expect("the output tip");
     assert!(tip.iter().any(|&x| x.abs() > 1e-6), "{tip:?}");
+}
+
+/// Each looped equation of motion of the window chain has sums over the 17 masses before and
+/// after its own: they are evaluated for every row of the loop, not for its first.
+#[test]
+fn looped_equations_with_sums_agree_with_the_interpreter() {
+    let source = include_str!("../../codegen/tests/data/window.lm");
+    let system = model_dsl::compile(source, &DeriveOptions::default()).expect("the model derives");
+    let reference = InterpretedModel::new(&system);
+    let compiled = window::Model::new();
+    common::compare_with_reference("window", &compiled, &reference, 3, 13);
 }
