@@ -39,6 +39,58 @@ pub struct DeriveOptions {
     pub overrides: Vec<(String, f64)>,
 }
 
+/// The energies of a model and its dissipation function, each the sum of the terms of its
+/// kind in the order written (0 when there are none).
+#[derive(Clone, Copy, Debug)]
+struct Energies {
+    /// T.
+    kinetic: ExprId,
+    /// V.
+    potential: ExprId,
+    /// W_m.
+    magnetic: ExprId,
+    /// W_e.
+    electric: ExprId,
+    /// The Rayleigh dissipation function F.
+    dissipation: ExprId,
+}
+
+impl Energies {
+    /// Lowers every energy term in the order written, then sums them by kind.
+    fn lower(low: &mut Lowering<'_>, model: &ResolvedModel) -> Energies {
+        let mut kinetic = Vec::new();
+        let mut potential = Vec::new();
+        let mut magnetic = Vec::new();
+        let mut electric = Vec::new();
+        let mut dissipation = Vec::new();
+        for term in &model.energies {
+            let e = low.lower(&term.expr);
+            match term.kind {
+                EnergyKind::Kinetic => kinetic.push(e),
+                EnergyKind::Potential => potential.push(e),
+                EnergyKind::Magnetic => magnetic.push(e),
+                EnergyKind::Electric => electric.push(e),
+                EnergyKind::Dissipation => dissipation.push(e),
+            }
+        }
+        let pool = &mut low.pool;
+        Energies {
+            kinetic: pool.sum(&kinetic),
+            potential: pool.sum(&potential),
+            magnetic: pool.sum(&magnetic),
+            electric: pool.sum(&electric),
+            dissipation: pool.sum(&dissipation),
+        }
+    }
+
+    /// L = T − V + W_m − W_e.
+    fn lagrangian(&self, pool: &mut ExprPool) -> ExprId {
+        let a = pool.sub(self.kinetic, self.potential);
+        let b = pool.add(a, self.magnetic);
+        pool.sub(b, self.electric)
+    }
+}
+
 /// One Lagrange–Maxwell equation before it becomes a residual.
 struct CoordEquation {
     equation: ExprId,
@@ -173,34 +225,13 @@ fn apply_overrides(
 fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
     let mut low = Lowering::new(model, options.modes);
 
-    // The energies and the dissipation function.
-    let mut kinds: BTreeMap<u8, Vec<ExprId>> = BTreeMap::new();
-    for term in &model.energies {
-        let e = low.lower(&term.expr);
-        let key = match term.kind {
-            EnergyKind::Kinetic => 0,
-            EnergyKind::Potential => 1,
-            EnergyKind::Magnetic => 2,
-            EnergyKind::Electric => 3,
-            EnergyKind::Dissipation => 4,
-        };
-        kinds.entry(key).or_default().push(e);
-    }
-    let mut total = |low: &mut Lowering<'_>, key: u8| -> ExprId {
-        let terms = kinds.remove(&key).unwrap_or_default();
-        low.pool.sum(&terms)
-    };
-    let kinetic = total(&mut low, 0);
-    let potential = total(&mut low, 1);
-    let magnetic = total(&mut low, 2);
-    let electric = total(&mut low, 3);
-    let dissipation = total(&mut low, 4);
-    let lagrangian = {
-        let p = &mut low.pool;
-        let a = p.sub(kinetic, potential);
-        let b = p.add(a, magnetic);
-        p.sub(b, electric)
-    };
+    let energies = Energies::lower(&mut low, model);
+    let Energies {
+        potential,
+        dissipation,
+        ..
+    } = energies;
+    let lagrangian = energies.lagrangian(&mut low.pool);
     let has_lagrangian = !model.energies.is_empty();
 
     // Generalised forces and voltages, per coordinate.
