@@ -12,16 +12,25 @@
 //! `state`s and `algebraic`s follow with their `equation`s, and the compiler adds the supplied
 //! work W (W′ = P) so that the energy balance can be audited: E − E(0) − W = 0 along solutions,
 //! with E = Σ ṙ·∂L/∂ṙ − L and P = Σ Q_r·ṙ − Σ ṙ·∂F/∂ṙ − ∂L/∂t.
+//!
+//! The phases, in the order `derive_model` runs them: the energies by kind and the
+//! Lagrange–Maxwell equations ([`Equations`], here); the form of each coordinate
+//! ([`CoordinateForms`], here); the state layout (`layout`); the rate coefficients of the
+//! Lagrange–Maxwell rows (here); the user states; the energy audit (`audit`); the events
+//! (`events`); the checks of outputs and counts, and the checks of the assembled system
+//! (`checks`).
 
 use std::collections::BTreeMap;
 
 use crate::diagnostics::{Diagnostic, Label, Span};
 use crate::expr::{ExprId, ExprPool, SymId};
+use crate::mechanics::layout::Layout;
 use crate::mechanics::lower::{CoordClass, CoordSyms, Lowering};
 use crate::mechanics::system::{
-    Checks, EquationKind, StateRole, SysEquation, SysEvent, SysOutput, SysParam, SysState, System,
+    Checks, EquationKind, StateRole, SysEvent, SysOutput, SysParam, System,
 };
-use crate::resolve::{EnergyKind, ResetTarget, ResolvedModel};
+use crate::mechanics::{audit, events};
+use crate::resolve::{EnergyKind, ResolvedModel};
 
 /// Choices made when deriving a model.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -42,17 +51,17 @@ pub struct DeriveOptions {
 /// The energies of a model and its dissipation function, each the sum of the terms of its
 /// kind in the order written (0 when there are none).
 #[derive(Clone, Copy, Debug)]
-struct Energies {
+pub(crate) struct Energies {
     /// T.
-    kinetic: ExprId,
+    pub(crate) kinetic: ExprId,
     /// V.
-    potential: ExprId,
+    pub(crate) potential: ExprId,
     /// W_m.
-    magnetic: ExprId,
+    pub(crate) magnetic: ExprId,
     /// W_e.
-    electric: ExprId,
+    pub(crate) electric: ExprId,
     /// The Rayleigh dissipation function F.
-    dissipation: ExprId,
+    pub(crate) dissipation: ExprId,
 }
 
 impl Energies {
@@ -89,6 +98,16 @@ impl Energies {
         let b = pool.add(a, self.magnetic);
         pool.sub(b, self.electric)
     }
+}
+
+/// The form each coordinate takes in the first-order system, by coordinate (the input of
+/// [`Layout::coordinates`]).
+pub(crate) struct CoordinateForms {
+    /// Without inertia (∂²L/∂ṙ² ≡ 0): the coordinate is one state, first order.
+    pub(crate) first_order: Vec<bool>,
+    /// A charge with inertia that appears only through its current: the current alone is a
+    /// state.
+    pub(crate) cyclic: Vec<bool>,
 }
 
 /// One Lagrange–Maxwell equation before it becomes a residual.
@@ -221,651 +240,229 @@ fn apply_overrides(
     }
 }
 
-/// The derivation proper.
+/// The derivation proper: the phases in order, each taking the typed outputs of earlier ones.
+///
+/// The order of the calls is the order in which expressions and symbols enter the pool, which
+/// decides the canonical order of terms and so the printed equations and the generated code:
+/// a phase may not move before one that precedes it here.
 fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
     let mut low = Lowering::new(model, options.modes);
-
-    let energies = Energies::lower(&mut low, model);
-    let Energies {
-        potential,
-        dissipation,
-        ..
-    } = energies;
-    let lagrangian = energies.lagrangian(&mut low.pool);
-    let has_lagrangian = !model.energies.is_empty();
-
-    // Generalised forces and voltages, per coordinate.
-    let n_coords = low.coords.len();
-    let mut sources: Vec<Vec<ExprId>> = vec![Vec::new(); n_coords];
-    for g in model.forces.iter().chain(model.voltages.iter()) {
-        let e = low.lower(&g.expr);
-        let c = low.coord_of_decl[g.coord];
-        sources[c].push(e);
-    }
-    let sources: Vec<ExprId> = sources.iter().map(|s| low.pool.sum(s)).collect();
-
-    // User equations and outputs are lowered before the cyclic test, which must see them.
-    let user_equations: Vec<ExprId> = model
-        .equations
-        .iter()
-        .map(|eq| {
-            let lhs = low.lower(&eq.lhs);
-            let rhs = low.lower(&eq.rhs);
-            low.pool.sub(lhs, rhs)
-        })
-        .collect();
-    let user_outputs: Vec<ExprId> = model.outputs.iter().map(|o| low.lower(&o.expr)).collect();
-
-    // The Lagrange–Maxwell equation of every coordinate.
-    let mut coord_equations = Vec::with_capacity(n_coords);
-    for (c, &source) in sources.iter().enumerate() {
-        let (pos, vel) = (low.coords[c].pos, low.coords[c].vel);
-        let momentum = low.pool.diff(lagrangian, vel);
-        let d_momentum = low.time_derivative(momentum);
-        let d_pos = low.pool.diff(lagrangian, pos);
-        let d_diss = low.pool.diff(dissipation, vel);
-        let p = &mut low.pool;
-        let a = p.sub(d_momentum, d_pos);
-        let b = p.add(a, d_diss);
-        let equation = p.sub(b, source);
-        coord_equations.push(CoordEquation {
-            equation,
-            source,
-            momentum,
-        });
-    }
-
-    // A coordinate whose rate has no quadratic term in T + W_m (∂²L/∂ṙ² ≡ 0) has no inertia:
-    // its Lagrange–Maxwell equation is first order in it (an RC loop, a massless node). Its
-    // row of the mass matrix must then vanish too, or the matrix is indefinite.
+    let eqs = Equations::derive(&mut low, model);
+    // The errors of lowering the energies, forces, voltages, equations and outputs.
     let mut diagnostics = std::mem::take(&mut low.diagnostics);
-    let first_order = first_order_coordinates(&mut low, model, &coord_equations, &mut diagnostics);
+    let forms = CoordinateForms::classify(&mut low, model, &eqs, &mut diagnostics);
+    let mut layout = Layout::coordinates(
+        &mut low,
+        model,
+        &forms,
+        &eqs.all_equations(),
+        &mut diagnostics,
+    );
+    fill_lagrange_equations(&mut low, &mut layout, &eqs.coords);
+    layout.user_states(&mut low, model, &eqs.user_equations);
+    let mut outputs = user_outputs(model, &eqs.user_outputs);
+    let checks = if model.energies.is_empty() || options.no_audit {
+        Checks::default()
+    } else {
+        audit::energy_audit(&mut low, &eqs, &mut layout, &mut outputs)
+    };
+    let mut events = events::events(&mut low, model, &layout.states, &mut diagnostics);
+    audit::work_jumps(&mut low, checks.energy, &layout.states, &mut events);
+    output_rate_checks(&low, model, &eqs.user_outputs, &layout, &mut diagnostics);
+    if diagnostics.is_empty() {
+        count_check(model, &layout, &mut diagnostics);
+    }
+    if !diagnostics.is_empty() {
+        return Err(diagnostics);
+    }
+    let mut system = assemble(low, model, options, layout, outputs, checks, events);
+    // Resolution keeps user names apart from the automatic ones; a clash here is a bug.
+    if let Err(bug) = system.verify() {
+        return Err(vec![Diagnostic::error(
+            format!("{bug} (a bug in `model-dsl`)"),
+            model.name_span,
+            "in this model",
+        )]);
+    }
+    crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
+    crate::mechanics::checks::index_one_checks(&mut system, model)?;
+    crate::mechanics::checks::natural_frequencies(&mut system, eqs.energies.potential);
+    Ok(system)
+}
 
-    // A charge is cyclic when the charge itself appears nowhere.
-    let mut everything: Vec<ExprId> = vec![lagrangian, dissipation];
-    everything.extend(&sources);
-    everything.extend(&user_equations);
-    everything.extend(&user_outputs);
-    everything.extend(coord_equations.iter().map(|c| c.equation));
-    let mentioned = mentioned_symbols(&low.pool, &everything);
-    let cyclic: Vec<bool> = (0..n_coords)
-        .map(|c| {
-            low.coords[c].kind == CoordClass::Charge
-                && !first_order[c]
-                && !mentioned[low.coords[c].pos.index()]
-        })
-        .collect();
+/// The Lagrange–Maxwell phase: everything of the model lowered into the pool that the layout
+/// and the later passes read, and d/dt(∂L/∂ṙ) − ∂L/∂r + ∂F/∂ṙ − Q_r for every coordinate.
+///
+/// Invariants: `sources` and `coords` are indexed by coordinate (`Lowering::coords`);
+/// `user_equations` and `user_outputs` follow `model.equations` and `model.outputs`. The user
+/// equations and outputs are lowered here, before any state is laid out, because whether a
+/// charge is cyclic depends on them.
+pub(crate) struct Equations {
+    /// The energies and the dissipation function.
+    pub(crate) energies: Energies,
+    /// L = T − V + W_m − W_e.
+    pub(crate) lagrangian: ExprId,
+    /// The generalised force (or source voltage) Q_r of each coordinate.
+    pub(crate) sources: Vec<ExprId>,
+    /// The residual lhs − rhs of each user `equation`.
+    pub(crate) user_equations: Vec<ExprId>,
+    /// The expression of each user `output`.
+    pub(crate) user_outputs: Vec<ExprId>,
+    /// The Lagrange–Maxwell equation of each coordinate.
+    coords: Vec<CoordEquation>,
+}
 
-    // Diagnose coordinates whose equation is empty (they appear in nothing).
-    for (c, ce) in coord_equations.iter().enumerate() {
-        if low.pool.is_zero(ce.equation) {
-            let coord = &low.coords[c];
-            diagnostics.push(Diagnostic {
-                message: format!("coordinate `{}` has no equation", coord.name),
-                primary: Label {
-                    span: coord.span,
-                    message: "its Lagrange–Maxwell equation is identically zero".to_string(),
-                },
-                secondary: Vec::new(),
-                notes: vec![
-                    "the coordinate appears in no energy, dissipation function, force or voltage"
-                        .to_string(),
-                ],
-                help: Some("remove it, or give it an energy term".to_string()),
+impl Equations {
+    /// Lowers the energies, the forces and voltages, the user equations and outputs (in this
+    /// order), then forms the Lagrange–Maxwell equation of every coordinate.
+    fn derive(low: &mut Lowering<'_>, model: &ResolvedModel) -> Equations {
+        let energies = Energies::lower(low, model);
+        let lagrangian = energies.lagrangian(&mut low.pool);
+        // Generalised forces and voltages, per coordinate.
+        let mut sources: Vec<Vec<ExprId>> = vec![Vec::new(); low.coords.len()];
+        for g in model.forces.iter().chain(model.voltages.iter()) {
+            let e = low.lower(&g.expr);
+            let c = low.coord_of_decl[g.coord];
+            sources[c].push(e);
+        }
+        let sources: Vec<ExprId> = sources.iter().map(|s| low.pool.sum(s)).collect();
+        let user_equations: Vec<ExprId> = model
+            .equations
+            .iter()
+            .map(|eq| {
+                let lhs = low.lower(&eq.lhs);
+                let rhs = low.lower(&eq.rhs);
+                low.pool.sub(lhs, rhs)
+            })
+            .collect();
+        let user_outputs: Vec<ExprId> = model.outputs.iter().map(|o| low.lower(&o.expr)).collect();
+        let mut coords = Vec::with_capacity(sources.len());
+        for (c, &source) in sources.iter().enumerate() {
+            let (pos, vel) = (low.coords[c].pos, low.coords[c].vel);
+            let momentum = low.pool.diff(lagrangian, vel);
+            let d_momentum = low.time_derivative(momentum);
+            let d_pos = low.pool.diff(lagrangian, pos);
+            let d_diss = low.pool.diff(energies.dissipation, vel);
+            let p = &mut low.pool;
+            let a = p.sub(d_momentum, d_pos);
+            let b = p.add(a, d_diss);
+            let equation = p.sub(b, source);
+            coords.push(CoordEquation {
+                equation,
+                source,
+                momentum,
             });
         }
-    }
-
-    // The states, in the order: positions, velocities, capacitor charges, currents, user
-    // states, algebraic unknowns, supplied work.
-    let mut states: Vec<SysState> = Vec::new();
-    let mut equations: Vec<SysEquation> = Vec::new();
-    let mut init_map: BTreeMap<SymId, ExprId> = BTreeMap::new();
-    let mechanical: Vec<usize> = (0..n_coords)
-        .filter(|&c| low.coords[c].kind != CoordClass::Charge && !first_order[c])
-        .collect();
-    let charges: Vec<usize> = (0..n_coords)
-        .filter(|&c| low.coords[c].kind == CoordClass::Charge && !first_order[c])
-        .collect();
-    let first_order_coords: Vec<usize> = (0..n_coords).filter(|&c| first_order[c]).collect();
-    let mut velocity_state = vec![usize::MAX; n_coords];
-
-    // Initial values of declared coordinates (modal coordinates start at zero).
-    let mut init_pos = vec![None; n_coords];
-    let mut init_vel = vec![None; n_coords];
-    for (i, decl) in model.coords.iter().enumerate() {
-        let c = low.coord_of_decl[i];
-        init_pos[c] = Some(low.lower(&decl.init));
-        init_vel[c] = Some(low.lower(&decl.init_rate));
-    }
-    let zero = low.pool.zero();
-
-    let kinematic = |low: &mut Lowering<'_>,
-                     c: usize,
-                     role: StateRole,
-                     states: &mut Vec<SysState>,
-                     equations: &mut Vec<SysEquation>,
-                     init: ExprId| {
-        let coord = low.coords[c].clone();
-        let yp = low.pool.new_symbol(&format!("{}'", coord.name));
-        let yp_e = low.pool.sym(yp);
-        let vel = low.pool.sym(coord.vel);
-        let residual = low.pool.sub(yp_e, vel);
-        states.push(SysState {
-            name: coord.name.clone(),
-            coordinate: coord.name.clone(),
-            role,
-            unit: coord.unit.clone(),
-            differential: true,
-            y: coord.pos,
-            yp,
-            init,
-        });
-        let zero = low.pool.zero();
-        equations.push(SysEquation {
-            name: format!("kinematic equation of {}", coord.name),
-            kind: EquationKind::Kinematic,
-            residual,
-            rates: vec![(states.len() - 1, low.pool.one())],
-            rest: low.pool.neg(vel),
-            source: zero,
-        });
-    };
-
-    for &c in &mechanical {
-        let init = init_pos[c].unwrap_or(zero);
-        init_map.insert(low.coords[c].pos, init);
-        kinematic(
-            &mut low,
-            c,
-            StateRole::Position,
-            &mut states,
-            &mut equations,
-            init,
-        );
-    }
-    let mut dynamic_rows: Vec<(usize, usize)> = Vec::new(); // (equation index, coordinate)
-    let mut push_dynamic = |low: &mut Lowering<'_>,
-                            c: usize,
-                            role: StateRole,
-                            states: &mut Vec<SysState>,
-                            equations: &mut Vec<SysEquation>,
-                            init_map: &mut BTreeMap<SymId, ExprId>,
-                            velocity_state: &mut Vec<usize>,
-                            init: ExprId| {
-        let coord = low.coords[c].clone();
-        let unit = match coord.kind {
-            CoordClass::Charge => "A".to_string(),
-            _ => rate_unit(&coord.unit),
-        };
-        velocity_state[c] = states.len();
-        init_map.insert(coord.vel, init);
-        states.push(SysState {
-            name: format!("der({})", coord.name),
-            coordinate: coord.name.clone(),
-            role,
-            unit,
-            differential: true,
-            y: coord.vel,
-            yp: coord.acc,
-            init,
-        });
-        let (kind, name) = lagrange_equation(&coord, "");
-        dynamic_rows.push((equations.len(), c));
-        let zero = low.pool.zero();
-        equations.push(SysEquation {
-            name,
-            kind,
-            residual: zero,
-            rates: Vec::new(),
-            rest: zero,
-            source: zero,
-        });
-    };
-    for &c in &mechanical {
-        let init = init_vel[c].unwrap_or(zero);
-        push_dynamic(
-            &mut low,
-            c,
-            StateRole::Velocity,
-            &mut states,
-            &mut equations,
-            &mut init_map,
-            &mut velocity_state,
-            init,
-        );
-    }
-    for &c in &charges {
-        if !cyclic[c] {
-            let init = init_pos[c].unwrap_or(zero);
-            init_map.insert(low.coords[c].pos, init);
-            kinematic(
-                &mut low,
-                c,
-                StateRole::Charge,
-                &mut states,
-                &mut equations,
-                init,
-            );
-        }
-    }
-    for &c in &charges {
-        let init = init_vel[c].unwrap_or(zero);
-        push_dynamic(
-            &mut low,
-            c,
-            StateRole::Current,
-            &mut states,
-            &mut equations,
-            &mut init_map,
-            &mut velocity_state,
-            init,
-        );
-    }
-
-    // Coordinates without inertia: the coordinate is the state and its rate the state's y′
-    // (the rate symbol itself), with the coordinate's own equation, first order in it. When
-    // the rate appears in no equation at all (a capacitor divider without resistance), the
-    // coordinate is an algebraic unknown instead.
-    let in_equations: Vec<ExprId> = coord_equations
-        .iter()
-        .map(|ce| ce.equation)
-        .chain(user_equations.iter().copied())
-        .collect();
-    let in_equations = mentioned_symbols(&low.pool, &in_equations);
-    let rate_appears = |low: &Lowering<'_>, c: usize| in_equations[low.coords[c].vel.index()];
-    let mut first_order_rows: Vec<(usize, usize)> = Vec::new();
-    for &c in &first_order_coords {
-        let coord = low.coords[c].clone();
-        let init = init_pos[c].unwrap_or(zero);
-        init_map.insert(coord.pos, init);
-        let differential = rate_appears(&low, c);
-        let yp = if differential {
-            coord.vel
-        } else {
-            low.pool.new_symbol(&format!("{}'", coord.name))
-        };
-        if init_vel[c].is_some_and(|v| !low.pool.is_zero(v)) {
-            diagnostics.push(Diagnostic {
-                message: format!("`initial der({})` is given, but `{}` has no inertia", coord.name, coord.name),
-                primary: Label {
-                    span: coord.span,
-                    message: "a coordinate without kinetic or magnetic energy in its rate".to_string(),
-                },
-                secondary: Vec::new(),
-                notes: vec![format!(
-                    "the equation of `{}` is first order: its initial rate follows from it (an RC loop switched on at t = 0 starts with i = U/R)",
-                    coord.name
-                )],
-                help: Some(format!(
-                    "remove `initial der({})`, or give `{}` an inertia (a kinetic or magnetic energy quadratic in its rate)",
-                    coord.name, coord.name
-                )),
-            });
-        }
-        states.push(SysState {
-            name: coord.name.clone(),
-            coordinate: coord.name.clone(),
-            role: StateRole::FirstOrder,
-            unit: match coord.kind {
-                CoordClass::Charge => "C".to_string(),
-                _ => coord.unit.clone(),
-            },
-            differential,
-            y: coord.pos,
-            yp,
-            init,
-        });
-        let (kind, name) = lagrange_equation(&coord, " (first order)");
-        first_order_rows.push((equations.len(), c));
-        equations.push(SysEquation {
-            name,
-            kind,
-            residual: zero,
-            rates: Vec::new(),
-            rest: zero,
-            source: zero,
-        });
-    }
-    // The rate of a differential first-order coordinate is the y′ of its state.
-    let mut rate_state: Vec<(usize, SymId)> = Vec::new(); // (state index, rate symbol)
-    for (s, state) in states.iter().enumerate() {
-        if state.role == StateRole::FirstOrder && state.differential {
-            rate_state.push((s, state.yp));
+        Equations {
+            energies,
+            lagrangian,
+            sources,
+            user_equations,
+            user_outputs,
+            coords,
         }
     }
 
-    // Fill in the dynamic equations: residual, rate coefficients, remaining terms.
-    let accelerations: BTreeMap<SymId, ExprId> =
-        (0..n_coords).map(|c| (low.coords[c].acc, zero)).collect();
-    // One substitution for all equations, so that a subexpression they share (the tip
-    // acceleration of a beam, in every modal equation) is substituted once.
-    dynamic_rows.extend(&first_order_rows);
-    let dynamic_equations: Vec<ExprId> = dynamic_rows
-        .iter()
-        .map(|&(_, c)| coord_equations[c].equation)
-        .collect();
-    let without_rates_all = low.pool.subst_all(&dynamic_equations, &accelerations);
-    // The rates of first-order coordinates are collected too where an equation is affine in
-    // them (a Rayleigh dissipation function is quadratic in the rates); otherwise they stay
-    // in the remaining terms.
-    let first_order_rates: BTreeMap<SymId, ExprId> =
-        rate_state.iter().map(|&(_, yp)| (yp, zero)).collect();
-    // The velocity state of each acceleration symbol, and the first-order state of each rate
-    // symbol, so that an equation's coefficients are found from the symbols it mentions
-    // (a few in a chain), not by trying every coordinate.
-    let mut state_of_acceleration = vec![None; low.pool.n_symbols()];
-    for (c, &state) in velocity_state.iter().enumerate() {
-        if state != usize::MAX {
-            state_of_acceleration[low.coords[c].acc.index()] = Some((c, state));
-        }
+    /// The Lagrange–Maxwell equations and the user equations: the equations in which a rate
+    /// must appear for a coordinate without inertia to be differential.
+    fn all_equations(&self) -> Vec<ExprId> {
+        self.coords
+            .iter()
+            .map(|ce| ce.equation)
+            .chain(self.user_equations.iter().copied())
+            .collect()
     }
-    let mut rate_position = vec![None; low.pool.n_symbols()];
-    for (k, &(_, yp)) in rate_state.iter().enumerate() {
-        rate_position[yp.index()] = Some(k);
-    }
-    for (&(eq_idx, c), &without_accelerations) in dynamic_rows.iter().zip(&without_rates_all) {
-        let ce = &coord_equations[c];
-        let mut rates = Vec::new();
-        // In the order of the coordinates, as the states are.
-        let mut accelerations: Vec<(usize, usize)> = low
-            .pool
-            .symbols_in(ce.equation)
-            .filter_map(|sym| state_of_acceleration[sym.index()])
+}
+
+impl CoordinateForms {
+    /// Decides the form of every coordinate from its Lagrange–Maxwell equation. A coordinate
+    /// whose rate has no quadratic term in T + W_m (∂²L/∂ṙ² ≡ 0) has no inertia: its equation
+    /// is first order in it (an RC loop, a massless node), and its row of the mass matrix must
+    /// vanish too, or the matrix is indefinite (reported). A charge with inertia is cyclic when
+    /// the charge itself appears nowhere. A coordinate whose equation is identically zero is
+    /// reported. Adds nothing to the pool.
+    fn classify(
+        low: &mut Lowering<'_>,
+        model: &ResolvedModel,
+        eqs: &Equations,
+        diagnostics: &mut Vec<Diagnostic>,
+    ) -> CoordinateForms {
+        let first_order = first_order_coordinates(low, model, &eqs.coords, diagnostics);
+        let mut everything: Vec<ExprId> = vec![eqs.lagrangian, eqs.energies.dissipation];
+        everything.extend(&eqs.sources);
+        everything.extend(&eqs.user_equations);
+        everything.extend(&eqs.user_outputs);
+        everything.extend(eqs.coords.iter().map(|c| c.equation));
+        let mentioned = mentioned_symbols(&low.pool, &everything);
+        let cyclic: Vec<bool> = (0..low.coords.len())
+            .map(|c| {
+                low.coords[c].kind == CoordClass::Charge
+                    && !first_order[c]
+                    && !mentioned[low.coords[c].pos.index()]
+            })
             .collect();
-        accelerations.sort_unstable();
-        for (c, state) in accelerations {
-            let coef = low.pool.diff(ce.equation, low.coords[c].acc);
-            if !low.pool.is_zero(coef) {
-                rates.push((state, coef));
+        for (c, ce) in eqs.coords.iter().enumerate() {
+            if low.pool.is_zero(ce.equation) {
+                diagnostics.push(no_equation(&low.coords[c]));
             }
         }
-        let mut without_rates = without_accelerations;
-        let mut first_order_terms = Vec::new();
-        let mut affine = true;
-        let mut first_order_rates_in: Vec<usize> = low
-            .pool
-            .symbols_in(without_accelerations)
-            .filter_map(|sym| rate_position[sym.index()])
-            .collect();
-        first_order_rates_in.sort_unstable();
-        for k in first_order_rates_in {
-            let (state, yp) = rate_state[k];
-            let coef = low.pool.diff(without_accelerations, yp);
-            if low.pool.is_zero(coef) {
-                continue;
-            }
-            if low
-                .pool
-                .symbols_in(coef)
-                .any(|r| rate_position[r.index()].is_some())
-            {
-                affine = false;
-            }
-            first_order_terms.push((state, coef));
+        CoordinateForms {
+            first_order,
+            cyclic,
         }
-        if affine && !first_order_terms.is_empty() {
-            without_rates = low.pool.subst(without_accelerations, &first_order_rates);
-            rates.extend(first_order_terms);
-        }
-        let rest = low.pool.add(without_rates, ce.source);
-        let eq = &mut equations[eq_idx];
-        eq.residual = ce.equation;
-        eq.rates = rates;
-        eq.rest = rest;
-        eq.source = ce.source;
     }
+}
 
-    // User states, algebraic unknowns and their equations.
-    for (i, decl) in model.states.iter().enumerate() {
-        let init = low.lower(&decl.init);
-        let (y, yp) = low.extras[i];
-        init_map.insert(y, init);
-        states.push(SysState {
-            name: decl.name.clone(),
-            coordinate: decl.name.clone(),
-            role: StateRole::Extra,
-            unit: decl.unit.to_string(),
-            differential: true,
-            y,
-            yp,
-            init,
-        });
+/// The error of a coordinate that appears in nothing.
+fn no_equation(coord: &CoordSyms) -> Diagnostic {
+    Diagnostic {
+        message: format!("coordinate `{}` has no equation", coord.name),
+        primary: Label {
+            span: coord.span,
+            message: "its Lagrange–Maxwell equation is identically zero".to_string(),
+        },
+        secondary: Vec::new(),
+        notes: vec![
+            "the coordinate appears in no energy, dissipation function, force or voltage"
+                .to_string(),
+        ],
+        help: Some("remove it, or give it an energy term".to_string()),
     }
-    for (i, decl) in model.algebraics.iter().enumerate() {
-        let init = low.lower(&decl.init);
-        let y = low.algebraics[i];
-        let yp = low.pool.new_symbol(&format!("{}'", decl.name));
-        init_map.insert(y, init);
-        states.push(SysState {
-            name: decl.name.clone(),
-            coordinate: decl.name.clone(),
-            role: StateRole::Algebraic,
-            unit: decl.unit.to_string(),
-            differential: false,
-            y,
-            yp,
-            init,
-        });
-    }
-    for (i, (decl, &residual)) in model.equations.iter().zip(&user_equations).enumerate() {
-        let name = match &decl.label {
-            Some(label) => format!("equation {label}"),
-            None => format!("equation {}", i + 1),
-        };
-        equations.push(SysEquation {
-            name,
-            kind: EquationKind::User,
-            residual,
-            rates: Vec::new(),
-            rest: residual,
-            source: zero,
-        });
-    }
+}
 
-    // The energy function, the supplied power, and the work state.
-    let mut outputs: Vec<SysOutput> = model
+/// The user's outputs, in the order written (the energy audit appends its own).
+fn user_outputs(model: &ResolvedModel, exprs: &[ExprId]) -> Vec<SysOutput> {
+    model
         .outputs
         .iter()
-        .zip(&user_outputs)
+        .zip(exprs)
         .map(|(o, &expr)| SysOutput {
             name: o.name.clone(),
             unit: o.unit.to_string(),
             description: o.description.clone(),
             expr,
         })
-        .collect();
-    let mut checks = Checks::default();
-    if has_lagrangian && !options.no_audit {
-        let mut energy_terms = Vec::new();
-        let mut power_terms = Vec::new();
-        for (c, &source) in sources.iter().enumerate() {
-            let vel = low.coords[c].vel;
-            let v = low.pool.sym(vel);
-            let momentum = low.pool.diff(lagrangian, vel);
-            energy_terms.push(low.pool.mul(v, momentum));
-            power_terms.push(low.pool.mul(source, v));
-            let d_diss = low.pool.diff(dissipation, vel);
-            let loss = low.pool.mul(v, d_diss);
-            power_terms.push(low.pool.neg(loss));
-        }
-        let explicit_time = low.pool.diff(lagrangian, low.time);
-        power_terms.push(low.pool.neg(explicit_time));
-        // A user state inside an energy changes E along its own equation, as an input would:
-        // dE/dt gains −∂L/∂s·s′, which the supplied power counts.
-        for &(y, yp) in &low.extras {
-            if low.pool.depends_on(lagrangian, y) {
-                let d = low.pool.diff(lagrangian, y);
-                let rate = low.pool.sym(yp);
-                let term = low.pool.mul(d, rate);
-                power_terms.push(low.pool.neg(term));
-            }
-        }
-        let sum_vp = low.pool.sum(&energy_terms);
-        let energy = low.pool.sub(sum_vp, lagrangian);
-        let power = low.pool.sum(&power_terms);
-        match audit_obstacle(&low, &states, lagrangian, energy, power) {
-            Some(note) => checks.audit_note = Some(note),
-            None => {
-                let energy0 = low.pool.subst(energy, &init_map);
+        .collect()
+}
 
-                let work = low.pool.new_symbol("W_supplied");
-                let work_rate = low.pool.new_symbol("W_supplied'");
-                let w = low.pool.sym(work);
-                let wp = low.pool.sym(work_rate);
-                let residual = low.pool.sub(wp, power);
-                states.push(SysState {
-                    name: "W_supplied".to_string(),
-                    coordinate: "energy audit".to_string(),
-                    role: StateRole::Work,
-                    unit: "J".to_string(),
-                    differential: true,
-                    y: work,
-                    yp: work_rate,
-                    init: zero,
-                });
-                let one = low.pool.one();
-                equations.push(SysEquation {
-                    name: "supplied work".to_string(),
-                    kind: EquationKind::Work,
-                    residual,
-                    rates: vec![(states.len() - 1, one)],
-                    rest: low.pool.neg(power),
-                    source: zero,
-                });
-                let drift = {
-                    let p = &mut low.pool;
-                    let a = p.sub(energy, energy0);
-                    p.sub(a, w)
-                };
-                outputs.push(SysOutput {
-                    name: "energy".to_string(),
-                    unit: "J".to_string(),
-                    description: Some("E = Σ ṙ·∂L/∂ṙ − L".to_string()),
-                    expr: energy,
-                });
-                outputs.push(SysOutput {
-                    name: "power".to_string(),
-                    unit: "W".to_string(),
-                    description: Some(
-                        "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P".to_string(),
-                    ),
-                    expr: power,
-                });
-                outputs.push(SysOutput {
-                    name: "energy_audit".to_string(),
-                    unit: "J".to_string(),
-                    description: Some(
-                        "E(t) − E(0) − ∫ P dt, zero along exact solutions".to_string(),
-                    ),
-                    expr: drift,
-                });
-                checks.energy = Some(energy);
-                checks.power = Some(power);
-            }
-        }
-    }
-
-    // Events: the condition as a function that becomes positive when it fires, and the states
-    // it resets.
-    let mut events = Vec::new();
-    for w in &model.events {
-        let (l, r) = (low.lower(&w.lhs), low.lower(&w.rhs));
-        let function = if w.greater {
-            low.pool.sub(l, r)
-        } else {
-            low.pool.sub(r, l)
-        };
-        let mut resets = Vec::new();
-        for reset in &w.resets {
-            let (sym, what) = match reset.target {
-                ResetTarget::Coord(i) => {
-                    let c = low.coord_of_decl[i];
-                    (low.coords[c].pos, low.coords[c].name.clone())
-                }
-                ResetTarget::Rate(i) => {
-                    let c = low.coord_of_decl[i];
-                    (low.coords[c].vel, format!("der({})", low.coords[c].name))
-                }
-                ResetTarget::State(i) => (low.extras[i].0, model.states[i].name.clone()),
-            };
-            let value = low.lower(&reset.value);
-            match states.iter().position(|s| s.y == sym) {
-                Some(state) => resets.push((state, value)),
-                None => diagnostics.push(Diagnostic {
-                    message: format!("`{what}` is not a state of the derived system"),
-                    primary: Label {
-                        span: reset.span,
-                        message: "cannot be reset".to_string(),
-                    },
-                    secondary: Vec::new(),
-                    notes: vec![format!(
-                        "the equations decide `{what}`: the rate of a coordinate without inertia, or a charge that appears only through its current"
-                    )],
-                    help: Some("reset a coordinate with inertia, its velocity, or a `state`".to_string()),
-                }),
-            }
-            let rates: Vec<SymId> = states.iter().map(|s| s.yp).collect();
-            if rates.iter().any(|&yp| low.pool.depends_on(value, yp)) {
-                diagnostics.push(Diagnostic {
-                    message: "a reset value uses a rate that is not a state".to_string(),
-                    primary: Label {
-                        span: reset.span,
-                        message: "uses the rate of a coordinate without inertia or of a `state`"
-                            .to_string(),
-                    },
-                    secondary: Vec::new(),
-                    notes: vec![
-                        "a reset is evaluated from the states just before the event".to_string(),
-                    ],
-                    help: Some(
-                        "write the new value in terms of coordinates, velocities and states"
-                            .to_string(),
-                    ),
-                });
-            }
-        }
-        let condition = format!(
-            "when {} {} {}",
-            low.pool.display(l),
-            if w.greater { ">" } else { "<" },
-            low.pool.display(r)
-        );
-        events.push(SysEvent {
-            name: condition,
-            function,
-            resets,
-        });
-    }
-
-    // A reset changes the energy at an instant (an impact with restitution e keeps e² of the
-    // kinetic energy): the supplied-work state takes the jump, so that the audit E − E(0) − W
-    // stays zero across events.
-    if let (Some(energy), Some(work)) = (
-        checks.energy,
-        states.iter().position(|s| s.role == StateRole::Work),
-    ) {
-        for event in &mut events {
-            let map: BTreeMap<SymId, ExprId> = event
-                .resets
-                .iter()
-                .map(|&(state, value)| (states[state].y, value))
-                .collect();
-            let after = low.pool.subst(energy, &map);
-            let jump = low.pool.sub(after, energy);
-            let w = low.pool.sym(states[work].y);
-            let value = low.pool.add(w, jump);
-            event.resets.push((work, value));
-        }
-    }
-
-    // An output may not use the rate of an algebraic coordinate: the system does not have it.
-    for (o, &expr) in model.outputs.iter().zip(&user_outputs) {
-        for s in states
+/// An output may not use the rate of an algebraic coordinate (a coordinate without inertia
+/// whose rate appears in no equation): the system does not have it. Reports each such use of
+/// the user outputs `exprs`.
+fn output_rate_checks(
+    low: &Lowering<'_>,
+    model: &ResolvedModel,
+    exprs: &[ExprId],
+    layout: &Layout,
+    diagnostics: &mut Vec<Diagnostic>,
+) {
+    for (o, &expr) in model.outputs.iter().zip(exprs) {
+        for s in layout
+            .states
             .iter()
             .filter(|s| s.role == StateRole::FirstOrder && !s.differential)
         {
-            let c = first_order_coords
+            let c = layout
+                .first_order
                 .iter()
                 .copied()
                 .find(|&c| low.coords[c].pos == s.y);
@@ -894,27 +491,40 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
             }
         }
     }
+}
 
-    if diagnostics.is_empty() {
-        let n_states = states.len();
-        let n_equations = equations.len();
-        if n_states != n_equations {
-            diagnostics.push(Diagnostic {
-                message: format!("the model has {n_states} unknowns but {n_equations} equations"),
-                primary: Label {
-                    span: model.name_span,
-                    message: "in this model".to_string(),
-                },
-                secondary: Vec::new(),
-                notes: Vec::new(),
-                help: Some("give every `state` and `algebraic` one `equation`".to_string()),
-            });
-        }
+/// One equation per unknown: the user's `equation`s must match their `state`s and
+/// `algebraic`s in number (the derived ones match by construction).
+fn count_check(model: &ResolvedModel, layout: &Layout, diagnostics: &mut Vec<Diagnostic>) {
+    let n_states = layout.states.len();
+    let n_equations = layout.equations.len();
+    if n_states != n_equations {
+        diagnostics.push(Diagnostic {
+            message: format!("the model has {n_states} unknowns but {n_equations} equations"),
+            primary: Label {
+                span: model.name_span,
+                message: "in this model".to_string(),
+            },
+            secondary: Vec::new(),
+            notes: Vec::new(),
+            help: Some("give every `state` and `algebraic` one `equation`".to_string()),
+        });
     }
-    if !diagnostics.is_empty() {
-        return Err(diagnostics);
-    }
+}
 
+/// The [`System`] of a derivation without errors: its name (with the variant suffix when a
+/// mode count was asked for and the model has fields), the parameters, and the pool and the
+/// results of the passes moved in. It has no switches (see [`System::frozen`]) and is not yet
+/// verified or checked.
+fn assemble(
+    low: Lowering<'_>,
+    model: &ResolvedModel,
+    options: &DeriveOptions,
+    layout: Layout,
+    outputs: Vec<SysOutput>,
+    checks: Checks,
+    events: Vec<SysEvent>,
+) -> System {
     let params = model
         .params
         .iter()
@@ -928,7 +538,7 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
         })
         .collect();
     let modes = low.modes();
-    let mut system = System {
+    System {
         name: match options.modes {
             Some(n) if modes.is_some() => format!("{}_m{n}", model.name),
             _ => model.name.clone(),
@@ -936,32 +546,118 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
         description: model.description.clone(),
         time: low.time,
         params,
-        states,
-        equations,
+        states: layout.states,
+        equations: layout.equations,
         outputs,
         modes,
         checks,
         pool: low.pool,
         switches: Vec::new(),
         events,
-    };
-    // Resolution keeps user names apart from the automatic ones; a clash here is a bug.
-    if let Err(bug) = system.verify() {
-        return Err(vec![Diagnostic::error(
-            format!("{bug} (a bug in `model-dsl`)"),
-            model.name_span,
-            "in this model",
-        )]);
     }
-    crate::mechanics::checks::mass_matrix_checks(&mut system, model)?;
-    crate::mechanics::checks::index_one_checks(&mut system, model)?;
-    crate::mechanics::checks::natural_frequencies(&mut system, potential);
-    Ok(system)
+}
+
+/// Fills in the Lagrange–Maxwell equations laid out as placeholders: each residual, the
+/// coefficients of the rates in it (a row of the mass/inductance matrix: the second rates of
+/// the coordinates with inertia, and the rates of the coordinates without inertia where the
+/// equation is affine in them), the remaining terms and the source. All equations are
+/// substituted in one pass, so that a subexpression they share is rebuilt once.
+fn fill_lagrange_equations(
+    low: &mut Lowering<'_>,
+    layout: &mut Layout,
+    coord_equations: &[CoordEquation],
+) {
+    let zero = low.pool.zero();
+    let n_coords = low.coords.len();
+    let accelerations: BTreeMap<SymId, ExprId> =
+        (0..n_coords).map(|c| (low.coords[c].acc, zero)).collect();
+    // One substitution for all equations, so that a subexpression they share (the tip
+    // acceleration of a beam, in every modal equation) is substituted once.
+    let dynamic_equations: Vec<ExprId> = layout
+        .lagrange_rows
+        .iter()
+        .map(|&(_, c)| coord_equations[c].equation)
+        .collect();
+    let without_rates_all = low.pool.subst_all(&dynamic_equations, &accelerations);
+    // The rates of first-order coordinates are collected too where an equation is affine in
+    // them (a Rayleigh dissipation function is quadratic in the rates); otherwise they stay
+    // in the remaining terms.
+    let first_order_rates: BTreeMap<SymId, ExprId> = layout
+        .rate_states
+        .iter()
+        .map(|&(_, yp)| (yp, zero))
+        .collect();
+    // The velocity state of each acceleration symbol, and the first-order state of each rate
+    // symbol, so that an equation's coefficients are found from the symbols it mentions
+    // (a few in a chain), not by trying every coordinate.
+    let mut state_of_acceleration = vec![None; low.pool.n_symbols()];
+    for (c, &state) in layout.velocity_state.iter().enumerate() {
+        if let Some(state) = state {
+            state_of_acceleration[low.coords[c].acc.index()] = Some((c, state));
+        }
+    }
+    let mut rate_position = vec![None; low.pool.n_symbols()];
+    for (k, &(_, yp)) in layout.rate_states.iter().enumerate() {
+        rate_position[yp.index()] = Some(k);
+    }
+    for (&(eq_idx, c), &without_accelerations) in
+        layout.lagrange_rows.iter().zip(&without_rates_all)
+    {
+        let ce = &coord_equations[c];
+        let mut rates = Vec::new();
+        // In the order of the coordinates, as the states are.
+        let mut accelerations: Vec<(usize, usize)> = low
+            .pool
+            .symbols_in(ce.equation)
+            .filter_map(|sym| state_of_acceleration[sym.index()])
+            .collect();
+        accelerations.sort_unstable();
+        for (c, state) in accelerations {
+            let coef = low.pool.diff(ce.equation, low.coords[c].acc);
+            if !low.pool.is_zero(coef) {
+                rates.push((state, coef));
+            }
+        }
+        let mut without_rates = without_accelerations;
+        let mut first_order_terms = Vec::new();
+        let mut affine = true;
+        let mut first_order_rates_in: Vec<usize> = low
+            .pool
+            .symbols_in(without_accelerations)
+            .filter_map(|sym| rate_position[sym.index()])
+            .collect();
+        first_order_rates_in.sort_unstable();
+        for k in first_order_rates_in {
+            let (state, yp) = layout.rate_states[k];
+            let coef = low.pool.diff(without_accelerations, yp);
+            if low.pool.is_zero(coef) {
+                continue;
+            }
+            if low
+                .pool
+                .symbols_in(coef)
+                .any(|r| rate_position[r.index()].is_some())
+            {
+                affine = false;
+            }
+            first_order_terms.push((state, coef));
+        }
+        if affine && !first_order_terms.is_empty() {
+            without_rates = low.pool.subst(without_accelerations, &first_order_rates);
+            rates.extend(first_order_terms);
+        }
+        let rest = low.pool.add(without_rates, ce.source);
+        let eq = &mut layout.equations[eq_idx];
+        eq.residual = ce.equation;
+        eq.rates = rates;
+        eq.rest = rest;
+        eq.source = ce.source;
+    }
 }
 
 /// Which symbols (by index) the expressions `roots` mention, in one pass over their symbol
 /// sets.
-fn mentioned_symbols(pool: &ExprPool, roots: &[ExprId]) -> Vec<bool> {
+pub(crate) fn mentioned_symbols(pool: &ExprPool, roots: &[ExprId]) -> Vec<bool> {
     let mut mentioned = vec![false; pool.n_symbols()];
     for &e in roots {
         for sym in pool.symbols_in(e) {
@@ -969,64 +665,6 @@ fn mentioned_symbols(pool: &ExprPool, roots: &[ExprId]) -> Vec<bool> {
         }
     }
     mentioned
-}
-
-/// Why the energy audit E(t) − E(0) − ∫P dt cannot be formed for this model, if it cannot:
-/// E or P would need a rate the system does not have (that of an algebraic unknown, of an
-/// algebraic coordinate, or the second rate of a user state). The audit is then left out, with
-/// the reason, rather than silently wrong.
-fn audit_obstacle(
-    low: &Lowering<'_>,
-    states: &[SysState],
-    lagrangian: ExprId,
-    energy: ExprId,
-    power: ExprId,
-) -> Option<String> {
-    for a in states.iter().filter(|s| s.role == StateRole::Algebraic) {
-        if low.pool.depends_on(lagrangian, a.y) {
-            return Some(format!(
-                "an energy depends on the algebraic unknown `{}`, whose rate the system does not have, so dE/dt cannot be formed; the energy audit is left out",
-                a.name
-            ));
-        }
-    }
-    for s in states.iter().filter(|s| s.role == StateRole::Extra) {
-        if low.pool.depends_on(lagrangian, s.yp) {
-            return Some(format!(
-                "an energy depends on der({}) of a user state, so dE/dt would need its second rate; the energy audit is left out",
-                s.name
-            ));
-        }
-    }
-    let mut allowed = vec![false; low.pool.n_symbols()];
-    allowed[low.time.index()] = true;
-    for sym in low
-        .params
-        .iter()
-        .copied()
-        .chain(states.iter().flat_map(|s| [s.y, s.yp]))
-    {
-        allowed[sym.index()] = true;
-    }
-    for e in [energy, power] {
-        if let Some(stray) = low.pool.symbols_in(e).find(|s| !allowed[s.index()]) {
-            let name = low.pool.symbol_name(stray);
-            return Some(format!(
-                "the energy balance needs {name}, the rate of a coordinate whose rate appears in no equation (an algebraic coordinate); the energy audit is left out"
-            ));
-        }
-    }
-    if states
-        .iter()
-        .filter(|s| s.role == StateRole::FirstOrder)
-        .any(|s| low.pool.depends_on(energy, s.yp))
-    {
-        return Some(
-            "the energy function depends on the rate of a coordinate without inertia, whose initial value is known only once the run starts; the energy audit is left out"
-                .to_string(),
-        );
-    }
-    None
 }
 
 /// Which coordinates have no inertia: ∂²L/∂ṙ² vanishes identically, so that T + W_m has no
@@ -1116,24 +754,13 @@ fn first_order_coordinates(
 
 /// The kind and name of a coordinate's Lagrange–Maxwell equation ("equation of motion of x",
 /// "voltage equation of q"), with `suffix` appended.
-fn lagrange_equation(coord: &CoordSyms, suffix: &str) -> (EquationKind, String) {
+pub(crate) fn lagrange_equation(coord: &CoordSyms, suffix: &str) -> (EquationKind, String) {
     let (kind, what) = match coord.kind {
         CoordClass::Mechanical => (EquationKind::Motion, "equation of motion"),
         CoordClass::Modal => (EquationKind::Modal, "modal equation"),
         CoordClass::Charge => (EquationKind::Voltage, "voltage equation"),
     };
     (kind, format!("{what} of {}{suffix}", coord.name))
-}
-
-/// The unit of a rate: `rad` → `rad/s`, `m` → `m/s`.
-fn rate_unit(unit: &str) -> String {
-    if unit.is_empty() || unit == "1" {
-        "1/s".to_string()
-    } else if unit.contains('/') || unit.contains(' ') {
-        format!("({unit})/s")
-    } else {
-        format!("{unit}/s")
-    }
 }
 
 /// Where in the source each coordinate (and each `state` and `algebraic`) is declared, by

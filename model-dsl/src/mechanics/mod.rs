@@ -1,13 +1,18 @@
 //! The derivation: a resolved model becomes a first-order implicit system.
 //!
 //! `lower` turns resolved expressions into pool expressions and expands fields in assumed
-//! modes; `lagrange` applies the Lagrange–Maxwell equations and lays out the states;
+//! modes; `lagrange` runs the derivation's phases and applies the Lagrange–Maxwell
+//! equations; `layout` lays out the states; `audit` adds the energy audit; `events` lowers
+//! the `when` events;
 //! `checks` verifies the physical consistency of the result; `print` shows the equations
 //! grouped the way papers write them. The output type is [`System`]. This module does no IO
 //! and knows nothing of the concrete syntax.
 
+mod audit;
 mod checks;
+mod events;
 mod lagrange;
+mod layout;
 mod lower;
 mod print;
 mod switches;
