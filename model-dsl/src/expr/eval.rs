@@ -4,7 +4,9 @@
 //! This module owns the `f64` meaning of every node (see `Func::apply`); it does not build
 //! expressions.
 
-use super::pool::FxHashMap;
+use std::collections::BTreeMap;
+
+use super::pool::{FxHashMap, FxHashSet};
 use super::{ExprId, ExprPool, Func, Node};
 
 impl ExprPool {
@@ -73,7 +75,8 @@ enum Instr {
 /// roots, in children-before-parents order, so that shared subexpressions are computed once.
 ///
 /// Integer powers use `powi`, exponent ½ uses `sqrt` (and −½ its reciprocal), other powers
-/// `powf`.
+/// `powf`. A tape may also read some nodes as inputs and evaluate some products by another
+/// grouping of their factors ([`Tape::with_inputs`]).
 #[derive(Clone, Debug)]
 pub struct Tape {
     instrs: Vec<Instr>,
@@ -84,7 +87,36 @@ pub struct Tape {
 impl Tape {
     /// Compiles the evaluation of `roots` (which may repeat or share subexpressions).
     pub fn new(pool: &ExprPool, roots: &[ExprId]) -> Tape {
-        let order = pool.postorder(roots);
+        Tape::with_inputs(pool, roots, &BTreeMap::new(), &BTreeMap::new())
+    }
+
+    /// Compiles the evaluation of `roots` with some nodes given and some products regrouped.
+    ///
+    /// A node of `inputs` is read from `sym_values[index]` (an index past the symbols, for
+    /// values computed elsewhere, such as a cache) and never looked into. A product of
+    /// `regrouped` is evaluated as the product of the listed operands, in order, instead of
+    /// its own factors: the caller vouches that they multiply to it (typically a group of
+    /// its factors, itself an input, and the other factors), and the result differs from the
+    /// product's by rounding only.
+    pub fn with_inputs(
+        pool: &ExprPool,
+        roots: &[ExprId],
+        inputs: &BTreeMap<ExprId, usize>,
+        regrouped: &BTreeMap<ExprId, Vec<ExprId>>,
+    ) -> Tape {
+        let operands_of = |n: ExprId| -> Vec<ExprId> {
+            match regrouped.get(&n) {
+                Some(operands) => operands.clone(),
+                None => pool.node(n).children().collect(),
+            }
+        };
+        let order = postorder(roots, |n| {
+            if inputs.contains_key(&n) {
+                Vec::new()
+            } else {
+                operands_of(n)
+            }
+        });
         let mut slot: FxHashMap<ExprId, u32> = FxHashMap::default();
         let mut instrs = Vec::with_capacity(order.len());
         let mut operands = Vec::new();
@@ -95,6 +127,17 @@ impl Tape {
                 operands.extend(children.iter().map(s));
                 (start, operands.len() as u32)
             };
+            if let Some(&index) = inputs.get(&n) {
+                instrs.push(Instr::Sym(index as u32));
+                slot.insert(n, i as u32);
+                continue;
+            }
+            if let Some(factors) = regrouped.get(&n) {
+                let (start, end) = range(factors);
+                instrs.push(Instr::Mul { start, end });
+                slot.insert(n, i as u32);
+                continue;
+            }
             let instr = match pool.node(n) {
                 Node::Rational(r) => Instr::Const(r.to_f64()),
                 Node::Float(x) => Instr::Const(x.value()),
@@ -177,4 +220,30 @@ impl Tape {
             *o = slots[r as usize];
         }
     }
+}
+
+/// The nodes reachable from `roots` through `operands`, every node after its operands
+/// (depth first, iteratively, so that deep expressions do not exhaust the stack).
+fn postorder(roots: &[ExprId], operands: impl Fn(ExprId) -> Vec<ExprId>) -> Vec<ExprId> {
+    let mut seen = FxHashSet::default();
+    let mut out = Vec::new();
+    let mut stack: Vec<(ExprId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
+    while let Some((n, expanded)) = stack.pop() {
+        if expanded {
+            out.push(n);
+            continue;
+        }
+        if !seen.insert(n) {
+            continue;
+        }
+        stack.push((n, true));
+        stack.extend(
+            operands(n)
+                .into_iter()
+                .rev()
+                .filter(|c| !seen.contains(c))
+                .map(|c| (c, false)),
+        );
+    }
+    out
 }
