@@ -17,11 +17,11 @@ use model_dsl::source::escape_hidden;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::quote;
 
-use crate::derived;
 use crate::emit::{self, Named, ident};
 use crate::jacobian::Jacobians;
-use crate::low_rank::{self, LowRankSplit};
+use crate::low_rank::LowRankSplit;
 use crate::namer::{Namer, sanitize};
+use crate::plan::Plan;
 
 mod low_rank_code;
 
@@ -71,8 +71,8 @@ pub fn generate(system: &System, options: &GenerateOptions) -> Result<String, Co
         bug,
     })?;
     // The solver integrates the frozen form: discontinuities on the branches of their modes.
-    let frozen = system.frozen();
-    let generator = Generator::new(&frozen);
+    let plan = Plan::new(system);
+    let generator = Generator::new(&plan);
     let tokens = generator.module();
     let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Unparsable {
         model: system.name.clone(),
@@ -174,9 +174,11 @@ const RESERVED: &[&str] = &[
     "parts",
 ];
 
+/// The Rust backend of a [`Plan`]: its values named, its expressions lowered by `emit`.
 struct Generator<'a> {
+    /// The plan's frozen system.
     system: &'a System,
-    jacobians: Jacobians,
+    jacobians: &'a Jacobians,
     /// The field name of each parameter in `Params`.
     fields: Vec<Ident>,
     /// The cached parameter-only subexpressions with their names ([`derived_name`], or
@@ -185,7 +187,7 @@ struct Generator<'a> {
     /// The products evaluated as one cached value times their other factors.
     split: emit::Split,
     /// The split G = S + U Wᵀ, when the system has one (see `low_rank`).
-    low_rank: Option<LowRankSplit>,
+    low_rank: Option<&'a LowRankSplit>,
     comments: Comments,
 }
 
@@ -244,20 +246,15 @@ fn derived_name(pool: &ExprPool, e: ExprId, params: &BTreeMap<SymId, String>) ->
 }
 
 impl<'a> Generator<'a> {
-    fn new(system: &'a System) -> Generator<'a> {
+    fn new(plan: &'a Plan) -> Generator<'a> {
+        let system = &plan.system;
         let mut namer = Namer::with_reserved(&["self"]);
         let fields = system
             .params
             .iter()
             .map(|p| ident(&namer.fresh(&p.name)))
             .collect();
-        let mut jacobians = Jacobians::new(system);
-        let low_rank = low_rank::split(system, &mut jacobians.pool, jacobians.c_j);
-        let extra = low_rank
-            .as_ref()
-            .map(LowRankSplit::roots)
-            .unwrap_or_default();
-        let cache = derived::parameter_only(system, &mut jacobians, &extra);
+        let (jacobians, cache) = (&plan.jacobians, &plan.cache);
         let param_names: BTreeMap<SymId, String> = system
             .params
             .iter()
@@ -266,7 +263,8 @@ impl<'a> Generator<'a> {
         let mut derived_namer = Namer::with_reserved(RESERVED);
         let derived = cache
             .values
-            .into_iter()
+            .iter()
+            .copied()
             .enumerate()
             .map(|(k, e)| {
                 let name = derived_name(&jacobians.pool, e, &param_names)
@@ -279,8 +277,8 @@ impl<'a> Generator<'a> {
             jacobians,
             fields,
             derived,
-            split: cache.split,
-            low_rank,
+            split: cache.split.clone(),
+            low_rank: plan.low_rank.as_ref(),
             comments: Comments::default(),
         }
     }

@@ -1,26 +1,38 @@
 //! Evaluating a system without compiling it: the reference that generated code is tested
 //! against, and the slower path for model files that are not built in.
 //!
-//! This module owns [`Interpreter`], which compiles the residual, the symbolic Jacobians (the
-//! very expressions that `generate` emits, from `jacobian`), the outputs and the initial
-//! values into `model_dsl::expr::Tape`s and evaluates them on plain slices. It knows nothing
-//! of the runtime: Jacobians are value slices in the order of the pattern
-//! ([`Interpreter::pattern`], compressed sparse columns), and the adapter to
+//! This module owns [`Interpreter`], the second backend of the evaluation plan (`plan`): it
+//! compiles the plan's roots — the residual, the symbolic Jacobians (the very expressions
+//! that `generate` emits), the outputs, the initial values, the switches, the resets and the
+//! split G = S + U Wᵀ — into `model_dsl::expr::Tape`s reading the plan's parameter-only cache
+//! as inputs ([`Parameters`], prepared once per parameter set), and evaluates them on plain
+//! slices. It knows nothing of the runtime: Jacobians are value slices in the order of the
+//! pattern ([`Interpreter::pattern`], compressed sparse columns), and the adapter to
 //! `runtime::DaeModel` lives in the `models` crate.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell, RefMut};
+use std::collections::BTreeMap;
 
 use model_dsl::expr::{ExprId, SymId, Tape};
 use model_dsl::mechanics::System;
 
-use crate::jacobian::{Entry, Jacobians};
+use crate::jacobian::Entry;
+use crate::plan::Plan;
 
 /// A system's residual, Jacobians, outputs and initial values, ready to evaluate.
 ///
-/// Every evaluation takes the parameter values `p` explicitly (in the order of
-/// [`Interpreter::param_names`]), so one interpreter serves any parameter set. Evaluations
-/// allocate their scratch space (this is the slow path); they never panic on wrong slice
-/// lengths but fill the output with NaN.
+/// Built from the same [`Plan`] as the generated code, so that both evaluate the same
+/// arithmetic: the parameter-only values of the plan's cache are computed once per parameter
+/// set ([`Interpreter::prepare`], the generated model's `update_derived`) and read as inputs
+/// by the tapes of the residual, the Jacobians, the outputs, the switching functions, the
+/// resets and the split G = S + U Wᵀ, whose products of a cached group and other factors are
+/// evaluated as that group times the others. Initial values and the crossing times of time
+/// switches are computed inline, as in the generated code.
+///
+/// Every evaluation takes the prepared [`Parameters`] explicitly, so one interpreter serves
+/// any parameter set. Evaluations reuse the interpreter's own scratch space (a `RefCell`, so
+/// an interpreter is not `Sync`, like its modes); they never panic on wrong slice lengths
+/// but fill the output with NaN.
 #[derive(Clone, Debug)]
 pub struct Interpreter {
     name: String,
@@ -31,24 +43,31 @@ pub struct Interpreter {
     param_names: Vec<String>,
     param_defaults: Vec<f64>,
     differential: Vec<bool>,
-    /// The symbol layout: time, c_j, each parameter, each state's y and yp.
-    n_symbols: usize,
+    /// The layout of the values a tape reads: every symbol of the plan's pool (time, c_j,
+    /// each parameter, each state's y and yp, the modes, …), then the cached values from
+    /// `cache_base` on.
+    n_values: usize,
+    cache_base: usize,
     time: SymId,
     c_j: SymId,
     param_syms: Vec<SymId>,
     y_syms: Vec<SymId>,
     yp_syms: Vec<SymId>,
+    /// The cached parameter-only values, from the parameters alone.
+    derived: Tape,
     residual: Tape,
     outputs: Tape,
     init: Tape,
     /// G's pattern: column pointers and rows (compressed sparse columns).
     col_ptr: Vec<usize>,
     rows: Vec<usize>,
-    /// ∂F/∂y and ∂F/∂y′: the position in G's pattern of each entry, and their tape.
-    dfdy: (Vec<usize>, Tape),
-    dfdyp: (Vec<usize>, Tape),
+    /// ∂F/∂y's entries then ∂F/∂y′'s: the position in G's pattern of each, how many belong
+    /// to ∂F/∂y, and their tape.
+    parts: (Vec<usize>, usize, Tape),
     /// G's values in its pattern's order.
     iteration: Tape,
+    /// The split G = S + U Wᵀ, when the plan has one.
+    low_rank: Option<Split>,
     /// The switches of the frozen system: names, mode symbols, the switching functions, and
     /// the (slope, offset) tapes of those affine in time alone.
     switch_names: Vec<String>,
@@ -60,58 +79,204 @@ pub struct Interpreter {
     modes: Vec<Cell<f64>>,
     /// The `when` resets: (switch, mode it fires on, states set, tape of their new values).
     resets: Vec<(usize, i8, Vec<usize>, Tape)>,
+    scratch: RefCell<Scratch>,
+}
+
+/// A parameter set prepared for evaluation by [`Interpreter::prepare`]: the values, in the
+/// order of [`Interpreter::param_names`], and the plan's parameter-only values computed from
+/// them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parameters {
+    values: Vec<f64>,
+    derived: Vec<f64>,
+}
+
+impl Parameters {
+    /// The parameter values.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+}
+
+/// The shape of the split G = S + U Wᵀ ([`Interpreter::low_rank`]).
+#[derive(Clone, Copy, Debug)]
+pub struct LowRankShape<'a> {
+    /// S's pattern in compressed sparse columns: the column pointers (n + 1 offsets) …
+    pub col_ptr: &'a [usize],
+    /// … and the row of every entry, column by column, rows ascending.
+    pub rows: &'a [usize],
+    /// The rank r: the number of columns of U and W.
+    pub rank: usize,
+}
+
+/// The interpreter's split G = S + U Wᵀ: S's pattern, the rank, and one tape of S's, U's and
+/// W's entries in the plan's order (S's entries, then each term's U and W entries), with
+/// where each value goes.
+#[derive(Clone, Debug)]
+struct Split {
+    col_ptr: Vec<usize>,
+    rows: Vec<usize>,
+    rank: usize,
+    targets: Vec<Target>,
+    tape: Tape,
+}
+
+/// Where a value of the split's tape goes.
+#[derive(Clone, Copy, Debug)]
+enum Target {
+    /// Position k of S's values.
+    S(usize),
+    /// U's or W's entry (row, column).
+    U(usize, usize),
+    W(usize, usize),
+}
+
+/// The space one evaluation works in: the values tapes read, their slots, and the roots'
+/// results (each as long as the largest use).
+#[derive(Clone, Debug)]
+struct Scratch {
+    values: Vec<f64>,
+    slots: Vec<f64>,
+    computed: Vec<f64>,
+}
+
+/// Where an evaluation happens: time, the states and rates (`None`: zeros, for the
+/// evaluations that take none) and c_j.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    t: f64,
+    y: Option<&'a [f64]>,
+    yp: Option<&'a [f64]>,
+    c_j: f64,
+}
+
+impl<'a> At<'a> {
+    /// At time `t`, states `y`, rates `yp` and coefficient `c_j`.
+    fn states(t: f64, y: &'a [f64], yp: &'a [f64], c_j: f64) -> At<'a> {
+        At {
+            t,
+            y: Some(y),
+            yp: Some(yp),
+            c_j,
+        }
+    }
+
+    /// t = 0, zero states and rates: an evaluation of parameters alone.
+    const NOWHERE: At<'static> = At {
+        t: 0.0,
+        y: None,
+        yp: None,
+        c_j: 0.0,
+    };
 }
 
 impl Interpreter {
-    /// Prepares the evaluation of `system` (differentiating it symbolically).
+    /// Prepares the evaluation of `system` (freezing it and differentiating it symbolically:
+    /// its [`Plan`]).
     pub fn new(system: &System) -> Interpreter {
-        // The frozen form, as the generated code: discontinuities on their modes' branches.
-        let system = &system.frozen();
-        let jacobians = Jacobians::new(system);
+        Interpreter::from_plan(&Plan::new(system))
+    }
+
+    /// The interpreter backend of `plan`: its expressions compiled into tapes.
+    pub(crate) fn from_plan(plan: &Plan) -> Interpreter {
+        let system = &plan.system;
+        let roots = &plan.roots;
+        let jacobians = &plan.jacobians;
         let pool = &jacobians.pool;
-        let tape = |roots: &[ExprId]| Tape::new(pool, roots);
-        let entries = |list: &[Entry]| {
-            let positions = list
-                .iter()
-                .map(|e| {
-                    jacobians
-                        .position(e.row, e.col)
-                        .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G")
-                })
-                .collect();
-            let roots: Vec<ExprId> = list.iter().map(|e| e.expr).collect();
-            (positions, Tape::new(pool, &roots))
-        };
-        let (col_ptr, rows) = jacobians.pattern(system.states.len());
-        let iteration: Vec<ExprId> = jacobians.iteration.iter().map(|e| e.expr).collect();
-        let residuals: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
-        let outputs: Vec<ExprId> = system.outputs.iter().map(|o| o.expr).collect();
-        let inits: Vec<ExprId> = system.states.iter().map(|s| s.init).collect();
-        let functions: Vec<ExprId> = system.switches.iter().map(|s| s.function).collect();
-        // The pool of `jacobians` is a copy of the system's, so the switches' expressions
-        // mean the same there; time-affine parts are taped from the system's own pool.
-        let time_switches = system
-            .switches
-            .iter()
-            .map(|s| s.time_affine.map(|(a, b)| Tape::new(&system.pool, &[a, b])))
-            .collect();
-        let resets = system
-            .switches
+        let cache_base = pool.n_symbols();
+        // The cached values as inputs past the symbols, and the products of a cached group
+        // and other factors as that group times the others.
+        let inputs: BTreeMap<ExprId, usize> = plan
+            .cache
+            .values
             .iter()
             .enumerate()
-            .flat_map(|(k, s)| {
-                s.resets.iter().map(move |r| {
-                    let targets = r.assignments.iter().map(|&(state, _)| state).collect();
-                    let values: Vec<ExprId> = r.assignments.iter().map(|&(_, v)| v).collect();
-                    (k, r.on_mode, targets, Tape::new(&system.pool, &values))
-                })
-            })
+            .map(|(k, &e)| (e, cache_base + k))
             .collect();
+        let regrouped: BTreeMap<ExprId, Vec<ExprId>> = plan
+            .cache
+            .split
+            .iter()
+            .map(|(&n, (group, rest))| (n, std::iter::once(*group).chain(rest.clone()).collect()))
+            .collect();
+        let hot = |roots: &[ExprId]| Tape::with_inputs(pool, roots, &inputs, &regrouped);
+        let plain = |roots: &[ExprId]| Tape::new(pool, roots);
+        let position = |e: &Entry| {
+            jacobians
+                .position(e.row, e.col)
+                .expect("∂F/∂y and ∂F/∂y′ lie within the pattern of G")
+        };
+        let part_entries = || jacobians.dfdy.iter().chain(&jacobians.dfdyp);
+        let part_roots: Vec<ExprId> = part_entries().map(|e| e.expr).collect();
+        let parts = (
+            part_entries().map(position).collect(),
+            jacobians.dfdy.len(),
+            hot(&part_roots),
+        );
+        let (col_ptr, rows) = jacobians.pattern(system.states.len());
+        let iteration: Vec<ExprId> = jacobians.iteration.iter().map(|e| e.expr).collect();
+        let low_rank = plan.low_rank.as_ref().map(|split| {
+            let order = split.s_order();
+            let (col_ptr, rows) =
+                crate::jacobian::compressed_columns(system.states.len(), order.iter().copied());
+            let mut targets: Vec<Target> = split
+                .s
+                .iter()
+                .map(|e| {
+                    let k = order
+                        .binary_search_by_key(&(e.col, e.row), |&(row, col)| (col, row))
+                        .expect("every entry of S is in its pattern");
+                    Target::S(k)
+                })
+                .collect();
+            for (k, term) in split.terms.iter().enumerate() {
+                targets.extend(term.u.iter().map(|&(row, _)| Target::U(row, k)));
+                targets.extend(term.w.iter().map(|&(state, _)| Target::W(state, k)));
+            }
+            Split {
+                col_ptr,
+                rows,
+                rank: split.terms.len(),
+                targets,
+                tape: hot(&split.roots()),
+            }
+        });
+        let time_switches: Vec<Option<Tape>> = roots
+            .time_switches
+            .iter()
+            .map(|ab| ab.map(|(a, b)| plain(&[a, b])))
+            .collect();
+        let resets: Vec<(usize, i8, Vec<usize>, Tape)> = roots
+            .resets
+            .iter()
+            .map(|r| (r.switch, r.on_mode, r.targets.clone(), hot(&r.values)))
+            .collect();
+        let derived = plain(&plan.cache.values);
+        let residual = hot(&roots.residuals);
+        let outputs = hot(&roots.outputs);
+        let init = plain(&roots.inits);
+        let switches = hot(&roots.switches);
+        let iteration = hot(&iteration);
+        let mut tapes = vec![
+            &derived, &residual, &outputs, &init, &switches, &iteration, &parts.2,
+        ];
+        tapes.extend(time_switches.iter().flatten());
+        tapes.extend(resets.iter().map(|r| &r.3));
+        tapes.extend(low_rank.iter().map(|s| &s.tape));
+        let n_slots = tapes.iter().map(|t| t.n_slots()).max().unwrap_or(0);
+        let n_computed = tapes.iter().map(|t| t.n_roots()).max().unwrap_or(0);
+        let n_values = cache_base + plan.cache.values.len();
+        let scratch = RefCell::new(Scratch {
+            values: vec![0.0; n_values],
+            slots: vec![0.0; n_slots],
+            computed: vec![0.0; n_computed],
+        });
         Interpreter {
+            scratch,
             resets,
             switch_names: system.switches.iter().map(|s| s.name.clone()).collect(),
             mode_syms: system.switches.iter().map(|s| s.mode).collect(),
-            switches: tape(&functions),
+            switches,
             time_switches,
             modes: system.switches.iter().map(|_| Cell::new(1.0)).collect(),
             name: system.name.clone(),
@@ -122,18 +287,20 @@ impl Interpreter {
             param_names: system.params.iter().map(|p| p.name.clone()).collect(),
             param_defaults: system.params.iter().map(|p| p.value).collect(),
             differential: system.states.iter().map(|s| s.differential).collect(),
-            n_symbols: pool.n_symbols(),
+            n_values,
+            cache_base,
             time: system.time,
             c_j: jacobians.c_j,
             param_syms: system.params.iter().map(|p| p.sym).collect(),
             y_syms: system.states.iter().map(|s| s.y).collect(),
             yp_syms: system.states.iter().map(|s| s.yp).collect(),
-            residual: tape(&residuals),
-            outputs: tape(&outputs),
-            init: tape(&inits),
-            dfdy: entries(&jacobians.dfdy),
-            dfdyp: entries(&jacobians.dfdyp),
-            iteration: tape(&iteration),
+            derived,
+            residual,
+            outputs,
+            init,
+            parts,
+            iteration,
+            low_rank,
             col_ptr,
             rows,
         }
@@ -208,28 +375,82 @@ impl Interpreter {
         (self.residual.n_slots(), self.iteration.n_slots())
     }
 
-    /// The symbol values for one evaluation, or `None` when a slice has the wrong length.
-    fn symbols(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64) -> Option<Vec<f64>> {
+    /// The shape of the split G = S + U Wᵀ when the plan has one (see `runtime::LowRank`):
+    /// S's pattern and the rank.
+    pub fn low_rank(&self) -> Option<LowRankShape<'_>> {
+        self.low_rank.as_ref().map(|split| LowRankShape {
+            col_ptr: &split.col_ptr,
+            rows: &split.rows,
+            rank: split.rank,
+        })
+    }
+
+    /// The parameter values `p` (in the order of [`Interpreter::param_names`]) prepared for
+    /// evaluation: the plan's parameter-only values computed from them, once. With the wrong
+    /// number of values, every evaluation with them writes NaN.
+    pub fn prepare(&self, p: &[f64]) -> Parameters {
+        let mut parameters = Parameters {
+            values: p.to_vec(),
+            derived: vec![0.0; self.n_values - self.cache_base],
+        };
+        let derived = self
+            .evaluate(&self.derived, At::NOWHERE, &parameters)
+            .map(|values| values.to_vec());
+        parameters.derived = derived.unwrap_or_default();
+        parameters
+    }
+
+    /// Evaluates `tape` at `at` with `parameters` into the scratch space; the roots' values,
+    /// or `None` when a slice has the wrong length.
+    fn evaluate(
+        &self,
+        tape: &Tape,
+        at: At<'_>,
+        parameters: &Parameters,
+    ) -> Option<RefMut<'_, [f64]>> {
         let n = self.n_states();
-        if y.len() != n || yp.len() != n || p.len() != self.n_params() {
+        let wrong = |v: Option<&[f64]>| v.is_some_and(|v| v.len() != n);
+        if wrong(at.y)
+            || wrong(at.yp)
+            || parameters.values.len() != self.n_params()
+            || parameters.derived.len() != self.n_values - self.cache_base
+        {
             return None;
         }
-        let mut values = vec![0.0; self.n_symbols];
-        values[self.time.index()] = t;
-        values[self.c_j.index()] = c_j;
-        for (s, &v) in self.param_syms.iter().zip(p) {
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            values,
+            slots,
+            computed,
+        } = &mut *scratch;
+        values[self.time.index()] = at.t;
+        values[self.c_j.index()] = at.c_j;
+        for (s, &v) in self.param_syms.iter().zip(&parameters.values) {
             values[s.index()] = v;
         }
-        for (s, &v) in self.y_syms.iter().zip(y) {
-            values[s.index()] = v;
-        }
-        for (s, &v) in self.yp_syms.iter().zip(yp) {
-            values[s.index()] = v;
+        for (k, (y, yp)) in self.y_syms.iter().zip(&self.yp_syms).enumerate() {
+            values[y.index()] = at.y.map_or(0.0, |y| y[k]);
+            values[yp.index()] = at.yp.map_or(0.0, |yp| yp[k]);
         }
         for (s, m) in self.mode_syms.iter().zip(&self.modes) {
             values[s.index()] = m.get();
         }
-        Some(values)
+        values[self.cache_base..].copy_from_slice(&parameters.derived);
+        tape.eval(
+            values,
+            &mut slots[..tape.n_slots()],
+            &mut computed[..tape.n_roots()],
+        );
+        let n_roots = tape.n_roots();
+        Some(RefMut::map(scratch, |s| &mut s.computed[..n_roots]))
+    }
+
+    /// Evaluates `tape` into `out`, or fills `out` with NaN when a slice has the wrong length.
+    fn write(&self, tape: &Tape, at: At<'_>, parameters: &Parameters, out: &mut [f64]) {
+        match self.evaluate(tape, at, parameters) {
+            Some(values) if out.len() == values.len() => out.copy_from_slice(&values),
+            _ => out.fill(f64::NAN),
+        }
     }
 
     /// The switches (discontinuities on frozen branches), by name.
@@ -245,29 +466,41 @@ impl Interpreter {
     }
 
     /// Evaluates the switching functions into `out` (length: the number of switches).
-    pub fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
-        match self.symbols(t, y, yp, p, 0.0) {
-            Some(values) if out.len() == self.switch_names.len() => {
-                run(&self.switches, &values, out);
-            }
-            _ => out.fill(f64::NAN),
-        }
+    pub fn switching_functions(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        out: &mut [f64],
+    ) {
+        let at = At::states(t, y, yp, 0.0);
+        self.write(&self.switches, at, parameters, out);
     }
 
     /// Applies the `when` resets of switch `switch_idx` taking `mode` at time `t` to `y`
     /// (values computed from `y` before any is set); whether any applied.
-    pub fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64], p: &[f64]) -> bool {
-        let n = self.n_states();
-        let zeros = vec![0.0; n];
-        let Some(values) = self.symbols(t, y, &zeros, p, 0.0) else {
-            return false;
-        };
+    pub fn reset(
+        &self,
+        switch_idx: usize,
+        mode: i8,
+        t: f64,
+        y: &mut [f64],
+        parameters: &Parameters,
+    ) -> bool {
         let mut applied = false;
         for (k, on, targets, tape) in &self.resets {
             if *k == switch_idx && *on == mode {
-                let mut new = vec![0.0; targets.len()];
-                run(tape, &values, &mut new);
-                for (&state, v) in targets.iter().zip(new) {
+                let at = At {
+                    t,
+                    y: Some(y),
+                    yp: None,
+                    c_j: 0.0,
+                };
+                let Some(new) = self.evaluate(tape, at, parameters) else {
+                    return false;
+                };
+                for (&state, &v) in targets.iter().zip(new.iter()) {
                     y[state] = v;
                 }
                 applied = true;
@@ -276,42 +509,36 @@ impl Interpreter {
         applied
     }
 
-    /// For a switch affine in time alone, its crossing time and slope for the parameters `p`.
-    pub fn time_switch(&self, switch_idx: usize, p: &[f64]) -> Option<(f64, f64)> {
+    /// For a switch affine in time alone, its crossing time and slope for the parameters.
+    pub fn time_switch(&self, switch_idx: usize, parameters: &Parameters) -> Option<(f64, f64)> {
         let tape = self.time_switches.get(switch_idx)?.as_ref()?;
-        let n = self.n_states();
-        let zeros = vec![0.0; n];
-        let values = self.symbols(0.0, &zeros, &zeros, p, 0.0)?;
-        let mut ab = [0.0; 2];
-        run(tape, &values, &mut ab);
+        let ab = self.evaluate(tape, At::NOWHERE, parameters)?;
         let crossing = -ab[1] / ab[0];
         (ab[0] != 0.0 && crossing.is_finite()).then_some((crossing, ab[0]))
     }
 
     /// Evaluates F(t, y, y′; p) into `out` (length `n_states`).
-    pub fn residual(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
-        match self.symbols(t, y, yp, p, 0.0) {
-            Some(values) if out.len() == self.n_states() => run(&self.residual, &values, out),
-            _ => out.fill(f64::NAN),
-        }
+    pub fn residual(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        out: &mut [f64],
+    ) {
+        let at = At::states(t, y, yp, 0.0);
+        self.write(&self.residual, at, parameters, out);
     }
 
     /// Evaluates the outputs into `out` (length `n_outputs`).
-    pub fn outputs(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], out: &mut [f64]) {
-        match self.symbols(t, y, yp, p, 0.0) {
-            Some(values) if out.len() == self.n_outputs() => run(&self.outputs, &values, out),
-            _ => out.fill(f64::NAN),
-        }
+    pub fn outputs(&self, t: f64, y: &[f64], yp: &[f64], parameters: &Parameters, out: &mut [f64]) {
+        let at = At::states(t, y, yp, 0.0);
+        self.write(&self.outputs, at, parameters, out);
     }
 
-    /// Writes y(t₀) for the parameter values `p` into `y0` (length `n_states`).
-    pub fn initial_state(&self, p: &[f64], y0: &mut [f64]) {
-        let n = self.n_states();
-        let zeros = vec![0.0; n];
-        match self.symbols(0.0, &zeros, &zeros, p, 0.0) {
-            Some(values) if y0.len() == n => run(&self.init, &values, y0),
-            _ => y0.fill(f64::NAN),
-        }
+    /// Writes y(t₀) for the parameters into `y0` (length `n_states`).
+    pub fn initial_state(&self, parameters: &Parameters, y0: &mut [f64]) {
+        self.write(&self.init, At::NOWHERE, parameters, y0);
     }
 
     /// Writes ∂F/∂y and ∂F/∂y′ in the order of [`Interpreter::pattern`] (every value
@@ -321,15 +548,24 @@ impl Interpreter {
         t: f64,
         y: &[f64],
         yp: &[f64],
-        p: &[f64],
+        parameters: &Parameters,
         dfdy: &mut [f64],
         dfdyp: &mut [f64],
     ) {
         let nnz = self.rows.len();
-        match self.symbols(t, y, yp, p, 0.0) {
+        let at = At::states(t, y, yp, 0.0);
+        let (positions, n_dfdy, tape) = &self.parts;
+        match self.evaluate(tape, at, parameters) {
             Some(values) if dfdy.len() == nnz && dfdyp.len() == nnz => {
-                scatter(&self.dfdy, &values, dfdy);
-                scatter(&self.dfdyp, &values, dfdyp);
+                dfdy.fill(0.0);
+                dfdyp.fill(0.0);
+                for (i, (&k, &v)) in positions.iter().zip(values.iter()).enumerate() {
+                    if i < *n_dfdy {
+                        dfdy[k] = v;
+                    } else {
+                        dfdyp[k] = v;
+                    }
+                }
             }
             _ => {
                 dfdy.fill(f64::NAN);
@@ -339,27 +575,62 @@ impl Interpreter {
     }
 
     /// Writes the values of G = ∂F/∂y + c_j·∂F/∂y′ in the order of [`Interpreter::pattern`].
-    pub fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], p: &[f64], c_j: f64, g: &mut [f64]) {
-        match self.symbols(t, y, yp, p, c_j) {
-            Some(values) if g.len() == self.rows.len() => run(&self.iteration, &values, g),
-            _ => g.fill(f64::NAN),
-        }
+    pub fn jacobian(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        c_j: f64,
+        g: &mut [f64],
+    ) {
+        let at = At::states(t, y, yp, c_j);
+        self.write(&self.iteration, at, parameters, g);
     }
-}
 
-fn run(tape: &Tape, values: &[f64], out: &mut [f64]) {
-    let mut slots = vec![0.0; tape.n_slots()];
-    tape.eval(values, &mut slots, out);
-}
-
-/// Evaluates the entries of a sub-pattern of G and writes them at their positions in G's
-/// order, zeros elsewhere.
-fn scatter(entries: &(Vec<usize>, Tape), values: &[f64], out: &mut [f64]) {
-    let (positions, tape) = entries;
-    let mut computed = vec![0.0; positions.len()];
-    run(tape, values, &mut computed);
-    out.fill(0.0);
-    for (&k, v) in positions.iter().zip(computed) {
-        out[k] = v;
+    /// Writes the split G = S + U Wᵀ (see [`Interpreter::low_rank`]): S's values in the
+    /// order of its pattern into `s`, and every entry (row, column) of U and W, zeros
+    /// included, through `u` and `w` (which must not evaluate this interpreter: its scratch
+    /// space is in use). Without a split, or with a slice of the wrong length, `s` and every
+    /// entry of U and W (n × r) are NaN.
+    #[allow(clippy::too_many_arguments)]
+    pub fn split_values(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        c_j: f64,
+        s: &mut [f64],
+        mut u: impl FnMut(usize, usize, f64),
+        mut w: impl FnMut(usize, usize, f64),
+    ) {
+        let n = self.n_states();
+        let rank = self.low_rank.as_ref().map_or(0, |split| split.rank);
+        let mut fill = |value: f64, s: &mut [f64]| {
+            s.fill(value);
+            for (i, k) in (0..n).flat_map(|i| (0..rank).map(move |k| (i, k))) {
+                u(i, k, value);
+                w(i, k, value);
+            }
+        };
+        let at = At::states(t, y, yp, c_j);
+        let Some(split) = &self.low_rank else {
+            return fill(f64::NAN, s);
+        };
+        match self.evaluate(&split.tape, at, parameters) {
+            Some(values) if s.len() == split.rows.len() => {
+                fill(0.0, s);
+                drop(fill);
+                for (target, &v) in split.targets.iter().zip(values.iter()) {
+                    match *target {
+                        Target::S(k) => s[k] = v,
+                        Target::U(row, col) => u(row, col, v),
+                        Target::W(row, col) => w(row, col, v),
+                    }
+                }
+            }
+            _ => fill(f64::NAN, s),
+        }
     }
 }

@@ -16,5 +16,6 @@ pub mod interpret;
 mod jacobian;
 mod low_rank;
 mod namer;
+mod plan;
 
 pub use generate::{CodegenError, GenerateOptions, generate, module_name};

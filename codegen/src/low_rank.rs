@@ -87,6 +87,14 @@ impl LowRankSplit {
         }
         roots
     }
+
+    /// S's entries (row, column) in its pattern's order: column by column, rows ascending.
+    pub(crate) fn s_order(&self) -> Vec<(usize, usize)> {
+        let mut order: Vec<(usize, usize)> = self.s.iter().map(|e| (e.col, e.row)).collect();
+        order.sort_unstable();
+        order.dedup();
+        order.into_iter().map(|(col, row)| (row, col)).collect()
+    }
 }
 
 /// A hub found so far: its symbol and its definition in terms of the earlier hubs' symbols.

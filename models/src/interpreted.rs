@@ -1,30 +1,35 @@
 //! Running a model file that is not built in: [`InterpretedModel`] implements
-//! `runtime::DaeModel` over `codegen::interpret::Interpreter`.
+//! `runtime::DaeModel`, `runtime::Jacobian` and `runtime::LowRankJacobian` over
+//! `codegen::interpret::Interpreter`; it is the one adapter from a `System` to the solver's
+//! contract (the tests and benchmarks use it too).
 //!
-//! This is the slower path (every evaluation walks expression tapes and allocates scratch
-//! space), reported as such by `lmc`; it evaluates the same residual and symbolic Jacobians as
-//! the compiled code. This module knows nothing of the model language beyond the `System` it
-//! is given, and nothing of the solver beyond the `DaeModel` contract.
+//! This is the slower path (every evaluation walks expression tapes), reported as such by
+//! `lmc`; it evaluates the same plan as the compiled code: the same residual, symbolic
+//! Jacobians, parameter-only cache and split G = S + U Wᵀ. The model holds its parameters
+//! prepared (`codegen::interpret::Parameters`, the cache computed from them), and
+//! `set_param` prepares them again, as the generated model's `update_derived`. This module
+//! knows nothing of the model language beyond the `System` it is given, and nothing of the
+//! solver beyond the `DaeModel` contract.
 
-use codegen::interpret::Interpreter;
+use codegen::interpret::{Interpreter, Parameters};
 use model_dsl::mechanics::System;
-use runtime::{DaeModel, Jacobian, Pattern, StateKind};
+use runtime::{DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, StateKind};
 
 /// A model evaluated by the interpreter, with its own parameter values.
 #[derive(Clone, Debug)]
 pub struct InterpretedModel {
     interpreter: Interpreter,
-    params: Vec<f64>,
+    parameters: Parameters,
 }
 
 impl InterpretedModel {
     /// The model of `system`, with the parameter values of its model file.
     pub fn new(system: &System) -> InterpretedModel {
         let interpreter = Interpreter::new(system);
-        let params = interpreter.param_defaults().to_vec();
+        let parameters = interpreter.prepare(interpreter.param_defaults());
         InterpretedModel {
             interpreter,
-            params,
+            parameters,
         }
     }
 
@@ -35,7 +40,7 @@ impl InterpretedModel {
 
     /// The current parameter values, in declaration order.
     pub fn params(&self) -> &[f64] {
-        &self.params
+        self.parameters.values()
     }
 }
 
@@ -68,7 +73,7 @@ impl DaeModel for InterpretedModel {
     }
 
     fn n_params(&self) -> usize {
-        self.params.len()
+        self.params().len()
     }
 
     fn param_name(&self, param_idx: usize) -> String {
@@ -80,23 +85,25 @@ impl DaeModel for InterpretedModel {
     }
 
     fn param(&self, param_idx: usize) -> f64 {
-        self.params.get(param_idx).copied().unwrap_or(f64::NAN)
+        self.params().get(param_idx).copied().unwrap_or(f64::NAN)
     }
 
     fn set_param(&mut self, param_idx: usize, value: f64) {
-        if let Some(p) = self.params.get_mut(param_idx) {
+        let mut values = self.params().to_vec();
+        if let Some(p) = values.get_mut(param_idx) {
             *p = value;
+            self.parameters = self.interpreter.prepare(&values);
         }
     }
 
     fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         let _ = t0;
-        self.interpreter.initial_state(&self.params, y0);
+        self.interpreter.initial_state(&self.parameters, y0);
         yp0.fill(0.0);
     }
 
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.interpreter.residual(t, y, yp, &self.params, out);
+        self.interpreter.residual(t, y, yp, &self.parameters, out);
     }
 
     fn jacobian(&self) -> Option<&dyn Jacobian> {
@@ -116,7 +123,7 @@ impl DaeModel for InterpretedModel {
     }
 
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.interpreter.outputs(t, y, yp, &self.params, out);
+        self.interpreter.outputs(t, y, yp, &self.parameters, out);
     }
 
     fn n_switches(&self) -> usize {
@@ -133,7 +140,7 @@ impl DaeModel for InterpretedModel {
 
     fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.interpreter
-            .switching_functions(t, y, yp, &self.params, out);
+            .switching_functions(t, y, yp, &self.parameters, out);
     }
 
     fn set_modes(&self, modes: &[i8]) {
@@ -141,11 +148,12 @@ impl DaeModel for InterpretedModel {
     }
 
     fn time_switch(&self, switch_idx: usize) -> Option<(f64, f64)> {
-        self.interpreter.time_switch(switch_idx, &self.params)
+        self.interpreter.time_switch(switch_idx, &self.parameters)
     }
 
     fn reset(&self, switch_idx: usize, mode: i8, t: f64, y: &mut [f64]) -> bool {
-        self.interpreter.reset(switch_idx, mode, t, y, &self.params)
+        self.interpreter
+            .reset(switch_idx, mode, t, y, &self.parameters)
     }
 }
 
@@ -158,11 +166,61 @@ impl Jacobian for InterpretedModel {
 
     fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
         self.interpreter
-            .jacobian(t, y, yp, &self.params, c_j, values);
+            .jacobian(t, y, yp, &self.parameters, c_j, values);
     }
 
     fn parts(&self, t: f64, y: &[f64], yp: &[f64], dfdy: &mut [f64], dfdyp: &mut [f64]) {
         self.interpreter
-            .jacobian_parts(t, y, yp, &self.params, dfdy, dfdyp);
+            .jacobian_parts(t, y, yp, &self.parameters, dfdy, dfdyp);
+    }
+
+    fn low_rank(&self) -> Option<&dyn LowRankJacobian> {
+        self.interpreter
+            .low_rank()
+            .map(|_| self as &dyn LowRankJacobian)
+    }
+}
+
+/// The plan's split when it has one; otherwise the trivial split S = G of rank 0 (which
+/// `Jacobian::low_rank` does not offer).
+impl LowRankJacobian for InterpretedModel {
+    fn split(&self) -> LowRank {
+        let n = self.n_states();
+        match self.interpreter.low_rank() {
+            Some(shape) => LowRank {
+                pattern: Pattern::new(n, shape.col_ptr.to_vec(), shape.rows.to_vec())
+                    .expect("the interpreter's split has a valid compressed-sparse-column S"),
+                rank: shape.rank,
+            },
+            None => LowRank {
+                pattern: self.pattern(),
+                rank: 0,
+            },
+        }
+    }
+
+    fn split_values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
+        let LowRankParts { s, mut u, mut w } = parts;
+        let n = self.n_states();
+        let rank = self.interpreter.low_rank().map(|shape| shape.rank);
+        let fits = |m: &faer::MatMut<'_, f64>| m.nrows() == n && Some(m.ncols()) == rank;
+        if rank.is_none() && u.ncols() == 0 && w.ncols() == 0 {
+            self.values(t, y, yp, c_j, s);
+        } else if fits(&u) && fits(&w) {
+            self.interpreter.split_values(
+                t,
+                y,
+                yp,
+                &self.parameters,
+                c_j,
+                s,
+                |row, col, v| u[(row, col)] = v,
+                |row, col, v| w[(row, col)] = v,
+            );
+        } else {
+            s.fill(f64::NAN);
+            u.fill(f64::NAN);
+            w.fill(f64::NAN);
+        }
     }
 }

@@ -1,11 +1,15 @@
 //! The compiler's split of the iteration matrix, G = S + U Wᵀ (the generated models'
 //! `runtime::LowRankJacobian`): which built-in models get one, that S + U Wᵀ is the generated
 //! G at random points with S written in its declared pattern's order,
-//! and that a run with `LinearSolverKind::LowRank` reaches the dense LU's peak speed.
+//! that a run with `LinearSolverKind::LowRank` reaches the dense LU's peak speed, and that the
+//! interpreter (`models::interpreted`, built from the same plan) gives the same split and
+//! runs with it.
 
 mod common;
 
 use faer::Mat;
+use model_dsl::DeriveOptions;
+use models::interpreted::InterpretedModel;
 use models::registry;
 use runtime::{
     Atol, BdfConfig, DaeModel, LinearSolverKind, LowRankJacobian, LowRankParts, Solver, StepOutcome,
@@ -136,6 +140,11 @@ fn the_split_outside_its_dimensions_writes_nan() {
 /// (all but those that fell back to the dense LU).
 fn peak_speed(kind: LinearSolverKind) -> (f64, usize, usize) {
     let model = registry::builtin("frms_m6").expect("built in");
+    peak_speed_of(model.as_ref(), kind)
+}
+
+/// As [`peak_speed`], for any frms `model`.
+fn peak_speed_of(model: &dyn DaeModel, kind: LinearSolverKind) -> (f64, usize, usize) {
     let omega = (0..model.n_states())
         .find(|&i| model.state_name(i) == "der(theta_m)")
         .expect("frms has the rotor speed");
@@ -146,7 +155,7 @@ fn peak_speed(kind: LinearSolverKind) -> (f64, usize, usize) {
         linear_solver: kind,
         ..BdfConfig::default()
     };
-    let mut solver = Solver::new(model.as_ref(), 0.0, &config).expect("sets up");
+    let mut solver = Solver::new(model, 0.0, &config).expect("sets up");
     assert_eq!(solver.uses_low_rank(), kind == LinearSolverKind::LowRank);
     let mut peak = f64::NEG_INFINITY;
     loop {
@@ -190,5 +199,86 @@ fn a_low_rank_run_of_generated_frms_reaches_the_dense_peak_speed() {
     );
     // A start-up of a few hundred rad/s: the run went somewhere.
     assert!(dense > 50.0, "{context}");
+    eprintln!("{context}");
+}
+
+/// The interpreter over the registry entry's own source and mode count.
+fn interpreted(name: &str) -> InterpretedModel {
+    let entry = registry::builtin_info(name).expect("built in");
+    let options = DeriveOptions {
+        modes: entry.modes,
+        ..DeriveOptions::default()
+    };
+    let system = model_dsl::compile(entry.source, &options).expect("the built-in compiles");
+    InterpretedModel::new(&system)
+}
+
+/// S, U and W of `split` at a point, NaN-filled first so that an unwritten entry shows.
+fn split_at(
+    split: &dyn LowRankJacobian,
+    n: usize,
+    (t, y, yp, c_j): (f64, &[f64], &[f64], f64),
+) -> (Vec<f64>, Mat<f64>, Mat<f64>) {
+    let structure = split.split();
+    let r = structure.rank;
+    let mut s = vec![f64::NAN; structure.pattern.nnz()];
+    let mut u = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+    let mut w = Mat::<f64>::from_fn(n, r, |_, _| f64::NAN);
+    let parts = LowRankParts {
+        s: &mut s,
+        u: u.as_mut(),
+        w: w.as_mut(),
+    };
+    split.split_values(t, y, yp, c_j, parts);
+    (s, u, w)
+}
+
+#[test]
+fn the_interpreter_gives_the_generated_split() {
+    for &(name, _) in SPLIT {
+        let compiled = registry::builtin(name).expect("built in");
+        let reference = interpreted(name);
+        let n = compiled.n_states();
+        let a = split_of(compiled.as_ref()).expect("a compiled split");
+        let b = split_of(&reference).expect("an interpreted split");
+        assert_eq!(a.split().pattern, b.split().pattern, "{name}: S's pattern");
+        assert_eq!(a.split().rank, b.split().rank, "{name}: the rank");
+        let mut rng = common::SplitMix::new(23);
+        for point in 0..20 {
+            let (t, y, yp) = common::random_point(compiled.as_ref(), &mut rng);
+            let c_j = 10f64.powf(1.0 + 3.0 * (1.0 + rng.symmetric()));
+            let at = (t, y.as_slice(), yp.as_slice(), c_j);
+            let (s_a, u_a, w_a) = split_at(a, n, at);
+            let (s_b, u_b, w_b) = split_at(b, n, at);
+            for (k, (&x, &z)) in s_a.iter().zip(&s_b).enumerate() {
+                let what = format!("{name}: S value {k} at point {point}");
+                common::assert_close(&what, x, z, 1e-12, 1e-300);
+            }
+            for (which, x, z) in [("U", &u_a, &u_b), ("W", &w_a, &w_b)] {
+                for i in 0..n {
+                    for k in 0..x.ncols() {
+                        let what = format!("{name}: {which}[({i}, {k})] at point {point}");
+                        common::assert_close(&what, x[(i, k)], z[(i, k)], 1e-12, 1e-300);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_low_rank_run_of_interpreted_frms_reaches_the_compiled_peak_speed() {
+    let model = interpreted("frms_m6");
+    let (compiled, compiled_steps, _) = peak_speed(LinearSolverKind::LowRank);
+    let (peak, steps, woodbury) = peak_speed_of(&model, LinearSolverKind::LowRank);
+    let context = format!(
+        "peak ω {peak} interpreted, {compiled} compiled; {steps} and {compiled_steps} steps; \
+         {woodbury} Woodbury factorisations"
+    );
+    assert!(woodbury > 10, "{context}");
+    assert!(
+        (peak - compiled).abs() <= PEAK_TOLERANCE * compiled,
+        "{context}"
+    );
     eprintln!("{context}");
 }

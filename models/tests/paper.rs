@@ -1,11 +1,12 @@
-//! `models::paper::reproduce_paper` with a test-only interpreted frms (expression tapes over
-//! `models/frms.lm`): synchronous steady speeds, Mp against the independent reference, the
+//! `models::paper::reproduce_paper` with the interpreted frms (`models/frms.lm` through
+//! `models::interpreted::InterpretedModel`): synchronous steady speeds, Mp against the independent reference, the
 //! energy audit, the figures and the files.
 
 #[path = "harness/mod.rs"]
 mod common;
 
-use common::{TapeModel, TestDir, frms_source};
+use common::{TestDir, frms_source};
+use models::interpreted::InterpretedModel;
 use models::paper::{reproduce_paper, summary_text};
 use models::report::PAPER_TABLE2;
 use runtime::DaeModel;
@@ -37,7 +38,9 @@ fn long_polylines(document: &roxmltree::Document<'_>, min_points: usize) -> usiz
 #[test]
 fn the_paper_is_reproduced() {
     let source = frms_source();
-    let make = || -> Box<dyn DaeModel + Send> { Box::new(TapeModel::compile(&source, None)) };
+    let system = model_dsl::compile(&source, &model_dsl::DeriveOptions::default())
+        .expect("models/frms.lm compiles");
+    let make = || -> Box<dyn DaeModel + Send> { Box::new(InterpretedModel::new(&system)) };
     let dir = TestDir::new("paper");
     let result = reproduce_paper(&make, dir.path(), None).expect("the reproduction runs");
     eprintln!("{}", summary_text(&result));

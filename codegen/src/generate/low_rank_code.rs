@@ -18,14 +18,6 @@ use crate::emit::Named;
 use crate::jacobian::compressed_columns;
 use crate::low_rank::{Coupling, LowRankSplit, Term};
 
-/// S's entries (row, column) in its pattern's order: column by column, rows ascending.
-fn s_order(split: &LowRankSplit) -> Vec<(usize, usize)> {
-    let mut order: Vec<(usize, usize)> = split.s.iter().map(|e| (e.col, e.row)).collect();
-    order.sort_unstable();
-    order.dedup();
-    order.into_iter().map(|(col, row)| (row, col)).collect()
-}
-
 impl Generator<'_> {
     /// The `LOW_RANK_*` constants (S's pattern in compressed sparse columns and the rank), or
     /// nothing without a split.
@@ -34,7 +26,7 @@ impl Generator<'_> {
             return quote! {};
         };
         let rank = Literal::usize_unsuffixed(split.terms.len());
-        let (col_ptr, rows) = compressed_columns(self.n_states(), s_order(split).into_iter());
+        let (col_ptr, rows) = compressed_columns(self.n_states(), split.s_order().into_iter());
         let nnz = Literal::usize_unsuffixed(rows.len());
         let col_ptr = col_ptr.into_iter().map(Literal::usize_unsuffixed);
         let rows = rows.into_iter().map(Literal::usize_unsuffixed);
@@ -111,7 +103,7 @@ impl Generator<'_> {
                     .to_owned(),
             ),
         );
-        let order = s_order(split);
+        let order = split.s_order();
         for entry in &split.s {
             let value = next();
             let k = order
