@@ -21,8 +21,8 @@ use crate::plan::Plan;
 
 /// A system's residual, Jacobians, outputs and initial values, ready to evaluate.
 ///
-/// Built from the same [`Plan`] as the generated code, so that both evaluate the same
-/// arithmetic: the parameter-only values of the plan's cache are computed once per parameter
+/// Built from the same evaluation plan (`codegen`'s `plan::Plan`) as the generated code, so
+/// that both evaluate the same arithmetic: the parameter-only values of the plan's cache are computed once per parameter
 /// set ([`Interpreter::prepare`], the generated model's `update_derived`) and read as inputs
 /// by the tapes of the residual, the Jacobians, the outputs, the switching functions, the
 /// resets and the split G = S + U Wᵀ, whose products of a cached group and other factors are
@@ -172,7 +172,7 @@ impl<'a> At<'a> {
 
 impl Interpreter {
     /// Prepares the evaluation of `system` (freezing it and differentiating it symbolically:
-    /// its [`Plan`]).
+    /// its evaluation plan).
     pub fn new(system: &System) -> Interpreter {
         Interpreter::from_plan(&Plan::new(system))
     }
@@ -621,7 +621,6 @@ impl Interpreter {
         match self.evaluate(&split.tape, at, parameters) {
             Some(values) if s.len() == split.rows.len() => {
                 fill(0.0, s);
-                drop(fill);
                 for (target, &v) in split.targets.iter().zip(values.iter()) {
                     match *target {
                         Target::S(k) => s[k] = v,
