@@ -16,6 +16,7 @@ pub mod interpret;
 mod jacobian;
 mod low_rank;
 mod namer;
+mod plan;
 mod reroll;
 
 pub use generate::{CodegenError, GenerateOptions, generate, module_name};
