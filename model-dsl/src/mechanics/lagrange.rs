@@ -269,6 +269,9 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     let mut events = events::events(&mut low, model, &layout.states, &mut diagnostics);
     audit::work_jumps(&mut low, checks.energy, &layout.states, &mut events);
     output_rate_checks(&low, model, &eqs.user_outputs, &layout, &mut diagnostics);
+    // The errors of lowering in the later phases (initial values, event conditions, resets):
+    // resolution refuses what would fail there today, but none may pass unreported.
+    diagnostics.append(&mut low.diagnostics);
     if diagnostics.is_empty() {
         count_check(model, &layout, &mut diagnostics);
     }
