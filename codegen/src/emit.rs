@@ -331,40 +331,15 @@ impl Emitter<'_> {
         let mut namer = namer.clone();
         let anchor = format_ident!("{}", namer.fresh("j"));
         let mut symbols = self.symbols.clone();
-        let mut reads: Vec<(bool, i64, SymId)> = pattern
-            .iter()
-            .flat_map(|&term| self.pool.symbols_in(term))
-            .collect::<std::collections::BTreeSet<SymId>>()
-            .into_iter()
-            .filter_map(|s| match self.context.rolled.roles.get(&s) {
-                Some(Role::Value(j)) => Some((false, *j, s)),
-                Some(Role::Rate(j)) => Some((true, *j, s)),
-                _ => None,
-            })
-            .map(|(rate, j, s)| (rate, j as i64 - segment.anchor as i64, s))
-            .collect();
-        reads.sort();
-        let mut states = TokenStream::new();
-        for (rate, offset, s) in reads {
-            let (slice, prefix) = if rate {
-                (format_ident!("yp"), "yp")
-            } else {
-                (format_ident!("y"), "y")
-            };
-            let name = match offset {
-                0 => format!("{prefix}_j"),
-                d => format!("{prefix}_j_plus_{d}"),
-            };
-            let local = format_ident!("{}", namer.fresh(&name));
-            let index = if offset == 0 {
-                quote! { #anchor }
-            } else {
-                let d = Literal::u64_unsuffixed(offset as u64);
-                quote! { #anchor + #d }
-            };
-            states.extend(quote! { let #local = #slice[#index]; });
-            symbols.insert(s, local);
-        }
+        let roles = |s: SymId| self.context.rolled.roles.get(&s).copied();
+        let states = bind_relative_states(
+            self.pool,
+            pattern,
+            &roles,
+            (&anchor, segment.anchor),
+            &mut namer,
+            &mut symbols,
+        );
         // The loop's terms are evaluated whole: a sum inside the pattern, rolled where the
         // pattern stands, is written over the pattern's own states and would not shift.
         let unrolled = Rolled::default();
@@ -576,6 +551,55 @@ impl Emitter<'_> {
         };
         (tokens, Prec::Atom)
     }
+}
+
+/// The `let` bindings of the states and rates that `exprs` read, counted from an anchor (the
+/// local `anchor.0`, whose value for these expressions is `anchor.1`): values before rates,
+/// by offset, `let y_<anchor>_plus_2 = y[<anchor> + 2];`, each name fresh in `namer` and
+/// entered in `symbols`. `role` tells a state's value or rate (by index) from other symbols.
+pub(crate) fn bind_relative_states(
+    pool: &ExprPool,
+    exprs: &[ExprId],
+    role: &dyn Fn(SymId) -> Option<Role>,
+    anchor: (&Ident, usize),
+    namer: &mut Namer,
+    symbols: &mut BTreeMap<SymId, Ident>,
+) -> TokenStream {
+    let (local, at) = anchor;
+    let mut reads: Vec<(bool, i64, SymId)> = exprs
+        .iter()
+        .flat_map(|&e| pool.symbols_in(e))
+        .collect::<std::collections::BTreeSet<SymId>>()
+        .into_iter()
+        .filter_map(|s| match role(s) {
+            Some(Role::Value(j)) => Some((false, j, s)),
+            Some(Role::Rate(j)) => Some((true, j, s)),
+            _ => None,
+        })
+        .map(|(rate, j, s)| (rate, j as i64 - at as i64, s))
+        .collect();
+    reads.sort();
+    let mut bindings = TokenStream::new();
+    for (rate, offset, s) in reads {
+        let prefix = if rate { "yp" } else { "y" };
+        let slice = format_ident!("{prefix}");
+        let magnitude = Literal::u64_unsuffixed(offset.unsigned_abs());
+        let (name, index) = match offset {
+            0 => (format!("{prefix}_{local}"), quote! { #local }),
+            d if d > 0 => (
+                format!("{prefix}_{local}_plus_{d}"),
+                quote! { #local + #magnitude },
+            ),
+            d => (
+                format!("{prefix}_{local}_minus_{}", d.unsigned_abs()),
+                quote! { #local - #magnitude },
+            ),
+        };
+        let name = format_ident!("{}", namer.fresh(&name));
+        bindings.extend(quote! { let #name = #slice[#index]; });
+        symbols.insert(s, name);
+    }
+    bindings
 }
 
 /// `a * b * …` from factors that bind at least as tightly as a product.

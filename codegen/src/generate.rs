@@ -575,36 +575,22 @@ impl<'a> Generator<'a> {
         let mut namer = namer.clone();
         let anchor = ident(&namer.fresh(target.anchor));
         let mut symbols = symbols.clone();
-        let role = self.role();
-        // The states the expression reads, values before rates, by their offset from the anchor.
-        let mut reads: Vec<(bool, i64, SymId)> = pool
-            .free_symbols(first.expr)
-            .into_iter()
-            .filter_map(|s| match role(s) {
-                reroll::Role::Value(j) if signature.states => Some((false, j, s)),
-                reroll::Role::Rate(j) if signature.rates => Some((true, j, s)),
-                _ => None,
+        let roles = self.roles();
+        let role = |s: SymId| {
+            roles.get(&s).copied().filter(|r| match r {
+                reroll::Role::Value(_) => signature.states,
+                reroll::Role::Rate(_) => signature.rates,
+                reroll::Role::Other => false,
             })
-            .map(|(rate, j, s)| (rate, j as i64 - first.anchor as i64, s))
-            .collect();
-        reads.sort();
-        let mut states = TokenStream::new();
-        for (rate, offset, s) in reads {
-            let (slice, prefix) = if rate {
-                (ident("yp"), "yp")
-            } else {
-                (ident("y"), "y")
-            };
-            let name = match offset {
-                0 => format!("{prefix}_at"),
-                d if d > 0 => format!("{prefix}_at_plus_{d}"),
-                d => format!("{prefix}_at_minus_{}", d.unsigned_abs()),
-            };
-            let index = affine(&anchor, 1, offset);
-            let local = ident(&namer.fresh(&name));
-            states.extend(quote! { let #local = #slice[#index]; });
-            symbols.insert(s, local);
-        }
+        };
+        let states = emit::bind_relative_states(
+            pool,
+            &[first.expr],
+            &role,
+            (&anchor, first.anchor),
+            &mut namer,
+            &mut symbols,
+        );
         let context = emit::Context {
             split,
             // Inside the loop every state is counted from the anchor: a sum rolled for the

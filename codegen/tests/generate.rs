@@ -256,8 +256,8 @@ fn repeated_writes_become_loops() {
         "// equation of motion of x_3 … equation of motion of x_23 (21 writes in a loop)",
         "for row in 26..47 {",
         // States read relative to the loop's row or column.
-        "let y_at_minus_1 = y[row - 1];",
-        "let y_at_plus_1 = y[col + 1];",
+        "let y_row_minus_1 = y[row - 1];",
+        "let y_col_plus_1 = y[col + 1];",
         // The boundary equations stay single statements.
         "// equation of motion of x_1\n",
         "// equation of motion of x_24\n",

@@ -20,8 +20,7 @@ use runtime::SolveError;
 const SOURCE: &str = include_str!("../../model-dsl/tests/data/functions.lm");
 
 fn interpreted() -> InterpretedModel {
-    let system = model_dsl::compile(SOURCE, &DeriveOptions::default()).expect("the model derives");
-    InterpretedModel::new(&system)
+    common::interpreted(SOURCE)
 }
 
 #[test]
@@ -41,14 +40,7 @@ fn compiled_and_interpreted_runs_agree() {
     };
     let mut compiled = functions::Model::new();
     let mut reference = interpreted();
-    let a = simulate(&mut compiled, &settings, None).expect("the compiled model runs");
-    let b = simulate(&mut reference, &settings, None).expect("the interpreted model runs");
-    assert_eq!(a.t.len(), b.t.len());
-    for (ya, yb) in a.y.iter().zip(&b.y) {
-        for (u, v) in ya.iter().zip(yb) {
-            assert!((u - v).abs() <= 1e-9 * (1.0 + u.abs()), "{u} vs {v}");
-        }
-    }
+    let a = common::assert_runs_agree(&mut compiled, &mut reference, &settings);
     // The outputs are what they say: the bob's angle seen from the pivot is φ itself while
     // |φ| < π, and a·sinh(x/a) is the cart's hyperbolic stretch.
     let (phi, angle) = (a.column("phi").unwrap(), a.column("bob_angle").unwrap());

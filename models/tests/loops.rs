@@ -14,16 +14,14 @@ mod generated {
 }
 
 use generated::{loops, window};
-use model_dsl::DeriveOptions;
 use models::interpreted::InterpretedModel;
-use models::run::{RunSettings, simulate};
+use models::run::RunSettings;
 use runtime::DaeModel;
 
 const SOURCE: &str = include_str!("../../codegen/tests/data/loops.lm");
 
 fn interpreted() -> InterpretedModel {
-    let system = model_dsl::compile(SOURCE, &DeriveOptions::default()).expect("the model derives");
-    InterpretedModel::new(&system)
+    common::interpreted(SOURCE)
 }
 
 #[test]
@@ -65,14 +63,7 @@ fn compiled_and_interpreted_runs_agree() {
     };
     let mut compiled = loops::Model::new();
     let mut reference = interpreted();
-    let a = simulate(&mut compiled, &settings, None).expect("the compiled model runs");
-    let b = simulate(&mut reference, &settings, None).expect("the interpreted model runs");
-    assert_eq!(a.t.len(), b.t.len());
-    for (ya, yb) in a.y.iter().zip(&b.y) {
-        for (u, v) in ya.iter().zip(yb) {
-            assert!((u - v).abs() <= 1e-9 * (1.0 + u.abs()), "{u} vs {v}");
-        }
-    }
+    let a = common::assert_runs_agree(&mut compiled, &mut reference, &settings);
     // The chain moves: the first mass starts at 0.3 m/s.
     let tip = a.column("tip").expect("the output tip");
     assert!(tip.iter().any(|&x| x.abs() > 1e-6), "{tip:?}");
@@ -82,9 +73,7 @@ fn compiled_and_interpreted_runs_agree() {
 /// after its own: they are evaluated for every row of the loop, not for its first.
 #[test]
 fn looped_equations_with_sums_agree_with_the_interpreter() {
-    let source = include_str!("../../codegen/tests/data/window.lm");
-    let system = model_dsl::compile(source, &DeriveOptions::default()).expect("the model derives");
-    let reference = InterpretedModel::new(&system);
+    let reference = common::interpreted(include_str!("../../codegen/tests/data/window.lm"));
     let compiled = window::Model::new();
     common::compare_with_reference("window", &compiled, &reference, 3, 13);
 }

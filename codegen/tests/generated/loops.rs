@@ -469,24 +469,24 @@ pub mod loops {
             };
             // kinematic equation of x_1 … kinematic equation of x_24 (24 writes in a loop)
             for row in 0..24 {
-                let y_at_plus_24 = y[row + 24];
-                let yp_at = yp[row];
-                out[row] = -y_at_plus_24 + yp_at;
+                let y_row_plus_24 = y[row + 24];
+                let yp_row = yp[row];
+                out[row] = -y_row_plus_24 + yp_row;
             }
             // equation of motion of x_3 … equation of motion of x_23 (21 writes in a loop)
             for row in 26..47 {
-                let y_at_minus_25 = y[row - 25];
-                let y_at_minus_24 = y[row - 24];
-                let y_at_minus_23 = y[row - 23];
-                let y_at_minus_1 = y[row - 1];
-                let y_at = y[row];
-                let y_at_plus_1 = y[row + 1];
-                let yp_at = yp[row];
-                let t_192 = y_at_minus_25 - y_at_minus_24;
-                let t_199 = y_at_minus_24 - y_at_minus_23;
-                out[row] = -k * t_192 - k3 * t_192.powi(3) + d_3 * (y_at_minus_1 - y_at)
-                    + m * yp_at + k * t_199 + k3 * t_199.powi(3)
-                    + d_0 * (y_at - y_at_plus_1);
+                let y_row_minus_25 = y[row - 25];
+                let y_row_minus_24 = y[row - 24];
+                let y_row_minus_23 = y[row - 23];
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                let yp_row = yp[row];
+                let t_192 = y_row_minus_25 - y_row_minus_24;
+                let t_199 = y_row_minus_24 - y_row_minus_23;
+                out[row] = -k * t_192 - k3 * t_192.powi(3)
+                    + d_3 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
+                    + k3 * t_199.powi(3) + d_0 * (y_row - y_row_plus_1);
             }
         }
 
@@ -727,24 +727,24 @@ pub mod loops {
             };
             // kinematic equation of x_1 … kinematic equation of x_24 (24 writes in a loop)
             for row in 0..24 {
-                let y_at_plus_24 = y[row + 24];
-                let yp_at = yp[row];
-                out[row] = -y_at_plus_24 + yp_at;
+                let y_row_plus_24 = y[row + 24];
+                let yp_row = yp[row];
+                out[row] = -y_row_plus_24 + yp_row;
             }
             // equation of motion of x_3 … equation of motion of x_23 (21 writes in a loop)
             for row in 26..47 {
-                let y_at_minus_25 = y[row - 25];
-                let y_at_minus_24 = y[row - 24];
-                let y_at_minus_23 = y[row - 23];
-                let y_at_minus_1 = y[row - 1];
-                let y_at = y[row];
-                let y_at_plus_1 = y[row + 1];
-                let yp_at = yp[row];
-                let t_192 = y_at_minus_25 - y_at_minus_24;
-                let t_199 = y_at_minus_24 - y_at_minus_23;
-                out[row] = -k * t_192 - k3 * t_192.powi(3) + d_3 * (y_at_minus_1 - y_at)
-                    + m * yp_at + k * t_199 + k3 * t_199.powi(3)
-                    + d_0 * (y_at - y_at_plus_1);
+                let y_row_minus_25 = y[row - 25];
+                let y_row_minus_24 = y[row - 24];
+                let y_row_minus_23 = y[row - 23];
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                let yp_row = yp[row];
+                let t_192 = y_row_minus_25 - y_row_minus_24;
+                let t_199 = y_row_minus_24 - y_row_minus_23;
+                out[row] = -k * t_192 - k3 * t_192.powi(3)
+                    + d_3 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
+                    + k3 * t_199.powi(3) + d_0 * (y_row - y_row_plus_1);
             }
             // G(0, 0) = c_j·∂(kinematic equation of x_1)/∂x_1′
             values[0] = c_j;
@@ -777,23 +777,24 @@ pub mod loops {
             }
             // G(26, 1) = ∂(equation of motion of x_3)/∂x_2 … G(47, 22) = ∂(equation of motion of x_24)/∂x_23 (22 writes in a loop)
             for col in 1..23 {
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                values[4 * col + 2] = -k - 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                values[4 * col + 2] = -k - 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // G(25, 2) = ∂(equation of motion of x_2)/∂x_3 … G(46, 23) = ∂(equation of motion of x_23)/∂x_24 (22 writes in a loop)
             for col in 2..24 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                values[4 * col] = -k - 3.0 * k3 * (y_at_minus_1 - y_at).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                values[4 * col] = -k - 3.0 * k3 * (y_col_minus_1 - y_col).powi(2);
             }
             // G(26, 2) = ∂(equation of motion of x_3)/∂x_3 … G(46, 22) = ∂(equation of motion of x_23)/∂x_23 (21 writes in a loop)
             for col in 2..23 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                values[4 * col + 1] = 2.0 * k + 3.0 * k3 * (y_at_minus_1 - y_at).powi(2)
-                    + 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                values[4 * col + 1] = 2.0 * k
+                    + 3.0 * k3 * (y_col_minus_1 - y_col).powi(2)
+                    + 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // G(24, 24) = ∂(equation of motion of x_1)/∂der(x_1) + c_j·∂(equation of motion of x_1)/∂der(x_1)′ … G(46, 46) = ∂(equation of motion of x_23)/∂der(x_23) + c_j·∂(equation of motion of x_23)/∂der(x_23)′ (23 writes in a loop)
             for i in 0..23 {
@@ -813,12 +814,12 @@ pub mod loops {
             }
             // G(48, 26) = ∂(supplied work)/∂der(x_3) … G(48, 46) = ∂(supplied work)/∂der(x_23) (21 writes in a loop)
             for col in 26..47 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                values[5 * col - 23] = d_3 * (y_at_minus_1 - y_at)
-                    + d_0 * (y_at - y_at_plus_1) + d_3 * y_at_minus_1 + d_2 * y_at
-                    + d_3 * y_at_plus_1;
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                values[5 * col - 23] = d_3 * (y_col_minus_1 - y_col)
+                    + d_0 * (y_col - y_col_plus_1) + d_3 * y_col_minus_1 + d_2 * y_col
+                    + d_3 * y_col_plus_1;
             }
         }
 
@@ -888,23 +889,23 @@ pub mod loops {
                 + d_3 * y_der_x_23 + d_0 * y_der_x_24;
             // (26, 1) = ∂(equation of motion of x_3)/∂x_2 … (47, 22) = ∂(equation of motion of x_24)/∂x_23 (22 writes in a loop)
             for col in 1..23 {
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                dfdy[4 * col + 2] = -k - 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                dfdy[4 * col + 2] = -k - 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // (25, 2) = ∂(equation of motion of x_2)/∂x_3 … (46, 23) = ∂(equation of motion of x_23)/∂x_24 (22 writes in a loop)
             for col in 2..24 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                dfdy[4 * col] = -k - 3.0 * k3 * (y_at_minus_1 - y_at).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                dfdy[4 * col] = -k - 3.0 * k3 * (y_col_minus_1 - y_col).powi(2);
             }
             // (26, 2) = ∂(equation of motion of x_3)/∂x_3 … (46, 22) = ∂(equation of motion of x_23)/∂x_23 (21 writes in a loop)
             for col in 2..23 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                dfdy[4 * col + 1] = 2.0 * k + 3.0 * k3 * (y_at_minus_1 - y_at).powi(2)
-                    + 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                dfdy[4 * col + 1] = 2.0 * k + 3.0 * k3 * (y_col_minus_1 - y_col).powi(2)
+                    + 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // (24, 24) = ∂(equation of motion of x_1)/∂der(x_1) … (46, 46) = ∂(equation of motion of x_23)/∂der(x_23) (23 writes in a loop)
             for i in 0..23 {
@@ -924,12 +925,12 @@ pub mod loops {
             }
             // (48, 26) = ∂(supplied work)/∂der(x_3) … (48, 46) = ∂(supplied work)/∂der(x_23) (21 writes in a loop)
             for col in 26..47 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                dfdy[5 * col - 23] = d_3 * (y_at_minus_1 - y_at)
-                    + d_0 * (y_at - y_at_plus_1) + d_3 * y_at_minus_1 + d_2 * y_at
-                    + d_3 * y_at_plus_1;
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                dfdy[5 * col - 23] = d_3 * (y_col_minus_1 - y_col)
+                    + d_0 * (y_col - y_col_plus_1) + d_3 * y_col_minus_1 + d_2 * y_col
+                    + d_3 * y_col_plus_1;
             }
             // (0, 0) = ∂(kinematic equation of x_1)/∂x_1′
             dfdyp[0] = 1.0;
@@ -1033,9 +1034,9 @@ pub mod loops {
             }
             // 22 writes in a loop
             for col in 2..24 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                parts.s[4 * col] = -k - 3.0 * k3 * (y_at_minus_1 - y_at).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                parts.s[4 * col] = -k - 3.0 * k3 * (y_col_minus_1 - y_col).powi(2);
             }
             // 46 writes in a loop
             for i in 0..46 {
@@ -1043,17 +1044,18 @@ pub mod loops {
             }
             // 22 writes in a loop
             for col in 1..23 {
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                parts.s[4 * col + 2] = -k - 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                parts.s[4 * col + 2] = -k - 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // 21 writes in a loop
             for col in 2..23 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                parts.s[4 * col + 1] = 2.0 * k + 3.0 * k3 * (y_at_minus_1 - y_at).powi(2)
-                    + 3.0 * k3 * (y_at - y_at_plus_1).powi(2);
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                parts.s[4 * col + 1] = 2.0 * k
+                    + 3.0 * k3 * (y_col_minus_1 - y_col).powi(2)
+                    + 3.0 * k3 * (y_col - y_col_plus_1).powi(2);
             }
             // Coupling 0: a subexpression h shared by 1 equation(s) and depending on 24 states,
             // held fixed in S; U = ∂F/∂h, W = ∂h/∂y + c_j·∂h/∂y′.
@@ -1065,12 +1067,12 @@ pub mod loops {
                 + d_3 * y_der_x_23 + d_0 * y_der_x_24;
             // 21 writes in a loop
             for row in 26..47 {
-                let y_at_minus_1 = y[row - 1];
-                let y_at = y[row];
-                let y_at_plus_1 = y[row + 1];
-                parts.w[(row, 0)] = d_3 * (y_at_minus_1 - y_at)
-                    + d_0 * (y_at - y_at_plus_1) + d_3 * y_at_minus_1 + d_2 * y_at
-                    + d_3 * y_at_plus_1;
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                parts.w[(row, 0)] = d_3 * (y_row_minus_1 - y_row)
+                    + d_0 * (y_row - y_row_plus_1) + d_3 * y_row_minus_1 + d_2 * y_row
+                    + d_3 * y_row_plus_1;
             }
         }
     }

@@ -1380,79 +1380,80 @@ pub mod window {
             };
             // kinematic equation of x_1 … kinematic equation of x_60 (60 writes in a loop)
             for row in 0..60 {
-                let y_at_plus_60 = y[row + 60];
-                let yp_at = yp[row];
-                out[row] = -y_at_plus_60 + yp_at;
+                let y_row_plus_60 = y[row + 60];
+                let yp_row = yp[row];
+                out[row] = -y_row_plus_60 + yp_row;
             }
             // equation of motion of x_18 … equation of motion of x_43 (26 writes in a loop)
             for row in 77..103 {
-                let y_at_minus_77 = y[row - 77];
-                let y_at_minus_76 = y[row - 76];
-                let y_at_minus_75 = y[row - 75];
-                let y_at_minus_74 = y[row - 74];
-                let y_at_minus_73 = y[row - 73];
-                let y_at_minus_72 = y[row - 72];
-                let y_at_minus_71 = y[row - 71];
-                let y_at_minus_70 = y[row - 70];
-                let y_at_minus_69 = y[row - 69];
-                let y_at_minus_68 = y[row - 68];
-                let y_at_minus_67 = y[row - 67];
-                let y_at_minus_66 = y[row - 66];
-                let y_at_minus_65 = y[row - 65];
-                let y_at_minus_64 = y[row - 64];
-                let y_at_minus_63 = y[row - 63];
-                let y_at_minus_62 = y[row - 62];
-                let y_at_minus_61 = y[row - 61];
-                let y_at_minus_60 = y[row - 60];
-                let y_at_minus_59 = y[row - 59];
-                let y_at_minus_58 = y[row - 58];
-                let y_at_minus_57 = y[row - 57];
-                let y_at_minus_56 = y[row - 56];
-                let y_at_minus_55 = y[row - 55];
-                let y_at_minus_54 = y[row - 54];
-                let y_at_minus_53 = y[row - 53];
-                let y_at_minus_52 = y[row - 52];
-                let y_at_minus_51 = y[row - 51];
-                let y_at_minus_50 = y[row - 50];
-                let y_at_minus_49 = y[row - 49];
-                let y_at_minus_48 = y[row - 48];
-                let y_at_minus_47 = y[row - 47];
-                let y_at_minus_46 = y[row - 46];
-                let y_at_minus_45 = y[row - 45];
-                let y_at_minus_44 = y[row - 44];
-                let y_at_minus_43 = y[row - 43];
-                let y_at_minus_1 = y[row - 1];
-                let y_at = y[row];
-                let y_at_plus_1 = y[row + 1];
-                let yp_at = yp[row];
-                let t_454 = -y_at_minus_60;
-                let t_455 = y_at_minus_61 + t_454;
-                let t_460 = y_at_minus_60 - y_at_minus_59;
-                out[row] = -kc * (y_at_minus_77 + t_454) - kc * (y_at_minus_76 + t_454)
-                    - kc * (y_at_minus_75 + t_454) - kc * (y_at_minus_74 + t_454)
-                    - kc * (y_at_minus_73 + t_454) - kc * (y_at_minus_72 + t_454)
-                    - kc * (y_at_minus_71 + t_454) - kc * (y_at_minus_70 + t_454)
-                    - kc * (y_at_minus_69 + t_454) - kc * (y_at_minus_68 + t_454)
-                    - kc * (y_at_minus_67 + t_454) - kc * (y_at_minus_66 + t_454)
-                    - kc * (y_at_minus_65 + t_454) - kc * (y_at_minus_64 + t_454)
-                    - kc * (y_at_minus_63 + t_454) - kc * (y_at_minus_62 + t_454)
-                    - k * t_455 - t_455 * kc - c * (y_at_minus_1 - y_at) + m * yp_at
-                    + k * t_460 + t_460 * kc + kc * (y_at_minus_60 - y_at_minus_58)
-                    + kc * (y_at_minus_60 - y_at_minus_57)
-                    + kc * (y_at_minus_60 - y_at_minus_56)
-                    + kc * (y_at_minus_60 - y_at_minus_55)
-                    + kc * (y_at_minus_60 - y_at_minus_54)
-                    + kc * (y_at_minus_60 - y_at_minus_53)
-                    + kc * (y_at_minus_60 - y_at_minus_52)
-                    + kc * (y_at_minus_60 - y_at_minus_51)
-                    + kc * (y_at_minus_60 - y_at_minus_50)
-                    + kc * (y_at_minus_60 - y_at_minus_49)
-                    + kc * (y_at_minus_60 - y_at_minus_48)
-                    + kc * (y_at_minus_60 - y_at_minus_47)
-                    + kc * (y_at_minus_60 - y_at_minus_46)
-                    + kc * (y_at_minus_60 - y_at_minus_45)
-                    + kc * (y_at_minus_60 - y_at_minus_44)
-                    + kc * (y_at_minus_60 - y_at_minus_43) + c * (y_at - y_at_plus_1);
+                let y_row_minus_77 = y[row - 77];
+                let y_row_minus_76 = y[row - 76];
+                let y_row_minus_75 = y[row - 75];
+                let y_row_minus_74 = y[row - 74];
+                let y_row_minus_73 = y[row - 73];
+                let y_row_minus_72 = y[row - 72];
+                let y_row_minus_71 = y[row - 71];
+                let y_row_minus_70 = y[row - 70];
+                let y_row_minus_69 = y[row - 69];
+                let y_row_minus_68 = y[row - 68];
+                let y_row_minus_67 = y[row - 67];
+                let y_row_minus_66 = y[row - 66];
+                let y_row_minus_65 = y[row - 65];
+                let y_row_minus_64 = y[row - 64];
+                let y_row_minus_63 = y[row - 63];
+                let y_row_minus_62 = y[row - 62];
+                let y_row_minus_61 = y[row - 61];
+                let y_row_minus_60 = y[row - 60];
+                let y_row_minus_59 = y[row - 59];
+                let y_row_minus_58 = y[row - 58];
+                let y_row_minus_57 = y[row - 57];
+                let y_row_minus_56 = y[row - 56];
+                let y_row_minus_55 = y[row - 55];
+                let y_row_minus_54 = y[row - 54];
+                let y_row_minus_53 = y[row - 53];
+                let y_row_minus_52 = y[row - 52];
+                let y_row_minus_51 = y[row - 51];
+                let y_row_minus_50 = y[row - 50];
+                let y_row_minus_49 = y[row - 49];
+                let y_row_minus_48 = y[row - 48];
+                let y_row_minus_47 = y[row - 47];
+                let y_row_minus_46 = y[row - 46];
+                let y_row_minus_45 = y[row - 45];
+                let y_row_minus_44 = y[row - 44];
+                let y_row_minus_43 = y[row - 43];
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                let yp_row = yp[row];
+                let t_454 = -y_row_minus_60;
+                let t_455 = y_row_minus_61 + t_454;
+                let t_460 = y_row_minus_60 - y_row_minus_59;
+                out[row] = -kc * (y_row_minus_77 + t_454) - kc * (y_row_minus_76 + t_454)
+                    - kc * (y_row_minus_75 + t_454) - kc * (y_row_minus_74 + t_454)
+                    - kc * (y_row_minus_73 + t_454) - kc * (y_row_minus_72 + t_454)
+                    - kc * (y_row_minus_71 + t_454) - kc * (y_row_minus_70 + t_454)
+                    - kc * (y_row_minus_69 + t_454) - kc * (y_row_minus_68 + t_454)
+                    - kc * (y_row_minus_67 + t_454) - kc * (y_row_minus_66 + t_454)
+                    - kc * (y_row_minus_65 + t_454) - kc * (y_row_minus_64 + t_454)
+                    - kc * (y_row_minus_63 + t_454) - kc * (y_row_minus_62 + t_454)
+                    - k * t_455 - t_455 * kc - c * (y_row_minus_1 - y_row) + m * yp_row
+                    + k * t_460 + t_460 * kc + kc * (y_row_minus_60 - y_row_minus_58)
+                    + kc * (y_row_minus_60 - y_row_minus_57)
+                    + kc * (y_row_minus_60 - y_row_minus_56)
+                    + kc * (y_row_minus_60 - y_row_minus_55)
+                    + kc * (y_row_minus_60 - y_row_minus_54)
+                    + kc * (y_row_minus_60 - y_row_minus_53)
+                    + kc * (y_row_minus_60 - y_row_minus_52)
+                    + kc * (y_row_minus_60 - y_row_minus_51)
+                    + kc * (y_row_minus_60 - y_row_minus_50)
+                    + kc * (y_row_minus_60 - y_row_minus_49)
+                    + kc * (y_row_minus_60 - y_row_minus_48)
+                    + kc * (y_row_minus_60 - y_row_minus_47)
+                    + kc * (y_row_minus_60 - y_row_minus_46)
+                    + kc * (y_row_minus_60 - y_row_minus_45)
+                    + kc * (y_row_minus_60 - y_row_minus_44)
+                    + kc * (y_row_minus_60 - y_row_minus_43)
+                    + c * (y_row - y_row_plus_1);
             }
         }
 
@@ -4569,79 +4570,80 @@ pub mod window {
             };
             // kinematic equation of x_1 … kinematic equation of x_60 (60 writes in a loop)
             for row in 0..60 {
-                let y_at_plus_60 = y[row + 60];
-                let yp_at = yp[row];
-                out[row] = -y_at_plus_60 + yp_at;
+                let y_row_plus_60 = y[row + 60];
+                let yp_row = yp[row];
+                out[row] = -y_row_plus_60 + yp_row;
             }
             // equation of motion of x_18 … equation of motion of x_43 (26 writes in a loop)
             for row in 77..103 {
-                let y_at_minus_77 = y[row - 77];
-                let y_at_minus_76 = y[row - 76];
-                let y_at_minus_75 = y[row - 75];
-                let y_at_minus_74 = y[row - 74];
-                let y_at_minus_73 = y[row - 73];
-                let y_at_minus_72 = y[row - 72];
-                let y_at_minus_71 = y[row - 71];
-                let y_at_minus_70 = y[row - 70];
-                let y_at_minus_69 = y[row - 69];
-                let y_at_minus_68 = y[row - 68];
-                let y_at_minus_67 = y[row - 67];
-                let y_at_minus_66 = y[row - 66];
-                let y_at_minus_65 = y[row - 65];
-                let y_at_minus_64 = y[row - 64];
-                let y_at_minus_63 = y[row - 63];
-                let y_at_minus_62 = y[row - 62];
-                let y_at_minus_61 = y[row - 61];
-                let y_at_minus_60 = y[row - 60];
-                let y_at_minus_59 = y[row - 59];
-                let y_at_minus_58 = y[row - 58];
-                let y_at_minus_57 = y[row - 57];
-                let y_at_minus_56 = y[row - 56];
-                let y_at_minus_55 = y[row - 55];
-                let y_at_minus_54 = y[row - 54];
-                let y_at_minus_53 = y[row - 53];
-                let y_at_minus_52 = y[row - 52];
-                let y_at_minus_51 = y[row - 51];
-                let y_at_minus_50 = y[row - 50];
-                let y_at_minus_49 = y[row - 49];
-                let y_at_minus_48 = y[row - 48];
-                let y_at_minus_47 = y[row - 47];
-                let y_at_minus_46 = y[row - 46];
-                let y_at_minus_45 = y[row - 45];
-                let y_at_minus_44 = y[row - 44];
-                let y_at_minus_43 = y[row - 43];
-                let y_at_minus_1 = y[row - 1];
-                let y_at = y[row];
-                let y_at_plus_1 = y[row + 1];
-                let yp_at = yp[row];
-                let t_454 = -y_at_minus_60;
-                let t_455 = y_at_minus_61 + t_454;
-                let t_460 = y_at_minus_60 - y_at_minus_59;
-                out[row] = -kc * (y_at_minus_77 + t_454) - kc * (y_at_minus_76 + t_454)
-                    - kc * (y_at_minus_75 + t_454) - kc * (y_at_minus_74 + t_454)
-                    - kc * (y_at_minus_73 + t_454) - kc * (y_at_minus_72 + t_454)
-                    - kc * (y_at_minus_71 + t_454) - kc * (y_at_minus_70 + t_454)
-                    - kc * (y_at_minus_69 + t_454) - kc * (y_at_minus_68 + t_454)
-                    - kc * (y_at_minus_67 + t_454) - kc * (y_at_minus_66 + t_454)
-                    - kc * (y_at_minus_65 + t_454) - kc * (y_at_minus_64 + t_454)
-                    - kc * (y_at_minus_63 + t_454) - kc * (y_at_minus_62 + t_454)
-                    - k * t_455 - t_455 * kc - c * (y_at_minus_1 - y_at) + m * yp_at
-                    + k * t_460 + t_460 * kc + kc * (y_at_minus_60 - y_at_minus_58)
-                    + kc * (y_at_minus_60 - y_at_minus_57)
-                    + kc * (y_at_minus_60 - y_at_minus_56)
-                    + kc * (y_at_minus_60 - y_at_minus_55)
-                    + kc * (y_at_minus_60 - y_at_minus_54)
-                    + kc * (y_at_minus_60 - y_at_minus_53)
-                    + kc * (y_at_minus_60 - y_at_minus_52)
-                    + kc * (y_at_minus_60 - y_at_minus_51)
-                    + kc * (y_at_minus_60 - y_at_minus_50)
-                    + kc * (y_at_minus_60 - y_at_minus_49)
-                    + kc * (y_at_minus_60 - y_at_minus_48)
-                    + kc * (y_at_minus_60 - y_at_minus_47)
-                    + kc * (y_at_minus_60 - y_at_minus_46)
-                    + kc * (y_at_minus_60 - y_at_minus_45)
-                    + kc * (y_at_minus_60 - y_at_minus_44)
-                    + kc * (y_at_minus_60 - y_at_minus_43) + c * (y_at - y_at_plus_1);
+                let y_row_minus_77 = y[row - 77];
+                let y_row_minus_76 = y[row - 76];
+                let y_row_minus_75 = y[row - 75];
+                let y_row_minus_74 = y[row - 74];
+                let y_row_minus_73 = y[row - 73];
+                let y_row_minus_72 = y[row - 72];
+                let y_row_minus_71 = y[row - 71];
+                let y_row_minus_70 = y[row - 70];
+                let y_row_minus_69 = y[row - 69];
+                let y_row_minus_68 = y[row - 68];
+                let y_row_minus_67 = y[row - 67];
+                let y_row_minus_66 = y[row - 66];
+                let y_row_minus_65 = y[row - 65];
+                let y_row_minus_64 = y[row - 64];
+                let y_row_minus_63 = y[row - 63];
+                let y_row_minus_62 = y[row - 62];
+                let y_row_minus_61 = y[row - 61];
+                let y_row_minus_60 = y[row - 60];
+                let y_row_minus_59 = y[row - 59];
+                let y_row_minus_58 = y[row - 58];
+                let y_row_minus_57 = y[row - 57];
+                let y_row_minus_56 = y[row - 56];
+                let y_row_minus_55 = y[row - 55];
+                let y_row_minus_54 = y[row - 54];
+                let y_row_minus_53 = y[row - 53];
+                let y_row_minus_52 = y[row - 52];
+                let y_row_minus_51 = y[row - 51];
+                let y_row_minus_50 = y[row - 50];
+                let y_row_minus_49 = y[row - 49];
+                let y_row_minus_48 = y[row - 48];
+                let y_row_minus_47 = y[row - 47];
+                let y_row_minus_46 = y[row - 46];
+                let y_row_minus_45 = y[row - 45];
+                let y_row_minus_44 = y[row - 44];
+                let y_row_minus_43 = y[row - 43];
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                let yp_row = yp[row];
+                let t_454 = -y_row_minus_60;
+                let t_455 = y_row_minus_61 + t_454;
+                let t_460 = y_row_minus_60 - y_row_minus_59;
+                out[row] = -kc * (y_row_minus_77 + t_454) - kc * (y_row_minus_76 + t_454)
+                    - kc * (y_row_minus_75 + t_454) - kc * (y_row_minus_74 + t_454)
+                    - kc * (y_row_minus_73 + t_454) - kc * (y_row_minus_72 + t_454)
+                    - kc * (y_row_minus_71 + t_454) - kc * (y_row_minus_70 + t_454)
+                    - kc * (y_row_minus_69 + t_454) - kc * (y_row_minus_68 + t_454)
+                    - kc * (y_row_minus_67 + t_454) - kc * (y_row_minus_66 + t_454)
+                    - kc * (y_row_minus_65 + t_454) - kc * (y_row_minus_64 + t_454)
+                    - kc * (y_row_minus_63 + t_454) - kc * (y_row_minus_62 + t_454)
+                    - k * t_455 - t_455 * kc - c * (y_row_minus_1 - y_row) + m * yp_row
+                    + k * t_460 + t_460 * kc + kc * (y_row_minus_60 - y_row_minus_58)
+                    + kc * (y_row_minus_60 - y_row_minus_57)
+                    + kc * (y_row_minus_60 - y_row_minus_56)
+                    + kc * (y_row_minus_60 - y_row_minus_55)
+                    + kc * (y_row_minus_60 - y_row_minus_54)
+                    + kc * (y_row_minus_60 - y_row_minus_53)
+                    + kc * (y_row_minus_60 - y_row_minus_52)
+                    + kc * (y_row_minus_60 - y_row_minus_51)
+                    + kc * (y_row_minus_60 - y_row_minus_50)
+                    + kc * (y_row_minus_60 - y_row_minus_49)
+                    + kc * (y_row_minus_60 - y_row_minus_48)
+                    + kc * (y_row_minus_60 - y_row_minus_47)
+                    + kc * (y_row_minus_60 - y_row_minus_46)
+                    + kc * (y_row_minus_60 - y_row_minus_45)
+                    + kc * (y_row_minus_60 - y_row_minus_44)
+                    + kc * (y_row_minus_60 - y_row_minus_43)
+                    + c * (y_row - y_row_plus_1);
             }
             // G(0, 0) = c_j·∂(kinematic equation of x_1)/∂x_1′
             values[0] = c_j;
@@ -5695,12 +5697,12 @@ pub mod window {
             }
             // G(120, 61) = ∂(supplied work)/∂der(x_2) … G(120, 118) = ∂(supplied work)/∂der(x_59) (58 writes in a loop)
             for col in 61..119 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                values[5 * col + 1317] = -c * (y_at_minus_1 - y_at)
-                    + c * (y_at - y_at_plus_1) - y_at_minus_1 * c + 2.0 * y_at * c
-                    - y_at_plus_1 * c;
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                values[5 * col + 1317] = -c * (y_col_minus_1 - y_col)
+                    + c * (y_col - y_col_plus_1) - y_col_minus_1 * c + 2.0 * y_col * c
+                    - y_col_plus_1 * c;
             }
         }
 
@@ -6749,12 +6751,12 @@ pub mod window {
             }
             // (120, 61) = ∂(supplied work)/∂der(x_2) … (120, 118) = ∂(supplied work)/∂der(x_59) (58 writes in a loop)
             for col in 61..119 {
-                let y_at_minus_1 = y[col - 1];
-                let y_at = y[col];
-                let y_at_plus_1 = y[col + 1];
-                dfdy[5 * col + 1317] = -c * (y_at_minus_1 - y_at)
-                    + c * (y_at - y_at_plus_1) - y_at_minus_1 * c + 2.0 * y_at * c
-                    - y_at_plus_1 * c;
+                let y_col_minus_1 = y[col - 1];
+                let y_col = y[col];
+                let y_col_plus_1 = y[col + 1];
+                dfdy[5 * col + 1317] = -c * (y_col_minus_1 - y_col)
+                    + c * (y_col - y_col_plus_1) - y_col_minus_1 * c + 2.0 * y_col * c
+                    - y_col_plus_1 * c;
             }
             // (0, 0) = ∂(kinematic equation of x_1)/∂x_1′
             dfdyp[0] = 1.0;

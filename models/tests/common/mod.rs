@@ -302,3 +302,29 @@ pub(crate) fn assert_split_is_g(name: &str, model: &dyn DaeModel, n_points: usiz
         assert!(s_differs, "{name}: S is G itself");
     }
 }
+
+/// The model file `source` run through the interpreter (default derivation options).
+pub(crate) fn interpreted(source: &str) -> models::interpreted::InterpretedModel {
+    let system = model_dsl::compile(source, &model_dsl::DeriveOptions::default())
+        .unwrap_or_else(|d| panic!("the model derives: {}", d[0].message));
+    models::interpreted::InterpretedModel::new(&system)
+}
+
+/// `compiled` and `reference` run with `settings` to the same grid and states, 1e-9 relative
+/// with a floor of 1e-9 (the solvers' error control, not rounding, decides the difference);
+/// the compiled run's result.
+pub(crate) fn assert_runs_agree(
+    compiled: &mut dyn DaeModel,
+    reference: &mut dyn DaeModel,
+    settings: &models::run::RunSettings,
+) -> models::run::RunResult {
+    let a = models::run::simulate(compiled, settings, None).expect("the compiled model runs");
+    let b = models::run::simulate(reference, settings, None).expect("the interpreted model runs");
+    assert_eq!(a.t.len(), b.t.len());
+    for (ya, yb) in a.y.iter().zip(&b.y) {
+        for (u, v) in ya.iter().zip(yb) {
+            assert!((u - v).abs() <= 1e-9 * (1.0 + u.abs()), "{u} vs {v}");
+        }
+    }
+    a
+}
