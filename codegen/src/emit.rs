@@ -331,11 +331,10 @@ impl Emitter<'_> {
         let mut namer = namer.clone();
         let anchor = format_ident!("{}", namer.fresh("j"));
         let mut symbols = self.symbols.clone();
-        let roles = |s: SymId| self.context.rolled.roles.get(&s).copied();
         let states = bind_relative_states(
             self.pool,
             pattern,
-            &roles,
+            &|s| self.context.rolled.role(s),
             (&anchor, segment.anchor),
             &mut namer,
             &mut symbols,
@@ -560,7 +559,7 @@ impl Emitter<'_> {
 pub(crate) fn bind_relative_states(
     pool: &ExprPool,
     exprs: &[ExprId],
-    role: &dyn Fn(SymId) -> Option<Role>,
+    role: &dyn Fn(SymId) -> Role,
     anchor: (&Ident, usize),
     namer: &mut Namer,
     symbols: &mut BTreeMap<SymId, Ident>,
@@ -572,9 +571,9 @@ pub(crate) fn bind_relative_states(
         .collect::<std::collections::BTreeSet<SymId>>()
         .into_iter()
         .filter_map(|s| match role(s) {
-            Some(Role::Value(j)) => Some((false, j, s)),
-            Some(Role::Rate(j)) => Some((true, j, s)),
-            _ => None,
+            Role::Value(j) => Some((false, j, s)),
+            Role::Rate(j) => Some((true, j, s)),
+            Role::Other => None,
         })
         .map(|(rate, j, s)| (rate, j as i64 - at as i64, s))
         .collect();

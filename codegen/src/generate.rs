@@ -232,6 +232,8 @@ struct Generator<'a> {
     split: emit::Split,
     /// The split G = S + U Wᵀ, when the system has one (see `low_rank`).
     low_rank: Option<&'a LowRankSplit>,
+    /// Every state's value and rate symbol by its index, as `reroll` counts them.
+    roles: BTreeMap<SymId, reroll::Role>,
     comments: Comments,
 }
 
@@ -323,6 +325,12 @@ impl<'a> Generator<'a> {
             derived,
             split: cache.split.clone(),
             low_rank: plan.low_rank.as_ref(),
+            roles: system
+                .states
+                .iter()
+                .enumerate()
+                .flat_map(|(j, s)| [(s.y, reroll::Role::Value(j)), (s.yp, reroll::Role::Rate(j))])
+                .collect(),
             comments: Comments::default(),
         }
     }
@@ -373,7 +381,7 @@ impl<'a> Generator<'a> {
         let (given, split) = self.given_and_split(signature, mode);
         let all: Vec<ExprId> = roots.iter().chain(looped).copied().collect();
         let rolled = if signature.states && mode == Named::Given {
-            reroll::sums(pool, split, &given, self.roles(), &all)
+            reroll::sums(pool, split, &given, self.roles.clone(), &all)
         } else {
             reroll::Rolled::default()
         };
@@ -473,20 +481,9 @@ impl<'a> Generator<'a> {
         }
     }
 
-    /// The states' and rates' symbols as `reroll` sees them.
-    fn roles(&self) -> BTreeMap<SymId, reroll::Role> {
-        self.system
-            .states
-            .iter()
-            .enumerate()
-            .flat_map(|(j, s)| [(s.y, reroll::Role::Value(j)), (s.yp, reroll::Role::Rate(j))])
-            .collect()
-    }
-
     /// What a symbol is to the shape of a write (see `reroll`).
-    fn role(&self) -> impl Fn(SymId) -> reroll::Role + '_ {
-        let states = self.roles();
-        move |s| states.get(&s).copied().unwrap_or(reroll::Role::Other)
+    fn role(&self, s: SymId) -> reroll::Role {
+        self.roles.get(&s).copied().unwrap_or(reroll::Role::Other)
     }
 
     /// The statements of a function that writes `targets`, target by target: one
@@ -499,7 +496,7 @@ impl<'a> Generator<'a> {
         signature: Signature,
     ) -> (TokenStream, Vec<Vec<TokenStream>>) {
         let (given, split) = self.given_and_split(signature, Named::Given);
-        let role = self.role();
+        let role = |s| self.role(s);
         let runs: Vec<Vec<reroll::Run>> = targets
             .iter()
             .map(|target| reroll::runs(&self.jacobians.pool, split, &given, &role, &target.writes))
@@ -575,13 +572,11 @@ impl<'a> Generator<'a> {
         let mut namer = namer.clone();
         let anchor = ident(&namer.fresh(target.anchor));
         let mut symbols = symbols.clone();
-        let roles = self.roles();
-        let role = |s: SymId| {
-            roles.get(&s).copied().filter(|r| match r {
-                reroll::Role::Value(_) => signature.states,
-                reroll::Role::Rate(_) => signature.rates,
-                reroll::Role::Other => false,
-            })
+        // Only what the function takes is read (a reset has no rates).
+        let role = |s: SymId| match self.role(s) {
+            reroll::Role::Value(_) if !signature.states => reroll::Role::Other,
+            reroll::Role::Rate(_) if !signature.rates => reroll::Role::Other,
+            role => role,
         };
         let states = emit::bind_relative_states(
             pool,

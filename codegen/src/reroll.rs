@@ -187,6 +187,11 @@ pub(crate) struct Rolled {
 }
 
 impl Rolled {
+    /// What `s` is: a state's value or rate, or another symbol.
+    pub(crate) fn role(&self, s: SymId) -> Role {
+        self.roles.get(&s).copied().unwrap_or(Role::Other)
+    }
+
     /// Whether term `k` of the sum `e` is evaluated in a loop (not where it stands).
     pub(crate) fn in_loop(&self, e: ExprId, k: usize) -> bool {
         self.sums.get(&e).is_some_and(|segments| {
