@@ -68,7 +68,7 @@ fn calls(c: &mut Criterion) {
         let interpreted = InterpretedModel::new(&compile_frms(&source, n));
         let generated = measure::generated_frms(n);
         let (t, y, yp) = sample_point(&hand);
-        let dim = hand.n_states();
+        let dim = hand.info().n_states();
         let mut out = vec![0.0; dim];
         let mut models: Vec<(&str, &dyn DaeModel)> =
             vec![("hand", &hand), ("interpreted", &interpreted)];

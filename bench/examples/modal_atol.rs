@@ -5,7 +5,7 @@ fn main() {
     for n in [8, 16, 32] {
         for modal_atol in [1e-9, 1e-7, 1e-5] {
             let model = bench::frms::FrmsHand::with_modes(n);
-            let dim = model.n_states();
+            let dim = model.info().n_states();
             let atol: Vec<f64> = (0..dim)
                 .map(|i| {
                     if (1..=n).contains(&i) || (n + 2..=2 * n + 1).contains(&i) {
@@ -47,7 +47,7 @@ fn main() {
                 peak_v[n - 1],
                 peak_q[0]
             );
-            let _ = model.n_states();
+            let _ = model.info().n_states();
         }
     }
 }

@@ -117,11 +117,12 @@ mod tests {
         let (system, _) = derive(n);
         let model = models::interpreted::InterpretedModel::new(&system);
         // 2n coordinates and velocities, and the supplied work of the energy audit.
-        let dim = model.n_states();
+        let dim = model.info().n_states();
         assert_eq!(dim, 2 * n + 1);
         let index = |name: &str| {
-            (0..dim)
-                .find(|&i| model.state_name(i) == name)
+            model
+                .info()
+                .state_index(name)
                 .unwrap_or_else(|| panic!("no state {name}"))
         };
         let x = |i: usize| if i == 0 { 0.0 } else { (i * i) as f64 / 100.0 };
@@ -135,7 +136,7 @@ mod tests {
         let (k, f0, w) = (1e4, 1.0, 10.0_f64);
         for i in 1..=n {
             let row = (0..dim)
-                .find(|&r| model.equation_name(r) == format!("equation of motion of x_{i}"))
+                .find(|&r| model.info().equation_name(r) == format!("equation of motion of x_{i}"))
                 .expect("an equation of motion per mass");
             let right = if i < n {
                 k * (x(i + 1) - x(i))

@@ -63,7 +63,7 @@ pub struct Started<'m> {
 impl<'m> Started<'m> {
     /// `inner` started from `start`'s initial values (which must have the same layout).
     pub fn from(inner: &'m dyn DaeModel, start: &dyn DaeModel) -> Self {
-        let n = start.n_states();
+        let n = start.info().n_states();
         let mut y0 = vec![0.0; n];
         let mut yp0 = vec![0.0; n];
         start.initial_state(0.0, &mut y0, &mut yp0);
@@ -72,17 +72,8 @@ impl<'m> Started<'m> {
 }
 
 impl DaeModel for Started<'_> {
-    fn n_states(&self) -> usize {
-        self.inner.n_states()
-    }
-    fn state_name(&self, state_idx: usize) -> String {
-        self.inner.state_name(state_idx)
-    }
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        self.inner.equation_name(eqn_idx)
-    }
-    fn state_kind(&self, state_idx: usize) -> runtime::StateKind {
-        self.inner.state_kind(state_idx)
+    fn info(&self) -> &runtime::ModelInfo {
+        self.inner.info()
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&self.y0);

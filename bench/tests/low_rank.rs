@@ -47,7 +47,7 @@ fn s_plus_u_w_transposed_is_the_iteration_matrix() {
                     ..FrmsParams::default()
                 },
             );
-            let dim = model.n_states();
+            let dim = model.info().n_states();
             let split = model.low_rank().expect("frms provides a split");
             let structure = split.split();
             let r = structure.rank;

@@ -66,7 +66,7 @@ fn mismatch(
     (t, y, yp): (f64, &[f64], &[f64]),
     c_j: f64,
 ) -> Option<String> {
-    let dim = hand.n_states();
+    let dim = hand.info().n_states();
     let mut f_hand = vec![0.0; dim];
     let mut f_other = vec![0.0; dim];
     hand.residual(t, y, yp, &mut f_hand);
@@ -101,8 +101,8 @@ proptest! {
         let system = compile_frms(&source, n);
         let interpreted = InterpretedModel::new(&system);
         let hand = FrmsHand::with_modes(n);
-        let dim = hand.n_states();
-        prop_assert_eq!(interpreted.n_states(), dim);
+        let dim = hand.info().n_states();
+        prop_assert_eq!(interpreted.info().n_states(), dim);
         let (t, y, yp) = point(n, &seed);
         let found = mismatch(&hand, &interpreted, (t, &y, &yp), c_j);
         prop_assert!(found.is_none(), "{:?}", found);
@@ -160,8 +160,9 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
         .flat_map(|n| [(n, 0.0), (n, 2e-4)])
     {
         let mut generated = bench::measure::generated_frms(n).expect("built by bench/build.rs");
-        let eta_idx = (0..generated.n_params())
-            .find(|&i| generated.param_name(i) == "eta")
+        let eta_idx = generated
+            .info()
+            .param_index("eta")
             .expect("frms has the parameter eta");
         generated.set_param(eta_idx, eta);
         let hand = FrmsHand::new(
@@ -171,8 +172,8 @@ fn generated_models_beyond_the_built_in_ones_match_the_hand_written_model() {
                 ..bench::frms::FrmsParams::default()
             },
         );
-        let dim = hand.n_states();
-        assert_eq!(generated.n_states(), dim, "N = {n}");
+        let dim = hand.info().n_states();
+        assert_eq!(generated.info().n_states(), dim, "N = {n}");
         for (i, seed) in [1u64, 2, 3].into_iter().enumerate() {
             let (t, y, yp) = point(n, &seeds(4 * n + 13, seed));
             // The hand-written model's residual is not zero at these arbitrary states, so an

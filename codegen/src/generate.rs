@@ -150,9 +150,29 @@ impl Comments {
     }
 }
 
-/// The names every generated function uses for its own arguments and locals; user names are
-/// renamed around them.
+/// The names every generated function uses for its own arguments and locals, and the
+/// module's constants and types (a local `let NNZ = …` would be a pattern against the
+/// constant `NNZ`, not a binding); user names are renamed around them.
 const RESERVED: &[&str] = &[
+    "NAME",
+    "DESCRIPTION",
+    "N_STATES",
+    "N_PARAMS",
+    "N_OUTPUTS",
+    "N_SWITCHES",
+    "STATES",
+    "EQUATION_NAMES",
+    "OUTPUTS",
+    "PARAMETERS",
+    "SWITCH_NAMES",
+    "TABLES",
+    "NNZ",
+    "PATTERN_COLUMNS",
+    "PATTERN_ROWS",
+    "LOW_RANK",
+    "LOW_RANK_COLUMNS",
+    "LOW_RANK_NNZ",
+    "LOW_RANK_ROWS",
     "t",
     "y",
     "yp",
@@ -658,22 +678,37 @@ impl<'a> Generator<'a> {
         let n_states = Literal::usize_unsuffixed(self.n_states());
         let n_params = Literal::usize_unsuffixed(system.params.len());
         let n_outputs = Literal::usize_unsuffixed(system.outputs.len());
-        let state_names = system.states.iter().map(|s| &s.name);
-        let equation_names = system.equations.iter().map(|e| &e.name);
-        let output_names = system.outputs.iter().map(|o| &o.name);
-        let param_names = system.params.iter().map(|p| &p.name);
-        let state_kinds = system.states.iter().map(|s| {
-            if s.differential {
+        let states = system.states.iter().map(|s| {
+            let (name, unit) = (&s.name, &s.unit);
+            let kind = if s.differential {
                 quote! { ::runtime::StateKind::Differential }
             } else {
                 quote! { ::runtime::StateKind::Algebraic }
-            }
+            };
+            quote! { (#name, #unit, #kind) }
+        });
+        let equation_names = system.equations.iter().map(|e| &e.name);
+        let outputs = system.outputs.iter().map(|o| {
+            let (name, unit) = (&o.name, &o.unit);
+            let description = o.description.clone().unwrap_or_default();
+            quote! { (#name, #unit, #description) }
+        });
+        let parameters = system.params.iter().map(|p| {
+            let (name, unit) = (&p.name, &p.unit);
+            let default = float_expr(p.value);
+            let description = p.description.clone().unwrap_or_default();
+            quote! { (#name, #unit, #default, #description) }
         });
         let (col_ptr, rows) = self.jacobians.pattern(self.n_states());
         let nnz = Literal::usize_unsuffixed(rows.len());
         let col_ptr = col_ptr.into_iter().map(Literal::usize_unsuffixed);
         let rows = rows.into_iter().map(Literal::usize_unsuffixed);
         let low_rank_constants = self.low_rank_constants();
+        let switch_names = if system.switches.is_empty() {
+            quote! { &[] }
+        } else {
+            quote! { SWITCH_NAMES }
+        };
         let switch_constants = if system.switches.is_empty() {
             quote! {}
         } else {
@@ -702,16 +737,16 @@ impl<'a> Generator<'a> {
                 pub const N_PARAMS: usize = #n_params;
                 /// The number of outputs.
                 pub const N_OUTPUTS: usize = #n_outputs;
-                /// The states, in the order of y.
-                pub const STATE_NAMES: &[&str] = &[#(#state_names),*];
+                /// The states, in the order of y: name, unit, differential or algebraic.
+                pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[#(#states),*];
                 /// The equations, in the order of the residual F.
                 pub const EQUATION_NAMES: &[&str] = &[#(#equation_names),*];
-                /// The outputs, user outputs first, then the energy audit.
-                pub const OUTPUT_NAMES: &[&str] = &[#(#output_names),*];
-                /// The parameters, in declaration order (the indices of `param`/`set_param`).
-                pub const PARAM_NAMES: &[&str] = &[#(#param_names),*];
-                /// Whether each state is differential or algebraic.
-                pub const STATE_KINDS: &[::runtime::StateKind] = &[#(#state_kinds),*];
+                /// The outputs, user outputs first, then the energy audit: name, unit,
+                /// description.
+                pub const OUTPUTS: &[(&str, &str, &str)] = &[#(#outputs),*];
+                /// The parameters, in declaration order (the indices of `param`/`set_param`):
+                /// name, unit, value in the model file (SI), description.
+                pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[#(#parameters),*];
                 /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
                 pub const NNZ: usize = #nnz;
                 /// G's pattern in compressed sparse columns: the rows of column j are
@@ -722,6 +757,25 @@ impl<'a> Generator<'a> {
                 pub const PATTERN_ROWS: [usize; NNZ] = [#(#rows),*];
                 #low_rank_constants
                 #switch_constants
+                #blank
+                /// The tables above as the runtime's description of a model.
+                pub const TABLES: ::runtime::InfoTables<'static> = ::runtime::InfoTables {
+                    name: NAME,
+                    description: DESCRIPTION,
+                    states: STATES,
+                    equations: EQUATION_NAMES,
+                    parameters: PARAMETERS,
+                    outputs: OUTPUTS,
+                    switches: #switch_names,
+                };
+                #blank
+                /// The model's names, units, kinds and defaults as one value (built on first
+                /// use).
+                pub fn info() -> &'static ::runtime::ModelInfo {
+                    static INFO: ::std::sync::OnceLock<::runtime::ModelInfo> =
+                        ::std::sync::OnceLock::new();
+                    INFO.get_or_init(|| ::runtime::ModelInfo::from(TABLES))
+                }
                 #blank
                 #params
                 #blank
@@ -1008,17 +1062,6 @@ impl<'a> Generator<'a> {
             }
         };
         quote! {
-            fn n_switches(&self) -> usize {
-                N_SWITCHES
-            }
-            #blank
-            fn switch_name(&self, switch_idx: usize) -> ::std::string::String {
-                SWITCH_NAMES.get(switch_idx).map_or_else(
-                    || ::std::format!("g[{switch_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-            }
-            #blank
             fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
                 if y.len() != N_STATES || yp.len() != N_STATES || out.len() != N_SWITCHES {
                     out.fill(f64::NAN);
@@ -1082,40 +1125,8 @@ impl<'a> Generator<'a> {
         let switches = self.switch_functions();
         quote! {
             impl ::runtime::DaeModel for Model {
-                fn n_states(&self) -> usize {
-                    N_STATES
-                }
-                #blank
-                fn state_name(&self, state_idx: usize) -> ::std::string::String {
-                    STATE_NAMES.get(state_idx).map_or_else(
-                        || ::std::format!("y[{state_idx}]"),
-                        |name| (*name).to_owned(),
-                    )
-                }
-                #blank
-                fn equation_name(&self, eqn_idx: usize) -> ::std::string::String {
-                    EQUATION_NAMES.get(eqn_idx).map_or_else(
-                        || ::std::format!("F[{eqn_idx}]"),
-                        |name| (*name).to_owned(),
-                    )
-                }
-                #blank
-                fn state_kind(&self, state_idx: usize) -> ::runtime::StateKind {
-                    STATE_KINDS
-                        .get(state_idx)
-                        .copied()
-                        .unwrap_or(::runtime::StateKind::Differential)
-                }
-                #blank
-                fn n_params(&self) -> usize {
-                    N_PARAMS
-                }
-                #blank
-                fn param_name(&self, param_idx: usize) -> ::std::string::String {
-                    PARAM_NAMES.get(param_idx).map_or_else(
-                        || ::std::format!("p[{param_idx}]"),
-                        |name| (*name).to_owned(),
-                    )
+                fn info(&self) -> &::runtime::ModelInfo {
+                    info()
                 }
                 #blank
                 fn param(&self, param_idx: usize) -> f64 {
@@ -1139,17 +1150,6 @@ impl<'a> Generator<'a> {
                 #blank
                 fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
                     ::core::option::Option::Some(self)
-                }
-                #blank
-                fn n_outputs(&self) -> usize {
-                    N_OUTPUTS
-                }
-                #blank
-                fn output_name(&self, output_idx: usize) -> ::std::string::String {
-                    OUTPUT_NAMES.get(output_idx).map_or_else(
-                        || ::std::format!("out[{output_idx}]"),
-                        |name| (*name).to_owned(),
-                    )
                 }
                 #blank
                 #switches

@@ -92,11 +92,30 @@ fn odd_user_names_become_valid_distinct_identifiers() {
         "let y_fn = y[0];",
         "out[1] = type_ * yp_der_x + theta * y_der_x + t_v2 * y_fn\n",
         "- self_ * (J_R * t).sin();",
-        "pub const PARAM_NAMES: &[&str] = &[\"type\", \"θ\", \"t\", \"self\", \"J_R\"];",
+        "(\"type\", \"kg\", 2.0, \"mass\"),\n        (\"θ\", \"N*s/m\", 0.3, \"damping\"),\n        (\"t\",",
         "// The model `oscillator`, compiled from an in-memory model.",
     ] {
         assert!(code.contains(expected), "missing {expected:?} in\n{code}");
     }
+}
+
+/// A parameter named like one of the module's constants gets a local of another name: `let
+/// NNZ = self.params.NNZ;` would not bind but match against the constant `NNZ`.
+#[test]
+fn parameters_named_like_the_modules_constants_are_renamed_locally() {
+    let mut system = common::oscillator();
+    for (param, name) in system.params.iter_mut().zip(["NNZ", "STATES", "TABLES"]) {
+        param.name = name.to_owned();
+    }
+    let code = generate(&system, &GenerateOptions::default()).expect("generates");
+    for expected in [
+        "let NNZ_2 = self.params.NNZ;",
+        "let STATES_2 = self.params.STATES;",
+        "let TABLES_2 = self.params.TABLES;",
+    ] {
+        assert!(code.contains(expected), "missing {expected:?} in\n{code}");
+    }
+    assert!(!code.contains("let NNZ ="), "{code}");
 }
 
 /// A cached value named after its factors (`d_a_b` for a·b) keeps its name when a parameter
@@ -362,12 +381,13 @@ fn user_strings_cannot_end_a_comment_line() {
         );
         if line.contains("process::exit(97)") {
             // The injected text only ever appears escaped: in a comment, or in a string
-            // literal (the description constant).
+            // literal (the description constant, or a row of the units and descriptions
+            // tables, where the formatter puts each literal on a line of its own).
+            let literal = line.trim_start().trim_start_matches('(');
             assert!(
                 comment
-                    || line
-                        .trim_start()
-                        .starts_with("pub const DESCRIPTION: &str = \""),
+                    || literal.starts_with("pub const DESCRIPTION: &str = \"")
+                    || (literal.starts_with('"') && literal.trim_end().ends_with("\",")),
                 "{line}"
             );
         }

@@ -37,7 +37,7 @@ fn main() {
         eprintln!("unknown model `{name}`");
         std::process::exit(2);
     };
-    let n = model.n_states();
+    let n = model.info().n_states();
     let (mut y, mut yp) = (vec![0.0; n], vec![0.0; n]);
     model.initial_state(0.0, &mut y, &mut yp);
     // A state away from rest, so that no branch of the model is trivially zero.

@@ -13,13 +13,17 @@
 
 use codegen::interpret::{Interpreter, Parameters};
 use model_dsl::mechanics::System;
-use runtime::{DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, StateKind};
+use runtime::{
+    DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, ModelInfo, OutputInfo,
+    ParameterInfo, Pattern, StateInfo, StateKind,
+};
 
 /// A model evaluated by the interpreter, with its own parameter values.
 #[derive(Clone, Debug)]
 pub struct InterpretedModel {
     interpreter: Interpreter,
     parameters: Parameters,
+    info: ModelInfo,
 }
 
 impl InterpretedModel {
@@ -27,9 +31,11 @@ impl InterpretedModel {
     pub fn new(system: &System) -> InterpretedModel {
         let interpreter = Interpreter::new(system);
         let parameters = interpreter.prepare(interpreter.param_defaults());
+        let info = info(system, interpreter.switch_names());
         InterpretedModel {
             interpreter,
             parameters,
+            info,
         }
     }
 
@@ -44,44 +50,52 @@ impl InterpretedModel {
     }
 }
 
+/// The description of `system` for the solver and the tools: its names, units, kinds and
+/// defaults; `switches` are those of its frozen form (the interpreter's).
+fn info(system: &System, switches: &[String]) -> ModelInfo {
+    ModelInfo {
+        name: system.name.clone(),
+        description: system.description.clone().unwrap_or_default(),
+        states: system
+            .states
+            .iter()
+            .map(|s| StateInfo {
+                name: s.name.clone(),
+                unit: s.unit.clone(),
+                kind: if s.differential {
+                    StateKind::Differential
+                } else {
+                    StateKind::Algebraic
+                },
+            })
+            .collect(),
+        equations: system.equations.iter().map(|e| e.name.clone()).collect(),
+        parameters: system
+            .params
+            .iter()
+            .map(|p| ParameterInfo {
+                name: p.name.clone(),
+                unit: p.unit.clone(),
+                default: p.value,
+                description: p.description.clone().unwrap_or_default(),
+            })
+            .collect(),
+        outputs: system
+            .outputs
+            .iter()
+            .map(|o| OutputInfo {
+                name: o.name.clone(),
+                unit: o.unit.clone(),
+                description: o.description.clone().unwrap_or_default(),
+            })
+            .collect(),
+        switches: switches.to_vec(),
+    }
+}
+
 impl DaeModel for InterpretedModel {
-    fn n_states(&self) -> usize {
-        self.interpreter.n_states()
-    }
-
-    fn state_name(&self, state_idx: usize) -> String {
-        self.interpreter
-            .state_names()
-            .get(state_idx)
-            .cloned()
-            .unwrap_or_else(|| format!("y[{state_idx}]"))
-    }
-
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        self.interpreter
-            .equation_names()
-            .get(eqn_idx)
-            .cloned()
-            .unwrap_or_else(|| format!("F[{eqn_idx}]"))
-    }
-
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        match self.interpreter.differential().get(state_idx) {
-            Some(false) => StateKind::Algebraic,
-            _ => StateKind::Differential,
-        }
-    }
-
-    fn n_params(&self) -> usize {
-        self.params().len()
-    }
-
-    fn param_name(&self, param_idx: usize) -> String {
-        self.interpreter
-            .param_names()
-            .get(param_idx)
-            .cloned()
-            .unwrap_or_else(|| format!("p[{param_idx}]"))
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
 
     fn param(&self, param_idx: usize) -> f64 {
@@ -110,32 +124,8 @@ impl DaeModel for InterpretedModel {
         Some(self)
     }
 
-    fn n_outputs(&self) -> usize {
-        self.interpreter.n_outputs()
-    }
-
-    fn output_name(&self, output_idx: usize) -> String {
-        self.interpreter
-            .output_names()
-            .get(output_idx)
-            .cloned()
-            .unwrap_or_else(|| format!("out[{output_idx}]"))
-    }
-
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         self.interpreter.outputs(t, y, yp, &self.parameters, out);
-    }
-
-    fn n_switches(&self) -> usize {
-        self.interpreter.switch_names().len()
-    }
-
-    fn switch_name(&self, switch_idx: usize) -> String {
-        self.interpreter
-            .switch_names()
-            .get(switch_idx)
-            .cloned()
-            .unwrap_or_else(|| format!("g[{switch_idx}]"))
     }
 
     fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
@@ -160,7 +150,7 @@ impl DaeModel for InterpretedModel {
 impl Jacobian for InterpretedModel {
     fn pattern(&self) -> Pattern {
         let (col_ptr, rows) = self.interpreter.pattern();
-        Pattern::new(self.n_states(), col_ptr.to_vec(), rows.to_vec())
+        Pattern::new(self.info().n_states(), col_ptr.to_vec(), rows.to_vec())
             .expect("the interpreter's pattern is valid compressed sparse columns")
     }
 
@@ -185,7 +175,7 @@ impl Jacobian for InterpretedModel {
 /// `Jacobian::low_rank` does not offer).
 impl LowRankJacobian for InterpretedModel {
     fn split(&self) -> LowRank {
-        let n = self.n_states();
+        let n = self.info().n_states();
         match self.interpreter.low_rank() {
             Some(shape) => LowRank {
                 pattern: Pattern::new(n, shape.col_ptr.to_vec(), shape.rows.to_vec())
@@ -201,7 +191,7 @@ impl LowRankJacobian for InterpretedModel {
 
     fn split_values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>) {
         let LowRankParts { s, mut u, mut w } = parts;
-        let n = self.n_states();
+        let n = self.info().n_states();
         let rank = self.interpreter.low_rank().map(|shape| shape.rank);
         let fits = |m: &faer::MatMut<'_, f64>| m.nrows() == n && Some(m.ncols()) == rank;
         if rank.is_none() && u.ncols() == 0 && w.ncols() == 0 {

@@ -199,15 +199,15 @@ fn check_names(model: &dyn DaeModel, model_name: &str) -> Result<(), PaperError>
         name,
     };
     for name in ["f", "p"] {
-        if !(0..model.n_params()).any(|i| model.param_name(i) == name) {
+        if model.info().param_index(name).is_none() {
             return Err(missing("parameter", name));
         }
     }
-    if !(0..model.n_states()).any(|i| model.state_name(i) == "W_supplied") {
+    if model.info().state_index("W_supplied").is_none() {
         return Err(missing("state", "W_supplied"));
     }
     for name in ["speed_rpm", "energy_audit"] {
-        if !(0..model.n_outputs()).any(|i| model.output_name(i) == name) {
+        if model.info().output_index(name).is_none() {
             return Err(missing("output", name));
         }
     }

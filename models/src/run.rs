@@ -16,7 +16,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use runtime::{
-    Atol, BdfConfig, DaeModel, Formula, HybridSolver, SolveError, Statistics, SwitchEvent,
+    Atol, BdfConfig, DaeModel, Formula, HybridSolver, ModelInfo, SolveError, Statistics,
+    SwitchEvent,
 };
 use serde::{Serialize, Serializer};
 
@@ -470,13 +471,29 @@ pub fn tidy_decimal(x: f64) -> f64 {
 
 /// The parameter names of a model, in declaration order.
 pub fn param_names(model: &dyn DaeModel) -> Vec<String> {
-    (0..model.n_params()).map(|i| model.param_name(i)).collect()
+    model.info().param_names().map(str::to_owned).collect()
+}
+
+/// The parameters of a model with their current values, in declaration order.
+pub fn param_values(model: &dyn DaeModel) -> Vec<(String, f64)> {
+    (model.info().param_names().enumerate())
+        .map(|(i, name)| (name.to_owned(), model.param(i)))
+        .collect()
+}
+
+/// The names of a run's columns besides `t`: the states, then the outputs.
+pub fn column_names(info: &ModelInfo) -> Vec<String> {
+    info.state_names()
+        .chain(info.output_names())
+        .map(str::to_owned)
+        .collect()
 }
 
 /// The index of the parameter `name`, or the error listing the valid names.
 pub fn find_param(model: &dyn DaeModel, model_name: &str, name: &str) -> Result<usize, RunError> {
-    (0..model.n_params())
-        .find(|&i| model.param_name(i) == name)
+    model
+        .info()
+        .param_index(name)
         .ok_or_else(|| RunError::UnknownParameter {
             model: model_name.to_string(),
             name: name.to_string(),
@@ -569,8 +586,7 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
         }
     }
     let name = &settings.model_name;
-    let mut columns: Vec<String> = (0..model.n_states()).map(|i| model.state_name(i)).collect();
-    columns.extend((0..model.n_outputs()).map(|i| model.output_name(i)));
+    let mut columns = column_names(model.info());
     columns.push("t".to_string());
     columns.sort();
     if let Some(pair) = columns.windows(2).find(|w| w[0] == w[1]) {
@@ -588,14 +604,15 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
             });
         }
     }
-    let mut atol = vec![settings.atol; model.n_states()];
+    let mut atol = vec![settings.atol; model.info().n_states()];
     for (state, value) in &settings.atol_states {
-        let idx = (0..model.n_states())
-            .find(|&i| model.state_name(i) == *state)
+        let idx = model
+            .info()
+            .state_index(state)
             .ok_or_else(|| RunError::UnknownState {
                 model: name.clone(),
                 name: state.clone(),
-                valid: (0..model.n_states()).map(|i| model.state_name(i)).collect(),
+                valid: model.info().state_names().map(str::to_owned).collect(),
             })?;
         positive_finite(&format!("atol of `{state}`"), *value)?;
         atol[idx] = *value;
@@ -645,15 +662,13 @@ pub fn simulate(
         suppress_algebraic: settings.suppress_algebraic,
         ..BdfConfig::default()
     };
-    let n_outputs = model.n_outputs();
+    let n_outputs = model.info().n_outputs();
     let started = Instant::now();
     let mut result = RunResult {
         settings: settings.clone(),
-        params: (0..model.n_params())
-            .map(|i| (model.param_name(i), model.param(i)))
-            .collect(),
-        state_names: (0..model.n_states()).map(|i| model.state_name(i)).collect(),
-        output_names: (0..n_outputs).map(|i| model.output_name(i)).collect(),
+        params: param_values(model),
+        state_names: model.info().state_names().map(str::to_owned).collect(),
+        output_names: model.info().output_names().map(str::to_owned).collect(),
         t: Vec::with_capacity(times.len()),
         y: Vec::with_capacity(times.len()),
         outputs: Vec::with_capacity(times.len()),

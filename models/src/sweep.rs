@@ -445,10 +445,7 @@ fn validate(spec: &SweepSpec, probe: &dyn DaeModel) -> Result<String, SweepError
             value: spec.band,
         });
     }
-    let columns: Vec<String> = (0..probe.n_states())
-        .map(|i| probe.state_name(i))
-        .chain((0..probe.n_outputs()).map(|i| probe.output_name(i)))
-        .collect();
+    let columns = run::column_names(probe.info());
     let metric = match &spec.metric {
         Some(name) => {
             if !columns.contains(name) {
@@ -460,7 +457,7 @@ fn validate(spec: &SweepSpec, probe: &dyn DaeModel) -> Result<String, SweepError
             }
             name.clone()
         }
-        None if probe.n_outputs() > 0 => probe.output_name(0),
+        None if let Some(first) = probe.info().outputs.first() => first.name.clone(),
         None => columns
             .first()
             .cloned()
@@ -660,11 +657,7 @@ pub fn run_sweep<E: std::fmt::Display>(
 ) -> Result<SweepOutcome, SweepError> {
     let probe = make_model().map_err(|e| SweepError::Model(e.to_string()))?;
     let metric = validate(spec, probe.as_ref())?;
-    let parameters = run::OrderedValues(
-        (0..probe.n_params())
-            .map(|i| (probe.param_name(i), probe.param(i)))
-            .collect(),
-    );
+    let parameters = run::OrderedValues(run::param_values(probe.as_ref()));
     drop(probe);
     let cases = grid(&spec.vary);
     let journal = journal_path(out_csv);

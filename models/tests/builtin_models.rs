@@ -25,7 +25,7 @@ fn every_builtin_agrees_with_the_interpreter_and_finite_differences() {
     assert!(registry::builtin_names().len() >= 7);
     for (seed, entry) in registry::builtin_models().iter().enumerate() {
         let compiled = (entry.make)();
-        assert_eq!(compiled.n_states(), entry.n_states);
+        assert_eq!(compiled.info().n_states(), entry.n_states);
         let reference = interpreted(entry);
         common::compare_with_reference(
             entry.name,
@@ -99,7 +99,7 @@ fn scale_every_param(
     scale: f64,
 ) {
     use runtime::DaeModel;
-    for param_idx in 0..compiled.n_params() {
+    for param_idx in 0..compiled.info().n_params() {
         let value = scale * compiled.param(param_idx);
         compiled.set_param(param_idx, value);
         reference.set_param(param_idx, value);
@@ -132,12 +132,31 @@ fn frms_m2_with_a_heavier_nut_and_a_longer_beam_agrees_with_the_interpreter() {
     let mut compiled = (entry.make)();
     let mut reference = interpreted(entry);
     for (name, scale) in [("m_e", 3.0), ("L", 1.5)] {
-        let param_idx = (0..compiled.n_params())
-            .find(|&i| compiled.param_name(i) == name)
+        let param_idx = compiled
+            .info()
+            .param_index(name)
             .unwrap_or_else(|| panic!("frms_m2 has the parameter `{name}`"));
         let value = scale * compiled.param(param_idx);
         compiled.set_param(param_idx, value);
         reference.set_param(param_idx, value);
     }
     common::compare_with_reference("frms_m2", compiled.as_ref(), &reference, 100, 7);
+}
+
+/// The compiled model and the interpreter describe a model with one value: every name, unit,
+/// kind, default and description equal, for every built-in model.
+#[test]
+fn compiled_and_interpreted_models_describe_themselves_alike() {
+    for entry in registry::builtin_models() {
+        let compiled = (entry.make)();
+        let reference = interpreted(entry);
+        assert_eq!(
+            compiled.info(),
+            runtime::DaeModel::info(&reference),
+            "{}",
+            entry.name
+        );
+        assert_eq!(compiled.info().name, entry.name);
+        assert_eq!(compiled.info().description, entry.description);
+    }
 }

@@ -44,8 +44,9 @@ fn changed_parameters_reach_the_loops() {
     let mut compiled = loops::Model::new();
     let mut reference = interpreted();
     for (name, value) in [("zeta", 0.3), ("k3", 1e3), ("m", 0.25)] {
-        let index = (0..compiled.n_params())
-            .find(|&i| compiled.param_name(i) == name)
+        let index = compiled
+            .info()
+            .param_index(name)
             .expect("a parameter of the model");
         compiled.set_param(index, value);
         reference.set_param(index, value);

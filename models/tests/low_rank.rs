@@ -34,13 +34,13 @@ fn exactly_the_large_frms_variants_have_a_split() {
         match (split_of(model.as_ref()).map(|s| s.split()), expected) {
             (Some(split), Some(&(_, rank))) => {
                 assert_eq!(split.rank, rank, "{}", entry.name);
-                assert_eq!(split.pattern.n(), model.n_states(), "{}", entry.name);
+                assert_eq!(split.pattern.n(), model.info().n_states(), "{}", entry.name);
             }
             (None, None) => assert!(
-                model.n_states() < 16,
+                model.info().n_states() < 16,
                 "{}: {} states and no split",
                 entry.name,
-                model.n_states()
+                model.info().n_states()
             ),
             (got, _) => panic!(
                 "{}: split {:?}, expected rank {:?}",
@@ -63,7 +63,7 @@ fn s_plus_u_w_transposed_is_the_generated_jacobian() {
 #[test]
 fn the_split_outside_its_dimensions_writes_nan() {
     let model = registry::builtin("frms_m6").expect("built in");
-    let n = model.n_states();
+    let n = model.info().n_states();
     let split = split_of(model.as_ref()).expect("a split");
     let r = split.split().rank;
     let nnz = split.split().pattern.nnz();
@@ -90,8 +90,9 @@ fn peak_speed(kind: LinearSolverKind) -> (f64, usize, usize) {
 
 /// As [`peak_speed`], for any frms `model`.
 fn peak_speed_of(model: &dyn DaeModel, kind: LinearSolverKind) -> (f64, usize, usize) {
-    let omega = (0..model.n_states())
-        .find(|&i| model.state_name(i) == "der(theta_m)")
+    let omega = model
+        .info()
+        .state_index("der(theta_m)")
         .expect("frms has the rotor speed");
     let config = BdfConfig {
         rtol: 1e-8,
@@ -183,7 +184,7 @@ fn the_interpreter_gives_the_generated_split() {
     for &(name, _) in SPLIT {
         let compiled = registry::builtin(name).expect("built in");
         let reference = interpreted(name);
-        let n = compiled.n_states();
+        let n = compiled.info().n_states();
         let a = split_of(compiled.as_ref()).expect("a compiled split");
         let b = split_of(&reference).expect("an interpreted split");
         assert_eq!(a.split().pattern, b.split().pattern, "{name}: S's pattern");

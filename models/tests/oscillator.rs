@@ -58,14 +58,30 @@ fn wrong_lengths_give_nan_not_a_panic() {
 #[test]
 fn parameters_by_index() {
     let mut model = oscillator::Model::new();
-    assert_eq!(model.n_params(), 5);
-    assert_eq!(model.param_name(3), "F");
+    assert_eq!(model.info().n_params(), 5);
+    let info = model.info();
+    assert_eq!(info.parameters[3].name, "F");
+    assert_eq!(
+        (info.parameters[2].unit.as_str(), info.parameters[2].default),
+        ("N/m", 50.0)
+    );
+    assert_eq!(info.parameters[2].description, "stiffness");
+    assert_eq!(info.state_name(1), "der(x)");
+    assert_eq!(info.states[1].unit, "m/s");
+    assert_eq!(info.states.len(), 2, "no state beyond the model's");
+    assert_eq!(
+        (info.outputs[0].name.as_str(), info.outputs[0].unit.as_str()),
+        ("energy", "J")
+    );
     assert_eq!(model.param(2), 50.0);
     model.set_param(2, 60.0);
     assert_eq!(model.params().k, 60.0);
+    assert_eq!(
+        model.info().parameters[2].default,
+        50.0,
+        "the default is the model file's"
+    );
     assert!(model.param(9).is_nan());
-    assert_eq!(model.state_name(1), "der(x)");
-    assert_eq!(model.state_name(7), "y[7]");
 }
 
 #[test]

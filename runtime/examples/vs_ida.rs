@@ -26,7 +26,8 @@
 use std::time::Instant;
 
 use runtime::{
-    Atol, BdfConfig, DaeModel, Formula, Jacobian, Solver, StateKind, Statistics, StepOutcome,
+    Atol, BdfConfig, DaeModel, Formula, Jacobian, ModelInfo, Solver, StateKind, Statistics,
+    StepOutcome,
 };
 use test_support::frms;
 use test_support::{Problem, config_for, mixed_error};
@@ -41,13 +42,13 @@ impl<'m> Given<'m> {
     /// y′ᵢ(0) = −Fᵢ(0, y₀, 0) for the differential components (every differential row of these
     /// problems is y′ᵢ − fᵢ), 0 for the algebraic ones, exactly as `ida_stiff.c` computes it.
     fn new(inner: &'m dyn DaeModel) -> Self {
-        let n = inner.n_states();
+        let n = inner.info().n_states();
         let (mut y0, mut yp0, mut res) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         inner.initial_state(0.0, &mut y0, &mut yp0);
         yp0.fill(0.0);
         inner.residual(0.0, &y0, &yp0, &mut res);
         for i in 0..n {
-            yp0[i] = match inner.state_kind(i) {
+            yp0[i] = match inner.info().states[i].kind {
                 StateKind::Differential => -res[i],
                 StateKind::Algebraic => 0.0,
             };
@@ -57,11 +58,8 @@ impl<'m> Given<'m> {
 }
 
 impl DaeModel for Given<'_> {
-    fn n_states(&self) -> usize {
-        self.inner.n_states()
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        self.inner.state_kind(state_idx)
+    fn info(&self) -> &ModelInfo {
+        self.inner.info()
     }
     fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         self.inner.initial_state(t0, y0, yp0);
@@ -238,7 +236,7 @@ fn frms_table(reps: usize, n_modes: usize) {
 /// format of `ida_frms check`. The states are the C program's formula.
 fn frms_check(n_modes: usize) {
     let model = frms::FrmsHand::with_modes(n_modes);
-    let dim = model.n_states();
+    let dim = model.info().n_states();
     let (mut y, mut yp, mut out) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
     model.initial_state(0.0, &mut y, &mut yp);
     for (i, v) in yp.iter().enumerate() {
@@ -366,11 +364,11 @@ fn frms_work_precision(n_modes: usize, eta: f64, formula: Formula) {
         max_steps: 10_000_000,
         ..BdfConfig::default()
     };
-    let mut scale = vec![0.0; model.n_states()];
+    let mut scale = vec![0.0; model.info().n_states()];
     let (_, reference) = frms_to_end(&model, &config(1e-11, Formula::Bdf), &mut scale);
     for quarter in 16..=32 {
         let rtol = 10f64.powf(-f64::from(quarter) / 4.0);
-        let mut unused = vec![0.0; model.n_states()];
+        let mut unused = vec![0.0; model.info().n_states()];
         let (stats, y) = frms_to_end(&model, &config(rtol, formula), &mut unused);
         let error = y
             .iter()

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 pub struct EquationResidual {
     /// The equation (residual component) index.
     pub eqn_idx: usize,
-    /// The model's name for it ([`crate::DaeModel::equation_name`]).
+    /// The model's name for it ([`crate::ModelInfo::equations`]).
     pub equation: String,
     /// The residual value.
     pub residual: f64,
@@ -52,6 +52,9 @@ pub enum SolveError {
         /// The offending value.
         value: f64,
     },
+    /// The model's [`crate::ModelInfo`] does not describe a system.
+    #[error(transparent)]
+    Info(#[from] crate::InfoError),
     /// The model's pattern is not that of an n × n matrix.
     #[error("the model's Jacobian pattern is {found} × {found}, the model has {expected} states")]
     PatternMismatch {
@@ -264,7 +267,7 @@ pub enum SolveError {
         t: f64,
         /// The switch.
         switch_idx: usize,
-        /// Its name ([`crate::DaeModel::switch_name`]).
+        /// Its name ([`crate::ModelInfo::switches`]).
         switch: String,
     },
     /// Too many state events in too short a time (a Zeno accumulation or chattering).

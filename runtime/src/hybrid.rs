@@ -1,5 +1,5 @@
 //! Hybrid integration: [`HybridSolver`] runs a model with switches (the switch contract of
-//! [`DaeModel`]: `n_switches`, `switching_functions`, `set_modes`, `time_switch`, `reset`)
+//! [`DaeModel`]: `ModelInfo::switches`, `switching_functions`, `set_modes`, `time_switch`, `reset`)
 //! as a sequence of smooth segments of the plain [`Solver`], restarting at every event.
 //!
 //! # Method
@@ -205,11 +205,11 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
     /// A solver for `model` starting at `t0` from the model's [`DaeModel::initial_state`],
     /// with the initial modes decided as the module documentation describes.
     pub fn new(model: &'m M, t0: f64, config: &BdfConfig) -> Result<Self, SolveError> {
-        if model.n_switches() == 0 {
+        if model.info().n_switches() == 0 {
             let inner = Solver::new(model, t0, config)?;
             return Ok(Self::assemble(model, inner, config, Vec::new(), Vec::new()));
         }
-        let n = model.n_states();
+        let n = model.info().n_states();
         let mut y0 = vec![0.0; n];
         let mut yp0 = vec![0.0; n];
         model.initial_state(t0, &mut y0, &mut yp0);
@@ -224,7 +224,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         yp0: &[f64],
         config: &BdfConfig,
     ) -> Result<Self, SolveError> {
-        let n_switches = model.n_switches();
+        let n_switches = model.info().n_switches();
         if n_switches == 0 {
             let inner = Solver::with_initial_values(model, t0, y0, yp0, config)?;
             return Ok(Self::assemble(model, inner, config, Vec::new(), Vec::new()));
@@ -252,7 +252,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
                 _ => state_switches.push(k),
             }
         }
-        if y0.len() == model.n_states() && yp0.len() == model.n_states() {
+        if y0.len() == model.info().n_states() && yp0.len() == model.info().n_states() {
             let mut g = vec![0.0; n_switches];
             model.switching_functions(t0, y0, yp0, &mut g);
             for &k in &state_switches {
@@ -284,7 +284,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         time_switches: Vec<TimeSwitch>,
         state_switches: Vec<usize>,
     ) -> Self {
-        let n_switches = model.n_switches();
+        let n_switches = model.info().n_switches();
         let t0 = inner.t();
         let mut breakpoints: Vec<f64> = time_switches
             .iter()
@@ -611,7 +611,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         Err(SolveError::Chattering {
             t,
             switch_idx: worst,
-            switch: self.model.switch_name(worst),
+            switch: self.model.info().switches[worst].clone(),
             events: window,
             span,
         })
@@ -635,7 +635,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         Err(SolveError::Chattering {
             t,
             switch_idx: k,
-            switch: self.model.switch_name(k),
+            switch: self.model.info().switches[k].clone(),
             events: *count,
             span: t - *since,
         })
@@ -718,7 +718,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
                     return Err(SolveError::Sliding {
                         t,
                         switch_idx: k,
-                        switch: self.model.switch_name(k),
+                        switch: self.model.info().switches[k].clone(),
                     });
                 }
             }
@@ -728,7 +728,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             if passes >= max_passes {
                 let names: Vec<String> = changed
                     .iter()
-                    .map(|&k| format!("`{}`", self.model.switch_name(k)))
+                    .map(|&k| format!("`{}`", self.model.info().switches[k].clone()))
                     .collect();
                 return Err(SolveError::EventIterationLimit {
                     t,

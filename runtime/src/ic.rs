@@ -190,7 +190,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             return Err(SolveError::NonFiniteInitialResidual {
                 t: t0,
                 eqn_idx,
-                equation: self.model.equation_name(eqn_idx),
+                equation: self.model.info().equation_name(eqn_idx).to_owned(),
                 value: res[eqn_idx],
             });
         }
@@ -256,7 +256,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                     return Err(SolveError::NonFiniteInitialResidual {
                         t: t0,
                         eqn_idx,
-                        equation: self.model.equation_name(eqn_idx),
+                        equation: self.model.info().equation_name(eqn_idx).to_owned(),
                         value: res_pert[eqn_idx],
                     });
                 }
@@ -276,9 +276,9 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             .map_err(|pivot| SolveError::SingularInitialMatrix {
                 t: t0,
                 state_idx: pivot.column,
-                state: self.model.state_name(pivot.column),
+                state: self.model.info().state_name(pivot.column).to_owned(),
                 eqn_idx: pivot.pivot_row,
-                equation: self.model.equation_name(pivot.pivot_row),
+                equation: self.model.info().equation_name(pivot.pivot_row).to_owned(),
             })
     }
 
@@ -298,7 +298,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 .into_iter()
                 .map(|eqn_idx| EquationResidual {
                     eqn_idx,
-                    equation: self.model.equation_name(eqn_idx),
+                    equation: self.model.info().equation_name(eqn_idx).to_owned(),
                     residual: res[eqn_idx],
                 })
                 .collect(),

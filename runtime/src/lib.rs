@@ -59,12 +59,16 @@
 //! # Use
 //!
 //! ```
-//! use runtime::{Atol, BdfConfig, DaeModel, Solver, StepOutcome};
+//! use runtime::{Atol, BdfConfig, DaeModel, ModelInfo, Solver, StepOutcome};
 //!
 //! /// y′ = −y as the residual F = y′ + y.
-//! struct Decay;
+//! struct Decay {
+//!     info: ModelInfo,
+//! }
 //! impl DaeModel for Decay {
-//!     fn n_states(&self) -> usize { 1 }
+//!     fn info(&self) -> &ModelInfo {
+//!         &self.info
+//!     }
 //!     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
 //!         y0[0] = 1.0;
 //!         yp0[0] = 0.0; // made consistent (−1) by the solver
@@ -74,13 +78,14 @@
 //!     }
 //! }
 //!
+//! let decay = Decay { info: ModelInfo::new("decay", 1).with_state_names(&["y"]) };
 //! let config = BdfConfig { rtol: 1e-8, atol: Atol::Scalar(1e-10), ..BdfConfig::default() };
 //! // All at once:
-//! let solution = runtime::solve(&Decay, 0.0, 1.0, &[0.5], &config)?;
+//! let solution = runtime::solve(&decay, 0.0, 1.0, &[0.5], &config)?;
 //! assert_eq!(solution.t, [0.0, 0.5, 1.0]);
 //! assert!((solution.y[2][0] - (-1.0_f64).exp()).abs() < 1e-7);
 //! // Or step-wise, e.g. to drive a progress bar:
-//! let mut solver = Solver::new(&Decay, 0.0, &config)?;
+//! let mut solver = Solver::new(&decay, 0.0, &config)?;
 //! for i in 1..=10 {
 //!     let t = 0.1 * i as f64;
 //!     assert_eq!(solver.step_to(t)?, StepOutcome::Reached { t });
@@ -106,6 +111,7 @@ mod error;
 mod history;
 mod hybrid;
 mod ic;
+mod info;
 mod linear;
 mod model;
 mod newton;
@@ -120,6 +126,7 @@ mod weights;
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
+pub use info::{InfoError, InfoTables, ModelInfo, OutputInfo, ParameterInfo, StateInfo};
 pub use linear::{DenseLu, ZeroPivot};
 pub use model::{
     Colouring, DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, PatternError,

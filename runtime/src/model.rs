@@ -1,7 +1,7 @@
 //! The contract between a model and the solver: [`DaeModel`].
 //!
-//! A model is a fully implicit system F(t, y, y′) = 0 of `n_states` equations in `n_states`
-//! unknowns. Generated code (from `codegen`) and hand-written models implement the same trait;
+//! A model is a fully implicit system F(t, y, y′) = 0 of n equations in n unknowns, and a
+//! [`ModelInfo`] that names them (n = [`ModelInfo::n_states`]). Generated code (from `codegen`) and hand-written models implement the same trait;
 //! the solver never knows where a model came from. This module must not know anything about the
 //! model language.
 //!
@@ -22,6 +22,8 @@
 //! of structurally orthogonal columns instead of one per column.
 
 use faer::MatMut;
+
+use crate::info::ModelInfo;
 
 pub use crate::pattern::{Colouring, Pattern, PatternError};
 
@@ -130,41 +132,17 @@ pub trait LowRankJacobian: Jacobian {
 
 /// A fully implicit differential-algebraic system F(t, y, y′; p) = 0.
 ///
-/// Only [`DaeModel::n_states`] and [`DaeModel::residual`] are required. A model that can supply
+/// Only [`DaeModel::info`] and [`DaeModel::residual`] are required. A model that can supply
 /// the iteration matrix analytically implements [`Jacobian`] and returns itself from
 /// [`DaeModel::jacobian`]; otherwise the solver forms G by difference quotients of the residual,
 /// coloured by [`DaeModel::sparsity`] when the model states one.
 pub trait DaeModel {
-    /// The number of states, equations and residual components.
-    fn n_states(&self) -> usize;
+    /// What the model is: the names, units and kinds of its states, its equations,
+    /// parameters, outputs and switches (see [`ModelInfo`]). The counts the solver sizes its
+    /// storage by are this value's list lengths ([`ModelInfo::n_states`] and the like).
+    fn info(&self) -> &ModelInfo;
 
-    /// The name of state `state_idx` (for output headers and error messages).
-    fn state_name(&self, state_idx: usize) -> String {
-        format!("y[{state_idx}]")
-    }
-
-    /// The name of equation `eqn_idx` in the model's terms, e.g. "voltage equation of e_u".
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        format!("F[{eqn_idx}]")
-    }
-
-    /// Whether state `state_idx` is differential or algebraic.
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        let _ = state_idx;
-        StateKind::Differential
-    }
-
-    /// The number of parameters.
-    fn n_params(&self) -> usize {
-        0
-    }
-
-    /// The name of parameter `param_idx`.
-    fn param_name(&self, param_idx: usize) -> String {
-        format!("p[{param_idx}]")
-    }
-
-    /// The current value of parameter `param_idx`.
+    /// The current value of parameter `param_idx` (an index of [`ModelInfo::parameters`]).
     fn param(&self, param_idx: usize) -> f64 {
         let _ = param_idx;
         f64::NAN
@@ -200,46 +178,26 @@ pub trait DaeModel {
         self.jacobian().map(Jacobian::pattern)
     }
 
-    /// The number of named outputs.
-    fn n_outputs(&self) -> usize {
-        0
-    }
-
-    /// The name of output `output_idx`.
-    fn output_name(&self, output_idx: usize) -> String {
-        format!("out[{output_idx}]")
-    }
-
-    /// Evaluates the outputs at (t, y, y′) into `out` (length `n_outputs`).
+    /// Evaluates the outputs at (t, y, y′) into `out`, one per entry of [`ModelInfo::outputs`].
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         let _ = (t, y, yp, out);
     }
 
-    /// The number of switches: the model's discontinuities (a `sign`, `step`, `abs`, `min` or
-    /// `max` of an expression that may change sign during a run, or a `when` condition), each
-    /// with a switching function g_k(t, y, y′).
+    /// Evaluates the switching functions g_k(t, y, y′) into `out`, one per entry of
+    /// [`ModelInfo::switches`].
     ///
-    /// The residual, its Jacobian and the outputs are evaluated on the branches that
+    /// A switch is one of the model's discontinuities: a `sign`, `step`, `abs`, `min` or `max`
+    /// of an expression that may change sign during a run, or a `when` condition. The
+    /// residual, its Jacobian and the outputs are evaluated on the branches that
     /// [`DaeModel::set_modes`] selected, never by the current sign of g_k: between two events
     /// the model is smooth, so the error control never sees a discontinuity, and the solver
     /// locates the sign changes of g_k by root finding (or, for a switch that depends on time
     /// alone, stops at [`DaeModel::time_switch`]) and restarts there on the new branch.
-    fn n_switches(&self) -> usize {
-        0
-    }
-
-    /// What switch `switch_idx` is, in the model's terms (for events and error messages), e.g.
-    /// "sign(der(x)) in the equation of motion of x".
-    fn switch_name(&self, switch_idx: usize) -> String {
-        format!("g[{switch_idx}]")
-    }
-
-    /// Evaluates the switching functions g_k(t, y, y′) into `out` (length `n_switches`).
     fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         let _ = (t, y, yp, out);
     }
 
-    /// Selects the branch of every switch (length `n_switches`): `1` the branch of g_k > 0,
+    /// Selects the branch of every switch (one per switch): `1` the branch of g_k > 0,
     /// `-1` that of g_k < 0, `0` the value at g_k = 0 exactly (where `sign` is 0 and `step`
     /// is 0). Takes `&self` because the solver holds the model shared while it runs; models
     /// keep their modes in cells. Every model starts with all modes 1 until this is called.

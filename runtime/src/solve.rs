@@ -44,7 +44,7 @@ impl Solution {
             self.yp.push(yp.to_vec());
         }
         if config.record_outputs {
-            let mut out = vec![0.0; model.n_outputs()];
+            let mut out = vec![0.0; model.info().n_outputs()];
             model.outputs(t, y, yp, &mut out);
             self.outputs.push(out);
         }
@@ -118,7 +118,7 @@ fn run<'m>(
     let targets = output_times.iter().copied().chain(std::iter::once(t_end));
     if config.record_every_step {
         let mut targets = targets.peekable();
-        let n = model.n_states();
+        let n = model.info().n_states();
         let (mut y, mut yp) = (vec![0.0; n], vec![0.0; n]);
         loop {
             let outcome = solver.step(t_end)?;

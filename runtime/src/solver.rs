@@ -103,7 +103,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
     /// A solver for `model` starting at `t0` from the model's [`DaeModel::initial_state`]
     /// (made consistent first when [`BdfConfig::calc_ic`] is set).
     pub fn new(model: &'m M, t0: f64, config: &BdfConfig) -> Result<Self, SolveError> {
-        let n = model.n_states();
+        let n = model.info().n_states();
         let mut y0 = vec![0.0; n];
         let mut yp0 = vec![0.0; n];
         model.initial_state(t0, &mut y0, &mut yp0);
@@ -118,10 +118,11 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         yp0: &[f64],
         config: &BdfConfig,
     ) -> Result<Self, SolveError> {
-        let n = model.n_states();
+        model.info().check()?;
+        let n = model.info().n_states();
         let atol = config.validate(n)?;
         let differential = (0..n)
-            .map(|i| model.state_kind(i) == StateKind::Differential)
+            .map(|i| model.info().states[i].kind == StateKind::Differential)
             .collect();
         let jacobian = model.jacobian();
         // An analytic Jacobian writes its values in its own pattern's order.
@@ -203,7 +204,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 let state_idx = state_idx % n.max(1);
                 return Err(SolveError::NonFiniteInitialValue {
                     state_idx,
-                    state: self.model.state_name(state_idx),
+                    state: self.model.info().state_name(state_idx).to_owned(),
                     value,
                 });
             }
@@ -544,7 +545,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                         h: hh,
                         order,
                         component,
-                        equation: self.model.equation_name(component),
+                        equation: self.model.info().equation_name(component).to_owned(),
                     });
                 }
                 let component = failure.component();
@@ -553,7 +554,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                     h: hh,
                     order,
                     component,
-                    equation: self.model.equation_name(component),
+                    equation: self.model.info().equation_name(component).to_owned(),
                 });
             }
         }

@@ -176,7 +176,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         // Any failure ends the start-up phase of order raising and step doubling.
         self.control.phase_one = true;
         let component = failure.component();
-        let equation = |model: &M| model.equation_name(component);
+        let equation = |model: &M| model.info().equation_name(component).to_owned();
         match failure {
             StepFailure::ErrorTest { .. } => {
                 *nef += 1;
@@ -235,8 +235,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                             h,
                             order,
                             component: pivot.column,
-                            state: self.model.state_name(pivot.column),
-                            equation: self.model.equation_name(pivot.pivot_row),
+                            state: self.model.info().state_name(pivot.column).to_owned(),
+                            equation: self.model.info().equation_name(pivot.pivot_row).to_owned(),
                         },
                         _ => SolveError::ConvergenceFailures {
                             t,

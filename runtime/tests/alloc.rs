@@ -6,7 +6,9 @@
 use test_support::dense_jacobian;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver, StepOutcome};
+use std::sync::LazyLock;
+
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, ModelInfo, Solver, StepOutcome};
 
 /// A 10-state stiff linear chain y_i′ = −(i + 1)^2 y_i + y_{i−1}.
 struct Chain {
@@ -14,8 +16,9 @@ struct Chain {
 }
 
 impl DaeModel for Chain {
-    fn n_states(&self) -> usize {
-        10
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("chain", 10));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.fill(1.0);
@@ -51,7 +54,7 @@ dense_jacobian!(Chain);
 
 /// Sets the solver up (allowed to allocate), then counts allocations while it steps.
 fn allocations_while_stepping(model: &dyn DaeModel, config: &BdfConfig, outputs: &[f64]) -> u64 {
-    let n = model.n_states();
+    let n = model.info().n_states();
     let mut solver = Solver::new(model, 0.0, config).expect("set up");
     let mut y = vec![0.0; n];
     let mut yp = vec![0.0; n];
@@ -108,7 +111,7 @@ fn stepping_does_not_allocate() {
     );
     // The sparse LU reuses its factor storage once the first factorisation (made while setting
     // up, for the initial values) has sized it.
-    let heat = test_support::Heat { n: 100 };
+    let heat = test_support::Heat::new(100);
     let sparse = BdfConfig {
         linear_solver: runtime::LinearSolverKind::Sparse,
         ..BdfConfig::default()
@@ -143,8 +146,11 @@ struct SwitchedChain {
 }
 
 impl DaeModel for SwitchedChain {
-    fn n_states(&self) -> usize {
-        10
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| {
+            ModelInfo::new("switched_chain", 10).with_switches(&["y[0] - 0.2", "t - 50"])
+        });
+        &INFO
     }
     fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         Chain { jacobian: false }.initial_state(t0, y0, yp0);
@@ -153,9 +159,6 @@ impl DaeModel for SwitchedChain {
         Chain { jacobian: false }.residual(t, y, yp, out);
         let modes = self.modes.borrow();
         out[1] -= 0.1 * f64::from(modes[0]) + 0.1 * f64::from(modes[1]);
-    }
-    fn n_switches(&self) -> usize {
-        2
     }
     fn switching_functions(&self, t: f64, y: &[f64], _yp: &[f64], out: &mut [f64]) {
         out[0] = y[0] - 0.2;

@@ -4,17 +4,17 @@
 use test_support::dense_jacobian;
 
 use faer::MatMut;
+use std::sync::LazyLock;
+
 use runtime::{
-    Atol, BdfConfig, DaeModel, Jacobian, RootDirection, RootFunctions, SolveError, Solver,
-    StateKind, StepOutcome, solve, solve_with_roots,
+    Atol, BdfConfig, DaeModel, Jacobian, ModelInfo, RootDirection, RootFunctions, SolveError,
+    Solver, StepOutcome, solve, solve_with_roots,
 };
 
 /// A model from a residual closure, with optional algebraic components and a Jacobian.
 struct Closure<F> {
-    n: usize,
+    info: ModelInfo,
     residual: F,
-    algebraic: Vec<usize>,
-    names: Vec<&'static str>,
     y0: Vec<f64>,
     yp0: Vec<f64>,
 }
@@ -22,10 +22,8 @@ struct Closure<F> {
 impl<F: Fn(f64, &[f64], &[f64], &mut [f64])> Closure<F> {
     fn new(y0: &[f64], residual: F) -> Self {
         Self {
-            n: y0.len(),
+            info: ModelInfo::new("closure", y0.len()),
             residual,
-            algebraic: Vec::new(),
-            names: Vec::new(),
             y0: y0.to_vec(),
             yp0: vec![0.0; y0.len()],
         }
@@ -33,20 +31,8 @@ impl<F: Fn(f64, &[f64], &[f64], &mut [f64])> Closure<F> {
 }
 
 impl<F: Fn(f64, &[f64], &[f64], &mut [f64])> DaeModel for Closure<F> {
-    fn n_states(&self) -> usize {
-        self.n
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        if self.algebraic.contains(&state_idx) {
-            StateKind::Algebraic
-        } else {
-            StateKind::Differential
-        }
-    }
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        self.names
-            .get(eqn_idx)
-            .map_or_else(|| format!("F[{eqn_idx}]"), |s| s.to_string())
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&self.y0);
@@ -176,7 +162,7 @@ fn inconsistent_algebraic_initial_values_are_corrected() {
             out[2] = y[0] + y[1] + y[2] - 1.0;
         },
     );
-    model.algebraic = vec![2];
+    model.info = model.info.clone().with_algebraic(&[2]);
     let solver = Solver::new(&model, 0.0, &BdfConfig::default()).expect("consistent");
     let (y, yp) = (solver.y(), solver.yp());
     assert_eq!(&y[..2], &[1.0, 0.0], "differential components are kept");
@@ -195,7 +181,7 @@ fn a_nonlinear_algebraic_guess_is_corrected_without_a_jacobian() {
         out[0] = yp[0] - y[1];
         out[1] = y[1] - y[0].exp();
     });
-    model.algebraic = vec![1];
+    model.info = model.info.clone().with_algebraic(&[1]);
     let solver = Solver::new(&model, 0.0, &BdfConfig::default()).expect("consistent");
     let e = 0.5_f64.exp();
     assert!((solver.y()[1] - e).abs() < 1e-9 && (solver.yp()[0] - e).abs() < 1e-9);
@@ -208,8 +194,11 @@ fn impossible_initial_values_name_the_equation() {
         out[0] = yp[0] - y[1];
         out[1] = y[1] * y[1] + 1.0;
     });
-    model.algebraic = vec![1];
-    model.names = vec!["velocity", "impossible constraint"];
+    model.info = model.info.clone().with_algebraic(&[1]);
+    model.info = model
+        .info
+        .clone()
+        .with_equation_names(&["velocity", "impossible constraint"]);
     let err = Solver::new(&model, 0.0, &BdfConfig::default())
         .err()
         .expect("no consistent values exist");
@@ -235,8 +224,8 @@ fn an_undetermined_algebraic_state_is_reported() {
         out[0] = yp[0] + y[0];
         out[1] = y[0] - 1.0;
     });
-    model.algebraic = vec![1];
-    model.names = vec!["decay", "pin"];
+    model.info = model.info.clone().with_algebraic(&[1]);
+    model.info = model.info.clone().with_equation_names(&["decay", "pin"]);
     let err = Solver::new(&model, 0.0, &BdfConfig::default())
         .err()
         .expect("singular");
@@ -254,7 +243,7 @@ fn a_non_finite_residual_is_reported_with_time_step_order_and_equation() {
         out[0] = yp[0] + y[0];
         out[1] = if t > 0.0 { f64::NAN } else { yp[1] + y[1] };
     });
-    model.names = vec!["first", "second"];
+    model.info = model.info.clone().with_equation_names(&["first", "second"]);
     let config = BdfConfig {
         initial_step: Some(0.1),
         ..BdfConfig::default()
@@ -305,11 +294,11 @@ fn a_residual_undefined_beyond_a_time_is_reported_as_not_finite() {
 fn a_singular_iteration_matrix_is_reported_with_the_pivot() {
     struct Degenerate;
     impl DaeModel for Degenerate {
-        fn n_states(&self) -> usize {
-            2
-        }
-        fn equation_name(&self, eqn_idx: usize) -> String {
-            ["decay", "cube"][eqn_idx].to_string()
+        fn info(&self) -> &ModelInfo {
+            static INFO: LazyLock<ModelInfo> = LazyLock::new(|| {
+                ModelInfo::new("degenerate", 2).with_equation_names(&["decay", "cube"])
+            });
+            &INFO
         }
         fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
             y0.copy_from_slice(&[1.0, 0.0]);
@@ -496,8 +485,10 @@ fn suppressing_algebraic_components_in_the_error_test_keeps_the_dae_accurate() {
 fn outputs_and_derivatives_are_recorded_when_asked() {
     struct WithOutput;
     impl DaeModel for WithOutput {
-        fn n_states(&self) -> usize {
-            1
+        fn info(&self) -> &ModelInfo {
+            static INFO: LazyLock<ModelInfo> =
+                LazyLock::new(|| ModelInfo::new("with_output", 1).with_outputs(&["y + der(y)"]));
+            &INFO
         }
         fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
             y0[0] = 1.0;
@@ -505,9 +496,6 @@ fn outputs_and_derivatives_are_recorded_when_asked() {
         }
         fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
             out[0] = yp[0] + y[0];
-        }
-        fn n_outputs(&self) -> usize {
-            1
         }
         fn outputs(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
             out[0] = y[0] + yp[0];
@@ -607,5 +595,20 @@ fn a_step_below_the_round_off_of_t_is_reported() {
                 .to_string()
                 .contains(" too small at t = 10000000000 (order 1)"),
         "{err}"
+    );
+}
+
+#[test]
+fn a_model_info_without_an_equation_name_per_state_is_refused() {
+    let mut model = Closure::new(&[1.0], |_t, y: &[f64], yp: &[f64], out: &mut [f64]| {
+        out[0] = yp[0] + y[0]
+    });
+    model.info.equations.clear();
+    let err = Solver::new(&model, 0.0, &BdfConfig::default())
+        .err()
+        .expect("refused");
+    assert_eq!(
+        err.to_string(),
+        "model `closure` names 0 equations for 1 states"
     );
 }

@@ -5,8 +5,10 @@
 
 use std::cell::RefCell;
 
+use std::sync::LazyLock;
+
 use runtime::{
-    Atol, BdfConfig, DaeModel, EventConfig, EventKind, HybridSolver, SolveError, Solver, StateKind,
+    Atol, BdfConfig, DaeModel, EventConfig, EventKind, HybridSolver, ModelInfo, SolveError, Solver,
     StepOutcome,
 };
 
@@ -17,8 +19,7 @@ type Reset = Box<dyn Fn(usize, i8, f64, &mut [f64]) -> bool>;
 /// A hand-written model with switches: the residual sees the frozen modes.
 struct Switched {
     y0: Vec<f64>,
-    algebraic: Vec<usize>,
-    names: Vec<&'static str>,
+    info: ModelInfo,
     modes: RefCell<Vec<i8>>,
     residual: Residual,
     switching: Switching,
@@ -30,8 +31,7 @@ impl Switched {
     fn new(y0: &[f64], names: &[&'static str], residual: Residual, switching: Switching) -> Self {
         Self {
             y0: y0.to_vec(),
-            algebraic: Vec::new(),
-            names: names.to_vec(),
+            info: ModelInfo::new("switched", y0.len()).with_switches(names),
             modes: RefCell::new(vec![1; names.len()]),
             residual,
             switching,
@@ -42,15 +42,8 @@ impl Switched {
 }
 
 impl DaeModel for Switched {
-    fn n_states(&self) -> usize {
-        self.y0.len()
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        if self.algebraic.contains(&state_idx) {
-            StateKind::Algebraic
-        } else {
-            StateKind::Differential
-        }
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&self.y0);
@@ -58,12 +51,6 @@ impl DaeModel for Switched {
     }
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         (self.residual)(t, y, yp, &self.modes.borrow(), out)
-    }
-    fn n_switches(&self) -> usize {
-        self.names.len()
-    }
-    fn switch_name(&self, switch_idx: usize) -> String {
-        self.names[switch_idx].to_string()
     }
     fn switching_functions(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         (self.switching)(t, y, yp, out)
@@ -515,7 +502,7 @@ fn limiter(k: f64, u_max: f64) -> Switched {
         }),
         Box::new(move |_t, y, _yp, out| out[0] = u_max - k * y[0]),
     );
-    model.algebraic = vec![1];
+    model.info = model.info.with_algebraic(&[1]);
     model
 }
 
@@ -573,8 +560,9 @@ fn limiter_with_an_algebraic_state_is_consistent_after_each_crossing() {
 struct VanDerPol;
 
 impl DaeModel for VanDerPol {
-    fn n_states(&self) -> usize {
-        2
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("van_der_pol", 2));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&[2.0, 0.0]);

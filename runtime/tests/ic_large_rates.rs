@@ -5,7 +5,9 @@
 
 use test_support::dense_jacobian;
 
-use runtime::{Atol, BdfConfig, DaeModel, Jacobian, Solver};
+use std::sync::LazyLock;
+
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, ModelInfo, Solver};
 
 /// Three coupled inductive circuits L·i′ + R·i = u with mutual inductance, started from rest.
 struct Coils;
@@ -16,8 +18,9 @@ const R: f64 = 3.201;
 const U: [f64; 3] = [0.0, -115.97, 115.97];
 
 impl DaeModel for Coils {
-    fn n_states(&self) -> usize {
-        3
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("coils", 3));
+        &INFO
     }
 
     fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

@@ -8,7 +8,11 @@
 use test_support::dense_jacobian;
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Formula, Jacobian, LinearSolverKind, Solver, solve};
+use std::sync::LazyLock;
+
+use runtime::{
+    Atol, BdfConfig, DaeModel, Formula, Jacobian, LinearSolverKind, ModelInfo, Solver, solve,
+};
 
 /// z′ = S A S⁻¹ z with A block diagonal of five damped rotations [[−a, w], [−w, −a]] and
 /// S = I + ½ (superdiagonal): a coupled, stiff (a up to 1000) 10-state system whose solution
@@ -76,8 +80,9 @@ impl Linear10 {
 }
 
 impl DaeModel for Linear10 {
-    fn n_states(&self) -> usize {
-        10
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("linear10", 10));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&self.exact(0.0));
@@ -154,8 +159,9 @@ fn the_same_problem_without_a_jacobian_uses_difference_quotients() {
 struct Forced;
 
 impl DaeModel for Forced {
-    fn n_states(&self) -> usize {
-        1
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("forced", 1));
+        &INFO
     }
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         out[0] = yp[0] + 10.0 * (y[0] - t.sin()) - t.cos();
@@ -304,7 +310,7 @@ fn step_to_returns_interpolated_values_and_keeps_going() {
 
 #[test]
 fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
-    let model = test_support::Heat { n: 100 };
+    let model = test_support::Heat::new(100);
     let run = |kind: LinearSolverKind| {
         let config = BdfConfig {
             rtol: 1e-7,
@@ -343,8 +349,8 @@ fn the_sparse_lu_matches_the_dense_lu_on_the_heat_equation() {
 #[test]
 fn coloured_difference_quotients_cost_three_residuals_per_matrix_on_a_tridiagonal_pattern() {
     let n = 200;
-    let heat = test_support::Heat { n };
-    let coloured = test_support::PatternOnly(test_support::Heat { n });
+    let heat = test_support::Heat::new(n);
+    let coloured = test_support::PatternOnly(test_support::Heat::new(n));
     let config = BdfConfig {
         rtol: 1e-8,
         atol: Atol::Scalar(1e-10),
@@ -383,8 +389,8 @@ fn coloured_difference_quotients_cost_three_residuals_per_matrix_on_a_tridiagona
 fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
     struct FullPattern(test_support::Heat);
     impl DaeModel for FullPattern {
-        fn n_states(&self) -> usize {
-            self.0.n_states()
+        fn info(&self) -> &ModelInfo {
+            self.0.info()
         }
         fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
             self.0.initial_state(t0, y0, yp0);
@@ -417,7 +423,7 @@ fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
     }
 
     dense_jacobian!(FullPattern);
-    let model = FullPattern(test_support::Heat { n: 100 });
+    let model = FullPattern(test_support::Heat::new(100));
     let uses_sparse = |kind: LinearSolverKind| {
         let config = BdfConfig {
             linear_solver: kind,
@@ -431,7 +437,7 @@ fn auto_keeps_the_dense_lu_when_the_factors_would_fill() {
     assert!(uses_sparse(LinearSolverKind::Sparse));
     // The same equations with their true (tridiagonal) pattern go sparse.
     let config = BdfConfig::default();
-    let heat = test_support::Heat { n: 100 };
+    let heat = test_support::Heat::new(100);
     assert!(
         Solver::new(&heat, 0.0, &config)
             .expect("set up")

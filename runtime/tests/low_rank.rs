@@ -4,9 +4,11 @@
 //! step without allocating, and fall back to the dense LU for a model without a split.
 
 use faer::MatMut;
+use std::sync::LazyLock;
+
 use runtime::{
     Atol, BdfConfig, DaeModel, Jacobian, LinearSolverKind, LowRank, LowRankJacobian, LowRankParts,
-    Pattern, Solver, StepOutcome,
+    ModelInfo, Pattern, Solver, StepOutcome,
 };
 
 const N: usize = 12;
@@ -54,8 +56,9 @@ impl Coupled {
 }
 
 impl DaeModel for Coupled {
-    fn n_states(&self) -> usize {
-        N
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("coupled", N));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.fill(1.0);

@@ -24,14 +24,16 @@ pub mod __private {
 /// solver's value slice, and nothing is copied or allocated.
 ///
 /// ```
-/// use runtime::DaeModel;
+/// use runtime::{DaeModel, ModelInfo};
 ///
 /// /// y′ = −y.
 /// struct Decay;
 ///
 /// impl DaeModel for Decay {
-///     fn n_states(&self) -> usize {
-///         1
+///     fn info(&self) -> &ModelInfo {
+///         static INFO: std::sync::LazyLock<ModelInfo> =
+///             std::sync::LazyLock::new(|| ModelInfo::new("decay", 1));
+///         &INFO
 ///     }
 ///     fn residual(&self, _t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
 ///         out[0] = yp[0] + y[0];
@@ -58,10 +60,12 @@ macro_rules! dense_jacobian {
     ($model:ty) => {
         impl $crate::__private::Jacobian for $model {
             fn pattern(&self) -> $crate::__private::Pattern {
-                $crate::__private::Pattern::dense($crate::__private::DaeModel::n_states(self))
+                $crate::__private::Pattern::dense(
+                    $crate::__private::DaeModel::info(self).n_states(),
+                )
             }
             fn values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, values: &mut [f64]) {
-                let n = $crate::__private::DaeModel::n_states(self);
+                let n = $crate::__private::DaeModel::info(self).n_states();
                 let jac = $crate::__private::MatMut::from_column_major_slice_mut(values, n, n);
                 self.dense_jacobian(t, y, yp, c_j, jac);
             }

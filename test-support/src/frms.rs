@@ -43,7 +43,7 @@ use std::f64::consts::PI;
 use std::cell::RefCell;
 
 use faer::{Mat, MatMut};
-use runtime::{DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern};
+use runtime::{DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, ModelInfo, Pattern};
 
 /// The parameters of the frms model, with the values of `docs/frms-model.md` as defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -189,6 +189,8 @@ pub struct FrmsHand {
     full_pattern: Pattern,
     /// The structural non-zeros of S in the split G = S + U Wᵀ.
     remainder_pattern: Pattern,
+    /// The names of the states (those of the generated model).
+    info: ModelInfo,
 }
 
 /// The electrical phase offsets φₘ of the magnetic coupling: u, v, w at 0, −2π/3 and +2π/3
@@ -232,6 +234,7 @@ impl FrmsHand {
             scratch: RefCell::new(Mat::zeros(dim, dim)),
             full_pattern: Pattern::dense(0),
             remainder_pattern: Pattern::dense(0),
+            info: frms_info(n_modes),
         };
         model.full_pattern = Pattern::from_entries(dim, model.full_entries()).expect("in range");
         model.remainder_pattern =
@@ -300,9 +303,21 @@ impl FrmsHand {
     }
 }
 
+/// The description of the hand-written model with `n` modes: the generated model's state
+/// names, no parameters (they are fixed at construction), no outputs.
+fn frms_info(n: usize) -> ModelInfo {
+    let mut names = vec!["theta_m".to_owned()];
+    names.extend((1..=n).map(|k| format!("w_{k}")));
+    names.push("der(theta_m)".to_owned());
+    names.extend((1..=n).map(|k| format!("der(w_{k})")));
+    names.extend(["der(e_u)", "der(e_v)", "der(e_w)", "W_supplied"].map(|s| s.to_owned()));
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    ModelInfo::new(format!("frms_hand_m{n}"), 2 * n + 6).with_state_names(&names)
+}
+
 impl DaeModel for FrmsHand {
-    fn n_states(&self) -> usize {
-        2 * self.n + 6
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
 
     /// At rest with no current, and the exact consistent rates: no torque and no force act, so
@@ -380,13 +395,13 @@ impl DaeModel for FrmsHand {
 impl Jacobian for FrmsHand {
     fn pattern(&self) -> Pattern {
         if !self.report_sparsity {
-            return Pattern::dense(self.n_states());
+            return Pattern::dense(self.info.n_states());
         }
         self.full_pattern.clone()
     }
 
     fn values(&self, t: f64, y: &[f64], _yp: &[f64], c_j: f64, values: &mut [f64]) {
-        let dim = self.n_states();
+        let dim = self.info.n_states();
         if !self.report_sparsity {
             self.write_jacobian(
                 t,
@@ -560,7 +575,7 @@ impl FrmsHand {
         let n = self.n;
         let p = &self.params;
         let (om, cur, work) = (self.omega(), self.current(), self.work());
-        let dim = self.n_states();
+        let dim = self.info.n_states();
         for col in 0..dim {
             for row in 0..dim {
                 jac[(row, col)] = 0.0;

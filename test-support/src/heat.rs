@@ -1,16 +1,28 @@
 //! The heat equation: a large sparse problem with an exact semi-discrete solution.
 
-use runtime::{DaeModel, Jacobian, Pattern};
+use runtime::{DaeModel, Jacobian, ModelInfo, Pattern};
 
 /// The heat equation u_t = u_xx on (0, 1) with u = 0 at both ends, by central differences on
 /// `n` interior points: y_i′ = (y_{i−1} − 2 y_i + y_{i+1})/Δx². From y_i(0) = sin(π x_i) the
 /// semi-discrete solution is exactly y_i(t) = e^{λ t} sin(π x_i), λ = −(4/Δx²) sin²(π Δx / 2).
 /// Tridiagonal, with its sparsity pattern, for the sparse LU.
 pub struct Heat {
-    pub n: usize,
+    n: usize,
+    info: ModelInfo,
 }
 
 impl Heat {
+    /// The equation on `n` interior points.
+    pub fn new(n: usize) -> Self {
+        Self {
+            n,
+            info: ModelInfo::new("heat", n),
+        }
+    }
+    /// The number of interior points.
+    pub fn n(&self) -> usize {
+        self.n
+    }
     fn dx(&self) -> f64 {
         1.0 / (self.n + 1) as f64
     }
@@ -24,8 +36,8 @@ impl Heat {
 }
 
 impl DaeModel for Heat {
-    fn n_states(&self) -> usize {
-        self.n
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&self.exact(0.0));

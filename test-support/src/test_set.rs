@@ -8,7 +8,9 @@
 #![allow(clippy::excessive_precision)]
 
 use faer::MatMut;
-use runtime::{Atol, BdfConfig, DaeModel, Jacobian, StateKind, Statistics};
+use std::sync::LazyLock;
+
+use runtime::{Atol, BdfConfig, DaeModel, Jacobian, ModelInfo, Statistics};
 
 use crate::dense_jacobian;
 
@@ -19,27 +21,19 @@ pub struct Robertson {
 }
 
 impl DaeModel for Robertson {
-    fn n_states(&self) -> usize {
-        3
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        if self.dae && state_idx == 2 {
-            StateKind::Algebraic
-        } else {
-            StateKind::Differential
-        }
-    }
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        [
-            "rate of y1",
-            "rate of y2",
-            if self.dae {
-                "conservation"
-            } else {
-                "rate of y3"
-            },
-        ][eqn_idx]
-            .to_string()
+    fn info(&self) -> &ModelInfo {
+        static ODE: LazyLock<ModelInfo> = LazyLock::new(|| {
+            ModelInfo::new("robertson", 3)
+                .with_state_names(&["y1", "y2", "y3"])
+                .with_equation_names(&["rate of y1", "rate of y2", "rate of y3"])
+        });
+        static DAE: LazyLock<ModelInfo> = LazyLock::new(|| {
+            ModelInfo::new("robertson_dae", 3)
+                .with_state_names(&["y1", "y2", "y3"])
+                .with_equation_names(&["rate of y1", "rate of y2", "conservation"])
+                .with_algebraic(&[2])
+        });
+        if self.dae { &DAE } else { &ODE }
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&[1.0, 0.0, 0.0]);
@@ -90,8 +84,9 @@ pub struct VanDerPol {
 }
 
 impl DaeModel for VanDerPol {
-    fn n_states(&self) -> usize {
-        2
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("vdpol", 2));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&[2.0, 0.0]);
@@ -134,8 +129,9 @@ impl Hires {
 }
 
 impl DaeModel for Hires {
-    fn n_states(&self) -> usize {
-        8
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo::new("hires", 8));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0057]);
@@ -201,15 +197,10 @@ const AKZO_PCO2: f64 = 0.9;
 const AKZO_H: f64 = 737.0;
 
 impl DaeModel for ChemAkzo {
-    fn n_states(&self) -> usize {
-        6
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        if state_idx == 5 {
-            StateKind::Algebraic
-        } else {
-            StateKind::Differential
-        }
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> =
+            LazyLock::new(|| ModelInfo::new("chemakzo", 6).with_algebraic(&[5]));
+        &INFO
     }
     fn initial_state(&self, _t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         y0.copy_from_slice(&[0.444, 0.00123, 0.0, 0.007, 0.0, AKZO_KS * 0.444 * 0.007]);

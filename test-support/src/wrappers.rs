@@ -1,21 +1,15 @@
 //! Wrappers that hide part of a model's capabilities, so that a test can make the solver take
 //! another path on the same problem.
 
-use runtime::{DaeModel, Pattern, StateKind};
+use runtime::{DaeModel, ModelInfo, Pattern};
 
 /// Forwards the residual of a model but hides its Jacobian, so the solver must use difference
 /// quotients.
 pub struct NoJacobian<M>(pub M);
 
 impl<M: DaeModel> DaeModel for NoJacobian<M> {
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        self.0.state_kind(state_idx)
-    }
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        self.0.equation_name(eqn_idx)
+    fn info(&self) -> &ModelInfo {
+        self.0.info()
     }
     fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         self.0.initial_state(t0, y0, yp0)
@@ -31,11 +25,8 @@ impl<M: DaeModel> DaeModel for NoJacobian<M> {
 pub struct PatternOnly<M>(pub M);
 
 impl<M: DaeModel> DaeModel for PatternOnly<M> {
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_kind(&self, state_idx: usize) -> StateKind {
-        self.0.state_kind(state_idx)
+    fn info(&self) -> &ModelInfo {
+        self.0.info()
     }
     fn initial_state(&self, t0: f64, y0: &mut [f64], yp0: &mut [f64]) {
         self.0.initial_state(t0, y0, yp0)

@@ -31,8 +31,9 @@ fn both_forms(name: &str, params: &[(&str, f64)]) -> Vec<(&'static str, Box<dyn 
     let mut forms = vec![("compiled", compiled), ("interpreted", interpreted)];
     for (_, model) in &mut forms {
         for &(param, value) in params {
-            let idx = (0..model.n_params())
-                .find(|&i| model.param_name(i) == param)
+            let idx = model
+                .info()
+                .param_index(param)
                 .unwrap_or_else(|| panic!("`{name}` has a parameter `{param}`"));
             model.set_param(idx, value);
         }
@@ -42,8 +43,9 @@ fn both_forms(name: &str, params: &[(&str, f64)]) -> Vec<(&'static str, Box<dyn 
 
 /// The index of the state called `state`.
 fn state_index(model: &dyn DaeModel, state: &str) -> usize {
-    (0..model.n_states())
-        .find(|&i| model.state_name(i) == state)
+    model
+        .info()
+        .state_index(state)
         .unwrap_or_else(|| panic!("no state `{state}`"))
 }
 
@@ -178,9 +180,7 @@ fn rc_circuit_without_inductance_follows_its_closed_form() {
             let solution = runtime::solve(model.as_ref(), 0.0, 5.0 * tau, &times, &config)
                 .unwrap_or_else(|e| panic!("rc_charging ({form}, {formula:?}): {e}"));
             let q = state_index(model.as_ref(), "q");
-            let i_out = (0..model.n_outputs())
-                .find(|&k| model.output_name(k) == "i")
-                .expect("an output `i`");
+            let i_out = model.info().output_index("i").expect("an output `i`");
             for ((&t, y), out) in solution.t.iter().zip(&solution.y).zip(&solution.outputs) {
                 let decay = (-t / tau).exp();
                 let q_exact = c * u * (1.0 - decay);
@@ -300,8 +300,9 @@ fn electrostatic_transducer_matches_an_independent_solution_and_keeps_its_energy
             }
         }
         let output = |name: &str| {
-            (0..model.n_outputs())
-                .find(|&k| model.output_name(k) == name)
+            model
+                .info()
+                .output_index(name)
                 .unwrap_or_else(|| panic!("an output `{name}`"))
         };
         let (energy, audit) = (output("energy"), output("energy_audit"));

@@ -109,7 +109,7 @@ fn one(n: usize, compiled: bool) -> anyhow::Result<serde_json::Value> {
     Ok(serde_json::json!({
         "n": n,
         "kind": if compiled { "compiled" } else { "interpreted" },
-        "states": model.n_states(),
+        "states": model.info().n_states(),
         "nnz": nnz,
         "derive_s": derive,
         "prepare_s": prepare,

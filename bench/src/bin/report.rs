@@ -260,7 +260,7 @@ fn dense_lu_table() -> Vec<(Duration, Duration)> {
         .map(|&n| {
             let hand = FrmsHand::with_modes(n);
             let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
-            let dim = hand.n_states();
+            let dim = hand.info().n_states();
             let mut jac = Mat::<f64>::zeros(dim, dim);
             measure::dense_jacobian(&hand, t, &y, &yp, 1e3, jac.as_mut());
             dense_lu_times(jac.as_ref())
@@ -299,7 +299,7 @@ fn per_call_table(
         let hand = FrmsHand::with_modes(n);
         let interpreted = InterpretedModel::new(&compile_frms(&source, n));
         let (t, y, yp) = embed_point(n, t2, &y2, &yp2);
-        let dim = hand.n_states();
+        let dim = hand.info().n_states();
         let mut out = vec![0.0; dim];
         let res = |m: &dyn DaeModel, out: &mut [f64]| {
             per_call(15, || m.residual(std::hint::black_box(t), &y, &yp, out))

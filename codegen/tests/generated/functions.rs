@@ -14,8 +14,14 @@ pub mod functions {
     pub const N_PARAMS: usize = 15;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 6;
-    /// The states, in the order of y.
-    pub const STATE_NAMES: &[&str] = &["x", "phi", "der(x)", "der(phi)", "W_supplied"];
+    /// The states, in the order of y: name, unit, differential or algebraic.
+    pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
+        ("x", "m", ::runtime::StateKind::Differential),
+        ("phi", "1", ::runtime::StateKind::Differential),
+        ("der(x)", "m/s", ::runtime::StateKind::Differential),
+        ("der(phi)", "1/s", ::runtime::StateKind::Differential),
+        ("W_supplied", "J", ::runtime::StateKind::Differential),
+    ];
     /// The equations, in the order of the residual F.
     pub const EQUATION_NAMES: &[&str] = &[
         "kinematic equation of x",
@@ -24,40 +30,47 @@ pub mod functions {
         "equation of motion of phi",
         "supplied work",
     ];
-    /// The outputs, user outputs first, then the energy audit.
-    pub const OUTPUT_NAMES: &[&str] = &[
-        "bob_angle",
-        "spring_stretch",
-        "rail_angle",
-        "energy",
-        "power",
-        "energy_audit",
+    /// The outputs, user outputs first, then the energy audit: name, unit,
+    /// description.
+    pub const OUTPUTS: &[(&str, &str, &str)] = &[
+        (
+            "bob_angle",
+            "1",
+            "the angle of the bob from the downward vertical (phi while abs(phi) < pi)",
+        ),
+        ("spring_stretch", "m", "a hyperbolic measure of the cart position"),
+        ("rail_angle", "1", "angle of the bob seen from the rail's anchor"),
+        ("energy", "J", "E = Σ ṙ·∂L/∂ṙ − L"),
+        (
+            "power",
+            "W",
+            "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P",
+        ),
+        ("energy_audit", "J", "E(t) − E(0) − ∫ P dt, zero along exact solutions"),
     ];
-    /// The parameters, in declaration order (the indices of `param`/`set_param`).
-    pub const PARAM_NAMES: &[&str] = &[
-        "M",
-        "m",
-        "l",
-        "g",
-        "k",
-        "a",
-        "kt",
-        "c",
-        "v0",
-        "tau",
-        "w0",
-        "F0",
-        "omega",
-        "b",
-        "phi0",
-    ];
-    /// Whether each state is differential or algebraic.
-    pub const STATE_KINDS: &[::runtime::StateKind] = &[
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
+    /// The parameters, in declaration order (the indices of `param`/`set_param`):
+    /// name, unit, value in the model file (SI), description.
+    pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[
+        ("M", "kg", 1.0, "cart mass"),
+        ("m", "kg", 0.2, "bob mass"),
+        ("l", "m", 0.5, "pendulum length"),
+        ("g", "m/s^2", 9.81, "gravity"),
+        ("k", "N/m", 4.0, "stiffness of the cart's hardening spring"),
+        ("a", "m", 0.3, "length scale of the hardening spring"),
+        (
+            "kt",
+            "J",
+            0.05,
+            "stiffness of the bob's spring, on its angle seen from the rail's anchor",
+        ),
+        ("c", "N*s/m", 0.1, "cart friction"),
+        ("v0", "m/s", 0.2, "speed scale of the cart friction"),
+        ("tau", "N*m", 0.02, "pivot friction torque"),
+        ("w0", "rad/s", 1.0, "speed scale of the pivot friction"),
+        ("F0", "N", 0.5, "drive force amplitude"),
+        ("omega", "rad/s", 6.0, "drive frequency"),
+        ("b", "m", 0.4, "half width of the cart's bumper law"),
+        ("phi0", "rad", 0.6435011087932843, "a parameter value through acos"),
     ];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 17;
@@ -69,6 +82,24 @@ pub mod functions {
     pub const PATTERN_ROWS: [usize; NNZ] = [
         0, 2, 3, 4, 1, 2, 3, 4, 0, 2, 3, 4, 1, 2, 3, 4, 4,
     ];
+
+    /// The tables above as the runtime's description of a model.
+    pub const TABLES: ::runtime::InfoTables<'static> = ::runtime::InfoTables {
+        name: NAME,
+        description: DESCRIPTION,
+        states: STATES,
+        equations: EQUATION_NAMES,
+        parameters: PARAMETERS,
+        outputs: OUTPUTS,
+        switches: &[],
+    };
+
+    /// The model's names, units, kinds and defaults as one value (built on first
+    /// use).
+    pub fn info() -> &'static ::runtime::ModelInfo {
+        static INFO: ::std::sync::OnceLock<::runtime::ModelInfo> = ::std::sync::OnceLock::new();
+        INFO.get_or_init(|| ::runtime::ModelInfo::from(TABLES))
+    }
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
@@ -262,46 +293,8 @@ pub mod functions {
     }
 
     impl ::runtime::DaeModel for Model {
-        fn n_states(&self) -> usize {
-            N_STATES
-        }
-
-        fn state_name(&self, state_idx: usize) -> ::std::string::String {
-            STATE_NAMES
-                .get(state_idx)
-                .map_or_else(
-                    || ::std::format!("y[{state_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn equation_name(&self, eqn_idx: usize) -> ::std::string::String {
-            EQUATION_NAMES
-                .get(eqn_idx)
-                .map_or_else(
-                    || ::std::format!("F[{eqn_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn state_kind(&self, state_idx: usize) -> ::runtime::StateKind {
-            STATE_KINDS
-                .get(state_idx)
-                .copied()
-                .unwrap_or(::runtime::StateKind::Differential)
-        }
-
-        fn n_params(&self) -> usize {
-            N_PARAMS
-        }
-
-        fn param_name(&self, param_idx: usize) -> ::std::string::String {
-            PARAM_NAMES
-                .get(param_idx)
-                .map_or_else(
-                    || ::std::format!("p[{param_idx}]"),
-                    |name| (*name).to_owned(),
-                )
+        fn info(&self) -> &::runtime::ModelInfo {
+            info()
         }
 
         fn param(&self, param_idx: usize) -> f64 {
@@ -438,19 +431,6 @@ pub mod functions {
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
             ::core::option::Option::Some(self)
-        }
-
-        fn n_outputs(&self) -> usize {
-            N_OUTPUTS
-        }
-
-        fn output_name(&self, output_idx: usize) -> ::std::string::String {
-            OUTPUT_NAMES
-                .get(output_idx)
-                .map_or_else(
-                    || ::std::format!("out[{output_idx}]"),
-                    |name| (*name).to_owned(),
-                )
         }
 
         fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

@@ -14,57 +14,57 @@ pub mod loops {
     pub const N_PARAMS: usize = 6;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 5;
-    /// The states, in the order of y.
-    pub const STATE_NAMES: &[&str] = &[
-        "x_1",
-        "x_2",
-        "x_3",
-        "x_4",
-        "x_5",
-        "x_6",
-        "x_7",
-        "x_8",
-        "x_9",
-        "x_10",
-        "x_11",
-        "x_12",
-        "x_13",
-        "x_14",
-        "x_15",
-        "x_16",
-        "x_17",
-        "x_18",
-        "x_19",
-        "x_20",
-        "x_21",
-        "x_22",
-        "x_23",
-        "x_24",
-        "der(x_1)",
-        "der(x_2)",
-        "der(x_3)",
-        "der(x_4)",
-        "der(x_5)",
-        "der(x_6)",
-        "der(x_7)",
-        "der(x_8)",
-        "der(x_9)",
-        "der(x_10)",
-        "der(x_11)",
-        "der(x_12)",
-        "der(x_13)",
-        "der(x_14)",
-        "der(x_15)",
-        "der(x_16)",
-        "der(x_17)",
-        "der(x_18)",
-        "der(x_19)",
-        "der(x_20)",
-        "der(x_21)",
-        "der(x_22)",
-        "der(x_23)",
-        "der(x_24)",
-        "W_supplied",
+    /// The states, in the order of y: name, unit, differential or algebraic.
+    pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
+        ("x_1", "m", ::runtime::StateKind::Differential),
+        ("x_2", "m", ::runtime::StateKind::Differential),
+        ("x_3", "m", ::runtime::StateKind::Differential),
+        ("x_4", "m", ::runtime::StateKind::Differential),
+        ("x_5", "m", ::runtime::StateKind::Differential),
+        ("x_6", "m", ::runtime::StateKind::Differential),
+        ("x_7", "m", ::runtime::StateKind::Differential),
+        ("x_8", "m", ::runtime::StateKind::Differential),
+        ("x_9", "m", ::runtime::StateKind::Differential),
+        ("x_10", "m", ::runtime::StateKind::Differential),
+        ("x_11", "m", ::runtime::StateKind::Differential),
+        ("x_12", "m", ::runtime::StateKind::Differential),
+        ("x_13", "m", ::runtime::StateKind::Differential),
+        ("x_14", "m", ::runtime::StateKind::Differential),
+        ("x_15", "m", ::runtime::StateKind::Differential),
+        ("x_16", "m", ::runtime::StateKind::Differential),
+        ("x_17", "m", ::runtime::StateKind::Differential),
+        ("x_18", "m", ::runtime::StateKind::Differential),
+        ("x_19", "m", ::runtime::StateKind::Differential),
+        ("x_20", "m", ::runtime::StateKind::Differential),
+        ("x_21", "m", ::runtime::StateKind::Differential),
+        ("x_22", "m", ::runtime::StateKind::Differential),
+        ("x_23", "m", ::runtime::StateKind::Differential),
+        ("x_24", "m", ::runtime::StateKind::Differential),
+        ("der(x_1)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_2)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_3)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_4)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_5)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_6)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_7)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_8)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_9)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_10)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_11)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_12)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_13)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_14)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_15)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_16)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_17)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_18)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_19)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_20)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_21)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_22)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_23)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_24)", "m/s", ::runtime::StateKind::Differential),
+        ("W_supplied", "J", ::runtime::StateKind::Differential),
     ];
     /// The equations, in the order of the residual F.
     pub const EQUATION_NAMES: &[&str] = &[
@@ -118,67 +118,28 @@ pub mod loops {
         "equation of motion of x_24",
         "supplied work",
     ];
-    /// The outputs, user outputs first, then the energy audit.
-    pub const OUTPUT_NAMES: &[&str] = &[
-        "tip",
-        "stretch",
-        "energy",
-        "power",
-        "energy_audit",
+    /// The outputs, user outputs first, then the energy audit: name, unit,
+    /// description.
+    pub const OUTPUTS: &[(&str, &str, &str)] = &[
+        ("tip", "m", "displacement of the last mass"),
+        ("stretch", "m^2", "sum of the squared spring stretches"),
+        ("energy", "J", "E = Σ ṙ·∂L/∂ṙ − L"),
+        (
+            "power",
+            "W",
+            "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P",
+        ),
+        ("energy_audit", "J", "E(t) − E(0) − ∫ P dt, zero along exact solutions"),
     ];
-    /// The parameters, in declaration order (the indices of `param`/`set_param`).
-    pub const PARAM_NAMES: &[&str] = &["m", "k", "k3", "zeta", "F0", "w"];
-    /// Whether each state is differential or algebraic.
-    pub const STATE_KINDS: &[::runtime::StateKind] = &[
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
+    /// The parameters, in declaration order (the indices of `param`/`set_param`):
+    /// name, unit, value in the model file (SI), description.
+    pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[
+        ("m", "kg", 0.5, "mass of each body"),
+        ("k", "N/m", 200.0, "linear stiffness of each spring"),
+        ("k3", "N/m^3", 50000.0, "cubic stiffening of each spring"),
+        ("zeta", "1", 0.02, "damping ratio of one spring and one mass"),
+        ("F0", "N", 1.0, "drive amplitude at the free end"),
+        ("w", "rad/s", 6.0, "drive frequency"),
     ];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 213;
@@ -227,6 +188,24 @@ pub mod loops {
     ];
     /// The rank r of the split: the number of columns of U and W.
     pub const LOW_RANK: usize = 1;
+
+    /// The tables above as the runtime's description of a model.
+    pub const TABLES: ::runtime::InfoTables<'static> = ::runtime::InfoTables {
+        name: NAME,
+        description: DESCRIPTION,
+        states: STATES,
+        equations: EQUATION_NAMES,
+        parameters: PARAMETERS,
+        outputs: OUTPUTS,
+        switches: &[],
+    };
+
+    /// The model's names, units, kinds and defaults as one value (built on first
+    /// use).
+    pub fn info() -> &'static ::runtime::ModelInfo {
+        static INFO: ::std::sync::OnceLock<::runtime::ModelInfo> = ::std::sync::OnceLock::new();
+        INFO.get_or_init(|| ::runtime::ModelInfo::from(TABLES))
+    }
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
@@ -316,46 +295,8 @@ pub mod loops {
     }
 
     impl ::runtime::DaeModel for Model {
-        fn n_states(&self) -> usize {
-            N_STATES
-        }
-
-        fn state_name(&self, state_idx: usize) -> ::std::string::String {
-            STATE_NAMES
-                .get(state_idx)
-                .map_or_else(
-                    || ::std::format!("y[{state_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn equation_name(&self, eqn_idx: usize) -> ::std::string::String {
-            EQUATION_NAMES
-                .get(eqn_idx)
-                .map_or_else(
-                    || ::std::format!("F[{eqn_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn state_kind(&self, state_idx: usize) -> ::runtime::StateKind {
-            STATE_KINDS
-                .get(state_idx)
-                .copied()
-                .unwrap_or(::runtime::StateKind::Differential)
-        }
-
-        fn n_params(&self) -> usize {
-            N_PARAMS
-        }
-
-        fn param_name(&self, param_idx: usize) -> ::std::string::String {
-            PARAM_NAMES
-                .get(param_idx)
-                .map_or_else(
-                    || ::std::format!("p[{param_idx}]"),
-                    |name| (*name).to_owned(),
-                )
+        fn info(&self) -> &::runtime::ModelInfo {
+            info()
         }
 
         fn param(&self, param_idx: usize) -> f64 {
@@ -492,19 +433,6 @@ pub mod loops {
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
             ::core::option::Option::Some(self)
-        }
-
-        fn n_outputs(&self) -> usize {
-            N_OUTPUTS
-        }
-
-        fn output_name(&self, output_idx: usize) -> ::std::string::String {
-            OUTPUT_NAMES
-                .get(output_idx)
-                .map_or_else(
-                    || ::std::format!("out[{output_idx}]"),
-                    |name| (*name).to_owned(),
-                )
         }
 
         fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

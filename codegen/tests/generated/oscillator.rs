@@ -14,21 +14,31 @@ pub mod oscillator {
     pub const N_PARAMS: usize = 5;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 3;
-    /// The states, in the order of y.
-    pub const STATE_NAMES: &[&str] = &["x", "der(x)"];
+    /// The states, in the order of y: name, unit, differential or algebraic.
+    pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
+        ("x", "m", ::runtime::StateKind::Differential),
+        ("der(x)", "m/s", ::runtime::StateKind::Differential),
+    ];
     /// The equations, in the order of the residual F.
     pub const EQUATION_NAMES: &[&str] = &[
         "kinematic equation of x",
         "equation of motion of x",
     ];
-    /// The outputs, user outputs first, then the energy audit.
-    pub const OUTPUT_NAMES: &[&str] = &["energy", "power", "stiff_x"];
-    /// The parameters, in declaration order (the indices of `param`/`set_param`).
-    pub const PARAM_NAMES: &[&str] = &["m", "c", "k", "F", "omega"];
-    /// Whether each state is differential or algebraic.
-    pub const STATE_KINDS: &[::runtime::StateKind] = &[
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
+    /// The outputs, user outputs first, then the energy audit: name, unit,
+    /// description.
+    pub const OUTPUTS: &[(&str, &str, &str)] = &[
+        ("energy", "J", "stored energy"),
+        ("power", "W", "supplied minus dissipated power"),
+        ("stiff_x", "", ""),
+    ];
+    /// The parameters, in declaration order (the indices of `param`/`set_param`):
+    /// name, unit, value in the model file (SI), description.
+    pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[
+        ("m", "kg", 2.0, "mass"),
+        ("c", "N*s/m", 0.3, "damping"),
+        ("k", "N/m", 50.0, "stiffness"),
+        ("F", "N", 1.5, "force amplitude"),
+        ("omega", "rad/s", 3.0, "drive frequency"),
     ];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 4;
@@ -38,6 +48,24 @@ pub mod oscillator {
     pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [0, 2, 4];
     /// The row of every structural non-zero of G, column by column.
     pub const PATTERN_ROWS: [usize; NNZ] = [0, 1, 0, 1];
+
+    /// The tables above as the runtime's description of a model.
+    pub const TABLES: ::runtime::InfoTables<'static> = ::runtime::InfoTables {
+        name: NAME,
+        description: DESCRIPTION,
+        states: STATES,
+        equations: EQUATION_NAMES,
+        parameters: PARAMETERS,
+        outputs: OUTPUTS,
+        switches: &[],
+    };
+
+    /// The model's names, units, kinds and defaults as one value (built on first
+    /// use).
+    pub fn info() -> &'static ::runtime::ModelInfo {
+        static INFO: ::std::sync::OnceLock<::runtime::ModelInfo> = ::std::sync::OnceLock::new();
+        INFO.get_or_init(|| ::runtime::ModelInfo::from(TABLES))
+    }
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
@@ -116,46 +144,8 @@ pub mod oscillator {
     }
 
     impl ::runtime::DaeModel for Model {
-        fn n_states(&self) -> usize {
-            N_STATES
-        }
-
-        fn state_name(&self, state_idx: usize) -> ::std::string::String {
-            STATE_NAMES
-                .get(state_idx)
-                .map_or_else(
-                    || ::std::format!("y[{state_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn equation_name(&self, eqn_idx: usize) -> ::std::string::String {
-            EQUATION_NAMES
-                .get(eqn_idx)
-                .map_or_else(
-                    || ::std::format!("F[{eqn_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn state_kind(&self, state_idx: usize) -> ::runtime::StateKind {
-            STATE_KINDS
-                .get(state_idx)
-                .copied()
-                .unwrap_or(::runtime::StateKind::Differential)
-        }
-
-        fn n_params(&self) -> usize {
-            N_PARAMS
-        }
-
-        fn param_name(&self, param_idx: usize) -> ::std::string::String {
-            PARAM_NAMES
-                .get(param_idx)
-                .map_or_else(
-                    || ::std::format!("p[{param_idx}]"),
-                    |name| (*name).to_owned(),
-                )
+        fn info(&self) -> &::runtime::ModelInfo {
+            info()
         }
 
         fn param(&self, param_idx: usize) -> f64 {
@@ -218,19 +208,6 @@ pub mod oscillator {
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
             ::core::option::Option::Some(self)
-        }
-
-        fn n_outputs(&self) -> usize {
-            N_OUTPUTS
-        }
-
-        fn output_name(&self, output_idx: usize) -> ::std::string::String {
-            OUTPUT_NAMES
-                .get(output_idx)
-                .map_or_else(
-                    || ::std::format!("out[{output_idx}]"),
-                    |name| (*name).to_owned(),
-                )
         }
 
         fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

@@ -14,129 +14,129 @@ pub mod window {
     pub const N_PARAMS: usize = 4;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 4;
-    /// The states, in the order of y.
-    pub const STATE_NAMES: &[&str] = &[
-        "x_1",
-        "x_2",
-        "x_3",
-        "x_4",
-        "x_5",
-        "x_6",
-        "x_7",
-        "x_8",
-        "x_9",
-        "x_10",
-        "x_11",
-        "x_12",
-        "x_13",
-        "x_14",
-        "x_15",
-        "x_16",
-        "x_17",
-        "x_18",
-        "x_19",
-        "x_20",
-        "x_21",
-        "x_22",
-        "x_23",
-        "x_24",
-        "x_25",
-        "x_26",
-        "x_27",
-        "x_28",
-        "x_29",
-        "x_30",
-        "x_31",
-        "x_32",
-        "x_33",
-        "x_34",
-        "x_35",
-        "x_36",
-        "x_37",
-        "x_38",
-        "x_39",
-        "x_40",
-        "x_41",
-        "x_42",
-        "x_43",
-        "x_44",
-        "x_45",
-        "x_46",
-        "x_47",
-        "x_48",
-        "x_49",
-        "x_50",
-        "x_51",
-        "x_52",
-        "x_53",
-        "x_54",
-        "x_55",
-        "x_56",
-        "x_57",
-        "x_58",
-        "x_59",
-        "x_60",
-        "der(x_1)",
-        "der(x_2)",
-        "der(x_3)",
-        "der(x_4)",
-        "der(x_5)",
-        "der(x_6)",
-        "der(x_7)",
-        "der(x_8)",
-        "der(x_9)",
-        "der(x_10)",
-        "der(x_11)",
-        "der(x_12)",
-        "der(x_13)",
-        "der(x_14)",
-        "der(x_15)",
-        "der(x_16)",
-        "der(x_17)",
-        "der(x_18)",
-        "der(x_19)",
-        "der(x_20)",
-        "der(x_21)",
-        "der(x_22)",
-        "der(x_23)",
-        "der(x_24)",
-        "der(x_25)",
-        "der(x_26)",
-        "der(x_27)",
-        "der(x_28)",
-        "der(x_29)",
-        "der(x_30)",
-        "der(x_31)",
-        "der(x_32)",
-        "der(x_33)",
-        "der(x_34)",
-        "der(x_35)",
-        "der(x_36)",
-        "der(x_37)",
-        "der(x_38)",
-        "der(x_39)",
-        "der(x_40)",
-        "der(x_41)",
-        "der(x_42)",
-        "der(x_43)",
-        "der(x_44)",
-        "der(x_45)",
-        "der(x_46)",
-        "der(x_47)",
-        "der(x_48)",
-        "der(x_49)",
-        "der(x_50)",
-        "der(x_51)",
-        "der(x_52)",
-        "der(x_53)",
-        "der(x_54)",
-        "der(x_55)",
-        "der(x_56)",
-        "der(x_57)",
-        "der(x_58)",
-        "der(x_59)",
-        "der(x_60)",
-        "W_supplied",
+    /// The states, in the order of y: name, unit, differential or algebraic.
+    pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
+        ("x_1", "m", ::runtime::StateKind::Differential),
+        ("x_2", "m", ::runtime::StateKind::Differential),
+        ("x_3", "m", ::runtime::StateKind::Differential),
+        ("x_4", "m", ::runtime::StateKind::Differential),
+        ("x_5", "m", ::runtime::StateKind::Differential),
+        ("x_6", "m", ::runtime::StateKind::Differential),
+        ("x_7", "m", ::runtime::StateKind::Differential),
+        ("x_8", "m", ::runtime::StateKind::Differential),
+        ("x_9", "m", ::runtime::StateKind::Differential),
+        ("x_10", "m", ::runtime::StateKind::Differential),
+        ("x_11", "m", ::runtime::StateKind::Differential),
+        ("x_12", "m", ::runtime::StateKind::Differential),
+        ("x_13", "m", ::runtime::StateKind::Differential),
+        ("x_14", "m", ::runtime::StateKind::Differential),
+        ("x_15", "m", ::runtime::StateKind::Differential),
+        ("x_16", "m", ::runtime::StateKind::Differential),
+        ("x_17", "m", ::runtime::StateKind::Differential),
+        ("x_18", "m", ::runtime::StateKind::Differential),
+        ("x_19", "m", ::runtime::StateKind::Differential),
+        ("x_20", "m", ::runtime::StateKind::Differential),
+        ("x_21", "m", ::runtime::StateKind::Differential),
+        ("x_22", "m", ::runtime::StateKind::Differential),
+        ("x_23", "m", ::runtime::StateKind::Differential),
+        ("x_24", "m", ::runtime::StateKind::Differential),
+        ("x_25", "m", ::runtime::StateKind::Differential),
+        ("x_26", "m", ::runtime::StateKind::Differential),
+        ("x_27", "m", ::runtime::StateKind::Differential),
+        ("x_28", "m", ::runtime::StateKind::Differential),
+        ("x_29", "m", ::runtime::StateKind::Differential),
+        ("x_30", "m", ::runtime::StateKind::Differential),
+        ("x_31", "m", ::runtime::StateKind::Differential),
+        ("x_32", "m", ::runtime::StateKind::Differential),
+        ("x_33", "m", ::runtime::StateKind::Differential),
+        ("x_34", "m", ::runtime::StateKind::Differential),
+        ("x_35", "m", ::runtime::StateKind::Differential),
+        ("x_36", "m", ::runtime::StateKind::Differential),
+        ("x_37", "m", ::runtime::StateKind::Differential),
+        ("x_38", "m", ::runtime::StateKind::Differential),
+        ("x_39", "m", ::runtime::StateKind::Differential),
+        ("x_40", "m", ::runtime::StateKind::Differential),
+        ("x_41", "m", ::runtime::StateKind::Differential),
+        ("x_42", "m", ::runtime::StateKind::Differential),
+        ("x_43", "m", ::runtime::StateKind::Differential),
+        ("x_44", "m", ::runtime::StateKind::Differential),
+        ("x_45", "m", ::runtime::StateKind::Differential),
+        ("x_46", "m", ::runtime::StateKind::Differential),
+        ("x_47", "m", ::runtime::StateKind::Differential),
+        ("x_48", "m", ::runtime::StateKind::Differential),
+        ("x_49", "m", ::runtime::StateKind::Differential),
+        ("x_50", "m", ::runtime::StateKind::Differential),
+        ("x_51", "m", ::runtime::StateKind::Differential),
+        ("x_52", "m", ::runtime::StateKind::Differential),
+        ("x_53", "m", ::runtime::StateKind::Differential),
+        ("x_54", "m", ::runtime::StateKind::Differential),
+        ("x_55", "m", ::runtime::StateKind::Differential),
+        ("x_56", "m", ::runtime::StateKind::Differential),
+        ("x_57", "m", ::runtime::StateKind::Differential),
+        ("x_58", "m", ::runtime::StateKind::Differential),
+        ("x_59", "m", ::runtime::StateKind::Differential),
+        ("x_60", "m", ::runtime::StateKind::Differential),
+        ("der(x_1)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_2)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_3)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_4)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_5)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_6)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_7)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_8)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_9)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_10)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_11)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_12)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_13)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_14)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_15)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_16)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_17)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_18)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_19)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_20)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_21)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_22)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_23)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_24)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_25)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_26)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_27)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_28)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_29)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_30)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_31)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_32)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_33)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_34)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_35)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_36)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_37)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_38)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_39)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_40)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_41)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_42)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_43)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_44)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_45)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_46)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_47)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_48)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_49)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_50)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_51)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_52)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_53)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_54)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_55)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_56)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_57)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_58)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_59)", "m/s", ::runtime::StateKind::Differential),
+        ("der(x_60)", "m/s", ::runtime::StateKind::Differential),
+        ("W_supplied", "J", ::runtime::StateKind::Differential),
     ];
     /// The equations, in the order of the residual F.
     pub const EQUATION_NAMES: &[&str] = &[
@@ -262,133 +262,25 @@ pub mod window {
         "equation of motion of x_60",
         "supplied work",
     ];
-    /// The outputs, user outputs first, then the energy audit.
-    pub const OUTPUT_NAMES: &[&str] = &["tip", "energy", "power", "energy_audit"];
-    /// The parameters, in declaration order (the indices of `param`/`set_param`).
-    pub const PARAM_NAMES: &[&str] = &["m", "k", "kc", "c"];
-    /// Whether each state is differential or algebraic.
-    pub const STATE_KINDS: &[::runtime::StateKind] = &[
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
-        ::runtime::StateKind::Differential,
+    /// The outputs, user outputs first, then the energy audit: name, unit,
+    /// description.
+    pub const OUTPUTS: &[(&str, &str, &str)] = &[
+        ("tip", "m", "displacement of the last mass"),
+        ("energy", "J", "E = Σ ṙ·∂L/∂ṙ − L"),
+        (
+            "power",
+            "W",
+            "P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P",
+        ),
+        ("energy_audit", "J", "E(t) − E(0) − ∫ P dt, zero along exact solutions"),
+    ];
+    /// The parameters, in declaration order (the indices of `param`/`set_param`):
+    /// name, unit, value in the model file (SI), description.
+    pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[
+        ("m", "kg", 0.5, "mass of each body"),
+        ("k", "N/m", 200.0, "stiffness of a neighbour spring"),
+        ("kc", "N/m", 3.0, "stiffness of a long-range spring"),
+        ("c", "N*s/m", 0.1, "damping of a neighbour spring"),
     ];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 1913;
@@ -510,6 +402,24 @@ pub mod window {
         120, 55, 114, 115, 116, 120, 56, 115, 116, 117, 120, 57, 116, 117, 118, 120, 58,
         117, 118, 119, 120, 59, 118, 119, 120, 120,
     ];
+
+    /// The tables above as the runtime's description of a model.
+    pub const TABLES: ::runtime::InfoTables<'static> = ::runtime::InfoTables {
+        name: NAME,
+        description: DESCRIPTION,
+        states: STATES,
+        equations: EQUATION_NAMES,
+        parameters: PARAMETERS,
+        outputs: OUTPUTS,
+        switches: &[],
+    };
+
+    /// The model's names, units, kinds and defaults as one value (built on first
+    /// use).
+    pub fn info() -> &'static ::runtime::ModelInfo {
+        static INFO: ::std::sync::OnceLock<::runtime::ModelInfo> = ::std::sync::OnceLock::new();
+        INFO.get_or_init(|| ::runtime::ModelInfo::from(TABLES))
+    }
 
     /// The parameter values (SI units); `Default` gives the values in the model file.
     #[derive(Clone, Debug, PartialEq)]
@@ -660,46 +570,8 @@ pub mod window {
     }
 
     impl ::runtime::DaeModel for Model {
-        fn n_states(&self) -> usize {
-            N_STATES
-        }
-
-        fn state_name(&self, state_idx: usize) -> ::std::string::String {
-            STATE_NAMES
-                .get(state_idx)
-                .map_or_else(
-                    || ::std::format!("y[{state_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn equation_name(&self, eqn_idx: usize) -> ::std::string::String {
-            EQUATION_NAMES
-                .get(eqn_idx)
-                .map_or_else(
-                    || ::std::format!("F[{eqn_idx}]"),
-                    |name| (*name).to_owned(),
-                )
-        }
-
-        fn state_kind(&self, state_idx: usize) -> ::runtime::StateKind {
-            STATE_KINDS
-                .get(state_idx)
-                .copied()
-                .unwrap_or(::runtime::StateKind::Differential)
-        }
-
-        fn n_params(&self) -> usize {
-            N_PARAMS
-        }
-
-        fn param_name(&self, param_idx: usize) -> ::std::string::String {
-            PARAM_NAMES
-                .get(param_idx)
-                .map_or_else(
-                    || ::std::format!("p[{param_idx}]"),
-                    |name| (*name).to_owned(),
-                )
+        fn info(&self) -> &::runtime::ModelInfo {
+            info()
         }
 
         fn param(&self, param_idx: usize) -> f64 {
@@ -1459,19 +1331,6 @@ pub mod window {
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
             ::core::option::Option::Some(self)
-        }
-
-        fn n_outputs(&self) -> usize {
-            N_OUTPUTS
-        }
-
-        fn output_name(&self, output_idx: usize) -> ::std::string::String {
-            OUTPUT_NAMES
-                .get(output_idx)
-                .map_or_else(
-                    || ::std::format!("out[{output_idx}]"),
-                    |name| (*name).to_owned(),
-                )
         }
 
         fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {

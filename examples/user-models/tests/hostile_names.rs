@@ -15,16 +15,14 @@ fn model() -> Box<dyn DaeModel + Send> {
 #[test]
 fn keyword_and_unicode_names_survive_code_generation() {
     let model = model();
-    let states: Vec<String> = (0..model.n_states()).map(|i| model.state_name(i)).collect();
+    let states: Vec<String> = model.info().state_names().map(str::to_owned).collect();
     assert_eq!(
         states,
         ["θ", "struct", "der(θ)", "der(struct)", "W_supplied"]
     );
-    let params: Vec<String> = (0..model.n_params()).map(|i| model.param_name(i)).collect();
+    let params: Vec<String> = model.info().param_names().map(str::to_owned).collect();
     assert_eq!(params, ["type", "fn", "self", "Self", "ω", "crate"]);
-    let outputs: Vec<String> = (0..model.n_outputs())
-        .map(|i| model.output_name(i))
-        .collect();
+    let outputs: Vec<String> = model.info().output_names().map(str::to_owned).collect();
     assert_eq!(outputs[..2], ["match", "ψ_f"]);
     assert_eq!(model.param(3), 1.5, "`Self` keeps its value");
 }
@@ -40,8 +38,9 @@ fn keyword_named_model_runs_and_conserves_energy() {
     };
     let times: Vec<f64> = (0..=100).map(|i| i as f64 * 0.05).collect();
     let solution = runtime::solve(model.as_ref(), 0.0, 5.0, &times, &config).expect("it runs");
-    let audit = (0..model.n_outputs())
-        .position(|i| model.output_name(i) == "energy_audit")
+    let audit = model
+        .info()
+        .output_index("energy_audit")
         .expect("the audit output");
     let worst = solution
         .outputs

@@ -10,7 +10,7 @@ fn the_registry_lists_the_crate_s_own_model() {
     assert_eq!(names, ["loop", "voice_coil"]);
     let voice_coil = &BUILTIN_MODELS[1];
     assert_eq!(voice_coil.source_path, "models/voice_coil.lm");
-    assert_eq!((voice_coil.make)().n_states(), 4);
+    assert_eq!((voice_coil.make)().info().n_states(), 4);
 }
 
 #[test]
@@ -68,11 +68,12 @@ fn without_the_coil_it_decays_like_a_damped_oscillator() {
 #[test]
 fn driven_by_the_coil_its_energy_balance_closes() {
     let model = voice_coil::Model::new();
-    let audit = (0..model.n_outputs())
-        .position(|i| model.output_name(i) == "energy_audit")
+    let audit = model
+        .info()
+        .output_index("energy_audit")
         .expect("the derivation adds an energy audit");
     let solution = solve(&model, 0.0, 0.1, &[0.05, 0.1], &config()).expect("the solve succeeds");
-    let energy = model.n_outputs() - 3;
+    let energy = model.info().n_outputs() - 3;
     for out in &solution.outputs {
         // The audit E(t) − E(0) − ∫P dt stays at the solver's tolerance, far below the
         // energies involved (mJ).

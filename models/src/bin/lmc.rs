@@ -502,8 +502,8 @@ struct ResidualJson {
 fn residual(args: &ResidualArgs) -> Result<()> {
     let source = find(&args.model)?;
     let mut model = instantiate(&source, args.model.modes)?;
-    let n = model.n_states();
-    let states: Vec<String> = (0..n).map(|i| model.state_name(i)).collect();
+    let n = model.info().n_states();
+    let states: Vec<String> = model.info().state_names().map(str::to_owned).collect();
     let y = parse_vector("--y", &args.y, &states)?;
     let yp = parse_vector("--yp", &args.yp, &states)?;
     for assignment in &args.set {
@@ -514,7 +514,7 @@ fn residual(args: &ResidualArgs) -> Result<()> {
     // solver would after locating them (the true residual there, not a frozen branch).
     // A switch inside another's function (a `min` inside a `max`) is settled first, so the
     // modes are re-read until they no longer change (at most once per switch).
-    let n_switches = model.n_switches();
+    let n_switches = model.info().n_switches();
     let mut modes = vec![1i8; n_switches];
     let mut g = vec![0.0; n_switches];
     for _ in 0..=n_switches {
@@ -587,8 +587,8 @@ fn set_param(model: &mut dyn DaeModel, assignment: &str) -> Result<()> {
     let value: f64 = value
         .parse()
         .with_context(|| format!("--set {name}: `{value}` is not a number"))?;
-    let names: Vec<String> = (0..model.n_params()).map(|i| model.param_name(i)).collect();
-    let Some(idx) = names.iter().position(|p| p == name) else {
+    let Some(idx) = model.info().param_index(name) else {
+        let names: Vec<&str> = model.info().param_names().collect();
         bail!(
             "unknown parameter `{name}`; parameters: {}",
             names.join(", ")
@@ -601,20 +601,26 @@ fn set_param(model: &mut dyn DaeModel, assignment: &str) -> Result<()> {
 fn states(args: &StatesArgs) -> Result<()> {
     let source = find(&args.model)?;
     let model = instantiate(&source, args.model.modes)?;
-    let n = model.n_states();
+    let n = model.info().n_states();
     let (mut y0, mut yp0) = (vec![0.0; n], vec![0.0; n]);
     model.initial_state(0.0, &mut y0, &mut yp0);
-    let names: Vec<String> = (0..n).map(|i| model.state_name(i)).collect();
-    let width = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+    let states = &model.info().states;
+    let width = states
+        .iter()
+        .map(|s| s.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let units: Vec<String> = states.iter().map(|s| format!("[{}]", s.unit)).collect();
+    let unit_width = units.iter().map(|u| u.chars().count()).max().unwrap_or(0);
     let mut text = String::new();
-    for (i, name) in names.iter().enumerate() {
-        let kind = match model.state_kind(i) {
+    for (i, (state, unit)) in states.iter().zip(&units).enumerate() {
+        let kind = match state.kind {
             StateKind::Differential => "differential",
             StateKind::Algebraic => "algebraic",
         };
         text.push_str(&format!(
-            "{i:>3}  {name:width$}  {kind:12}  y0 = {}\n",
-            y0[i]
+            "{i:>3}  {:width$}  {unit:unit_width$}  {kind:12}  y0 = {}\n",
+            state.name, y0[i]
         ));
     }
     models::cli::print_out(&text)

@@ -516,13 +516,10 @@ pub fn run_simulate(
     note_interpreted(&name, resolved.interpreted);
     let model = &mut resolved.model;
     // Plot names are checked before the run, so that a typo costs no simulation.
-    let columns: Vec<String> = (0..model.n_states())
-        .map(|i| model.state_name(i))
-        .chain((0..model.n_outputs()).map(|i| model.output_name(i)))
-        .collect();
+    let columns = run::column_names(model.info());
     let plot_names: Vec<String> = if args.plot_outputs.is_empty() {
-        match (0..model.n_outputs()).next() {
-            Some(idx) => vec![model.output_name(idx)],
+        match model.info().outputs.first() {
+            Some(first) => vec![first.name.clone()],
             None => columns.first().cloned().into_iter().collect(),
         }
     } else {

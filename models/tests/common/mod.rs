@@ -41,7 +41,7 @@ pub(crate) fn assert_close(what: &str, a: f64, b: f64, tol: f64, floor: f64) {
 /// its own magnitude (or within ±0.5 when it starts at zero), so that a millimetre gap stays a
 /// millimetre gap and does not cross a pole of the model.
 pub(crate) fn random_point(model: &dyn DaeModel, rng: &mut SplitMix) -> (f64, Vec<f64>, Vec<f64>) {
-    let n = model.n_states();
+    let n = model.info().n_states();
     let (mut y0, mut yp0) = (vec![0.0; n], vec![0.0; n]);
     model.initial_state(0.0, &mut y0, &mut yp0);
     let t = 0.5 * (1.0 + rng.symmetric());
@@ -102,11 +102,11 @@ pub(crate) fn compare_with_reference(
     n_points: usize,
     seed: u64,
 ) {
-    let n = compiled.n_states();
-    assert_eq!(n, reference.n_states(), "{name}: state counts");
+    let n = compiled.info().n_states();
+    assert_eq!(n, reference.info().n_states(), "{name}: state counts");
     assert_eq!(
-        compiled.n_outputs(),
-        reference.n_outputs(),
+        compiled.info().n_outputs(),
+        reference.info().n_outputs(),
         "{name}: output counts"
     );
     let pattern = analytic(compiled).pattern();
@@ -120,18 +120,18 @@ pub(crate) fn compare_with_reference(
         for i in 0..n {
             let what = format!(
                 "{name}: F[{i}] ({}) at point {point}",
-                compiled.equation_name(i)
+                compiled.info().equation_name(i).to_owned()
             );
             assert_close(&what, fa[i], fb[i], 1e-12, 1e-300);
         }
-        let m = compiled.n_outputs();
+        let m = compiled.info().n_outputs();
         let (mut oa, mut ob) = (vec![0.0; m], vec![0.0; m]);
         compiled.outputs(t, &y, &yp, &mut oa);
         reference.outputs(t, &y, &yp, &mut ob);
         for i in 0..m {
             let what = format!(
                 "{name}: output {} at point {point}",
-                compiled.output_name(i)
+                compiled.info().outputs[i].name.clone()
             );
             assert_close(&what, oa[i], ob[i], 1e-12, 1e-300);
         }
@@ -226,7 +226,7 @@ pub(crate) fn compare_with_reference(
                 let rounding = 4.0 * f64::EPSILON * plus[i].abs().max(minus[i].abs()) / h;
                 let what = format!(
                     "{name}: finite difference of F[{i}] by {}{} at point {point}",
-                    compiled.state_name(j),
+                    compiled.info().state_name(j).to_owned(),
                     if rate { "′" } else { "" }
                 );
                 let allowed = 1e-6 * row_scale + rounding;
@@ -246,7 +246,7 @@ pub(crate) fn compare_with_reference(
 /// S is written, S is sparse (at most max(6, n/4) entries in a row, the compiler's threshold)
 /// and differs from G. Panics if the model has no split.
 pub(crate) fn assert_split_is_g(name: &str, model: &dyn DaeModel, n_points: usize, seed: u64) {
-    let n = model.n_states();
+    let n = model.info().n_states();
     let split = analytic(model).low_rank().expect("a split");
     let structure = split.split();
     let r = structure.rank;

@@ -7,8 +7,9 @@
 #![allow(dead_code, unreachable_pub)]
 
 use std::path::PathBuf;
+use std::sync::LazyLock;
 
-use runtime::DaeModel;
+use runtime::{DaeModel, ModelInfo};
 
 /// A first-order lag driven by a unit step, and the integral of its output:
 /// τ·y₀′ + y₀ − K = 0 and y₁′ − y₀ = 0 from rest, so that
@@ -42,23 +43,21 @@ impl Lag {
     }
 }
 
-const LAG_PARAMS: [&str; 3] = ["tau", "K", "fail"];
-
 impl DaeModel for Lag {
-    fn n_states(&self) -> usize {
-        2
-    }
-    fn state_name(&self, state_idx: usize) -> String {
-        ["y", "integral"][state_idx].to_string()
-    }
-    fn equation_name(&self, eqn_idx: usize) -> String {
-        ["lag equation", "integrator"][eqn_idx].to_string()
-    }
-    fn n_params(&self) -> usize {
-        3
-    }
-    fn param_name(&self, param_idx: usize) -> String {
-        LAG_PARAMS[param_idx].to_string()
+    fn info(&self) -> &ModelInfo {
+        static INFO: LazyLock<ModelInfo> = LazyLock::new(|| {
+            let defaults = Lag::default();
+            ModelInfo::new("lag", 2)
+                .with_state_names(&["y", "integral"])
+                .with_equation_names(&["lag equation", "integrator"])
+                .with_parameters(&[
+                    ("tau", defaults.tau),
+                    ("K", defaults.gain),
+                    ("fail", defaults.fail),
+                ])
+                .with_outputs(&["twice", "gap"])
+        });
+        &INFO
     }
     fn param(&self, param_idx: usize) -> f64 {
         [self.tau, self.gain, self.fail][param_idx]
@@ -76,12 +75,6 @@ impl DaeModel for Lag {
         if self.fail > 0.5 {
             out.fill(f64::NAN);
         }
-    }
-    fn n_outputs(&self) -> usize {
-        2
-    }
-    fn output_name(&self, output_idx: usize) -> String {
-        ["twice", "gap"][output_idx].to_string()
     }
     fn outputs(&self, _t: f64, y: &[f64], _yp: &[f64], out: &mut [f64]) {
         out[0] = 2.0 * y[0];
