@@ -15,10 +15,10 @@
 use std::collections::BTreeSet;
 
 use model_dsl::expr::{ExprId, ExprPool, Node, SymId};
-use model_dsl::mechanics::System;
 
 use crate::emit::Split;
 use crate::jacobian::Jacobians;
+use crate::plan::Roots;
 
 /// The cache of one generated model.
 pub(crate) struct Cache {
@@ -30,20 +30,20 @@ pub(crate) struct Cache {
     pub(crate) split: Split,
 }
 
-/// The cache of the hot functions of `system` (and of the `extra` expressions: the low-rank
-/// split's, when there is one); the groups of split products are added to the
-/// pool of `jacobians`.
+/// The cache of the hot functions (the plan's residuals and outputs, the three Jacobians of
+/// `jacobians`, and the `extra` expressions: the low-rank split's, when there is one) over the
+/// parameters `params`; the groups of split products are added to the pool of `jacobians`.
 pub(crate) fn parameter_only(
-    system: &System,
+    params: &BTreeSet<SymId>,
+    plan_roots: &Roots,
     jacobians: &mut Jacobians,
     extra: &[ExprId],
 ) -> Cache {
-    let params: BTreeSet<SymId> = system.params.iter().map(|p| p.sym).collect();
-    let mut roots: Vec<ExprId> = system.equations.iter().map(|e| e.residual).collect();
+    let mut roots: Vec<ExprId> = plan_roots.residuals.clone();
     for entries in [&jacobians.iteration, &jacobians.dfdy, &jacobians.dfdyp] {
         roots.extend(entries.iter().map(|e| e.expr));
     }
-    roots.extend(system.outputs.iter().map(|o| o.expr));
+    roots.extend(plan_roots.outputs.iter().copied());
     roots.extend(extra.iter().copied());
     let pool = &mut jacobians.pool;
     let mut seen = BTreeSet::new();

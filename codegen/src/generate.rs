@@ -21,7 +21,7 @@ use crate::emit::{self, Named, ident};
 use crate::jacobian::Jacobians;
 use crate::low_rank::LowRankSplit;
 use crate::namer::{Namer, sanitize};
-use crate::plan::Plan;
+use crate::plan::{Plan, Roots};
 use crate::reroll;
 
 mod low_rank_code;
@@ -240,8 +240,10 @@ impl<'c> Target<'c> {
 
 /// The Rust backend of a [`Plan`]: its values named, its expressions lowered by `emit`.
 struct Generator<'a> {
-    /// The plan's frozen system.
+    /// The plan's frozen system (names, units, symbols).
     system: &'a System,
+    /// The plan's roots: what every function but the Jacobians evaluates.
+    roots: &'a Roots,
     jacobians: &'a Jacobians,
     /// The field name of each parameter in `Params`.
     fields: Vec<Ident>,
@@ -340,6 +342,7 @@ impl<'a> Generator<'a> {
             .collect();
         Generator {
             system,
+            roots: &plan.roots,
             jacobians,
             fields,
             derived,
@@ -978,12 +981,12 @@ impl<'a> Generator<'a> {
             return quote! {};
         }
         let blank = self.comments.blank();
-        let roots: Vec<ExprId> = switches.iter().map(|s| s.function).collect();
+        let roots = &self.roots.switches;
         let all = Signature {
             states: true,
             rates: true,
         };
-        let (bindings, values) = self.lower(&roots, all, Named::Given);
+        let (bindings, values) = self.lower(roots, all, Named::Given);
         let writes = switches
             .iter()
             .zip(values)
@@ -999,45 +1002,41 @@ impl<'a> Generator<'a> {
             states: false,
             rates: false,
         };
-        let times = switches.iter().enumerate().filter_map(|(k, switch)| {
-            let (a, b) = switch.time_affine?;
-            let (bindings, values) = self.lower(&[a, b], no_states, Named::Given);
-            let (a, b) = (&values[0], &values[1]);
-            let k = Literal::usize_unsuffixed(k);
-            Some(quote! {
-                #k => {
-                    #bindings
-                    let slope = #a;
-                    let crossing = -(#b) / slope;
-                    (slope != 0.0 && crossing.is_finite()).then_some((crossing, slope))
-                }
-            })
-        });
-        let with_resets: Vec<(usize, &model_dsl::mechanics::SwitchReset)> = switches
+        let times = self
+            .roots
+            .time_switches
             .iter()
             .enumerate()
-            .flat_map(|(k, s)| s.resets.iter().map(move |r| (k, r)))
-            .collect();
-        let reset = if with_resets.is_empty() {
+            .filter_map(|(k, affine)| {
+                let (a, b) = (*affine)?;
+                let (bindings, values) = self.lower(&[a, b], no_states, Named::Given);
+                let (a, b) = (&values[0], &values[1]);
+                let k = Literal::usize_unsuffixed(k);
+                Some(quote! {
+                    #k => {
+                        #bindings
+                        let slope = #a;
+                        let crossing = -(#b) / slope;
+                        (slope != 0.0 && crossing.is_finite()).then_some((crossing, slope))
+                    }
+                })
+            });
+        let resets = &self.roots.resets;
+        let reset = if resets.is_empty() {
             quote! {}
         } else {
             let states_only = Signature {
                 states: true,
                 rates: false,
             };
-            let arms = with_resets.iter().map(|(k, reset)| {
-                let roots: Vec<ExprId> = reset.assignments.iter().map(|&(_, v)| v).collect();
-                let (bindings, values) = self.lower(&roots, states_only, Named::Given);
+            let arms = resets.iter().map(|reset| {
+                let (bindings, values) = self.lower(&reset.values, states_only, Named::Given);
                 let comment = self.comments.marker(reset.name.clone());
-                let writes = reset
-                    .assignments
-                    .iter()
-                    .zip(values)
-                    .map(|(&(state, _), value)| {
-                        let i = Literal::usize_unsuffixed(state);
-                        quote! { y[#i] = #value; }
-                    });
-                let k = Literal::usize_unsuffixed(*k);
+                let writes = reset.targets.iter().zip(values).map(|(&state, value)| {
+                    let i = Literal::usize_unsuffixed(state);
+                    quote! { y[#i] = #value; }
+                });
+                let k = Literal::usize_unsuffixed(reset.switch);
                 let on = Literal::i8_unsuffixed(reset.on_mode);
                 quote! {
                     (#k, #on) => {
@@ -1182,13 +1181,14 @@ impl<'a> Generator<'a> {
         let target = Target::slice(
             "y0",
             "state",
-            states
+            self.roots
+                .inits
                 .iter()
                 .enumerate()
-                .map(|(j, s)| reroll::Write {
+                .map(|(j, &expr)| reroll::Write {
                     slot: j,
                     anchor: j,
-                    expr: s.init,
+                    expr,
                 })
                 .collect(),
             |j| format!("initial value of `{}`", states[j].name),
@@ -1218,13 +1218,14 @@ impl<'a> Generator<'a> {
         Target::slice(
             "out",
             "row",
-            equations
+            self.roots
+                .residuals
                 .iter()
                 .enumerate()
-                .map(|(row, e)| reroll::Write {
+                .map(|(row, &expr)| reroll::Write {
                     slot: row,
                     anchor: row,
-                    expr: e.residual,
+                    expr,
                 })
                 .collect(),
             |row| equations[row].name.clone(),
@@ -1233,7 +1234,7 @@ impl<'a> Generator<'a> {
 
     /// The residual components' expressions, in equation order.
     fn residual_roots(&self) -> Vec<ExprId> {
-        self.system.equations.iter().map(|e| e.residual).collect()
+        self.roots.residuals.clone()
     }
 
     fn residual(&self) -> TokenStream {
@@ -1417,13 +1418,14 @@ impl<'a> Generator<'a> {
         let target = Target::slice(
             "out",
             "output",
-            outputs
+            self.roots
+                .outputs
                 .iter()
                 .enumerate()
-                .map(|(k, o)| reroll::Write {
+                .map(|(k, &expr)| reroll::Write {
                     slot: k,
                     anchor: k,
-                    expr: o.expr,
+                    expr,
                 })
                 .collect(),
             |k| {

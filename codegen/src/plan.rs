@@ -18,7 +18,9 @@
 //! backend reads it in every evaluation with states, never in those without (initial values,
 //! the crossing times of time switches), which compute everything inline.
 
-use model_dsl::expr::ExprId;
+use std::collections::BTreeSet;
+
+use model_dsl::expr::{ExprId, SymId};
 use model_dsl::mechanics::System;
 
 use crate::derived::{self, Cache};
@@ -29,6 +31,8 @@ use crate::low_rank::{self, LowRankSplit};
 /// and the states it sets with their new values (evaluated from the states before any is set).
 #[derive(Clone, Debug)]
 pub(crate) struct Reset {
+    /// Where the `when` clause is written, for comments and messages.
+    pub(crate) name: String,
     pub(crate) switch: usize,
     pub(crate) on_mode: i8,
     pub(crate) targets: Vec<usize>,
@@ -61,6 +65,7 @@ impl Roots {
             .enumerate()
             .flat_map(|(switch, s)| {
                 s.resets.iter().map(move |r| Reset {
+                    name: r.name.clone(),
                     switch,
                     on_mode: r.on_mode,
                     targets: r.assignments.iter().map(|&(state, _)| state).collect(),
@@ -106,9 +111,11 @@ impl Plan {
             .as_ref()
             .map(LowRankSplit::roots)
             .unwrap_or_default();
-        let cache = derived::parameter_only(&system, &mut jacobians, &extra);
+        let roots = Roots::new(&system);
+        let params: BTreeSet<SymId> = system.params.iter().map(|p| p.sym).collect();
+        let cache = derived::parameter_only(&params, &roots, &mut jacobians, &extra);
         Plan {
-            roots: Roots::new(&system),
+            roots,
             system,
             jacobians,
             low_rank,
