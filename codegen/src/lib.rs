@@ -18,5 +18,6 @@ mod low_rank;
 mod namer;
 mod plan;
 mod reroll;
+mod trig;
 
 pub use generate::{CodegenError, GenerateOptions, generate, module_name};

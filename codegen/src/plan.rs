@@ -26,6 +26,7 @@ use model_dsl::mechanics::System;
 use crate::derived::{self, Cache};
 use crate::jacobian::Jacobians;
 use crate::low_rank::{self, LowRankSplit};
+use crate::trig;
 
 /// One `when` reset of the frozen system: the switch it belongs to, the mode it fires on,
 /// and the states it sets with their new values (evaluated from the states before any is set).
@@ -104,7 +105,8 @@ pub(crate) struct Plan {
 impl Plan {
     /// The plan of `system`: frozen, differentiated, split and cached.
     pub(crate) fn new(system: &System) -> Plan {
-        let system = system.frozen();
+        let mut system = system.frozen();
+        trig::share_shifted_angles(&mut system);
         let mut jacobians = Jacobians::new(&system);
         let low_rank = low_rank::split(&system, &mut jacobians.pool, jacobians.c_j);
         let extra = low_rank

@@ -342,6 +342,37 @@ impl ExprPool {
         self.subst_all(&[e], map)[0]
     }
 
+    /// `roots` with every node that is a key of `map` replaced by its value, simultaneously (a
+    /// replacement is not itself searched), and every node above a replaced one rebuilt
+    /// through the constructors. Memoised within the call: shared subexpressions are rebuilt
+    /// once.
+    pub fn replace_all(&mut self, roots: &[ExprId], map: &BTreeMap<ExprId, ExprId>) -> Vec<ExprId> {
+        if map.is_empty() {
+            return roots.to_vec();
+        }
+        let mut done: FxHashMap<ExprId, ExprId> = FxHashMap::default();
+        // Sorted by id, so children come before their parents.
+        for n in self.postorder(roots) {
+            if let Some(&to) = map.get(&n) {
+                done.insert(n, to);
+                continue;
+            }
+            let node = self.node(n).clone();
+            let children: Vec<ExprId> = node
+                .children()
+                .map(|c| done.get(&c).copied().unwrap_or(c))
+                .collect();
+            if children.iter().zip(node.children()).any(|(a, b)| *a != b) {
+                let rebuilt = self.with_children(&node, &children);
+                done.insert(n, rebuilt);
+            }
+        }
+        roots
+            .iter()
+            .map(|r| done.get(r).copied().unwrap_or(*r))
+            .collect()
+    }
+
     /// [`subst`](Self::subst) applied to several roots, sharing the work on common
     /// subexpressions.
     pub fn subst_all(&mut self, roots: &[ExprId], map: &BTreeMap<SymId, ExprId>) -> Vec<ExprId> {
