@@ -99,8 +99,10 @@
 //! [`LinearSolverKind`]), `ic`
 //! (consistent initial values), `roots` (event location), `hybrid` ([`HybridSolver`]: models
 //! with switches, restarted at every time and state event), `solve` (the convenience driver and
-//! [`Solution`]), `stats` and `error`.
+//! [`Solution`]), `stats` and `error`. The public module [`analysis`] holds the linear analyses
+//! of a model at a point: steady states, linearisations E ẋ = A x and their modes.
 
+pub mod analysis;
 mod config;
 mod error;
 mod history;
