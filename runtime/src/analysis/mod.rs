@@ -26,8 +26,10 @@
 //! This module must not know the model language, and it does not use the BDF solver.
 
 mod linearize;
+mod steady;
 
 pub use linearize::{Linearization, linearize};
+pub use steady::{SteadyOptions, SteadyState, steady_state};
 
 use faer::Mat;
 
