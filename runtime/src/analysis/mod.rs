@@ -26,9 +26,11 @@
 //! This module must not know the model language, and it does not use the BDF solver.
 
 mod linearize;
+mod modes;
 mod steady;
 
 pub use linearize::{Linearization, linearize};
+pub use modes::{ModeOptions, Modes, OscillatoryMode, RealMode, ZeroMode, modes, pencil_modes};
 pub use steady::{SteadyOptions, SteadyState, steady_state};
 
 use faer::Mat;
