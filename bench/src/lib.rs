@@ -17,4 +17,5 @@ pub mod chain_source;
 pub use test_support::frms;
 pub mod generated;
 pub mod measure;
+pub mod sections;
 pub mod timing;

@@ -80,7 +80,7 @@ fn main() -> anyhow::Result<()> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
     let old =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let new = splice(&old, &section);
+    let new = bench::sections::splice(&old, HEADING, &section);
     std::fs::write(&path, new).with_context(|| format!("writing {}", path.display()))?;
     eprintln!("wrote {}", path.display());
     Ok(())
@@ -246,20 +246,4 @@ fn build_cost(md: &mut String) -> anyhow::Result<()> {
     }
     std::fs::remove_dir_all(&dir).ok();
     Ok(())
-}
-
-/// `old` with its section under [`HEADING`] replaced by `section` (up to the next `## `
-/// heading), or with `section` inserted before the "Reading" section.
-fn splice(old: &str, section: &str) -> String {
-    if let Some(start) = old.find(HEADING) {
-        let after = start + HEADING.len();
-        let end = old[after..]
-            .find("\n## ")
-            .map_or(old.len(), |i| after + i + 1);
-        return format!("{}{section}\n{}", &old[..start], &old[end..]);
-    }
-    match old.find("## Reading") {
-        Some(reading) => format!("{}{section}\n{}", &old[..reading], &old[reading..]),
-        None => format!("{old}\n{section}"),
-    }
 }

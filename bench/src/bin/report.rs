@@ -60,15 +60,13 @@ fn main() -> anyhow::Result<()> {
     )?;
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
     let old = std::fs::read_to_string(&path).unwrap_or_default();
-    // The section of the `chain` program is its own: kept verbatim.
-    if let Some(start) = old.find(CHAIN_MARK) {
-        let after = start + CHAIN_MARK.len();
-        let end = old[after..]
-            .find("\n## ")
-            .map_or(old.len(), |i| after + i + 1);
-        md.push('\n');
-        md.push_str(old[start..end].trim_end());
-        md.push('\n');
+    // The sections of the `chain` and `quasi_static` programs are theirs: kept verbatim.
+    for mark in KEPT_SECTIONS {
+        if let Some(kept) = bench::sections::section(&old, mark) {
+            md.push('\n');
+            md.push_str(kept);
+            md.push('\n');
+        }
     }
     let reading = old
         .find(READING_MARK)
@@ -85,8 +83,9 @@ fn main() -> anyhow::Result<()> {
 /// tables above it are regenerated.
 const READING_MARK: &str = "## Reading";
 
-/// The section that `cargo run --release -p bench --bin chain` writes, kept verbatim too.
-const CHAIN_MARK: &str = "## Sparse chains";
+/// The sections that `cargo run --release -p bench --bin chain` and `--bin quasi_static`
+/// write, kept verbatim too.
+const KEPT_SECTIONS: [&str; 2] = ["## Sparse chains", "## Quasi-static modes"];
 
 fn progress(what: &str) {
     eprintln!("[report] {what}");

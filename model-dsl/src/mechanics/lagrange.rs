@@ -46,6 +46,14 @@ pub struct DeriveOptions {
     /// file; a failure caused with them says so. An unknown name or a value that is not finite
     /// is an error.
     pub overrides: Vec<(String, f64)>,
+    /// Treats the modes of every field above this mode number as quasi-static: their
+    /// velocities are left out of the kinetic energy and the dissipation function, so each is
+    /// a coordinate without inertia or damping whose equation ∂V/∂q = Q holds at every
+    /// instant (an algebraic state: the mode follows its loads at once). For stiff modes far
+    /// above the frequencies of interest, whose resolved oscillations would otherwise set the
+    /// step size. `None` (the default): every mode keeps its inertia. `Some(0)`: every mode
+    /// is quasi-static. Replaces every field's own `quasi_static above K`.
+    pub quasi_static_above: Option<usize>,
 }
 
 /// The energies of a model and its dissipation function, each the sum of the terms of its
@@ -247,7 +255,7 @@ fn apply_overrides(
 /// a phase may not move before one that precedes it here.
 fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System, Vec<Diagnostic>> {
     let mut low = Lowering::new(model, options.modes);
-    let eqs = Equations::derive(&mut low, model);
+    let eqs = Equations::derive(&mut low, model, options.quasi_static_above);
     // The errors of lowering the energies, forces, voltages, equations and outputs.
     let mut diagnostics = std::mem::take(&mut low.diagnostics);
     let forms = CoordinateForms::classify(&mut low, model, &eqs, &mut diagnostics);
@@ -318,8 +326,17 @@ pub(crate) struct Equations {
 impl Equations {
     /// Lowers the energies, the forces and voltages, the user equations and outputs (in this
     /// order), then forms the Lagrange–Maxwell equation of every coordinate.
-    fn derive(low: &mut Lowering<'_>, model: &ResolvedModel) -> Equations {
-        let energies = Energies::lower(low, model);
+    fn derive(
+        low: &mut Lowering<'_>,
+        model: &ResolvedModel,
+        quasi_static_above: Option<usize>,
+    ) -> Equations {
+        let mut energies = Energies::lower(low, model);
+        let still = low.quasi_static_rates(quasi_static_above);
+        if !still.is_empty() {
+            energies.kinetic = low.pool.subst(energies.kinetic, &still);
+            energies.dissipation = low.pool.subst(energies.dissipation, &still);
+        }
         let lagrangian = energies.lagrangian(&mut low.pool);
         // Generalised forces and voltages, per coordinate.
         let mut sources: Vec<Vec<ExprId>> = vec![Vec::new(); low.coords.len()];

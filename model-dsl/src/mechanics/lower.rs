@@ -87,6 +87,8 @@ pub(crate) enum CoordClass {
 struct FieldAtoms {
     basis: Basis,
     modes: usize,
+    /// The `quasi_static above K` of the declaration.
+    quasi_static_above: Option<usize>,
     /// `coords[k]` is the index (into `Lowering::coords`) of modal coordinate k + 1.
     coords: Vec<usize>,
     /// ξ.
@@ -164,6 +166,7 @@ impl<'m> Lowering<'m> {
             fields_out.push(FieldAtoms {
                 basis: field_basis(f),
                 modes,
+                quasi_static_above: f.quasi_static_above,
                 coords: idx,
                 xi,
                 phi: vec![Vec::new(); modes],
@@ -206,6 +209,22 @@ impl<'m> Lowering<'m> {
             lowering.fields[i].upper = upper;
         }
         lowering
+    }
+
+    /// The rate of every quasi-static modal coordinate mapped to 0: the substitution that
+    /// leaves those modes' velocities out of an energy. A field's quasi-static modes are those
+    /// above `above` (`DeriveOptions::quasi_static_above`) when given, else above its own
+    /// `quasi_static above K`; none when neither is.
+    pub(crate) fn quasi_static_rates(&mut self, above: Option<usize>) -> BTreeMap<SymId, ExprId> {
+        let zero = self.pool.zero();
+        self.fields
+            .iter()
+            .flat_map(|f| {
+                let dynamic = above.or(f.quasi_static_above).unwrap_or(f.modes);
+                f.coords.iter().skip(dynamic)
+            })
+            .map(|&c| (self.coords[c].vel, zero))
+            .collect()
     }
 
     /// The mode count of the first field, if any.

@@ -127,29 +127,67 @@ impl Resolver {
                         }
                     };
                     let modes = self.mode_count(&clause.modes, "the number of modes");
-                    basis.zip(modes)
+                    let above = match &clause.quasi_static_above {
+                        None => Some(None),
+                        Some(e) => self.quasi_static_above(e).map(Some),
+                    };
+                    basis.zip(modes).zip(above).map(|((b, m), a)| (b, m, a))
                 }
             };
             let _ = f;
             out.push(match (lo, hi, var_unit, basis_modes, self.field_units[f]) {
-                (Some(lower), Some(upper), Some(var_unit), Some((basis, modes)), Some(unit)) => {
-                    Some(FieldDecl {
-                        name: name.name.clone(),
-                        var: var.name.clone(),
-                        lower,
-                        upper,
-                        unit,
-                        var_unit,
-                        basis,
-                        modes,
-                        description: text(description),
-                        span: stmt.span,
-                    })
-                }
+                (
+                    Some(lower),
+                    Some(upper),
+                    Some(var_unit),
+                    Some((basis, modes, quasi_static_above)),
+                    Some(unit),
+                ) => Some(FieldDecl {
+                    name: name.name.clone(),
+                    var: var.name.clone(),
+                    lower,
+                    upper,
+                    unit,
+                    var_unit,
+                    basis,
+                    modes,
+                    quasi_static_above,
+                    description: text(description),
+                    span: stmt.span,
+                }),
                 _ => None,
             });
         }
         out
+    }
+
+    /// The K of `quasi_static above K`: a whole number from 0 (every mode quasi-static) to
+    /// the most modes a field may have, written as a literal.
+    fn quasi_static_above(&mut self, e: &Expr) -> Option<usize> {
+        let text = match &e.strip_parens().kind {
+            ExprKind::Number(text) => text.clone(),
+            _ => String::new(),
+        };
+        match text.parse::<usize>() {
+            Ok(n) if n <= crate::fields::MAX_MODES => Some(n),
+            _ => {
+                self.error(
+                    Diagnostic::error(
+                        format!(
+                            "`quasi_static above` takes a mode number from 0 to {}, found `{}`",
+                            crate::fields::MAX_MODES,
+                            if text.is_empty() { "an expression" } else { text.as_str() }
+                        ),
+                        e.span,
+                        "not a mode number",
+                    )
+                    .with_help(
+                        "write the number of modes that keep their inertia, as in `modes 32 quasi_static above 4`",
+                    ),
+                );
+                None
+            }
+        }
     }
 
     /// A positive whole number written as a literal.

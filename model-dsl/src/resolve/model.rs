@@ -109,6 +109,9 @@ pub struct FieldDecl {
     pub var_unit: Unit,
     pub basis: Basis,
     pub modes: usize,
+    /// `quasi_static above K`: the modes above mode K carry no inertia
+    /// (`DeriveOptions::quasi_static_above`).
+    pub quasi_static_above: Option<usize>,
     pub description: Option<String>,
     pub span: Span,
 }

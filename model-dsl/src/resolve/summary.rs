@@ -159,9 +159,13 @@ impl ResolvedModel {
         }
         for f in &self.fields {
             let basis = f.basis.name();
+            let quasi_static = f
+                .quasi_static_above
+                .map(|k| format!(" quasi_static above {k}"))
+                .unwrap_or_default();
             let _ = writeln!(
                 out,
-                "field {}({} in {} .. {} [{}]) [{}] basis {basis} modes {}{}",
+                "field {}({} in {} .. {} [{}]) [{}] basis {basis} modes {}{quasi_static}{}",
                 f.name,
                 f.var,
                 self.expr_to_string(&f.lower),

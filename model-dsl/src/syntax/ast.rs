@@ -235,6 +235,8 @@ pub struct BasisClause {
     pub basis: Ident,
     /// The number of modes, as written.
     pub modes: Expr,
+    /// `quasi_static above K`: the mode number above which the modes carry no inertia.
+    pub quasi_static_above: Option<Expr>,
     /// The whole clause.
     pub span: Span,
 }

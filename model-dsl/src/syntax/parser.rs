@@ -614,10 +614,26 @@ impl<'a> Parser<'a> {
             }
             self.bump();
             let modes = self.expr()?;
+            let mut end = modes.span;
+            let quasi_static_above = if self.at_word("quasi_static") {
+                self.bump();
+                if !self.at_word("above") {
+                    return Err(self.unexpected(
+                        "`above` and a mode number, as in `modes 32 quasi_static above 4`",
+                    ));
+                }
+                self.bump();
+                let above = self.expr()?;
+                end = above.span;
+                Some(above)
+            } else {
+                None
+            };
             Some(BasisClause {
                 basis,
-                span: start.to(modes.span),
+                span: start.to(end),
                 modes,
+                quasi_static_above,
             })
         } else {
             None
