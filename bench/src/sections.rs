@@ -18,6 +18,23 @@ pub fn splice(old: &str, heading: &str, section: &str) -> String {
     }
 }
 
+/// Prints `section` (with `print_only`) or writes it into the workspace's `BENCHMARKS.md`
+/// under `heading` ([`splice`]).
+pub fn publish(heading: &str, section: &str, print_only: bool) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    if print_only {
+        print!("{section}");
+        return Ok(());
+    }
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
+    let old =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    std::fs::write(&path, splice(&old, heading, section))
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
 /// The section of `old` under `heading`, up to the next `## ` heading, if there is one.
 pub fn section<'a>(old: &'a str, heading: &str) -> Option<&'a str> {
     let start = old.find(heading)?;

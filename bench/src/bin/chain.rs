@@ -73,17 +73,7 @@ fn main() -> anyhow::Result<()> {
     }
     let mut section = table(&rows)?;
     build_cost(&mut section)?;
-    if print_only {
-        print!("{section}");
-        return Ok(());
-    }
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
-    let old =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let new = bench::sections::splice(&old, HEADING, &section);
-    std::fs::write(&path, new).with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
+    bench::sections::publish(HEADING, &section, print_only)
 }
 
 /// Derives, builds and integrates the chain of `n` masses, interpreted or compiled: one JSON

@@ -10,7 +10,6 @@
 //! ```
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -138,23 +137,23 @@ fn main() -> anyhow::Result<()> {
             100.0 * max_difference(&r.tip, &reference.tip) / peak_tip,
         )?;
     }
+    let per_step = |label: &str| {
+        runs.iter()
+            .find(|r| r.label == label)
+            .map(|r| r.seconds / r.steps as f64)
+    };
+    let ratio = per_step(&format!("{MODES} modes, quasi-static above 4"))
+        .zip(per_step("4 modes"))
+        .map_or(f64::NAN, |(a, b)| a / b);
     writeln!(
         section,
         "\nThe beam is loaded only through the inertia of its moving base, so a mode without \
          inertia carries no load and stays at zero: the quasi-static modes give the K-mode \
-         model's solution (same speed to the solver's tolerance), with the extra algebraic \
-         states costing little. What decides the cost of the full model is the step count, \
-         which follows the highest resolved mode's frequency."
+         model's speed and deflection (the same errors, to the solver's tolerance), in about \
+         the K-mode model's step count. A step costs more ({ratio:.1}× the 4-mode model's at \
+         K = 4): the {MODES}-mode model keeps its algebraic states in the dense iteration \
+         matrix. The cost of the full model is its step count, which follows the highest \
+         resolved mode's frequency; the quasi-static modes remove exactly that."
     )?;
-    if print_only {
-        print!("{section}");
-        return Ok(());
-    }
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../BENCHMARKS.md");
-    let old =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let new = bench::sections::splice(&old, HEADING, &section);
-    std::fs::write(&path, new).with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
+    bench::sections::publish(HEADING, &section, print_only)
 }
