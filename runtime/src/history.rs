@@ -252,6 +252,11 @@ impl History {
         &self.phi[j * self.n..(j + 1) * self.n]
     }
 
+    /// φ_j to be overwritten (only the analysis probe, `crate::probe`, sets the history).
+    pub(crate) fn phi_mut(&mut self, j: usize) -> &mut [f64] {
+        &mut self.phi[j * self.n..(j + 1) * self.n]
+    }
+
     /// σ_j, the factor of the error estimate at order j.
     pub(crate) fn sigma(&self, j: usize) -> f64 {
         self.sigma[j]

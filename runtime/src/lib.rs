@@ -118,6 +118,8 @@ mod linear;
 mod model;
 mod newton;
 mod pattern;
+#[doc(hidden)]
+pub mod probe;
 mod roots;
 mod solve;
 mod solver;

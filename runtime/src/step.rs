@@ -18,7 +18,7 @@
 //! corrector through [`crate::newton::NewtonState::set_cj`]. This module must not know about
 //! models, Newton or output.
 
-use crate::config::BdfConfig;
+use crate::config::{BdfConfig, Formula};
 use crate::error::SolveError;
 #[cfg(doc)]
 use crate::history::History;
@@ -60,13 +60,7 @@ impl StepControl {
     /// The controller of `config` for n components: the formula's per-order tables and the
     /// order and step limits.
     pub(crate) fn new(config: &BdfConfig, n: usize) -> Self {
-        let mut kappa = [0.0; N_PHI];
-        let mut error_scale = [1.0; N_PHI];
-        for order in 1..=MAX_ORDER {
-            let harmonic: f64 = (1..=order).map(|j| 1.0 / j as f64).sum();
-            kappa[order] = config.formula.kappa(order);
-            error_scale[order] = 1.0 + (order + 1) as f64 * kappa[order] * harmonic;
-        }
+        let (kappa, error_scale) = formula_tables(config.formula);
         Self {
             kappa,
             error_scale,
@@ -98,6 +92,25 @@ impl StepControl {
     }
 }
 
+/// The formula's per-order tables (index 0 unused): κ_k, and the local error constant relative
+/// to BDF's, 1 + (k + 1) κ_k γ_k with γ_k = 1 + 1/2 + … + 1/k.
+pub(crate) fn formula_tables(formula: Formula) -> ([f64; N_PHI], [f64; N_PHI]) {
+    let mut kappa = [0.0; N_PHI];
+    let mut error_scale = [1.0; N_PHI];
+    for order in 1..=MAX_ORDER {
+        let harmonic: f64 = (1..=order).map(|j| 1.0 / j as f64).sum();
+        kappa[order] = formula.kappa(order);
+        error_scale[order] = 1.0 + (order + 1) as f64 * kappa[order] * harmonic;
+    }
+    (kappa, error_scale)
+}
+
+/// The corrector's c_j = (1 − κ_k) γ_k / h from IDA's α_s = −γ_k (BDF: h y′ = h y′⁽⁰⁾ +
+/// γ_k (y − y⁽⁰⁾); the NDF subtracts κ_k γ_k (y − y⁽⁰⁾) more).
+pub(crate) fn corrector_cj(alphas: f64, kappa: f64, hh: f64) -> f64 {
+    -alphas * (1.0 - kappa) / hh
+}
+
 impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// IDA's `IDASetCoeffs`: the FLC coefficients for step h and order k (in the history) and
     /// c_j = (1 − κ_k) γ_k / h (to the corrector). Returns the error constant C_k of the local
@@ -105,9 +118,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     pub(crate) fn set_coefficients(&mut self) -> f64 {
         let (alphas, ck) = self.history.set_coefficients();
         let (kk, hh) = (self.history.order(), self.history.step());
-        // BDF: h y′ = h y′⁽⁰⁾ + γ_k (y − y⁽⁰⁾); NDF subtracts κ_k γ_k (y − y⁽⁰⁾) more.
         self.newton
-            .set_cj(-alphas * (1.0 - self.control.kappa[kk]) / hh);
+            .set_cj(corrector_cj(alphas, self.control.kappa[kk], hh));
         ck
     }
 
