@@ -52,11 +52,16 @@ pub enum Formula {
     /// At changing steps this is not ode15s's method: ode15s keeps the NDF in quasi-constant
     /// step form (it interpolates the history onto the new constant step whenever h changes),
     /// whereas this solver keeps IDA's variable-coefficient history and adds the κ term to it
-    /// (c_j scaled by 1 − κ_k, the error estimates by the ratio of the error constants). At
-    /// constant steps the two are the same formula (`runtime/tests/linear.rs` measures the
-    /// error ratios); the stability of this variable-step extension has been measured on the
-    /// test problems but not analysed as Shampine & Reichelt analysed theirs, so
-    /// [`Formula::Bdf`], IDA's analysed method, is the reference when a run is in doubt.
+    /// (c_j scaled by 1 − κ_k, the error estimates by the constant-step ratio of the error
+    /// constants), a variable-step extension of our own. At constant steps the two are the same
+    /// formula. `docs/ndf.md` analyses the extension on the solver's own coefficient code
+    /// (`runtime/tests/ndf_stability.rs` checks it): at changing steps it is at least as
+    /// zero-stable as IDA's BDF at every order 2 … 5 (ratio bounds 2.25, 1.52, 1.24, 1.12
+    /// against the BDF's 1.92, 1.41, 1.21, 1.12; NDF1 and NDF2 are zero-stable for every ratio
+    /// the controller takes), but, like the BDF, not for sustained doubling at orders ≥ 3. Its
+    /// one measured disadvantage is order 4's A(α) sector at alternating ratios (43.5° against
+    /// the BDF's 60.6° at ×2, ×½). [`Formula::Bdf`], IDA's method, stays the reference when a
+    /// run is in doubt.
     #[default]
     Ndf,
     /// The plain BDF of orders 1 … 5 in IDA's fixed-leading-coefficient form: with every other
