@@ -218,6 +218,9 @@ pub struct RunResult {
     pub y: Vec<Vec<f64>>,
     /// The outputs at each sample time.
     pub outputs: Vec<Vec<f64>>,
+    /// y′ at the last sample time (t_end) from the solver's interpolant, the rates that go with
+    /// the last row of `y` (a linearisation at t_end needs them); empty for a partial result.
+    pub final_yp: Vec<f64>,
     /// The solver's counters at the end of the run (with its events and restarts).
     pub statistics: Statistics,
     /// Every mode change of the model's switches, in time order (empty for a smooth model).
@@ -595,15 +598,6 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
             name: pair[0].clone(),
         });
     }
-    for (i, (param, value)) in settings.sets.iter().enumerate() {
-        if let Some((_, first)) = settings.sets[..i].iter().find(|(p, _)| p == param) {
-            return Err(RunError::SetTwice {
-                name: param.clone(),
-                first: *first,
-                second: *value,
-            });
-        }
-    }
     let mut atol = vec![settings.atol; model.info().n_states()];
     for (state, value) in &settings.atol_states {
         let idx = model
@@ -617,14 +611,36 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
         positive_finite(&format!("atol of `{state}`"), *value)?;
         atol[idx] = *value;
     }
-    // Every override is checked before any is applied, so that a failed call leaves the
-    // model as it was.
-    let mut resolved = Vec::with_capacity(settings.sets.len());
-    for (param, value) in &settings.sets {
+    apply_sets(model, name, &settings.sets)?;
+    Ok(atol)
+}
+
+/// Applies parameter overrides by name (`--set name=value`), in order: each name must be a
+/// parameter of the model, set at most once, to a finite value. Every override is checked
+/// before any is applied, so that a failed call leaves the model as it was.
+///
+/// # Errors
+/// [`RunError::SetTwice`], [`RunError::UnknownParameter`] or [`RunError::NonFiniteParameter`].
+pub fn apply_sets(
+    model: &mut dyn DaeModel,
+    name: &str,
+    sets: &[(String, f64)],
+) -> Result<(), RunError> {
+    for (i, (param, value)) in sets.iter().enumerate() {
+        if let Some((_, first)) = sets[..i].iter().find(|(p, _)| p == param) {
+            return Err(RunError::SetTwice {
+                name: param.clone(),
+                first: *first,
+                second: *value,
+            });
+        }
+    }
+    let mut resolved = Vec::with_capacity(sets.len());
+    for (param, value) in sets {
         let idx = find_param(model, name, param)?;
         if !value.is_finite() {
             return Err(RunError::NonFiniteParameter {
-                model: name.clone(),
+                model: name.to_string(),
                 name: param.clone(),
                 value: *value,
             });
@@ -634,7 +650,7 @@ fn prepare(model: &mut dyn DaeModel, settings: &RunSettings) -> Result<Vec<f64>,
     for (idx, value) in resolved {
         model.set_param(idx, value);
     }
-    Ok(atol)
+    Ok(())
 }
 
 /// Simulates `model` over [0, t_end] from its initial state with `settings`, recording every
@@ -672,6 +688,7 @@ pub fn simulate(
         t: Vec::with_capacity(times.len()),
         y: Vec::with_capacity(times.len()),
         outputs: Vec::with_capacity(times.len()),
+        final_yp: Vec::new(),
         statistics: Statistics::default(),
         events: Vec::new(),
         wall_time: Duration::ZERO,
@@ -735,6 +752,7 @@ pub fn simulate(
             report(t / settings.t_end);
         }
     }
+    result.final_yp = solver.yp().to_vec();
     result.wall_time = started.elapsed();
     result.statistics = solver.statistics().clone();
     result.events = solver.events().to_vec();
