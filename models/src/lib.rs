@@ -1,6 +1,7 @@
 //! The built-in models and their registry, the adapter that runs a model file through the
 //! interpreter, the simulation driver (`run`), the paper's reproduction (`paper`), parameter
 //! sweeps (`sweep`), the reports (plots, tables, atomic files) and the command-line layer.
+pub mod analyses;
 pub mod cli;
 pub mod interpreted;
 pub mod paper;

@@ -1,4 +1,5 @@
-//! The command-line edge of `simulate`, `paper` and `sweep`: clap argument structs, progress
+//! The command-line edge of `simulate`, `paper`, `sweep` and the analyses (`steady`,
+//! `linearize`, `modes`, in [`analyses`]): clap argument structs, progress
 //! bars, terminal summaries and `anyhow` context.
 //!
 //! This module owns only the translation between the command line and the library
@@ -6,6 +7,7 @@
 //! resolved (the caller passes a [`ResolveModel`]: a built-in name through the registry, or a
 //! `.lm` path interpreted) and holds no numerics.
 
+pub mod analyses;
 mod progress;
 
 use std::path::PathBuf;
