@@ -28,7 +28,8 @@ use runtime::{DaeModel, StateKind};
     after_help = "Examples:\n  lmc list\n  lmc equations frms_paper --latex\n  lmc check models/rlc.lm\n  \
                   lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2\n  \
                   lmc simulate frms --set f=30 --modes 3 --out out/frms.csv\n  lmc paper --out out/paper\n  \
-                  lmc sweep frms --vary f=20:50:4 --metric speed_rpm"
+                  lmc sweep frms --vary f=20:50:4 --metric speed_rpm\n  \
+                  lmc steady dc_motor_arm\n  lmc linearize rlc --json\n  lmc modes frms --modes 3 --count 3"
 )]
 struct Cli {
     /// What to do; without a subcommand, `lmc` reproduces the paper (`lmc paper`).
@@ -71,6 +72,15 @@ enum Command {
     Paper(models::cli::PaperArgs),
     /// Run a parameter sweep over a grid in parallel, resumably.
     Sweep(models::cli::SweepArgs),
+    /// Find an operating point: the state with all rates zero (or given speeds), printed with
+    /// units.
+    Steady(models::cli::analyses::SteadyArgs),
+    /// Linearise a model at a point: the descriptor system E ẋ = A x (E = ∂F/∂y′, A = −∂F/∂y)
+    /// at rest, at a steady state or at time T of a simulation.
+    Linearize(models::cli::analyses::LinearizeArgs),
+    /// The modes of that linearisation: natural frequencies, damping ratios, mode shapes, time
+    /// constants, zero and infinite eigenvalues.
+    Modes(models::cli::analyses::ModesArgs),
 }
 
 /// Which model: a built-in name or a path to a `.lm` file.
@@ -173,6 +183,15 @@ fn main() -> ExitCode {
         }
         Command::Paper(args) => models::cli::run_paper(&args, &resolve_runnable),
         Command::Sweep(args) => models::cli::run_sweep(&args, &resolve_runnable, &check_overrides),
+        Command::Steady(args) => {
+            models::cli::analyses::run_steady(&args, &resolve_runnable, &check_overrides)
+        }
+        Command::Linearize(args) => {
+            models::cli::analyses::run_linearize(&args, &resolve_runnable, &check_overrides)
+        }
+        Command::Modes(args) => {
+            models::cli::analyses::run_modes(&args, &resolve_runnable, &check_overrides)
+        }
         Command::List => list(),
         Command::Equations(args) => equations(&args),
         Command::Check(args) => check(&args),
@@ -466,13 +485,40 @@ fn checks_text(system: &System) -> String {
     if let Some(note) = &checks.audit_note {
         out.push_str(&format!("  energy audit: none: {note}\n"));
     }
+    // The build-time check: √(eig(K, M))/2π of the mechanical and modal coordinates, with M
+    // the mass matrix and K = ∂²V/∂q∂q of the potential energy alone, at the initial state. A
+    // zero is a direction V does not restore, not a vibration, so it is counted apart.
+    const UNDAMPED: &str = "undamped mechanical frequencies at the initial state [Hz]";
     if !checks.natural_frequencies_hz.is_empty() {
-        out.push_str(&format!(
-            "  natural frequencies [Hz]: {}\n",
-            list(&checks.natural_frequencies_hz)
-        ));
+        // ω² within round-off (10⁻¹⁰ of the largest) of zero is a zero.
+        let largest = checks
+            .natural_frequencies_hz
+            .iter()
+            .fold(0.0_f64, |m, &f| m.max(f));
+        let (zero, vibrating): (Vec<f64>, Vec<f64>) = checks
+            .natural_frequencies_hz
+            .iter()
+            .partition(|&&f| f <= 1e-5 * largest);
+        if vibrating.is_empty() {
+            out.push_str(&format!("  {UNDAMPED}: none\n"));
+        } else {
+            out.push_str(&format!("  {UNDAMPED}: {}\n", list(&vibrating)));
+        }
+        out.push_str(
+            "    (√(eig(K, M))/2π with M the mass matrix and K = ∂²V/∂q∂q of the potential energy \
+             only: no damping, electrical coupling, magnetic or applied forces; `lmc modes` \
+             gives the modes of the whole linearisation)\n",
+        );
+        if !zero.is_empty() {
+            out.push_str(&format!(
+                "    zero-stiffness directions: {} (the potential does not restore them: a \
+                 rigid-body or cyclic coordinate, or one held only by magnetic or applied \
+                 forces; not a vibration at 0 Hz)\n",
+                zero.len()
+            ));
+        }
     } else if let Some(note) = &checks.natural_frequencies_note {
-        out.push_str(&format!("  natural frequencies [Hz]: {note}\n"));
+        out.push_str(&format!("  {UNDAMPED}: {note}\n"));
     }
     // Simplified for reading and broken into lines; continuation lines start with the operator.
     let show = |label: &str, e: Option<model_dsl::expr::ExprId>| {
