@@ -496,13 +496,19 @@ fn normalised_shape(v: impl Iterator<Item = c64>) -> Vec<c64> {
 /// entries of A and E close to 1 (see the module documentation).
 fn balance(a: MatRef<'_, f64>, e: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>) {
     let n = a.nrows();
-    // log₂|m_ij| of every non-zero entry of both matrices.
+    // log₂|m_ij| of every entry of both matrices that is not zero within the round-off of its
+    // matrix (ε times its largest entry): an entry of 10⁻³⁶ left by a state that is zero up to
+    // round-off would otherwise pull its row and column scales by 2¹⁰⁰ and spoil the pencil.
     let mut entries: Vec<(usize, usize, f64)> = Vec::new();
     for m in [a, e] {
+        let largest = (0..n)
+            .flat_map(|j| (0..n).map(move |i| m[(i, j)].abs()))
+            .fold(0.0_f64, f64::max);
+        let negligible = f64::EPSILON * largest;
         for j in 0..n {
             for i in 0..n {
                 let v = m[(i, j)];
-                if v != 0.0 {
+                if v.abs() > negligible {
                     entries.push((i, j, v.abs().log2()));
                 }
             }
@@ -576,6 +582,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A round-off entry (10⁻³⁶, from a speed that is zero up to round-off at a steady state)
+    /// does not change the modes: without the round-off floor in `balance` it scaled a row by
+    /// 2⁵⁹ and every eigenvalue of this pencil came out as a zero mode.
+    #[test]
+    fn a_round_off_entry_does_not_spoil_the_balancing() {
+        // The DC motor lifting an arm (models/dc_motor_arm.lm) at its steady state: θ, ω, i, W.
+        let e = Mat::from_fn(4, 4, |i, j| {
+            if i == j {
+                [1.0, 0.00645, 0.002, 1.0][i]
+            } else {
+                0.0
+            }
+        });
+        let rows = |tiny: f64| {
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [-0.3087588308, -0.001, 0.05, 0.0],
+                [0.0, -0.05, -1.5, 0.0],
+                [0.0, tiny, -6.0, 0.0],
+            ]
+        };
+        let options = ModeOptions::default();
+        let exact = Mat::from_fn(4, 4, |i, j| rows(0.0)[i][j]);
+        let noisy = Mat::from_fn(4, 4, |i, j| rows(-5.248194547e-36)[i][j]);
+        let reference = pencil_modes(exact.as_ref(), e.as_ref(), &options).expect("modes");
+        let modes = pencil_modes(noisy.as_ref(), e.as_ref(), &options).expect("modes");
+        assert_eq!(
+            (modes.oscillatory.len(), modes.real.len(), modes.zero.len()),
+            (1, 1, 1)
+        );
+        let (f, f0) = (
+            modes.oscillatory[0].natural_frequency_hz,
+            reference.oscillatory[0].natural_frequency_hz,
+        );
+        assert!((f - f0).abs() <= 1e-12 * f0, "{f} vs {f0}");
+        let (l, l0) = (modes.real[0].eigenvalue, reference.real[0].eigenvalue);
+        assert!((l - l0).abs() <= 1e-12 * l0.abs(), "{l} vs {l0}");
     }
 
     /// The shape's largest component becomes exactly 1.
