@@ -348,7 +348,9 @@ fn steady_text(name: &str, info: &ModelInfo, point: &OperatingPoint) -> String {
 
 /// The point of `linearize` and `modes`.
 fn choose_point(resolved: &mut ResolvedModel, args: &PointArgs) -> anyhow::Result<Point> {
-    if !args.steady && !(args.steady_point.guess.is_empty() && args.steady_point.speed.is_empty()) {
+    let steady_options =
+        !(args.steady_point.guess.is_empty() && args.steady_point.speed.is_empty());
+    if steady_options && !args.steady {
         bail!("--guess and --speed choose a steady state: they need --steady");
     }
     if let Some(t) = args.t {
