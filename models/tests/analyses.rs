@@ -508,3 +508,32 @@ fn check_says_what_its_frequencies_are_and_prints_no_zero_frequency() {
     assert!(!line.contains("0.000000e0"), "{line}");
     assert!(stdout.contains("zero-stiffness directions: 1"), "{stdout}");
 }
+
+#[test]
+fn the_arm_held_by_the_motor_swings_at_its_gravity_stiffness() {
+    // Linearised at its steady state, the arm is a pendulum of stiffness (m g l/2) cos θ and
+    // inertia J = J_m + m l²/3, damped by the bearing and the back-EMF; the current decays with
+    // about R_a/L_a and the supplied work is a zero mode. (The steady state's speed is zero up
+    // to round-off, 1e-33, which once spoiled the balancing of the pencil: every mode came out
+    // as a zero mode.)
+    let (j_m, m, l, g, r_a, k, u) = (2e-4, 0.3, 0.25, 9.81, 1.5, 0.05, 6.0_f64);
+    let theta = (k * u / r_a / (m * g * l / 2.0)).asin();
+    let inertia = j_m + m * l * l / 3.0;
+    let f_n = (m * g * l / 2.0 * theta.cos() / inertia).sqrt() / (2.0 * PI);
+    let json = lmc_json(&["modes", "dc_motor_arm", "--steady", "--json"]);
+    assert_eq!(json["point"]["kind"], "steady");
+    let frequencies = numbers(&json["frequencies_hz"]);
+    assert_eq!(frequencies.len(), 1, "{json}");
+    assert_rel(frequencies[0], f_n, 5e-3, "pendulum frequency");
+    let zeta = numbers(&json["damping_ratios"])[0];
+    assert!(zeta > 0.0 && zeta < 0.1, "ζ = {zeta}");
+    let real = json["real_modes"].as_array().expect("real modes");
+    assert_eq!(real.len(), 1);
+    assert_rel(
+        -real[0]["eigenvalue"].as_f64().unwrap(),
+        r_a / 2e-3,
+        0.05,
+        "current decay rate",
+    );
+    assert_eq!(json["zero_modes"].as_array().unwrap().len(), 1);
+}
