@@ -479,7 +479,10 @@ pub fn param_names(model: &dyn DaeModel) -> Vec<String> {
 
 /// The parameters of a model with their current values, in declaration order.
 pub fn param_values(model: &dyn DaeModel) -> Vec<(String, f64)> {
-    (model.info().param_names().enumerate())
+    model
+        .info()
+        .param_names()
+        .enumerate()
         .map(|(i, name)| (name.to_owned(), model.param(i)))
         .collect()
 }

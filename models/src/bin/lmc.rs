@@ -558,24 +558,7 @@ fn residual(args: &ResidualArgs) -> Result<()> {
     let mut f = vec![0.0; n];
     // A switched model is evaluated on the branches that the given point lies on, as the
     // solver would after locating them (the true residual there, not a frozen branch).
-    // A switch inside another's function (a `min` inside a `max`) is settled first, so the
-    // modes are re-read until they no longer change (at most once per switch).
-    let n_switches = model.info().n_switches();
-    let mut modes = vec![1i8; n_switches];
-    let mut g = vec![0.0; n_switches];
-    for _ in 0..=n_switches {
-        model.set_modes(&modes);
-        model.switching_functions(args.t, &y, &yp, &mut g);
-        let next: Vec<i8> = g
-            .iter()
-            .map(|&g| (g > 0.0) as i8 - (g < 0.0) as i8)
-            .collect();
-        if next == modes {
-            break;
-        }
-        modes = next;
-    }
-    model.set_modes(&modes);
+    models::analyses::settle_modes(model.as_ref(), args.t, &y, &yp);
     model.residual(args.t, &y, &yp, &mut f);
     let Some(jacobian) = model.jacobian() else {
         bail!("the model does not provide its Jacobians");
