@@ -19,9 +19,9 @@ use runtime::{Atol, BdfConfig, DaeModel};
 
 /// The heading of the section this program owns in BENCHMARKS.md.
 const HEADING: &str = "## Quasi-static modes";
-/// The simulated interval [0, T_END] s (the paper's start-up, as the cost table).
+/// The end of the simulated interval, in seconds (the paper's start-up, as the cost table).
 const T_END: f64 = 0.5;
-/// The output grid's spacing [s].
+/// The output grid's spacing, in seconds.
 const EVERY: f64 = 1e-3;
 /// The modes of the full model.
 const MODES: usize = 32;
