@@ -35,14 +35,9 @@ use crate::plan::Plan;
 /// but fill the output with NaN.
 #[derive(Clone, Debug)]
 pub struct Interpreter {
-    name: String,
-    description: Option<String>,
-    state_names: Vec<String>,
-    equation_names: Vec<String>,
-    output_names: Vec<String>,
-    param_names: Vec<String>,
     param_defaults: Vec<f64>,
-    differential: Vec<bool>,
+    /// The number of outputs.
+    n_outputs: usize,
     /// The layout of the values a tape reads: every symbol of the plan's pool (time, c_j,
     /// each parameter, each state's y and yp, the modes, …), then the cached values from
     /// `cache_base` on.
@@ -83,7 +78,7 @@ pub struct Interpreter {
 }
 
 /// A parameter set prepared for evaluation by [`Interpreter::prepare`]: the values, in the
-/// order of [`Interpreter::param_names`], and the plan's parameter-only values computed from
+/// order of declaration, and the plan's parameter-only values computed from
 /// them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parameters {
@@ -279,14 +274,8 @@ impl Interpreter {
             switches,
             time_switches,
             modes: system.switches.iter().map(|_| Cell::new(1.0)).collect(),
-            name: system.name.clone(),
-            description: system.description.clone(),
-            state_names: system.states.iter().map(|s| s.name.clone()).collect(),
-            equation_names: system.equations.iter().map(|e| e.name.clone()).collect(),
-            output_names: system.outputs.iter().map(|o| o.name.clone()).collect(),
-            param_names: system.params.iter().map(|p| p.name.clone()).collect(),
             param_defaults: system.params.iter().map(|p| p.value).collect(),
-            differential: system.states.iter().map(|s| s.differential).collect(),
+            n_outputs: system.outputs.len(),
             n_values,
             cache_base,
             time: system.time,
@@ -306,59 +295,24 @@ impl Interpreter {
         }
     }
 
-    /// The model's name.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// The model's description.
-    pub fn description(&self) -> Option<&str> {
-        self.description.as_deref()
-    }
-
     /// The number of states (and equations).
     pub fn n_states(&self) -> usize {
-        self.state_names.len()
+        self.y_syms.len()
     }
 
     /// The number of parameters.
     pub fn n_params(&self) -> usize {
-        self.param_names.len()
+        self.param_syms.len()
     }
 
     /// The number of outputs.
     pub fn n_outputs(&self) -> usize {
-        self.output_names.len()
-    }
-
-    /// The states, in the order of y.
-    pub fn state_names(&self) -> &[String] {
-        &self.state_names
-    }
-
-    /// The equations, in the order of the residual.
-    pub fn equation_names(&self) -> &[String] {
-        &self.equation_names
-    }
-
-    /// The outputs.
-    pub fn output_names(&self) -> &[String] {
-        &self.output_names
-    }
-
-    /// The parameters, in declaration order (the order of `p`).
-    pub fn param_names(&self) -> &[String] {
-        &self.param_names
+        self.n_outputs
     }
 
     /// The parameter values of the model file.
     pub fn param_defaults(&self) -> &[f64] {
         &self.param_defaults
-    }
-
-    /// Whether each state is differential (its rate appears in the residual).
-    pub fn differential(&self) -> &[bool] {
-        &self.differential
     }
 
     /// The structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′ in compressed sparse columns: the
@@ -385,7 +339,7 @@ impl Interpreter {
         })
     }
 
-    /// The parameter values `p` (in the order of [`Interpreter::param_names`]) prepared for
+    /// The parameter values `p` (in the order of declaration) prepared for
     /// evaluation: the plan's parameter-only values computed from them, once. With the wrong
     /// number of values, every evaluation with them writes NaN.
     pub fn prepare(&self, p: &[f64]) -> Parameters {
