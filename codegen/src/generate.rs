@@ -768,6 +768,7 @@ impl<'a> Generator<'a> {
                     states: STATES,
                     equations: EQUATION_NAMES,
                     parameters: PARAMETERS,
+                    inputs: &[],
                     outputs: OUTPUTS,
                     switches: #switch_names,
                 };

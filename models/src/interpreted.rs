@@ -80,6 +80,7 @@ fn info(system: &System, switches: &[String]) -> ModelInfo {
                 description: p.description.clone().unwrap_or_default(),
             })
             .collect(),
+        inputs: Vec::new(),
         outputs: system
             .outputs
             .iter()

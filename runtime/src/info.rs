@@ -2,7 +2,7 @@
 //!
 //! One value holds everything a tool needs to talk about a model without evaluating it: the
 //! names, units and kinds of its states, the names of its equations, its parameters with their
-//! units, defaults and descriptions, its outputs and its switches. The counts the solver sizes
+//! units, defaults and descriptions, its inputs, its outputs and its switches. The counts the solver sizes
 //! its storage by are the lengths of these lists, so a name can never be missing for an index
 //! the solver uses. Generated models build it once (a `static`); the interpreter builds it from
 //! the derived system; a hand-written model builds it with [`ModelInfo::new`] and the `with_`
@@ -29,6 +29,10 @@ pub struct ModelInfo {
     pub equations: Vec<String>,
     /// The parameters, in the order of [`crate::DaeModel::param`].
     pub parameters: Vec<ParameterInfo>,
+    /// The inputs: the quantities the model file declares with `input`, through which a
+    /// linearisation takes B and D (columns after the parameters' in
+    /// [`crate::ParameterJacobian`]).
+    pub inputs: Vec<InputInfo>,
     /// The outputs, in the order of [`crate::DaeModel::outputs`].
     pub outputs: Vec<OutputInfo>,
     /// What each switch is, in the model's terms ("sign(der(x)) in the equation of motion of
@@ -56,6 +60,18 @@ pub struct ParameterInfo {
     pub unit: String,
     /// The value of the model file (SI units).
     pub default: f64,
+    /// Its description (may be empty).
+    pub description: String,
+}
+
+/// One input u: a quantity of the model (a source voltage, a load force) that the model file
+/// gives a value, u = u₀(t, p), and that an analysis may perturb, u = u₀ + δu.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InputInfo {
+    /// Its name.
+    pub name: String,
+    /// Its unit (empty when not stated).
+    pub unit: String,
     /// Its description (may be empty).
     pub description: String,
 }
@@ -101,6 +117,8 @@ pub struct InfoTables<'a> {
     pub equations: &'a [&'a str],
     /// Per parameter: name, unit, default (SI), description.
     pub parameters: &'a [(&'a str, &'a str, f64, &'a str)],
+    /// Per input: name, unit, description.
+    pub inputs: &'a [(&'a str, &'a str, &'a str)],
     /// Per output: name, unit, description.
     pub outputs: &'a [(&'a str, &'a str, &'a str)],
     /// Per switch: what it is.
@@ -129,6 +147,15 @@ impl From<InfoTables<'_>> for ModelInfo {
                     name: name.to_owned(),
                     unit: unit.to_owned(),
                     default,
+                    description: description.to_owned(),
+                })
+                .collect(),
+            inputs: tables
+                .inputs
+                .iter()
+                .map(|&(name, unit, description)| InputInfo {
+                    name: name.to_owned(),
+                    unit: unit.to_owned(),
                     description: description.to_owned(),
                 })
                 .collect(),
@@ -162,6 +189,7 @@ impl ModelInfo {
                 .collect(),
             equations: (0..n_states).map(|i| format!("F[{i}]")).collect(),
             parameters: Vec::new(),
+            inputs: Vec::new(),
             outputs: Vec::new(),
             switches: Vec::new(),
         }
@@ -228,6 +256,20 @@ impl ModelInfo {
         self
     }
 
+    /// The same description with inputs of these names (no units, no descriptions).
+    #[must_use]
+    pub fn with_inputs(mut self, names: &[&str]) -> Self {
+        self.inputs = names
+            .iter()
+            .map(|name| InputInfo {
+                name: (*name).to_owned(),
+                unit: String::new(),
+                description: String::new(),
+            })
+            .collect();
+        self
+    }
+
     /// The same description with switches of these names.
     #[must_use]
     pub fn with_switches(mut self, names: &[&str]) -> Self {
@@ -243,6 +285,11 @@ impl ModelInfo {
     /// The number of parameters.
     pub fn n_params(&self) -> usize {
         self.parameters.len()
+    }
+
+    /// The number of inputs.
+    pub fn n_inputs(&self) -> usize {
+        self.inputs.len()
     }
 
     /// The number of outputs.
@@ -288,6 +335,11 @@ impl ModelInfo {
     /// The index of the parameter called `name`.
     pub fn param_index(&self, name: &str) -> Option<usize> {
         self.parameters.iter().position(|p| p.name == name)
+    }
+
+    /// The index of the input called `name`.
+    pub fn input_index(&self, name: &str) -> Option<usize> {
+        self.inputs.iter().position(|u| u.name == name)
     }
 
     /// The index of the output called `name`.

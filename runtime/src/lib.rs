@@ -130,7 +130,9 @@ mod weights;
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
-pub use info::{InfoError, InfoTables, ModelInfo, OutputInfo, ParameterInfo, StateInfo};
+pub use info::{
+    InfoError, InfoTables, InputInfo, ModelInfo, OutputInfo, ParameterInfo, StateInfo,
+};
 pub use linear::{DenseLu, ZeroPivot};
 pub use model::{
     Colouring, DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, PatternError,

@@ -130,6 +130,46 @@ pub trait LowRankJacobian: Jacobian {
     fn split_values(&self, t: f64, y: &[f64], yp: &[f64], c_j: f64, parts: LowRankParts<'_>);
 }
 
+/// The derivatives of a model's residual and outputs with respect to its parameters and its
+/// inputs, and of its outputs with respect to the state: what forward sensitivities
+/// (∂F/∂y s + ∂F/∂y′ s′ + ∂F/∂p = 0) and the B, C and D of a linearisation are made of.
+///
+/// The columns that belong to parameters and inputs are numbered together: column k <
+/// n_params is ∂/∂p_k (the parameter [`DaeModel::param`] reads with index k), column n_params
+/// + m is ∂/∂u_m (input m of [`ModelInfo::inputs`], a perturbation u_m = u₀ + δu_m of the
+/// value the model gives it, taken at δu_m = 0). Every matrix is dense, and every entry is
+/// written (zeros included). A derivative with respect to a parameter is the total one: it
+/// includes the parameter's effect through every derived quantity and through the inputs'
+/// values u₀(t, p).
+pub trait ParameterJacobian: DaeModel {
+    /// Writes ∂F/∂(p, u) at (t, y, y′) into `dfdp` (n × (n_params + n_inputs)).
+    fn residual_parameter_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        dfdp: MatMut<'_, f64>,
+    );
+
+    /// Writes ∂y(t₀)/∂(p, u) of the initial state that [`DaeModel::initial_state`] writes
+    /// into `dy0dp` (n × (n_params + n_inputs); the inputs' columns are zero): where the
+    /// forward sensitivities start.
+    fn initial_state_derivatives(&self, t0: f64, dy0dp: MatMut<'_, f64>);
+
+    /// Writes the derivatives of the outputs g(t, y, y′) at (t, y, y′): ∂g/∂y into `dgdy`
+    /// (n_outputs × n), ∂g/∂y′ into `dgdyp` (n_outputs × n) and ∂g/∂(p, u) into `dgdp`
+    /// (n_outputs × (n_params + n_inputs)).
+    fn output_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        dgdy: MatMut<'_, f64>,
+        dgdyp: MatMut<'_, f64>,
+        dgdp: MatMut<'_, f64>,
+    );
+}
+
 /// A fully implicit differential-algebraic system F(t, y, y′; p) = 0.
 ///
 /// Only [`DaeModel::info`] and [`DaeModel::residual`] are required. A model that can supply
@@ -168,6 +208,12 @@ pub trait DaeModel {
     /// The model's analytic iteration matrix, if it has one: `Some(self)` for a model that
     /// implements [`Jacobian`].
     fn jacobian(&self) -> Option<&dyn Jacobian> {
+        None
+    }
+
+    /// The model's derivatives with respect to its parameters and inputs, if it has them:
+    /// `Some(self)` for a model that implements [`ParameterJacobian`].
+    fn parameter_jacobian(&self) -> Option<&dyn ParameterJacobian> {
         None
     }
 

@@ -90,6 +90,7 @@ pub mod functions {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
+        inputs: &[],
         outputs: OUTPUTS,
         switches: &[],
     };

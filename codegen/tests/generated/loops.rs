@@ -196,6 +196,7 @@ pub mod loops {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
+        inputs: &[],
         outputs: OUTPUTS,
         switches: &[],
     };

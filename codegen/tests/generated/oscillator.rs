@@ -56,6 +56,7 @@ pub mod oscillator {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
+        inputs: &[],
         outputs: OUTPUTS,
         switches: &[],
     };

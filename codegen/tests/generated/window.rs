@@ -410,6 +410,7 @@ pub mod window {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
+        inputs: &[],
         outputs: OUTPUTS,
         switches: &[],
     };
