@@ -18,9 +18,10 @@ use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{ToTokens, quote};
 
 use crate::emit::{self, Named, ident};
-use crate::jacobian::Jacobians;
+use crate::jacobian::{Entry, Jacobians};
 use crate::low_rank::LowRankSplit;
 use crate::namer::{Namer, sanitize};
+use crate::parameter_derivatives::ParameterDerivatives;
 use crate::plan::{Plan, Roots};
 use crate::reroll;
 
@@ -159,7 +160,10 @@ const RESERVED: &[&str] = &[
     "N_STATES",
     "N_PARAMS",
     "N_OUTPUTS",
+    "N_INPUTS",
+    "N_PARAMETER_COLUMNS",
     "N_SWITCHES",
+    "INPUTS",
     "STATES",
     "EQUATION_NAMES",
     "OUTPUTS",
@@ -181,6 +185,11 @@ const RESERVED: &[&str] = &[
     "c_j",
     "dfdy",
     "dfdyp",
+    "dfdp",
+    "dy0dp",
+    "dgdy",
+    "dgdyp",
+    "dgdp",
     "t0",
     "y0",
     "yp0",
@@ -238,6 +247,39 @@ impl<'c> Target<'c> {
     }
 }
 
+impl<'c> Target<'c> {
+    /// Writes into the column-major matrix `name` of `rows` rows (a `faer::MatMut`),
+    /// `name[(row, col)]`, with slot = row + rows·col.
+    fn matrix(
+        name: &str,
+        rows: usize,
+        writes: Vec<reroll::Write>,
+        comment: impl Fn(usize) -> String + 'c,
+    ) -> Target<'c> {
+        let name = ident(name);
+        Target {
+            place: Box::new(
+                move |slot: TokenStream| match slot.to_string().parse::<usize>() {
+                    Ok(k) => {
+                        let (row, col) = (
+                            Literal::usize_unsuffixed(k % rows),
+                            Literal::usize_unsuffixed(k / rows),
+                        );
+                        quote! { #name[(#row, #col)] }
+                    }
+                    Err(_) => {
+                        let rows = Literal::usize_unsuffixed(rows);
+                        quote! { #name[((#slot) % #rows, (#slot) / #rows)] }
+                    }
+                },
+            ),
+            anchor: "row",
+            writes,
+            comment: Box::new(move |w| Some(comment(w))),
+        }
+    }
+}
+
 /// The Rust backend of a [`Plan`]: its values named, its expressions lowered by `emit`.
 struct Generator<'a> {
     /// The plan's frozen system (names, units, symbols).
@@ -245,6 +287,8 @@ struct Generator<'a> {
     /// The plan's roots: what every function but the Jacobians evaluates.
     roots: &'a Roots,
     jacobians: &'a Jacobians,
+    /// The derivatives with respect to parameters and inputs.
+    parameters: &'a ParameterDerivatives,
     /// The field name of each parameter in `Params`.
     fields: Vec<Ident>,
     /// The cached parameter-only subexpressions with their names ([`derived_name`], or
@@ -344,6 +388,7 @@ impl<'a> Generator<'a> {
             system,
             roots: &plan.roots,
             jacobians,
+            parameters: &plan.parameters,
             fields,
             derived,
             split: cache.split.clone(),
@@ -696,6 +741,13 @@ impl<'a> Generator<'a> {
             let description = o.description.clone().unwrap_or_default();
             quote! { (#name, #unit, #description) }
         });
+        let n_inputs = Literal::usize_unsuffixed(system.inputs.len());
+        let n_columns = Literal::usize_unsuffixed(self.parameters.n_columns);
+        let inputs = system.inputs.iter().map(|u| {
+            let (name, unit) = (&u.name, &u.unit);
+            let description = u.description.clone().unwrap_or_default();
+            quote! { (#name, #unit, #description) }
+        });
         let parameters = system.params.iter().map(|p| {
             let (name, unit) = (&p.name, &p.unit);
             let default = float_expr(p.value);
@@ -740,6 +792,11 @@ impl<'a> Generator<'a> {
                 pub const N_PARAMS: usize = #n_params;
                 /// The number of outputs.
                 pub const N_OUTPUTS: usize = #n_outputs;
+                /// The number of inputs.
+                pub const N_INPUTS: usize = #n_inputs;
+                /// The number of columns of the derivatives with respect to parameters and
+                /// inputs (`ParameterJacobian`): the parameters, then the inputs.
+                pub const N_PARAMETER_COLUMNS: usize = #n_columns;
                 /// The states, in the order of y: name, unit, differential or algebraic.
                 pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[#(#states),*];
                 /// The equations, in the order of the residual F.
@@ -750,6 +807,8 @@ impl<'a> Generator<'a> {
                 /// The parameters, in declaration order (the indices of `param`/`set_param`):
                 /// name, unit, value in the model file (SI), description.
                 pub const PARAMETERS: &[(&str, &str, f64, &str)] = &[#(#parameters),*];
+                /// The inputs, in declaration order: name, unit, description.
+                pub const INPUTS: &[(&str, &str, &str)] = &[#(#inputs),*];
                 /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
                 pub const NNZ: usize = #nnz;
                 /// G's pattern in compressed sparse columns: the rows of column j are
@@ -768,7 +827,7 @@ impl<'a> Generator<'a> {
                     states: STATES,
                     equations: EQUATION_NAMES,
                     parameters: PARAMETERS,
-                    inputs: &[],
+                    inputs: INPUTS,
                     outputs: OUTPUTS,
                     switches: #switch_names,
                 };
@@ -1123,6 +1182,7 @@ impl<'a> Generator<'a> {
         };
         let outputs = self.outputs();
         let switches = self.switch_functions();
+        let parameter_jacobian = self.parameter_jacobian();
         quote! {
             impl ::runtime::DaeModel for Model {
                 fn info(&self) -> &::runtime::ModelInfo {
@@ -1152,6 +1212,12 @@ impl<'a> Generator<'a> {
                     ::core::option::Option::Some(self)
                 }
                 #blank
+                fn parameter_jacobian(
+                    &self,
+                ) -> ::core::option::Option<&dyn ::runtime::ParameterJacobian> {
+                    ::core::option::Option::Some(self)
+                }
+                #blank
                 #switches
                 #outputs
             }
@@ -1173,6 +1239,8 @@ impl<'a> Generator<'a> {
                 #jacobian_parts
                 #low_rank_capability
             }
+            #blank
+            #parameter_jacobian
             #low_rank
         }
     }
@@ -1410,6 +1478,137 @@ impl<'a> Generator<'a> {
                 dfdyp.fill(0.0);
                 #bindings
                 #(#writes)*
+            }
+        }
+    }
+
+    /// The name of column `col` of the derivatives with respect to parameters and inputs.
+    fn column_name(&self, col: usize) -> String {
+        let params = &self.system.params;
+        match params.get(col) {
+            Some(p) => p.name.clone(),
+            None => self.system.inputs[col - params.len()].name.clone(),
+        }
+    }
+
+    /// A target writing `entries` into the matrix `name` of `rows` rows, each commented
+    /// "∂(row's name)/∂(column's name)".
+    fn matrix_target<'s>(
+        &'s self,
+        name: &str,
+        rows: usize,
+        entries: &'s [Entry],
+        row_name: impl Fn(usize) -> String + 's,
+        col_name: impl Fn(usize) -> String + 's,
+    ) -> Target<'s> {
+        Target::matrix(
+            name,
+            rows,
+            entries
+                .iter()
+                .map(|e| reroll::Write {
+                    slot: e.row + rows * e.col,
+                    anchor: e.row,
+                    expr: e.expr,
+                })
+                .collect(),
+            move |w| {
+                let e = &entries[w];
+                format!("∂({})/∂({})", row_name(e.row), col_name(e.col))
+            },
+        )
+    }
+
+    /// `impl ParameterJacobian`: ∂F/∂(p, u), ∂y₀/∂p and the outputs' derivatives.
+    fn parameter_jacobian(&self) -> TokenStream {
+        let blank = self.comments.blank();
+        let derivatives = self.parameters;
+        let (n, n_outputs) = (self.n_states(), self.system.outputs.len());
+        let equation = |row: usize| self.system.equations[row].name.clone();
+        let state = |i: usize| self.system.states[i].name.clone();
+        let rate = |i: usize| format!("der({})", self.system.states[i].name);
+        let output = |k: usize| self.system.outputs[k].name.clone();
+        let column = |col: usize| self.column_name(col);
+        let all = Signature {
+            states: true,
+            rates: true,
+        };
+        let no_states = Signature {
+            states: false,
+            rates: false,
+        };
+        let dfdp = self.matrix_target("dfdp", n, &derivatives.dfdp, equation, column);
+        let (dfdp_bindings, dfdp_writes) = self.lower_writes_flat(&[dfdp], all);
+        let dy0dp = self.matrix_target("dy0dp", n, &derivatives.dy0dp, state, column);
+        let (dy0dp_bindings, dy0dp_writes) = self.lower_writes_flat(&[dy0dp], no_states);
+        let outputs = [
+            self.matrix_target("dgdy", n_outputs, &derivatives.dgdy, output, state),
+            self.matrix_target("dgdyp", n_outputs, &derivatives.dgdyp, output, rate),
+            self.matrix_target("dgdp", n_outputs, &derivatives.dgdp, output, column),
+        ];
+        let (output_bindings, output_writes) = self.lower_writes_flat(&outputs, all);
+        quote! {
+            impl ::runtime::ParameterJacobian for Model {
+                fn residual_parameter_derivatives(
+                    &self,
+                    t: f64,
+                    y: &[f64],
+                    yp: &[f64],
+                    mut dfdp: ::faer::MatMut<'_, f64>,
+                ) {
+                    if y.len() != N_STATES
+                        || yp.len() != N_STATES
+                        || dfdp.nrows() != N_STATES
+                        || dfdp.ncols() != N_PARAMETER_COLUMNS
+                    {
+                        dfdp.fill(f64::NAN);
+                        return;
+                    }
+                    dfdp.fill(0.0);
+                    #dfdp_bindings
+                    #(#dfdp_writes)*
+                }
+                #blank
+                fn initial_state_derivatives(&self, t0: f64, mut dy0dp: ::faer::MatMut<'_, f64>) {
+                    let _ = t0;
+                    if dy0dp.nrows() != N_STATES || dy0dp.ncols() != N_PARAMETER_COLUMNS {
+                        dy0dp.fill(f64::NAN);
+                        return;
+                    }
+                    dy0dp.fill(0.0);
+                    #dy0dp_bindings
+                    #(#dy0dp_writes)*
+                }
+                #blank
+                fn output_derivatives(
+                    &self,
+                    t: f64,
+                    y: &[f64],
+                    yp: &[f64],
+                    mut dgdy: ::faer::MatMut<'_, f64>,
+                    mut dgdyp: ::faer::MatMut<'_, f64>,
+                    mut dgdp: ::faer::MatMut<'_, f64>,
+                ) {
+                    if y.len() != N_STATES
+                        || yp.len() != N_STATES
+                        || dgdy.nrows() != N_OUTPUTS
+                        || dgdy.ncols() != N_STATES
+                        || dgdyp.nrows() != N_OUTPUTS
+                        || dgdyp.ncols() != N_STATES
+                        || dgdp.nrows() != N_OUTPUTS
+                        || dgdp.ncols() != N_PARAMETER_COLUMNS
+                    {
+                        dgdy.fill(f64::NAN);
+                        dgdyp.fill(f64::NAN);
+                        dgdp.fill(f64::NAN);
+                        return;
+                    }
+                    dgdy.fill(0.0);
+                    dgdyp.fill(0.0);
+                    dgdp.fill(0.0);
+                    #output_bindings
+                    #(#output_writes)*
+                }
             }
         }
     }

@@ -63,6 +63,14 @@ pub struct Interpreter {
     iteration: Tape,
     /// The split G = S + U Wᵀ, when the plan has one.
     low_rank: Option<Split>,
+    /// The number of columns of the derivatives with respect to parameters and inputs.
+    n_columns: usize,
+    /// ∂F/∂(p, u): the (row, column) of every entry and their tape.
+    dfdp: (Vec<(usize, usize)>, Tape),
+    /// ∂y₀/∂p, likewise (a tape of the parameters alone).
+    dy0dp: (Vec<(usize, usize)>, Tape),
+    /// ∂g/∂y's entries, then ∂g/∂y′'s, then ∂g/∂(p, u)'s: where each goes and their tape.
+    dg: (Vec<(OutputPart, usize, usize)>, Tape),
     /// The switches of the frozen system: names, mode symbols, the switching functions, and
     /// the (slope, offset) tapes of those affine in time alone.
     switch_names: Vec<String>,
@@ -124,6 +132,17 @@ enum Target {
     /// U's or W's entry (row, column).
     U(usize, usize),
     W(usize, usize),
+}
+
+/// Which derivative of the outputs an entry belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputPart {
+    /// ∂g/∂y.
+    State,
+    /// ∂g/∂y′.
+    Rate,
+    /// ∂g/∂(p, u).
+    Parameter,
 }
 
 /// The space one evaluation works in: the values tapes read, their slots, and the roots'
@@ -246,6 +265,28 @@ impl Interpreter {
             .iter()
             .map(|r| (r.switch, r.on_mode, r.targets.clone(), hot(&r.values)))
             .collect();
+        let derivatives = &plan.parameters;
+        let places = |entries: &[Entry]| entries.iter().map(|e| (e.row, e.col)).collect();
+        let exprs = |entries: &[Entry]| entries.iter().map(|e| e.expr).collect::<Vec<_>>();
+        let dfdp = (places(&derivatives.dfdp), hot(&exprs(&derivatives.dfdp)));
+        let dy0dp = (
+            places(&derivatives.dy0dp),
+            plain(&exprs(&derivatives.dy0dp)),
+        );
+        let output_parts = [
+            (OutputPart::State, &derivatives.dgdy),
+            (OutputPart::Rate, &derivatives.dgdyp),
+            (OutputPart::Parameter, &derivatives.dgdp),
+        ];
+        let dg_places = output_parts
+            .iter()
+            .flat_map(|&(part, entries)| entries.iter().map(move |e| (part, e.row, e.col)))
+            .collect();
+        let dg_exprs: Vec<ExprId> = output_parts
+            .iter()
+            .flat_map(|&(_, entries)| exprs(entries))
+            .collect();
+        let dg = (dg_places, hot(&dg_exprs));
         let derived = plain(&plan.cache.values);
         let residual = hot(&roots.residuals);
         let outputs = hot(&roots.outputs);
@@ -253,7 +294,8 @@ impl Interpreter {
         let switches = hot(&roots.switches);
         let iteration = hot(&iteration);
         let mut tapes = vec![
-            &derived, &residual, &outputs, &init, &switches, &iteration, &parts.2,
+            &derived, &residual, &outputs, &init, &switches, &iteration, &parts.2, &dfdp.1,
+            &dy0dp.1, &dg.1,
         ];
         tapes.extend(time_switches.iter().flatten());
         tapes.extend(resets.iter().map(|r| &r.3));
@@ -290,6 +332,10 @@ impl Interpreter {
             parts,
             iteration,
             low_rank,
+            n_columns: derivatives.n_columns,
+            dfdp,
+            dy0dp,
+            dg,
             col_ptr,
             rows,
         }
@@ -308,6 +354,69 @@ impl Interpreter {
     /// The number of outputs.
     pub fn n_outputs(&self) -> usize {
         self.n_outputs
+    }
+
+    /// The number of columns of the derivatives with respect to parameters and inputs: the
+    /// parameters, then the inputs (see `runtime::ParameterJacobian`).
+    pub fn n_parameter_columns(&self) -> usize {
+        self.n_columns
+    }
+
+    /// Evaluates ∂F/∂(p, u) at (t, y, y′), passing every structurally non-zero entry to
+    /// `set(row, column, value)` (the caller zeroes the rest); `false`, with nothing passed,
+    /// when a slice has the wrong length.
+    pub fn parameter_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        mut set: impl FnMut(usize, usize, f64),
+    ) -> bool {
+        let (places, tape) = &self.dfdp;
+        let Some(values) = self.evaluate(tape, At::states(t, y, yp, 0.0), parameters) else {
+            return false;
+        };
+        for (&(row, col), &v) in places.iter().zip(values.iter()) {
+            set(row, col, v);
+        }
+        true
+    }
+
+    /// Evaluates ∂y₀/∂p, as [`Interpreter::parameter_derivatives`] does ∂F/∂(p, u).
+    pub fn initial_state_derivatives(
+        &self,
+        parameters: &Parameters,
+        mut set: impl FnMut(usize, usize, f64),
+    ) -> bool {
+        let (places, tape) = &self.dy0dp;
+        let Some(values) = self.evaluate(tape, At::NOWHERE, parameters) else {
+            return false;
+        };
+        for (&(row, col), &v) in places.iter().zip(values.iter()) {
+            set(row, col, v);
+        }
+        true
+    }
+
+    /// Evaluates the outputs' ∂g/∂y, ∂g/∂y′ and ∂g/∂(p, u) at (t, y, y′), passing every
+    /// structurally non-zero entry to `set(part, output, column, value)`.
+    pub fn output_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        parameters: &Parameters,
+        mut set: impl FnMut(OutputPart, usize, usize, f64),
+    ) -> bool {
+        let (places, tape) = &self.dg;
+        let Some(values) = self.evaluate(tape, At::states(t, y, yp, 0.0), parameters) else {
+            return false;
+        };
+        for (&(part, row, col), &v) in places.iter().zip(values.iter()) {
+            set(part, row, col, v);
+        }
+        true
     }
 
     /// The parameter values of the model file.

@@ -16,6 +16,7 @@ pub mod interpret;
 mod jacobian;
 mod low_rank;
 mod namer;
+mod parameter_derivatives;
 mod plan;
 mod reroll;
 mod trig;

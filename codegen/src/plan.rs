@@ -3,7 +3,8 @@
 //! This module owns [`Plan`]: from a `System` it takes the frozen form (discontinuities on
 //! their modes' branches), the roots of every evaluation function, the symbolic Jacobians
 //! (`jacobian`: G's pattern and the entries of G, ∂F/∂y and ∂F/∂y′), the optional split
-//! G = S + U Wᵀ (`low_rank`) and the cache of parameter-only values with its product split
+//! G = S + U Wᵀ (`low_rank`), the derivatives with respect to parameters and inputs
+//! (`parameter_derivatives`) and the cache of parameter-only values with its product split
 //! (`derived`). The two backends are thin: `generate` names the plan's values and emits Rust,
 //! `interpret` compiles the same expressions into tapes. A change to *what* is evaluated
 //! (a new cached value, a different split, another Jacobian) goes here or in the modules
@@ -26,6 +27,7 @@ use model_dsl::mechanics::System;
 use crate::derived::{self, Cache};
 use crate::jacobian::Jacobians;
 use crate::low_rank::{self, LowRankSplit};
+use crate::parameter_derivatives::ParameterDerivatives;
 use crate::trig;
 
 /// One `when` reset of the frozen system: the switch it belongs to, the mode it fires on,
@@ -97,6 +99,9 @@ pub(crate) struct Plan {
     pub(crate) jacobians: Jacobians,
     /// The split G = S + U Wᵀ, when the system has one.
     pub(crate) low_rank: Option<LowRankSplit>,
+    /// The derivatives with respect to the parameters and inputs, and the outputs' with
+    /// respect to the state.
+    pub(crate) parameters: ParameterDerivatives,
     /// The parameter-only values computed once per parameter set, and the products
     /// evaluated as one of them times their other factors.
     pub(crate) cache: Cache,
@@ -109,10 +114,12 @@ impl Plan {
         trig::share_shifted_angles(&mut system);
         let mut jacobians = Jacobians::new(&system);
         let low_rank = low_rank::split(&system, &mut jacobians.pool, jacobians.c_j);
-        let extra = low_rank
+        let parameters = ParameterDerivatives::new(&system, &mut jacobians.pool);
+        let mut extra = low_rank
             .as_ref()
             .map(LowRankSplit::roots)
             .unwrap_or_default();
+        extra.extend(parameters.hot_roots());
         let roots = Roots::new(&system);
         let params: BTreeSet<SymId> = system.params.iter().map(|p| p.sym).collect();
         let cache = derived::parameter_only(&params, &roots, &mut jacobians, &extra);
@@ -121,6 +128,7 @@ impl Plan {
             system,
             jacobians,
             low_rank,
+            parameters,
             cache,
         }
     }

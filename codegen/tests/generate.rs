@@ -55,8 +55,11 @@ fn oscillator_code_has_banner_comments_and_cse() {
     );
     assert!(code.contains("pub const PATTERN_COLUMNS: [usize; N_STATES + 1] = [0, 2, 4];"));
     assert!(code.contains("pub const PATTERN_ROWS: [usize; NNZ] = [0, 1, 0, 1];"));
-    // v² is shared by the energy and the dissipated power: computed once.
-    assert_eq!(code.matches(".powi(2)").count(), 2, "{code}");
+    // v² is shared by the energy and the dissipated power: computed once in `outputs`.
+    let outputs = &code[code.find("fn outputs(").expect("an outputs function")..];
+    let outputs = &outputs[..outputs.find("\n        }\n").expect("its end")];
+    assert_eq!(outputs.matches(".powi(2)").count(), 2, "{outputs}");
+    assert_eq!(outputs.matches("y_der_x.powi(2)").count(), 1, "{outputs}");
     assert!(code.contains("let t_"), "{code}");
     // Exact rationals: 1/2 as a literal, 1/3 as a quotient; no marker survives printing.
     assert!(code.contains("0.5 * m * "));

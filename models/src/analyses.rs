@@ -1,6 +1,7 @@
 //! The analyses an engineer runs after a simulation, in a model's own terms: operating points
-//! ([`steady`]), linearisations at a chosen point ([`Point`], [`linearize_at`]) and their modes,
-//! on top of [`runtime::analysis`].
+//! ([`steady`]), linearisations at a chosen point ([`Point`], [`linearize_at`]) with the
+//! inputs and outputs chosen by name ([`select_io`]), their modes, and frequency responses
+//! ([`frequency_response`]), on top of [`runtime::analysis`].
 //!
 //! `runtime::analysis` works with indices and a given rate vector y′; this module chooses the
 //! point from names (`--guess theta=0.3`, `--speed theta=100`), decides the rates of a steady
@@ -32,8 +33,9 @@
 
 use std::fmt::Write as _;
 
-use faer::Mat;
-use runtime::analysis::{self, AnalysisError, Linearization, SteadyOptions};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, c64};
+use runtime::analysis::{self, AnalysisError, Linearization, ModeOptions, SteadyOptions};
 use runtime::{DaeModel, Jacobian, ModelInfo, Pattern, StateKind};
 
 use crate::run::{self, RunError, RunSettings};
@@ -92,12 +94,242 @@ pub enum AnalysesError {
         /// The value.
         value: f64,
     },
+    /// `--inputs`, `--input`, `--outputs` or `--output` names what the model does not have.
+    #[error(
+        "{flag} {name}: model `{model}` has no {what} `{name}`; {}",
+        valid_list(what, valid)
+    )]
+    UnknownIo {
+        /// The option.
+        flag: &'static str,
+        /// "input" or "output".
+        what: &'static str,
+        /// The model.
+        model: String,
+        /// The name given.
+        name: String,
+        /// The model's inputs or outputs.
+        valid: Vec<String>,
+    },
+    /// The linearisation has no B, C and D (a model without `runtime::ParameterJacobian`).
+    #[error(
+        "model `{0}` does not give the derivatives with respect to its inputs and of its \
+         outputs, so its linearisation has no B, C and D"
+    )]
+    NoInputOutput(String),
+    /// A frequency response was asked at a frequency where jωE − A is singular (a pole on the
+    /// imaginary axis).
+    #[error(
+        "the frequency response of `{model}` is infinite at {frequency_hz} Hz: jωE − A is \
+         singular there (an undamped mode at that frequency); choose a frequency grid that \
+         avoids it"
+    )]
+    OnPole {
+        /// The model.
+        model: String,
+        /// The frequency.
+        frequency_hz: f64,
+    },
     /// The simulation to the linearisation time failed.
     #[error(transparent)]
     Run(#[from] RunError),
     /// The analysis failed; the message names the equations and states.
     #[error("{0}")]
     Analysis(String),
+}
+
+/// The end of [`AnalysesError::UnknownIo`]'s message: the valid names, or how to declare one.
+fn valid_list(what: &str, valid: &[String]) -> String {
+    if valid.is_empty() {
+        if what == "input" {
+            "it declares no inputs (declare one in the model file: `input u [V] = U*sin(2*pi*f*t)`, then use `u` where the value was)".to_owned()
+        } else {
+            "it has no outputs".to_owned()
+        }
+    } else {
+        format!("its {what}s are: {}", valid.join(", "))
+    }
+}
+
+/// The inputs and outputs of a linearisation that an analysis looks at, as indices of
+/// [`ModelInfo::inputs`] and [`ModelInfo::outputs`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IoSelection {
+    /// The inputs, in the order asked for.
+    pub inputs: Vec<usize>,
+    /// The outputs, in the order asked for.
+    pub outputs: Vec<usize>,
+}
+
+/// The inputs and outputs named in `inputs` and `outputs` (every one of the model's when a
+/// list is empty).
+///
+/// # Errors
+/// [`AnalysesError::UnknownIo`] for a name the model does not have, listing those it has.
+pub fn select_io(
+    info: &ModelInfo,
+    inputs: &[String],
+    outputs: &[String],
+    flags: (&'static str, &'static str),
+) -> Result<IoSelection, AnalysesError> {
+    let pick = |names: &[String],
+                flag: &'static str,
+                what: &'static str,
+                all: Vec<String>|
+     -> Result<Vec<usize>, AnalysesError> {
+        if names.is_empty() {
+            return Ok((0..all.len()).collect());
+        }
+        names
+            .iter()
+            .map(|name| {
+                all.iter()
+                    .position(|n| n == name)
+                    .ok_or_else(|| AnalysesError::UnknownIo {
+                        flag,
+                        what,
+                        model: info.name.clone(),
+                        name: name.clone(),
+                        valid: all.clone(),
+                    })
+            })
+            .collect()
+    };
+    let input_names = info.inputs.iter().map(|u| u.name.clone()).collect();
+    let output_names = info.output_names().map(str::to_owned).collect();
+    Ok(IoSelection {
+        inputs: pick(inputs, flags.0, "input", input_names)?,
+        outputs: pick(outputs, flags.1, "output", output_names)?,
+    })
+}
+
+/// B, C and D of a linearisation for chosen inputs and outputs ([`selected_io`]).
+#[derive(Clone, Debug)]
+pub struct SelectedIo {
+    /// B's columns of the chosen inputs (n × m).
+    pub b: Mat<f64>,
+    /// C's rows of the chosen outputs (p × n).
+    pub c: Mat<f64>,
+    /// D's entries of both (p × m).
+    pub d: Mat<f64>,
+}
+
+/// B, C and D of `lin` restricted to `selection` (columns of B and D: the chosen inputs;
+/// rows of C and D: the chosen outputs).
+///
+/// # Errors
+/// [`AnalysesError::NoInputOutput`] when the linearisation has none.
+pub fn selected_io(
+    lin: &Linearization,
+    selection: &IoSelection,
+    model: &str,
+) -> Result<SelectedIo, AnalysesError> {
+    let io = lin
+        .io
+        .as_ref()
+        .ok_or_else(|| AnalysesError::NoInputOutput(model.to_owned()))?;
+    let (ins, outs) = (&selection.inputs, &selection.outputs);
+    let b = Mat::from_fn(lin.n(), ins.len(), |i, k| io.b[(i, ins[k])]);
+    let c = Mat::from_fn(outs.len(), lin.n(), |j, i| io.c[(outs[j], i)]);
+    let d = Mat::from_fn(outs.len(), ins.len(), |j, k| io.d[(outs[j], ins[k])]);
+    Ok(SelectedIo { b, c, d })
+}
+
+/// `points` frequencies from `from` to `to` (Hz, both included), evenly spaced in log f.
+pub fn log_frequencies(from: f64, to: f64, points: usize) -> Vec<f64> {
+    if points < 2 {
+        return vec![from];
+    }
+    let (a, b) = (from.log10(), to.log10());
+    (0..points)
+        .map(|k| 10f64.powf(a + (b - a) * k as f64 / (points - 1) as f64))
+        .collect()
+}
+
+/// A frequency band that shows the dynamics of `lin`: from a decade below its slowest
+/// non-zero eigenvalue |λ|/2π to a decade above its fastest, at most nine decades wide
+/// (anchored at the slow end), and 0.1 Hz to 1 kHz when it has no finite non-zero eigenvalue.
+pub fn default_band(lin: &Linearization) -> (f64, f64) {
+    let Ok(modes) = analysis::modes(lin, &ModeOptions::default()) else {
+        return (0.1, 1e3);
+    };
+    let rates = modes
+        .oscillatory
+        .iter()
+        .map(|m| m.natural_frequency_hz)
+        .chain(
+            modes
+                .real
+                .iter()
+                .map(|m| m.eigenvalue.abs() / std::f64::consts::TAU),
+        )
+        .filter(|f| f.is_finite() && *f > 0.0);
+    let (lo, hi) = rates.fold((f64::INFINITY, 0.0_f64), |(lo, hi), f| {
+        (lo.min(f), hi.max(f))
+    });
+    if !lo.is_finite() || hi <= 0.0 {
+        return (0.1, 1e3);
+    }
+    let from = lo / 10.0;
+    let to = (hi * 10.0).min(from * 1e9);
+    (from, to)
+}
+
+/// The frequency response H(jω) = C (jωE − A)⁻¹ B + D of the single input `input` to the
+/// single output `output` of `lin` (indices of [`ModelInfo::inputs`] and
+/// [`ModelInfo::outputs`]), at each of `frequencies_hz` (ω = 2πf).
+///
+/// # Errors
+/// [`AnalysesError::NoInputOutput`] for a linearisation without B, C and D;
+/// [`AnalysesError::OnPole`] at a frequency where jωE − A is singular.
+pub fn frequency_response(
+    lin: &Linearization,
+    input: usize,
+    output: usize,
+    frequencies_hz: &[f64],
+    model: &str,
+) -> Result<Vec<c64>, AnalysesError> {
+    let io = lin
+        .io
+        .as_ref()
+        .ok_or_else(|| AnalysesError::NoInputOutput(model.to_owned()))?;
+    let n = lin.n();
+    let b = Mat::from_fn(n, 1, |i, _| c64::new(io.b[(i, input)], 0.0));
+    let d = io.d[(output, input)];
+    frequencies_hz
+        .iter()
+        .map(|&f| {
+            let omega = std::f64::consts::TAU * f;
+            let pencil = Mat::from_fn(n, n, |i, j| c64::new(-lin.a[(i, j)], omega * lin.e[(i, j)]));
+            let x = pencil.partial_piv_lu().solve(&b);
+            let h: c64 = (0..n)
+                .map(|i| x[(i, 0)] * io.c[(output, i)])
+                .fold(c64::new(d, 0.0), |acc, v| acc + v);
+            if h.re.is_finite() && h.im.is_finite() {
+                Ok(h)
+            } else {
+                Err(AnalysesError::OnPole {
+                    model: model.to_owned(),
+                    frequency_hz: f,
+                })
+            }
+        })
+        .collect()
+}
+
+/// The phases of `response` in degrees, unwrapped along the frequency axis (no jump of more
+/// than 180° between neighbours), starting in (−180°, 180°].
+pub fn unwrapped_phase_deg(response: &[c64]) -> Vec<f64> {
+    let mut phases: Vec<f64> = Vec::with_capacity(response.len());
+    for h in response {
+        let raw = h.im.atan2(h.re).to_degrees();
+        let phase = match phases.last() {
+            Some(&previous) => raw + 360.0 * ((previous - raw) / 360.0).round(),
+            None => raw,
+        };
+        phases.push(phase);
+    }
+    phases
 }
 
 /// An operating point found by [`steady`].

@@ -1,5 +1,6 @@
 //! Running a model file that is not built in: [`InterpretedModel`] implements
-//! `runtime::DaeModel`, `runtime::Jacobian` and `runtime::LowRankJacobian` over
+//! `runtime::DaeModel`, `runtime::Jacobian`, `runtime::LowRankJacobian` and
+//! `runtime::ParameterJacobian` over
 //! `codegen::interpret::Interpreter`; it is the one adapter from a `System` to the solver's
 //! contract (the tests and benchmarks use it too).
 //!
@@ -11,11 +12,12 @@
 //! knows nothing of the model language beyond the `System` it is given, and nothing of the
 //! solver beyond the `DaeModel` contract.
 
-use codegen::interpret::{Interpreter, Parameters};
+use codegen::interpret::{Interpreter, OutputPart, Parameters};
+use faer::MatMut;
 use model_dsl::mechanics::System;
 use runtime::{
-    DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, ModelInfo, OutputInfo,
-    ParameterInfo, Pattern, StateInfo, StateKind,
+    DaeModel, InputInfo, Jacobian, LowRank, LowRankJacobian, LowRankParts, ModelInfo, OutputInfo,
+    ParameterInfo, ParameterJacobian, Pattern, StateInfo, StateKind,
 };
 
 /// A model evaluated by the interpreter, with its own parameter values.
@@ -80,7 +82,15 @@ fn info(system: &System, switches: &[String]) -> ModelInfo {
                 description: p.description.clone().unwrap_or_default(),
             })
             .collect(),
-        inputs: Vec::new(),
+        inputs: system
+            .inputs
+            .iter()
+            .map(|u| InputInfo {
+                name: u.name.clone(),
+                unit: u.unit.clone(),
+                description: u.description.clone().unwrap_or_default(),
+            })
+            .collect(),
         outputs: system
             .outputs
             .iter()
@@ -122,6 +132,10 @@ impl DaeModel for InterpretedModel {
     }
 
     fn jacobian(&self) -> Option<&dyn Jacobian> {
+        Some(self)
+    }
+
+    fn parameter_jacobian(&self) -> Option<&dyn ParameterJacobian> {
         Some(self)
     }
 
@@ -169,6 +183,79 @@ impl Jacobian for InterpretedModel {
         self.interpreter
             .low_rank()
             .map(|_| self as &dyn LowRankJacobian)
+    }
+}
+
+impl ParameterJacobian for InterpretedModel {
+    fn residual_parameter_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        mut dfdp: MatMut<'_, f64>,
+    ) {
+        let shape = (self.info.n_states(), self.interpreter.n_parameter_columns());
+        dfdp.fill(0.0);
+        let written = (dfdp.nrows(), dfdp.ncols()) == shape
+            && self
+                .interpreter
+                .parameter_derivatives(t, y, yp, &self.parameters, |row, col, v| {
+                    dfdp[(row, col)] = v
+                });
+        if !written {
+            dfdp.fill(f64::NAN);
+        }
+    }
+
+    fn initial_state_derivatives(&self, t0: f64, mut dy0dp: MatMut<'_, f64>) {
+        let _ = t0;
+        let shape = (self.info.n_states(), self.interpreter.n_parameter_columns());
+        dy0dp.fill(0.0);
+        let written = (dy0dp.nrows(), dy0dp.ncols()) == shape
+            && self
+                .interpreter
+                .initial_state_derivatives(&self.parameters, |row, col, v| {
+                    dy0dp[(row, col)] = v;
+                });
+        if !written {
+            dy0dp.fill(f64::NAN);
+        }
+    }
+
+    fn output_derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        mut dgdy: MatMut<'_, f64>,
+        mut dgdyp: MatMut<'_, f64>,
+        mut dgdp: MatMut<'_, f64>,
+    ) {
+        let (n, n_outputs) = (self.info.n_states(), self.info.n_outputs());
+        let n_columns = self.interpreter.n_parameter_columns();
+        let fits = (dgdy.nrows(), dgdy.ncols()) == (n_outputs, n)
+            && (dgdyp.nrows(), dgdyp.ncols()) == (n_outputs, n)
+            && (dgdp.nrows(), dgdp.ncols()) == (n_outputs, n_columns);
+        dgdy.fill(0.0);
+        dgdyp.fill(0.0);
+        dgdp.fill(0.0);
+        let written = fits
+            && self.interpreter.output_derivatives(
+                t,
+                y,
+                yp,
+                &self.parameters,
+                |part, row, col, v| match part {
+                    OutputPart::State => dgdy[(row, col)] = v,
+                    OutputPart::Rate => dgdyp[(row, col)] = v,
+                    OutputPart::Parameter => dgdp[(row, col)] = v,
+                },
+            );
+        if !written {
+            dgdy.fill(f64::NAN);
+            dgdyp.fill(f64::NAN);
+            dgdp.fill(f64::NAN);
+        }
     }
 }
 

@@ -109,6 +109,7 @@ pub(crate) fn oscillator() -> System {
                 source,
             },
         ],
+        inputs: Vec::new(),
         outputs: vec![
             SysOutput {
                 name: "energy".to_owned(),

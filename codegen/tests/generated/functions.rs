@@ -14,6 +14,11 @@ pub mod functions {
     pub const N_PARAMS: usize = 15;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 6;
+    /// The number of inputs.
+    pub const N_INPUTS: usize = 0;
+    /// The number of columns of the derivatives with respect to parameters and
+    /// inputs (`ParameterJacobian`): the parameters, then the inputs.
+    pub const N_PARAMETER_COLUMNS: usize = 15;
     /// The states, in the order of y: name, unit, differential or algebraic.
     pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
         ("x", "m", ::runtime::StateKind::Differential),
@@ -72,6 +77,8 @@ pub mod functions {
         ("b", "m", 0.4, "half width of the cart's bumper law"),
         ("phi0", "rad", 0.6435011087932843, "a parameter value through acos"),
     ];
+    /// The inputs, in declaration order: name, unit, description.
+    pub const INPUTS: &[(&str, &str, &str)] = &[];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 17;
     /// G's pattern in compressed sparse columns: the rows of column j are
@@ -90,7 +97,7 @@ pub mod functions {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
-        inputs: &[],
+        inputs: INPUTS,
         outputs: OUTPUTS,
         switches: &[],
     };
@@ -167,7 +174,7 @@ pub mod functions {
         /// The parameter-only subexpressions of the residual, the Jacobians and the
         /// outputs (the `d_…` of `update_derived`), computed once per parameter set
         /// rather than on every call.
-        derived: [f64; 34],
+        derived: [f64; 63],
     }
 
     impl Default for Model {
@@ -191,7 +198,7 @@ pub mod functions {
         pub fn with_params(params: Params) -> Model {
             let mut model = Model {
                 params,
-                derived: [0.0; 34],
+                derived: [0.0; 63],
             };
             model.update_derived();
             model
@@ -221,44 +228,84 @@ pub mod functions {
             let d_0 = M + m;
             let d_m_l = m * l;
             let d_l2 = l.powi(2);
+            let d_neg_m_g = -m * g;
             let d_neg_m_l_g = -m * l * g;
-            let t_39 = a.powi(2);
-            let d_k_a2 = k * t_39;
+            let d_a2 = a.powi(2);
+            let d_k_a2 = k * d_a2;
             let d_inv_a = 1.0 / a;
             let d_inv_v0 = 1.0 / v0;
             let d_inv_b = 1.0 / b;
             let d_inv_w0 = 1.0 / w0;
             let d_inv_v02 = 1.0 / v0.powi(2);
             let d_m_l2 = m * d_l2;
-            let d_11 = -0.005 * m * d_l2;
-            let d_12 = m * l * g * 0.3_f64.cos();
-            let d_13 = -k * t_39 * ((0.05 * d_inv_a).cosh() - 1.0);
-            let d_14 = -0.5 * kt * (l * 0.3_f64.sin()).atan2(l + a + 0.05).powi(2);
+            let t_227 = 0.3_f64.cos();
+            let t_230 = 0.05 * d_inv_a;
+            let t_232 = t_230.cosh() - 1.0;
+            let t_234 = 0.3_f64.sin();
+            let t_237 = (l * t_234).atan2(l + a + 0.05);
+            let d_13 = t_237.powi(2);
+            let d_14 = m * l * t_227;
+            let d_15 = -0.005 * m * d_l2;
+            let d_16 = m * l * g * t_227;
+            let d_17 = -k * d_a2 * t_232;
+            let d_18 = -0.5 * kt * d_13;
             let t_296 = l.powi(3);
-            let d_neg_m_l = -m * l;
-            let d_16 = -0.5 * m * d_l2;
-            let d_c_inv_v0 = c * d_inv_v0;
-            let d_18 = -0.5 * tau * d_inv_w0;
-            let d_19 = -2.0 * m * l;
-            let d_neg_c_inv_v03 = -c / v0.powi(3);
-            let d_21 = 2.0 * c * d_inv_v0;
-            let d_22 = 0.5 * c * d_inv_v0;
-            let d_23 = -2.0 * t_296 * kt;
+            let t_450 = 1.0 / v0.powi(4);
+            let t_463 = 1.0 / b.powi(2);
+            let t_491 = 1.0 / w0.powi(2);
+            let d_19 = l * g * t_227;
+            let t_602 = 20.0 * l + 20.0 * a + 1.0;
+            let t_616 = 1.0 / (t_602.powi(2) + 400.0 * d_l2 * t_234.powi(2));
+            let d_20 = -0.01 * m * l;
+            let d_21 = m * g * t_227;
+            let d_22 = 20.0 * kt * t_237 * t_616 * (20.0 * l * t_234 - t_234 * t_602);
+            let d_23 = -d_a2 * t_232;
+            let d_24 = -2.0 * k * a * t_232;
+            let d_25 = 0.05 * k * t_230.sinh();
+            let d_26 = 400.0 * l * kt * t_234 * t_237 * t_616;
+            let d_27 = -0.5 * F0 * t_463;
+            let d_28 = -0.5 * tau * t_491;
+            let d_29 = -3.0 * c * d_inv_v02;
+            let d_30 = 2.0 * c * t_450;
+            let d_31 = 2.0 * k * a;
             let d_neg_l_kt = -l * kt;
-            let d_l2_kt = d_l2 * kt;
-            let d_m_l_g = m * l * g;
-            let d_27 = 2.0 * t_296 * kt;
-            let d_neg_l2_kt = -d_l2 * kt;
-            let d_29 = -0.5 * F0 * d_inv_b;
-            let d_30 = -2.0 * l * kt;
+            let d_neg_m_l = -m * l;
+            let d_34 = 2.0 * m * l;
+            let d_neg_l_g = -l * g;
+            let d_36 = 0.5 * tau * d_inv_w0;
+            let d_neg_c_inv_v03 = -c / v0.powi(3);
+            let d_38 = 2.0 * c * d_inv_v0;
+            let d_39 = -0.5 * c * d_inv_v0;
             let d_l_kt = l * kt;
-            let d_32 = 2.0 * l * kt;
+            let d_m_l_g = m * l * g;
             let d_k_a = k * a;
+            let d_43 = 0.5 * F0 * d_inv_b;
+            let d_44 = 0.5 * F0 * t_463;
+            let d_45 = 0.5 * tau * t_491;
+            let d_46 = -1.5 * c * d_inv_v02;
+            let d_c_inv_v04 = c * t_450;
+            let d_48 = -2.0 * l * kt;
+            let d_neg_l2_kt = -d_l2 * kt;
+            let d_neg_k_inv_a = -k * d_inv_a;
+            let d_51 = 2.0 * l * kt;
+            let d_l2_kt = d_l2 * kt;
+            let d_m_g = m * g;
+            let d_l_g = l * g;
+            let d_55 = -0.5 * m * d_l2;
+            let d_c_inv_v0 = c * d_inv_v0;
+            let d_57 = -0.5 * tau * d_inv_w0;
+            let d_58 = -2.0 * m * l;
+            let d_59 = 0.5 * c * d_inv_v0;
+            let d_60 = -2.0 * t_296 * kt;
+            let d_61 = 2.0 * t_296 * kt;
+            let d_62 = -0.5 * F0 * d_inv_b;
             self.derived = [
                 d_0,
                 d_m_l,
                 d_l2,
+                d_neg_m_g,
                 d_neg_m_l_g,
+                d_a2,
                 d_k_a2,
                 d_inv_a,
                 d_inv_v0,
@@ -266,29 +313,56 @@ pub mod functions {
                 d_inv_w0,
                 d_inv_v02,
                 d_m_l2,
-                d_11,
-                d_12,
                 d_13,
                 d_14,
-                d_neg_m_l,
+                d_15,
                 d_16,
-                d_c_inv_v0,
+                d_17,
                 d_18,
                 d_19,
-                d_neg_c_inv_v03,
+                d_20,
                 d_21,
                 d_22,
                 d_23,
-                d_neg_l_kt,
-                d_l2_kt,
-                d_m_l_g,
+                d_24,
+                d_25,
+                d_26,
                 d_27,
-                d_neg_l2_kt,
+                d_28,
                 d_29,
                 d_30,
+                d_31,
+                d_neg_l_kt,
+                d_neg_m_l,
+                d_34,
+                d_neg_l_g,
+                d_36,
+                d_neg_c_inv_v03,
+                d_38,
+                d_39,
                 d_l_kt,
-                d_32,
+                d_m_l_g,
                 d_k_a,
+                d_43,
+                d_44,
+                d_45,
+                d_46,
+                d_c_inv_v04,
+                d_48,
+                d_neg_l2_kt,
+                d_neg_k_inv_a,
+                d_51,
+                d_l2_kt,
+                d_m_g,
+                d_l_g,
+                d_55,
+                d_c_inv_v0,
+                d_57,
+                d_58,
+                d_59,
+                d_60,
+                d_61,
+                d_62,
             ];
         }
     }
@@ -376,19 +450,19 @@ pub mod functions {
             let d_0 = self.derived[0];
             let d_m_l = self.derived[1];
             let d_l2 = self.derived[2];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_neg_m_l = self.derived[15];
-            let d_c_inv_v0 = self.derived[17];
-            let d_22 = self.derived[22];
-            let d_neg_l_kt = self.derived[24];
-            let d_m_l_g = self.derived[26];
-            let d_l_kt = self.derived[31];
-            let d_k_a = self.derived[33];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_m_l2 = self.derived[12];
+            let d_neg_l_kt = self.derived[32];
+            let d_neg_m_l = self.derived[33];
+            let d_l_kt = self.derived[40];
+            let d_m_l_g = self.derived[41];
+            let d_k_a = self.derived[42];
+            let d_c_inv_v0 = self.derived[56];
+            let d_59 = self.derived[59];
             let y_x = y[0];
             let yp_x = yp[0];
             let y_phi = y[1];
@@ -419,7 +493,7 @@ pub mod functions {
             out[2] = -F0 * t_81 + F0 * t_88 + d_0 * yp_der_x + d_m_l * yp_der_phi * t_21
                 + d_neg_m_l * y_der_phi.powi(2) * t_50 + d_neg_l_kt * t_50 * t_54 * t_142
                 + d_k_a * (y_x * d_inv_a).sinh() + y_der_x * c * t_64
-                + d_22 * t_14 * t_152;
+                + d_59 * t_14 * t_152;
             // equation of motion of phi
             out[3] = 0.1 * tau * t_111 - 0.5 * tau * t_106 + d_m_l * yp_der_x * t_21
                 + d_m_l2 * yp_der_phi + d_m_l_g * t_50
@@ -431,6 +505,12 @@ pub mod functions {
         }
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
+        }
+
+        fn parameter_jacobian(
+            &self,
+        ) -> ::core::option::Option<&dyn ::runtime::ParameterJacobian> {
             ::core::option::Option::Some(self)
         }
 
@@ -450,21 +530,21 @@ pub mod functions {
             // The parameter-only values, computed once per parameter set by `update_derived`.
             let d_0 = self.derived[0];
             let d_m_l = self.derived[1];
-            let d_neg_m_l_g = self.derived[3];
-            let d_k_a2 = self.derived[4];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_11 = self.derived[11];
-            let d_12 = self.derived[12];
-            let d_13 = self.derived[13];
-            let d_14 = self.derived[14];
-            let d_neg_m_l = self.derived[15];
+            let d_neg_m_l_g = self.derived[4];
+            let d_k_a2 = self.derived[6];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_m_l2 = self.derived[12];
+            let d_15 = self.derived[15];
             let d_16 = self.derived[16];
-            let d_c_inv_v0 = self.derived[17];
+            let d_17 = self.derived[17];
+            let d_18 = self.derived[18];
+            let d_neg_m_l = self.derived[33];
+            let d_55 = self.derived[55];
+            let d_c_inv_v0 = self.derived[56];
             let y_x = y[0];
             let y_phi = y[1];
             let y_der_x = y[2];
@@ -482,7 +562,7 @@ pub mod functions {
             let t_211 = y_der_phi * (d_m_l * y_der_x * t_21 + d_m_l2 * y_der_phi);
             let t_220 = d_neg_m_l * y_der_x * y_der_phi * t_21;
             let t_221 = -0.5 * d_0 * t_14;
-            let t_222 = d_16 * y_der_phi.powi(2);
+            let t_222 = d_55 * y_der_phi.powi(2);
             // output `bob_angle` [1]: the angle of the bob from the downward vertical (phi while abs(phi) < pi)
             out[0] = t_51.atan2(l * t_21);
             // output `spring_stretch` [m]: a hyperbolic measure of the cart position
@@ -503,8 +583,8 @@ pub mod functions {
                             * (2.0 * (0.5 * (y_der_phi * d_inv_w0).tanh()).acos()
                                 - ::core::f64::consts::PI));
             // output `energy_audit` [J]: E(t) − E(0) − ∫ P dt, zero along exact solutions
-            out[5] = t_220 + t_221 + t_222 + t_45 + t_36 + t_56 + d_11 + t_205 + t_211
-                + d_13 + d_12 + d_14 - y_W_supplied;
+            out[5] = t_220 + t_221 + t_222 + t_45 + t_36 + t_56 + d_15 + t_205 + t_211
+                + d_17 + d_16 + d_18 - y_W_supplied;
         }
     }
 
@@ -559,30 +639,30 @@ pub mod functions {
             let d_0 = self.derived[0];
             let d_m_l = self.derived[1];
             let d_l2 = self.derived[2];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_neg_m_l = self.derived[15];
-            let d_c_inv_v0 = self.derived[17];
-            let d_18 = self.derived[18];
-            let d_19 = self.derived[19];
-            let d_neg_c_inv_v03 = self.derived[20];
-            let d_21 = self.derived[21];
-            let d_22 = self.derived[22];
-            let d_23 = self.derived[23];
-            let d_neg_l_kt = self.derived[24];
-            let d_l2_kt = self.derived[25];
-            let d_m_l_g = self.derived[26];
-            let d_27 = self.derived[27];
-            let d_neg_l2_kt = self.derived[28];
-            let d_29 = self.derived[29];
-            let d_30 = self.derived[30];
-            let d_l_kt = self.derived[31];
-            let d_32 = self.derived[32];
-            let d_k_a = self.derived[33];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_m_l2 = self.derived[12];
+            let d_neg_l_kt = self.derived[32];
+            let d_neg_m_l = self.derived[33];
+            let d_neg_c_inv_v03 = self.derived[37];
+            let d_38 = self.derived[38];
+            let d_l_kt = self.derived[40];
+            let d_m_l_g = self.derived[41];
+            let d_k_a = self.derived[42];
+            let d_48 = self.derived[48];
+            let d_neg_l2_kt = self.derived[49];
+            let d_51 = self.derived[51];
+            let d_l2_kt = self.derived[52];
+            let d_c_inv_v0 = self.derived[56];
+            let d_57 = self.derived[57];
+            let d_58 = self.derived[58];
+            let d_59 = self.derived[59];
+            let d_60 = self.derived[60];
+            let d_61 = self.derived[61];
+            let d_62 = self.derived[62];
             let y_x = y[0];
             let yp_x = yp[0];
             let y_phi = y[1];
@@ -616,7 +696,7 @@ pub mod functions {
             let t_151 = t_14 * d_inv_v02 + 1.0;
             let t_152 = 1.0 / t_151;
             let t_154 = y_der_x * c * t_64;
-            let t_155 = d_22 * t_14 * t_152;
+            let t_155 = d_59 * t_14 * t_152;
             let t_163 = -F0 * t_81;
             let t_189 = -0.5 * tau * t_106;
             let t_281 = 1.0 / t_141.powi(2);
@@ -627,7 +707,7 @@ pub mod functions {
             let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
             let t_339 = c * t_64;
             let t_345 = d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
-            let t_348 = d_21 * y_der_x * t_152;
+            let t_348 = d_38 * y_der_x * t_152;
             let t_354 = d_m_l * t_21 * c_j;
             let t_356 = t_110.cosh();
             let t_362 = t_99.powi(2);
@@ -652,22 +732,22 @@ pub mod functions {
             values[0] = c_j;
             // G(2, 0) = ∂(equation of motion of x)/∂x
             values[1] = k * t_42.cosh() + d_l2_kt * t_139 * t_281
-                + d_32 * t_50 * t_53 * t_54 * t_281 + d_29 * t_317 * t_325;
+                + d_51 * t_50 * t_53 * t_54 * t_281 + d_62 * t_317 * t_325;
             // G(3, 0) = ∂(equation of motion of phi)/∂x
             values[2] = d_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_30 * t_21 * t_138 * t_54 * t_281;
+                + d_48 * t_21 * t_138 * t_54 * t_281;
             // G(4, 0) = ∂(supplied work)/∂x
-            values[3] = d_29 * y_der_x * t_317 * t_325;
+            values[3] = d_62 * y_der_x * t_317 * t_325;
             // G(1, 1) = c_j·∂(kinematic equation of phi)/∂phi′
             values[4] = c_j;
             // G(2, 1) = ∂(equation of motion of x)/∂phi
             values[5] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_27 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
+                + d_61 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
                 + d_neg_m_l * t_28 * t_21;
             // G(3, 1) = ∂(equation of motion of phi)/∂phi
             values[6] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
                 + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
-                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
+                + d_60 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
                 + d_neg_m_l * yp_der_x * t_50;
             // G(4, 1) = ∂(supplied work)/∂phi
             values[7] = 0.1 * y_der_phi * tau * t_356;
@@ -683,11 +763,11 @@ pub mod functions {
             // G(1, 3) = ∂(kinematic equation of phi)/∂der(phi)
             values[12] = -1.0;
             // G(2, 3) = ∂(equation of motion of x)/∂der(phi) + c_j·∂(equation of motion of x)/∂der(phi)′
-            values[13] = d_19 * y_der_phi * t_50 + t_354;
+            values[13] = d_58 * y_der_phi * t_50 + t_354;
             // G(3, 3) = ∂(equation of motion of phi)/∂der(phi) + c_j·∂(equation of motion of phi)/∂der(phi)′
-            values[14] = d_18 * t_365 * t_371 + d_m_l2 * c_j;
+            values[14] = d_57 * t_365 * t_371 + d_m_l2 * c_j;
             // G(4, 3) = ∂(supplied work)/∂der(phi)
-            values[15] = t_115 + t_189 + d_18 * y_der_phi * t_365 * t_371;
+            values[15] = t_115 + t_189 + d_57 * y_der_phi * t_365 * t_371;
             // G(4, 4) = c_j·∂(supplied work)/∂W_supplied′
             values[16] = c_j;
         }
@@ -721,28 +801,28 @@ pub mod functions {
             let d_0 = self.derived[0];
             let d_m_l = self.derived[1];
             let d_l2 = self.derived[2];
-            let d_inv_a = self.derived[5];
-            let d_inv_v0 = self.derived[6];
-            let d_inv_b = self.derived[7];
-            let d_inv_w0 = self.derived[8];
-            let d_inv_v02 = self.derived[9];
-            let d_m_l2 = self.derived[10];
-            let d_neg_m_l = self.derived[15];
-            let d_18 = self.derived[18];
-            let d_19 = self.derived[19];
-            let d_neg_c_inv_v03 = self.derived[20];
-            let d_21 = self.derived[21];
-            let d_22 = self.derived[22];
-            let d_23 = self.derived[23];
-            let d_neg_l_kt = self.derived[24];
-            let d_l2_kt = self.derived[25];
-            let d_m_l_g = self.derived[26];
-            let d_27 = self.derived[27];
-            let d_neg_l2_kt = self.derived[28];
-            let d_29 = self.derived[29];
-            let d_30 = self.derived[30];
-            let d_l_kt = self.derived[31];
-            let d_32 = self.derived[32];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_m_l2 = self.derived[12];
+            let d_neg_l_kt = self.derived[32];
+            let d_neg_m_l = self.derived[33];
+            let d_neg_c_inv_v03 = self.derived[37];
+            let d_38 = self.derived[38];
+            let d_l_kt = self.derived[40];
+            let d_m_l_g = self.derived[41];
+            let d_48 = self.derived[48];
+            let d_neg_l2_kt = self.derived[49];
+            let d_51 = self.derived[51];
+            let d_l2_kt = self.derived[52];
+            let d_57 = self.derived[57];
+            let d_58 = self.derived[58];
+            let d_59 = self.derived[59];
+            let d_60 = self.derived[60];
+            let d_61 = self.derived[61];
+            let d_62 = self.derived[62];
             let y_x = y[0];
             let y_phi = y[1];
             let y_der_x = y[2];
@@ -771,7 +851,7 @@ pub mod functions {
             let t_314 = t_86.powi(2);
             let t_317 = t_314 - 1.0;
             let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
-            let t_349 = c * t_64 + d_21 * y_der_x * t_152
+            let t_349 = c * t_64 + d_38 * y_der_x * t_152
                 + d_neg_c_inv_v03 * y_der_x.powi(3) / t_151.powi(2);
             let t_356 = t_110.cosh();
             let t_362 = t_99.powi(2);
@@ -779,20 +859,20 @@ pub mod functions {
             let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
             // (2, 0) = ∂(equation of motion of x)/∂x
             dfdy[1] = k * (y_x * d_inv_a).cosh() + d_l2_kt * t_139 * t_281
-                + d_32 * t_50 * t_53 * t_54 * t_281 + d_29 * t_317 * t_325;
+                + d_51 * t_50 * t_53 * t_54 * t_281 + d_62 * t_317 * t_325;
             // (3, 0) = ∂(equation of motion of phi)/∂x
             dfdy[2] = d_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_30 * t_21 * t_138 * t_54 * t_281;
+                + d_48 * t_21 * t_138 * t_54 * t_281;
             // (4, 0) = ∂(supplied work)/∂x
-            dfdy[3] = d_29 * y_der_x * t_317 * t_325;
+            dfdy[3] = d_62 * y_der_x * t_317 * t_325;
             // (2, 1) = ∂(equation of motion of x)/∂phi
             dfdy[5] = d_neg_l_kt * t_21 * t_54 * t_142 + t_294
-                + d_27 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
+                + d_61 * t_21 * t_139 * t_54 * t_281 + d_neg_m_l * yp_der_phi * t_50
                 + d_neg_m_l * y_der_phi.powi(2) * t_21;
             // (3, 1) = ∂(equation of motion of phi)/∂phi
             dfdy[6] = d_m_l_g * t_21 + d_l2_kt * t_306 * t_138 * t_281
                 + d_neg_l_kt * t_50 * t_53 * t_54 * t_142
-                + d_23 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
+                + d_60 * t_306 * t_50 * t_53 * t_54 * t_281 + 0.1 * tau * t_356
                 + d_neg_m_l * yp_der_x * t_50;
             // (4, 1) = ∂(supplied work)/∂phi
             dfdy[7] = 0.1 * y_der_phi * tau * t_356;
@@ -802,17 +882,17 @@ pub mod functions {
             dfdy[9] = t_349;
             // (4, 2) = ∂(supplied work)/∂der(x)
             dfdy[11] = -F0 * (omega * t).sin() + F0 * (0.5 * t_86).asin()
-                + y_der_x * c * t_64 + d_22 * t_14 * t_152 + y_der_x * t_349;
+                + y_der_x * c * t_64 + d_59 * t_14 * t_152 + y_der_x * t_349;
             // (1, 3) = ∂(kinematic equation of phi)/∂der(phi)
             dfdy[12] = -1.0;
             // (2, 3) = ∂(equation of motion of x)/∂der(phi)
-            dfdy[13] = d_19 * y_der_phi * t_50;
+            dfdy[13] = d_58 * y_der_phi * t_50;
             // (3, 3) = ∂(equation of motion of phi)/∂der(phi)
-            dfdy[14] = d_18 * t_365 * t_371;
+            dfdy[14] = d_57 * t_365 * t_371;
             // (4, 3) = ∂(supplied work)/∂der(phi)
             dfdy[15] = 0.1 * tau * t_110.sinh()
                 - 0.5 * tau * (2.0 * (0.5 * t_99).acos() - ::core::f64::consts::PI)
-                + d_18 * y_der_phi * t_365 * t_371;
+                + d_57 * y_der_phi * t_365 * t_371;
             // (0, 0) = ∂(kinematic equation of x)/∂x′
             dfdyp[0] = 1.0;
             // (1, 1) = ∂(kinematic equation of phi)/∂phi′
@@ -827,6 +907,403 @@ pub mod functions {
             dfdyp[14] = d_m_l2;
             // (4, 4) = ∂(supplied work)/∂W_supplied′
             dfdyp[16] = 1.0;
+        }
+    }
+
+    impl ::runtime::ParameterJacobian for Model {
+        fn residual_parameter_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dfdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdp.nrows() != N_STATES
+                || dfdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dfdp.fill(f64::NAN);
+                return;
+            }
+            dfdp.fill(0.0);
+            let m = self.params.m;
+            let l = self.params.l;
+            let k = self.params.k;
+            let a = self.params.a;
+            let kt = self.params.kt;
+            let tau = self.params.tau;
+            let F0 = self.params.F0;
+            let omega = self.params.omega;
+            let phi0 = self.params.phi0;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_m_l = self.derived[1];
+            let d_l2 = self.derived[2];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_29 = self.derived[29];
+            let d_30 = self.derived[30];
+            let d_neg_l_kt = self.derived[32];
+            let d_34 = self.derived[34];
+            let d_l_kt = self.derived[40];
+            let d_44 = self.derived[44];
+            let d_45 = self.derived[45];
+            let d_46 = self.derived[46];
+            let d_c_inv_v04 = self.derived[47];
+            let d_48 = self.derived[48];
+            let d_neg_l2_kt = self.derived[49];
+            let d_neg_k_inv_a = self.derived[50];
+            let d_51 = self.derived[51];
+            let d_l2_kt = self.derived[52];
+            let d_m_g = self.derived[53];
+            let d_l_g = self.derived[54];
+            let y_x = y[0];
+            let y_phi = y[1];
+            let y_der_x = y[2];
+            let yp_der_x = yp[2];
+            let y_der_phi = y[3];
+            let yp_der_phi = yp[3];
+            let t_14 = y_der_x.powi(2);
+            let t_21 = y_phi.cos();
+            let t_28 = y_der_phi.powi(2);
+            let t_42 = y_x * d_inv_a;
+            let t_50 = y_phi.sin();
+            let t_51 = l * t_50;
+            let t_53 = y_x + l + a;
+            let t_54 = t_51.atan2(t_53);
+            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
+            let t_80 = omega * t;
+            let t_81 = t_80.sin();
+            let t_86 = (y_x * d_inv_b).tanh();
+            let t_88 = (0.5 * t_86).asin();
+            let t_99 = (y_der_phi * d_inv_w0).tanh();
+            let t_101 = (0.5 * t_99).acos();
+            let t_110 = y_phi - phi0;
+            let t_111 = t_110.sinh();
+            let t_122 = t_42.sinh();
+            let t_138 = t_53.powi(2);
+            let t_139 = t_50.powi(2);
+            let t_141 = t_138 + d_l2 * t_139;
+            let t_142 = 1.0 / t_141;
+            let t_151 = t_14 * d_inv_v02 + 1.0;
+            let t_152 = 1.0 / t_151;
+            let t_281 = 1.0 / t_141.powi(2);
+            let t_298 = d_l_kt * t_21 * t_54 * t_142;
+            let t_314 = t_86.powi(2);
+            let t_317 = t_314 - 1.0;
+            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
+            let t_337 = 1.0 / t_151.powi(2);
+            let t_356 = t_110.cosh();
+            let t_362 = t_99.powi(2);
+            let t_365 = t_362 - 1.0;
+            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
+            let t_406 = t_51 - t_50 * t_53;
+            let t_413 = y_x + l + a + l * t_139;
+            let t_448 = y_der_x.powi(4);
+            let t_459 = t_80.cos();
+            // ∂(equation of motion of x)/∂(M)
+            dfdp[(2, 0)] = yp_der_x;
+            // ∂(equation of motion of x)/∂(m)
+            dfdp[(2, 1)] = yp_der_x + yp_der_phi * l * t_21 - t_28 * l * t_50;
+            // ∂(equation of motion of phi)/∂(m)
+            dfdp[(3, 1)] = yp_der_x * l * t_21 + yp_der_phi * d_l2 + d_l_g * t_50;
+            // ∂(equation of motion of x)/∂(l)
+            dfdp[(2, 2)] = m * yp_der_phi * t_21 + d_l_kt * t_50 * t_281 * t_406
+                - kt * t_50 * t_54 * t_142 + d_51 * t_50 * t_54 * t_281 * t_413
+                - m * t_28 * t_50;
+            // ∂(equation of motion of phi)/∂(l)
+            dfdp[(3, 2)] = t_298 + m * yp_der_x * t_21 + d_m_g * t_50
+                + t_21 * kt * t_53 * t_54 * t_142
+                + d_neg_l_kt * t_21 * t_53 * t_281 * t_406
+                + d_48 * t_21 * t_53 * t_54 * t_281 * t_413 + d_34 * yp_der_phi;
+            // ∂(equation of motion of phi)/∂(g)
+            dfdp[(3, 3)] = d_m_l * t_50;
+            // ∂(equation of motion of x)/∂(k)
+            dfdp[(2, 4)] = a * t_122;
+            // ∂(equation of motion of x)/∂(a)
+            dfdp[(2, 5)] = d_l2_kt * t_139 * t_281 + d_51 * t_50 * t_53 * t_54 * t_281
+                + k * t_122 + d_neg_k_inv_a * y_x * t_42.cosh();
+            // ∂(equation of motion of phi)/∂(a)
+            dfdp[(3, 5)] = t_298 + d_neg_l2_kt * t_21 * t_50 * t_53 * t_281
+                + d_48 * t_21 * t_138 * t_54 * t_281;
+            // ∂(equation of motion of x)/∂(kt)
+            dfdp[(2, 6)] = -l * t_50 * t_54 * t_142;
+            // ∂(equation of motion of phi)/∂(kt)
+            dfdp[(3, 6)] = l * t_21 * t_53 * t_54 * t_142;
+            // ∂(equation of motion of x)/∂(c)
+            dfdp[(2, 7)] = y_der_x * t_64 + 0.5 * t_14 * d_inv_v0 * t_152;
+            // ∂(supplied work)/∂(c)
+            dfdp[(4, 7)] = 0.5 * y_der_x
+                * (2.0 * y_der_x * t_64 + t_14 * d_inv_v0 * t_152);
+            // ∂(equation of motion of x)/∂(v0)
+            dfdp[(2, 8)] = d_c_inv_v04 * t_448 * t_337 + d_46 * t_14 * t_152;
+            // ∂(supplied work)/∂(v0)
+            dfdp[(4, 8)] = 0.5 * y_der_x * (d_30 * t_448 * t_337 + d_29 * t_14 * t_152);
+            // ∂(equation of motion of phi)/∂(tau)
+            dfdp[(3, 9)] = -t_101 + 0.1 * t_111 + 0.5 * ::core::f64::consts::PI;
+            // ∂(supplied work)/∂(tau)
+            dfdp[(4, 9)] = -0.1 * y_der_phi
+                * (10.0 * t_101 - t_111 - 5.0 * ::core::f64::consts::PI);
+            // ∂(equation of motion of phi)/∂(w0)
+            dfdp[(3, 10)] = d_45 * y_der_phi * t_365 * t_371;
+            // ∂(supplied work)/∂(w0)
+            dfdp[(4, 10)] = d_45 * t_28 * t_365 * t_371;
+            // ∂(equation of motion of x)/∂(F0)
+            dfdp[(2, 11)] = -t_81 + t_88;
+            // ∂(supplied work)/∂(F0)
+            dfdp[(4, 11)] = -y_der_x * (t_81 - t_88);
+            // ∂(equation of motion of x)/∂(omega)
+            dfdp[(2, 12)] = -F0 * t * t_459;
+            // ∂(supplied work)/∂(omega)
+            dfdp[(4, 12)] = -y_der_x * F0 * t * t_459;
+            // ∂(equation of motion of x)/∂(b)
+            dfdp[(2, 13)] = d_44 * y_x * t_317 * t_325;
+            // ∂(supplied work)/∂(b)
+            dfdp[(4, 13)] = d_44 * y_x * y_der_x * t_317 * t_325;
+            // ∂(equation of motion of phi)/∂(phi0)
+            dfdp[(3, 14)] = -0.1 * tau * t_356;
+            // ∂(supplied work)/∂(phi0)
+            dfdp[(4, 14)] = -0.1 * y_der_phi * tau * t_356;
+        }
+
+        fn initial_state_derivatives(
+            &self,
+            t0: f64,
+            mut dy0dp: ::faer::MatMut<'_, f64>,
+        ) {
+            let _ = t0;
+            if dy0dp.nrows() != N_STATES || dy0dp.ncols() != N_PARAMETER_COLUMNS {
+                dy0dp.fill(f64::NAN);
+                return;
+            }
+            dy0dp.fill(0.0);
+        }
+
+        fn output_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dgdy: ::faer::MatMut<'_, f64>,
+            mut dgdyp: ::faer::MatMut<'_, f64>,
+            mut dgdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dgdy.nrows() != N_OUTPUTS
+                || dgdy.ncols() != N_STATES || dgdyp.nrows() != N_OUTPUTS
+                || dgdyp.ncols() != N_STATES || dgdp.nrows() != N_OUTPUTS
+                || dgdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dgdy.fill(f64::NAN);
+                dgdyp.fill(f64::NAN);
+                dgdp.fill(f64::NAN);
+                return;
+            }
+            dgdy.fill(0.0);
+            dgdyp.fill(0.0);
+            dgdp.fill(0.0);
+            let m = self.params.m;
+            let l = self.params.l;
+            let k = self.params.k;
+            let a = self.params.a;
+            let kt = self.params.kt;
+            let c = self.params.c;
+            let tau = self.params.tau;
+            let F0 = self.params.F0;
+            let omega = self.params.omega;
+            let phi0 = self.params.phi0;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_m_l = self.derived[1];
+            let d_l2 = self.derived[2];
+            let d_neg_m_g = self.derived[3];
+            let d_a2 = self.derived[5];
+            let d_inv_a = self.derived[7];
+            let d_inv_v0 = self.derived[8];
+            let d_inv_b = self.derived[9];
+            let d_inv_w0 = self.derived[10];
+            let d_inv_v02 = self.derived[11];
+            let d_m_l2 = self.derived[12];
+            let d_13 = self.derived[13];
+            let d_14 = self.derived[14];
+            let d_19 = self.derived[19];
+            let d_20 = self.derived[20];
+            let d_21 = self.derived[21];
+            let d_22 = self.derived[22];
+            let d_23 = self.derived[23];
+            let d_24 = self.derived[24];
+            let d_25 = self.derived[25];
+            let d_26 = self.derived[26];
+            let d_27 = self.derived[27];
+            let d_28 = self.derived[28];
+            let d_29 = self.derived[29];
+            let d_30 = self.derived[30];
+            let d_31 = self.derived[31];
+            let d_neg_l_kt = self.derived[32];
+            let d_neg_m_l = self.derived[33];
+            let d_34 = self.derived[34];
+            let d_neg_l_g = self.derived[35];
+            let d_36 = self.derived[36];
+            let d_neg_c_inv_v03 = self.derived[37];
+            let d_38 = self.derived[38];
+            let d_39 = self.derived[39];
+            let d_l_kt = self.derived[40];
+            let d_m_l_g = self.derived[41];
+            let d_k_a = self.derived[42];
+            let d_43 = self.derived[43];
+            let y_x = y[0];
+            let y_phi = y[1];
+            let y_der_x = y[2];
+            let y_der_phi = y[3];
+            let t_14 = y_der_x.powi(2);
+            let t_21 = y_phi.cos();
+            let t_28 = y_der_phi.powi(2);
+            let t_42 = y_x * d_inv_a;
+            let t_43 = t_42.cosh();
+            let t_44 = t_43 - 1.0;
+            let t_50 = y_phi.sin();
+            let t_51 = l * t_50;
+            let t_53 = y_x + l + a;
+            let t_54 = t_51.atan2(t_53);
+            let t_64 = (y_der_x * d_inv_v0).atan() + 2.0;
+            let t_80 = omega * t;
+            let t_81 = t_80.sin();
+            let t_86 = (y_x * d_inv_b).tanh();
+            let t_88 = (0.5 * t_86).asin();
+            let t_99 = (y_der_phi * d_inv_w0).tanh();
+            let t_101 = (0.5 * t_99).acos();
+            let t_110 = y_phi - phi0;
+            let t_111 = t_110.sinh();
+            let t_122 = t_42.sinh();
+            let t_127 = d_0 * y_der_x + d_m_l * y_der_phi * t_21;
+            let t_142 = 1.0 / (t_53.powi(2) + d_l2 * t_50.powi(2));
+            let t_143 = -l * t_50 * t_142;
+            let t_151 = t_14 * d_inv_v02 + 1.0;
+            let t_152 = 1.0 / t_151;
+            let t_159 = d_neg_l_kt * t_50 * t_54 * t_142;
+            let t_168 = d_m_l * y_der_x * t_21 + d_m_l2 * y_der_phi;
+            let t_274 = t_159 + d_k_a * t_122;
+            let t_314 = t_86.powi(2);
+            let t_317 = t_314 - 1.0;
+            let t_325 = 1.0 / (-0.25 * t_314 + 1.0).sqrt();
+            let t_337 = 1.0 / t_151.powi(2);
+            let t_356 = t_110.cosh();
+            let t_362 = t_99.powi(2);
+            let t_365 = t_362 - 1.0;
+            let t_371 = 1.0 / (-0.25 * t_362 + 1.0).sqrt();
+            let t_406 = t_51 - t_50 * t_53;
+            let t_548 = -0.5 * t_14;
+            let t_549 = 0.5 * t_14;
+            let t_550 = d_neg_l_g * t_21;
+            let t_556 = y_der_x * (y_der_x + y_der_phi * l * t_21);
+            let t_557 = y_der_phi * (y_der_x * l * t_21 + y_der_phi * d_l2);
+            let t_558 = -y_der_x * y_der_phi * l * t_21;
+            let t_559 = -0.5 * t_28 * d_l2;
+            let t_564 = d_neg_m_g * t_21;
+            let t_566 = -kt * t_54 * t_142 * t_406;
+            let t_573 = y_der_phi * (m * y_der_x * t_21 + d_34 * y_der_phi);
+            let t_575 = d_neg_m_l * t_28;
+            let t_580 = d_neg_m_l * t_21;
+            let t_581 = d_a2 * t_44;
+            let t_584 = d_31 * t_44;
+            let t_585 = -y_x * k * t_122;
+            let t_590 = 0.5 * t_54.powi(2);
+            let t_658 = d_neg_m_l * y_der_x * y_der_phi * t_50 + d_m_l_g * t_50
+                + d_l_kt * t_21 * t_53 * t_54 * t_142;
+            // ∂(spring_stretch)/∂(x)
+            dgdy[(1, 0)] = t_43;
+            // ∂(rail_angle)/∂(x)
+            dgdy[(2, 0)] = t_143;
+            // ∂(energy)/∂(x)
+            dgdy[(3, 0)] = t_274;
+            // ∂(power)/∂(x)
+            dgdy[(4, 0)] = d_43 * y_der_x * t_317 * t_325;
+            // ∂(energy_audit)/∂(x)
+            dgdy[(5, 0)] = t_274;
+            // ∂(bob_angle)/∂(phi)
+            dgdy[(0, 1)] = 1.0;
+            // ∂(rail_angle)/∂(phi)
+            dgdy[(2, 1)] = l * t_21 * t_53 * t_142;
+            // ∂(energy)/∂(phi)
+            dgdy[(3, 1)] = t_658;
+            // ∂(power)/∂(phi)
+            dgdy[(4, 1)] = -0.1 * y_der_phi * tau * t_356;
+            // ∂(energy_audit)/∂(phi)
+            dgdy[(5, 1)] = t_658;
+            // ∂(energy)/∂(der(x))
+            dgdy[(3, 2)] = t_127;
+            // ∂(power)/∂(der(x))
+            dgdy[(4, 2)] = F0 * t_81 - F0 * t_88 - y_der_x * c * t_64
+                + d_39 * t_14 * t_152
+                - y_der_x
+                    * (c * t_64 + d_38 * y_der_x * t_152
+                        + d_neg_c_inv_v03 * y_der_x.powi(3) * t_337);
+            // ∂(energy_audit)/∂(der(x))
+            dgdy[(5, 2)] = t_127;
+            // ∂(energy)/∂(der(phi))
+            dgdy[(3, 3)] = t_168;
+            // ∂(power)/∂(der(phi))
+            dgdy[(4, 3)] = -0.1 * tau * t_111
+                + 0.5 * tau * (2.0 * t_101 - ::core::f64::consts::PI)
+                + d_36 * y_der_phi * t_365 * t_371;
+            // ∂(energy_audit)/∂(der(phi))
+            dgdy[(5, 3)] = t_168;
+            // ∂(energy_audit)/∂(W_supplied)
+            dgdy[(5, 4)] = -1.0;
+            // ∂(energy)/∂(M)
+            dgdp[(3, 0)] = t_549;
+            // ∂(energy_audit)/∂(M)
+            dgdp[(5, 0)] = t_549;
+            // ∂(energy)/∂(m)
+            dgdp[(3, 1)] = t_548 + t_556 + t_557 + t_558 + t_559 + t_550;
+            // ∂(energy_audit)/∂(m)
+            dgdp[(5, 1)] = t_548 - 0.005 * d_l2 + t_556 + t_557 + t_558 + t_559 + t_550
+                + d_19;
+            // ∂(rail_angle)/∂(l)
+            dgdp[(2, 2)] = -t_142 * t_406;
+            // ∂(energy)/∂(l)
+            dgdp[(3, 2)] = t_573 + t_575 + t_564 + t_566;
+            // ∂(energy_audit)/∂(l)
+            dgdp[(5, 2)] = d_20 + t_573 + t_575 + t_564 + t_566 + d_21 + d_22;
+            // ∂(energy)/∂(g)
+            dgdp[(3, 3)] = t_580;
+            // ∂(energy_audit)/∂(g)
+            dgdp[(5, 3)] = t_580 + d_14;
+            // ∂(energy)/∂(k)
+            dgdp[(3, 4)] = t_581;
+            // ∂(energy_audit)/∂(k)
+            dgdp[(5, 4)] = t_581 + d_23;
+            // ∂(spring_stretch)/∂(a)
+            dgdp[(1, 5)] = t_122 - y_x * d_inv_a * t_43;
+            // ∂(rail_angle)/∂(a)
+            dgdp[(2, 5)] = t_143;
+            // ∂(energy)/∂(a)
+            dgdp[(3, 5)] = t_159 + t_584 + t_585;
+            // ∂(energy_audit)/∂(a)
+            dgdp[(5, 5)] = t_159 + t_584 + t_585 + d_24 + d_25 + d_26;
+            // ∂(energy)/∂(kt)
+            dgdp[(3, 6)] = t_590;
+            // ∂(energy_audit)/∂(kt)
+            dgdp[(5, 6)] = t_590 - 0.5 * d_13;
+            // ∂(power)/∂(c)
+            dgdp[(4, 7)] = -0.5 * y_der_x
+                * (2.0 * y_der_x * t_64 + t_14 * d_inv_v0 * t_152);
+            // ∂(power)/∂(v0)
+            dgdp[(4, 8)] = -0.5 * y_der_x
+                * (d_30 * y_der_x.powi(4) * t_337 + d_29 * t_14 * t_152);
+            // ∂(power)/∂(tau)
+            dgdp[(4, 9)] = 0.1 * y_der_phi
+                * (10.0 * t_101 - t_111 - 5.0 * ::core::f64::consts::PI);
+            // ∂(power)/∂(w0)
+            dgdp[(4, 10)] = d_28 * t_28 * t_365 * t_371;
+            // ∂(power)/∂(F0)
+            dgdp[(4, 11)] = y_der_x * (t_81 - t_88);
+            // ∂(power)/∂(omega)
+            dgdp[(4, 12)] = y_der_x * F0 * t * t_80.cos();
+            // ∂(power)/∂(b)
+            dgdp[(4, 13)] = d_27 * y_x * y_der_x * t_317 * t_325;
+            // ∂(power)/∂(phi0)
+            dgdp[(4, 14)] = 0.1 * y_der_phi * tau * t_356;
         }
     }
 }

@@ -14,6 +14,11 @@ pub mod loops {
     pub const N_PARAMS: usize = 6;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 5;
+    /// The number of inputs.
+    pub const N_INPUTS: usize = 0;
+    /// The number of columns of the derivatives with respect to parameters and
+    /// inputs (`ParameterJacobian`): the parameters, then the inputs.
+    pub const N_PARAMETER_COLUMNS: usize = 6;
     /// The states, in the order of y: name, unit, differential or algebraic.
     pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
         ("x_1", "m", ::runtime::StateKind::Differential),
@@ -141,6 +146,8 @@ pub mod loops {
         ("F0", "N", 1.0, "drive amplitude at the free end"),
         ("w", "rad/s", 6.0, "drive frequency"),
     ];
+    /// The inputs, in declaration order: name, unit, description.
+    pub const INPUTS: &[(&str, &str, &str)] = &[];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 213;
     /// G's pattern in compressed sparse columns: the rows of column j are
@@ -196,7 +203,7 @@ pub mod loops {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
-        inputs: &[],
+        inputs: INPUTS,
         outputs: OUTPUTS,
         switches: &[],
     };
@@ -246,7 +253,7 @@ pub mod loops {
         /// The parameter-only subexpressions of the residual, the Jacobians and the
         /// outputs (the `d_…` of `update_derived`), computed once per parameter set
         /// rather than on every call.
-        derived: [f64; 6],
+        derived: [f64; 13],
     }
 
     impl Default for Model {
@@ -268,7 +275,10 @@ pub mod loops {
 
         /// The model with the given parameter values.
         pub fn with_params(params: Params) -> Model {
-            let mut model = Model { params, derived: [0.0; 6] };
+            let mut model = Model {
+                params,
+                derived: [0.0; 13],
+            };
             model.update_derived();
             model
         }
@@ -284,14 +294,36 @@ pub mod loops {
             let m = self.params.m;
             let k = self.params.k;
             let zeta = self.params.zeta;
-            let t_395 = (m * k).sqrt();
-            let d_0 = 2.0 * zeta * t_395;
-            let d_1 = zeta * t_395;
-            let d_2 = 4.0 * zeta * t_395;
-            let d_3 = -2.0 * zeta * t_395;
-            let d_4 = -zeta * t_395;
-            let d_5 = 6.0 * zeta * t_395;
-            self.derived = [d_0, d_1, d_2, d_3, d_4, d_5];
+            let t_394 = m * k;
+            let d_0 = t_394.sqrt();
+            let d_1 = 2.0 * zeta * d_0;
+            let d_2 = zeta * d_0;
+            let d_3 = 4.0 * zeta * d_0;
+            let d_4 = -2.0 * zeta * d_0;
+            let d_5 = -zeta * d_0;
+            let t_1788 = 1.0 / t_394.sqrt();
+            let d_6 = m * zeta * t_1788;
+            let d_7 = -m * zeta * t_1788;
+            let d_8 = k * zeta * t_1788;
+            let d_9 = -k * zeta * t_1788;
+            let d_10 = -4.0 * zeta * d_0;
+            let d_11 = -6.0 * zeta * d_0;
+            let d_12 = 6.0 * zeta * d_0;
+            self.derived = [
+                d_0,
+                d_1,
+                d_2,
+                d_3,
+                d_4,
+                d_5,
+                d_6,
+                d_7,
+                d_8,
+                d_9,
+                d_10,
+                d_11,
+                d_12,
+            ];
         }
     }
 
@@ -355,10 +387,10 @@ pub mod loops {
             let F0 = self.params.F0;
             let w = self.params.w;
             // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
             let d_1 = self.derived[1];
-            let d_3 = self.derived[3];
+            let d_2 = self.derived[2];
             let d_4 = self.derived[4];
+            let d_5 = self.derived[5];
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
@@ -381,31 +413,31 @@ pub mod loops {
             let t_533 = y_der_x_23 - y_der_x_24;
             let t_618 = (w * t).sin();
             let t_648 = t_181.powi(3);
-            let t_661 = d_1 * t_402;
+            let t_661 = d_2 * t_402;
             // equation of motion of x_1
             out[24] = m * yp_der_x_1 + y_x_1 * k + k * t_181 + t_648 * k3
-                + d_0 * y_der_x_1 + d_0 * t_402;
+                + d_1 * y_der_x_1 + d_1 * t_402;
             // equation of motion of x_2
-            out[25] = -k * t_181 - t_648 * k3 + d_3 * t_402 + m * yp_der_x_2 + k * t_192
-                + k3 * t_192.powi(3) + d_0 * t_407;
+            out[25] = -k * t_181 - t_648 * k3 + d_4 * t_402 + m * yp_der_x_2 + k * t_192
+                + k3 * t_192.powi(3) + d_1 * t_407;
             // equation of motion of x_24
-            out[47] = -F0 * t_618 - k * t_339 - k3 * t_339.powi(3) + d_3 * t_533
+            out[47] = -F0 * t_618 - k * t_339 - k3 * t_339.powi(3) + d_4 * t_533
                 + m * yp_der_x_24;
             // supplied work
             out[48] = {
                 let mut sum = -y_der_x_24 * F0 * t_618
-                    + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                    - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407);
+                    + 2.0 * y_der_x_1 * (d_2 * y_der_x_1 + t_661)
+                    - 2.0 * y_der_x_2 * (t_661 + d_5 * t_407);
                 for j in 25..46 {
                     let y_j = y[j];
                     let y_j_plus_1 = y[j + 1];
                     let y_j_plus_2 = y[j + 2];
                     sum
                         -= 2.0 * y_j_plus_1
-                            * (d_1 * (y_j - y_j_plus_1)
-                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                            * (d_2 * (y_j - y_j_plus_1)
+                                + d_5 * (y_j_plus_1 - y_j_plus_2));
                 }
-                sum += d_3 * y_der_x_24 * t_533;
+                sum += d_4 * y_der_x_24 * t_533;
                 sum += yp_W_supplied;
                 sum
             };
@@ -427,12 +459,18 @@ pub mod loops {
                 let t_192 = y_row_minus_25 - y_row_minus_24;
                 let t_199 = y_row_minus_24 - y_row_minus_23;
                 out[row] = -k * t_192 - k3 * t_192.powi(3)
-                    + d_3 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
-                    + k3 * t_199.powi(3) + d_0 * (y_row - y_row_plus_1);
+                    + d_4 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
+                    + k3 * t_199.powi(3) + d_1 * (y_row - y_row_plus_1);
             }
         }
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
+        }
+
+        fn parameter_jacobian(
+            &self,
+        ) -> ::core::option::Option<&dyn ::runtime::ParameterJacobian> {
             ::core::option::Option::Some(self)
         }
 
@@ -447,9 +485,9 @@ pub mod loops {
             let F0 = self.params.F0;
             let w = self.params.w;
             // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
             let d_1 = self.derived[1];
-            let d_4 = self.derived[4];
+            let d_2 = self.derived[2];
+            let d_5 = self.derived[5];
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
@@ -469,7 +507,7 @@ pub mod loops {
             let t_192 = y_x_2 - y_x_3;
             let t_194 = 0.5 * k * t_192.powi(2);
             let t_196 = 0.25 * k3 * t_192.powi(4);
-            let t_661 = d_1 * (y_der_x_1 - y_der_x_2);
+            let t_661 = d_2 * (y_der_x_1 - y_der_x_2);
             // output `tip` [m]: displacement of the last mass
             out[0] = y_x_24;
             // output `stretch` [m^2]: sum of the squared spring stretches
@@ -506,18 +544,18 @@ pub mod loops {
             // output `power` [W]: P = Σ Q·ṙ + Σ u·i − Σ ṙ·∂F/∂ṙ − ∂L/∂t, so that dE/dt = P
             out[3] = {
                 let mut sum = y_der_x_24 * F0 * (w * t).sin()
-                    - 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                    + 2.0 * y_der_x_2 * (t_661 + d_4 * (y_der_x_2 - y_der_x_3));
+                    - 2.0 * y_der_x_1 * (d_2 * y_der_x_1 + t_661)
+                    + 2.0 * y_der_x_2 * (t_661 + d_5 * (y_der_x_2 - y_der_x_3));
                 for j in 25..46 {
                     let y_j = y[j];
                     let y_j_plus_1 = y[j + 1];
                     let y_j_plus_2 = y[j + 2];
                     sum
                         += 2.0 * y_j_plus_1
-                            * (d_1 * (y_j - y_j_plus_1)
-                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                            * (d_2 * (y_j - y_j_plus_1)
+                                + d_5 * (y_j_plus_1 - y_j_plus_2));
                 }
-                sum += d_0 * y_der_x_24 * (y_der_x_23 - y_der_x_24);
+                sum += d_1 * y_der_x_24 * (y_der_x_23 - y_der_x_24);
                 sum
             };
             // output `energy_audit` [J]: E(t) − E(0) − ∫ P dt, zero along exact solutions
@@ -590,12 +628,12 @@ pub mod loops {
             let F0 = self.params.F0;
             let w = self.params.w;
             // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
             let d_1 = self.derived[1];
             let d_2 = self.derived[2];
             let d_3 = self.derived[3];
             let d_4 = self.derived[4];
             let d_5 = self.derived[5];
+            let d_12 = self.derived[12];
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
@@ -619,18 +657,18 @@ pub mod loops {
             let t_533 = y_der_x_23 - y_der_x_24;
             let t_618 = (w * t).sin();
             let t_648 = t_181.powi(3);
-            let t_659 = d_0 * t_402;
-            let t_661 = d_1 * t_402;
-            let t_682 = d_3 * t_402;
-            let t_684 = d_0 * t_407;
-            let t_1159 = d_3 * t_533;
+            let t_659 = d_1 * t_402;
+            let t_661 = d_2 * t_402;
+            let t_682 = d_4 * t_402;
+            let t_684 = d_1 * t_407;
+            let t_1159 = d_4 * t_533;
             let t_1163 = -F0 * t_618;
             let t_1447 = 3.0 * t_182 * k3;
             let t_1449 = 2.0 * k;
             let t_1455 = -k - 3.0 * t_182 * k3;
             // equation of motion of x_1
             out[24] = m * yp_der_x_1 + y_x_1 * k + k * t_181 + t_648 * k3
-                + d_0 * y_der_x_1 + t_659;
+                + d_1 * y_der_x_1 + t_659;
             // equation of motion of x_2
             out[25] = -k * t_181 - t_648 * k3 + t_682 + m * yp_der_x_2 + k * t_192
                 + k3 * t_192.powi(3) + t_684;
@@ -639,18 +677,18 @@ pub mod loops {
             // supplied work
             out[48] = {
                 let mut sum = -y_der_x_24 * F0 * t_618
-                    + 2.0 * y_der_x_1 * (d_1 * y_der_x_1 + t_661)
-                    - 2.0 * y_der_x_2 * (t_661 + d_4 * t_407);
+                    + 2.0 * y_der_x_1 * (d_2 * y_der_x_1 + t_661)
+                    - 2.0 * y_der_x_2 * (t_661 + d_5 * t_407);
                 for j in 25..46 {
                     let y_j = y[j];
                     let y_j_plus_1 = y[j + 1];
                     let y_j_plus_2 = y[j + 2];
                     sum
                         -= 2.0 * y_j_plus_1
-                            * (d_1 * (y_j - y_j_plus_1)
-                                + d_4 * (y_j_plus_1 - y_j_plus_2));
+                            * (d_2 * (y_j - y_j_plus_1)
+                                + d_5 * (y_j_plus_1 - y_j_plus_2));
                 }
-                sum += d_3 * y_der_x_24 * t_533;
+                sum += d_4 * y_der_x_24 * t_533;
                 sum += yp_W_supplied;
                 sum
             };
@@ -672,8 +710,8 @@ pub mod loops {
                 let t_192 = y_row_minus_25 - y_row_minus_24;
                 let t_199 = y_row_minus_24 - y_row_minus_23;
                 out[row] = -k * t_192 - k3 * t_192.powi(3)
-                    + d_3 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
-                    + k3 * t_199.powi(3) + d_0 * (y_row - y_row_plus_1);
+                    + d_4 * (y_row_minus_1 - y_row) + m * yp_row + k * t_199
+                    + k3 * t_199.powi(3) + d_1 * (y_row - y_row_plus_1);
             }
             // G(0, 0) = c_j·∂(kinematic equation of x_1)/∂x_1′
             values[0] = c_j;
@@ -690,14 +728,14 @@ pub mod loops {
             // G(0, 24) = ∂(kinematic equation of x_1)/∂der(x_1)
             values[94] = -1.0;
             // G(48, 24) = ∂(supplied work)/∂der(x_1)
-            values[97] = d_5 * y_der_x_1 + t_659 + d_3 * y_der_x_2;
+            values[97] = d_12 * y_der_x_1 + t_659 + d_4 * y_der_x_2;
             // G(48, 25) = ∂(supplied work)/∂der(x_2)
-            values[102] = d_3 * y_der_x_1 + t_682 + t_684 + d_2 * y_der_x_2
-                + d_3 * y_der_x_3;
+            values[102] = d_4 * y_der_x_1 + t_682 + t_684 + d_3 * y_der_x_2
+                + d_4 * y_der_x_3;
             // G(47, 47) = ∂(equation of motion of x_24)/∂der(x_24) + c_j·∂(equation of motion of x_24)/∂der(x_24)′
-            values[210] = d_0 + m * c_j;
+            values[210] = d_1 + m * c_j;
             // G(48, 47) = ∂(supplied work)/∂der(x_24)
-            values[211] = t_1163 + t_1159 + d_3 * y_der_x_23 + d_0 * y_der_x_24;
+            values[211] = t_1163 + t_1159 + d_4 * y_der_x_23 + d_1 * y_der_x_24;
             // G(48, 48) = c_j·∂(supplied work)/∂W_supplied′
             values[212] = c_j;
             // G(1, 1) = c_j·∂(kinematic equation of x_2)/∂x_2′ … G(23, 23) = c_j·∂(kinematic equation of x_24)/∂x_24′ (23 writes in a loop)
@@ -727,11 +765,11 @@ pub mod loops {
             }
             // G(24, 24) = ∂(equation of motion of x_1)/∂der(x_1) + c_j·∂(equation of motion of x_1)/∂der(x_1)′ … G(46, 46) = ∂(equation of motion of x_23)/∂der(x_23) + c_j·∂(equation of motion of x_23)/∂der(x_23)′ (23 writes in a loop)
             for i in 0..23 {
-                values[5 * i + 95] = d_2 + m * c_j;
+                values[5 * i + 95] = d_3 + m * c_j;
             }
             // G(25, 24) = ∂(equation of motion of x_2)/∂der(x_1) … G(47, 46) = ∂(equation of motion of x_24)/∂der(x_23) (23 writes in a loop)
             for i in 0..23 {
-                values[5 * i + 96] = d_3;
+                values[5 * i + 96] = d_4;
             }
             // G(1, 25) = ∂(kinematic equation of x_2)/∂der(x_2) … G(23, 47) = ∂(kinematic equation of x_24)/∂der(x_24) (23 writes in a loop)
             for i in 0..23 {
@@ -739,16 +777,16 @@ pub mod loops {
             }
             // G(24, 25) = ∂(equation of motion of x_1)/∂der(x_2) … G(46, 47) = ∂(equation of motion of x_23)/∂der(x_24) (23 writes in a loop)
             for i in 0..23 {
-                values[5 * i + 99] = d_3;
+                values[5 * i + 99] = d_4;
             }
             // G(48, 26) = ∂(supplied work)/∂der(x_3) … G(48, 46) = ∂(supplied work)/∂der(x_23) (21 writes in a loop)
             for col in 26..47 {
                 let y_col_minus_1 = y[col - 1];
                 let y_col = y[col];
                 let y_col_plus_1 = y[col + 1];
-                values[5 * col - 23] = d_3 * (y_col_minus_1 - y_col)
-                    + d_0 * (y_col - y_col_plus_1) + d_3 * y_col_minus_1 + d_2 * y_col
-                    + d_3 * y_col_plus_1;
+                values[5 * col - 23] = d_4 * (y_col_minus_1 - y_col)
+                    + d_1 * (y_col - y_col_plus_1) + d_4 * y_col_minus_1 + d_3 * y_col
+                    + d_4 * y_col_plus_1;
             }
         }
 
@@ -775,10 +813,10 @@ pub mod loops {
             let F0 = self.params.F0;
             let w = self.params.w;
             // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
-            let d_2 = self.derived[2];
+            let d_1 = self.derived[1];
             let d_3 = self.derived[3];
-            let d_5 = self.derived[5];
+            let d_4 = self.derived[4];
+            let d_12 = self.derived[12];
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
@@ -807,15 +845,15 @@ pub mod loops {
             // (0, 24) = ∂(kinematic equation of x_1)/∂der(x_1)
             dfdy[94] = -1.0;
             // (48, 24) = ∂(supplied work)/∂der(x_1)
-            dfdy[97] = d_5 * y_der_x_1 + d_0 * t_402 + d_3 * y_der_x_2;
+            dfdy[97] = d_12 * y_der_x_1 + d_1 * t_402 + d_4 * y_der_x_2;
             // (48, 25) = ∂(supplied work)/∂der(x_2)
-            dfdy[102] = d_3 * y_der_x_1 + d_3 * t_402 + d_0 * (y_der_x_2 - y_der_x_3)
-                + d_2 * y_der_x_2 + d_3 * y_der_x_3;
+            dfdy[102] = d_4 * y_der_x_1 + d_4 * t_402 + d_1 * (y_der_x_2 - y_der_x_3)
+                + d_3 * y_der_x_2 + d_4 * y_der_x_3;
             // (47, 47) = ∂(equation of motion of x_24)/∂der(x_24)
-            dfdy[210] = d_0;
+            dfdy[210] = d_1;
             // (48, 47) = ∂(supplied work)/∂der(x_24)
-            dfdy[211] = -F0 * (w * t).sin() + d_3 * (y_der_x_23 - y_der_x_24)
-                + d_3 * y_der_x_23 + d_0 * y_der_x_24;
+            dfdy[211] = -F0 * (w * t).sin() + d_4 * (y_der_x_23 - y_der_x_24)
+                + d_4 * y_der_x_23 + d_1 * y_der_x_24;
             // (26, 1) = ∂(equation of motion of x_3)/∂x_2 … (47, 22) = ∂(equation of motion of x_24)/∂x_23 (22 writes in a loop)
             for col in 1..23 {
                 let y_col = y[col];
@@ -838,11 +876,11 @@ pub mod loops {
             }
             // (24, 24) = ∂(equation of motion of x_1)/∂der(x_1) … (46, 46) = ∂(equation of motion of x_23)/∂der(x_23) (23 writes in a loop)
             for i in 0..23 {
-                dfdy[5 * i + 95] = d_2;
+                dfdy[5 * i + 95] = d_3;
             }
             // (25, 24) = ∂(equation of motion of x_2)/∂der(x_1) … (47, 46) = ∂(equation of motion of x_24)/∂der(x_23) (23 writes in a loop)
             for i in 0..23 {
-                dfdy[5 * i + 96] = d_3;
+                dfdy[5 * i + 96] = d_4;
             }
             // (1, 25) = ∂(kinematic equation of x_2)/∂der(x_2) … (23, 47) = ∂(kinematic equation of x_24)/∂der(x_24) (23 writes in a loop)
             for i in 0..23 {
@@ -850,16 +888,16 @@ pub mod loops {
             }
             // (24, 25) = ∂(equation of motion of x_1)/∂der(x_2) … (46, 47) = ∂(equation of motion of x_23)/∂der(x_24) (23 writes in a loop)
             for i in 0..23 {
-                dfdy[5 * i + 99] = d_3;
+                dfdy[5 * i + 99] = d_4;
             }
             // (48, 26) = ∂(supplied work)/∂der(x_3) … (48, 46) = ∂(supplied work)/∂der(x_23) (21 writes in a loop)
             for col in 26..47 {
                 let y_col_minus_1 = y[col - 1];
                 let y_col = y[col];
                 let y_col_plus_1 = y[col + 1];
-                dfdy[5 * col - 23] = d_3 * (y_col_minus_1 - y_col)
-                    + d_0 * (y_col - y_col_plus_1) + d_3 * y_col_minus_1 + d_2 * y_col
-                    + d_3 * y_col_plus_1;
+                dfdy[5 * col - 23] = d_4 * (y_col_minus_1 - y_col)
+                    + d_1 * (y_col - y_col_plus_1) + d_4 * y_col_minus_1 + d_3 * y_col
+                    + d_4 * y_col_plus_1;
             }
             // (0, 0) = ∂(kinematic equation of x_1)/∂x_1′
             dfdyp[0] = 1.0;
@@ -877,6 +915,843 @@ pub mod loops {
 
         fn low_rank(&self) -> ::core::option::Option<&dyn ::runtime::LowRankJacobian> {
             ::core::option::Option::Some(self)
+        }
+    }
+
+    impl ::runtime::ParameterJacobian for Model {
+        fn residual_parameter_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dfdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdp.nrows() != N_STATES
+                || dfdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dfdp.fill(f64::NAN);
+                return;
+            }
+            dfdp.fill(0.0);
+            let F0 = self.params.F0;
+            let w = self.params.w;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_6 = self.derived[6];
+            let d_7 = self.derived[7];
+            let d_8 = self.derived[8];
+            let d_9 = self.derived[9];
+            let y_x_1 = y[0];
+            let y_x_2 = y[1];
+            let y_x_23 = y[22];
+            let y_x_24 = y[23];
+            let y_der_x_1 = y[24];
+            let yp_der_x_1 = yp[24];
+            let y_der_x_2 = y[25];
+            let y_der_x_3 = y[26];
+            let y_der_x_23 = y[46];
+            let y_der_x_24 = y[47];
+            let yp_der_x_24 = yp[47];
+            let t_180 = -y_x_2;
+            let t_402 = y_der_x_1 - y_der_x_2;
+            let t_407 = y_der_x_2 - y_der_x_3;
+            let t_533 = y_der_x_23 - y_der_x_24;
+            let t_617 = w * t;
+            let t_618 = t_617.sin();
+            let t_1790 = d_8 * y_der_x_1;
+            let t_1791 = d_8 * t_402;
+            let t_1794 = d_6 * y_der_x_1;
+            let t_1795 = d_6 * t_402;
+            let t_1800 = d_0 * t_402;
+            let t_2118 = t_617.cos();
+            // ∂(equation of motion of x_1)/∂(m)
+            dfdp[(24, 0)] = yp_der_x_1 + t_1790 + t_1791;
+            // ∂(equation of motion of x_24)/∂(m)
+            dfdp[(47, 0)] = yp_der_x_24 + d_9 * t_533;
+            // ∂(supplied work)/∂(m)
+            dfdp[(48, 0)] = {
+                let mut sum = y_der_x_1 * (t_1790 + t_1791)
+                    - y_der_x_2 * (t_1791 + d_9 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        -= y_j_plus_1
+                            * (d_8 * (y_j - y_j_plus_1)
+                                + d_9 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_9 * y_der_x_24 * t_533;
+                sum
+            };
+            // ∂(equation of motion of x_1)/∂(k)
+            dfdp[(24, 1)] = 2.0 * y_x_1 + t_180 + t_1794 + t_1795;
+            // ∂(equation of motion of x_24)/∂(k)
+            dfdp[(47, 1)] = -y_x_23 + y_x_24 + d_7 * t_533;
+            // ∂(supplied work)/∂(k)
+            dfdp[(48, 1)] = {
+                let mut sum = y_der_x_1 * (t_1794 + t_1795)
+                    - y_der_x_2 * (t_1795 + d_7 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        -= y_j_plus_1
+                            * (d_6 * (y_j - y_j_plus_1)
+                                + d_7 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_7 * y_der_x_24 * t_533;
+                sum
+            };
+            // ∂(equation of motion of x_1)/∂(k3)
+            dfdp[(24, 2)] = (y_x_1 + t_180).powi(3);
+            // ∂(equation of motion of x_24)/∂(k3)
+            dfdp[(47, 2)] = -(y_x_23 - y_x_24).powi(3);
+            // ∂(equation of motion of x_1)/∂(zeta)
+            dfdp[(24, 3)] = 2.0 * y_der_x_1 * d_0 + 2.0 * d_0 * t_402;
+            // ∂(equation of motion of x_24)/∂(zeta)
+            dfdp[(47, 3)] = -2.0 * d_0 * t_533;
+            // ∂(supplied work)/∂(zeta)
+            dfdp[(48, 3)] = {
+                let mut sum = 2.0 * y_der_x_1 * (y_der_x_1 * d_0 + t_1800)
+                    - 2.0 * y_der_x_2 * (t_1800 - d_0 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        -= 2.0 * y_j_plus_1
+                            * (d_0 * (y_j - y_j_plus_1)
+                                - d_0 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum -= 2.0 * y_der_x_24 * d_0 * t_533;
+                sum
+            };
+            // ∂(equation of motion of x_24)/∂(F0)
+            dfdp[(47, 4)] = -t_618;
+            // ∂(supplied work)/∂(F0)
+            dfdp[(48, 4)] = -y_der_x_24 * t_618;
+            // ∂(equation of motion of x_24)/∂(w)
+            dfdp[(47, 5)] = -F0 * t * t_2118;
+            // ∂(supplied work)/∂(w)
+            dfdp[(48, 5)] = -y_der_x_24 * F0 * t * t_2118;
+            // ∂(equation of motion of x_2)/∂(m) … ∂(equation of motion of x_23)/∂(m) (22 writes in a loop)
+            for row in 25..47 {
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                let yp_row = yp[row];
+                dfdp[((row) % 49, (row) / 49)] = yp_row + d_9 * (y_row_minus_1 - y_row)
+                    + d_8 * (y_row - y_row_plus_1);
+            }
+            // ∂(equation of motion of x_2)/∂(k) … ∂(equation of motion of x_23)/∂(k) (22 writes in a loop)
+            for row in 25..47 {
+                let y_row_minus_25 = y[row - 25];
+                let y_row_minus_24 = y[row - 24];
+                let y_row_minus_23 = y[row - 23];
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                dfdp[((row + 49) % 49, (row + 49) / 49)] = -y_row_minus_25
+                    + 2.0 * y_row_minus_24 - y_row_minus_23
+                    + d_7 * (y_row_minus_1 - y_row) + d_6 * (y_row - y_row_plus_1);
+            }
+            // ∂(equation of motion of x_2)/∂(k3) … ∂(equation of motion of x_23)/∂(k3) (22 writes in a loop)
+            for row in 25..47 {
+                let y_row_minus_25 = y[row - 25];
+                let y_row_minus_24 = y[row - 24];
+                let y_row_minus_23 = y[row - 23];
+                dfdp[((row + 98) % 49, (row + 98) / 49)] = -(y_row_minus_25
+                    - y_row_minus_24)
+                    .powi(3) + (y_row_minus_24 - y_row_minus_23).powi(3);
+            }
+            // ∂(equation of motion of x_2)/∂(zeta) … ∂(equation of motion of x_23)/∂(zeta) (22 writes in a loop)
+            for row in 25..47 {
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                dfdp[((row + 147) % 49, (row + 147) / 49)] = -2.0 * d_0
+                    * (y_row_minus_1 - y_row) + 2.0 * d_0 * (y_row - y_row_plus_1);
+            }
+        }
+
+        fn initial_state_derivatives(
+            &self,
+            t0: f64,
+            mut dy0dp: ::faer::MatMut<'_, f64>,
+        ) {
+            let _ = t0;
+            if dy0dp.nrows() != N_STATES || dy0dp.ncols() != N_PARAMETER_COLUMNS {
+                dy0dp.fill(f64::NAN);
+                return;
+            }
+            dy0dp.fill(0.0);
+        }
+
+        fn output_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dgdy: ::faer::MatMut<'_, f64>,
+            mut dgdyp: ::faer::MatMut<'_, f64>,
+            mut dgdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dgdy.nrows() != N_OUTPUTS
+                || dgdy.ncols() != N_STATES || dgdyp.nrows() != N_OUTPUTS
+                || dgdyp.ncols() != N_STATES || dgdp.nrows() != N_OUTPUTS
+                || dgdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dgdy.fill(f64::NAN);
+                dgdyp.fill(f64::NAN);
+                dgdp.fill(f64::NAN);
+                return;
+            }
+            dgdy.fill(0.0);
+            dgdyp.fill(0.0);
+            dgdp.fill(0.0);
+            let m = self.params.m;
+            let k = self.params.k;
+            let k3 = self.params.k3;
+            let F0 = self.params.F0;
+            let w = self.params.w;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_1 = self.derived[1];
+            let d_4 = self.derived[4];
+            let d_6 = self.derived[6];
+            let d_7 = self.derived[7];
+            let d_8 = self.derived[8];
+            let d_9 = self.derived[9];
+            let d_10 = self.derived[10];
+            let d_11 = self.derived[11];
+            let y_x_1 = y[0];
+            let y_x_2 = y[1];
+            let y_x_3 = y[2];
+            let y_x_4 = y[3];
+            let y_x_5 = y[4];
+            let y_x_6 = y[5];
+            let y_x_7 = y[6];
+            let y_x_8 = y[7];
+            let y_x_9 = y[8];
+            let y_x_10 = y[9];
+            let y_x_11 = y[10];
+            let y_x_12 = y[11];
+            let y_x_13 = y[12];
+            let y_x_14 = y[13];
+            let y_x_15 = y[14];
+            let y_x_16 = y[15];
+            let y_x_17 = y[16];
+            let y_x_18 = y[17];
+            let y_x_19 = y[18];
+            let y_x_20 = y[19];
+            let y_x_21 = y[20];
+            let y_x_22 = y[21];
+            let y_x_23 = y[22];
+            let y_x_24 = y[23];
+            let y_der_x_1 = y[24];
+            let y_der_x_2 = y[25];
+            let y_der_x_3 = y[26];
+            let y_der_x_4 = y[27];
+            let y_der_x_5 = y[28];
+            let y_der_x_6 = y[29];
+            let y_der_x_7 = y[30];
+            let y_der_x_8 = y[31];
+            let y_der_x_9 = y[32];
+            let y_der_x_10 = y[33];
+            let y_der_x_11 = y[34];
+            let y_der_x_12 = y[35];
+            let y_der_x_13 = y[36];
+            let y_der_x_14 = y[37];
+            let y_der_x_15 = y[38];
+            let y_der_x_16 = y[39];
+            let y_der_x_17 = y[40];
+            let y_der_x_18 = y[41];
+            let y_der_x_19 = y[42];
+            let y_der_x_20 = y[43];
+            let y_der_x_21 = y[44];
+            let y_der_x_22 = y[45];
+            let y_der_x_23 = y[46];
+            let y_der_x_24 = y[47];
+            let t_181 = y_x_1 - y_x_2;
+            let t_192 = y_x_2 - y_x_3;
+            let t_199 = y_x_3 - y_x_4;
+            let t_206 = y_x_4 - y_x_5;
+            let t_213 = y_x_5 - y_x_6;
+            let t_220 = y_x_6 - y_x_7;
+            let t_227 = y_x_7 - y_x_8;
+            let t_234 = y_x_8 - y_x_9;
+            let t_241 = y_x_9 - y_x_10;
+            let t_248 = y_x_10 - y_x_11;
+            let t_255 = y_x_11 - y_x_12;
+            let t_262 = y_x_12 - y_x_13;
+            let t_269 = y_x_13 - y_x_14;
+            let t_276 = y_x_14 - y_x_15;
+            let t_283 = y_x_15 - y_x_16;
+            let t_290 = y_x_16 - y_x_17;
+            let t_297 = y_x_17 - y_x_18;
+            let t_304 = y_x_18 - y_x_19;
+            let t_311 = y_x_19 - y_x_20;
+            let t_318 = y_x_20 - y_x_21;
+            let t_325 = y_x_21 - y_x_22;
+            let t_332 = y_x_22 - y_x_23;
+            let t_339 = y_x_23 - y_x_24;
+            let t_402 = y_der_x_1 - y_der_x_2;
+            let t_407 = y_der_x_2 - y_der_x_3;
+            let t_413 = y_der_x_3 - y_der_x_4;
+            let t_419 = y_der_x_4 - y_der_x_5;
+            let t_425 = y_der_x_5 - y_der_x_6;
+            let t_431 = y_der_x_6 - y_der_x_7;
+            let t_437 = y_der_x_7 - y_der_x_8;
+            let t_443 = y_der_x_8 - y_der_x_9;
+            let t_449 = y_der_x_9 - y_der_x_10;
+            let t_455 = y_der_x_10 - y_der_x_11;
+            let t_461 = y_der_x_11 - y_der_x_12;
+            let t_467 = y_der_x_12 - y_der_x_13;
+            let t_473 = y_der_x_13 - y_der_x_14;
+            let t_479 = y_der_x_14 - y_der_x_15;
+            let t_485 = y_der_x_15 - y_der_x_16;
+            let t_491 = y_der_x_16 - y_der_x_17;
+            let t_497 = y_der_x_17 - y_der_x_18;
+            let t_503 = y_der_x_18 - y_der_x_19;
+            let t_509 = y_der_x_19 - y_der_x_20;
+            let t_515 = y_der_x_20 - y_der_x_21;
+            let t_521 = y_der_x_21 - y_der_x_22;
+            let t_527 = y_der_x_22 - y_der_x_23;
+            let t_533 = y_der_x_23 - y_der_x_24;
+            let t_617 = w * t;
+            let t_618 = t_617.sin();
+            let t_643 = m * y_der_x_1;
+            let t_648 = t_181.powi(3);
+            let t_663 = y_x_1 * k + k * t_181 + t_648 * k3;
+            let t_667 = m * y_der_x_2;
+            let t_674 = t_192.powi(3);
+            let t_691 = m * y_der_x_3;
+            let t_696 = t_199.powi(3);
+            let t_713 = m * y_der_x_4;
+            let t_718 = t_206.powi(3);
+            let t_735 = m * y_der_x_5;
+            let t_740 = t_213.powi(3);
+            let t_757 = m * y_der_x_6;
+            let t_762 = t_220.powi(3);
+            let t_779 = m * y_der_x_7;
+            let t_784 = t_227.powi(3);
+            let t_801 = m * y_der_x_8;
+            let t_806 = t_234.powi(3);
+            let t_823 = m * y_der_x_9;
+            let t_828 = t_241.powi(3);
+            let t_845 = m * y_der_x_10;
+            let t_850 = t_248.powi(3);
+            let t_867 = m * y_der_x_11;
+            let t_872 = t_255.powi(3);
+            let t_889 = m * y_der_x_12;
+            let t_894 = t_262.powi(3);
+            let t_911 = m * y_der_x_13;
+            let t_916 = t_269.powi(3);
+            let t_933 = m * y_der_x_14;
+            let t_938 = t_276.powi(3);
+            let t_955 = m * y_der_x_15;
+            let t_960 = t_283.powi(3);
+            let t_977 = m * y_der_x_16;
+            let t_982 = t_290.powi(3);
+            let t_999 = m * y_der_x_17;
+            let t_1004 = t_297.powi(3);
+            let t_1021 = m * y_der_x_18;
+            let t_1026 = t_304.powi(3);
+            let t_1043 = m * y_der_x_19;
+            let t_1048 = t_311.powi(3);
+            let t_1065 = m * y_der_x_20;
+            let t_1070 = t_318.powi(3);
+            let t_1087 = m * y_der_x_21;
+            let t_1092 = t_325.powi(3);
+            let t_1109 = m * y_der_x_22;
+            let t_1114 = t_332.powi(3);
+            let t_1131 = m * y_der_x_23;
+            let t_1136 = t_339.powi(3);
+            let t_1153 = m * y_der_x_24;
+            let t_1456 = -k * t_181 - t_648 * k3 + k * t_192 + k3 * t_674;
+            let t_1464 = -k * t_192 - k3 * t_674 + k * t_199 + k3 * t_696;
+            let t_1472 = -k * t_199 - k3 * t_696 + k * t_206 + k3 * t_718;
+            let t_1480 = -k * t_206 - k3 * t_718 + k * t_213 + k3 * t_740;
+            let t_1488 = -k * t_213 - k3 * t_740 + k * t_220 + k3 * t_762;
+            let t_1496 = -k * t_220 - k3 * t_762 + k * t_227 + k3 * t_784;
+            let t_1504 = -k * t_227 - k3 * t_784 + k * t_234 + k3 * t_806;
+            let t_1512 = -k * t_234 - k3 * t_806 + k * t_241 + k3 * t_828;
+            let t_1520 = -k * t_241 - k3 * t_828 + k * t_248 + k3 * t_850;
+            let t_1528 = -k * t_248 - k3 * t_850 + k * t_255 + k3 * t_872;
+            let t_1536 = -k * t_255 - k3 * t_872 + k * t_262 + k3 * t_894;
+            let t_1544 = -k * t_262 - k3 * t_894 + k * t_269 + k3 * t_916;
+            let t_1552 = -k * t_269 - k3 * t_916 + k * t_276 + k3 * t_938;
+            let t_1560 = -k * t_276 - k3 * t_938 + k * t_283 + k3 * t_960;
+            let t_1568 = -k * t_283 - k3 * t_960 + k * t_290 + k3 * t_982;
+            let t_1576 = -k * t_290 - k3 * t_982 + k * t_297 + k3 * t_1004;
+            let t_1584 = -k * t_297 - k3 * t_1004 + k * t_304 + k3 * t_1026;
+            let t_1592 = -k * t_304 - k3 * t_1026 + k * t_311 + k3 * t_1048;
+            let t_1600 = -k * t_311 - k3 * t_1048 + k * t_318 + k3 * t_1070;
+            let t_1608 = -k * t_318 - k3 * t_1070 + k * t_325 + k3 * t_1092;
+            let t_1616 = -k * t_325 - k3 * t_1092 + k * t_332 + k3 * t_1114;
+            let t_1624 = -k * t_332 - k3 * t_1114 + k * t_339 + k3 * t_1136;
+            let t_1632 = -k * t_339 - k3 * t_1136;
+            let t_1791 = d_8 * t_402;
+            let t_1795 = d_6 * t_402;
+            let t_1800 = d_0 * t_402;
+            let t_2498 = 0.5 * y_der_x_1.powi(2);
+            let t_2547 = {
+                let mut sum = 0.5 * y_x_1.powi(2) + 0.5 * t_181.powi(2);
+                for j in 1..23 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    sum += 0.5 * (y_j - y_j_plus_1).powi(2);
+                }
+                sum
+            };
+            let t_2571 = {
+                let mut sum = 0.25 * t_181.powi(4);
+                for j in 1..23 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    sum += 0.25 * (y_j - y_j_plus_1).powi(4);
+                }
+                sum
+            };
+            let t_2602 = -2.0 * y_x_2;
+            let t_2606 = -2.0 * y_x_3;
+            let t_2609 = -2.0 * y_x_4;
+            let t_2612 = -2.0 * y_x_5;
+            let t_2615 = -2.0 * y_x_6;
+            let t_2618 = -2.0 * y_x_7;
+            let t_2621 = -2.0 * y_x_8;
+            let t_2624 = -2.0 * y_x_9;
+            let t_2627 = -2.0 * y_x_10;
+            let t_2630 = -2.0 * y_x_11;
+            let t_2633 = -2.0 * y_x_12;
+            let t_2636 = -2.0 * y_x_13;
+            let t_2639 = -2.0 * y_x_14;
+            let t_2642 = -2.0 * y_x_15;
+            let t_2645 = -2.0 * y_x_16;
+            let t_2648 = -2.0 * y_x_17;
+            let t_2651 = -2.0 * y_x_18;
+            let t_2654 = -2.0 * y_x_19;
+            let t_2657 = -2.0 * y_x_20;
+            let t_2660 = -2.0 * y_x_21;
+            let t_2663 = -2.0 * y_x_22;
+            let t_2666 = -2.0 * y_x_23;
+            let t_2678 = d_1 * y_der_x_2;
+            let t_2683 = d_1 * y_der_x_3;
+            let t_2688 = d_1 * y_der_x_4;
+            let t_2693 = d_1 * y_der_x_5;
+            let t_2698 = d_1 * y_der_x_6;
+            let t_2703 = d_1 * y_der_x_7;
+            let t_2708 = d_1 * y_der_x_8;
+            let t_2713 = d_1 * y_der_x_9;
+            let t_2718 = d_1 * y_der_x_10;
+            let t_2723 = d_1 * y_der_x_11;
+            let t_2728 = d_1 * y_der_x_12;
+            let t_2733 = d_1 * y_der_x_13;
+            let t_2738 = d_1 * y_der_x_14;
+            let t_2743 = d_1 * y_der_x_15;
+            let t_2748 = d_1 * y_der_x_16;
+            let t_2753 = d_1 * y_der_x_17;
+            let t_2758 = d_1 * y_der_x_18;
+            let t_2763 = d_1 * y_der_x_19;
+            let t_2768 = d_1 * y_der_x_20;
+            let t_2773 = d_1 * y_der_x_21;
+            let t_2778 = d_1 * y_der_x_22;
+            let t_2783 = d_1 * y_der_x_23;
+            // ∂(stretch)/∂(x_1)
+            dgdy[(1, 0)] = 2.0 * y_x_1 + t_2602;
+            // ∂(energy)/∂(x_1)
+            dgdy[(2, 0)] = t_663;
+            // ∂(energy_audit)/∂(x_1)
+            dgdy[(4, 0)] = t_663;
+            // ∂(stretch)/∂(x_2)
+            dgdy[(1, 1)] = -2.0 * y_x_1 + 4.0 * y_x_2 + t_2606;
+            // ∂(energy)/∂(x_2)
+            dgdy[(2, 1)] = t_1456;
+            // ∂(energy_audit)/∂(x_2)
+            dgdy[(4, 1)] = t_1456;
+            // ∂(stretch)/∂(x_3)
+            dgdy[(1, 2)] = t_2602 + 4.0 * y_x_3 + t_2609;
+            // ∂(energy)/∂(x_3)
+            dgdy[(2, 2)] = t_1464;
+            // ∂(energy_audit)/∂(x_3)
+            dgdy[(4, 2)] = t_1464;
+            // ∂(stretch)/∂(x_4)
+            dgdy[(1, 3)] = t_2606 + 4.0 * y_x_4 + t_2612;
+            // ∂(energy)/∂(x_4)
+            dgdy[(2, 3)] = t_1472;
+            // ∂(energy_audit)/∂(x_4)
+            dgdy[(4, 3)] = t_1472;
+            // ∂(stretch)/∂(x_5)
+            dgdy[(1, 4)] = t_2609 + 4.0 * y_x_5 + t_2615;
+            // ∂(energy)/∂(x_5)
+            dgdy[(2, 4)] = t_1480;
+            // ∂(energy_audit)/∂(x_5)
+            dgdy[(4, 4)] = t_1480;
+            // ∂(stretch)/∂(x_6)
+            dgdy[(1, 5)] = t_2612 + 4.0 * y_x_6 + t_2618;
+            // ∂(energy)/∂(x_6)
+            dgdy[(2, 5)] = t_1488;
+            // ∂(energy_audit)/∂(x_6)
+            dgdy[(4, 5)] = t_1488;
+            // ∂(stretch)/∂(x_7)
+            dgdy[(1, 6)] = t_2615 + 4.0 * y_x_7 + t_2621;
+            // ∂(energy)/∂(x_7)
+            dgdy[(2, 6)] = t_1496;
+            // ∂(energy_audit)/∂(x_7)
+            dgdy[(4, 6)] = t_1496;
+            // ∂(stretch)/∂(x_8)
+            dgdy[(1, 7)] = t_2618 + 4.0 * y_x_8 + t_2624;
+            // ∂(energy)/∂(x_8)
+            dgdy[(2, 7)] = t_1504;
+            // ∂(energy_audit)/∂(x_8)
+            dgdy[(4, 7)] = t_1504;
+            // ∂(stretch)/∂(x_9)
+            dgdy[(1, 8)] = t_2621 + 4.0 * y_x_9 + t_2627;
+            // ∂(energy)/∂(x_9)
+            dgdy[(2, 8)] = t_1512;
+            // ∂(energy_audit)/∂(x_9)
+            dgdy[(4, 8)] = t_1512;
+            // ∂(stretch)/∂(x_10)
+            dgdy[(1, 9)] = t_2624 + 4.0 * y_x_10 + t_2630;
+            // ∂(energy)/∂(x_10)
+            dgdy[(2, 9)] = t_1520;
+            // ∂(energy_audit)/∂(x_10)
+            dgdy[(4, 9)] = t_1520;
+            // ∂(stretch)/∂(x_11)
+            dgdy[(1, 10)] = t_2627 + 4.0 * y_x_11 + t_2633;
+            // ∂(energy)/∂(x_11)
+            dgdy[(2, 10)] = t_1528;
+            // ∂(energy_audit)/∂(x_11)
+            dgdy[(4, 10)] = t_1528;
+            // ∂(stretch)/∂(x_12)
+            dgdy[(1, 11)] = t_2630 + 4.0 * y_x_12 + t_2636;
+            // ∂(energy)/∂(x_12)
+            dgdy[(2, 11)] = t_1536;
+            // ∂(energy_audit)/∂(x_12)
+            dgdy[(4, 11)] = t_1536;
+            // ∂(stretch)/∂(x_13)
+            dgdy[(1, 12)] = t_2633 + 4.0 * y_x_13 + t_2639;
+            // ∂(energy)/∂(x_13)
+            dgdy[(2, 12)] = t_1544;
+            // ∂(energy_audit)/∂(x_13)
+            dgdy[(4, 12)] = t_1544;
+            // ∂(stretch)/∂(x_14)
+            dgdy[(1, 13)] = t_2636 + 4.0 * y_x_14 + t_2642;
+            // ∂(energy)/∂(x_14)
+            dgdy[(2, 13)] = t_1552;
+            // ∂(energy_audit)/∂(x_14)
+            dgdy[(4, 13)] = t_1552;
+            // ∂(stretch)/∂(x_15)
+            dgdy[(1, 14)] = t_2639 + 4.0 * y_x_15 + t_2645;
+            // ∂(energy)/∂(x_15)
+            dgdy[(2, 14)] = t_1560;
+            // ∂(energy_audit)/∂(x_15)
+            dgdy[(4, 14)] = t_1560;
+            // ∂(stretch)/∂(x_16)
+            dgdy[(1, 15)] = t_2642 + 4.0 * y_x_16 + t_2648;
+            // ∂(energy)/∂(x_16)
+            dgdy[(2, 15)] = t_1568;
+            // ∂(energy_audit)/∂(x_16)
+            dgdy[(4, 15)] = t_1568;
+            // ∂(stretch)/∂(x_17)
+            dgdy[(1, 16)] = t_2645 + 4.0 * y_x_17 + t_2651;
+            // ∂(energy)/∂(x_17)
+            dgdy[(2, 16)] = t_1576;
+            // ∂(energy_audit)/∂(x_17)
+            dgdy[(4, 16)] = t_1576;
+            // ∂(stretch)/∂(x_18)
+            dgdy[(1, 17)] = t_2648 + 4.0 * y_x_18 + t_2654;
+            // ∂(energy)/∂(x_18)
+            dgdy[(2, 17)] = t_1584;
+            // ∂(energy_audit)/∂(x_18)
+            dgdy[(4, 17)] = t_1584;
+            // ∂(stretch)/∂(x_19)
+            dgdy[(1, 18)] = t_2651 + 4.0 * y_x_19 + t_2657;
+            // ∂(energy)/∂(x_19)
+            dgdy[(2, 18)] = t_1592;
+            // ∂(energy_audit)/∂(x_19)
+            dgdy[(4, 18)] = t_1592;
+            // ∂(stretch)/∂(x_20)
+            dgdy[(1, 19)] = t_2654 + 4.0 * y_x_20 + t_2660;
+            // ∂(energy)/∂(x_20)
+            dgdy[(2, 19)] = t_1600;
+            // ∂(energy_audit)/∂(x_20)
+            dgdy[(4, 19)] = t_1600;
+            // ∂(stretch)/∂(x_21)
+            dgdy[(1, 20)] = t_2657 + 4.0 * y_x_21 + t_2663;
+            // ∂(energy)/∂(x_21)
+            dgdy[(2, 20)] = t_1608;
+            // ∂(energy_audit)/∂(x_21)
+            dgdy[(4, 20)] = t_1608;
+            // ∂(stretch)/∂(x_22)
+            dgdy[(1, 21)] = t_2660 + 4.0 * y_x_22 + t_2666;
+            // ∂(energy)/∂(x_22)
+            dgdy[(2, 21)] = t_1616;
+            // ∂(energy_audit)/∂(x_22)
+            dgdy[(4, 21)] = t_1616;
+            // ∂(stretch)/∂(x_23)
+            dgdy[(1, 22)] = t_2663 + 4.0 * y_x_23 - 2.0 * y_x_24;
+            // ∂(energy)/∂(x_23)
+            dgdy[(2, 22)] = t_1624;
+            // ∂(energy_audit)/∂(x_23)
+            dgdy[(4, 22)] = t_1624;
+            // ∂(tip)/∂(x_24)
+            dgdy[(0, 23)] = 1.0;
+            // ∂(stretch)/∂(x_24)
+            dgdy[(1, 23)] = t_2666 + 2.0 * y_x_24;
+            // ∂(energy)/∂(x_24)
+            dgdy[(2, 23)] = t_1632;
+            // ∂(energy_audit)/∂(x_24)
+            dgdy[(4, 23)] = t_1632;
+            // ∂(energy)/∂(der(x_1))
+            dgdy[(2, 24)] = t_643;
+            // ∂(power)/∂(der(x_1))
+            dgdy[(3, 24)] = d_11 * y_der_x_1 + d_4 * t_402 + t_2678;
+            // ∂(energy_audit)/∂(der(x_1))
+            dgdy[(4, 24)] = t_643;
+            // ∂(energy)/∂(der(x_2))
+            dgdy[(2, 25)] = t_667;
+            // ∂(power)/∂(der(x_2))
+            dgdy[(3, 25)] = d_1 * y_der_x_1 + d_1 * t_402 + d_4 * t_407
+                + d_10 * y_der_x_2 + t_2683;
+            // ∂(energy_audit)/∂(der(x_2))
+            dgdy[(4, 25)] = t_667;
+            // ∂(energy)/∂(der(x_3))
+            dgdy[(2, 26)] = t_691;
+            // ∂(power)/∂(der(x_3))
+            dgdy[(3, 26)] = d_1 * t_407 + d_4 * t_413 + t_2678 + d_10 * y_der_x_3
+                + t_2688;
+            // ∂(energy_audit)/∂(der(x_3))
+            dgdy[(4, 26)] = t_691;
+            // ∂(energy)/∂(der(x_4))
+            dgdy[(2, 27)] = t_713;
+            // ∂(power)/∂(der(x_4))
+            dgdy[(3, 27)] = d_1 * t_413 + d_4 * t_419 + t_2683 + d_10 * y_der_x_4
+                + t_2693;
+            // ∂(energy_audit)/∂(der(x_4))
+            dgdy[(4, 27)] = t_713;
+            // ∂(energy)/∂(der(x_5))
+            dgdy[(2, 28)] = t_735;
+            // ∂(power)/∂(der(x_5))
+            dgdy[(3, 28)] = d_1 * t_419 + d_4 * t_425 + t_2688 + d_10 * y_der_x_5
+                + t_2698;
+            // ∂(energy_audit)/∂(der(x_5))
+            dgdy[(4, 28)] = t_735;
+            // ∂(energy)/∂(der(x_6))
+            dgdy[(2, 29)] = t_757;
+            // ∂(power)/∂(der(x_6))
+            dgdy[(3, 29)] = d_1 * t_425 + d_4 * t_431 + t_2693 + d_10 * y_der_x_6
+                + t_2703;
+            // ∂(energy_audit)/∂(der(x_6))
+            dgdy[(4, 29)] = t_757;
+            // ∂(energy)/∂(der(x_7))
+            dgdy[(2, 30)] = t_779;
+            // ∂(power)/∂(der(x_7))
+            dgdy[(3, 30)] = d_1 * t_431 + d_4 * t_437 + t_2698 + d_10 * y_der_x_7
+                + t_2708;
+            // ∂(energy_audit)/∂(der(x_7))
+            dgdy[(4, 30)] = t_779;
+            // ∂(energy)/∂(der(x_8))
+            dgdy[(2, 31)] = t_801;
+            // ∂(power)/∂(der(x_8))
+            dgdy[(3, 31)] = d_1 * t_437 + d_4 * t_443 + t_2703 + d_10 * y_der_x_8
+                + t_2713;
+            // ∂(energy_audit)/∂(der(x_8))
+            dgdy[(4, 31)] = t_801;
+            // ∂(energy)/∂(der(x_9))
+            dgdy[(2, 32)] = t_823;
+            // ∂(power)/∂(der(x_9))
+            dgdy[(3, 32)] = d_1 * t_443 + d_4 * t_449 + t_2708 + d_10 * y_der_x_9
+                + t_2718;
+            // ∂(energy_audit)/∂(der(x_9))
+            dgdy[(4, 32)] = t_823;
+            // ∂(energy)/∂(der(x_10))
+            dgdy[(2, 33)] = t_845;
+            // ∂(power)/∂(der(x_10))
+            dgdy[(3, 33)] = d_1 * t_449 + d_4 * t_455 + t_2713 + d_10 * y_der_x_10
+                + t_2723;
+            // ∂(energy_audit)/∂(der(x_10))
+            dgdy[(4, 33)] = t_845;
+            // ∂(energy)/∂(der(x_11))
+            dgdy[(2, 34)] = t_867;
+            // ∂(power)/∂(der(x_11))
+            dgdy[(3, 34)] = d_1 * t_455 + d_4 * t_461 + t_2718 + d_10 * y_der_x_11
+                + t_2728;
+            // ∂(energy_audit)/∂(der(x_11))
+            dgdy[(4, 34)] = t_867;
+            // ∂(energy)/∂(der(x_12))
+            dgdy[(2, 35)] = t_889;
+            // ∂(power)/∂(der(x_12))
+            dgdy[(3, 35)] = d_1 * t_461 + d_4 * t_467 + t_2723 + d_10 * y_der_x_12
+                + t_2733;
+            // ∂(energy_audit)/∂(der(x_12))
+            dgdy[(4, 35)] = t_889;
+            // ∂(energy)/∂(der(x_13))
+            dgdy[(2, 36)] = t_911;
+            // ∂(power)/∂(der(x_13))
+            dgdy[(3, 36)] = d_1 * t_467 + d_4 * t_473 + t_2728 + d_10 * y_der_x_13
+                + t_2738;
+            // ∂(energy_audit)/∂(der(x_13))
+            dgdy[(4, 36)] = t_911;
+            // ∂(energy)/∂(der(x_14))
+            dgdy[(2, 37)] = t_933;
+            // ∂(power)/∂(der(x_14))
+            dgdy[(3, 37)] = d_1 * t_473 + d_4 * t_479 + t_2733 + d_10 * y_der_x_14
+                + t_2743;
+            // ∂(energy_audit)/∂(der(x_14))
+            dgdy[(4, 37)] = t_933;
+            // ∂(energy)/∂(der(x_15))
+            dgdy[(2, 38)] = t_955;
+            // ∂(power)/∂(der(x_15))
+            dgdy[(3, 38)] = d_1 * t_479 + d_4 * t_485 + t_2738 + d_10 * y_der_x_15
+                + t_2748;
+            // ∂(energy_audit)/∂(der(x_15))
+            dgdy[(4, 38)] = t_955;
+            // ∂(energy)/∂(der(x_16))
+            dgdy[(2, 39)] = t_977;
+            // ∂(power)/∂(der(x_16))
+            dgdy[(3, 39)] = d_1 * t_485 + d_4 * t_491 + t_2743 + d_10 * y_der_x_16
+                + t_2753;
+            // ∂(energy_audit)/∂(der(x_16))
+            dgdy[(4, 39)] = t_977;
+            // ∂(energy)/∂(der(x_17))
+            dgdy[(2, 40)] = t_999;
+            // ∂(power)/∂(der(x_17))
+            dgdy[(3, 40)] = d_1 * t_491 + d_4 * t_497 + t_2748 + d_10 * y_der_x_17
+                + t_2758;
+            // ∂(energy_audit)/∂(der(x_17))
+            dgdy[(4, 40)] = t_999;
+            // ∂(energy)/∂(der(x_18))
+            dgdy[(2, 41)] = t_1021;
+            // ∂(power)/∂(der(x_18))
+            dgdy[(3, 41)] = d_1 * t_497 + d_4 * t_503 + t_2753 + d_10 * y_der_x_18
+                + t_2763;
+            // ∂(energy_audit)/∂(der(x_18))
+            dgdy[(4, 41)] = t_1021;
+            // ∂(energy)/∂(der(x_19))
+            dgdy[(2, 42)] = t_1043;
+            // ∂(power)/∂(der(x_19))
+            dgdy[(3, 42)] = d_1 * t_503 + d_4 * t_509 + t_2758 + d_10 * y_der_x_19
+                + t_2768;
+            // ∂(energy_audit)/∂(der(x_19))
+            dgdy[(4, 42)] = t_1043;
+            // ∂(energy)/∂(der(x_20))
+            dgdy[(2, 43)] = t_1065;
+            // ∂(power)/∂(der(x_20))
+            dgdy[(3, 43)] = d_1 * t_509 + d_4 * t_515 + t_2763 + d_10 * y_der_x_20
+                + t_2773;
+            // ∂(energy_audit)/∂(der(x_20))
+            dgdy[(4, 43)] = t_1065;
+            // ∂(energy)/∂(der(x_21))
+            dgdy[(2, 44)] = t_1087;
+            // ∂(power)/∂(der(x_21))
+            dgdy[(3, 44)] = d_1 * t_515 + d_4 * t_521 + t_2768 + d_10 * y_der_x_21
+                + t_2778;
+            // ∂(energy_audit)/∂(der(x_21))
+            dgdy[(4, 44)] = t_1087;
+            // ∂(energy)/∂(der(x_22))
+            dgdy[(2, 45)] = t_1109;
+            // ∂(power)/∂(der(x_22))
+            dgdy[(3, 45)] = d_1 * t_521 + d_4 * t_527 + t_2773 + d_10 * y_der_x_22
+                + t_2783;
+            // ∂(energy_audit)/∂(der(x_22))
+            dgdy[(4, 45)] = t_1109;
+            // ∂(energy)/∂(der(x_23))
+            dgdy[(2, 46)] = t_1131;
+            // ∂(power)/∂(der(x_23))
+            dgdy[(3, 46)] = d_1 * t_527 + d_4 * t_533 + t_2778 + d_10 * y_der_x_23
+                + d_1 * y_der_x_24;
+            // ∂(energy_audit)/∂(der(x_23))
+            dgdy[(4, 46)] = t_1131;
+            // ∂(energy)/∂(der(x_24))
+            dgdy[(2, 47)] = t_1153;
+            // ∂(power)/∂(der(x_24))
+            dgdy[(3, 47)] = F0 * t_618 + d_1 * t_533 + t_2783 + d_4 * y_der_x_24;
+            // ∂(energy_audit)/∂(der(x_24))
+            dgdy[(4, 47)] = t_1153;
+            // ∂(energy_audit)/∂(W_supplied)
+            dgdy[(4, 48)] = -1.0;
+            // ∂(energy)/∂(m)
+            dgdp[(2, 0)] = {
+                let mut sum = t_2498;
+                for j in 25..48 {
+                    let y_j = y[j];
+                    sum += 0.5 * y_j.powi(2);
+                }
+                sum
+            };
+            // ∂(power)/∂(m)
+            dgdp[(3, 0)] = {
+                let mut sum = -y_der_x_1 * (d_8 * y_der_x_1 + t_1791)
+                    + y_der_x_2 * (t_1791 + d_9 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        += y_j_plus_1
+                            * (d_8 * (y_j - y_j_plus_1)
+                                + d_9 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_8 * y_der_x_24 * t_533;
+                sum
+            };
+            // ∂(energy_audit)/∂(m)
+            dgdp[(4, 0)] = {
+                let mut sum = t_2498;
+                for j in 25..48 {
+                    let y_j = y[j];
+                    sum += 0.5 * y_j.powi(2);
+                }
+                sum -= 0.045;
+                sum
+            };
+            // ∂(energy)/∂(k)
+            dgdp[(2, 1)] = t_2547;
+            // ∂(power)/∂(k)
+            dgdp[(3, 1)] = {
+                let mut sum = -y_der_x_1 * (d_6 * y_der_x_1 + t_1795)
+                    + y_der_x_2 * (t_1795 + d_7 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        += y_j_plus_1
+                            * (d_6 * (y_j - y_j_plus_1)
+                                + d_7 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += d_6 * y_der_x_24 * t_533;
+                sum
+            };
+            // ∂(energy_audit)/∂(k)
+            dgdp[(4, 1)] = t_2547;
+            // ∂(energy)/∂(k3)
+            dgdp[(2, 2)] = t_2571;
+            // ∂(energy_audit)/∂(k3)
+            dgdp[(4, 2)] = t_2571;
+            // ∂(power)/∂(zeta)
+            dgdp[(3, 3)] = {
+                let mut sum = -2.0 * y_der_x_1 * (y_der_x_1 * d_0 + t_1800)
+                    + 2.0 * y_der_x_2 * (t_1800 - d_0 * t_407);
+                for j in 25..46 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum
+                        += 2.0 * y_j_plus_1
+                            * (d_0 * (y_j - y_j_plus_1)
+                                - d_0 * (y_j_plus_1 - y_j_plus_2));
+                }
+                sum += 2.0 * y_der_x_24 * d_0 * t_533;
+                sum
+            };
+            // ∂(power)/∂(F0)
+            dgdp[(3, 4)] = y_der_x_24 * t_618;
+            // ∂(power)/∂(w)
+            dgdp[(3, 5)] = y_der_x_24 * F0 * t * t_617.cos();
         }
     }
 
@@ -919,10 +1794,10 @@ pub mod loops {
             let F0 = self.params.F0;
             let w = self.params.w;
             // The parameter-only values, computed once per parameter set by `update_derived`.
-            let d_0 = self.derived[0];
-            let d_2 = self.derived[2];
+            let d_1 = self.derived[1];
             let d_3 = self.derived[3];
-            let d_5 = self.derived[5];
+            let d_4 = self.derived[4];
+            let d_12 = self.derived[12];
             let y_x_1 = y[0];
             let y_x_2 = y[1];
             let y_x_3 = y[2];
@@ -947,7 +1822,7 @@ pub mod loops {
             parts.s[2] = t_1455;
             parts.s[5] = t_1449 + t_1447 + 3.0 * k3 * (y_x_2 - y_x_3).powi(2);
             parts.s[93] = k + 3.0 * k3 * (y_x_23 - y_x_24).powi(2);
-            parts.s[187] = d_0 + m * c_j;
+            parts.s[187] = d_1 + m * c_j;
             parts.s[188] = c_j;
             // 23 writes in a loop
             for i in 0..23 {
@@ -959,7 +1834,7 @@ pub mod loops {
             }
             // 23 writes in a loop
             for i in 0..23 {
-                parts.s[4 * i + 95] = d_2 + m * c_j;
+                parts.s[4 * i + 95] = d_3 + m * c_j;
             }
             // 22 writes in a loop
             for col in 2..24 {
@@ -969,7 +1844,7 @@ pub mod loops {
             }
             // 46 writes in a loop
             for i in 0..46 {
-                parts.s[2 * i + 96] = d_3;
+                parts.s[2 * i + 96] = d_4;
             }
             // 22 writes in a loop
             for col in 1..23 {
@@ -989,19 +1864,19 @@ pub mod loops {
             // Coupling 0: a subexpression h shared by 1 equation(s) and depending on 24 states,
             // held fixed in S; U = ∂F/∂h, W = ∂h/∂y + c_j·∂h/∂y′.
             parts.u[(48, 0)] = 1.0;
-            parts.w[(24, 0)] = d_5 * y_der_x_1 + d_0 * t_402 + d_3 * y_der_x_2;
-            parts.w[(25, 0)] = d_3 * y_der_x_1 + d_3 * t_402
-                + d_0 * (y_der_x_2 - y_der_x_3) + d_2 * y_der_x_2 + d_3 * y_der_x_3;
-            parts.w[(47, 0)] = -F0 * (w * t).sin() + d_3 * (y_der_x_23 - y_der_x_24)
-                + d_3 * y_der_x_23 + d_0 * y_der_x_24;
+            parts.w[(24, 0)] = d_12 * y_der_x_1 + d_1 * t_402 + d_4 * y_der_x_2;
+            parts.w[(25, 0)] = d_4 * y_der_x_1 + d_4 * t_402
+                + d_1 * (y_der_x_2 - y_der_x_3) + d_3 * y_der_x_2 + d_4 * y_der_x_3;
+            parts.w[(47, 0)] = -F0 * (w * t).sin() + d_4 * (y_der_x_23 - y_der_x_24)
+                + d_4 * y_der_x_23 + d_1 * y_der_x_24;
             // 21 writes in a loop
             for row in 26..47 {
                 let y_row_minus_1 = y[row - 1];
                 let y_row = y[row];
                 let y_row_plus_1 = y[row + 1];
-                parts.w[(row, 0)] = d_3 * (y_row_minus_1 - y_row)
-                    + d_0 * (y_row - y_row_plus_1) + d_3 * y_row_minus_1 + d_2 * y_row
-                    + d_3 * y_row_plus_1;
+                parts.w[(row, 0)] = d_4 * (y_row_minus_1 - y_row)
+                    + d_1 * (y_row - y_row_plus_1) + d_4 * y_row_minus_1 + d_3 * y_row
+                    + d_4 * y_row_plus_1;
             }
         }
     }

@@ -14,6 +14,11 @@ pub mod oscillator {
     pub const N_PARAMS: usize = 5;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 3;
+    /// The number of inputs.
+    pub const N_INPUTS: usize = 0;
+    /// The number of columns of the derivatives with respect to parameters and
+    /// inputs (`ParameterJacobian`): the parameters, then the inputs.
+    pub const N_PARAMETER_COLUMNS: usize = 5;
     /// The states, in the order of y: name, unit, differential or algebraic.
     pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
         ("x", "m", ::runtime::StateKind::Differential),
@@ -40,6 +45,8 @@ pub mod oscillator {
         ("F", "N", 1.5, "force amplitude"),
         ("omega", "rad/s", 3.0, "drive frequency"),
     ];
+    /// The inputs, in declaration order: name, unit, description.
+    pub const INPUTS: &[(&str, &str, &str)] = &[];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 4;
     /// G's pattern in compressed sparse columns: the rows of column j are
@@ -56,7 +63,7 @@ pub mod oscillator {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
-        inputs: &[],
+        inputs: INPUTS,
         outputs: OUTPUTS,
         switches: &[],
     };
@@ -103,7 +110,7 @@ pub mod oscillator {
         /// The parameter-only subexpressions of the residual, the Jacobians and the
         /// outputs (the `d_…` of `update_derived`), computed once per parameter set
         /// rather than on every call.
-        derived: [f64; 1],
+        derived: [f64; 2],
     }
 
     impl Default for Model {
@@ -125,7 +132,7 @@ pub mod oscillator {
 
         /// The model with the given parameter values.
         pub fn with_params(params: Params) -> Model {
-            let mut model = Model { params, derived: [0.0; 1] };
+            let mut model = Model { params, derived: [0.0; 2] };
             model.update_derived();
             model
         }
@@ -140,7 +147,8 @@ pub mod oscillator {
         fn update_derived(&mut self) {
             let k = self.params.k;
             let d_0 = k.powf(1.0 / 3.0);
-            self.derived = [d_0];
+            let d_1 = 1.0 / k.powf(2.0 / 3.0);
+            self.derived = [d_0, d_1];
         }
     }
 
@@ -208,6 +216,12 @@ pub mod oscillator {
         }
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
+        }
+
+        fn parameter_jacobian(
+            &self,
+        ) -> ::core::option::Option<&dyn ::runtime::ParameterJacobian> {
             ::core::option::Option::Some(self)
         }
 
@@ -328,6 +342,116 @@ pub mod oscillator {
             dfdyp[0] = 1.0;
             // (1, 1) = ∂(equation of motion of x)/∂der(x)′
             dfdyp[3] = m;
+        }
+    }
+
+    impl ::runtime::ParameterJacobian for Model {
+        fn residual_parameter_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dfdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdp.nrows() != N_STATES
+                || dfdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dfdp.fill(f64::NAN);
+                return;
+            }
+            dfdp.fill(0.0);
+            let F = self.params.F;
+            let omega = self.params.omega;
+            let y_x = y[0];
+            let y_der_x = y[1];
+            let yp_der_x = yp[1];
+            let t_18 = omega * t;
+            // ∂(equation of motion of x)/∂(m)
+            dfdp[(1, 0)] = yp_der_x;
+            // ∂(equation of motion of x)/∂(c)
+            dfdp[(1, 1)] = y_der_x;
+            // ∂(equation of motion of x)/∂(k)
+            dfdp[(1, 2)] = y_x;
+            // ∂(equation of motion of x)/∂(F)
+            dfdp[(1, 3)] = -t_18.sin();
+            // ∂(equation of motion of x)/∂(omega)
+            dfdp[(1, 4)] = -F * t * t_18.cos();
+        }
+
+        fn initial_state_derivatives(
+            &self,
+            t0: f64,
+            mut dy0dp: ::faer::MatMut<'_, f64>,
+        ) {
+            let _ = t0;
+            if dy0dp.nrows() != N_STATES || dy0dp.ncols() != N_PARAMETER_COLUMNS {
+                dy0dp.fill(f64::NAN);
+                return;
+            }
+            dy0dp.fill(0.0);
+            let k = self.params.k;
+            let F = self.params.F;
+            // ∂(x)/∂(k)
+            dy0dp[(0, 2)] = -F / k.powi(2);
+            // ∂(x)/∂(F)
+            dy0dp[(0, 3)] = 1.0 / k;
+        }
+
+        fn output_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dgdy: ::faer::MatMut<'_, f64>,
+            mut dgdyp: ::faer::MatMut<'_, f64>,
+            mut dgdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dgdy.nrows() != N_OUTPUTS
+                || dgdy.ncols() != N_STATES || dgdyp.nrows() != N_OUTPUTS
+                || dgdyp.ncols() != N_STATES || dgdp.nrows() != N_OUTPUTS
+                || dgdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dgdy.fill(f64::NAN);
+                dgdyp.fill(f64::NAN);
+                dgdp.fill(f64::NAN);
+                return;
+            }
+            dgdy.fill(0.0);
+            dgdyp.fill(0.0);
+            dgdp.fill(0.0);
+            let m = self.params.m;
+            let c = self.params.c;
+            let k = self.params.k;
+            let F = self.params.F;
+            let omega = self.params.omega;
+            // The parameter-only values, computed once per parameter set by `update_derived`.
+            let d_0 = self.derived[0];
+            let d_1 = self.derived[1];
+            let y_x = y[0];
+            let y_der_x = y[1];
+            let t_18 = omega * t;
+            let t_19 = t_18.sin();
+            let t_27 = y_der_x.powi(2);
+            // ∂(energy)/∂(x)
+            dgdy[(0, 0)] = k * y_x;
+            // ∂(stiff_x)/∂(x)
+            dgdy[(2, 0)] = d_0;
+            // ∂(energy)/∂(der(x))
+            dgdy[(0, 1)] = m * y_der_x;
+            // ∂(power)/∂(der(x))
+            dgdy[(1, 1)] = -2.0 * c * y_der_x + F * t_19;
+            // ∂(energy)/∂(m)
+            dgdp[(0, 0)] = 0.5 * t_27;
+            // ∂(power)/∂(c)
+            dgdp[(1, 1)] = -t_27;
+            // ∂(energy)/∂(k)
+            dgdp[(0, 2)] = 0.5 * y_x.powi(2);
+            // ∂(stiff_x)/∂(k)
+            dgdp[(2, 2)] = (1.0 / 3.0) * d_1 * y_x;
+            // ∂(power)/∂(F)
+            dgdp[(1, 3)] = y_der_x * t_19;
+            // ∂(power)/∂(omega)
+            dgdp[(1, 4)] = F * y_der_x * t * t_18.cos();
         }
     }
 }

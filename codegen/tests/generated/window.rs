@@ -14,6 +14,11 @@ pub mod window {
     pub const N_PARAMS: usize = 4;
     /// The number of outputs.
     pub const N_OUTPUTS: usize = 4;
+    /// The number of inputs.
+    pub const N_INPUTS: usize = 0;
+    /// The number of columns of the derivatives with respect to parameters and
+    /// inputs (`ParameterJacobian`): the parameters, then the inputs.
+    pub const N_PARAMETER_COLUMNS: usize = 4;
     /// The states, in the order of y: name, unit, differential or algebraic.
     pub const STATES: &[(&str, &str, ::runtime::StateKind)] = &[
         ("x_1", "m", ::runtime::StateKind::Differential),
@@ -282,6 +287,8 @@ pub mod window {
         ("kc", "N/m", 3.0, "stiffness of a long-range spring"),
         ("c", "N*s/m", 0.1, "damping of a neighbour spring"),
     ];
+    /// The inputs, in declaration order: name, unit, description.
+    pub const INPUTS: &[(&str, &str, &str)] = &[];
     /// The number of structural non-zeros of G = ∂F/∂y + c_j·∂F/∂y′.
     pub const NNZ: usize = 1913;
     /// G's pattern in compressed sparse columns: the rows of column j are
@@ -410,7 +417,7 @@ pub mod window {
         states: STATES,
         equations: EQUATION_NAMES,
         parameters: PARAMETERS,
-        inputs: &[],
+        inputs: INPUTS,
         outputs: OUTPUTS,
         switches: &[],
     };
@@ -1331,6 +1338,12 @@ pub mod window {
         }
 
         fn jacobian(&self) -> ::core::option::Option<&dyn ::runtime::Jacobian> {
+            ::core::option::Option::Some(self)
+        }
+
+        fn parameter_jacobian(
+            &self,
+        ) -> ::core::option::Option<&dyn ::runtime::ParameterJacobian> {
             ::core::option::Option::Some(self)
         }
 
@@ -6694,6 +6707,3343 @@ pub mod window {
             for i in 0..60 {
                 dfdyp[5 * i + 1615] = m;
             }
+        }
+    }
+
+    impl ::runtime::ParameterJacobian for Model {
+        fn residual_parameter_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dfdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dfdp.nrows() != N_STATES
+                || dfdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dfdp.fill(f64::NAN);
+                return;
+            }
+            dfdp.fill(0.0);
+            let _ = t;
+            let y_x_1 = y[0];
+            let y_x_2 = y[1];
+            let y_x_3 = y[2];
+            let y_x_4 = y[3];
+            let y_x_5 = y[4];
+            let y_x_6 = y[5];
+            let y_x_7 = y[6];
+            let y_x_8 = y[7];
+            let y_x_9 = y[8];
+            let y_x_10 = y[9];
+            let y_x_11 = y[10];
+            let y_x_12 = y[11];
+            let y_x_13 = y[12];
+            let y_x_14 = y[13];
+            let y_x_15 = y[14];
+            let y_x_16 = y[15];
+            let y_x_17 = y[16];
+            let y_x_18 = y[17];
+            let y_x_27 = y[26];
+            let y_x_28 = y[27];
+            let y_x_29 = y[28];
+            let y_x_30 = y[29];
+            let y_x_31 = y[30];
+            let y_x_32 = y[31];
+            let y_x_33 = y[32];
+            let y_x_34 = y[33];
+            let y_x_35 = y[34];
+            let y_x_36 = y[35];
+            let y_x_37 = y[36];
+            let y_x_38 = y[37];
+            let y_x_39 = y[38];
+            let y_x_40 = y[39];
+            let y_x_41 = y[40];
+            let y_x_42 = y[41];
+            let y_x_43 = y[42];
+            let y_x_44 = y[43];
+            let y_x_45 = y[44];
+            let y_x_46 = y[45];
+            let y_x_47 = y[46];
+            let y_x_48 = y[47];
+            let y_x_49 = y[48];
+            let y_x_50 = y[49];
+            let y_x_51 = y[50];
+            let y_x_52 = y[51];
+            let y_x_53 = y[52];
+            let y_x_54 = y[53];
+            let y_x_55 = y[54];
+            let y_x_56 = y[55];
+            let y_x_57 = y[56];
+            let y_x_58 = y[57];
+            let y_x_59 = y[58];
+            let y_x_60 = y[59];
+            let y_der_x_1 = y[60];
+            let y_der_x_2 = y[61];
+            let y_der_x_3 = y[62];
+            let y_der_x_59 = y[118];
+            let y_der_x_60 = y[119];
+            let t_372 = -y_x_1;
+            let t_374 = -y_x_2;
+            let t_379 = -y_x_3;
+            let t_384 = -y_x_4;
+            let t_389 = -y_x_5;
+            let t_394 = -y_x_6;
+            let t_399 = -y_x_7;
+            let t_404 = -y_x_8;
+            let t_409 = -y_x_9;
+            let t_414 = -y_x_10;
+            let t_419 = -y_x_11;
+            let t_424 = -y_x_12;
+            let t_429 = -y_x_13;
+            let t_434 = -y_x_14;
+            let t_439 = -y_x_15;
+            let t_514 = -y_x_30;
+            let t_519 = -y_x_31;
+            let t_524 = -y_x_32;
+            let t_529 = -y_x_33;
+            let t_534 = -y_x_34;
+            let t_539 = -y_x_35;
+            let t_544 = -y_x_36;
+            let t_549 = -y_x_37;
+            let t_554 = -y_x_38;
+            let t_559 = -y_x_39;
+            let t_564 = -y_x_40;
+            let t_569 = -y_x_41;
+            let t_574 = -y_x_42;
+            let t_579 = -y_x_43;
+            let t_4262 = y_der_x_1 - y_der_x_2;
+            // ∂(equation of motion of x_1)/∂(k)
+            dfdp[(60, 1)] = 2.0 * y_x_1 + t_374;
+            // ∂(equation of motion of x_60)/∂(k)
+            dfdp[(119, 1)] = -y_x_59 + y_x_60;
+            // ∂(equation of motion of x_1)/∂(kc)
+            dfdp[(60, 2)] = {
+                let mut sum = 17.0 * y_x_1 + t_374;
+                for j in 2..18 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_2)/∂(kc)
+            dfdp[(61, 2)] = {
+                let mut sum = t_372 + 18.0 * y_x_2 + t_379;
+                for j in 3..19 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_3)/∂(kc)
+            dfdp[(62, 2)] = {
+                let mut sum = t_372 + t_374 + 19.0 * y_x_3 + t_384;
+                for j in 4..20 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_4)/∂(kc)
+            dfdp[(63, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + 20.0 * y_x_4 + t_389;
+                for j in 5..21 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_5)/∂(kc)
+            dfdp[(64, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + 21.0 * y_x_5 + t_394;
+                for j in 6..22 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_6)/∂(kc)
+            dfdp[(65, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + 22.0 * y_x_6
+                    + t_399;
+                for j in 7..23 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_7)/∂(kc)
+            dfdp[(66, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394
+                    + 23.0 * y_x_7 + t_404;
+                for j in 8..24 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_8)/∂(kc)
+            dfdp[(67, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + 24.0 * y_x_8 + t_409;
+                for j in 9..25 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_9)/∂(kc)
+            dfdp[(68, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + 25.0 * y_x_9 + t_414;
+                for j in 10..26 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_10)/∂(kc)
+            dfdp[(69, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + 26.0 * y_x_10 + t_419;
+                for j in 11..27 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_11)/∂(kc)
+            dfdp[(70, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + 27.0 * y_x_11 + t_424;
+                for j in 12..28 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_12)/∂(kc)
+            dfdp[(71, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + t_419 + 28.0 * y_x_12 + t_429;
+                for j in 13..29 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_13)/∂(kc)
+            dfdp[(72, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + t_419 + t_424 + 29.0 * y_x_13 + t_434;
+                for j in 14..30 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_14)/∂(kc)
+            dfdp[(73, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + t_419 + t_424 + t_429 + 30.0 * y_x_14
+                    + t_439;
+                for j in 15..31 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_15)/∂(kc)
+            dfdp[(74, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + t_419 + t_424 + t_429 + t_434
+                    + 31.0 * y_x_15 - y_x_16;
+                for j in 16..32 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_16)/∂(kc)
+            dfdp[(75, 2)] = {
+                let mut sum = t_372 + t_374 + t_379 + t_384 + t_389 + t_394 + t_399
+                    + t_404 + t_409 + t_414 + t_419 + t_424 + t_429 + t_434 + t_439
+                    + 32.0 * y_x_16 - y_x_17;
+                for j in 17..33 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_17)/∂(kc)
+            dfdp[(76, 2)] = {
+                let mut sum = t_372;
+                for j in 1..16 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum += 33.0 * y_x_17;
+                sum -= y_x_18;
+                for j in 18..34 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum
+            };
+            // ∂(equation of motion of x_44)/∂(kc)
+            dfdp[(103, 2)] = {
+                let mut sum = -y_x_27;
+                for j in 27..43 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum += 17.0 * y_x_44;
+                sum
+            };
+            // ∂(equation of motion of x_45)/∂(kc)
+            dfdp[(104, 2)] = {
+                let mut sum = -y_x_28;
+                for j in 28..43 {
+                    let y_j = y[j];
+                    sum -= y_j;
+                }
+                sum += 16.0 * y_x_45;
+                sum
+            };
+            // ∂(equation of motion of x_46)/∂(kc)
+            dfdp[(105, 2)] = -y_x_29 + t_514 + t_519 + t_524 + t_529 + t_534 + t_539
+                + t_544 + t_549 + t_554 + t_559 + t_564 + t_569 + t_574 + t_579
+                + 15.0 * y_x_46;
+            // ∂(equation of motion of x_47)/∂(kc)
+            dfdp[(106, 2)] = t_514 + t_519 + t_524 + t_529 + t_534 + t_539 + t_544
+                + t_549 + t_554 + t_559 + t_564 + t_569 + t_574 + t_579 + 14.0 * y_x_47;
+            // ∂(equation of motion of x_48)/∂(kc)
+            dfdp[(107, 2)] = t_519 + t_524 + t_529 + t_534 + t_539 + t_544 + t_549
+                + t_554 + t_559 + t_564 + t_569 + t_574 + t_579 + 13.0 * y_x_48;
+            // ∂(equation of motion of x_49)/∂(kc)
+            dfdp[(108, 2)] = t_524 + t_529 + t_534 + t_539 + t_544 + t_549 + t_554
+                + t_559 + t_564 + t_569 + t_574 + t_579 + 12.0 * y_x_49;
+            // ∂(equation of motion of x_50)/∂(kc)
+            dfdp[(109, 2)] = t_529 + t_534 + t_539 + t_544 + t_549 + t_554 + t_559
+                + t_564 + t_569 + t_574 + t_579 + 11.0 * y_x_50;
+            // ∂(equation of motion of x_51)/∂(kc)
+            dfdp[(110, 2)] = t_534 + t_539 + t_544 + t_549 + t_554 + t_559 + t_564
+                + t_569 + t_574 + t_579 + 10.0 * y_x_51;
+            // ∂(equation of motion of x_52)/∂(kc)
+            dfdp[(111, 2)] = t_539 + t_544 + t_549 + t_554 + t_559 + t_564 + t_569
+                + t_574 + t_579 + 9.0 * y_x_52;
+            // ∂(equation of motion of x_53)/∂(kc)
+            dfdp[(112, 2)] = t_544 + t_549 + t_554 + t_559 + t_564 + t_569 + t_574
+                + t_579 + 8.0 * y_x_53;
+            // ∂(equation of motion of x_54)/∂(kc)
+            dfdp[(113, 2)] = t_549 + t_554 + t_559 + t_564 + t_569 + t_574 + t_579
+                + 7.0 * y_x_54;
+            // ∂(equation of motion of x_55)/∂(kc)
+            dfdp[(114, 2)] = t_554 + t_559 + t_564 + t_569 + t_574 + t_579
+                + 6.0 * y_x_55;
+            // ∂(equation of motion of x_56)/∂(kc)
+            dfdp[(115, 2)] = t_559 + t_564 + t_569 + t_574 + t_579 + 5.0 * y_x_56;
+            // ∂(equation of motion of x_57)/∂(kc)
+            dfdp[(116, 2)] = t_564 + t_569 + t_574 + t_579 + 4.0 * y_x_57;
+            // ∂(equation of motion of x_58)/∂(kc)
+            dfdp[(117, 2)] = t_569 + t_574 + t_579 + 3.0 * y_x_58;
+            // ∂(equation of motion of x_59)/∂(kc)
+            dfdp[(118, 2)] = t_574 + t_579 + 2.0 * y_x_59;
+            // ∂(equation of motion of x_60)/∂(kc)
+            dfdp[(119, 2)] = t_579 + y_x_60;
+            // ∂(equation of motion of x_1)/∂(c)
+            dfdp[(60, 3)] = t_4262;
+            // ∂(equation of motion of x_60)/∂(c)
+            dfdp[(119, 3)] = -y_der_x_59 + y_der_x_60;
+            // ∂(supplied work)/∂(c)
+            dfdp[(120, 3)] = {
+                let mut sum = y_der_x_1 * t_4262
+                    - y_der_x_2 * (y_der_x_1 - 2.0 * y_der_x_2 + y_der_x_3);
+                for j in 61..118 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum -= y_j_plus_1 * (y_j - 2.0 * y_j_plus_1 + y_j_plus_2);
+                }
+                sum -= y_der_x_60 * (y_der_x_59 - y_der_x_60);
+                sum
+            };
+            // ∂(equation of motion of x_1)/∂(m) … ∂(equation of motion of x_60)/∂(m) (60 writes in a loop)
+            for row in 60..120 {
+                let yp_row = yp[row];
+                dfdp[((row) % 121, (row) / 121)] = yp_row;
+            }
+            // ∂(equation of motion of x_2)/∂(k) … ∂(equation of motion of x_59)/∂(k) (58 writes in a loop)
+            for row in 61..119 {
+                let y_row_minus_61 = y[row - 61];
+                let y_row_minus_60 = y[row - 60];
+                let y_row_minus_59 = y[row - 59];
+                dfdp[((row + 121) % 121, (row + 121) / 121)] = -y_row_minus_61
+                    + 2.0 * y_row_minus_60 - y_row_minus_59;
+            }
+            // ∂(equation of motion of x_18)/∂(kc) … ∂(equation of motion of x_43)/∂(kc) (26 writes in a loop)
+            for row in 77..103 {
+                let y_row_minus_77 = y[row - 77];
+                let y_row_minus_76 = y[row - 76];
+                let y_row_minus_75 = y[row - 75];
+                let y_row_minus_74 = y[row - 74];
+                let y_row_minus_73 = y[row - 73];
+                let y_row_minus_72 = y[row - 72];
+                let y_row_minus_71 = y[row - 71];
+                let y_row_minus_70 = y[row - 70];
+                let y_row_minus_69 = y[row - 69];
+                let y_row_minus_68 = y[row - 68];
+                let y_row_minus_67 = y[row - 67];
+                let y_row_minus_66 = y[row - 66];
+                let y_row_minus_65 = y[row - 65];
+                let y_row_minus_64 = y[row - 64];
+                let y_row_minus_63 = y[row - 63];
+                let y_row_minus_62 = y[row - 62];
+                let y_row_minus_61 = y[row - 61];
+                let y_row_minus_60 = y[row - 60];
+                let y_row_minus_59 = y[row - 59];
+                let y_row_minus_58 = y[row - 58];
+                let y_row_minus_57 = y[row - 57];
+                let y_row_minus_56 = y[row - 56];
+                let y_row_minus_55 = y[row - 55];
+                let y_row_minus_54 = y[row - 54];
+                let y_row_minus_53 = y[row - 53];
+                let y_row_minus_52 = y[row - 52];
+                let y_row_minus_51 = y[row - 51];
+                let y_row_minus_50 = y[row - 50];
+                let y_row_minus_49 = y[row - 49];
+                let y_row_minus_48 = y[row - 48];
+                let y_row_minus_47 = y[row - 47];
+                let y_row_minus_46 = y[row - 46];
+                let y_row_minus_45 = y[row - 45];
+                let y_row_minus_44 = y[row - 44];
+                let y_row_minus_43 = y[row - 43];
+                dfdp[((row + 242) % 121, (row + 242) / 121)] = -y_row_minus_77
+                    - y_row_minus_76 - y_row_minus_75 - y_row_minus_74 - y_row_minus_73
+                    - y_row_minus_72 - y_row_minus_71 - y_row_minus_70 - y_row_minus_69
+                    - y_row_minus_68 - y_row_minus_67 - y_row_minus_66 - y_row_minus_65
+                    - y_row_minus_64 - y_row_minus_63 - y_row_minus_62 - y_row_minus_61
+                    + 34.0 * y_row_minus_60 - y_row_minus_59 - y_row_minus_58
+                    - y_row_minus_57 - y_row_minus_56 - y_row_minus_55 - y_row_minus_54
+                    - y_row_minus_53 - y_row_minus_52 - y_row_minus_51 - y_row_minus_50
+                    - y_row_minus_49 - y_row_minus_48 - y_row_minus_47 - y_row_minus_46
+                    - y_row_minus_45 - y_row_minus_44 - y_row_minus_43;
+            }
+            // ∂(equation of motion of x_2)/∂(c) … ∂(equation of motion of x_59)/∂(c) (58 writes in a loop)
+            for row in 61..119 {
+                let y_row_minus_1 = y[row - 1];
+                let y_row = y[row];
+                let y_row_plus_1 = y[row + 1];
+                dfdp[((row + 363) % 121, (row + 363) / 121)] = -y_row_minus_1
+                    + 2.0 * y_row - y_row_plus_1;
+            }
+        }
+
+        fn initial_state_derivatives(
+            &self,
+            t0: f64,
+            mut dy0dp: ::faer::MatMut<'_, f64>,
+        ) {
+            let _ = t0;
+            if dy0dp.nrows() != N_STATES || dy0dp.ncols() != N_PARAMETER_COLUMNS {
+                dy0dp.fill(f64::NAN);
+                return;
+            }
+            dy0dp.fill(0.0);
+        }
+
+        fn output_derivatives(
+            &self,
+            t: f64,
+            y: &[f64],
+            yp: &[f64],
+            mut dgdy: ::faer::MatMut<'_, f64>,
+            mut dgdyp: ::faer::MatMut<'_, f64>,
+            mut dgdp: ::faer::MatMut<'_, f64>,
+        ) {
+            if y.len() != N_STATES || yp.len() != N_STATES || dgdy.nrows() != N_OUTPUTS
+                || dgdy.ncols() != N_STATES || dgdyp.nrows() != N_OUTPUTS
+                || dgdyp.ncols() != N_STATES || dgdp.nrows() != N_OUTPUTS
+                || dgdp.ncols() != N_PARAMETER_COLUMNS
+            {
+                dgdy.fill(f64::NAN);
+                dgdyp.fill(f64::NAN);
+                dgdp.fill(f64::NAN);
+                return;
+            }
+            dgdy.fill(0.0);
+            dgdyp.fill(0.0);
+            dgdp.fill(0.0);
+            let _ = t;
+            let m = self.params.m;
+            let k = self.params.k;
+            let kc = self.params.kc;
+            let c = self.params.c;
+            let y_x_1 = y[0];
+            let y_x_2 = y[1];
+            let y_x_3 = y[2];
+            let y_x_4 = y[3];
+            let y_x_5 = y[4];
+            let y_x_6 = y[5];
+            let y_x_7 = y[6];
+            let y_x_8 = y[7];
+            let y_x_9 = y[8];
+            let y_x_10 = y[9];
+            let y_x_11 = y[10];
+            let y_x_12 = y[11];
+            let y_x_13 = y[12];
+            let y_x_14 = y[13];
+            let y_x_15 = y[14];
+            let y_x_16 = y[15];
+            let y_x_17 = y[16];
+            let y_x_18 = y[17];
+            let y_x_19 = y[18];
+            let y_x_20 = y[19];
+            let y_x_21 = y[20];
+            let y_x_22 = y[21];
+            let y_x_23 = y[22];
+            let y_x_24 = y[23];
+            let y_x_25 = y[24];
+            let y_x_26 = y[25];
+            let y_x_27 = y[26];
+            let y_x_28 = y[27];
+            let y_x_29 = y[28];
+            let y_x_30 = y[29];
+            let y_x_31 = y[30];
+            let y_x_32 = y[31];
+            let y_x_33 = y[32];
+            let y_x_34 = y[33];
+            let y_x_35 = y[34];
+            let y_x_36 = y[35];
+            let y_x_37 = y[36];
+            let y_x_38 = y[37];
+            let y_x_39 = y[38];
+            let y_x_40 = y[39];
+            let y_x_41 = y[40];
+            let y_x_42 = y[41];
+            let y_x_43 = y[42];
+            let y_x_44 = y[43];
+            let y_x_45 = y[44];
+            let y_x_46 = y[45];
+            let y_x_47 = y[46];
+            let y_x_48 = y[47];
+            let y_x_49 = y[48];
+            let y_x_50 = y[49];
+            let y_x_51 = y[50];
+            let y_x_52 = y[51];
+            let y_x_53 = y[52];
+            let y_x_54 = y[53];
+            let y_x_55 = y[54];
+            let y_x_56 = y[55];
+            let y_x_57 = y[56];
+            let y_x_58 = y[57];
+            let y_x_59 = y[58];
+            let y_x_60 = y[59];
+            let y_der_x_1 = y[60];
+            let y_der_x_2 = y[61];
+            let y_der_x_3 = y[62];
+            let y_der_x_4 = y[63];
+            let y_der_x_5 = y[64];
+            let y_der_x_6 = y[65];
+            let y_der_x_7 = y[66];
+            let y_der_x_8 = y[67];
+            let y_der_x_9 = y[68];
+            let y_der_x_10 = y[69];
+            let y_der_x_11 = y[70];
+            let y_der_x_12 = y[71];
+            let y_der_x_13 = y[72];
+            let y_der_x_14 = y[73];
+            let y_der_x_15 = y[74];
+            let y_der_x_16 = y[75];
+            let y_der_x_17 = y[76];
+            let y_der_x_18 = y[77];
+            let y_der_x_19 = y[78];
+            let y_der_x_20 = y[79];
+            let y_der_x_21 = y[80];
+            let y_der_x_22 = y[81];
+            let y_der_x_23 = y[82];
+            let y_der_x_24 = y[83];
+            let y_der_x_25 = y[84];
+            let y_der_x_26 = y[85];
+            let y_der_x_27 = y[86];
+            let y_der_x_28 = y[87];
+            let y_der_x_29 = y[88];
+            let y_der_x_30 = y[89];
+            let y_der_x_31 = y[90];
+            let y_der_x_32 = y[91];
+            let y_der_x_33 = y[92];
+            let y_der_x_34 = y[93];
+            let y_der_x_35 = y[94];
+            let y_der_x_36 = y[95];
+            let y_der_x_37 = y[96];
+            let y_der_x_38 = y[97];
+            let y_der_x_39 = y[98];
+            let y_der_x_40 = y[99];
+            let y_der_x_41 = y[100];
+            let y_der_x_42 = y[101];
+            let y_der_x_43 = y[102];
+            let y_der_x_44 = y[103];
+            let y_der_x_45 = y[104];
+            let y_der_x_46 = y[105];
+            let y_der_x_47 = y[106];
+            let y_der_x_48 = y[107];
+            let y_der_x_49 = y[108];
+            let y_der_x_50 = y[109];
+            let y_der_x_51 = y[110];
+            let y_der_x_52 = y[111];
+            let y_der_x_53 = y[112];
+            let y_der_x_54 = y[113];
+            let y_der_x_55 = y[114];
+            let y_der_x_56 = y[115];
+            let y_der_x_57 = y[116];
+            let y_der_x_58 = y[117];
+            let y_der_x_59 = y[118];
+            let y_der_x_60 = y[119];
+            let t_375 = y_x_1 - y_x_2;
+            let t_379 = -y_x_3;
+            let t_380 = y_x_2 + t_379;
+            let t_384 = -y_x_4;
+            let t_385 = y_x_3 + t_384;
+            let t_389 = -y_x_5;
+            let t_390 = y_x_4 + t_389;
+            let t_394 = -y_x_6;
+            let t_395 = y_x_5 + t_394;
+            let t_399 = -y_x_7;
+            let t_400 = y_x_6 + t_399;
+            let t_404 = -y_x_8;
+            let t_405 = y_x_7 + t_404;
+            let t_409 = -y_x_9;
+            let t_410 = y_x_8 + t_409;
+            let t_414 = -y_x_10;
+            let t_415 = y_x_9 + t_414;
+            let t_419 = -y_x_11;
+            let t_420 = y_x_10 + t_419;
+            let t_424 = -y_x_12;
+            let t_425 = y_x_11 + t_424;
+            let t_429 = -y_x_13;
+            let t_430 = y_x_12 + t_429;
+            let t_434 = -y_x_14;
+            let t_435 = y_x_13 + t_434;
+            let t_439 = -y_x_15;
+            let t_440 = y_x_14 + t_439;
+            let t_444 = -y_x_16;
+            let t_445 = y_x_15 + t_444;
+            let t_449 = -y_x_17;
+            let t_450 = y_x_16 + t_449;
+            let t_454 = -y_x_18;
+            let t_455 = y_x_17 + t_454;
+            let t_459 = -y_x_19;
+            let t_460 = y_x_18 + t_459;
+            let t_464 = -y_x_20;
+            let t_465 = y_x_19 + t_464;
+            let t_469 = -y_x_21;
+            let t_470 = y_x_20 + t_469;
+            let t_474 = -y_x_22;
+            let t_475 = y_x_21 + t_474;
+            let t_479 = -y_x_23;
+            let t_480 = y_x_22 + t_479;
+            let t_484 = -y_x_24;
+            let t_485 = y_x_23 + t_484;
+            let t_489 = -y_x_25;
+            let t_490 = y_x_24 + t_489;
+            let t_494 = -y_x_26;
+            let t_495 = y_x_25 + t_494;
+            let t_499 = -y_x_27;
+            let t_500 = y_x_26 + t_499;
+            let t_504 = -y_x_28;
+            let t_505 = y_x_27 + t_504;
+            let t_509 = -y_x_29;
+            let t_510 = y_x_28 + t_509;
+            let t_514 = -y_x_30;
+            let t_515 = y_x_29 + t_514;
+            let t_519 = -y_x_31;
+            let t_520 = y_x_30 + t_519;
+            let t_524 = -y_x_32;
+            let t_525 = y_x_31 + t_524;
+            let t_529 = -y_x_33;
+            let t_530 = y_x_32 + t_529;
+            let t_534 = -y_x_34;
+            let t_535 = y_x_33 + t_534;
+            let t_539 = -y_x_35;
+            let t_540 = y_x_34 + t_539;
+            let t_544 = -y_x_36;
+            let t_545 = y_x_35 + t_544;
+            let t_549 = -y_x_37;
+            let t_550 = y_x_36 + t_549;
+            let t_554 = -y_x_38;
+            let t_555 = y_x_37 + t_554;
+            let t_559 = -y_x_39;
+            let t_560 = y_x_38 + t_559;
+            let t_564 = -y_x_40;
+            let t_565 = y_x_39 + t_564;
+            let t_569 = -y_x_41;
+            let t_570 = y_x_40 + t_569;
+            let t_574 = -y_x_42;
+            let t_575 = y_x_41 + t_574;
+            let t_579 = -y_x_43;
+            let t_580 = y_x_42 + t_579;
+            let t_584 = -y_x_44;
+            let t_585 = y_x_43 + t_584;
+            let t_589 = -y_x_45;
+            let t_590 = y_x_44 + t_589;
+            let t_594 = -y_x_46;
+            let t_595 = y_x_45 + t_594;
+            let t_599 = -y_x_47;
+            let t_600 = y_x_46 + t_599;
+            let t_604 = -y_x_48;
+            let t_605 = y_x_47 + t_604;
+            let t_609 = -y_x_49;
+            let t_610 = y_x_48 + t_609;
+            let t_614 = -y_x_50;
+            let t_615 = y_x_49 + t_614;
+            let t_619 = -y_x_51;
+            let t_620 = y_x_50 + t_619;
+            let t_624 = -y_x_52;
+            let t_625 = y_x_51 + t_624;
+            let t_629 = -y_x_53;
+            let t_630 = y_x_52 + t_629;
+            let t_634 = -y_x_54;
+            let t_635 = y_x_53 + t_634;
+            let t_639 = -y_x_55;
+            let t_640 = y_x_54 + t_639;
+            let t_644 = -y_x_56;
+            let t_645 = y_x_55 + t_644;
+            let t_649 = -y_x_57;
+            let t_650 = y_x_56 + t_649;
+            let t_654 = -y_x_58;
+            let t_655 = y_x_57 + t_654;
+            let t_659 = -y_x_59;
+            let t_660 = y_x_58 + t_659;
+            let t_664 = -y_x_60;
+            let t_665 = y_x_59 + t_664;
+            let t_672 = y_x_1 + t_379;
+            let t_676 = y_x_1 + t_384;
+            let t_680 = y_x_1 + t_389;
+            let t_684 = y_x_1 + t_394;
+            let t_688 = y_x_1 + t_399;
+            let t_692 = y_x_1 + t_404;
+            let t_696 = y_x_1 + t_409;
+            let t_700 = y_x_1 + t_414;
+            let t_704 = y_x_1 + t_419;
+            let t_708 = y_x_1 + t_424;
+            let t_712 = y_x_1 + t_429;
+            let t_716 = y_x_1 + t_434;
+            let t_720 = y_x_1 + t_439;
+            let t_724 = y_x_1 + t_444;
+            let t_728 = y_x_1 + t_449;
+            let t_732 = y_x_1 + t_454;
+            let t_737 = y_x_2 + t_384;
+            let t_741 = y_x_2 + t_389;
+            let t_745 = y_x_2 + t_394;
+            let t_749 = y_x_2 + t_399;
+            let t_753 = y_x_2 + t_404;
+            let t_757 = y_x_2 + t_409;
+            let t_761 = y_x_2 + t_414;
+            let t_765 = y_x_2 + t_419;
+            let t_769 = y_x_2 + t_424;
+            let t_773 = y_x_2 + t_429;
+            let t_777 = y_x_2 + t_434;
+            let t_781 = y_x_2 + t_439;
+            let t_785 = y_x_2 + t_444;
+            let t_789 = y_x_2 + t_449;
+            let t_793 = y_x_2 + t_454;
+            let t_797 = y_x_2 + t_459;
+            let t_802 = y_x_3 + t_389;
+            let t_806 = y_x_3 + t_394;
+            let t_810 = y_x_3 + t_399;
+            let t_814 = y_x_3 + t_404;
+            let t_818 = y_x_3 + t_409;
+            let t_822 = y_x_3 + t_414;
+            let t_826 = y_x_3 + t_419;
+            let t_830 = y_x_3 + t_424;
+            let t_834 = y_x_3 + t_429;
+            let t_838 = y_x_3 + t_434;
+            let t_842 = y_x_3 + t_439;
+            let t_846 = y_x_3 + t_444;
+            let t_850 = y_x_3 + t_449;
+            let t_854 = y_x_3 + t_454;
+            let t_858 = y_x_3 + t_459;
+            let t_862 = y_x_3 + t_464;
+            let t_867 = y_x_4 + t_394;
+            let t_871 = y_x_4 + t_399;
+            let t_875 = y_x_4 + t_404;
+            let t_879 = y_x_4 + t_409;
+            let t_883 = y_x_4 + t_414;
+            let t_887 = y_x_4 + t_419;
+            let t_891 = y_x_4 + t_424;
+            let t_895 = y_x_4 + t_429;
+            let t_899 = y_x_4 + t_434;
+            let t_903 = y_x_4 + t_439;
+            let t_907 = y_x_4 + t_444;
+            let t_911 = y_x_4 + t_449;
+            let t_915 = y_x_4 + t_454;
+            let t_919 = y_x_4 + t_459;
+            let t_923 = y_x_4 + t_464;
+            let t_927 = y_x_4 + t_469;
+            let t_932 = y_x_5 + t_399;
+            let t_936 = y_x_5 + t_404;
+            let t_940 = y_x_5 + t_409;
+            let t_944 = y_x_5 + t_414;
+            let t_948 = y_x_5 + t_419;
+            let t_952 = y_x_5 + t_424;
+            let t_956 = y_x_5 + t_429;
+            let t_960 = y_x_5 + t_434;
+            let t_964 = y_x_5 + t_439;
+            let t_968 = y_x_5 + t_444;
+            let t_972 = y_x_5 + t_449;
+            let t_976 = y_x_5 + t_454;
+            let t_980 = y_x_5 + t_459;
+            let t_984 = y_x_5 + t_464;
+            let t_988 = y_x_5 + t_469;
+            let t_992 = y_x_5 + t_474;
+            let t_997 = y_x_6 + t_404;
+            let t_1001 = y_x_6 + t_409;
+            let t_1005 = y_x_6 + t_414;
+            let t_1009 = y_x_6 + t_419;
+            let t_1013 = y_x_6 + t_424;
+            let t_1017 = y_x_6 + t_429;
+            let t_1021 = y_x_6 + t_434;
+            let t_1025 = y_x_6 + t_439;
+            let t_1029 = y_x_6 + t_444;
+            let t_1033 = y_x_6 + t_449;
+            let t_1037 = y_x_6 + t_454;
+            let t_1041 = y_x_6 + t_459;
+            let t_1045 = y_x_6 + t_464;
+            let t_1049 = y_x_6 + t_469;
+            let t_1053 = y_x_6 + t_474;
+            let t_1057 = y_x_6 + t_479;
+            let t_1062 = y_x_7 + t_409;
+            let t_1066 = y_x_7 + t_414;
+            let t_1070 = y_x_7 + t_419;
+            let t_1074 = y_x_7 + t_424;
+            let t_1078 = y_x_7 + t_429;
+            let t_1082 = y_x_7 + t_434;
+            let t_1086 = y_x_7 + t_439;
+            let t_1090 = y_x_7 + t_444;
+            let t_1094 = y_x_7 + t_449;
+            let t_1098 = y_x_7 + t_454;
+            let t_1102 = y_x_7 + t_459;
+            let t_1106 = y_x_7 + t_464;
+            let t_1110 = y_x_7 + t_469;
+            let t_1114 = y_x_7 + t_474;
+            let t_1118 = y_x_7 + t_479;
+            let t_1122 = y_x_7 + t_484;
+            let t_1127 = y_x_8 + t_414;
+            let t_1131 = y_x_8 + t_419;
+            let t_1135 = y_x_8 + t_424;
+            let t_1139 = y_x_8 + t_429;
+            let t_1143 = y_x_8 + t_434;
+            let t_1147 = y_x_8 + t_439;
+            let t_1151 = y_x_8 + t_444;
+            let t_1155 = y_x_8 + t_449;
+            let t_1159 = y_x_8 + t_454;
+            let t_1163 = y_x_8 + t_459;
+            let t_1167 = y_x_8 + t_464;
+            let t_1171 = y_x_8 + t_469;
+            let t_1175 = y_x_8 + t_474;
+            let t_1179 = y_x_8 + t_479;
+            let t_1183 = y_x_8 + t_484;
+            let t_1187 = y_x_8 + t_489;
+            let t_1192 = y_x_9 + t_419;
+            let t_1196 = y_x_9 + t_424;
+            let t_1200 = y_x_9 + t_429;
+            let t_1204 = y_x_9 + t_434;
+            let t_1208 = y_x_9 + t_439;
+            let t_1212 = y_x_9 + t_444;
+            let t_1216 = y_x_9 + t_449;
+            let t_1220 = y_x_9 + t_454;
+            let t_1224 = y_x_9 + t_459;
+            let t_1228 = y_x_9 + t_464;
+            let t_1232 = y_x_9 + t_469;
+            let t_1236 = y_x_9 + t_474;
+            let t_1240 = y_x_9 + t_479;
+            let t_1244 = y_x_9 + t_484;
+            let t_1248 = y_x_9 + t_489;
+            let t_1252 = y_x_9 + t_494;
+            let t_1257 = y_x_10 + t_424;
+            let t_1261 = y_x_10 + t_429;
+            let t_1265 = y_x_10 + t_434;
+            let t_1269 = y_x_10 + t_439;
+            let t_1273 = y_x_10 + t_444;
+            let t_1277 = y_x_10 + t_449;
+            let t_1281 = y_x_10 + t_454;
+            let t_1285 = y_x_10 + t_459;
+            let t_1289 = y_x_10 + t_464;
+            let t_1293 = y_x_10 + t_469;
+            let t_1297 = y_x_10 + t_474;
+            let t_1301 = y_x_10 + t_479;
+            let t_1305 = y_x_10 + t_484;
+            let t_1309 = y_x_10 + t_489;
+            let t_1313 = y_x_10 + t_494;
+            let t_1317 = y_x_10 + t_499;
+            let t_1322 = y_x_11 + t_429;
+            let t_1326 = y_x_11 + t_434;
+            let t_1330 = y_x_11 + t_439;
+            let t_1334 = y_x_11 + t_444;
+            let t_1338 = y_x_11 + t_449;
+            let t_1342 = y_x_11 + t_454;
+            let t_1346 = y_x_11 + t_459;
+            let t_1350 = y_x_11 + t_464;
+            let t_1354 = y_x_11 + t_469;
+            let t_1358 = y_x_11 + t_474;
+            let t_1362 = y_x_11 + t_479;
+            let t_1366 = y_x_11 + t_484;
+            let t_1370 = y_x_11 + t_489;
+            let t_1374 = y_x_11 + t_494;
+            let t_1378 = y_x_11 + t_499;
+            let t_1382 = y_x_11 + t_504;
+            let t_1387 = y_x_12 + t_434;
+            let t_1391 = y_x_12 + t_439;
+            let t_1395 = y_x_12 + t_444;
+            let t_1399 = y_x_12 + t_449;
+            let t_1403 = y_x_12 + t_454;
+            let t_1407 = y_x_12 + t_459;
+            let t_1411 = y_x_12 + t_464;
+            let t_1415 = y_x_12 + t_469;
+            let t_1419 = y_x_12 + t_474;
+            let t_1423 = y_x_12 + t_479;
+            let t_1427 = y_x_12 + t_484;
+            let t_1431 = y_x_12 + t_489;
+            let t_1435 = y_x_12 + t_494;
+            let t_1439 = y_x_12 + t_499;
+            let t_1443 = y_x_12 + t_504;
+            let t_1447 = y_x_12 + t_509;
+            let t_1452 = y_x_13 + t_439;
+            let t_1456 = y_x_13 + t_444;
+            let t_1460 = y_x_13 + t_449;
+            let t_1464 = y_x_13 + t_454;
+            let t_1468 = y_x_13 + t_459;
+            let t_1472 = y_x_13 + t_464;
+            let t_1476 = y_x_13 + t_469;
+            let t_1480 = y_x_13 + t_474;
+            let t_1484 = y_x_13 + t_479;
+            let t_1488 = y_x_13 + t_484;
+            let t_1492 = y_x_13 + t_489;
+            let t_1496 = y_x_13 + t_494;
+            let t_1500 = y_x_13 + t_499;
+            let t_1504 = y_x_13 + t_504;
+            let t_1508 = y_x_13 + t_509;
+            let t_1512 = y_x_13 + t_514;
+            let t_1517 = y_x_14 + t_444;
+            let t_1521 = y_x_14 + t_449;
+            let t_1525 = y_x_14 + t_454;
+            let t_1529 = y_x_14 + t_459;
+            let t_1533 = y_x_14 + t_464;
+            let t_1537 = y_x_14 + t_469;
+            let t_1541 = y_x_14 + t_474;
+            let t_1545 = y_x_14 + t_479;
+            let t_1549 = y_x_14 + t_484;
+            let t_1553 = y_x_14 + t_489;
+            let t_1557 = y_x_14 + t_494;
+            let t_1561 = y_x_14 + t_499;
+            let t_1565 = y_x_14 + t_504;
+            let t_1569 = y_x_14 + t_509;
+            let t_1573 = y_x_14 + t_514;
+            let t_1577 = y_x_14 + t_519;
+            let t_1582 = y_x_15 + t_449;
+            let t_1586 = y_x_15 + t_454;
+            let t_1590 = y_x_15 + t_459;
+            let t_1594 = y_x_15 + t_464;
+            let t_1598 = y_x_15 + t_469;
+            let t_1602 = y_x_15 + t_474;
+            let t_1606 = y_x_15 + t_479;
+            let t_1610 = y_x_15 + t_484;
+            let t_1614 = y_x_15 + t_489;
+            let t_1618 = y_x_15 + t_494;
+            let t_1622 = y_x_15 + t_499;
+            let t_1626 = y_x_15 + t_504;
+            let t_1630 = y_x_15 + t_509;
+            let t_1634 = y_x_15 + t_514;
+            let t_1638 = y_x_15 + t_519;
+            let t_1642 = y_x_15 + t_524;
+            let t_1647 = y_x_16 + t_454;
+            let t_1651 = y_x_16 + t_459;
+            let t_1655 = y_x_16 + t_464;
+            let t_1659 = y_x_16 + t_469;
+            let t_1663 = y_x_16 + t_474;
+            let t_1667 = y_x_16 + t_479;
+            let t_1671 = y_x_16 + t_484;
+            let t_1675 = y_x_16 + t_489;
+            let t_1679 = y_x_16 + t_494;
+            let t_1683 = y_x_16 + t_499;
+            let t_1687 = y_x_16 + t_504;
+            let t_1691 = y_x_16 + t_509;
+            let t_1695 = y_x_16 + t_514;
+            let t_1699 = y_x_16 + t_519;
+            let t_1703 = y_x_16 + t_524;
+            let t_1707 = y_x_16 + t_529;
+            let t_1712 = y_x_17 + t_459;
+            let t_1716 = y_x_17 + t_464;
+            let t_1720 = y_x_17 + t_469;
+            let t_1724 = y_x_17 + t_474;
+            let t_1728 = y_x_17 + t_479;
+            let t_1732 = y_x_17 + t_484;
+            let t_1736 = y_x_17 + t_489;
+            let t_1740 = y_x_17 + t_494;
+            let t_1744 = y_x_17 + t_499;
+            let t_1748 = y_x_17 + t_504;
+            let t_1752 = y_x_17 + t_509;
+            let t_1756 = y_x_17 + t_514;
+            let t_1760 = y_x_17 + t_519;
+            let t_1764 = y_x_17 + t_524;
+            let t_1768 = y_x_17 + t_529;
+            let t_1772 = y_x_17 + t_534;
+            let t_1777 = y_x_18 + t_464;
+            let t_1781 = y_x_18 + t_469;
+            let t_1785 = y_x_18 + t_474;
+            let t_1789 = y_x_18 + t_479;
+            let t_1793 = y_x_18 + t_484;
+            let t_1797 = y_x_18 + t_489;
+            let t_1801 = y_x_18 + t_494;
+            let t_1805 = y_x_18 + t_499;
+            let t_1809 = y_x_18 + t_504;
+            let t_1813 = y_x_18 + t_509;
+            let t_1817 = y_x_18 + t_514;
+            let t_1821 = y_x_18 + t_519;
+            let t_1825 = y_x_18 + t_524;
+            let t_1829 = y_x_18 + t_529;
+            let t_1833 = y_x_18 + t_534;
+            let t_1837 = y_x_18 + t_539;
+            let t_1842 = y_x_19 + t_469;
+            let t_1846 = y_x_19 + t_474;
+            let t_1850 = y_x_19 + t_479;
+            let t_1854 = y_x_19 + t_484;
+            let t_1858 = y_x_19 + t_489;
+            let t_1862 = y_x_19 + t_494;
+            let t_1866 = y_x_19 + t_499;
+            let t_1870 = y_x_19 + t_504;
+            let t_1874 = y_x_19 + t_509;
+            let t_1878 = y_x_19 + t_514;
+            let t_1882 = y_x_19 + t_519;
+            let t_1886 = y_x_19 + t_524;
+            let t_1890 = y_x_19 + t_529;
+            let t_1894 = y_x_19 + t_534;
+            let t_1898 = y_x_19 + t_539;
+            let t_1902 = y_x_19 + t_544;
+            let t_1907 = y_x_20 + t_474;
+            let t_1911 = y_x_20 + t_479;
+            let t_1915 = y_x_20 + t_484;
+            let t_1919 = y_x_20 + t_489;
+            let t_1923 = y_x_20 + t_494;
+            let t_1927 = y_x_20 + t_499;
+            let t_1931 = y_x_20 + t_504;
+            let t_1935 = y_x_20 + t_509;
+            let t_1939 = y_x_20 + t_514;
+            let t_1943 = y_x_20 + t_519;
+            let t_1947 = y_x_20 + t_524;
+            let t_1951 = y_x_20 + t_529;
+            let t_1955 = y_x_20 + t_534;
+            let t_1959 = y_x_20 + t_539;
+            let t_1963 = y_x_20 + t_544;
+            let t_1967 = y_x_20 + t_549;
+            let t_1972 = y_x_21 + t_479;
+            let t_1976 = y_x_21 + t_484;
+            let t_1980 = y_x_21 + t_489;
+            let t_1984 = y_x_21 + t_494;
+            let t_1988 = y_x_21 + t_499;
+            let t_1992 = y_x_21 + t_504;
+            let t_1996 = y_x_21 + t_509;
+            let t_2000 = y_x_21 + t_514;
+            let t_2004 = y_x_21 + t_519;
+            let t_2008 = y_x_21 + t_524;
+            let t_2012 = y_x_21 + t_529;
+            let t_2016 = y_x_21 + t_534;
+            let t_2020 = y_x_21 + t_539;
+            let t_2024 = y_x_21 + t_544;
+            let t_2028 = y_x_21 + t_549;
+            let t_2032 = y_x_21 + t_554;
+            let t_2037 = y_x_22 + t_484;
+            let t_2041 = y_x_22 + t_489;
+            let t_2045 = y_x_22 + t_494;
+            let t_2049 = y_x_22 + t_499;
+            let t_2053 = y_x_22 + t_504;
+            let t_2057 = y_x_22 + t_509;
+            let t_2061 = y_x_22 + t_514;
+            let t_2065 = y_x_22 + t_519;
+            let t_2069 = y_x_22 + t_524;
+            let t_2073 = y_x_22 + t_529;
+            let t_2077 = y_x_22 + t_534;
+            let t_2081 = y_x_22 + t_539;
+            let t_2085 = y_x_22 + t_544;
+            let t_2089 = y_x_22 + t_549;
+            let t_2093 = y_x_22 + t_554;
+            let t_2097 = y_x_22 + t_559;
+            let t_2102 = y_x_23 + t_489;
+            let t_2106 = y_x_23 + t_494;
+            let t_2110 = y_x_23 + t_499;
+            let t_2114 = y_x_23 + t_504;
+            let t_2118 = y_x_23 + t_509;
+            let t_2122 = y_x_23 + t_514;
+            let t_2126 = y_x_23 + t_519;
+            let t_2130 = y_x_23 + t_524;
+            let t_2134 = y_x_23 + t_529;
+            let t_2138 = y_x_23 + t_534;
+            let t_2142 = y_x_23 + t_539;
+            let t_2146 = y_x_23 + t_544;
+            let t_2150 = y_x_23 + t_549;
+            let t_2154 = y_x_23 + t_554;
+            let t_2158 = y_x_23 + t_559;
+            let t_2162 = y_x_23 + t_564;
+            let t_2167 = y_x_24 + t_494;
+            let t_2171 = y_x_24 + t_499;
+            let t_2175 = y_x_24 + t_504;
+            let t_2179 = y_x_24 + t_509;
+            let t_2183 = y_x_24 + t_514;
+            let t_2187 = y_x_24 + t_519;
+            let t_2191 = y_x_24 + t_524;
+            let t_2195 = y_x_24 + t_529;
+            let t_2199 = y_x_24 + t_534;
+            let t_2203 = y_x_24 + t_539;
+            let t_2207 = y_x_24 + t_544;
+            let t_2211 = y_x_24 + t_549;
+            let t_2215 = y_x_24 + t_554;
+            let t_2219 = y_x_24 + t_559;
+            let t_2223 = y_x_24 + t_564;
+            let t_2227 = y_x_24 + t_569;
+            let t_2232 = y_x_25 + t_499;
+            let t_2236 = y_x_25 + t_504;
+            let t_2240 = y_x_25 + t_509;
+            let t_2244 = y_x_25 + t_514;
+            let t_2248 = y_x_25 + t_519;
+            let t_2252 = y_x_25 + t_524;
+            let t_2256 = y_x_25 + t_529;
+            let t_2260 = y_x_25 + t_534;
+            let t_2264 = y_x_25 + t_539;
+            let t_2268 = y_x_25 + t_544;
+            let t_2272 = y_x_25 + t_549;
+            let t_2276 = y_x_25 + t_554;
+            let t_2280 = y_x_25 + t_559;
+            let t_2284 = y_x_25 + t_564;
+            let t_2288 = y_x_25 + t_569;
+            let t_2292 = y_x_25 + t_574;
+            let t_2297 = y_x_26 + t_504;
+            let t_2301 = y_x_26 + t_509;
+            let t_2305 = y_x_26 + t_514;
+            let t_2309 = y_x_26 + t_519;
+            let t_2313 = y_x_26 + t_524;
+            let t_2317 = y_x_26 + t_529;
+            let t_2321 = y_x_26 + t_534;
+            let t_2325 = y_x_26 + t_539;
+            let t_2329 = y_x_26 + t_544;
+            let t_2333 = y_x_26 + t_549;
+            let t_2337 = y_x_26 + t_554;
+            let t_2341 = y_x_26 + t_559;
+            let t_2345 = y_x_26 + t_564;
+            let t_2349 = y_x_26 + t_569;
+            let t_2353 = y_x_26 + t_574;
+            let t_2357 = y_x_26 + t_579;
+            let t_2362 = y_x_27 + t_509;
+            let t_2366 = y_x_27 + t_514;
+            let t_2370 = y_x_27 + t_519;
+            let t_2374 = y_x_27 + t_524;
+            let t_2378 = y_x_27 + t_529;
+            let t_2382 = y_x_27 + t_534;
+            let t_2386 = y_x_27 + t_539;
+            let t_2390 = y_x_27 + t_544;
+            let t_2394 = y_x_27 + t_549;
+            let t_2398 = y_x_27 + t_554;
+            let t_2402 = y_x_27 + t_559;
+            let t_2406 = y_x_27 + t_564;
+            let t_2410 = y_x_27 + t_569;
+            let t_2414 = y_x_27 + t_574;
+            let t_2418 = y_x_27 + t_579;
+            let t_2422 = y_x_27 + t_584;
+            let t_2427 = y_x_28 + t_514;
+            let t_2431 = y_x_28 + t_519;
+            let t_2435 = y_x_28 + t_524;
+            let t_2439 = y_x_28 + t_529;
+            let t_2443 = y_x_28 + t_534;
+            let t_2447 = y_x_28 + t_539;
+            let t_2451 = y_x_28 + t_544;
+            let t_2455 = y_x_28 + t_549;
+            let t_2459 = y_x_28 + t_554;
+            let t_2463 = y_x_28 + t_559;
+            let t_2467 = y_x_28 + t_564;
+            let t_2471 = y_x_28 + t_569;
+            let t_2475 = y_x_28 + t_574;
+            let t_2479 = y_x_28 + t_579;
+            let t_2483 = y_x_28 + t_584;
+            let t_2487 = y_x_28 + t_589;
+            let t_2492 = y_x_29 + t_519;
+            let t_2496 = y_x_29 + t_524;
+            let t_2500 = y_x_29 + t_529;
+            let t_2504 = y_x_29 + t_534;
+            let t_2508 = y_x_29 + t_539;
+            let t_2512 = y_x_29 + t_544;
+            let t_2516 = y_x_29 + t_549;
+            let t_2520 = y_x_29 + t_554;
+            let t_2524 = y_x_29 + t_559;
+            let t_2528 = y_x_29 + t_564;
+            let t_2532 = y_x_29 + t_569;
+            let t_2536 = y_x_29 + t_574;
+            let t_2540 = y_x_29 + t_579;
+            let t_2544 = y_x_29 + t_584;
+            let t_2548 = y_x_29 + t_589;
+            let t_2552 = y_x_29 + t_594;
+            let t_2557 = y_x_30 + t_524;
+            let t_2561 = y_x_30 + t_529;
+            let t_2565 = y_x_30 + t_534;
+            let t_2569 = y_x_30 + t_539;
+            let t_2573 = y_x_30 + t_544;
+            let t_2577 = y_x_30 + t_549;
+            let t_2581 = y_x_30 + t_554;
+            let t_2585 = y_x_30 + t_559;
+            let t_2589 = y_x_30 + t_564;
+            let t_2593 = y_x_30 + t_569;
+            let t_2597 = y_x_30 + t_574;
+            let t_2601 = y_x_30 + t_579;
+            let t_2605 = y_x_30 + t_584;
+            let t_2609 = y_x_30 + t_589;
+            let t_2613 = y_x_30 + t_594;
+            let t_2617 = y_x_30 + t_599;
+            let t_2622 = y_x_31 + t_529;
+            let t_2626 = y_x_31 + t_534;
+            let t_2630 = y_x_31 + t_539;
+            let t_2634 = y_x_31 + t_544;
+            let t_2638 = y_x_31 + t_549;
+            let t_2642 = y_x_31 + t_554;
+            let t_2646 = y_x_31 + t_559;
+            let t_2650 = y_x_31 + t_564;
+            let t_2654 = y_x_31 + t_569;
+            let t_2658 = y_x_31 + t_574;
+            let t_2662 = y_x_31 + t_579;
+            let t_2666 = y_x_31 + t_584;
+            let t_2670 = y_x_31 + t_589;
+            let t_2674 = y_x_31 + t_594;
+            let t_2678 = y_x_31 + t_599;
+            let t_2682 = y_x_31 + t_604;
+            let t_2687 = y_x_32 + t_534;
+            let t_2691 = y_x_32 + t_539;
+            let t_2695 = y_x_32 + t_544;
+            let t_2699 = y_x_32 + t_549;
+            let t_2703 = y_x_32 + t_554;
+            let t_2707 = y_x_32 + t_559;
+            let t_2711 = y_x_32 + t_564;
+            let t_2715 = y_x_32 + t_569;
+            let t_2719 = y_x_32 + t_574;
+            let t_2723 = y_x_32 + t_579;
+            let t_2727 = y_x_32 + t_584;
+            let t_2731 = y_x_32 + t_589;
+            let t_2735 = y_x_32 + t_594;
+            let t_2739 = y_x_32 + t_599;
+            let t_2743 = y_x_32 + t_604;
+            let t_2747 = y_x_32 + t_609;
+            let t_2752 = y_x_33 + t_539;
+            let t_2756 = y_x_33 + t_544;
+            let t_2760 = y_x_33 + t_549;
+            let t_2764 = y_x_33 + t_554;
+            let t_2768 = y_x_33 + t_559;
+            let t_2772 = y_x_33 + t_564;
+            let t_2776 = y_x_33 + t_569;
+            let t_2780 = y_x_33 + t_574;
+            let t_2784 = y_x_33 + t_579;
+            let t_2788 = y_x_33 + t_584;
+            let t_2792 = y_x_33 + t_589;
+            let t_2796 = y_x_33 + t_594;
+            let t_2800 = y_x_33 + t_599;
+            let t_2804 = y_x_33 + t_604;
+            let t_2808 = y_x_33 + t_609;
+            let t_2812 = y_x_33 + t_614;
+            let t_2817 = y_x_34 + t_544;
+            let t_2821 = y_x_34 + t_549;
+            let t_2825 = y_x_34 + t_554;
+            let t_2829 = y_x_34 + t_559;
+            let t_2833 = y_x_34 + t_564;
+            let t_2837 = y_x_34 + t_569;
+            let t_2841 = y_x_34 + t_574;
+            let t_2845 = y_x_34 + t_579;
+            let t_2849 = y_x_34 + t_584;
+            let t_2853 = y_x_34 + t_589;
+            let t_2857 = y_x_34 + t_594;
+            let t_2861 = y_x_34 + t_599;
+            let t_2865 = y_x_34 + t_604;
+            let t_2869 = y_x_34 + t_609;
+            let t_2873 = y_x_34 + t_614;
+            let t_2877 = y_x_34 + t_619;
+            let t_2882 = y_x_35 + t_549;
+            let t_2886 = y_x_35 + t_554;
+            let t_2890 = y_x_35 + t_559;
+            let t_2894 = y_x_35 + t_564;
+            let t_2898 = y_x_35 + t_569;
+            let t_2902 = y_x_35 + t_574;
+            let t_2906 = y_x_35 + t_579;
+            let t_2910 = y_x_35 + t_584;
+            let t_2914 = y_x_35 + t_589;
+            let t_2918 = y_x_35 + t_594;
+            let t_2922 = y_x_35 + t_599;
+            let t_2926 = y_x_35 + t_604;
+            let t_2930 = y_x_35 + t_609;
+            let t_2934 = y_x_35 + t_614;
+            let t_2938 = y_x_35 + t_619;
+            let t_2942 = y_x_35 + t_624;
+            let t_2947 = y_x_36 + t_554;
+            let t_2951 = y_x_36 + t_559;
+            let t_2955 = y_x_36 + t_564;
+            let t_2959 = y_x_36 + t_569;
+            let t_2963 = y_x_36 + t_574;
+            let t_2967 = y_x_36 + t_579;
+            let t_2971 = y_x_36 + t_584;
+            let t_2975 = y_x_36 + t_589;
+            let t_2979 = y_x_36 + t_594;
+            let t_2983 = y_x_36 + t_599;
+            let t_2987 = y_x_36 + t_604;
+            let t_2991 = y_x_36 + t_609;
+            let t_2995 = y_x_36 + t_614;
+            let t_2999 = y_x_36 + t_619;
+            let t_3003 = y_x_36 + t_624;
+            let t_3007 = y_x_36 + t_629;
+            let t_3012 = y_x_37 + t_559;
+            let t_3016 = y_x_37 + t_564;
+            let t_3020 = y_x_37 + t_569;
+            let t_3024 = y_x_37 + t_574;
+            let t_3028 = y_x_37 + t_579;
+            let t_3032 = y_x_37 + t_584;
+            let t_3036 = y_x_37 + t_589;
+            let t_3040 = y_x_37 + t_594;
+            let t_3044 = y_x_37 + t_599;
+            let t_3048 = y_x_37 + t_604;
+            let t_3052 = y_x_37 + t_609;
+            let t_3056 = y_x_37 + t_614;
+            let t_3060 = y_x_37 + t_619;
+            let t_3064 = y_x_37 + t_624;
+            let t_3068 = y_x_37 + t_629;
+            let t_3072 = y_x_37 + t_634;
+            let t_3077 = y_x_38 + t_564;
+            let t_3081 = y_x_38 + t_569;
+            let t_3085 = y_x_38 + t_574;
+            let t_3089 = y_x_38 + t_579;
+            let t_3093 = y_x_38 + t_584;
+            let t_3097 = y_x_38 + t_589;
+            let t_3101 = y_x_38 + t_594;
+            let t_3105 = y_x_38 + t_599;
+            let t_3109 = y_x_38 + t_604;
+            let t_3113 = y_x_38 + t_609;
+            let t_3117 = y_x_38 + t_614;
+            let t_3121 = y_x_38 + t_619;
+            let t_3125 = y_x_38 + t_624;
+            let t_3129 = y_x_38 + t_629;
+            let t_3133 = y_x_38 + t_634;
+            let t_3137 = y_x_38 + t_639;
+            let t_3142 = y_x_39 + t_569;
+            let t_3146 = y_x_39 + t_574;
+            let t_3150 = y_x_39 + t_579;
+            let t_3154 = y_x_39 + t_584;
+            let t_3158 = y_x_39 + t_589;
+            let t_3162 = y_x_39 + t_594;
+            let t_3166 = y_x_39 + t_599;
+            let t_3170 = y_x_39 + t_604;
+            let t_3174 = y_x_39 + t_609;
+            let t_3178 = y_x_39 + t_614;
+            let t_3182 = y_x_39 + t_619;
+            let t_3186 = y_x_39 + t_624;
+            let t_3190 = y_x_39 + t_629;
+            let t_3194 = y_x_39 + t_634;
+            let t_3198 = y_x_39 + t_639;
+            let t_3202 = y_x_39 + t_644;
+            let t_3207 = y_x_40 + t_574;
+            let t_3211 = y_x_40 + t_579;
+            let t_3215 = y_x_40 + t_584;
+            let t_3219 = y_x_40 + t_589;
+            let t_3223 = y_x_40 + t_594;
+            let t_3227 = y_x_40 + t_599;
+            let t_3231 = y_x_40 + t_604;
+            let t_3235 = y_x_40 + t_609;
+            let t_3239 = y_x_40 + t_614;
+            let t_3243 = y_x_40 + t_619;
+            let t_3247 = y_x_40 + t_624;
+            let t_3251 = y_x_40 + t_629;
+            let t_3255 = y_x_40 + t_634;
+            let t_3259 = y_x_40 + t_639;
+            let t_3263 = y_x_40 + t_644;
+            let t_3267 = y_x_40 + t_649;
+            let t_3272 = y_x_41 + t_579;
+            let t_3276 = y_x_41 + t_584;
+            let t_3280 = y_x_41 + t_589;
+            let t_3284 = y_x_41 + t_594;
+            let t_3288 = y_x_41 + t_599;
+            let t_3292 = y_x_41 + t_604;
+            let t_3296 = y_x_41 + t_609;
+            let t_3300 = y_x_41 + t_614;
+            let t_3304 = y_x_41 + t_619;
+            let t_3308 = y_x_41 + t_624;
+            let t_3312 = y_x_41 + t_629;
+            let t_3316 = y_x_41 + t_634;
+            let t_3320 = y_x_41 + t_639;
+            let t_3324 = y_x_41 + t_644;
+            let t_3328 = y_x_41 + t_649;
+            let t_3332 = y_x_41 + t_654;
+            let t_3337 = y_x_42 + t_584;
+            let t_3341 = y_x_42 + t_589;
+            let t_3345 = y_x_42 + t_594;
+            let t_3349 = y_x_42 + t_599;
+            let t_3353 = y_x_42 + t_604;
+            let t_3357 = y_x_42 + t_609;
+            let t_3361 = y_x_42 + t_614;
+            let t_3365 = y_x_42 + t_619;
+            let t_3369 = y_x_42 + t_624;
+            let t_3373 = y_x_42 + t_629;
+            let t_3377 = y_x_42 + t_634;
+            let t_3381 = y_x_42 + t_639;
+            let t_3385 = y_x_42 + t_644;
+            let t_3389 = y_x_42 + t_649;
+            let t_3393 = y_x_42 + t_654;
+            let t_3397 = y_x_42 + t_659;
+            let t_3402 = y_x_43 + t_589;
+            let t_3406 = y_x_43 + t_594;
+            let t_3410 = y_x_43 + t_599;
+            let t_3414 = y_x_43 + t_604;
+            let t_3418 = y_x_43 + t_609;
+            let t_3422 = y_x_43 + t_614;
+            let t_3426 = y_x_43 + t_619;
+            let t_3430 = y_x_43 + t_624;
+            let t_3434 = y_x_43 + t_629;
+            let t_3438 = y_x_43 + t_634;
+            let t_3442 = y_x_43 + t_639;
+            let t_3446 = y_x_43 + t_644;
+            let t_3450 = y_x_43 + t_649;
+            let t_3454 = y_x_43 + t_654;
+            let t_3458 = y_x_43 + t_659;
+            let t_3462 = y_x_43 + t_664;
+            let t_4262 = y_der_x_1 - y_der_x_2;
+            let t_4267 = y_der_x_2 - y_der_x_3;
+            let t_4272 = y_der_x_3 - y_der_x_4;
+            let t_4277 = y_der_x_4 - y_der_x_5;
+            let t_4282 = y_der_x_5 - y_der_x_6;
+            let t_4287 = y_der_x_6 - y_der_x_7;
+            let t_4292 = y_der_x_7 - y_der_x_8;
+            let t_4297 = y_der_x_8 - y_der_x_9;
+            let t_4302 = y_der_x_9 - y_der_x_10;
+            let t_4307 = y_der_x_10 - y_der_x_11;
+            let t_4312 = y_der_x_11 - y_der_x_12;
+            let t_4317 = y_der_x_12 - y_der_x_13;
+            let t_4322 = y_der_x_13 - y_der_x_14;
+            let t_4327 = y_der_x_14 - y_der_x_15;
+            let t_4332 = y_der_x_15 - y_der_x_16;
+            let t_4337 = y_der_x_16 - y_der_x_17;
+            let t_4342 = y_der_x_17 - y_der_x_18;
+            let t_4347 = y_der_x_18 - y_der_x_19;
+            let t_4352 = y_der_x_19 - y_der_x_20;
+            let t_4357 = y_der_x_20 - y_der_x_21;
+            let t_4362 = y_der_x_21 - y_der_x_22;
+            let t_4367 = y_der_x_22 - y_der_x_23;
+            let t_4372 = y_der_x_23 - y_der_x_24;
+            let t_4377 = y_der_x_24 - y_der_x_25;
+            let t_4382 = y_der_x_25 - y_der_x_26;
+            let t_4387 = y_der_x_26 - y_der_x_27;
+            let t_4392 = y_der_x_27 - y_der_x_28;
+            let t_4397 = y_der_x_28 - y_der_x_29;
+            let t_4402 = y_der_x_29 - y_der_x_30;
+            let t_4407 = y_der_x_30 - y_der_x_31;
+            let t_4412 = y_der_x_31 - y_der_x_32;
+            let t_4417 = y_der_x_32 - y_der_x_33;
+            let t_4422 = y_der_x_33 - y_der_x_34;
+            let t_4427 = y_der_x_34 - y_der_x_35;
+            let t_4432 = y_der_x_35 - y_der_x_36;
+            let t_4437 = y_der_x_36 - y_der_x_37;
+            let t_4442 = y_der_x_37 - y_der_x_38;
+            let t_4447 = y_der_x_38 - y_der_x_39;
+            let t_4452 = y_der_x_39 - y_der_x_40;
+            let t_4457 = y_der_x_40 - y_der_x_41;
+            let t_4462 = y_der_x_41 - y_der_x_42;
+            let t_4467 = y_der_x_42 - y_der_x_43;
+            let t_4472 = y_der_x_43 - y_der_x_44;
+            let t_4477 = y_der_x_44 - y_der_x_45;
+            let t_4482 = y_der_x_45 - y_der_x_46;
+            let t_4487 = y_der_x_46 - y_der_x_47;
+            let t_4492 = y_der_x_47 - y_der_x_48;
+            let t_4497 = y_der_x_48 - y_der_x_49;
+            let t_4502 = y_der_x_49 - y_der_x_50;
+            let t_4507 = y_der_x_50 - y_der_x_51;
+            let t_4512 = y_der_x_51 - y_der_x_52;
+            let t_4517 = y_der_x_52 - y_der_x_53;
+            let t_4522 = y_der_x_53 - y_der_x_54;
+            let t_4527 = y_der_x_54 - y_der_x_55;
+            let t_4532 = y_der_x_55 - y_der_x_56;
+            let t_4537 = y_der_x_56 - y_der_x_57;
+            let t_4542 = y_der_x_57 - y_der_x_58;
+            let t_4547 = y_der_x_58 - y_der_x_59;
+            let t_4552 = y_der_x_59 - y_der_x_60;
+            let t_5411 = m * y_der_x_1;
+            let t_5472 = y_x_1 * k + k * t_375 + t_375 * kc + kc * t_672 + kc * t_676
+                + kc * t_680 + kc * t_684 + kc * t_688 + kc * t_692 + kc * t_696
+                + kc * t_700 + kc * t_704 + kc * t_708 + kc * t_712 + kc * t_716
+                + kc * t_720 + kc * t_724 + kc * t_728 + kc * t_732;
+            let t_5476 = m * y_der_x_2;
+            let t_5543 = m * y_der_x_3;
+            let t_5610 = m * y_der_x_4;
+            let t_5678 = m * y_der_x_5;
+            let t_5747 = m * y_der_x_6;
+            let t_5817 = m * y_der_x_7;
+            let t_5888 = m * y_der_x_8;
+            let t_5960 = m * y_der_x_9;
+            let t_6033 = m * y_der_x_10;
+            let t_6107 = m * y_der_x_11;
+            let t_6182 = m * y_der_x_12;
+            let t_6258 = m * y_der_x_13;
+            let t_6335 = m * y_der_x_14;
+            let t_6413 = m * y_der_x_15;
+            let t_6492 = m * y_der_x_16;
+            let t_6572 = m * y_der_x_17;
+            let t_6653 = m * y_der_x_18;
+            let t_6735 = m * y_der_x_19;
+            let t_6817 = m * y_der_x_20;
+            let t_6899 = m * y_der_x_21;
+            let t_6981 = m * y_der_x_22;
+            let t_7063 = m * y_der_x_23;
+            let t_7145 = m * y_der_x_24;
+            let t_7227 = m * y_der_x_25;
+            let t_7309 = m * y_der_x_26;
+            let t_7391 = m * y_der_x_27;
+            let t_7473 = m * y_der_x_28;
+            let t_7555 = m * y_der_x_29;
+            let t_7637 = m * y_der_x_30;
+            let t_7719 = m * y_der_x_31;
+            let t_7801 = m * y_der_x_32;
+            let t_7883 = m * y_der_x_33;
+            let t_7965 = m * y_der_x_34;
+            let t_8047 = m * y_der_x_35;
+            let t_8129 = m * y_der_x_36;
+            let t_8211 = m * y_der_x_37;
+            let t_8293 = m * y_der_x_38;
+            let t_8375 = m * y_der_x_39;
+            let t_8457 = m * y_der_x_40;
+            let t_8539 = m * y_der_x_41;
+            let t_8621 = m * y_der_x_42;
+            let t_8703 = m * y_der_x_43;
+            let t_8785 = m * y_der_x_44;
+            let t_8817 = m * y_der_x_45;
+            let t_8849 = m * y_der_x_46;
+            let t_8880 = m * y_der_x_47;
+            let t_8910 = m * y_der_x_48;
+            let t_8939 = m * y_der_x_49;
+            let t_8967 = m * y_der_x_50;
+            let t_8994 = m * y_der_x_51;
+            let t_9020 = m * y_der_x_52;
+            let t_9045 = m * y_der_x_53;
+            let t_9069 = m * y_der_x_54;
+            let t_9092 = m * y_der_x_55;
+            let t_9114 = m * y_der_x_56;
+            let t_9135 = m * y_der_x_57;
+            let t_9155 = m * y_der_x_58;
+            let t_9174 = m * y_der_x_59;
+            let t_9192 = m * y_der_x_60;
+            let t_10376 = -k * t_375 - t_375 * kc + k * t_380 + t_380 * kc + kc * t_737
+                + kc * t_741 + kc * t_745 + kc * t_749 + kc * t_753 + kc * t_757
+                + kc * t_761 + kc * t_765 + kc * t_769 + kc * t_773 + kc * t_777
+                + kc * t_781 + kc * t_785 + kc * t_789 + kc * t_793 + kc * t_797;
+            let t_10380 = -kc * t_672 - k * t_380 - t_380 * kc + k * t_385 + t_385 * kc
+                + kc * t_802 + kc * t_806 + kc * t_810 + kc * t_814 + kc * t_818
+                + kc * t_822 + kc * t_826 + kc * t_830 + kc * t_834 + kc * t_838
+                + kc * t_842 + kc * t_846 + kc * t_850 + kc * t_854 + kc * t_858
+                + kc * t_862;
+            let t_10384 = -kc * t_676 - kc * t_737 - k * t_385 - t_385 * kc + k * t_390
+                + t_390 * kc + kc * t_867 + kc * t_871 + kc * t_875 + kc * t_879
+                + kc * t_883 + kc * t_887 + kc * t_891 + kc * t_895 + kc * t_899
+                + kc * t_903 + kc * t_907 + kc * t_911 + kc * t_915 + kc * t_919
+                + kc * t_923 + kc * t_927;
+            let t_10388 = -kc * t_680 - kc * t_741 - kc * t_802 - k * t_390 - t_390 * kc
+                + k * t_395 + t_395 * kc + kc * t_932 + kc * t_936 + kc * t_940
+                + kc * t_944 + kc * t_948 + kc * t_952 + kc * t_956 + kc * t_960
+                + kc * t_964 + kc * t_968 + kc * t_972 + kc * t_976 + kc * t_980
+                + kc * t_984 + kc * t_988 + kc * t_992;
+            let t_10392 = -kc * t_684 - kc * t_745 - kc * t_806 - kc * t_867 - k * t_395
+                - t_395 * kc + k * t_400 + t_400 * kc + kc * t_997 + kc * t_1001
+                + kc * t_1005 + kc * t_1009 + kc * t_1013 + kc * t_1017 + kc * t_1021
+                + kc * t_1025 + kc * t_1029 + kc * t_1033 + kc * t_1037 + kc * t_1041
+                + kc * t_1045 + kc * t_1049 + kc * t_1053 + kc * t_1057;
+            let t_10396 = -kc * t_688 - kc * t_749 - kc * t_810 - kc * t_871 - kc * t_932
+                - k * t_400 - t_400 * kc + k * t_405 + t_405 * kc + kc * t_1062
+                + kc * t_1066 + kc * t_1070 + kc * t_1074 + kc * t_1078 + kc * t_1082
+                + kc * t_1086 + kc * t_1090 + kc * t_1094 + kc * t_1098 + kc * t_1102
+                + kc * t_1106 + kc * t_1110 + kc * t_1114 + kc * t_1118 + kc * t_1122;
+            let t_10400 = -kc * t_692 - kc * t_753 - kc * t_814 - kc * t_875 - kc * t_936
+                - kc * t_997 - k * t_405 - t_405 * kc + k * t_410 + t_410 * kc
+                + kc * t_1127 + kc * t_1131 + kc * t_1135 + kc * t_1139 + kc * t_1143
+                + kc * t_1147 + kc * t_1151 + kc * t_1155 + kc * t_1159 + kc * t_1163
+                + kc * t_1167 + kc * t_1171 + kc * t_1175 + kc * t_1179 + kc * t_1183
+                + kc * t_1187;
+            let t_10404 = -kc * t_696 - kc * t_757 - kc * t_818 - kc * t_879 - kc * t_940
+                - kc * t_1001 - kc * t_1062 - k * t_410 - t_410 * kc + k * t_415
+                + t_415 * kc + kc * t_1192 + kc * t_1196 + kc * t_1200 + kc * t_1204
+                + kc * t_1208 + kc * t_1212 + kc * t_1216 + kc * t_1220 + kc * t_1224
+                + kc * t_1228 + kc * t_1232 + kc * t_1236 + kc * t_1240 + kc * t_1244
+                + kc * t_1248 + kc * t_1252;
+            let t_10408 = -kc * t_700 - kc * t_761 - kc * t_822 - kc * t_883 - kc * t_944
+                - kc * t_1005 - kc * t_1066 - kc * t_1127 - k * t_415 - t_415 * kc
+                + k * t_420 + t_420 * kc + kc * t_1257 + kc * t_1261 + kc * t_1265
+                + kc * t_1269 + kc * t_1273 + kc * t_1277 + kc * t_1281 + kc * t_1285
+                + kc * t_1289 + kc * t_1293 + kc * t_1297 + kc * t_1301 + kc * t_1305
+                + kc * t_1309 + kc * t_1313 + kc * t_1317;
+            let t_10412 = -kc * t_704 - kc * t_765 - kc * t_826 - kc * t_887 - kc * t_948
+                - kc * t_1009 - kc * t_1070 - kc * t_1131 - kc * t_1192 - k * t_420
+                - t_420 * kc + k * t_425 + t_425 * kc + kc * t_1322 + kc * t_1326
+                + kc * t_1330 + kc * t_1334 + kc * t_1338 + kc * t_1342 + kc * t_1346
+                + kc * t_1350 + kc * t_1354 + kc * t_1358 + kc * t_1362 + kc * t_1366
+                + kc * t_1370 + kc * t_1374 + kc * t_1378 + kc * t_1382;
+            let t_10416 = -kc * t_708 - kc * t_769 - kc * t_830 - kc * t_891 - kc * t_952
+                - kc * t_1013 - kc * t_1074 - kc * t_1135 - kc * t_1196 - kc * t_1257
+                - k * t_425 - t_425 * kc + k * t_430 + t_430 * kc + kc * t_1387
+                + kc * t_1391 + kc * t_1395 + kc * t_1399 + kc * t_1403 + kc * t_1407
+                + kc * t_1411 + kc * t_1415 + kc * t_1419 + kc * t_1423 + kc * t_1427
+                + kc * t_1431 + kc * t_1435 + kc * t_1439 + kc * t_1443 + kc * t_1447;
+            let t_10420 = -kc * t_712 - kc * t_773 - kc * t_834 - kc * t_895 - kc * t_956
+                - kc * t_1017 - kc * t_1078 - kc * t_1139 - kc * t_1200 - kc * t_1261
+                - kc * t_1322 - k * t_430 - t_430 * kc + k * t_435 + t_435 * kc
+                + kc * t_1452 + kc * t_1456 + kc * t_1460 + kc * t_1464 + kc * t_1468
+                + kc * t_1472 + kc * t_1476 + kc * t_1480 + kc * t_1484 + kc * t_1488
+                + kc * t_1492 + kc * t_1496 + kc * t_1500 + kc * t_1504 + kc * t_1508
+                + kc * t_1512;
+            let t_10424 = -kc * t_716 - kc * t_777 - kc * t_838 - kc * t_899 - kc * t_960
+                - kc * t_1021 - kc * t_1082 - kc * t_1143 - kc * t_1204 - kc * t_1265
+                - kc * t_1326 - kc * t_1387 - k * t_435 - t_435 * kc + k * t_440
+                + t_440 * kc + kc * t_1517 + kc * t_1521 + kc * t_1525 + kc * t_1529
+                + kc * t_1533 + kc * t_1537 + kc * t_1541 + kc * t_1545 + kc * t_1549
+                + kc * t_1553 + kc * t_1557 + kc * t_1561 + kc * t_1565 + kc * t_1569
+                + kc * t_1573 + kc * t_1577;
+            let t_10428 = -kc * t_720 - kc * t_781 - kc * t_842 - kc * t_903 - kc * t_964
+                - kc * t_1025 - kc * t_1086 - kc * t_1147 - kc * t_1208 - kc * t_1269
+                - kc * t_1330 - kc * t_1391 - kc * t_1452 - k * t_440 - t_440 * kc
+                + k * t_445 + t_445 * kc + kc * t_1582 + kc * t_1586 + kc * t_1590
+                + kc * t_1594 + kc * t_1598 + kc * t_1602 + kc * t_1606 + kc * t_1610
+                + kc * t_1614 + kc * t_1618 + kc * t_1622 + kc * t_1626 + kc * t_1630
+                + kc * t_1634 + kc * t_1638 + kc * t_1642;
+            let t_10432 = -kc * t_724 - kc * t_785 - kc * t_846 - kc * t_907 - kc * t_968
+                - kc * t_1029 - kc * t_1090 - kc * t_1151 - kc * t_1212 - kc * t_1273
+                - kc * t_1334 - kc * t_1395 - kc * t_1456 - kc * t_1517 - k * t_445
+                - t_445 * kc + k * t_450 + t_450 * kc + kc * t_1647 + kc * t_1651
+                + kc * t_1655 + kc * t_1659 + kc * t_1663 + kc * t_1667 + kc * t_1671
+                + kc * t_1675 + kc * t_1679 + kc * t_1683 + kc * t_1687 + kc * t_1691
+                + kc * t_1695 + kc * t_1699 + kc * t_1703 + kc * t_1707;
+            let t_10436 = -kc * t_728 - kc * t_789 - kc * t_850 - kc * t_911 - kc * t_972
+                - kc * t_1033 - kc * t_1094 - kc * t_1155 - kc * t_1216 - kc * t_1277
+                - kc * t_1338 - kc * t_1399 - kc * t_1460 - kc * t_1521 - kc * t_1582
+                - k * t_450 - t_450 * kc + k * t_455 + t_455 * kc + kc * t_1712
+                + kc * t_1716 + kc * t_1720 + kc * t_1724 + kc * t_1728 + kc * t_1732
+                + kc * t_1736 + kc * t_1740 + kc * t_1744 + kc * t_1748 + kc * t_1752
+                + kc * t_1756 + kc * t_1760 + kc * t_1764 + kc * t_1768 + kc * t_1772;
+            let t_10440 = -kc * t_732 - kc * t_793 - kc * t_854 - kc * t_915 - kc * t_976
+                - kc * t_1037 - kc * t_1098 - kc * t_1159 - kc * t_1220 - kc * t_1281
+                - kc * t_1342 - kc * t_1403 - kc * t_1464 - kc * t_1525 - kc * t_1586
+                - kc * t_1647 - k * t_455 - t_455 * kc + k * t_460 + t_460 * kc
+                + kc * t_1777 + kc * t_1781 + kc * t_1785 + kc * t_1789 + kc * t_1793
+                + kc * t_1797 + kc * t_1801 + kc * t_1805 + kc * t_1809 + kc * t_1813
+                + kc * t_1817 + kc * t_1821 + kc * t_1825 + kc * t_1829 + kc * t_1833
+                + kc * t_1837;
+            let t_10444 = -kc * t_797 - kc * t_858 - kc * t_919 - kc * t_980
+                - kc * t_1041 - kc * t_1102 - kc * t_1163 - kc * t_1224 - kc * t_1285
+                - kc * t_1346 - kc * t_1407 - kc * t_1468 - kc * t_1529 - kc * t_1590
+                - kc * t_1651 - kc * t_1712 - k * t_460 - t_460 * kc + k * t_465
+                + t_465 * kc + kc * t_1842 + kc * t_1846 + kc * t_1850 + kc * t_1854
+                + kc * t_1858 + kc * t_1862 + kc * t_1866 + kc * t_1870 + kc * t_1874
+                + kc * t_1878 + kc * t_1882 + kc * t_1886 + kc * t_1890 + kc * t_1894
+                + kc * t_1898 + kc * t_1902;
+            let t_10445 = -kc * t_862 - kc * t_923 - kc * t_984 - kc * t_1045
+                - kc * t_1106 - kc * t_1167 - kc * t_1228 - kc * t_1289 - kc * t_1350
+                - kc * t_1411 - kc * t_1472 - kc * t_1533 - kc * t_1594 - kc * t_1655
+                - kc * t_1716 - kc * t_1777 - k * t_465 - t_465 * kc + k * t_470
+                + t_470 * kc + kc * t_1907 + kc * t_1911 + kc * t_1915 + kc * t_1919
+                + kc * t_1923 + kc * t_1927 + kc * t_1931 + kc * t_1935 + kc * t_1939
+                + kc * t_1943 + kc * t_1947 + kc * t_1951 + kc * t_1955 + kc * t_1959
+                + kc * t_1963 + kc * t_1967;
+            let t_10446 = -kc * t_927 - kc * t_988 - kc * t_1049 - kc * t_1110
+                - kc * t_1171 - kc * t_1232 - kc * t_1293 - kc * t_1354 - kc * t_1415
+                - kc * t_1476 - kc * t_1537 - kc * t_1598 - kc * t_1659 - kc * t_1720
+                - kc * t_1781 - kc * t_1842 - k * t_470 - t_470 * kc + k * t_475
+                + t_475 * kc + kc * t_1972 + kc * t_1976 + kc * t_1980 + kc * t_1984
+                + kc * t_1988 + kc * t_1992 + kc * t_1996 + kc * t_2000 + kc * t_2004
+                + kc * t_2008 + kc * t_2012 + kc * t_2016 + kc * t_2020 + kc * t_2024
+                + kc * t_2028 + kc * t_2032;
+            let t_10447 = -kc * t_992 - kc * t_1053 - kc * t_1114 - kc * t_1175
+                - kc * t_1236 - kc * t_1297 - kc * t_1358 - kc * t_1419 - kc * t_1480
+                - kc * t_1541 - kc * t_1602 - kc * t_1663 - kc * t_1724 - kc * t_1785
+                - kc * t_1846 - kc * t_1907 - k * t_475 - t_475 * kc + k * t_480
+                + t_480 * kc + kc * t_2037 + kc * t_2041 + kc * t_2045 + kc * t_2049
+                + kc * t_2053 + kc * t_2057 + kc * t_2061 + kc * t_2065 + kc * t_2069
+                + kc * t_2073 + kc * t_2077 + kc * t_2081 + kc * t_2085 + kc * t_2089
+                + kc * t_2093 + kc * t_2097;
+            let t_10448 = -kc * t_1057 - kc * t_1118 - kc * t_1179 - kc * t_1240
+                - kc * t_1301 - kc * t_1362 - kc * t_1423 - kc * t_1484 - kc * t_1545
+                - kc * t_1606 - kc * t_1667 - kc * t_1728 - kc * t_1789 - kc * t_1850
+                - kc * t_1911 - kc * t_1972 - k * t_480 - t_480 * kc + k * t_485
+                + t_485 * kc + kc * t_2102 + kc * t_2106 + kc * t_2110 + kc * t_2114
+                + kc * t_2118 + kc * t_2122 + kc * t_2126 + kc * t_2130 + kc * t_2134
+                + kc * t_2138 + kc * t_2142 + kc * t_2146 + kc * t_2150 + kc * t_2154
+                + kc * t_2158 + kc * t_2162;
+            let t_10449 = -kc * t_1122 - kc * t_1183 - kc * t_1244 - kc * t_1305
+                - kc * t_1366 - kc * t_1427 - kc * t_1488 - kc * t_1549 - kc * t_1610
+                - kc * t_1671 - kc * t_1732 - kc * t_1793 - kc * t_1854 - kc * t_1915
+                - kc * t_1976 - kc * t_2037 - k * t_485 - t_485 * kc + k * t_490
+                + t_490 * kc + kc * t_2167 + kc * t_2171 + kc * t_2175 + kc * t_2179
+                + kc * t_2183 + kc * t_2187 + kc * t_2191 + kc * t_2195 + kc * t_2199
+                + kc * t_2203 + kc * t_2207 + kc * t_2211 + kc * t_2215 + kc * t_2219
+                + kc * t_2223 + kc * t_2227;
+            let t_10450 = -kc * t_1187 - kc * t_1248 - kc * t_1309 - kc * t_1370
+                - kc * t_1431 - kc * t_1492 - kc * t_1553 - kc * t_1614 - kc * t_1675
+                - kc * t_1736 - kc * t_1797 - kc * t_1858 - kc * t_1919 - kc * t_1980
+                - kc * t_2041 - kc * t_2102 - k * t_490 - t_490 * kc + k * t_495
+                + t_495 * kc + kc * t_2232 + kc * t_2236 + kc * t_2240 + kc * t_2244
+                + kc * t_2248 + kc * t_2252 + kc * t_2256 + kc * t_2260 + kc * t_2264
+                + kc * t_2268 + kc * t_2272 + kc * t_2276 + kc * t_2280 + kc * t_2284
+                + kc * t_2288 + kc * t_2292;
+            let t_10451 = -kc * t_1252 - kc * t_1313 - kc * t_1374 - kc * t_1435
+                - kc * t_1496 - kc * t_1557 - kc * t_1618 - kc * t_1679 - kc * t_1740
+                - kc * t_1801 - kc * t_1862 - kc * t_1923 - kc * t_1984 - kc * t_2045
+                - kc * t_2106 - kc * t_2167 - k * t_495 - t_495 * kc + k * t_500
+                + t_500 * kc + kc * t_2297 + kc * t_2301 + kc * t_2305 + kc * t_2309
+                + kc * t_2313 + kc * t_2317 + kc * t_2321 + kc * t_2325 + kc * t_2329
+                + kc * t_2333 + kc * t_2337 + kc * t_2341 + kc * t_2345 + kc * t_2349
+                + kc * t_2353 + kc * t_2357;
+            let t_10452 = -kc * t_1317 - kc * t_1378 - kc * t_1439 - kc * t_1500
+                - kc * t_1561 - kc * t_1622 - kc * t_1683 - kc * t_1744 - kc * t_1805
+                - kc * t_1866 - kc * t_1927 - kc * t_1988 - kc * t_2049 - kc * t_2110
+                - kc * t_2171 - kc * t_2232 - k * t_500 - t_500 * kc + k * t_505
+                + t_505 * kc + kc * t_2362 + kc * t_2366 + kc * t_2370 + kc * t_2374
+                + kc * t_2378 + kc * t_2382 + kc * t_2386 + kc * t_2390 + kc * t_2394
+                + kc * t_2398 + kc * t_2402 + kc * t_2406 + kc * t_2410 + kc * t_2414
+                + kc * t_2418 + kc * t_2422;
+            let t_10453 = -kc * t_1382 - kc * t_1443 - kc * t_1504 - kc * t_1565
+                - kc * t_1626 - kc * t_1687 - kc * t_1748 - kc * t_1809 - kc * t_1870
+                - kc * t_1931 - kc * t_1992 - kc * t_2053 - kc * t_2114 - kc * t_2175
+                - kc * t_2236 - kc * t_2297 - k * t_505 - t_505 * kc + k * t_510
+                + t_510 * kc + kc * t_2427 + kc * t_2431 + kc * t_2435 + kc * t_2439
+                + kc * t_2443 + kc * t_2447 + kc * t_2451 + kc * t_2455 + kc * t_2459
+                + kc * t_2463 + kc * t_2467 + kc * t_2471 + kc * t_2475 + kc * t_2479
+                + kc * t_2483 + kc * t_2487;
+            let t_10454 = -kc * t_1447 - kc * t_1508 - kc * t_1569 - kc * t_1630
+                - kc * t_1691 - kc * t_1752 - kc * t_1813 - kc * t_1874 - kc * t_1935
+                - kc * t_1996 - kc * t_2057 - kc * t_2118 - kc * t_2179 - kc * t_2240
+                - kc * t_2301 - kc * t_2362 - k * t_510 - t_510 * kc + k * t_515
+                + t_515 * kc + kc * t_2492 + kc * t_2496 + kc * t_2500 + kc * t_2504
+                + kc * t_2508 + kc * t_2512 + kc * t_2516 + kc * t_2520 + kc * t_2524
+                + kc * t_2528 + kc * t_2532 + kc * t_2536 + kc * t_2540 + kc * t_2544
+                + kc * t_2548 + kc * t_2552;
+            let t_10455 = -kc * t_1512 - kc * t_1573 - kc * t_1634 - kc * t_1695
+                - kc * t_1756 - kc * t_1817 - kc * t_1878 - kc * t_1939 - kc * t_2000
+                - kc * t_2061 - kc * t_2122 - kc * t_2183 - kc * t_2244 - kc * t_2305
+                - kc * t_2366 - kc * t_2427 - k * t_515 - t_515 * kc + k * t_520
+                + t_520 * kc + kc * t_2557 + kc * t_2561 + kc * t_2565 + kc * t_2569
+                + kc * t_2573 + kc * t_2577 + kc * t_2581 + kc * t_2585 + kc * t_2589
+                + kc * t_2593 + kc * t_2597 + kc * t_2601 + kc * t_2605 + kc * t_2609
+                + kc * t_2613 + kc * t_2617;
+            let t_10456 = -kc * t_1577 - kc * t_1638 - kc * t_1699 - kc * t_1760
+                - kc * t_1821 - kc * t_1882 - kc * t_1943 - kc * t_2004 - kc * t_2065
+                - kc * t_2126 - kc * t_2187 - kc * t_2248 - kc * t_2309 - kc * t_2370
+                - kc * t_2431 - kc * t_2492 - k * t_520 - t_520 * kc + k * t_525
+                + t_525 * kc + kc * t_2622 + kc * t_2626 + kc * t_2630 + kc * t_2634
+                + kc * t_2638 + kc * t_2642 + kc * t_2646 + kc * t_2650 + kc * t_2654
+                + kc * t_2658 + kc * t_2662 + kc * t_2666 + kc * t_2670 + kc * t_2674
+                + kc * t_2678 + kc * t_2682;
+            let t_10457 = -kc * t_1642 - kc * t_1703 - kc * t_1764 - kc * t_1825
+                - kc * t_1886 - kc * t_1947 - kc * t_2008 - kc * t_2069 - kc * t_2130
+                - kc * t_2191 - kc * t_2252 - kc * t_2313 - kc * t_2374 - kc * t_2435
+                - kc * t_2496 - kc * t_2557 - k * t_525 - t_525 * kc + k * t_530
+                + t_530 * kc + kc * t_2687 + kc * t_2691 + kc * t_2695 + kc * t_2699
+                + kc * t_2703 + kc * t_2707 + kc * t_2711 + kc * t_2715 + kc * t_2719
+                + kc * t_2723 + kc * t_2727 + kc * t_2731 + kc * t_2735 + kc * t_2739
+                + kc * t_2743 + kc * t_2747;
+            let t_10458 = -kc * t_1707 - kc * t_1768 - kc * t_1829 - kc * t_1890
+                - kc * t_1951 - kc * t_2012 - kc * t_2073 - kc * t_2134 - kc * t_2195
+                - kc * t_2256 - kc * t_2317 - kc * t_2378 - kc * t_2439 - kc * t_2500
+                - kc * t_2561 - kc * t_2622 - k * t_530 - t_530 * kc + k * t_535
+                + t_535 * kc + kc * t_2752 + kc * t_2756 + kc * t_2760 + kc * t_2764
+                + kc * t_2768 + kc * t_2772 + kc * t_2776 + kc * t_2780 + kc * t_2784
+                + kc * t_2788 + kc * t_2792 + kc * t_2796 + kc * t_2800 + kc * t_2804
+                + kc * t_2808 + kc * t_2812;
+            let t_10459 = -kc * t_1772 - kc * t_1833 - kc * t_1894 - kc * t_1955
+                - kc * t_2016 - kc * t_2077 - kc * t_2138 - kc * t_2199 - kc * t_2260
+                - kc * t_2321 - kc * t_2382 - kc * t_2443 - kc * t_2504 - kc * t_2565
+                - kc * t_2626 - kc * t_2687 - k * t_535 - t_535 * kc + k * t_540
+                + t_540 * kc + kc * t_2817 + kc * t_2821 + kc * t_2825 + kc * t_2829
+                + kc * t_2833 + kc * t_2837 + kc * t_2841 + kc * t_2845 + kc * t_2849
+                + kc * t_2853 + kc * t_2857 + kc * t_2861 + kc * t_2865 + kc * t_2869
+                + kc * t_2873 + kc * t_2877;
+            let t_10460 = -kc * t_1837 - kc * t_1898 - kc * t_1959 - kc * t_2020
+                - kc * t_2081 - kc * t_2142 - kc * t_2203 - kc * t_2264 - kc * t_2325
+                - kc * t_2386 - kc * t_2447 - kc * t_2508 - kc * t_2569 - kc * t_2630
+                - kc * t_2691 - kc * t_2752 - k * t_540 - t_540 * kc + k * t_545
+                + t_545 * kc + kc * t_2882 + kc * t_2886 + kc * t_2890 + kc * t_2894
+                + kc * t_2898 + kc * t_2902 + kc * t_2906 + kc * t_2910 + kc * t_2914
+                + kc * t_2918 + kc * t_2922 + kc * t_2926 + kc * t_2930 + kc * t_2934
+                + kc * t_2938 + kc * t_2942;
+            let t_10461 = -kc * t_1902 - kc * t_1963 - kc * t_2024 - kc * t_2085
+                - kc * t_2146 - kc * t_2207 - kc * t_2268 - kc * t_2329 - kc * t_2390
+                - kc * t_2451 - kc * t_2512 - kc * t_2573 - kc * t_2634 - kc * t_2695
+                - kc * t_2756 - kc * t_2817 - k * t_545 - t_545 * kc + k * t_550
+                + t_550 * kc + kc * t_2947 + kc * t_2951 + kc * t_2955 + kc * t_2959
+                + kc * t_2963 + kc * t_2967 + kc * t_2971 + kc * t_2975 + kc * t_2979
+                + kc * t_2983 + kc * t_2987 + kc * t_2991 + kc * t_2995 + kc * t_2999
+                + kc * t_3003 + kc * t_3007;
+            let t_10462 = -kc * t_1967 - kc * t_2028 - kc * t_2089 - kc * t_2150
+                - kc * t_2211 - kc * t_2272 - kc * t_2333 - kc * t_2394 - kc * t_2455
+                - kc * t_2516 - kc * t_2577 - kc * t_2638 - kc * t_2699 - kc * t_2760
+                - kc * t_2821 - kc * t_2882 - k * t_550 - t_550 * kc + k * t_555
+                + t_555 * kc + kc * t_3012 + kc * t_3016 + kc * t_3020 + kc * t_3024
+                + kc * t_3028 + kc * t_3032 + kc * t_3036 + kc * t_3040 + kc * t_3044
+                + kc * t_3048 + kc * t_3052 + kc * t_3056 + kc * t_3060 + kc * t_3064
+                + kc * t_3068 + kc * t_3072;
+            let t_10463 = -kc * t_2032 - kc * t_2093 - kc * t_2154 - kc * t_2215
+                - kc * t_2276 - kc * t_2337 - kc * t_2398 - kc * t_2459 - kc * t_2520
+                - kc * t_2581 - kc * t_2642 - kc * t_2703 - kc * t_2764 - kc * t_2825
+                - kc * t_2886 - kc * t_2947 - k * t_555 - t_555 * kc + k * t_560
+                + t_560 * kc + kc * t_3077 + kc * t_3081 + kc * t_3085 + kc * t_3089
+                + kc * t_3093 + kc * t_3097 + kc * t_3101 + kc * t_3105 + kc * t_3109
+                + kc * t_3113 + kc * t_3117 + kc * t_3121 + kc * t_3125 + kc * t_3129
+                + kc * t_3133 + kc * t_3137;
+            let t_10464 = -kc * t_2097 - kc * t_2158 - kc * t_2219 - kc * t_2280
+                - kc * t_2341 - kc * t_2402 - kc * t_2463 - kc * t_2524 - kc * t_2585
+                - kc * t_2646 - kc * t_2707 - kc * t_2768 - kc * t_2829 - kc * t_2890
+                - kc * t_2951 - kc * t_3012 - k * t_560 - t_560 * kc + k * t_565
+                + t_565 * kc + kc * t_3142 + kc * t_3146 + kc * t_3150 + kc * t_3154
+                + kc * t_3158 + kc * t_3162 + kc * t_3166 + kc * t_3170 + kc * t_3174
+                + kc * t_3178 + kc * t_3182 + kc * t_3186 + kc * t_3190 + kc * t_3194
+                + kc * t_3198 + kc * t_3202;
+            let t_10465 = -kc * t_2162 - kc * t_2223 - kc * t_2284 - kc * t_2345
+                - kc * t_2406 - kc * t_2467 - kc * t_2528 - kc * t_2589 - kc * t_2650
+                - kc * t_2711 - kc * t_2772 - kc * t_2833 - kc * t_2894 - kc * t_2955
+                - kc * t_3016 - kc * t_3077 - k * t_565 - t_565 * kc + k * t_570
+                + t_570 * kc + kc * t_3207 + kc * t_3211 + kc * t_3215 + kc * t_3219
+                + kc * t_3223 + kc * t_3227 + kc * t_3231 + kc * t_3235 + kc * t_3239
+                + kc * t_3243 + kc * t_3247 + kc * t_3251 + kc * t_3255 + kc * t_3259
+                + kc * t_3263 + kc * t_3267;
+            let t_10466 = -kc * t_2227 - kc * t_2288 - kc * t_2349 - kc * t_2410
+                - kc * t_2471 - kc * t_2532 - kc * t_2593 - kc * t_2654 - kc * t_2715
+                - kc * t_2776 - kc * t_2837 - kc * t_2898 - kc * t_2959 - kc * t_3020
+                - kc * t_3081 - kc * t_3142 - k * t_570 - t_570 * kc + k * t_575
+                + t_575 * kc + kc * t_3272 + kc * t_3276 + kc * t_3280 + kc * t_3284
+                + kc * t_3288 + kc * t_3292 + kc * t_3296 + kc * t_3300 + kc * t_3304
+                + kc * t_3308 + kc * t_3312 + kc * t_3316 + kc * t_3320 + kc * t_3324
+                + kc * t_3328 + kc * t_3332;
+            let t_10467 = -kc * t_2292 - kc * t_2353 - kc * t_2414 - kc * t_2475
+                - kc * t_2536 - kc * t_2597 - kc * t_2658 - kc * t_2719 - kc * t_2780
+                - kc * t_2841 - kc * t_2902 - kc * t_2963 - kc * t_3024 - kc * t_3085
+                - kc * t_3146 - kc * t_3207 - k * t_575 - t_575 * kc + k * t_580
+                + t_580 * kc + kc * t_3337 + kc * t_3341 + kc * t_3345 + kc * t_3349
+                + kc * t_3353 + kc * t_3357 + kc * t_3361 + kc * t_3365 + kc * t_3369
+                + kc * t_3373 + kc * t_3377 + kc * t_3381 + kc * t_3385 + kc * t_3389
+                + kc * t_3393 + kc * t_3397;
+            let t_10468 = -kc * t_2357 - kc * t_2418 - kc * t_2479 - kc * t_2540
+                - kc * t_2601 - kc * t_2662 - kc * t_2723 - kc * t_2784 - kc * t_2845
+                - kc * t_2906 - kc * t_2967 - kc * t_3028 - kc * t_3089 - kc * t_3150
+                - kc * t_3211 - kc * t_3272 - k * t_580 - t_580 * kc + k * t_585
+                + t_585 * kc + kc * t_3402 + kc * t_3406 + kc * t_3410 + kc * t_3414
+                + kc * t_3418 + kc * t_3422 + kc * t_3426 + kc * t_3430 + kc * t_3434
+                + kc * t_3438 + kc * t_3442 + kc * t_3446 + kc * t_3450 + kc * t_3454
+                + kc * t_3458 + kc * t_3462;
+            let t_10469 = -kc * t_2422 - kc * t_2483 - kc * t_2544 - kc * t_2605
+                - kc * t_2666 - kc * t_2727 - kc * t_2788 - kc * t_2849 - kc * t_2910
+                - kc * t_2971 - kc * t_3032 - kc * t_3093 - kc * t_3154 - kc * t_3215
+                - kc * t_3276 - kc * t_3337 - k * t_585 - t_585 * kc + k * t_590;
+            let t_10470 = -kc * t_2487 - kc * t_2548 - kc * t_2609 - kc * t_2670
+                - kc * t_2731 - kc * t_2792 - kc * t_2853 - kc * t_2914 - kc * t_2975
+                - kc * t_3036 - kc * t_3097 - kc * t_3158 - kc * t_3219 - kc * t_3280
+                - kc * t_3341 - kc * t_3402 - k * t_590 + k * t_595;
+            let t_10474 = -kc * t_2552 - kc * t_2613 - kc * t_2674 - kc * t_2735
+                - kc * t_2796 - kc * t_2857 - kc * t_2918 - kc * t_2979 - kc * t_3040
+                - kc * t_3101 - kc * t_3162 - kc * t_3223 - kc * t_3284 - kc * t_3345
+                - kc * t_3406 - k * t_595 + k * t_600;
+            let t_10478 = -kc * t_2617 - kc * t_2678 - kc * t_2739 - kc * t_2800
+                - kc * t_2861 - kc * t_2922 - kc * t_2983 - kc * t_3044 - kc * t_3105
+                - kc * t_3166 - kc * t_3227 - kc * t_3288 - kc * t_3349 - kc * t_3410
+                - k * t_600 + k * t_605;
+            let t_10482 = -kc * t_2682 - kc * t_2743 - kc * t_2804 - kc * t_2865
+                - kc * t_2926 - kc * t_2987 - kc * t_3048 - kc * t_3109 - kc * t_3170
+                - kc * t_3231 - kc * t_3292 - kc * t_3353 - kc * t_3414 - k * t_605
+                + k * t_610;
+            let t_10486 = -kc * t_2747 - kc * t_2808 - kc * t_2869 - kc * t_2930
+                - kc * t_2991 - kc * t_3052 - kc * t_3113 - kc * t_3174 - kc * t_3235
+                - kc * t_3296 - kc * t_3357 - kc * t_3418 - k * t_610 + k * t_615;
+            let t_10490 = -kc * t_2812 - kc * t_2873 - kc * t_2934 - kc * t_2995
+                - kc * t_3056 - kc * t_3117 - kc * t_3178 - kc * t_3239 - kc * t_3300
+                - kc * t_3361 - kc * t_3422 - k * t_615 + k * t_620;
+            let t_10494 = -kc * t_2877 - kc * t_2938 - kc * t_2999 - kc * t_3060
+                - kc * t_3121 - kc * t_3182 - kc * t_3243 - kc * t_3304 - kc * t_3365
+                - kc * t_3426 - k * t_620 + k * t_625;
+            let t_10498 = -kc * t_2942 - kc * t_3003 - kc * t_3064 - kc * t_3125
+                - kc * t_3186 - kc * t_3247 - kc * t_3308 - kc * t_3369 - kc * t_3430
+                - k * t_625 + k * t_630;
+            let t_10502 = -kc * t_3007 - kc * t_3068 - kc * t_3129 - kc * t_3190
+                - kc * t_3251 - kc * t_3312 - kc * t_3373 - kc * t_3434 - k * t_630
+                + k * t_635;
+            let t_10506 = -kc * t_3072 - kc * t_3133 - kc * t_3194 - kc * t_3255
+                - kc * t_3316 - kc * t_3377 - kc * t_3438 - k * t_635 + k * t_640;
+            let t_10510 = -kc * t_3137 - kc * t_3198 - kc * t_3259 - kc * t_3320
+                - kc * t_3381 - kc * t_3442 - k * t_640 + k * t_645;
+            let t_10514 = -kc * t_3202 - kc * t_3263 - kc * t_3324 - kc * t_3385
+                - kc * t_3446 - k * t_645 + k * t_650;
+            let t_10518 = -kc * t_3267 - kc * t_3328 - kc * t_3389 - kc * t_3450
+                - k * t_650 + k * t_655;
+            let t_10522 = -kc * t_3332 - kc * t_3393 - kc * t_3454 - k * t_655
+                + k * t_660;
+            let t_10526 = -kc * t_3397 - kc * t_3458 - k * t_660 + k * t_665;
+            let t_10529 = -kc * t_3462 - k * t_665;
+            let t_10540 = y_der_x_2 * c;
+            let t_10548 = y_der_x_3 * c;
+            let t_10554 = y_der_x_4 * c;
+            let t_10560 = y_der_x_5 * c;
+            let t_10566 = y_der_x_6 * c;
+            let t_10572 = y_der_x_7 * c;
+            let t_10578 = y_der_x_8 * c;
+            let t_10584 = y_der_x_9 * c;
+            let t_10590 = y_der_x_10 * c;
+            let t_10596 = y_der_x_11 * c;
+            let t_10602 = y_der_x_12 * c;
+            let t_10608 = y_der_x_13 * c;
+            let t_10614 = y_der_x_14 * c;
+            let t_10620 = y_der_x_15 * c;
+            let t_10626 = y_der_x_16 * c;
+            let t_10632 = y_der_x_17 * c;
+            let t_10638 = y_der_x_18 * c;
+            let t_10644 = y_der_x_19 * c;
+            let t_10650 = y_der_x_20 * c;
+            let t_10656 = y_der_x_21 * c;
+            let t_10662 = y_der_x_22 * c;
+            let t_10668 = y_der_x_23 * c;
+            let t_10674 = y_der_x_24 * c;
+            let t_10680 = y_der_x_25 * c;
+            let t_10686 = y_der_x_26 * c;
+            let t_10692 = y_der_x_27 * c;
+            let t_10698 = y_der_x_28 * c;
+            let t_10704 = y_der_x_29 * c;
+            let t_10710 = y_der_x_30 * c;
+            let t_10716 = y_der_x_31 * c;
+            let t_10722 = y_der_x_32 * c;
+            let t_10728 = y_der_x_33 * c;
+            let t_10734 = y_der_x_34 * c;
+            let t_10740 = y_der_x_35 * c;
+            let t_10746 = y_der_x_36 * c;
+            let t_10752 = y_der_x_37 * c;
+            let t_10758 = y_der_x_38 * c;
+            let t_10764 = y_der_x_39 * c;
+            let t_10770 = y_der_x_40 * c;
+            let t_10776 = y_der_x_41 * c;
+            let t_10782 = y_der_x_42 * c;
+            let t_10788 = y_der_x_43 * c;
+            let t_10794 = y_der_x_44 * c;
+            let t_10800 = y_der_x_45 * c;
+            let t_10806 = y_der_x_46 * c;
+            let t_10812 = y_der_x_47 * c;
+            let t_10818 = y_der_x_48 * c;
+            let t_10824 = y_der_x_49 * c;
+            let t_10830 = y_der_x_50 * c;
+            let t_10836 = y_der_x_51 * c;
+            let t_10842 = y_der_x_52 * c;
+            let t_10848 = y_der_x_53 * c;
+            let t_10854 = y_der_x_54 * c;
+            let t_10860 = y_der_x_55 * c;
+            let t_10866 = y_der_x_56 * c;
+            let t_10872 = y_der_x_57 * c;
+            let t_10878 = y_der_x_58 * c;
+            let t_10884 = y_der_x_59 * c;
+            let t_12295 = 0.5 * y_der_x_1.powi(2);
+            let t_12357 = 0.5 * t_375.powi(2);
+            let t_12416 = {
+                let mut sum = 0.5 * y_x_1.powi(2) + t_12357;
+                for j in 1..59 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    sum += 0.5 * (y_j - y_j_plus_1).powi(2);
+                }
+                sum
+            };
+            let t_13105 = {
+                let mut sum = t_12357;
+                for j in 1..43 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    sum += 0.5 * (y_j - y_j_plus_1).powi(2);
+                }
+                sum += 0.5 * t_672.powi(2);
+                sum += 0.5 * t_676.powi(2);
+                sum += 0.5 * t_680.powi(2);
+                sum += 0.5 * t_684.powi(2);
+                sum += 0.5 * t_688.powi(2);
+                sum += 0.5 * t_692.powi(2);
+                sum += 0.5 * t_696.powi(2);
+                sum += 0.5 * t_700.powi(2);
+                sum += 0.5 * t_704.powi(2);
+                sum += 0.5 * t_708.powi(2);
+                sum += 0.5 * t_712.powi(2);
+                sum += 0.5 * t_716.powi(2);
+                sum += 0.5 * t_720.powi(2);
+                sum += 0.5 * t_724.powi(2);
+                sum += 0.5 * t_728.powi(2);
+                sum += 0.5 * t_732.powi(2);
+                sum += 0.5 * t_737.powi(2);
+                sum += 0.5 * t_741.powi(2);
+                sum += 0.5 * t_745.powi(2);
+                sum += 0.5 * t_749.powi(2);
+                sum += 0.5 * t_753.powi(2);
+                sum += 0.5 * t_757.powi(2);
+                sum += 0.5 * t_761.powi(2);
+                sum += 0.5 * t_765.powi(2);
+                sum += 0.5 * t_769.powi(2);
+                sum += 0.5 * t_773.powi(2);
+                sum += 0.5 * t_777.powi(2);
+                sum += 0.5 * t_781.powi(2);
+                sum += 0.5 * t_785.powi(2);
+                sum += 0.5 * t_789.powi(2);
+                sum += 0.5 * t_793.powi(2);
+                sum += 0.5 * t_797.powi(2);
+                sum += 0.5 * t_802.powi(2);
+                sum += 0.5 * t_806.powi(2);
+                sum += 0.5 * t_810.powi(2);
+                sum += 0.5 * t_814.powi(2);
+                sum += 0.5 * t_818.powi(2);
+                sum += 0.5 * t_822.powi(2);
+                sum += 0.5 * t_826.powi(2);
+                sum += 0.5 * t_830.powi(2);
+                sum += 0.5 * t_834.powi(2);
+                sum += 0.5 * t_838.powi(2);
+                sum += 0.5 * t_842.powi(2);
+                sum += 0.5 * t_846.powi(2);
+                sum += 0.5 * t_850.powi(2);
+                sum += 0.5 * t_854.powi(2);
+                sum += 0.5 * t_858.powi(2);
+                sum += 0.5 * t_862.powi(2);
+                sum += 0.5 * t_867.powi(2);
+                sum += 0.5 * t_871.powi(2);
+                sum += 0.5 * t_875.powi(2);
+                sum += 0.5 * t_879.powi(2);
+                sum += 0.5 * t_883.powi(2);
+                sum += 0.5 * t_887.powi(2);
+                sum += 0.5 * t_891.powi(2);
+                sum += 0.5 * t_895.powi(2);
+                sum += 0.5 * t_899.powi(2);
+                sum += 0.5 * t_903.powi(2);
+                sum += 0.5 * t_907.powi(2);
+                sum += 0.5 * t_911.powi(2);
+                sum += 0.5 * t_915.powi(2);
+                sum += 0.5 * t_919.powi(2);
+                sum += 0.5 * t_923.powi(2);
+                sum += 0.5 * t_927.powi(2);
+                sum += 0.5 * t_932.powi(2);
+                sum += 0.5 * t_936.powi(2);
+                sum += 0.5 * t_940.powi(2);
+                sum += 0.5 * t_944.powi(2);
+                sum += 0.5 * t_948.powi(2);
+                sum += 0.5 * t_952.powi(2);
+                sum += 0.5 * t_956.powi(2);
+                sum += 0.5 * t_960.powi(2);
+                sum += 0.5 * t_964.powi(2);
+                sum += 0.5 * t_968.powi(2);
+                sum += 0.5 * t_972.powi(2);
+                sum += 0.5 * t_976.powi(2);
+                sum += 0.5 * t_980.powi(2);
+                sum += 0.5 * t_984.powi(2);
+                sum += 0.5 * t_988.powi(2);
+                sum += 0.5 * t_992.powi(2);
+                sum += 0.5 * t_997.powi(2);
+                sum += 0.5 * t_1001.powi(2);
+                sum += 0.5 * t_1005.powi(2);
+                sum += 0.5 * t_1009.powi(2);
+                sum += 0.5 * t_1013.powi(2);
+                sum += 0.5 * t_1017.powi(2);
+                sum += 0.5 * t_1021.powi(2);
+                sum += 0.5 * t_1025.powi(2);
+                sum += 0.5 * t_1029.powi(2);
+                sum += 0.5 * t_1033.powi(2);
+                sum += 0.5 * t_1037.powi(2);
+                sum += 0.5 * t_1041.powi(2);
+                sum += 0.5 * t_1045.powi(2);
+                sum += 0.5 * t_1049.powi(2);
+                sum += 0.5 * t_1053.powi(2);
+                sum += 0.5 * t_1057.powi(2);
+                sum += 0.5 * t_1062.powi(2);
+                sum += 0.5 * t_1066.powi(2);
+                sum += 0.5 * t_1070.powi(2);
+                sum += 0.5 * t_1074.powi(2);
+                sum += 0.5 * t_1078.powi(2);
+                sum += 0.5 * t_1082.powi(2);
+                sum += 0.5 * t_1086.powi(2);
+                sum += 0.5 * t_1090.powi(2);
+                sum += 0.5 * t_1094.powi(2);
+                sum += 0.5 * t_1098.powi(2);
+                sum += 0.5 * t_1102.powi(2);
+                sum += 0.5 * t_1106.powi(2);
+                sum += 0.5 * t_1110.powi(2);
+                sum += 0.5 * t_1114.powi(2);
+                sum += 0.5 * t_1118.powi(2);
+                sum += 0.5 * t_1122.powi(2);
+                sum += 0.5 * t_1127.powi(2);
+                sum += 0.5 * t_1131.powi(2);
+                sum += 0.5 * t_1135.powi(2);
+                sum += 0.5 * t_1139.powi(2);
+                sum += 0.5 * t_1143.powi(2);
+                sum += 0.5 * t_1147.powi(2);
+                sum += 0.5 * t_1151.powi(2);
+                sum += 0.5 * t_1155.powi(2);
+                sum += 0.5 * t_1159.powi(2);
+                sum += 0.5 * t_1163.powi(2);
+                sum += 0.5 * t_1167.powi(2);
+                sum += 0.5 * t_1171.powi(2);
+                sum += 0.5 * t_1175.powi(2);
+                sum += 0.5 * t_1179.powi(2);
+                sum += 0.5 * t_1183.powi(2);
+                sum += 0.5 * t_1187.powi(2);
+                sum += 0.5 * t_1192.powi(2);
+                sum += 0.5 * t_1196.powi(2);
+                sum += 0.5 * t_1200.powi(2);
+                sum += 0.5 * t_1204.powi(2);
+                sum += 0.5 * t_1208.powi(2);
+                sum += 0.5 * t_1212.powi(2);
+                sum += 0.5 * t_1216.powi(2);
+                sum += 0.5 * t_1220.powi(2);
+                sum += 0.5 * t_1224.powi(2);
+                sum += 0.5 * t_1228.powi(2);
+                sum += 0.5 * t_1232.powi(2);
+                sum += 0.5 * t_1236.powi(2);
+                sum += 0.5 * t_1240.powi(2);
+                sum += 0.5 * t_1244.powi(2);
+                sum += 0.5 * t_1248.powi(2);
+                sum += 0.5 * t_1252.powi(2);
+                sum += 0.5 * t_1257.powi(2);
+                sum += 0.5 * t_1261.powi(2);
+                sum += 0.5 * t_1265.powi(2);
+                sum += 0.5 * t_1269.powi(2);
+                sum += 0.5 * t_1273.powi(2);
+                sum += 0.5 * t_1277.powi(2);
+                sum += 0.5 * t_1281.powi(2);
+                sum += 0.5 * t_1285.powi(2);
+                sum += 0.5 * t_1289.powi(2);
+                sum += 0.5 * t_1293.powi(2);
+                sum += 0.5 * t_1297.powi(2);
+                sum += 0.5 * t_1301.powi(2);
+                sum += 0.5 * t_1305.powi(2);
+                sum += 0.5 * t_1309.powi(2);
+                sum += 0.5 * t_1313.powi(2);
+                sum += 0.5 * t_1317.powi(2);
+                sum += 0.5 * t_1322.powi(2);
+                sum += 0.5 * t_1326.powi(2);
+                sum += 0.5 * t_1330.powi(2);
+                sum += 0.5 * t_1334.powi(2);
+                sum += 0.5 * t_1338.powi(2);
+                sum += 0.5 * t_1342.powi(2);
+                sum += 0.5 * t_1346.powi(2);
+                sum += 0.5 * t_1350.powi(2);
+                sum += 0.5 * t_1354.powi(2);
+                sum += 0.5 * t_1358.powi(2);
+                sum += 0.5 * t_1362.powi(2);
+                sum += 0.5 * t_1366.powi(2);
+                sum += 0.5 * t_1370.powi(2);
+                sum += 0.5 * t_1374.powi(2);
+                sum += 0.5 * t_1378.powi(2);
+                sum += 0.5 * t_1382.powi(2);
+                sum += 0.5 * t_1387.powi(2);
+                sum += 0.5 * t_1391.powi(2);
+                sum += 0.5 * t_1395.powi(2);
+                sum += 0.5 * t_1399.powi(2);
+                sum += 0.5 * t_1403.powi(2);
+                sum += 0.5 * t_1407.powi(2);
+                sum += 0.5 * t_1411.powi(2);
+                sum += 0.5 * t_1415.powi(2);
+                sum += 0.5 * t_1419.powi(2);
+                sum += 0.5 * t_1423.powi(2);
+                sum += 0.5 * t_1427.powi(2);
+                sum += 0.5 * t_1431.powi(2);
+                sum += 0.5 * t_1435.powi(2);
+                sum += 0.5 * t_1439.powi(2);
+                sum += 0.5 * t_1443.powi(2);
+                sum += 0.5 * t_1447.powi(2);
+                sum += 0.5 * t_1452.powi(2);
+                sum += 0.5 * t_1456.powi(2);
+                sum += 0.5 * t_1460.powi(2);
+                sum += 0.5 * t_1464.powi(2);
+                sum += 0.5 * t_1468.powi(2);
+                sum += 0.5 * t_1472.powi(2);
+                sum += 0.5 * t_1476.powi(2);
+                sum += 0.5 * t_1480.powi(2);
+                sum += 0.5 * t_1484.powi(2);
+                sum += 0.5 * t_1488.powi(2);
+                sum += 0.5 * t_1492.powi(2);
+                sum += 0.5 * t_1496.powi(2);
+                sum += 0.5 * t_1500.powi(2);
+                sum += 0.5 * t_1504.powi(2);
+                sum += 0.5 * t_1508.powi(2);
+                sum += 0.5 * t_1512.powi(2);
+                sum += 0.5 * t_1517.powi(2);
+                sum += 0.5 * t_1521.powi(2);
+                sum += 0.5 * t_1525.powi(2);
+                sum += 0.5 * t_1529.powi(2);
+                sum += 0.5 * t_1533.powi(2);
+                sum += 0.5 * t_1537.powi(2);
+                sum += 0.5 * t_1541.powi(2);
+                sum += 0.5 * t_1545.powi(2);
+                sum += 0.5 * t_1549.powi(2);
+                sum += 0.5 * t_1553.powi(2);
+                sum += 0.5 * t_1557.powi(2);
+                sum += 0.5 * t_1561.powi(2);
+                sum += 0.5 * t_1565.powi(2);
+                sum += 0.5 * t_1569.powi(2);
+                sum += 0.5 * t_1573.powi(2);
+                sum += 0.5 * t_1577.powi(2);
+                sum += 0.5 * t_1582.powi(2);
+                sum += 0.5 * t_1586.powi(2);
+                sum += 0.5 * t_1590.powi(2);
+                sum += 0.5 * t_1594.powi(2);
+                sum += 0.5 * t_1598.powi(2);
+                sum += 0.5 * t_1602.powi(2);
+                sum += 0.5 * t_1606.powi(2);
+                sum += 0.5 * t_1610.powi(2);
+                sum += 0.5 * t_1614.powi(2);
+                sum += 0.5 * t_1618.powi(2);
+                sum += 0.5 * t_1622.powi(2);
+                sum += 0.5 * t_1626.powi(2);
+                sum += 0.5 * t_1630.powi(2);
+                sum += 0.5 * t_1634.powi(2);
+                sum += 0.5 * t_1638.powi(2);
+                sum += 0.5 * t_1642.powi(2);
+                sum += 0.5 * t_1647.powi(2);
+                sum += 0.5 * t_1651.powi(2);
+                sum += 0.5 * t_1655.powi(2);
+                sum += 0.5 * t_1659.powi(2);
+                sum += 0.5 * t_1663.powi(2);
+                sum += 0.5 * t_1667.powi(2);
+                sum += 0.5 * t_1671.powi(2);
+                sum += 0.5 * t_1675.powi(2);
+                sum += 0.5 * t_1679.powi(2);
+                sum += 0.5 * t_1683.powi(2);
+                sum += 0.5 * t_1687.powi(2);
+                sum += 0.5 * t_1691.powi(2);
+                sum += 0.5 * t_1695.powi(2);
+                sum += 0.5 * t_1699.powi(2);
+                sum += 0.5 * t_1703.powi(2);
+                sum += 0.5 * t_1707.powi(2);
+                sum += 0.5 * t_1712.powi(2);
+                sum += 0.5 * t_1716.powi(2);
+                sum += 0.5 * t_1720.powi(2);
+                sum += 0.5 * t_1724.powi(2);
+                sum += 0.5 * t_1728.powi(2);
+                sum += 0.5 * t_1732.powi(2);
+                sum += 0.5 * t_1736.powi(2);
+                sum += 0.5 * t_1740.powi(2);
+                sum += 0.5 * t_1744.powi(2);
+                sum += 0.5 * t_1748.powi(2);
+                sum += 0.5 * t_1752.powi(2);
+                sum += 0.5 * t_1756.powi(2);
+                sum += 0.5 * t_1760.powi(2);
+                sum += 0.5 * t_1764.powi(2);
+                sum += 0.5 * t_1768.powi(2);
+                sum += 0.5 * t_1772.powi(2);
+                sum += 0.5 * t_1777.powi(2);
+                sum += 0.5 * t_1781.powi(2);
+                sum += 0.5 * t_1785.powi(2);
+                sum += 0.5 * t_1789.powi(2);
+                sum += 0.5 * t_1793.powi(2);
+                sum += 0.5 * t_1797.powi(2);
+                sum += 0.5 * t_1801.powi(2);
+                sum += 0.5 * t_1805.powi(2);
+                sum += 0.5 * t_1809.powi(2);
+                sum += 0.5 * t_1813.powi(2);
+                sum += 0.5 * t_1817.powi(2);
+                sum += 0.5 * t_1821.powi(2);
+                sum += 0.5 * t_1825.powi(2);
+                sum += 0.5 * t_1829.powi(2);
+                sum += 0.5 * t_1833.powi(2);
+                sum += 0.5 * t_1837.powi(2);
+                sum += 0.5 * t_1842.powi(2);
+                sum += 0.5 * t_1846.powi(2);
+                sum += 0.5 * t_1850.powi(2);
+                sum += 0.5 * t_1854.powi(2);
+                sum += 0.5 * t_1858.powi(2);
+                sum += 0.5 * t_1862.powi(2);
+                sum += 0.5 * t_1866.powi(2);
+                sum += 0.5 * t_1870.powi(2);
+                sum += 0.5 * t_1874.powi(2);
+                sum += 0.5 * t_1878.powi(2);
+                sum += 0.5 * t_1882.powi(2);
+                sum += 0.5 * t_1886.powi(2);
+                sum += 0.5 * t_1890.powi(2);
+                sum += 0.5 * t_1894.powi(2);
+                sum += 0.5 * t_1898.powi(2);
+                sum += 0.5 * t_1902.powi(2);
+                sum += 0.5 * t_1907.powi(2);
+                sum += 0.5 * t_1911.powi(2);
+                sum += 0.5 * t_1915.powi(2);
+                sum += 0.5 * t_1919.powi(2);
+                sum += 0.5 * t_1923.powi(2);
+                sum += 0.5 * t_1927.powi(2);
+                sum += 0.5 * t_1931.powi(2);
+                sum += 0.5 * t_1935.powi(2);
+                sum += 0.5 * t_1939.powi(2);
+                sum += 0.5 * t_1943.powi(2);
+                sum += 0.5 * t_1947.powi(2);
+                sum += 0.5 * t_1951.powi(2);
+                sum += 0.5 * t_1955.powi(2);
+                sum += 0.5 * t_1959.powi(2);
+                sum += 0.5 * t_1963.powi(2);
+                sum += 0.5 * t_1967.powi(2);
+                sum += 0.5 * t_1972.powi(2);
+                sum += 0.5 * t_1976.powi(2);
+                sum += 0.5 * t_1980.powi(2);
+                sum += 0.5 * t_1984.powi(2);
+                sum += 0.5 * t_1988.powi(2);
+                sum += 0.5 * t_1992.powi(2);
+                sum += 0.5 * t_1996.powi(2);
+                sum += 0.5 * t_2000.powi(2);
+                sum += 0.5 * t_2004.powi(2);
+                sum += 0.5 * t_2008.powi(2);
+                sum += 0.5 * t_2012.powi(2);
+                sum += 0.5 * t_2016.powi(2);
+                sum += 0.5 * t_2020.powi(2);
+                sum += 0.5 * t_2024.powi(2);
+                sum += 0.5 * t_2028.powi(2);
+                sum += 0.5 * t_2032.powi(2);
+                sum += 0.5 * t_2037.powi(2);
+                sum += 0.5 * t_2041.powi(2);
+                sum += 0.5 * t_2045.powi(2);
+                sum += 0.5 * t_2049.powi(2);
+                sum += 0.5 * t_2053.powi(2);
+                sum += 0.5 * t_2057.powi(2);
+                sum += 0.5 * t_2061.powi(2);
+                sum += 0.5 * t_2065.powi(2);
+                sum += 0.5 * t_2069.powi(2);
+                sum += 0.5 * t_2073.powi(2);
+                sum += 0.5 * t_2077.powi(2);
+                sum += 0.5 * t_2081.powi(2);
+                sum += 0.5 * t_2085.powi(2);
+                sum += 0.5 * t_2089.powi(2);
+                sum += 0.5 * t_2093.powi(2);
+                sum += 0.5 * t_2097.powi(2);
+                sum += 0.5 * t_2102.powi(2);
+                sum += 0.5 * t_2106.powi(2);
+                sum += 0.5 * t_2110.powi(2);
+                sum += 0.5 * t_2114.powi(2);
+                sum += 0.5 * t_2118.powi(2);
+                sum += 0.5 * t_2122.powi(2);
+                sum += 0.5 * t_2126.powi(2);
+                sum += 0.5 * t_2130.powi(2);
+                sum += 0.5 * t_2134.powi(2);
+                sum += 0.5 * t_2138.powi(2);
+                sum += 0.5 * t_2142.powi(2);
+                sum += 0.5 * t_2146.powi(2);
+                sum += 0.5 * t_2150.powi(2);
+                sum += 0.5 * t_2154.powi(2);
+                sum += 0.5 * t_2158.powi(2);
+                sum += 0.5 * t_2162.powi(2);
+                sum += 0.5 * t_2167.powi(2);
+                sum += 0.5 * t_2171.powi(2);
+                sum += 0.5 * t_2175.powi(2);
+                sum += 0.5 * t_2179.powi(2);
+                sum += 0.5 * t_2183.powi(2);
+                sum += 0.5 * t_2187.powi(2);
+                sum += 0.5 * t_2191.powi(2);
+                sum += 0.5 * t_2195.powi(2);
+                sum += 0.5 * t_2199.powi(2);
+                sum += 0.5 * t_2203.powi(2);
+                sum += 0.5 * t_2207.powi(2);
+                sum += 0.5 * t_2211.powi(2);
+                sum += 0.5 * t_2215.powi(2);
+                sum += 0.5 * t_2219.powi(2);
+                sum += 0.5 * t_2223.powi(2);
+                sum += 0.5 * t_2227.powi(2);
+                sum += 0.5 * t_2232.powi(2);
+                sum += 0.5 * t_2236.powi(2);
+                sum += 0.5 * t_2240.powi(2);
+                sum += 0.5 * t_2244.powi(2);
+                sum += 0.5 * t_2248.powi(2);
+                sum += 0.5 * t_2252.powi(2);
+                sum += 0.5 * t_2256.powi(2);
+                sum += 0.5 * t_2260.powi(2);
+                sum += 0.5 * t_2264.powi(2);
+                sum += 0.5 * t_2268.powi(2);
+                sum += 0.5 * t_2272.powi(2);
+                sum += 0.5 * t_2276.powi(2);
+                sum += 0.5 * t_2280.powi(2);
+                sum += 0.5 * t_2284.powi(2);
+                sum += 0.5 * t_2288.powi(2);
+                sum += 0.5 * t_2292.powi(2);
+                sum += 0.5 * t_2297.powi(2);
+                sum += 0.5 * t_2301.powi(2);
+                sum += 0.5 * t_2305.powi(2);
+                sum += 0.5 * t_2309.powi(2);
+                sum += 0.5 * t_2313.powi(2);
+                sum += 0.5 * t_2317.powi(2);
+                sum += 0.5 * t_2321.powi(2);
+                sum += 0.5 * t_2325.powi(2);
+                sum += 0.5 * t_2329.powi(2);
+                sum += 0.5 * t_2333.powi(2);
+                sum += 0.5 * t_2337.powi(2);
+                sum += 0.5 * t_2341.powi(2);
+                sum += 0.5 * t_2345.powi(2);
+                sum += 0.5 * t_2349.powi(2);
+                sum += 0.5 * t_2353.powi(2);
+                sum += 0.5 * t_2357.powi(2);
+                sum += 0.5 * t_2362.powi(2);
+                sum += 0.5 * t_2366.powi(2);
+                sum += 0.5 * t_2370.powi(2);
+                sum += 0.5 * t_2374.powi(2);
+                sum += 0.5 * t_2378.powi(2);
+                sum += 0.5 * t_2382.powi(2);
+                sum += 0.5 * t_2386.powi(2);
+                sum += 0.5 * t_2390.powi(2);
+                sum += 0.5 * t_2394.powi(2);
+                sum += 0.5 * t_2398.powi(2);
+                sum += 0.5 * t_2402.powi(2);
+                sum += 0.5 * t_2406.powi(2);
+                sum += 0.5 * t_2410.powi(2);
+                sum += 0.5 * t_2414.powi(2);
+                sum += 0.5 * t_2418.powi(2);
+                sum += 0.5 * t_2422.powi(2);
+                sum += 0.5 * t_2427.powi(2);
+                sum += 0.5 * t_2431.powi(2);
+                sum += 0.5 * t_2435.powi(2);
+                sum += 0.5 * t_2439.powi(2);
+                sum += 0.5 * t_2443.powi(2);
+                sum += 0.5 * t_2447.powi(2);
+                sum += 0.5 * t_2451.powi(2);
+                sum += 0.5 * t_2455.powi(2);
+                sum += 0.5 * t_2459.powi(2);
+                sum += 0.5 * t_2463.powi(2);
+                sum += 0.5 * t_2467.powi(2);
+                sum += 0.5 * t_2471.powi(2);
+                sum += 0.5 * t_2475.powi(2);
+                sum += 0.5 * t_2479.powi(2);
+                sum += 0.5 * t_2483.powi(2);
+                sum += 0.5 * t_2487.powi(2);
+                sum += 0.5 * t_2492.powi(2);
+                sum += 0.5 * t_2496.powi(2);
+                sum += 0.5 * t_2500.powi(2);
+                sum += 0.5 * t_2504.powi(2);
+                sum += 0.5 * t_2508.powi(2);
+                sum += 0.5 * t_2512.powi(2);
+                sum += 0.5 * t_2516.powi(2);
+                sum += 0.5 * t_2520.powi(2);
+                sum += 0.5 * t_2524.powi(2);
+                sum += 0.5 * t_2528.powi(2);
+                sum += 0.5 * t_2532.powi(2);
+                sum += 0.5 * t_2536.powi(2);
+                sum += 0.5 * t_2540.powi(2);
+                sum += 0.5 * t_2544.powi(2);
+                sum += 0.5 * t_2548.powi(2);
+                sum += 0.5 * t_2552.powi(2);
+                sum += 0.5 * t_2557.powi(2);
+                sum += 0.5 * t_2561.powi(2);
+                sum += 0.5 * t_2565.powi(2);
+                sum += 0.5 * t_2569.powi(2);
+                sum += 0.5 * t_2573.powi(2);
+                sum += 0.5 * t_2577.powi(2);
+                sum += 0.5 * t_2581.powi(2);
+                sum += 0.5 * t_2585.powi(2);
+                sum += 0.5 * t_2589.powi(2);
+                sum += 0.5 * t_2593.powi(2);
+                sum += 0.5 * t_2597.powi(2);
+                sum += 0.5 * t_2601.powi(2);
+                sum += 0.5 * t_2605.powi(2);
+                sum += 0.5 * t_2609.powi(2);
+                sum += 0.5 * t_2613.powi(2);
+                sum += 0.5 * t_2617.powi(2);
+                sum += 0.5 * t_2622.powi(2);
+                sum += 0.5 * t_2626.powi(2);
+                sum += 0.5 * t_2630.powi(2);
+                sum += 0.5 * t_2634.powi(2);
+                sum += 0.5 * t_2638.powi(2);
+                sum += 0.5 * t_2642.powi(2);
+                sum += 0.5 * t_2646.powi(2);
+                sum += 0.5 * t_2650.powi(2);
+                sum += 0.5 * t_2654.powi(2);
+                sum += 0.5 * t_2658.powi(2);
+                sum += 0.5 * t_2662.powi(2);
+                sum += 0.5 * t_2666.powi(2);
+                sum += 0.5 * t_2670.powi(2);
+                sum += 0.5 * t_2674.powi(2);
+                sum += 0.5 * t_2678.powi(2);
+                sum += 0.5 * t_2682.powi(2);
+                sum += 0.5 * t_2687.powi(2);
+                sum += 0.5 * t_2691.powi(2);
+                sum += 0.5 * t_2695.powi(2);
+                sum += 0.5 * t_2699.powi(2);
+                sum += 0.5 * t_2703.powi(2);
+                sum += 0.5 * t_2707.powi(2);
+                sum += 0.5 * t_2711.powi(2);
+                sum += 0.5 * t_2715.powi(2);
+                sum += 0.5 * t_2719.powi(2);
+                sum += 0.5 * t_2723.powi(2);
+                sum += 0.5 * t_2727.powi(2);
+                sum += 0.5 * t_2731.powi(2);
+                sum += 0.5 * t_2735.powi(2);
+                sum += 0.5 * t_2739.powi(2);
+                sum += 0.5 * t_2743.powi(2);
+                sum += 0.5 * t_2747.powi(2);
+                sum += 0.5 * t_2752.powi(2);
+                sum += 0.5 * t_2756.powi(2);
+                sum += 0.5 * t_2760.powi(2);
+                sum += 0.5 * t_2764.powi(2);
+                sum += 0.5 * t_2768.powi(2);
+                sum += 0.5 * t_2772.powi(2);
+                sum += 0.5 * t_2776.powi(2);
+                sum += 0.5 * t_2780.powi(2);
+                sum += 0.5 * t_2784.powi(2);
+                sum += 0.5 * t_2788.powi(2);
+                sum += 0.5 * t_2792.powi(2);
+                sum += 0.5 * t_2796.powi(2);
+                sum += 0.5 * t_2800.powi(2);
+                sum += 0.5 * t_2804.powi(2);
+                sum += 0.5 * t_2808.powi(2);
+                sum += 0.5 * t_2812.powi(2);
+                sum += 0.5 * t_2817.powi(2);
+                sum += 0.5 * t_2821.powi(2);
+                sum += 0.5 * t_2825.powi(2);
+                sum += 0.5 * t_2829.powi(2);
+                sum += 0.5 * t_2833.powi(2);
+                sum += 0.5 * t_2837.powi(2);
+                sum += 0.5 * t_2841.powi(2);
+                sum += 0.5 * t_2845.powi(2);
+                sum += 0.5 * t_2849.powi(2);
+                sum += 0.5 * t_2853.powi(2);
+                sum += 0.5 * t_2857.powi(2);
+                sum += 0.5 * t_2861.powi(2);
+                sum += 0.5 * t_2865.powi(2);
+                sum += 0.5 * t_2869.powi(2);
+                sum += 0.5 * t_2873.powi(2);
+                sum += 0.5 * t_2877.powi(2);
+                sum += 0.5 * t_2882.powi(2);
+                sum += 0.5 * t_2886.powi(2);
+                sum += 0.5 * t_2890.powi(2);
+                sum += 0.5 * t_2894.powi(2);
+                sum += 0.5 * t_2898.powi(2);
+                sum += 0.5 * t_2902.powi(2);
+                sum += 0.5 * t_2906.powi(2);
+                sum += 0.5 * t_2910.powi(2);
+                sum += 0.5 * t_2914.powi(2);
+                sum += 0.5 * t_2918.powi(2);
+                sum += 0.5 * t_2922.powi(2);
+                sum += 0.5 * t_2926.powi(2);
+                sum += 0.5 * t_2930.powi(2);
+                sum += 0.5 * t_2934.powi(2);
+                sum += 0.5 * t_2938.powi(2);
+                sum += 0.5 * t_2942.powi(2);
+                sum += 0.5 * t_2947.powi(2);
+                sum += 0.5 * t_2951.powi(2);
+                sum += 0.5 * t_2955.powi(2);
+                sum += 0.5 * t_2959.powi(2);
+                sum += 0.5 * t_2963.powi(2);
+                sum += 0.5 * t_2967.powi(2);
+                sum += 0.5 * t_2971.powi(2);
+                sum += 0.5 * t_2975.powi(2);
+                sum += 0.5 * t_2979.powi(2);
+                sum += 0.5 * t_2983.powi(2);
+                sum += 0.5 * t_2987.powi(2);
+                sum += 0.5 * t_2991.powi(2);
+                sum += 0.5 * t_2995.powi(2);
+                sum += 0.5 * t_2999.powi(2);
+                sum += 0.5 * t_3003.powi(2);
+                sum += 0.5 * t_3007.powi(2);
+                sum += 0.5 * t_3012.powi(2);
+                sum += 0.5 * t_3016.powi(2);
+                sum += 0.5 * t_3020.powi(2);
+                sum += 0.5 * t_3024.powi(2);
+                sum += 0.5 * t_3028.powi(2);
+                sum += 0.5 * t_3032.powi(2);
+                sum += 0.5 * t_3036.powi(2);
+                sum += 0.5 * t_3040.powi(2);
+                sum += 0.5 * t_3044.powi(2);
+                sum += 0.5 * t_3048.powi(2);
+                sum += 0.5 * t_3052.powi(2);
+                sum += 0.5 * t_3056.powi(2);
+                sum += 0.5 * t_3060.powi(2);
+                sum += 0.5 * t_3064.powi(2);
+                sum += 0.5 * t_3068.powi(2);
+                sum += 0.5 * t_3072.powi(2);
+                sum += 0.5 * t_3077.powi(2);
+                sum += 0.5 * t_3081.powi(2);
+                sum += 0.5 * t_3085.powi(2);
+                sum += 0.5 * t_3089.powi(2);
+                sum += 0.5 * t_3093.powi(2);
+                sum += 0.5 * t_3097.powi(2);
+                sum += 0.5 * t_3101.powi(2);
+                sum += 0.5 * t_3105.powi(2);
+                sum += 0.5 * t_3109.powi(2);
+                sum += 0.5 * t_3113.powi(2);
+                sum += 0.5 * t_3117.powi(2);
+                sum += 0.5 * t_3121.powi(2);
+                sum += 0.5 * t_3125.powi(2);
+                sum += 0.5 * t_3129.powi(2);
+                sum += 0.5 * t_3133.powi(2);
+                sum += 0.5 * t_3137.powi(2);
+                sum += 0.5 * t_3142.powi(2);
+                sum += 0.5 * t_3146.powi(2);
+                sum += 0.5 * t_3150.powi(2);
+                sum += 0.5 * t_3154.powi(2);
+                sum += 0.5 * t_3158.powi(2);
+                sum += 0.5 * t_3162.powi(2);
+                sum += 0.5 * t_3166.powi(2);
+                sum += 0.5 * t_3170.powi(2);
+                sum += 0.5 * t_3174.powi(2);
+                sum += 0.5 * t_3178.powi(2);
+                sum += 0.5 * t_3182.powi(2);
+                sum += 0.5 * t_3186.powi(2);
+                sum += 0.5 * t_3190.powi(2);
+                sum += 0.5 * t_3194.powi(2);
+                sum += 0.5 * t_3198.powi(2);
+                sum += 0.5 * t_3202.powi(2);
+                sum += 0.5 * t_3207.powi(2);
+                sum += 0.5 * t_3211.powi(2);
+                sum += 0.5 * t_3215.powi(2);
+                sum += 0.5 * t_3219.powi(2);
+                sum += 0.5 * t_3223.powi(2);
+                sum += 0.5 * t_3227.powi(2);
+                sum += 0.5 * t_3231.powi(2);
+                sum += 0.5 * t_3235.powi(2);
+                sum += 0.5 * t_3239.powi(2);
+                sum += 0.5 * t_3243.powi(2);
+                sum += 0.5 * t_3247.powi(2);
+                sum += 0.5 * t_3251.powi(2);
+                sum += 0.5 * t_3255.powi(2);
+                sum += 0.5 * t_3259.powi(2);
+                sum += 0.5 * t_3263.powi(2);
+                sum += 0.5 * t_3267.powi(2);
+                sum += 0.5 * t_3272.powi(2);
+                sum += 0.5 * t_3276.powi(2);
+                sum += 0.5 * t_3280.powi(2);
+                sum += 0.5 * t_3284.powi(2);
+                sum += 0.5 * t_3288.powi(2);
+                sum += 0.5 * t_3292.powi(2);
+                sum += 0.5 * t_3296.powi(2);
+                sum += 0.5 * t_3300.powi(2);
+                sum += 0.5 * t_3304.powi(2);
+                sum += 0.5 * t_3308.powi(2);
+                sum += 0.5 * t_3312.powi(2);
+                sum += 0.5 * t_3316.powi(2);
+                sum += 0.5 * t_3320.powi(2);
+                sum += 0.5 * t_3324.powi(2);
+                sum += 0.5 * t_3328.powi(2);
+                sum += 0.5 * t_3332.powi(2);
+                sum += 0.5 * t_3337.powi(2);
+                sum += 0.5 * t_3341.powi(2);
+                sum += 0.5 * t_3345.powi(2);
+                sum += 0.5 * t_3349.powi(2);
+                sum += 0.5 * t_3353.powi(2);
+                sum += 0.5 * t_3357.powi(2);
+                sum += 0.5 * t_3361.powi(2);
+                sum += 0.5 * t_3365.powi(2);
+                sum += 0.5 * t_3369.powi(2);
+                sum += 0.5 * t_3373.powi(2);
+                sum += 0.5 * t_3377.powi(2);
+                sum += 0.5 * t_3381.powi(2);
+                sum += 0.5 * t_3385.powi(2);
+                sum += 0.5 * t_3389.powi(2);
+                sum += 0.5 * t_3393.powi(2);
+                sum += 0.5 * t_3397.powi(2);
+                sum += 0.5 * t_3402.powi(2);
+                sum += 0.5 * t_3406.powi(2);
+                sum += 0.5 * t_3410.powi(2);
+                sum += 0.5 * t_3414.powi(2);
+                sum += 0.5 * t_3418.powi(2);
+                sum += 0.5 * t_3422.powi(2);
+                sum += 0.5 * t_3426.powi(2);
+                sum += 0.5 * t_3430.powi(2);
+                sum += 0.5 * t_3434.powi(2);
+                sum += 0.5 * t_3438.powi(2);
+                sum += 0.5 * t_3442.powi(2);
+                sum += 0.5 * t_3446.powi(2);
+                sum += 0.5 * t_3450.powi(2);
+                sum += 0.5 * t_3454.powi(2);
+                sum += 0.5 * t_3458.powi(2);
+                sum += 0.5 * t_3462.powi(2);
+                sum
+            };
+            // ∂(energy)/∂(x_1)
+            dgdy[(1, 0)] = t_5472;
+            // ∂(energy_audit)/∂(x_1)
+            dgdy[(3, 0)] = t_5472;
+            // ∂(energy)/∂(x_2)
+            dgdy[(1, 1)] = t_10376;
+            // ∂(energy_audit)/∂(x_2)
+            dgdy[(3, 1)] = t_10376;
+            // ∂(energy)/∂(x_3)
+            dgdy[(1, 2)] = t_10380;
+            // ∂(energy_audit)/∂(x_3)
+            dgdy[(3, 2)] = t_10380;
+            // ∂(energy)/∂(x_4)
+            dgdy[(1, 3)] = t_10384;
+            // ∂(energy_audit)/∂(x_4)
+            dgdy[(3, 3)] = t_10384;
+            // ∂(energy)/∂(x_5)
+            dgdy[(1, 4)] = t_10388;
+            // ∂(energy_audit)/∂(x_5)
+            dgdy[(3, 4)] = t_10388;
+            // ∂(energy)/∂(x_6)
+            dgdy[(1, 5)] = t_10392;
+            // ∂(energy_audit)/∂(x_6)
+            dgdy[(3, 5)] = t_10392;
+            // ∂(energy)/∂(x_7)
+            dgdy[(1, 6)] = t_10396;
+            // ∂(energy_audit)/∂(x_7)
+            dgdy[(3, 6)] = t_10396;
+            // ∂(energy)/∂(x_8)
+            dgdy[(1, 7)] = t_10400;
+            // ∂(energy_audit)/∂(x_8)
+            dgdy[(3, 7)] = t_10400;
+            // ∂(energy)/∂(x_9)
+            dgdy[(1, 8)] = t_10404;
+            // ∂(energy_audit)/∂(x_9)
+            dgdy[(3, 8)] = t_10404;
+            // ∂(energy)/∂(x_10)
+            dgdy[(1, 9)] = t_10408;
+            // ∂(energy_audit)/∂(x_10)
+            dgdy[(3, 9)] = t_10408;
+            // ∂(energy)/∂(x_11)
+            dgdy[(1, 10)] = t_10412;
+            // ∂(energy_audit)/∂(x_11)
+            dgdy[(3, 10)] = t_10412;
+            // ∂(energy)/∂(x_12)
+            dgdy[(1, 11)] = t_10416;
+            // ∂(energy_audit)/∂(x_12)
+            dgdy[(3, 11)] = t_10416;
+            // ∂(energy)/∂(x_13)
+            dgdy[(1, 12)] = t_10420;
+            // ∂(energy_audit)/∂(x_13)
+            dgdy[(3, 12)] = t_10420;
+            // ∂(energy)/∂(x_14)
+            dgdy[(1, 13)] = t_10424;
+            // ∂(energy_audit)/∂(x_14)
+            dgdy[(3, 13)] = t_10424;
+            // ∂(energy)/∂(x_15)
+            dgdy[(1, 14)] = t_10428;
+            // ∂(energy_audit)/∂(x_15)
+            dgdy[(3, 14)] = t_10428;
+            // ∂(energy)/∂(x_16)
+            dgdy[(1, 15)] = t_10432;
+            // ∂(energy_audit)/∂(x_16)
+            dgdy[(3, 15)] = t_10432;
+            // ∂(energy)/∂(x_17)
+            dgdy[(1, 16)] = t_10436;
+            // ∂(energy_audit)/∂(x_17)
+            dgdy[(3, 16)] = t_10436;
+            // ∂(energy)/∂(x_18)
+            dgdy[(1, 17)] = t_10440;
+            // ∂(energy_audit)/∂(x_18)
+            dgdy[(3, 17)] = t_10440;
+            // ∂(energy)/∂(x_19)
+            dgdy[(1, 18)] = t_10444;
+            // ∂(energy_audit)/∂(x_19)
+            dgdy[(3, 18)] = t_10444;
+            // ∂(energy)/∂(x_20)
+            dgdy[(1, 19)] = t_10445;
+            // ∂(energy_audit)/∂(x_20)
+            dgdy[(3, 19)] = t_10445;
+            // ∂(energy)/∂(x_21)
+            dgdy[(1, 20)] = t_10446;
+            // ∂(energy_audit)/∂(x_21)
+            dgdy[(3, 20)] = t_10446;
+            // ∂(energy)/∂(x_22)
+            dgdy[(1, 21)] = t_10447;
+            // ∂(energy_audit)/∂(x_22)
+            dgdy[(3, 21)] = t_10447;
+            // ∂(energy)/∂(x_23)
+            dgdy[(1, 22)] = t_10448;
+            // ∂(energy_audit)/∂(x_23)
+            dgdy[(3, 22)] = t_10448;
+            // ∂(energy)/∂(x_24)
+            dgdy[(1, 23)] = t_10449;
+            // ∂(energy_audit)/∂(x_24)
+            dgdy[(3, 23)] = t_10449;
+            // ∂(energy)/∂(x_25)
+            dgdy[(1, 24)] = t_10450;
+            // ∂(energy_audit)/∂(x_25)
+            dgdy[(3, 24)] = t_10450;
+            // ∂(energy)/∂(x_26)
+            dgdy[(1, 25)] = t_10451;
+            // ∂(energy_audit)/∂(x_26)
+            dgdy[(3, 25)] = t_10451;
+            // ∂(energy)/∂(x_27)
+            dgdy[(1, 26)] = t_10452;
+            // ∂(energy_audit)/∂(x_27)
+            dgdy[(3, 26)] = t_10452;
+            // ∂(energy)/∂(x_28)
+            dgdy[(1, 27)] = t_10453;
+            // ∂(energy_audit)/∂(x_28)
+            dgdy[(3, 27)] = t_10453;
+            // ∂(energy)/∂(x_29)
+            dgdy[(1, 28)] = t_10454;
+            // ∂(energy_audit)/∂(x_29)
+            dgdy[(3, 28)] = t_10454;
+            // ∂(energy)/∂(x_30)
+            dgdy[(1, 29)] = t_10455;
+            // ∂(energy_audit)/∂(x_30)
+            dgdy[(3, 29)] = t_10455;
+            // ∂(energy)/∂(x_31)
+            dgdy[(1, 30)] = t_10456;
+            // ∂(energy_audit)/∂(x_31)
+            dgdy[(3, 30)] = t_10456;
+            // ∂(energy)/∂(x_32)
+            dgdy[(1, 31)] = t_10457;
+            // ∂(energy_audit)/∂(x_32)
+            dgdy[(3, 31)] = t_10457;
+            // ∂(energy)/∂(x_33)
+            dgdy[(1, 32)] = t_10458;
+            // ∂(energy_audit)/∂(x_33)
+            dgdy[(3, 32)] = t_10458;
+            // ∂(energy)/∂(x_34)
+            dgdy[(1, 33)] = t_10459;
+            // ∂(energy_audit)/∂(x_34)
+            dgdy[(3, 33)] = t_10459;
+            // ∂(energy)/∂(x_35)
+            dgdy[(1, 34)] = t_10460;
+            // ∂(energy_audit)/∂(x_35)
+            dgdy[(3, 34)] = t_10460;
+            // ∂(energy)/∂(x_36)
+            dgdy[(1, 35)] = t_10461;
+            // ∂(energy_audit)/∂(x_36)
+            dgdy[(3, 35)] = t_10461;
+            // ∂(energy)/∂(x_37)
+            dgdy[(1, 36)] = t_10462;
+            // ∂(energy_audit)/∂(x_37)
+            dgdy[(3, 36)] = t_10462;
+            // ∂(energy)/∂(x_38)
+            dgdy[(1, 37)] = t_10463;
+            // ∂(energy_audit)/∂(x_38)
+            dgdy[(3, 37)] = t_10463;
+            // ∂(energy)/∂(x_39)
+            dgdy[(1, 38)] = t_10464;
+            // ∂(energy_audit)/∂(x_39)
+            dgdy[(3, 38)] = t_10464;
+            // ∂(energy)/∂(x_40)
+            dgdy[(1, 39)] = t_10465;
+            // ∂(energy_audit)/∂(x_40)
+            dgdy[(3, 39)] = t_10465;
+            // ∂(energy)/∂(x_41)
+            dgdy[(1, 40)] = t_10466;
+            // ∂(energy_audit)/∂(x_41)
+            dgdy[(3, 40)] = t_10466;
+            // ∂(energy)/∂(x_42)
+            dgdy[(1, 41)] = t_10467;
+            // ∂(energy_audit)/∂(x_42)
+            dgdy[(3, 41)] = t_10467;
+            // ∂(energy)/∂(x_43)
+            dgdy[(1, 42)] = t_10468;
+            // ∂(energy_audit)/∂(x_43)
+            dgdy[(3, 42)] = t_10468;
+            // ∂(energy)/∂(x_44)
+            dgdy[(1, 43)] = t_10469;
+            // ∂(energy_audit)/∂(x_44)
+            dgdy[(3, 43)] = t_10469;
+            // ∂(energy)/∂(x_45)
+            dgdy[(1, 44)] = t_10470;
+            // ∂(energy_audit)/∂(x_45)
+            dgdy[(3, 44)] = t_10470;
+            // ∂(energy)/∂(x_46)
+            dgdy[(1, 45)] = t_10474;
+            // ∂(energy_audit)/∂(x_46)
+            dgdy[(3, 45)] = t_10474;
+            // ∂(energy)/∂(x_47)
+            dgdy[(1, 46)] = t_10478;
+            // ∂(energy_audit)/∂(x_47)
+            dgdy[(3, 46)] = t_10478;
+            // ∂(energy)/∂(x_48)
+            dgdy[(1, 47)] = t_10482;
+            // ∂(energy_audit)/∂(x_48)
+            dgdy[(3, 47)] = t_10482;
+            // ∂(energy)/∂(x_49)
+            dgdy[(1, 48)] = t_10486;
+            // ∂(energy_audit)/∂(x_49)
+            dgdy[(3, 48)] = t_10486;
+            // ∂(energy)/∂(x_50)
+            dgdy[(1, 49)] = t_10490;
+            // ∂(energy_audit)/∂(x_50)
+            dgdy[(3, 49)] = t_10490;
+            // ∂(energy)/∂(x_51)
+            dgdy[(1, 50)] = t_10494;
+            // ∂(energy_audit)/∂(x_51)
+            dgdy[(3, 50)] = t_10494;
+            // ∂(energy)/∂(x_52)
+            dgdy[(1, 51)] = t_10498;
+            // ∂(energy_audit)/∂(x_52)
+            dgdy[(3, 51)] = t_10498;
+            // ∂(energy)/∂(x_53)
+            dgdy[(1, 52)] = t_10502;
+            // ∂(energy_audit)/∂(x_53)
+            dgdy[(3, 52)] = t_10502;
+            // ∂(energy)/∂(x_54)
+            dgdy[(1, 53)] = t_10506;
+            // ∂(energy_audit)/∂(x_54)
+            dgdy[(3, 53)] = t_10506;
+            // ∂(energy)/∂(x_55)
+            dgdy[(1, 54)] = t_10510;
+            // ∂(energy_audit)/∂(x_55)
+            dgdy[(3, 54)] = t_10510;
+            // ∂(energy)/∂(x_56)
+            dgdy[(1, 55)] = t_10514;
+            // ∂(energy_audit)/∂(x_56)
+            dgdy[(3, 55)] = t_10514;
+            // ∂(energy)/∂(x_57)
+            dgdy[(1, 56)] = t_10518;
+            // ∂(energy_audit)/∂(x_57)
+            dgdy[(3, 56)] = t_10518;
+            // ∂(energy)/∂(x_58)
+            dgdy[(1, 57)] = t_10522;
+            // ∂(energy_audit)/∂(x_58)
+            dgdy[(3, 57)] = t_10522;
+            // ∂(energy)/∂(x_59)
+            dgdy[(1, 58)] = t_10526;
+            // ∂(energy_audit)/∂(x_59)
+            dgdy[(3, 58)] = t_10526;
+            // ∂(tip)/∂(x_60)
+            dgdy[(0, 59)] = 1.0;
+            // ∂(energy)/∂(x_60)
+            dgdy[(1, 59)] = t_10529;
+            // ∂(energy_audit)/∂(x_60)
+            dgdy[(3, 59)] = t_10529;
+            // ∂(energy)/∂(der(x_1))
+            dgdy[(1, 60)] = t_5411;
+            // ∂(power)/∂(der(x_1))
+            dgdy[(2, 60)] = -c * t_4262 - y_der_x_1 * c + t_10540;
+            // ∂(energy_audit)/∂(der(x_1))
+            dgdy[(3, 60)] = t_5411;
+            // ∂(energy)/∂(der(x_2))
+            dgdy[(1, 61)] = t_5476;
+            // ∂(power)/∂(der(x_2))
+            dgdy[(2, 61)] = c * t_4262 - c * t_4267 + y_der_x_1 * c - 2.0 * y_der_x_2 * c
+                + t_10548;
+            // ∂(energy_audit)/∂(der(x_2))
+            dgdy[(3, 61)] = t_5476;
+            // ∂(energy)/∂(der(x_3))
+            dgdy[(1, 62)] = t_5543;
+            // ∂(power)/∂(der(x_3))
+            dgdy[(2, 62)] = c * t_4267 - c * t_4272 + t_10540 - 2.0 * y_der_x_3 * c
+                + t_10554;
+            // ∂(energy_audit)/∂(der(x_3))
+            dgdy[(3, 62)] = t_5543;
+            // ∂(energy)/∂(der(x_4))
+            dgdy[(1, 63)] = t_5610;
+            // ∂(power)/∂(der(x_4))
+            dgdy[(2, 63)] = c * t_4272 - c * t_4277 + t_10548 - 2.0 * y_der_x_4 * c
+                + t_10560;
+            // ∂(energy_audit)/∂(der(x_4))
+            dgdy[(3, 63)] = t_5610;
+            // ∂(energy)/∂(der(x_5))
+            dgdy[(1, 64)] = t_5678;
+            // ∂(power)/∂(der(x_5))
+            dgdy[(2, 64)] = c * t_4277 - c * t_4282 + t_10554 - 2.0 * y_der_x_5 * c
+                + t_10566;
+            // ∂(energy_audit)/∂(der(x_5))
+            dgdy[(3, 64)] = t_5678;
+            // ∂(energy)/∂(der(x_6))
+            dgdy[(1, 65)] = t_5747;
+            // ∂(power)/∂(der(x_6))
+            dgdy[(2, 65)] = c * t_4282 - c * t_4287 + t_10560 - 2.0 * y_der_x_6 * c
+                + t_10572;
+            // ∂(energy_audit)/∂(der(x_6))
+            dgdy[(3, 65)] = t_5747;
+            // ∂(energy)/∂(der(x_7))
+            dgdy[(1, 66)] = t_5817;
+            // ∂(power)/∂(der(x_7))
+            dgdy[(2, 66)] = c * t_4287 - c * t_4292 + t_10566 - 2.0 * y_der_x_7 * c
+                + t_10578;
+            // ∂(energy_audit)/∂(der(x_7))
+            dgdy[(3, 66)] = t_5817;
+            // ∂(energy)/∂(der(x_8))
+            dgdy[(1, 67)] = t_5888;
+            // ∂(power)/∂(der(x_8))
+            dgdy[(2, 67)] = c * t_4292 - c * t_4297 + t_10572 - 2.0 * y_der_x_8 * c
+                + t_10584;
+            // ∂(energy_audit)/∂(der(x_8))
+            dgdy[(3, 67)] = t_5888;
+            // ∂(energy)/∂(der(x_9))
+            dgdy[(1, 68)] = t_5960;
+            // ∂(power)/∂(der(x_9))
+            dgdy[(2, 68)] = c * t_4297 - c * t_4302 + t_10578 - 2.0 * y_der_x_9 * c
+                + t_10590;
+            // ∂(energy_audit)/∂(der(x_9))
+            dgdy[(3, 68)] = t_5960;
+            // ∂(energy)/∂(der(x_10))
+            dgdy[(1, 69)] = t_6033;
+            // ∂(power)/∂(der(x_10))
+            dgdy[(2, 69)] = c * t_4302 - c * t_4307 + t_10584 - 2.0 * y_der_x_10 * c
+                + t_10596;
+            // ∂(energy_audit)/∂(der(x_10))
+            dgdy[(3, 69)] = t_6033;
+            // ∂(energy)/∂(der(x_11))
+            dgdy[(1, 70)] = t_6107;
+            // ∂(power)/∂(der(x_11))
+            dgdy[(2, 70)] = c * t_4307 - c * t_4312 + t_10590 - 2.0 * y_der_x_11 * c
+                + t_10602;
+            // ∂(energy_audit)/∂(der(x_11))
+            dgdy[(3, 70)] = t_6107;
+            // ∂(energy)/∂(der(x_12))
+            dgdy[(1, 71)] = t_6182;
+            // ∂(power)/∂(der(x_12))
+            dgdy[(2, 71)] = c * t_4312 - c * t_4317 + t_10596 - 2.0 * y_der_x_12 * c
+                + t_10608;
+            // ∂(energy_audit)/∂(der(x_12))
+            dgdy[(3, 71)] = t_6182;
+            // ∂(energy)/∂(der(x_13))
+            dgdy[(1, 72)] = t_6258;
+            // ∂(power)/∂(der(x_13))
+            dgdy[(2, 72)] = c * t_4317 - c * t_4322 + t_10602 - 2.0 * y_der_x_13 * c
+                + t_10614;
+            // ∂(energy_audit)/∂(der(x_13))
+            dgdy[(3, 72)] = t_6258;
+            // ∂(energy)/∂(der(x_14))
+            dgdy[(1, 73)] = t_6335;
+            // ∂(power)/∂(der(x_14))
+            dgdy[(2, 73)] = c * t_4322 - c * t_4327 + t_10608 - 2.0 * y_der_x_14 * c
+                + t_10620;
+            // ∂(energy_audit)/∂(der(x_14))
+            dgdy[(3, 73)] = t_6335;
+            // ∂(energy)/∂(der(x_15))
+            dgdy[(1, 74)] = t_6413;
+            // ∂(power)/∂(der(x_15))
+            dgdy[(2, 74)] = c * t_4327 - c * t_4332 + t_10614 - 2.0 * y_der_x_15 * c
+                + t_10626;
+            // ∂(energy_audit)/∂(der(x_15))
+            dgdy[(3, 74)] = t_6413;
+            // ∂(energy)/∂(der(x_16))
+            dgdy[(1, 75)] = t_6492;
+            // ∂(power)/∂(der(x_16))
+            dgdy[(2, 75)] = c * t_4332 - c * t_4337 + t_10620 - 2.0 * y_der_x_16 * c
+                + t_10632;
+            // ∂(energy_audit)/∂(der(x_16))
+            dgdy[(3, 75)] = t_6492;
+            // ∂(energy)/∂(der(x_17))
+            dgdy[(1, 76)] = t_6572;
+            // ∂(power)/∂(der(x_17))
+            dgdy[(2, 76)] = c * t_4337 - c * t_4342 + t_10626 - 2.0 * y_der_x_17 * c
+                + t_10638;
+            // ∂(energy_audit)/∂(der(x_17))
+            dgdy[(3, 76)] = t_6572;
+            // ∂(energy)/∂(der(x_18))
+            dgdy[(1, 77)] = t_6653;
+            // ∂(power)/∂(der(x_18))
+            dgdy[(2, 77)] = c * t_4342 - c * t_4347 + t_10632 - 2.0 * y_der_x_18 * c
+                + t_10644;
+            // ∂(energy_audit)/∂(der(x_18))
+            dgdy[(3, 77)] = t_6653;
+            // ∂(energy)/∂(der(x_19))
+            dgdy[(1, 78)] = t_6735;
+            // ∂(power)/∂(der(x_19))
+            dgdy[(2, 78)] = c * t_4347 - c * t_4352 + t_10638 - 2.0 * y_der_x_19 * c
+                + t_10650;
+            // ∂(energy_audit)/∂(der(x_19))
+            dgdy[(3, 78)] = t_6735;
+            // ∂(energy)/∂(der(x_20))
+            dgdy[(1, 79)] = t_6817;
+            // ∂(power)/∂(der(x_20))
+            dgdy[(2, 79)] = c * t_4352 - c * t_4357 + t_10644 - 2.0 * y_der_x_20 * c
+                + t_10656;
+            // ∂(energy_audit)/∂(der(x_20))
+            dgdy[(3, 79)] = t_6817;
+            // ∂(energy)/∂(der(x_21))
+            dgdy[(1, 80)] = t_6899;
+            // ∂(power)/∂(der(x_21))
+            dgdy[(2, 80)] = c * t_4357 - c * t_4362 + t_10650 - 2.0 * y_der_x_21 * c
+                + t_10662;
+            // ∂(energy_audit)/∂(der(x_21))
+            dgdy[(3, 80)] = t_6899;
+            // ∂(energy)/∂(der(x_22))
+            dgdy[(1, 81)] = t_6981;
+            // ∂(power)/∂(der(x_22))
+            dgdy[(2, 81)] = c * t_4362 - c * t_4367 + t_10656 - 2.0 * y_der_x_22 * c
+                + t_10668;
+            // ∂(energy_audit)/∂(der(x_22))
+            dgdy[(3, 81)] = t_6981;
+            // ∂(energy)/∂(der(x_23))
+            dgdy[(1, 82)] = t_7063;
+            // ∂(power)/∂(der(x_23))
+            dgdy[(2, 82)] = c * t_4367 - c * t_4372 + t_10662 - 2.0 * y_der_x_23 * c
+                + t_10674;
+            // ∂(energy_audit)/∂(der(x_23))
+            dgdy[(3, 82)] = t_7063;
+            // ∂(energy)/∂(der(x_24))
+            dgdy[(1, 83)] = t_7145;
+            // ∂(power)/∂(der(x_24))
+            dgdy[(2, 83)] = c * t_4372 - c * t_4377 + t_10668 - 2.0 * y_der_x_24 * c
+                + t_10680;
+            // ∂(energy_audit)/∂(der(x_24))
+            dgdy[(3, 83)] = t_7145;
+            // ∂(energy)/∂(der(x_25))
+            dgdy[(1, 84)] = t_7227;
+            // ∂(power)/∂(der(x_25))
+            dgdy[(2, 84)] = c * t_4377 - c * t_4382 + t_10674 - 2.0 * y_der_x_25 * c
+                + t_10686;
+            // ∂(energy_audit)/∂(der(x_25))
+            dgdy[(3, 84)] = t_7227;
+            // ∂(energy)/∂(der(x_26))
+            dgdy[(1, 85)] = t_7309;
+            // ∂(power)/∂(der(x_26))
+            dgdy[(2, 85)] = c * t_4382 - c * t_4387 + t_10680 - 2.0 * y_der_x_26 * c
+                + t_10692;
+            // ∂(energy_audit)/∂(der(x_26))
+            dgdy[(3, 85)] = t_7309;
+            // ∂(energy)/∂(der(x_27))
+            dgdy[(1, 86)] = t_7391;
+            // ∂(power)/∂(der(x_27))
+            dgdy[(2, 86)] = c * t_4387 - c * t_4392 + t_10686 - 2.0 * y_der_x_27 * c
+                + t_10698;
+            // ∂(energy_audit)/∂(der(x_27))
+            dgdy[(3, 86)] = t_7391;
+            // ∂(energy)/∂(der(x_28))
+            dgdy[(1, 87)] = t_7473;
+            // ∂(power)/∂(der(x_28))
+            dgdy[(2, 87)] = c * t_4392 - c * t_4397 + t_10692 - 2.0 * y_der_x_28 * c
+                + t_10704;
+            // ∂(energy_audit)/∂(der(x_28))
+            dgdy[(3, 87)] = t_7473;
+            // ∂(energy)/∂(der(x_29))
+            dgdy[(1, 88)] = t_7555;
+            // ∂(power)/∂(der(x_29))
+            dgdy[(2, 88)] = c * t_4397 - c * t_4402 + t_10698 - 2.0 * y_der_x_29 * c
+                + t_10710;
+            // ∂(energy_audit)/∂(der(x_29))
+            dgdy[(3, 88)] = t_7555;
+            // ∂(energy)/∂(der(x_30))
+            dgdy[(1, 89)] = t_7637;
+            // ∂(power)/∂(der(x_30))
+            dgdy[(2, 89)] = c * t_4402 - c * t_4407 + t_10704 - 2.0 * y_der_x_30 * c
+                + t_10716;
+            // ∂(energy_audit)/∂(der(x_30))
+            dgdy[(3, 89)] = t_7637;
+            // ∂(energy)/∂(der(x_31))
+            dgdy[(1, 90)] = t_7719;
+            // ∂(power)/∂(der(x_31))
+            dgdy[(2, 90)] = c * t_4407 - c * t_4412 + t_10710 - 2.0 * y_der_x_31 * c
+                + t_10722;
+            // ∂(energy_audit)/∂(der(x_31))
+            dgdy[(3, 90)] = t_7719;
+            // ∂(energy)/∂(der(x_32))
+            dgdy[(1, 91)] = t_7801;
+            // ∂(power)/∂(der(x_32))
+            dgdy[(2, 91)] = c * t_4412 - c * t_4417 + t_10716 - 2.0 * y_der_x_32 * c
+                + t_10728;
+            // ∂(energy_audit)/∂(der(x_32))
+            dgdy[(3, 91)] = t_7801;
+            // ∂(energy)/∂(der(x_33))
+            dgdy[(1, 92)] = t_7883;
+            // ∂(power)/∂(der(x_33))
+            dgdy[(2, 92)] = c * t_4417 - c * t_4422 + t_10722 - 2.0 * y_der_x_33 * c
+                + t_10734;
+            // ∂(energy_audit)/∂(der(x_33))
+            dgdy[(3, 92)] = t_7883;
+            // ∂(energy)/∂(der(x_34))
+            dgdy[(1, 93)] = t_7965;
+            // ∂(power)/∂(der(x_34))
+            dgdy[(2, 93)] = c * t_4422 - c * t_4427 + t_10728 - 2.0 * y_der_x_34 * c
+                + t_10740;
+            // ∂(energy_audit)/∂(der(x_34))
+            dgdy[(3, 93)] = t_7965;
+            // ∂(energy)/∂(der(x_35))
+            dgdy[(1, 94)] = t_8047;
+            // ∂(power)/∂(der(x_35))
+            dgdy[(2, 94)] = c * t_4427 - c * t_4432 + t_10734 - 2.0 * y_der_x_35 * c
+                + t_10746;
+            // ∂(energy_audit)/∂(der(x_35))
+            dgdy[(3, 94)] = t_8047;
+            // ∂(energy)/∂(der(x_36))
+            dgdy[(1, 95)] = t_8129;
+            // ∂(power)/∂(der(x_36))
+            dgdy[(2, 95)] = c * t_4432 - c * t_4437 + t_10740 - 2.0 * y_der_x_36 * c
+                + t_10752;
+            // ∂(energy_audit)/∂(der(x_36))
+            dgdy[(3, 95)] = t_8129;
+            // ∂(energy)/∂(der(x_37))
+            dgdy[(1, 96)] = t_8211;
+            // ∂(power)/∂(der(x_37))
+            dgdy[(2, 96)] = c * t_4437 - c * t_4442 + t_10746 - 2.0 * y_der_x_37 * c
+                + t_10758;
+            // ∂(energy_audit)/∂(der(x_37))
+            dgdy[(3, 96)] = t_8211;
+            // ∂(energy)/∂(der(x_38))
+            dgdy[(1, 97)] = t_8293;
+            // ∂(power)/∂(der(x_38))
+            dgdy[(2, 97)] = c * t_4442 - c * t_4447 + t_10752 - 2.0 * y_der_x_38 * c
+                + t_10764;
+            // ∂(energy_audit)/∂(der(x_38))
+            dgdy[(3, 97)] = t_8293;
+            // ∂(energy)/∂(der(x_39))
+            dgdy[(1, 98)] = t_8375;
+            // ∂(power)/∂(der(x_39))
+            dgdy[(2, 98)] = c * t_4447 - c * t_4452 + t_10758 - 2.0 * y_der_x_39 * c
+                + t_10770;
+            // ∂(energy_audit)/∂(der(x_39))
+            dgdy[(3, 98)] = t_8375;
+            // ∂(energy)/∂(der(x_40))
+            dgdy[(1, 99)] = t_8457;
+            // ∂(power)/∂(der(x_40))
+            dgdy[(2, 99)] = c * t_4452 - c * t_4457 + t_10764 - 2.0 * y_der_x_40 * c
+                + t_10776;
+            // ∂(energy_audit)/∂(der(x_40))
+            dgdy[(3, 99)] = t_8457;
+            // ∂(energy)/∂(der(x_41))
+            dgdy[(1, 100)] = t_8539;
+            // ∂(power)/∂(der(x_41))
+            dgdy[(2, 100)] = c * t_4457 - c * t_4462 + t_10770 - 2.0 * y_der_x_41 * c
+                + t_10782;
+            // ∂(energy_audit)/∂(der(x_41))
+            dgdy[(3, 100)] = t_8539;
+            // ∂(energy)/∂(der(x_42))
+            dgdy[(1, 101)] = t_8621;
+            // ∂(power)/∂(der(x_42))
+            dgdy[(2, 101)] = c * t_4462 - c * t_4467 + t_10776 - 2.0 * y_der_x_42 * c
+                + t_10788;
+            // ∂(energy_audit)/∂(der(x_42))
+            dgdy[(3, 101)] = t_8621;
+            // ∂(energy)/∂(der(x_43))
+            dgdy[(1, 102)] = t_8703;
+            // ∂(power)/∂(der(x_43))
+            dgdy[(2, 102)] = c * t_4467 - c * t_4472 + t_10782 - 2.0 * y_der_x_43 * c
+                + t_10794;
+            // ∂(energy_audit)/∂(der(x_43))
+            dgdy[(3, 102)] = t_8703;
+            // ∂(energy)/∂(der(x_44))
+            dgdy[(1, 103)] = t_8785;
+            // ∂(power)/∂(der(x_44))
+            dgdy[(2, 103)] = c * t_4472 - c * t_4477 + t_10788 - 2.0 * y_der_x_44 * c
+                + t_10800;
+            // ∂(energy_audit)/∂(der(x_44))
+            dgdy[(3, 103)] = t_8785;
+            // ∂(energy)/∂(der(x_45))
+            dgdy[(1, 104)] = t_8817;
+            // ∂(power)/∂(der(x_45))
+            dgdy[(2, 104)] = c * t_4477 - c * t_4482 + t_10794 - 2.0 * y_der_x_45 * c
+                + t_10806;
+            // ∂(energy_audit)/∂(der(x_45))
+            dgdy[(3, 104)] = t_8817;
+            // ∂(energy)/∂(der(x_46))
+            dgdy[(1, 105)] = t_8849;
+            // ∂(power)/∂(der(x_46))
+            dgdy[(2, 105)] = c * t_4482 - c * t_4487 + t_10800 - 2.0 * y_der_x_46 * c
+                + t_10812;
+            // ∂(energy_audit)/∂(der(x_46))
+            dgdy[(3, 105)] = t_8849;
+            // ∂(energy)/∂(der(x_47))
+            dgdy[(1, 106)] = t_8880;
+            // ∂(power)/∂(der(x_47))
+            dgdy[(2, 106)] = c * t_4487 - c * t_4492 + t_10806 - 2.0 * y_der_x_47 * c
+                + t_10818;
+            // ∂(energy_audit)/∂(der(x_47))
+            dgdy[(3, 106)] = t_8880;
+            // ∂(energy)/∂(der(x_48))
+            dgdy[(1, 107)] = t_8910;
+            // ∂(power)/∂(der(x_48))
+            dgdy[(2, 107)] = c * t_4492 - c * t_4497 + t_10812 - 2.0 * y_der_x_48 * c
+                + t_10824;
+            // ∂(energy_audit)/∂(der(x_48))
+            dgdy[(3, 107)] = t_8910;
+            // ∂(energy)/∂(der(x_49))
+            dgdy[(1, 108)] = t_8939;
+            // ∂(power)/∂(der(x_49))
+            dgdy[(2, 108)] = c * t_4497 - c * t_4502 + t_10818 - 2.0 * y_der_x_49 * c
+                + t_10830;
+            // ∂(energy_audit)/∂(der(x_49))
+            dgdy[(3, 108)] = t_8939;
+            // ∂(energy)/∂(der(x_50))
+            dgdy[(1, 109)] = t_8967;
+            // ∂(power)/∂(der(x_50))
+            dgdy[(2, 109)] = c * t_4502 - c * t_4507 + t_10824 - 2.0 * y_der_x_50 * c
+                + t_10836;
+            // ∂(energy_audit)/∂(der(x_50))
+            dgdy[(3, 109)] = t_8967;
+            // ∂(energy)/∂(der(x_51))
+            dgdy[(1, 110)] = t_8994;
+            // ∂(power)/∂(der(x_51))
+            dgdy[(2, 110)] = c * t_4507 - c * t_4512 + t_10830 - 2.0 * y_der_x_51 * c
+                + t_10842;
+            // ∂(energy_audit)/∂(der(x_51))
+            dgdy[(3, 110)] = t_8994;
+            // ∂(energy)/∂(der(x_52))
+            dgdy[(1, 111)] = t_9020;
+            // ∂(power)/∂(der(x_52))
+            dgdy[(2, 111)] = c * t_4512 - c * t_4517 + t_10836 - 2.0 * y_der_x_52 * c
+                + t_10848;
+            // ∂(energy_audit)/∂(der(x_52))
+            dgdy[(3, 111)] = t_9020;
+            // ∂(energy)/∂(der(x_53))
+            dgdy[(1, 112)] = t_9045;
+            // ∂(power)/∂(der(x_53))
+            dgdy[(2, 112)] = c * t_4517 - c * t_4522 + t_10842 - 2.0 * y_der_x_53 * c
+                + t_10854;
+            // ∂(energy_audit)/∂(der(x_53))
+            dgdy[(3, 112)] = t_9045;
+            // ∂(energy)/∂(der(x_54))
+            dgdy[(1, 113)] = t_9069;
+            // ∂(power)/∂(der(x_54))
+            dgdy[(2, 113)] = c * t_4522 - c * t_4527 + t_10848 - 2.0 * y_der_x_54 * c
+                + t_10860;
+            // ∂(energy_audit)/∂(der(x_54))
+            dgdy[(3, 113)] = t_9069;
+            // ∂(energy)/∂(der(x_55))
+            dgdy[(1, 114)] = t_9092;
+            // ∂(power)/∂(der(x_55))
+            dgdy[(2, 114)] = c * t_4527 - c * t_4532 + t_10854 - 2.0 * y_der_x_55 * c
+                + t_10866;
+            // ∂(energy_audit)/∂(der(x_55))
+            dgdy[(3, 114)] = t_9092;
+            // ∂(energy)/∂(der(x_56))
+            dgdy[(1, 115)] = t_9114;
+            // ∂(power)/∂(der(x_56))
+            dgdy[(2, 115)] = c * t_4532 - c * t_4537 + t_10860 - 2.0 * y_der_x_56 * c
+                + t_10872;
+            // ∂(energy_audit)/∂(der(x_56))
+            dgdy[(3, 115)] = t_9114;
+            // ∂(energy)/∂(der(x_57))
+            dgdy[(1, 116)] = t_9135;
+            // ∂(power)/∂(der(x_57))
+            dgdy[(2, 116)] = c * t_4537 - c * t_4542 + t_10866 - 2.0 * y_der_x_57 * c
+                + t_10878;
+            // ∂(energy_audit)/∂(der(x_57))
+            dgdy[(3, 116)] = t_9135;
+            // ∂(energy)/∂(der(x_58))
+            dgdy[(1, 117)] = t_9155;
+            // ∂(power)/∂(der(x_58))
+            dgdy[(2, 117)] = c * t_4542 - c * t_4547 + t_10872 - 2.0 * y_der_x_58 * c
+                + t_10884;
+            // ∂(energy_audit)/∂(der(x_58))
+            dgdy[(3, 117)] = t_9155;
+            // ∂(energy)/∂(der(x_59))
+            dgdy[(1, 118)] = t_9174;
+            // ∂(power)/∂(der(x_59))
+            dgdy[(2, 118)] = c * t_4547 - c * t_4552 + t_10878 - 2.0 * y_der_x_59 * c
+                + y_der_x_60 * c;
+            // ∂(energy_audit)/∂(der(x_59))
+            dgdy[(3, 118)] = t_9174;
+            // ∂(energy)/∂(der(x_60))
+            dgdy[(1, 119)] = t_9192;
+            // ∂(power)/∂(der(x_60))
+            dgdy[(2, 119)] = c * t_4552 + t_10884 - y_der_x_60 * c;
+            // ∂(energy_audit)/∂(der(x_60))
+            dgdy[(3, 119)] = t_9192;
+            // ∂(energy_audit)/∂(W_supplied)
+            dgdy[(3, 120)] = -1.0;
+            // ∂(energy)/∂(m)
+            dgdp[(1, 0)] = {
+                let mut sum = t_12295;
+                for j in 61..120 {
+                    let y_j = y[j];
+                    sum += 0.5 * y_j.powi(2);
+                }
+                sum
+            };
+            // ∂(energy_audit)/∂(m)
+            dgdp[(3, 0)] = {
+                let mut sum = t_12295;
+                for j in 61..120 {
+                    let y_j = y[j];
+                    sum += 0.5 * y_j.powi(2);
+                }
+                sum -= 0.045;
+                sum
+            };
+            // ∂(energy)/∂(k)
+            dgdp[(1, 1)] = t_12416;
+            // ∂(energy_audit)/∂(k)
+            dgdp[(3, 1)] = t_12416;
+            // ∂(energy)/∂(kc)
+            dgdp[(1, 2)] = t_13105;
+            // ∂(energy_audit)/∂(kc)
+            dgdp[(3, 2)] = t_13105;
+            // ∂(power)/∂(c)
+            dgdp[(2, 3)] = {
+                let mut sum = -y_der_x_1 * t_4262
+                    + y_der_x_2 * (y_der_x_1 - 2.0 * y_der_x_2 + y_der_x_3);
+                for j in 61..118 {
+                    let y_j = y[j];
+                    let y_j_plus_1 = y[j + 1];
+                    let y_j_plus_2 = y[j + 2];
+                    sum += y_j_plus_1 * (y_j - 2.0 * y_j_plus_1 + y_j_plus_2);
+                }
+                sum += y_der_x_60 * t_4552;
+                sum
+            };
         }
     }
 }

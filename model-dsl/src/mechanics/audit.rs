@@ -172,9 +172,12 @@ fn audit_obstacle(
     }
     let mut allowed = vec![false; low.pool.n_symbols()];
     allowed[low.time.index()] = true;
+    // The inputs' perturbations are constants here (set to zero once the inputs' derivatives
+    // are taken, `inputs::separate`).
     for sym in low
         .params
         .iter()
+        .chain(&low.input_deltas)
         .copied()
         .chain(states.iter().flat_map(|s| [s.y, s.yp]))
     {

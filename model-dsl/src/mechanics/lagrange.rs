@@ -29,7 +29,7 @@ use crate::mechanics::lower::{CoordClass, CoordSyms, Lowering};
 use crate::mechanics::system::{
     Checks, EquationKind, StateRole, SysEvent, SysOutput, SysParam, System,
 };
-use crate::mechanics::{audit, events};
+use crate::mechanics::{audit, events, inputs};
 use crate::resolve::{EnergyKind, ResolvedModel};
 
 /// Choices made when deriving a model.
@@ -258,6 +258,19 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     let eqs = Equations::derive(&mut low, model, options.quasi_static_above);
     // The errors of lowering the energies, forces, voltages, equations and outputs.
     let mut diagnostics = std::mem::take(&mut low.diagnostics);
+    let momenta: Vec<(&str, ExprId)> = eqs
+        .coords
+        .iter()
+        .enumerate()
+        .map(|(c, e)| (low.coords[c].name.as_str(), e.momentum))
+        .collect();
+    inputs::check_momenta(
+        &low.pool,
+        model,
+        &low.input_deltas,
+        &momenta,
+        &mut diagnostics,
+    );
     let forms = CoordinateForms::classify(&mut low, model, &eqs, &mut diagnostics);
     let mut layout = Layout::coordinates(
         &mut low,
@@ -286,7 +299,10 @@ fn derive_model(model: &ResolvedModel, options: &DeriveOptions) -> Result<System
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
+    let deltas = low.input_deltas.clone();
+    let values: Vec<ExprId> = model.inputs.iter().map(|&l| low.let_value(l)).collect();
     let mut system = assemble(low, model, options, layout, outputs, checks, events);
+    inputs::separate(&mut system, model, &deltas, &values);
     // Resolution keeps user names apart from the automatic ones; a clash here is a bug.
     if let Err(bug) = system.verify() {
         return Err(vec![Diagnostic::error(
@@ -569,6 +585,7 @@ fn assemble(
         states: layout.states,
         equations: layout.equations,
         outputs,
+        inputs: Vec::new(),
         modes,
         checks,
         pool: low.pool,

@@ -113,6 +113,12 @@ pub(crate) struct Lowering<'m> {
     pub(crate) algebraics: Vec<SymId>,
     fields: Vec<FieldAtoms>,
     lets: Vec<Option<ExprId>>,
+    /// The perturbation δu of every input (`model.inputs`), a symbol added to the input's
+    /// value wherever it is used; `inputs::separate` takes the derivatives with respect to it
+    /// and sets it to zero.
+    pub(crate) input_deltas: Vec<SymId>,
+    /// For each let, the index of its input (`model.inputs`) when it is one.
+    input_of_let: Vec<Option<usize>>,
     /// The total time derivative as a derivation on the pool, with its memo; made on first use,
     /// so that the rate symbols enter the pool (and the canonical order of factors, which
     /// sorts by id) where a time derivative first needs them.
@@ -188,6 +194,15 @@ impl<'m> Lowering<'m> {
             .iter()
             .map(|a| pool.new_symbol(&a.name))
             .collect();
+        let input_deltas = model
+            .inputs
+            .iter()
+            .map(|&l| pool.new_symbol(&format!("delta({})", model.lets[l].name)))
+            .collect();
+        let mut input_of_let = vec![None; model.lets.len()];
+        for (k, &l) in model.inputs.iter().enumerate() {
+            input_of_let[l] = Some(k);
+        }
         let mut lowering = Lowering {
             model,
             pool,
@@ -199,6 +214,8 @@ impl<'m> Lowering<'m> {
             algebraics,
             fields: fields_out,
             lets: vec![None; model.lets.len()],
+            input_deltas,
+            input_of_let,
             time_tangent: None,
             diagnostics: Vec::new(),
         };
@@ -232,6 +249,28 @@ impl<'m> Lowering<'m> {
         self.fields.first().map(|f| f.modes)
     }
 
+    /// The value of let `i` (`model.lets[i]`), lowered once; an input's value carries its
+    /// perturbation δu.
+    pub(crate) fn let_value(&mut self, i: usize) -> ExprId {
+        if let Some(id) = self.lets[i] {
+            return id;
+        }
+        // The lets are in dependency order (a let refers only to earlier ones), so lowering
+        // the uncached lets this one needs in ascending order finds each reference cached: the
+        // recursion stays as deep as one let's own expression, where a chain of thousands of
+        // lets would otherwise exhaust the stack.
+        let model = self.model;
+        for j in self.uncached_lets(i) {
+            let mut id = self.lower(&model.lets[j].expr);
+            if let Some(k) = self.input_of_let[j] {
+                let delta = self.pool.sym(self.input_deltas[k]);
+                id = self.pool.add(id, delta);
+            }
+            self.lets[j] = Some(id);
+        }
+        self.lets[i].expect("the let itself is among the lets it needs")
+    }
+
     /// Lowers a resolved expression.
     pub(crate) fn lower(&mut self, e: &RExpr) -> ExprId {
         match &e.kind {
@@ -239,21 +278,7 @@ impl<'m> Lowering<'m> {
             RExprKind::Pi => self.pool.pi(),
             RExprKind::Time => self.pool.sym(self.time),
             RExprKind::Param(i) => self.pool.sym(self.params[*i]),
-            RExprKind::Let(i) => {
-                if let Some(id) = self.lets[*i] {
-                    return id;
-                }
-                // The lets are in dependency order (a let refers only to earlier ones), so
-                // lowering the uncached lets this one needs in ascending order finds each
-                // reference cached: the recursion stays as deep as one let's own expression,
-                // where a chain of thousands of lets would otherwise exhaust the stack.
-                let model = self.model;
-                for j in self.uncached_lets(*i) {
-                    let id = self.lower(&model.lets[j].expr);
-                    self.lets[j] = Some(id);
-                }
-                self.lets[*i].expect("the let itself is among the lets it needs")
-            }
+            RExprKind::Let(i) => self.let_value(*i),
             RExprKind::Coord(i) => {
                 let c = self.coord_of_decl[*i];
                 self.pool.sym(self.coords[c].pos)

@@ -11,6 +11,7 @@
 mod audit;
 mod checks;
 mod events;
+mod inputs;
 mod lagrange;
 mod layout;
 mod lower;
@@ -23,7 +24,7 @@ pub use checks::MAX_MODAL_BLOCK;
 pub use lagrange::{DeriveOptions, derive};
 pub use print::{Tidied, WIDTH, equations_latex, equations_text, expr_text, latex_name};
 pub use system::{
-    Checks, EquationKind, StateRole, Switch, SwitchReset, SysEquation, SysEvent, SysOutput,
-    SysParam, SysState, System, SystemBug,
+    Checks, EquationKind, StateRole, Switch, SwitchReset, SysEquation, SysEvent, SysInput,
+    SysOutput, SysParam, SysState, System, SystemBug,
 };
 pub use text::{expr_from_text, expr_from_text_with, lower_ast};

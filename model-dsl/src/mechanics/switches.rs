@@ -88,6 +88,21 @@ impl System {
             let expr = system.outputs[k].expr;
             system.outputs[k].expr = freezer.freeze(&mut system.pool, expr, &place);
         }
+        for k in 0..system.inputs.len() {
+            let place = format!(
+                "in the derivatives with respect to input `{}`",
+                system.inputs[k].name
+            );
+            let mut input = system.inputs[k].clone();
+            for d in input
+                .residual_derivatives
+                .iter_mut()
+                .chain(input.output_derivatives.iter_mut())
+            {
+                *d = freezer.freeze(&mut system.pool, *d, &place);
+            }
+            system.inputs[k] = input;
+        }
         for event in self.events.clone() {
             let function = freezer.freeze(&mut system.pool, event.function, &event.name);
             let assignments = event

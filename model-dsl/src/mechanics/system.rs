@@ -32,6 +32,8 @@ pub struct System {
     pub equations: Vec<SysEquation>,
     /// The named outputs, user outputs first, then the energy audit.
     pub outputs: Vec<SysOutput>,
+    /// The inputs (`input` declarations), in source order.
+    pub inputs: Vec<SysInput>,
     /// The mode count of each field, when the model has fields (for variant names).
     pub modes: Option<usize>,
     /// The physical consistency checks made on the derived equations.
@@ -202,6 +204,27 @@ pub struct SysOutput {
     pub description: Option<String>,
     /// The expression (of t, y, y′ and the parameters).
     pub expr: ExprId,
+}
+
+/// An input u: a quantity the model file declares with `input NAME = VALUE`, whose value
+/// u₀(t, p) is inlined wherever the input is used, and with respect to which the system keeps
+/// its derivatives, so that an analysis can perturb it (u = u₀ + δu) without the derivation
+/// being repeated. No expression of the system refers to δu.
+#[derive(Clone, Debug)]
+pub struct SysInput {
+    /// The input's name.
+    pub name: String,
+    /// The unit, rendered (or as written).
+    pub unit: String,
+    /// The description.
+    pub description: Option<String>,
+    /// Its value u₀(t, p): an expression of time and the parameters.
+    pub value: ExprId,
+    /// ∂Fᵢ/∂u for every equation i, in equation order (the zero expression where Fᵢ does not
+    /// depend on u).
+    pub residual_derivatives: Vec<ExprId>,
+    /// ∂gₖ/∂u for every output k, in output order.
+    pub output_derivatives: Vec<ExprId>,
 }
 
 /// A broken invariant of a [`System`]: always a bug in the compiler, never the model's fault.

@@ -4,7 +4,7 @@
 use crate::expr::Func;
 use std::collections::BTreeSet;
 
-use super::expr::{BUILTIN_NAMES, Ctx};
+use super::expr::{BUILTIN_NAMES, Ctx, Facts};
 use super::model::*;
 use super::{Entry, Resolver, Symbol, suggest};
 use crate::diagnostics::{Diagnostic, Span};
@@ -200,6 +200,8 @@ fn remap_lets(e: &mut RExpr, map: &[usize]) {
 /// The statements of one kind, with their AST pieces, collected in the declaration pass.
 struct LetStmt<'s> {
     stmt: &'s Stmt,
+    /// The `input` keyword, for an input.
+    input: Option<Span>,
     name: &'s Ident,
     unit: &'s Option<UnitAnn>,
     expr: &'s Expr,
@@ -373,6 +375,7 @@ impl Resolver {
                     param_stmts.push(stmt);
                 }
                 StmtKind::Let {
+                    input,
                     name,
                     unit,
                     expr,
@@ -385,6 +388,7 @@ impl Resolver {
                     self.let_wholes.push(super::index::LetWhole::Unknown);
                     lets.push(LetStmt {
                         stmt,
+                        input: *input,
                         name,
                         unit,
                         expr,
@@ -650,7 +654,11 @@ impl Resolver {
             }
             let unit = declared.unwrap_or(expr.unit);
             self.let_units[i] = Some(unit);
-            self.let_facts[i] = Some(self.facts(&expr));
+            let facts = self.facts(&expr);
+            if let Some(keyword) = l.input {
+                self.check_input_value(l, keyword, &facts);
+            }
+            self.let_facts[i] = Some(facts);
             resolved_lets.push((
                 i,
                 LetDecl {
@@ -886,12 +894,19 @@ impl Resolver {
         for (position, (source_index, _)) in resolved_lets.iter().enumerate() {
             map[*source_index] = position;
         }
+        let inputs = lets
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.input.is_some())
+            .map(|(i, _)| map[i])
+            .collect();
         let mut model = ResolvedModel {
             name: name.name.clone(),
             description,
             name_span: name.span,
             params: std::mem::take(&mut self.params),
             lets: resolved_lets.into_iter().map(|(_, l)| l).collect(),
+            inputs,
             coords: coords.into_iter().collect::<Option<_>>()?,
             fields: fields.into_iter().collect::<Option<_>>()?,
             states: states.into_iter().collect::<Option<_>>()?,
@@ -907,6 +922,33 @@ impl Resolver {
         };
         model.for_each_expr_mut(|e| remap_lets(e, &map));
         Some(model)
+    }
+
+    /// Reports an input whose value depends on anything but time and the parameters: an
+    /// input comes from outside the model, so it cannot follow the model's own state.
+    fn check_input_value(&mut self, l: &LetStmt<'_>, keyword: Span, facts: &Facts) {
+        let follows_state = facts.der
+            || facts.algebraic
+            || !facts.coords.is_empty()
+            || !facts.fields.is_empty()
+            || !facts.states.is_empty();
+        if follows_state {
+            self.error(
+                Diagnostic::error(
+                    format!(
+                        "the input `{}` depends on the model's state: an input's value may depend on time and the parameters only",
+                        l.name.name
+                    ),
+                    l.expr.span,
+                    "this value depends on a coordinate, state or rate",
+                )
+                .with_secondary(keyword, "declared as an input here")
+                .with_help(format!(
+                    "give the input its value from outside the state (`input {} = U*sin(2*pi*f*t)`), or make it a `let`",
+                    l.name.name
+                )),
+            );
+        }
     }
 
     /// The lets in an order where each refers only to earlier ones; lets on a cycle are

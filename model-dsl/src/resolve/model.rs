@@ -22,6 +22,9 @@ pub struct ResolvedModel {
     pub params: Vec<ParamDecl>,
     /// In dependency order: a let only refers to earlier lets.
     pub lets: Vec<LetDecl>,
+    /// The `input` declarations, in source order, as indices into `lets`: an input is a let
+    /// whose value u₀(t, p) an analysis may perturb (u = u₀ + δu).
+    pub inputs: Vec<usize>,
     pub coords: Vec<CoordDecl>,
     pub fields: Vec<FieldDecl>,
     pub states: Vec<ExtraDecl>,

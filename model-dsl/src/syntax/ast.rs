@@ -103,8 +103,10 @@ pub enum StmtKind {
         unit: Option<UnitAnn>,
         description: Option<StrLit>,
     },
-    /// `let NAME [UNIT] = EXPR "description"`.
+    /// `let NAME [UNIT] = EXPR "description"`, or `input NAME [UNIT] = EXPR "description"`
+    /// (`input` set to the keyword's span): a quantity whose value an analysis may perturb.
     Let {
+        input: Option<Span>,
         name: Ident,
         unit: Option<UnitAnn>,
         expr: Expr,

@@ -20,6 +20,7 @@ pub(crate) const STATEMENT_KEYWORDS: &[&str] = &[
     "model",
     "param",
     "let",
+    "input",
     "coord",
     "charge",
     "field",

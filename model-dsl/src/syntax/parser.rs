@@ -283,14 +283,20 @@ impl<'a> Parser<'a> {
                     description,
                 })
             }
-            "let" => {
+            "let" | "input" => {
+                let input = (word == "input").then_some(keyword_span);
                 self.bump();
-                let name = self.declared_name("a name")?;
+                let name = self.declared_name(if input.is_some() {
+                    "an input name"
+                } else {
+                    "a name"
+                })?;
                 let unit = self.unit()?;
                 self.expect(&TokenKind::Eq, "`=`")?;
                 let expr = self.expr()?;
                 let (description, allow) = self.description_and_allow()?;
                 Ok(StmtKind::Let {
+                    input,
                     name,
                     unit,
                     expr,
@@ -501,6 +507,7 @@ impl<'a> Parser<'a> {
                     let declaring = [
                         "param",
                         "let",
+                        "input",
                         "coord",
                         "charge",
                         "field",

@@ -75,12 +75,16 @@ enum Command {
     /// Find an operating point: the state with all rates zero (or given speeds), printed with
     /// units.
     Steady(models::cli::analyses::SteadyArgs),
-    /// Linearise a model at a point: the descriptor system E ẋ = A x (E = ∂F/∂y′, A = −∂F/∂y)
-    /// at rest, at a steady state or at time T of a simulation.
+    /// Linearise a model at a point: the descriptor system E ẋ = A x + B u, z = C x + D u
+    /// (E = ∂F/∂y′, A = −∂F/∂y, B = −∂F/∂u for the declared inputs u, C and D for the
+    /// outputs z) at rest, at a steady state or at time T of a simulation.
     Linearize(models::cli::analyses::LinearizeArgs),
     /// The modes of that linearisation: natural frequencies, damping ratios, mode shapes, time
     /// constants, zero and infinite eigenvalues.
     Modes(models::cli::analyses::ModesArgs),
+    /// The frequency response from an input to an output of that linearisation: magnitude and
+    /// phase as CSV, and a Bode plot (SVG, logarithmic frequency axis).
+    Bode(models::cli::analyses::BodeArgs),
 }
 
 /// Which model: a built-in name or a path to a `.lm` file.
@@ -191,6 +195,9 @@ fn main() -> ExitCode {
         }
         Command::Modes(args) => {
             models::cli::analyses::run_modes(&args, &resolve_runnable, &check_overrides)
+        }
+        Command::Bode(args) => {
+            models::cli::analyses::run_bode(&args, &resolve_runnable, &check_overrides)
         }
         Command::List => list(),
         Command::Equations(args) => equations(&args),

@@ -108,10 +108,54 @@ pub struct LinearizeArgs {
     pub model: AnalysisModel,
     #[command(flatten)]
     pub point: PointArgs,
-    /// Print JSON: {"model", "states": [{"name", "unit", "kind"}], "equations", "E", "A",
-    /// "point": {"kind", "t", "y", "yp", "residual"}}, matrices as rows (one per equation).
+    /// The inputs u of B and D, by name, comma-separated (default: all the model declares).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub inputs: Vec<String>,
+    /// The outputs z of C and D, by name, comma-separated (default: all).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub outputs: Vec<String>,
+    /// Print JSON: {"model", "states": [{"name", "unit", "kind"}], "equations", "inputs" and
+    /// "outputs" ([{"name", "unit"}]), "E", "A", "B", "C", "D", "point": {"kind", "t", "y",
+    /// "yp", "residual"}}, matrices as rows (E, A, B: one per equation; C, D: one per output).
     #[arg(long)]
     pub json: bool,
+}
+
+/// `lmc bode`: the frequency response from one input to one output.
+#[derive(Args, Clone, Debug, PartialEq)]
+#[command(
+    after_help = "H(jω) = C (jωE − A)⁻¹ B + D of the linearisation (as `lmc linearize`, at     rest by default), from the declared input to the output, at --points frequencies evenly     spaced in log f. Writes CSV (frequency_hz, magnitude, magnitude_db, phase_deg, real, imag;     the magnitude in output unit per input unit, the phase unwrapped) and, with --plot, an SVG     Bode plot with logarithmic frequency axis. Without --from/--to the band spans a decade     below the slowest to a decade above the fastest eigenvalue.
+
+Examples:
+      lmc bode rlc --input u_s --output i --out rlc_bode.csv --plot rlc_bode.svg
+      lmc bode dc_motor_arm --steady --input u_a --output speed --from 0.1 --to 1000"
+)]
+pub struct BodeArgs {
+    #[command(flatten)]
+    pub model: AnalysisModel,
+    #[command(flatten)]
+    pub point: PointArgs,
+    /// The input (an `input` of the model file).
+    #[arg(long, value_name = "NAME")]
+    pub input: String,
+    /// The output.
+    #[arg(long, value_name = "NAME")]
+    pub output: String,
+    /// The lowest frequency, Hz.
+    #[arg(long, value_name = "HZ")]
+    pub from: Option<f64>,
+    /// The highest frequency, Hz.
+    #[arg(long, value_name = "HZ")]
+    pub to: Option<f64>,
+    /// The number of frequencies (at least 2).
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    pub points: usize,
+    /// Where to write the CSV (default: standard output).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<std::path::PathBuf>,
+    /// Where to write the Bode plot (SVG).
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<std::path::PathBuf>,
 }
 
 /// `lmc modes`: the modes of that linearisation.
@@ -434,7 +478,22 @@ struct LinearizeJson<'a> {
     e: Vec<Vec<f64>>,
     #[serde(rename = "A")]
     a: Vec<Vec<f64>>,
+    inputs: Vec<NamedUnit<'a>>,
+    outputs: Vec<NamedUnit<'a>>,
+    #[serde(rename = "B")]
+    b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    c: Vec<Vec<f64>>,
+    #[serde(rename = "D")]
+    d: Vec<Vec<f64>>,
     point: PointJson<'a>,
+}
+
+/// An input or output in the JSON of `lmc linearize`.
+#[derive(Serialize)]
+struct NamedUnit<'a> {
+    name: &'a str,
+    unit: &'a str,
 }
 
 /// The largest |Fᵢ| and its equation.
@@ -475,6 +534,19 @@ pub fn run_linearize(
     let model = resolved.model.as_ref();
     let lin = analyses::linearize_at(model, &point)?;
     let info = model.info();
+    let selection =
+        analyses::select_io(info, &args.inputs, &args.outputs, ("--inputs", "--outputs"))?;
+    let analyses::SelectedIo { b, c, d } = analyses::selected_io(&lin, &selection, &resolved.name)?;
+    let input_names: Vec<&str> = selection
+        .inputs
+        .iter()
+        .map(|&k| info.inputs[k].name.as_str())
+        .collect();
+    let output_names: Vec<&str> = selection
+        .outputs
+        .iter()
+        .map(|&k| info.outputs[k].name.as_str())
+        .collect();
     if args.json {
         let value = LinearizeJson {
             model: &resolved.name,
@@ -490,6 +562,25 @@ pub fn run_linearize(
             equations: &info.equations,
             e: analyses::rows(&lin.e),
             a: analyses::rows(&lin.a),
+            inputs: selection
+                .inputs
+                .iter()
+                .map(|&k| NamedUnit {
+                    name: &info.inputs[k].name,
+                    unit: &info.inputs[k].unit,
+                })
+                .collect(),
+            outputs: selection
+                .outputs
+                .iter()
+                .map(|&k| NamedUnit {
+                    name: &info.outputs[k].name,
+                    unit: &info.outputs[k].unit,
+                })
+                .collect(),
+            b: analyses::rows(&b),
+            c: analyses::rows(&c),
+            d: analyses::rows(&d),
             point: point_json(&point, &lin),
         };
         return print_out(&format!("{}\n", serde_json::to_string_pretty(&value)?));
@@ -507,11 +598,19 @@ pub fn run_linearize(
             .count()
     };
     let mut text = format!(
-        "linearisation of `{}` {}\n  E ẋ = A x, E = ∂F/∂y′, A = −∂F/∂y: {n} states ({} \
-         differential, {algebraic} algebraic), {n} equations; nonzeros: E {}, A {}\n  {}",
+        "linearisation of `{}` {}\n  E ẋ = A x + B u, z = C x + D u, E = ∂F/∂y′, A = −∂F/∂y, \
+         B = −∂F/∂u: {n} states ({} differential, {algebraic} algebraic), {n} equations, {} \
+         inputs u ({}), {} outputs z; nonzeros: E {}, A {}\n  {}",
         resolved.name,
         point_description(&point),
         n - algebraic,
+        input_names.len(),
+        if input_names.is_empty() {
+            "none declared".to_owned()
+        } else {
+            input_names.join(", ")
+        },
+        output_names.len(),
         nonzeros(&lin.e),
         nonzeros(&lin.a),
         residual_note(info, &lin)
@@ -557,10 +656,36 @@ pub fn run_linearize(
             }
             text.push_str(&table(&rows));
         }
+        let states: Vec<&str> = info.state_names().collect();
+        let rows_of = |i: usize| i.to_string();
+        for (label, m, row_names, col_names) in [
+            ("B", &b, None, &input_names),
+            ("C", &c, Some(&output_names), &states),
+            ("D", &d, Some(&output_names), &input_names),
+        ] {
+            if m.nrows() == 0 || m.ncols() == 0 {
+                continue;
+            }
+            let _ = writeln!(text, "{label} =");
+            let mut rows = vec![
+                std::iter::once(String::new())
+                    .chain(col_names.iter().map(|&s| s.to_owned()))
+                    .collect::<Vec<_>>(),
+            ];
+            for i in 0..m.nrows() {
+                let name = row_names.map_or_else(|| rows_of(i), |names| names[i].to_owned());
+                rows.push(
+                    std::iter::once(name)
+                        .chain((0..m.ncols()).map(|j| num(m[(i, j)])))
+                        .collect(),
+                );
+            }
+            text.push_str(&table(&rows));
+        }
     } else {
         let _ = writeln!(
             text,
-            "(E and A are not printed for more than {PRINT_MATRICES_UP_TO} states; --json prints them)"
+            "(E, A, B, C and D are not printed for more than {PRINT_MATRICES_UP_TO} states; --json prints them)"
         );
     }
     print_out(&text)
@@ -821,4 +946,169 @@ fn modes_text(
         modes.infinite
     );
     text
+}
+
+/// `unit` as a factor of a quotient: in parentheses when it is itself a product or quotient.
+fn unit_factor(unit: &str) -> String {
+    if unit.contains(['/', '*', ' ']) {
+        format!("({unit})")
+    } else {
+        unit.to_owned()
+    }
+}
+
+/// The unit of |H| from an input in `input` to an output in `output`.
+fn transfer_unit(output: &str, input: &str) -> String {
+    match (output.is_empty(), input.is_empty()) {
+        (true, true) => String::new(),
+        (false, true) => output.to_owned(),
+        (true, false) => format!("1/{}", unit_factor(input)),
+        (false, false) => format!("{}/{}", unit_factor(output), unit_factor(input)),
+    }
+}
+
+/// Checks that a plot path is an SVG file name (the plot is always SVG).
+fn check_svg_path(path: &std::path::Path) -> anyhow::Result<()> {
+    let is_svg = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if !is_svg {
+        bail!(
+            "--plot {}: the Bode plot is written as SVG; give a file name ending in .svg",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Runs `lmc bode`.
+pub fn run_bode(
+    args: &BodeArgs,
+    resolve_model: &ResolveModel<'_>,
+    check_overrides: &CheckOverrides<'_>,
+) -> anyhow::Result<()> {
+    if args.points < 2 {
+        bail!(
+            "--points {}: a frequency response needs at least 2 frequencies",
+            args.points
+        );
+    }
+    for (flag, value) in [("--from", args.from), ("--to", args.to)] {
+        if let Some(f) = value
+            && !(f.is_finite() && f > 0.0)
+        {
+            bail!("{flag} {f}: a frequency must be positive and finite (in Hz)");
+        }
+    }
+    if let (Some(from), Some(to)) = (args.from, args.to)
+        && from >= to
+    {
+        bail!("--from {from} --to {to}: the band must go from a lower to a higher frequency");
+    }
+    // Every output path is checked before the work starts.
+    if let Some(path) = &args.plot {
+        check_svg_path(path)?;
+        crate::report::OutputTarget::of(path)?;
+    }
+    if let Some(path) = &args.out {
+        crate::report::OutputTarget::of(path)?;
+    }
+    let mut resolved = resolve(&args.model, resolve_model, check_overrides)?;
+    let info = resolved.model.info().clone();
+    let selection = analyses::select_io(
+        &info,
+        std::slice::from_ref(&args.input),
+        std::slice::from_ref(&args.output),
+        ("--input", "--output"),
+    )?;
+    let (input, output) = (selection.inputs[0], selection.outputs[0]);
+    let point = choose_point(&mut resolved, &args.point)?;
+    let model = resolved.model.as_ref();
+    let lin = analyses::linearize_at(model, &point)?;
+    let (default_from, default_to) = analyses::default_band(&lin);
+    let from = args.from.unwrap_or(match args.to {
+        Some(to) => default_from.min(to / 1e3),
+        None => default_from,
+    });
+    let to = args.to.unwrap_or(if from < default_to {
+        default_to
+    } else {
+        from * 1e3
+    });
+    let frequencies = analyses::log_frequencies(from, to, args.points);
+    let response = analyses::frequency_response(&lin, input, output, &frequencies, &resolved.name)?;
+    let magnitude: Vec<f64> = response.iter().map(|h| h.norm()).collect();
+    let magnitude_db: Vec<f64> = magnitude.iter().map(|m| 20.0 * m.log10()).collect();
+    let phase = analyses::unwrapped_phase_deg(&response);
+    let (in_info, out_info) = (&info.inputs[input], &info.outputs[output]);
+    let unit = transfer_unit(&out_info.unit, &in_info.unit);
+    let mut csv = String::from("frequency_hz,magnitude,magnitude_db,phase_deg,real,imag\n");
+    for k in 0..frequencies.len() {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            frequencies[k], magnitude[k], magnitude_db[k], phase[k], response[k].re, response[k].im
+        );
+    }
+    let title = format!(
+        "{}: {} → {} ({})",
+        resolved.name,
+        in_info.name,
+        out_info.name,
+        point_description(&point)
+            .split(" (")
+            .next()
+            .unwrap_or_default()
+    );
+    if let Some(path) = &args.plot {
+        crate::report::plot_bode(path, &title, &unit, &frequencies, &magnitude_db, &phase)?;
+    }
+    let peak = (0..magnitude.len())
+        .max_by(|&a, &b| magnitude[a].total_cmp(&magnitude[b]))
+        .unwrap_or(0);
+    let unit_text = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    let at = |k: usize| {
+        format!(
+            "|H| = {}{unit_text} ({:.2} dB), phase {:.1}° at {} Hz",
+            num(magnitude[k]),
+            magnitude_db[k],
+            phase[k],
+            num(frequencies[k])
+        )
+    };
+    let mut summary = format!(
+        "frequency response of `{}` from input `{}` [{}] to output `{}` [{}], linearised {}\n  \
+         {} frequencies from {} Hz to {} Hz\n  lowest:  {}\n  peak:    {}\n  highest: {}\n",
+        resolved.name,
+        in_info.name,
+        in_info.unit,
+        out_info.name,
+        out_info.unit,
+        point_description(&point),
+        frequencies.len(),
+        num(from),
+        num(to),
+        at(0),
+        at(peak),
+        at(frequencies.len() - 1),
+    );
+    if let Some(path) = &args.plot {
+        let _ = writeln!(summary, "  plot: {}", path.display());
+    }
+    match &args.out {
+        Some(path) => {
+            crate::report::write_text(path, &csv)?;
+            let _ = writeln!(summary, "  csv: {}", path.display());
+            print_out(&summary)
+        }
+        None => {
+            eprint!("{summary}");
+            print_out(&csv)
+        }
+    }
 }

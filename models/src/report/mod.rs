@@ -24,6 +24,6 @@ pub use io::{
     remove_temporaries, write_csv, write_json, write_text,
 };
 pub use metrics::{StepMetrics, step_metrics};
-pub use plot::plot_lines;
+pub use plot::{plot_bode, plot_lines};
 pub use series::Series;
 pub use table::{PAPER_TABLE2, PaperReference, PaperRow, table2_markdown, table2_text};

@@ -212,6 +212,195 @@ fn draw(
     Ok(())
 }
 
+/// A frequency response as a Bode plot: magnitude in dB (top panel) and phase in degrees
+/// (bottom panel) against frequency on a logarithmic axis, written to `path` as SVG
+/// (1000 × 700 px), atomically. `magnitude_unit` names the unit of |H| (output unit per input
+/// unit), shown in the magnitude axis's label. Non-finite samples are left out.
+pub fn plot_bode(
+    path: &Path,
+    title: &str,
+    magnitude_unit: &str,
+    frequencies_hz: &[f64],
+    magnitude_db: &[f64],
+    phase_deg: &[f64],
+) -> Result<(), ReportError> {
+    let svg = render_bode(
+        title,
+        magnitude_unit,
+        frequencies_hz,
+        magnitude_db,
+        phase_deg,
+    )
+    .map_err(|message| ReportError::Plot {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    write_text(path, &svg)
+}
+
+/// The Bode plot of [`plot_bode`] as an SVG document, or the reason it cannot be drawn.
+fn render_bode(
+    title: &str,
+    magnitude_unit: &str,
+    frequencies_hz: &[f64],
+    magnitude_db: &[f64],
+    phase_deg: &[f64],
+) -> Result<String, String> {
+    if frequencies_hz.len() != magnitude_db.len() || frequencies_hz.len() != phase_deg.len() {
+        return Err("the frequencies, magnitudes and phases differ in number".to_owned());
+    }
+    let finite = |values: &[f64]| -> Option<(f64, f64)> {
+        let mut range: Option<(f64, f64)> = None;
+        for (&f, &v) in frequencies_hz.iter().zip(values) {
+            if f.is_finite() && f > 0.0 && v.is_finite() {
+                range = Some(range.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
+            }
+        }
+        range
+    };
+    let positive: Vec<f64> = frequencies_hz
+        .iter()
+        .copied()
+        .filter(|f| f.is_finite() && *f > 0.0)
+        .collect();
+    let (Some(&f_lo), Some(&f_hi)) = (
+        positive.iter().min_by(|a, b| a.total_cmp(b)),
+        positive.iter().max_by(|a, b| a.total_cmp(b)),
+    ) else {
+        return Err("no positive frequency to draw".to_owned());
+    };
+    let (Some(mag), Some(phase)) = (finite(magnitude_db), finite(phase_deg)) else {
+        return Err("no finite magnitude or phase to draw".to_owned());
+    };
+    let mag_range = widen(
+        if mag.1 - mag.0 < 1.0 {
+            (mag.0 - 1.0, mag.1 + 1.0)
+        } else {
+            mag
+        },
+        0.06,
+    );
+    let phase_range = widen(
+        if phase.1 - phase.0 < 10.0 {
+            (phase.0 - 10.0, phase.1 + 10.0)
+        } else {
+            phase
+        },
+        0.06,
+    );
+    let f_range = if f_hi > f_lo {
+        f_lo..f_hi
+    } else {
+        f_lo / 2.0..f_lo * 2.0
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 700)).into_drawing_area();
+        draw_bode(
+            &root,
+            title,
+            magnitude_unit,
+            f_range,
+            (mag_range, phase_range),
+            (frequencies_hz, magnitude_db, phase_deg),
+        )
+        .map_err(|error| error.to_string())?;
+        root.present().map_err(|error| error.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// A tick label of a logarithmic frequency axis: `0.01`, `2`, `500`, `2e4`.
+fn frequency_tick(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value}");
+    }
+    let magnitude = value.abs().log10().floor();
+    if (-3.0..4.0).contains(&magnitude) {
+        let decimals = (-magnitude).max(0.0) as usize;
+        let text = format!("{value:.decimals$}");
+        if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            text
+        }
+    } else {
+        format!("{value:.0e}")
+    }
+}
+
+/// One curve of a Bode panel: the finite samples at positive frequencies.
+fn bode_points<'a>(
+    frequencies_hz: &'a [f64],
+    values: &'a [f64],
+) -> impl Iterator<Item = (f64, f64)> + 'a {
+    frequencies_hz
+        .iter()
+        .zip(values)
+        .filter(|(f, v)| f.is_finite() && **f > 0.0 && v.is_finite())
+        .map(|(&f, &v)| (f, v))
+}
+
+fn draw_bode(
+    root: &DrawingArea<SVGBackend<'_>, Shift>,
+    title: &str,
+    magnitude_unit: &str,
+    f_range: Range<f64>,
+    (mag_range, phase_range): (Range<f64>, Range<f64>),
+    (frequencies_hz, magnitude_db, phase_deg): (&[f64], &[f64], &[f64]),
+) -> Result<(), DrawingAreaErrorKind<<SVGBackend<'static> as DrawingBackend>::ErrorType>> {
+    root.fill(&WHITE)?;
+    let root = root.titled(title, (FONT, 26))?;
+    let (top, bottom) = root.split_vertically(310);
+    let mag_label = if magnitude_unit.is_empty() {
+        "magnitude [dB]".to_owned()
+    } else {
+        format!("magnitude [dB re 1 {magnitude_unit}]")
+    };
+    let panels = [
+        (&top, mag_range, mag_label, magnitude_db, false),
+        (
+            &bottom,
+            phase_range,
+            "phase [deg]".to_owned(),
+            phase_deg,
+            true,
+        ),
+    ];
+    for (area, y_range, y_label, values, last) in panels {
+        let mut chart = ChartBuilder::on(area)
+            .margin_top(8)
+            .margin_bottom(8)
+            .margin_left(18)
+            .margin_right(28)
+            .x_label_area_size(if last { 56 } else { 30 })
+            .y_label_area_size(80)
+            .build_cartesian_2d(f_range.clone().log_scale(), y_range.clone())?;
+        let span = y_range.end - y_range.start;
+        let y_format = move |value: &f64| tick_label(*value, span);
+        let x_format = |value: &f64| frequency_tick(*value);
+        let mut mesh = chart.configure_mesh();
+        mesh.y_desc(y_label.as_str())
+            .y_labels(7)
+            .y_label_formatter(&y_format)
+            .x_label_formatter(&x_format)
+            .label_style((FONT, 18))
+            .axis_desc_style((FONT, 21))
+            .bold_line_style(RGBColor(205, 205, 205))
+            .light_line_style(RGBColor(238, 238, 238))
+            .axis_style(RGBColor(60, 60, 60));
+        if last {
+            mesh.x_desc("frequency [Hz]");
+        }
+        mesh.draw()?;
+        chart.draw_series(LineSeries::new(
+            bode_points(frequencies_hz, values),
+            series_color(0).stroke_width(2),
+        ))?;
+    }
+    Ok(())
+}
+
 /// The x range of the finite samples and the y range of the samples and reference lines,
 /// each widened by a margin so that no line runs along the frame.
 fn data_ranges(

@@ -6,9 +6,10 @@
 //!    constant rate vector y′ (zeros for an equilibrium at rest; the speed of a cyclic
 //!    coordinate in its slot for a steady spin), by a damped Gauss–Newton iteration with the
 //!    model's analytic ∂F/∂y.
-//! 2. [`linearize`]: the descriptor system E ẋ = A x of the small deviations x from a point
-//!    (t, y, y′), with E = ∂F/∂y′ and A = −∂F/∂y taken exactly from [`crate::Jacobian::parts`]
-//!    (no difference quotients).
+//! 2. [`linearize`]: the descriptor system E ẋ = A x + B u, z = C x + D u of the small
+//!    deviations x from a point (t, y, y′), with E = ∂F/∂y′ and A = −∂F/∂y taken exactly from
+//!    [`crate::Jacobian::parts`] (no difference quotients), and B, C, D from the model's
+//!    derivatives with respect to its inputs and of its outputs.
 //! 3. [`modes`] (or [`pencil_modes`] for any pair of matrices): the generalised eigenproblem
 //!    A v = λ E v by faer's QZ algorithm, with the infinite eigenvalues of the algebraic states
 //!    dropped and the finite ones classified into oscillatory modes (natural and damped
@@ -18,10 +19,11 @@
 //! Everything here is dense: the matrices are n × n [`faer::Mat`]s and the factorisations
 //! are O(n³), which is meant for the sizes of interest, n up to a few hundred (the modes of a
 //! 200-state pencil take about 2.5 s in the test profile, most of it faer's eigenvectors; a
-//! steady-state iteration costs a column-pivoted QR per iteration). Nothing here calls a model's naming or counting methods: n is
-//! the length of the y given, and the model is reached only through
-//! [`crate::DaeModel::residual`], [`crate::DaeModel::jacobian`] and the [`crate::Jacobian`]
-//! methods, so callers attach names to the indices they get back.
+//! steady-state iteration costs a column-pivoted QR per iteration). Nothing here uses a
+//! model's names: n is the length of the y given, the model is reached through
+//! [`crate::DaeModel::residual`], [`crate::DaeModel::jacobian`], the [`crate::Jacobian`]
+//! methods and, for B, C and D, [`crate::ParameterJacobian`] (whose column counts are those
+//! of [`crate::ModelInfo`]), so callers attach names to the indices they get back.
 //!
 //! This module must not know the model language, and it does not use the BDF solver.
 
@@ -29,7 +31,7 @@ mod linearize;
 mod modes;
 mod steady;
 
-pub use linearize::{Linearization, linearize};
+pub use linearize::{InputOutput, Linearization, linearize};
 pub use modes::{ModeOptions, Modes, OscillatoryMode, RealMode, ZeroMode, modes, pencil_modes};
 pub use steady::{SteadyOptions, SteadyState, steady_state};
 
@@ -105,6 +107,25 @@ pub enum AnalysisError {
         /// The value.
         value: f64,
     },
+    /// An entry of a derivative with respect to the inputs, or of the outputs, is not finite.
+    #[error("{matrix} is not finite at entry ({row}, {col}): {value:?}")]
+    NonFiniteDerivative {
+        /// "∂F/∂u", "∂g/∂y", "∂g/∂y′" or "∂g/∂u".
+        matrix: &'static str,
+        /// The row (an equation or an output).
+        row: usize,
+        /// The column (a state or an input).
+        col: usize,
+        /// The value.
+        value: f64,
+    },
+    /// An output depends on rates y′, and the rates are not determined by E ẋ = A x + B u
+    /// (E's non-zero columns are linearly dependent), so C and D cannot express it.
+    #[error(
+        "an output depends on rates y′, but E = ∂F/∂y′ does not determine the rates (its \
+         non-zero columns are linearly dependent), so C and D cannot express that output"
+    )]
+    RateDependentOutput,
     /// The steady-state iteration stopped at a point where F is not zero and cannot be reduced
     /// further: a minimum of the (scaled) residual that is not a root. Either there is no
     /// steady state (a load that no configuration balances, a rate vector y′ that contradicts
