@@ -299,4 +299,55 @@ pub enum SolveError {
         /// The switches that changed in the last pass, by name.
         switches: String,
     },
+    /// Forward sensitivities were asked of a model that lacks a capability they need.
+    #[error(
+        "forward sensitivities need the model's {missing}, and model `{model}` does not provide it ({hint})"
+    )]
+    SensitivitiesUnsupported {
+        /// The model's name ([`crate::ModelInfo::name`]).
+        model: String,
+        /// What is missing: "parameter derivatives ∂F/∂p" or "analytic Jacobian".
+        missing: &'static str,
+        /// Which method returned `None`.
+        hint: &'static str,
+    },
+    /// A sensitivity column is not one of the model's parameters or inputs.
+    #[error(
+        "sensitivity column {column} does not exist: model `{model}` has {n_params} parameters and {n_inputs} inputs (columns 0..{n_params} are parameters, the next {n_inputs} inputs)"
+    )]
+    InvalidSensitivityColumn {
+        /// The model's name.
+        model: String,
+        /// The column asked for.
+        column: usize,
+        /// The model's number of parameters.
+        n_params: usize,
+        /// The model's number of inputs.
+        n_inputs: usize,
+    },
+    /// A sensitivity scale p̄ is not positive and finite.
+    #[error("invalid sensitivity scale {value:?} of column {column} (must be positive and finite)")]
+    InvalidSensitivityScale {
+        /// The column (as given in [`crate::SensitivityConfig::columns`]).
+        column: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Sensitivities were read or interpolated from a solver that does not compute them.
+    #[error("this solver computes no sensitivities (create it with `Solver::with_sensitivities`)")]
+    NoSensitivities,
+    /// A switch changed its mode while forward sensitivities are computed: the jump
+    /// conditions of s at an event are not implemented, and continuing would give wrong
+    /// sensitivities after it.
+    #[error(
+        "forward sensitivities across events are not supported yet: switch {switch_idx} (`{switch}`) changed its mode at t = {t}; the sensitivities jump there (by the event time's own sensitivity and the reset's), which is not implemented; integrate up to the event only, or run without sensitivities (finite differences of two runs)"
+    )]
+    SensitivitiesAcrossEvent {
+        /// The time of the event.
+        t: f64,
+        /// The switch.
+        switch_idx: usize,
+        /// Its name ([`crate::ModelInfo::switches`]).
+        switch: String,
+    },
 }

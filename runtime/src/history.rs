@@ -12,6 +12,13 @@
 //! ([`History::interpolate`], `IDAGetSolution`). Which order and step to take next is decided in
 //! `step` and only written here. Before the first step the history also keeps y′(t₀), from which
 //! φ₁ = h y′(t₀) is formed. This module must not know about models, Newton or tolerances.
+//!
+//! With forward sensitivities on ([`History::enable_sensitivities`]) the history also keeps
+//! φ^s₀ … φ^s₅, the differences of the k sensitivities s = ∂y/∂p (each block n·k long, the
+//! sensitivities one after another), and s′(t₀) before the first step. They belong to the same
+//! interpolating polynomials' step history ψ, so every rescaling, restore, update, prediction
+//! and interpolation of φ does the same to φ^s, with the same coefficients: the sensitivities'
+//! history is always that of the states (IDAS's `phiS`).
 
 /// The highest BDF order.
 pub(crate) const MAX_ORDER: usize = 5;
@@ -44,6 +51,49 @@ pub(crate) struct History {
     hused: f64,
     /// y′(t₀), until the first step turns it into φ₁ = h y′(t₀).
     yp_init: Vec<f64>,
+    /// The length n·k of one block of the sensitivities' differences (0 without them).
+    sens_width: usize,
+    /// The sensitivities' differences φ^s_j, j = 0..=5, each `sens_width` long (IDAS's
+    /// `phiS`); φ^s₀ is s at t_n.
+    phi_s: Vec<f64>,
+    /// s′(t₀), until the first step turns it into φ^s₁ = h s′(t₀).
+    sp_init: Vec<f64>,
+}
+
+/// The interpolation coefficients of `History::interpolate` at Δ = t − t_n over the ψ of the
+/// last `order` steps: y(t) = φ₀ + Σ_{j≥1} c_j φ_j, y′(t) = Σ_{j≥1} d_j φ_j.
+fn interpolation_coefficients(
+    psi: &[f64; N_PHI],
+    order: usize,
+    delt: f64,
+) -> ([f64; N_PHI], [f64; N_PHI]) {
+    let (mut cs, mut ds) = ([0.0; N_PHI], [0.0; N_PHI]);
+    let mut c = 1.0;
+    let mut d = 0.0;
+    let mut gam = delt / psi[0];
+    for j in 1..=order {
+        d = d * gam + c / psi[j - 1];
+        c *= gam;
+        gam = (delt + psi[j - 1]) / psi[j];
+        cs[j] = c;
+        ds[j] = d;
+    }
+    (cs, ds)
+}
+
+/// φ_j ← factor · φ_j for the blocks j in `range` of a history whose blocks are `width` long.
+fn scale_blocks(
+    phi: &mut [f64],
+    width: usize,
+    range: std::ops::RangeInclusive<usize>,
+    factor: &[f64],
+) {
+    for j in range {
+        let f = factor[j];
+        for p in &mut phi[j * width..(j + 1) * width] {
+            *p *= f;
+        }
+    }
 }
 
 impl History {
@@ -63,7 +113,32 @@ impl History {
             hh: 0.0,
             hused: 0.0,
             yp_init: vec![0.0; n],
+            sens_width: 0,
+            phi_s: Vec::new(),
+            sp_init: Vec::new(),
         }
+    }
+
+    /// Sizes the sensitivities' differences for `k` sensitivities (all zero until
+    /// [`History::reset_sensitivities`]).
+    pub(crate) fn enable_sensitivities(&mut self, k: usize) {
+        self.sens_width = self.n * k;
+        self.phi_s = vec![0.0; N_PHI * self.sens_width];
+        self.sp_init = vec![0.0; self.sens_width];
+    }
+
+    /// Restarts the sensitivities' differences from (s(t₀), s′(t₀)) before any step, as
+    /// [`History::reset`] does for y: φ^s₀ = s(t₀), the other differences zero.
+    pub(crate) fn reset_sensitivities(&mut self, s0: &[f64], sp0: &[f64]) {
+        let w = self.sens_width;
+        self.phi_s.fill(0.0);
+        self.phi_s[..w].copy_from_slice(s0);
+        self.sp_init.copy_from_slice(sp0);
+    }
+
+    /// The initial sensitivities (s(t₀), s′(t₀)) before the first step.
+    pub(crate) fn initial_sensitivities(&self) -> (&[f64], &[f64]) {
+        (&self.phi_s[..self.sens_width], &self.sp_init)
     }
 
     /// Restarts from the initial values (y(t₀), y′(t₀)) before any step: φ₀ = y(t₀), the other
@@ -97,6 +172,10 @@ impl History {
         for (p, yp) in self.phi[n..2 * n].iter_mut().zip(&self.yp_init) {
             *p = h * yp;
         }
+        let w = self.sens_width;
+        for (p, sp) in self.phi_s[w..2 * w].iter_mut().zip(&self.sp_init) {
+            *p = h * sp;
+        }
         self.kk = 1;
         self.kused = 0;
         self.hused = 0.0;
@@ -110,6 +189,10 @@ impl History {
         self.psi[0] = self.hh;
         for (p, yp) in self.phi[n..2 * n].iter_mut().zip(&self.yp_init) {
             *p = self.hh * yp;
+        }
+        let w = self.sens_width;
+        for (p, sp) in self.phi_s[w..2 * w].iter_mut().zip(&self.sp_init) {
+            *p = self.hh * sp;
         }
     }
 
@@ -149,14 +232,9 @@ impl History {
         }
         let ck = (self.alpha[kk] + alphas - alpha0).abs().max(self.alpha[kk]);
         // Rescale the history to the new step (φ_j ← β_j φ_j) where the ratios changed.
-        let n = self.n;
         if self.ns <= kk {
-            for i in self.ns..=kk {
-                let beta = self.beta[i];
-                for p in &mut self.phi[i * n..(i + 1) * n] {
-                    *p *= beta;
-                }
-            }
+            scale_blocks(&mut self.phi, self.n, self.ns..=kk, &self.beta);
+            scale_blocks(&mut self.phi_s, self.sens_width, self.ns..=kk, &self.beta);
         }
         (alphas, ck)
     }
@@ -166,25 +244,33 @@ impl History {
         for j in 1..=self.kk {
             self.psi[j - 1] = self.psi[j] - self.hh;
         }
-        let n = self.n;
         if self.ns <= self.kk {
+            let mut inv = [1.0; N_PHI];
             for j in self.ns..=self.kk {
-                let inv = 1.0 / self.beta[j];
-                for p in &mut self.phi[j * n..(j + 1) * n] {
-                    *p *= inv;
-                }
+                inv[j] = 1.0 / self.beta[j];
             }
+            scale_blocks(&mut self.phi, self.n, self.ns..=self.kk, &inv);
+            scale_blocks(&mut self.phi_s, self.sens_width, self.ns..=self.kk, &inv);
         }
     }
 
     /// IDA's `IDAPredict`: y⁽⁰⁾ = Σ_{j=0}^{k} φ_j, y′⁽⁰⁾ = Σ_{j=1}^{k} γ_j φ_j.
     pub(crate) fn predict(&self, yy_pred: &mut [f64], yp_pred: &mut [f64]) {
-        let n = self.n;
-        yy_pred.copy_from_slice(&self.phi[..n]);
+        self.predict_blocks(&self.phi, self.n, yy_pred, yp_pred);
+    }
+
+    /// The sensitivities' predictor s⁽⁰⁾ = Σ_{j=0}^{k} φ^s_j, s′⁽⁰⁾ = Σ_{j=1}^{k} γ_j φ^s_j
+    /// (IDAS's `IDASensPredict`).
+    pub(crate) fn predict_sensitivities(&self, s_pred: &mut [f64], sp_pred: &mut [f64]) {
+        self.predict_blocks(&self.phi_s, self.sens_width, s_pred, sp_pred);
+    }
+
+    fn predict_blocks(&self, phi: &[f64], n: usize, yy_pred: &mut [f64], yp_pred: &mut [f64]) {
+        yy_pred.copy_from_slice(&phi[..n]);
         yp_pred.fill(0.0);
         for j in 1..=self.kk {
             let gamma = self.gamma[j];
-            let phi_j = &self.phi[j * n..(j + 1) * n];
+            let phi_j = &phi[j * n..(j + 1) * n];
             for ((y, yp), p) in yy_pred.iter_mut().zip(&mut *yp_pred).zip(phi_j) {
                 *y += p;
                 *yp += gamma * p;
@@ -206,20 +292,13 @@ impl History {
     /// IDA's `IDACompleteStep`): φ_{k+1} = e for a later order increase, φ_k += e, and
     /// φ_j += φ_{j+1} for j < k, with k the order used.
     pub(crate) fn update_differences(&mut self, ee: &[f64]) {
-        let n = self.n;
-        let kused = self.kused;
-        if kused < MAX_ORDER {
-            self.phi[(kused + 1) * n..(kused + 2) * n].copy_from_slice(ee);
-        }
-        for (p, e) in self.phi[kused * n..(kused + 1) * n].iter_mut().zip(ee) {
-            *p += e;
-        }
-        for j in (0..kused).rev() {
-            let (lo, hi) = self.phi.split_at_mut((j + 1) * n);
-            for (p, q) in lo[j * n..].iter_mut().zip(&hi[..n]) {
-                *p += q;
-            }
-        }
+        update_blocks(&mut self.phi, self.n, self.kused, ee);
+    }
+
+    /// [`History::update_differences`] for the sensitivities, with their correction
+    /// e^s = s_n − s⁽⁰⁾ (after `update_differences`, whose `accept` set the order used).
+    pub(crate) fn update_sensitivity_differences(&mut self, ee_s: &[f64]) {
+        update_blocks(&mut self.phi_s, self.sens_width, self.kused, ee_s);
     }
 
     /// Evaluates the interpolating polynomial of the history at t (IDA's `IDAGetSolution`),
@@ -227,18 +306,38 @@ impl History {
     /// y′(t) = Σ_j d_j φ_j, where c and d follow the product recurrence over the ψ of the last
     /// `kused` steps.
     pub(crate) fn interpolate(&self, tn: f64, t: f64, y: &mut [f64], yp: &mut [f64]) {
-        let (phi, psi, n) = (&self.phi, &self.psi, self.n);
+        self.interpolate_blocks(&self.phi, self.n, tn, t, y, yp);
+    }
+
+    /// [`History::interpolate`] for the sensitivities: s(t) and s′(t), each n·k long.
+    pub(crate) fn interpolate_sensitivities(&self, tn: f64, t: f64, s: &mut [f64], sp: &mut [f64]) {
+        self.interpolate_blocks(&self.phi_s, self.sens_width, tn, t, s, sp);
+    }
+
+    /// The interpolation coefficients at t of the history whose φ₀ belongs to t_n = `tn`:
+    /// the number of differences used, and c_j, d_j with y(t) = φ₀ + Σ_{j≥1} c_j φ_j,
+    /// y′(t) = Σ_{j≥1} d_j φ_j (what [`History::interpolate`] applies).
+    pub(crate) fn interpolation(&self, tn: f64, t: f64) -> (usize, [f64; N_PHI], [f64; N_PHI]) {
         let order = self.kused.max(1);
-        let delt = t - tn;
-        let mut c = 1.0;
-        let mut d = 0.0;
-        let mut gam = delt / psi[0];
+        let (cs, ds) = interpolation_coefficients(&self.psi, order, t - tn);
+        (order, cs, ds)
+    }
+
+    fn interpolate_blocks(
+        &self,
+        phi: &[f64],
+        n: usize,
+        tn: f64,
+        t: f64,
+        y: &mut [f64],
+        yp: &mut [f64],
+    ) {
+        let order = self.kused.max(1);
+        let (cs, ds) = interpolation_coefficients(&self.psi, order, t - tn);
         y.copy_from_slice(&phi[..n]);
         yp.fill(0.0);
         for j in 1..=order {
-            d = d * gam + c / psi[j - 1];
-            c *= gam;
-            gam = (delt + psi[j - 1]) / psi[j];
+            let (c, d) = (cs[j], ds[j]);
             let phi_j = &phi[j * n..(j + 1) * n];
             for ((yi, ypi), p) in y.iter_mut().zip(yp.iter_mut()).zip(phi_j) {
                 *yi += c * p;
@@ -250,6 +349,11 @@ impl History {
     /// φ_j (φ₀ is the solution at t_n).
     pub(crate) fn phi(&self, j: usize) -> &[f64] {
         &self.phi[j * self.n..(j + 1) * self.n]
+    }
+
+    /// φ^s_j, the sensitivities' differences (φ^s₀ is s at t_n); empty without sensitivities.
+    pub(crate) fn phi_s(&self, j: usize) -> &[f64] {
+        &self.phi_s[j * self.sens_width..(j + 1) * self.sens_width]
     }
 
     /// φ_j to be overwritten (only the analysis probe, `crate::probe`, sets the history).
@@ -295,5 +399,21 @@ impl History {
     /// The number of steps at the current order and step (IDA's `ns`).
     pub(crate) fn steps_at_constant(&self) -> usize {
         self.ns
+    }
+}
+
+/// The update of [`History::update_differences`] on a history whose blocks are `n` long.
+fn update_blocks(phi: &mut [f64], n: usize, kused: usize, ee: &[f64]) {
+    if kused < MAX_ORDER {
+        phi[(kused + 1) * n..(kused + 2) * n].copy_from_slice(ee);
+    }
+    for (p, e) in phi[kused * n..(kused + 1) * n].iter_mut().zip(ee) {
+        *p += e;
+    }
+    for j in (0..kused).rev() {
+        let (lo, hi) = phi.split_at_mut((j + 1) * n);
+        for (p, q) in lo[j * n..].iter_mut().zip(&hi[..n]) {
+            *p += q;
+        }
     }
 }

@@ -69,6 +69,14 @@
 //! A model without switches and without stop times runs exactly as the plain [`Solver`] (the
 //! same calls, the same steps, bit for bit). Stepping between events does not allocate; events
 //! do. The caller's own root functions are not supported here (use [`Solver::set_roots`]).
+//!
+//! **Sensitivities** ([`HybridSolver::with_sensitivities`]) are computed by every segment's
+//! [`Solver`]. The initial mode decision at t₀ is supported (s(t₀) is made consistent on the
+//! settled modes), and so are restarts at the caller's stop times where nothing changes (s is
+//! continuous there and carried over; s′ is made consistent again). Any mode change after t₀
+//! (a time event, a state event, a change in the event iteration) stops the run with
+//! [`SolveError::SensitivitiesAcrossEvent`]: the jump conditions of s at an event are not
+//! implemented (see `sensitivity.rs` for what they would need).
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -78,6 +86,7 @@ use crate::config::BdfConfig;
 use crate::error::SolveError;
 use crate::model::DaeModel;
 use crate::roots::{RootDirection, RootFunctions};
+use crate::sensitivity::SensitivityConfig;
 use crate::solver::{Solver, StepOutcome, UROUND};
 use crate::stats::Statistics;
 
@@ -216,6 +225,23 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         Self::with_initial_values(model, t0, &y0, &yp0, config)
     }
 
+    /// [`HybridSolver::new`] computing the forward sensitivities of `sensitivities` as
+    /// [`Solver::with_sensitivities`] does (read them with [`HybridSolver::sensitivities`]).
+    /// A mode change after t₀ is [`SolveError::SensitivitiesAcrossEvent`] (see the module
+    /// documentation for what is supported).
+    pub fn with_sensitivities(
+        model: &'m M,
+        t0: f64,
+        config: &BdfConfig,
+        sensitivities: &SensitivityConfig,
+    ) -> Result<Self, SolveError> {
+        let n = model.info().n_states();
+        let mut y0 = vec![0.0; n];
+        let mut yp0 = vec![0.0; n];
+        model.initial_state(t0, &mut y0, &mut yp0);
+        Self::build(model, t0, &y0, &yp0, config, Some(sensitivities))
+    }
+
     /// A solver for `model` starting at `t0` from the given y(t₀) and a guess of y′(t₀).
     pub fn with_initial_values(
         model: &'m M,
@@ -224,9 +250,20 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         yp0: &[f64],
         config: &BdfConfig,
     ) -> Result<Self, SolveError> {
+        Self::build(model, t0, y0, yp0, config, None)
+    }
+
+    fn build(
+        model: &'m M,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        config: &BdfConfig,
+        sensitivities: Option<&SensitivityConfig>,
+    ) -> Result<Self, SolveError> {
         let n_switches = model.info().n_switches();
         if n_switches == 0 {
-            let inner = Solver::with_initial_values(model, t0, y0, yp0, config)?;
+            let inner = Solver::create(model, t0, y0, yp0, config, sensitivities)?;
             return Ok(Self::assemble(model, inner, config, Vec::new(), Vec::new()));
         }
         let mut modes = vec![1_i8; n_switches];
@@ -262,7 +299,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             }
         }
         model.set_modes(&modes);
-        let inner = Solver::with_initial_values(model, t0, y0, yp0, config)?;
+        let inner = Solver::create(model, t0, y0, yp0, config, sensitivities)?;
         let mut solver = Self::assemble(model, inner, config, time_switches, state_switches);
         solver.modes = modes;
         solver.shared.borrow_mut().modes.clone_from(&solver.modes);
@@ -417,6 +454,17 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         &self.inner
     }
 
+    /// The sensitivities s = ∂y/∂p at [`HybridSolver::t`] (n × k, see
+    /// [`Solver::sensitivities`]); `None` without sensitivities.
+    pub fn sensitivities(&self) -> Option<faer::MatRef<'_, f64>> {
+        self.inner.sensitivities()
+    }
+
+    /// Their time derivatives s′ at [`HybridSolver::t`].
+    pub fn sensitivity_derivatives(&self) -> Option<faer::MatRef<'_, f64>> {
+        self.inner.sensitivity_derivatives()
+    }
+
     /// The work and event counters summed over all segments.
     pub fn statistics(&self) -> &Statistics {
         if !self.segmented {
@@ -515,7 +563,15 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         y: &mut [f64],
         kind: EventKind,
         with_reset: bool,
-    ) {
+    ) -> Result<(), SolveError> {
+        // Only the initial mode decision (without resets) keeps the sensitivities right.
+        if with_reset && self.inner.has_sensitivities() {
+            return Err(SolveError::SensitivitiesAcrossEvent {
+                t,
+                switch_idx: k,
+                switch: self.model.info().switches[k].clone(),
+            });
+        }
         self.modes[k] = mode;
         let reset = with_reset && self.model.reset(k, mode, t, y);
         if reset {
@@ -535,26 +591,28 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             kind,
             reset,
         });
+        Ok(())
     }
 
     /// Time events and the caller's stop times at `t` (the inner solver has landed there).
     fn breakpoint(&mut self, t: f64) -> Result<(), SolveError> {
         let mut y = self.inner.y().to_vec();
         let yp = self.inner.yp().to_vec();
-        self.time_events_at(t, &mut y);
+        self.time_events_at(t, &mut y)?;
         self.settle(t, y, yp, true, false)
     }
 
-    fn time_events_at(&mut self, t: f64, y: &mut [f64]) {
+    fn time_events_at(&mut self, t: f64, y: &mut [f64]) -> Result<(), SolveError> {
         while self.breakpoints.first().is_some_and(|&b| b <= t) {
             self.breakpoints.remove(0);
         }
         for idx in 0..self.time_switches.len() {
             let ts = self.time_switches[idx];
             if ts.t_star == t && self.modes[ts.switch_idx] != ts.mode_after {
-                self.change_mode(ts.switch_idx, ts.mode_after, t, y, EventKind::Time, true);
+                self.change_mode(ts.switch_idx, ts.mode_after, t, y, EventKind::Time, true)?;
             }
         }
+        Ok(())
     }
 
     /// A located crossing at `t`: the crossing switches flip, then the event iteration.
@@ -577,12 +635,12 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
             if new_mode == 0 || new_mode == self.modes[k] {
                 continue;
             }
-            self.change_mode(k, new_mode, t, &mut y, EventKind::State, true);
+            self.change_mode(k, new_mode, t, &mut y, EventKind::State, true)?;
             self.zeno_check(t, k)?;
             self.band_check(t, k)?;
         }
         if self.breakpoints.first() == Some(&t) {
-            self.time_events_at(t, &mut y);
+            self.time_events_at(t, &mut y)?;
         }
         self.settle(t, y, yp, true, false)
     }
@@ -660,7 +718,14 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
         // The root functions are evaluated at the restart with τ = 0; `settle` sets τ and
         // evaluates them again before the next step.
         self.shared.borrow_mut().tau.fill(0.0);
-        self.inner.reinit(t, y, yp)
+        match self.inner.sensitivities() {
+            // Nothing jumps at a restart that sensitivities allow: s is continuous.
+            Some(s) => {
+                let s = s.to_owned();
+                self.inner.reinit_with_sensitivities(t, y, yp, s.as_ref())
+            }
+            None => self.inner.reinit(t, y, yp),
+        }
     }
 
     /// The event iteration at `t` from (y, y′) (after the resets of the event): restarts
@@ -699,7 +764,7 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
                 if g[k].abs() > sigma[k] {
                     let s = sign(g[k]);
                     if s != mode {
-                        self.change_mode(k, s, t, &mut y, EventKind::Iteration, !at_start);
+                        self.change_mode(k, s, t, &mut y, EventKind::Iteration, !at_start)?;
                         changed.push(k);
                     }
                     continue;
@@ -709,10 +774,10 @@ impl<'m, M: DaeModel + ?Sized> HybridSolver<'m, M> {
                 }
                 // Within the noise band and moving against its mode: try the other branch.
                 if self.branch_agrees(k, -mode, t, &y, &yp, at_start)? {
-                    self.change_mode(k, -mode, t, &mut y, EventKind::Iteration, !at_start);
+                    self.change_mode(k, -mode, t, &mut y, EventKind::Iteration, !at_start)?;
                     changed.push(k);
                 } else if at_start {
-                    self.change_mode(k, 0, t, &mut y, EventKind::Iteration, false);
+                    self.change_mode(k, 0, t, &mut y, EventKind::Iteration, false)?;
                     changed.push(k);
                 } else {
                     return Err(SolveError::Sliding {

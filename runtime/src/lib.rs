@@ -121,6 +121,7 @@ mod pattern;
 #[doc(hidden)]
 pub mod probe;
 mod roots;
+mod sensitivity;
 mod solve;
 mod solver;
 mod stats;
@@ -130,15 +131,14 @@ mod weights;
 pub use config::{Atol, BdfConfig, Formula, LinearSolverKind};
 pub use error::{EquationResidual, SolveError};
 pub use hybrid::{EventConfig, EventKind, HybridSolver, SwitchEvent};
-pub use info::{
-    InfoError, InfoTables, InputInfo, ModelInfo, OutputInfo, ParameterInfo, StateInfo,
-};
+pub use info::{InfoError, InfoTables, InputInfo, ModelInfo, OutputInfo, ParameterInfo, StateInfo};
 pub use linear::{DenseLu, ZeroPivot};
 pub use model::{
-    Colouring, DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, Pattern, PatternError,
-    StateKind,
+    Colouring, DaeModel, Jacobian, LowRank, LowRankJacobian, LowRankParts, ParameterJacobian,
+    Pattern, PatternError, StateKind,
 };
 pub use roots::{RootDirection, RootEvent, RootFunctions};
+pub use sensitivity::{OutputSensitivities, SensitivityConfig};
 pub use solve::{Solution, solve, solve_with_roots};
 pub use solver::{Solver, StepOutcome};
 pub use stats::Statistics;

@@ -131,6 +131,12 @@ impl<'m> IterationMatrix<'m> {
         &self.colouring
     }
 
+    /// The pattern together with the linear solver, to form products in the pattern and
+    /// solve with the factorisation at the same time.
+    pub(crate) fn pattern_and_solver(&mut self) -> (&Pattern, &mut LinearSolver) {
+        (&self.pattern, &mut self.lin)
+    }
+
     /// The pattern and the colouring together with the linear solver's values in the
     /// pattern's order, to be written.
     pub(crate) fn structure_and_values_mut(&mut self) -> (&Pattern, &Colouring, &mut [f64]) {
@@ -229,6 +235,51 @@ impl<'m> NewtonState<'m> {
     /// The iteration matrix, for `ic` to form its own Newton matrix in.
     pub(crate) fn matrix_mut(&mut self) -> &mut IterationMatrix<'m> {
         &mut self.matrix
+    }
+
+    /// c_j of the current attempt.
+    pub(crate) fn cj(&self) -> f64 {
+        self.cj
+    }
+
+    /// The factor 2/(1 + c_j/c_j,old) that corrections from the current factorisation are
+    /// scaled by (1 when it was formed at this c_j).
+    pub(crate) fn correction_scale(&self) -> f64 {
+        if self.cjratio != 1.0 {
+            2.0 / (1.0 + self.cjratio)
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether c_j changed from the previous attempt (IDA then starts the rate at s = 100).
+    pub(crate) fn cj_changed(&self) -> bool {
+        self.cj != self.cjlast
+    }
+
+    /// The corrector's converged iterate (y_n, y′_n), after a successful
+    /// [`Solver::nonlinear_solve`].
+    pub(crate) fn iterate(&self) -> (&[f64], &[f64]) {
+        (&self.yy, &self.yp)
+    }
+
+    /// Forms G = ∂F/∂y + c_j ∂F/∂y′ from the parts (in the pattern's order) and factorises
+    /// it, restarting the c_j and rate bookkeeping from it as a new matrix of the corrector
+    /// does (the sensitivities' fresh matrix at the converged point, `sensitivity`).
+    pub(crate) fn factor_from_parts(
+        &mut self,
+        dfdy: &[f64],
+        dfdyp: &[f64],
+    ) -> Result<(), ZeroPivot> {
+        let cj = self.cj;
+        for ((v, a), b) in self.matrix.lin.values_mut().iter_mut().zip(dfdy).zip(dfdyp) {
+            *v = a + cj * b;
+        }
+        self.force_setup = false;
+        self.cjold = cj;
+        self.cjratio = 1.0;
+        self.ss = 20.0;
+        self.matrix.lin.factor()
     }
 }
 

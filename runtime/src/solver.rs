@@ -21,6 +21,7 @@ use crate::model::{DaeModel, StateKind};
 use crate::newton::{IterationMatrix, NewtonState, StepFailure};
 use crate::pattern::{Colouring, Pattern};
 use crate::roots::{RootEvent, RootFunctions, RootState};
+use crate::sensitivity::{SensitivityConfig, SensitivityState};
 use crate::stats::Statistics;
 use crate::step::StepControl;
 use crate::weights::{Weights, wrms};
@@ -89,6 +90,8 @@ pub struct Solver<'m, M: DaeModel + ?Sized = dyn DaeModel> {
     output: Output,
     /// The root finder's state, when root functions are installed (`roots`).
     pub(crate) roots: Option<RootState<'m>>,
+    /// The forward sensitivities' state, when they are computed (`sensitivity`).
+    pub(crate) sens: Option<SensitivityState<'m>>,
 }
 
 /// The solution last returned to the caller: y and y′ at t (IDA's `tretlast` and the output
@@ -118,7 +121,46 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         yp0: &[f64],
         config: &BdfConfig,
     ) -> Result<Self, SolveError> {
+        Self::create(model, t0, y0, yp0, config, None)
+    }
+
+    /// A solver for `model` starting at `t0` from the model's [`DaeModel::initial_state`]
+    /// that also computes the forward sensitivities s = ∂y/∂p of `sensitivities` (see
+    /// [`SensitivityConfig`] and the method in `sensitivity.rs`): s(t₀) from the model's
+    /// [`crate::ParameterJacobian::initial_state_derivatives`], made consistent; read them with
+    /// [`Solver::sensitivities`] and [`Solver::interpolate_sensitivities`].
+    ///
+    /// The model must provide [`DaeModel::parameter_jacobian`] and an analytic
+    /// [`DaeModel::jacobian`] ([`SolveError::SensitivitiesUnsupported`] otherwise), and every
+    /// column must be one of its parameters or inputs
+    /// ([`SolveError::InvalidSensitivityColumn`]).
+    pub fn with_sensitivities(
+        model: &'m M,
+        t0: f64,
+        config: &BdfConfig,
+        sensitivities: &SensitivityConfig,
+    ) -> Result<Self, SolveError> {
+        let n = model.info().n_states();
+        let mut y0 = vec![0.0; n];
+        let mut yp0 = vec![0.0; n];
+        model.initial_state(t0, &mut y0, &mut yp0);
+        Self::create(model, t0, &y0, &yp0, config, Some(sensitivities))
+    }
+
+    /// The solver of [`Solver::with_initial_values`], with sensitivities when asked for
+    /// (s(t₀) from the model then).
+    pub(crate) fn create(
+        model: &'m M,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        config: &BdfConfig,
+        sensitivities: Option<&SensitivityConfig>,
+    ) -> Result<Self, SolveError> {
         model.info().check()?;
+        let sens = sensitivities
+            .map(|sens| SensitivityState::new(model, sens))
+            .transpose()?;
         let n = model.info().n_states();
         let atol = config.validate(n)?;
         let differential = (0..n)
@@ -163,6 +205,10 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             _ => Colouring::singletons(n),
         };
         let matrix = IterationMatrix::new(lin, jacobian, low_rank, pattern, colouring);
+        let mut history = History::new(n);
+        if let Some(sens) = &sens {
+            history.enable_sensitivities(sens.len());
+        }
         let mut solver = Self {
             model,
             config: config.clone(),
@@ -170,7 +216,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             t0,
             tn: t0,
             started: false,
-            history: History::new(n),
+            history,
             control: StepControl::new(config, n),
             newton: NewtonState::new(n, matrix),
             weights: Weights::new(config, atol, differential),
@@ -181,14 +227,57 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 yp: vec![0.0; n],
             },
             roots: None,
+            sens,
         };
         solver.reinit(t0, y0, yp0)?;
         Ok(solver)
     }
 
     /// Restarts the integration at `t0` from new initial values, keeping the configuration,
-    /// the storage and the root functions; statistics are reset.
+    /// the storage and the root functions; statistics are reset. Sensitivities, when on,
+    /// restart from the model's ∂y(t₀)/∂p (right when y0 is the model's initial state; see
+    /// [`Solver::reinit_with_sensitivities`] otherwise).
     pub fn reinit(&mut self, t0: f64, y0: &[f64], yp0: &[f64]) -> Result<(), SolveError> {
+        self.restart_from(t0, y0, yp0, None)
+    }
+
+    /// [`Solver::reinit`] with the sensitivities restarting from `s0` (n × k, as
+    /// [`Solver::sensitivities`]): their s′ and algebraic components are made consistent
+    /// again. [`SolveError::NoSensitivities`] for a solver without them.
+    pub fn reinit_with_sensitivities(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        s0: faer::MatRef<'_, f64>,
+    ) -> Result<(), SolveError> {
+        let Some(k) = self.sens.as_ref().map(SensitivityState::len) else {
+            return Err(SolveError::NoSensitivities);
+        };
+        if s0.nrows() != self.n || s0.ncols() != k {
+            return Err(SolveError::LengthMismatch {
+                what: "s0 (rows: states; columns: sensitivities)",
+                expected: self.n * k,
+                found: s0.nrows() * s0.ncols(),
+            });
+        }
+        let mut s = vec![0.0; self.n * k];
+        for j in 0..k {
+            for i in 0..self.n {
+                s[j * self.n + i] = s0[(i, j)];
+            }
+        }
+        self.restart_from(t0, y0, yp0, Some(&s))
+    }
+
+    /// The restart of [`Solver::reinit`], with s(t₀) given (n·k) or from the model.
+    fn restart_from(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        s0: Option<&[f64]>,
+    ) -> Result<(), SolveError> {
         let n = self.n;
         for (what, v) in [("y0", y0), ("yp0", yp0)] {
             if v.len() != n {
@@ -227,6 +316,7 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             self.calc_ic()?;
             self.set_weights();
         }
+        self.init_sensitivities(s0)?;
         self.output.t = t0;
         let (y0, yp0) = self.history.initial_values();
         self.output.y.copy_from_slice(y0);
@@ -343,11 +433,21 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 });
             }
         }
+        self.check_in_last_step(t)?;
+        if self.stats.steps == 0 {
+            let (y0, yp0) = self.history.initial_values();
+            y.copy_from_slice(y0);
+            yp.copy_from_slice(yp0);
+            return Ok(());
+        }
+        self.history.interpolate(self.tn, t, y, yp);
+        Ok(())
+    }
+
+    /// Whether t lies within the last step (within round-off), or is t₀ before the first step.
+    pub(crate) fn check_in_last_step(&self, t: f64) -> Result<(), SolveError> {
         if self.stats.steps == 0 {
             if t == self.t0 {
-                let (y0, yp0) = self.history.initial_values();
-                y.copy_from_slice(y0);
-                yp.copy_from_slice(yp0);
                 return Ok(());
             }
             return Err(SolveError::OutsideLastStep {
@@ -365,7 +465,6 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
                 t_hi: self.tn,
             });
         }
-        self.history.interpolate(self.tn, t, y, yp);
         Ok(())
     }
 
@@ -380,6 +479,16 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         } else {
             self.history
                 .interpolate(self.tn, t, &mut out.y, &mut out.yp);
+        }
+        if let Some(sens) = self.sens.as_mut() {
+            let (s, sp) = sens.output_mut();
+            if self.stats.steps == 0 {
+                let (s0, sp0) = self.history.initial_sensitivities();
+                s.copy_from_slice(s0);
+                sp.copy_from_slice(sp0);
+            } else {
+                self.history.interpolate_sensitivities(self.tn, t, s, sp);
+            }
         }
     }
 
@@ -454,7 +563,8 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             None => {
                 // IDA: h₀ = 0.001 |t_out − t₀|, then limited so that ‖h₀ y′(t₀)‖ ≤ 1/2.
                 let mut h = 0.001 * (t_out - self.t0);
-                let ypnorm = wrms(self.history.initial_values().1, self.weights.ewt_err());
+                let ypnorm = wrms(self.history.initial_values().1, self.weights.ewt_err())
+                    .max(self.initial_sensitivity_rate_norm());
                 if ypnorm > 0.5 / h {
                     h = 0.5 / ypnorm;
                 }
@@ -484,9 +594,12 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
         Ok(())
     }
 
-    /// Sets the error weights from y = φ₀.
+    /// Sets the error weights from y = φ₀ (and the sensitivities' from s = φ^s₀).
     pub(crate) fn set_weights(&mut self) {
         self.weights.set(self.history.phi(0));
+        if let Some(sens) = self.sens.as_mut() {
+            sens.set_weights(&self.weights, self.history.phi_s(0));
+        }
     }
 
     /// Takes one step from t_n, retrying with smaller steps or orders after failures.
@@ -527,7 +640,10 @@ impl<'m, M: DaeModel + ?Sized> Solver<'m, M> {
             {
                 self.tn = ts;
             }
-            let result = self.nonlinear_solve().and_then(|()| self.error_test(ck));
+            let result = self
+                .nonlinear_solve()
+                .and_then(|()| self.sensitivity_solve())
+                .and_then(|()| self.error_test(ck));
             let Err(failure) = result else { break };
             if let StepFailure::NonFiniteResidual { component } = failure {
                 non_finite = Some((component, self.tn));

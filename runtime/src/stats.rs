@@ -13,6 +13,11 @@ use std::fmt;
 /// `ncfn` and `error_test_fails` is `netf`. Residual evaluations of the consistent-initial-value
 /// computation are counted apart, in `ic_residual_evals`.
 ///
+/// The sensitivity counters (`sens_derivative_evals`, `sens_residual_evals`,
+/// `sens_linear_solves`, `sens_conv_fails`; IDAS's `nrSe`, `nniS`, `ncfnS` in spirit) count the
+/// forward sensitivities' work ([`crate::Solver::with_sensitivities`]); `Display` prints them
+/// only when sensitivities were computed.
+///
 /// The event counters (`restarts`, `time_events`, `state_events`, `resets`) are counted by
 /// [`crate::HybridSolver`] only (a plain [`crate::Solver`] leaves them zero), and `Display`
 /// prints them only when one is non-zero.
@@ -52,6 +57,19 @@ pub struct Statistics {
     pub state_events: usize,
     /// Calls of [`crate::DaeModel::reset`] that changed the state.
     pub resets: usize,
+    /// Evaluations of ∂F/∂y, ∂F/∂y′ ([`crate::Jacobian::parts`]) together with ∂F/∂p
+    /// ([`crate::ParameterJacobian::residual_parameter_derivatives`]) for the sensitivities:
+    /// one per step attempt whose state corrector converged, and one per (re)start.
+    pub sens_derivative_evals: usize,
+    /// Sensitivity residuals ∂F/∂y s + ∂F/∂y′ s′ + ∂F/∂p formed (products in the pattern, no
+    /// model call), one per sensitivity and iteration.
+    pub sens_residual_evals: usize,
+    /// Linear solves with the iteration matrix for the sensitivities, one per sensitivity and
+    /// iteration (those of the consistent initial sensitivities included).
+    pub sens_linear_solves: usize,
+    /// Sensitivity corrector iterations that failed to converge (each leads to a fresh matrix
+    /// at the converged state or a smaller step).
+    pub sens_conv_fails: usize,
 }
 
 impl Statistics {
@@ -80,6 +98,10 @@ impl Statistics {
         self.time_events += later.time_events;
         self.state_events += later.state_events;
         self.resets += later.resets;
+        self.sens_derivative_evals += later.sens_derivative_evals;
+        self.sens_residual_evals += later.sens_residual_evals;
+        self.sens_linear_solves += later.sens_linear_solves;
+        self.sens_conv_fails += later.sens_conv_fails;
     }
 }
 
@@ -107,6 +129,17 @@ impl fmt::Display for Statistics {
             writeln!(f, "time events                {}", self.time_events)?;
             writeln!(f, "state events               {}", self.state_events)?;
             write!(f, "resets                     {}", self.resets)?;
+        }
+        if self.sens_derivative_evals > 0 {
+            writeln!(f)?;
+            writeln!(
+                f,
+                "sensitivity derivatives    {}",
+                self.sens_derivative_evals
+            )?;
+            writeln!(f, "sensitivity residuals      {}", self.sens_residual_evals)?;
+            writeln!(f, "sensitivity linear solves  {}", self.sens_linear_solves)?;
+            write!(f, "sensitivity conv. fails    {}", self.sens_conv_fails)?;
         }
         Ok(())
     }

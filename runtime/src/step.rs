@@ -127,13 +127,17 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
     /// and k − 2 that decide whether to lower the order.
     pub(crate) fn error_test(&mut self, ck: f64) -> Result<(), StepFailure> {
         let kk = self.history.order();
+        // With error control on the sensitivities, every estimate is the largest of y's and
+        // theirs (IDAS's `IDASensUpdateNorm`); zeros otherwise.
+        let (sens_norms, sens_component) = self.sensitivity_error_norms(kk);
         let ee = self.newton.correction();
         let ewt_err = self.weights.ewt_err();
         let history = &self.history;
         let ctl = &mut self.control;
         // Every estimate at order q carries the formula's error constant relative to BDF's.
         let scale = ctl.error_scale;
-        let enorm_k = wrms(ee, ewt_err) * scale[kk];
+        let enorm_y = wrms(ee, ewt_err);
+        let enorm_k = enorm_y.max(sens_norms[0]) * scale[kk];
         ctl.err_k = history.sigma(kk) * enorm_k;
         let terr_k = (kk + 1) as f64 * ctl.err_k;
         ctl.knew = kk;
@@ -141,14 +145,14 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             for ((w, p), e) in ctl.work.iter_mut().zip(history.phi(kk)).zip(ee) {
                 *w = p + e;
             }
-            let enorm_km1 = wrms(&ctl.work, ewt_err) * scale[kk - 1];
+            let enorm_km1 = wrms(&ctl.work, ewt_err).max(sens_norms[1]) * scale[kk - 1];
             ctl.err_km1 = history.sigma(kk - 1) * enorm_km1;
             let terr_km1 = kk as f64 * ctl.err_km1;
             if kk > 2 {
                 for (w, p) in ctl.work.iter_mut().zip(history.phi(kk - 1)) {
                     *w += p;
                 }
-                let enorm_km2 = wrms(&ctl.work, ewt_err) * scale[kk - 2];
+                let enorm_km2 = wrms(&ctl.work, ewt_err).max(sens_norms[2]) * scale[kk - 2];
                 let err_km2 = history.sigma(kk - 2) * enorm_km2;
                 let terr_km2 = (kk - 1) as f64 * err_km2;
                 if terr_km1.max(terr_km2) <= terr_k {
@@ -162,9 +166,12 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
             ctl.knew = kk;
         }
         if ck * enorm_k > 1.0 && self.config.fixed_step.is_none() {
-            return Err(StepFailure::ErrorTest {
-                component: worst_component(ee, ewt_err),
-            });
+            let component = if sens_norms[0] > enorm_y {
+                sens_component
+            } else {
+                worst_component(ee, ewt_err)
+            };
+            return Err(StepFailure::ErrorTest { component });
         }
         Ok(())
     }
@@ -278,6 +285,7 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         self.stats.steps += 1;
         self.stats.order_histogram[kk - 1] += 1;
         let kdiff = self.history.accept();
+        let sens_kp1 = self.sensitivity_error_norm_raised(kk);
         let ctl = &mut self.control;
         let history = &mut self.history;
         let ee = self.newton.correction();
@@ -311,7 +319,8 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
                 for ((w, e), p) in ctl.work.iter_mut().zip(ee).zip(history.phi(kk + 1)) {
                     *w = e - p;
                 }
-                err_kp1 = wrms(&ctl.work, self.weights.ewt_err()) * ctl.error_scale[kk + 1]
+                err_kp1 = wrms(&ctl.work, self.weights.ewt_err()).max(sens_kp1)
+                    * ctl.error_scale[kk + 1]
                     / (kk + 2) as f64;
                 // Compare the error norms scaled by (order + 1), as IDA does.
                 let terr_k = (kk + 1) as f64 * ctl.err_k;
@@ -354,5 +363,6 @@ impl<M: DaeModel + ?Sized> Solver<'_, M> {
         self.stats.last_order = history.order_used();
         self.stats.last_step = history.step_used();
         self.stats.next_step = history.step();
+        self.update_sensitivity_history();
     }
 }

@@ -82,6 +82,19 @@ impl Weights {
         1.0 / self.tolerance(i, v)
     }
 
+    /// The weight 1/(κ (rtol |v| + atol_i / p̄)) of a sensitivity of component i with respect
+    /// to a parameter of scale p̄ at the value v (IDAS's `ewtS` with its estimated
+    /// tolerances `atolS = atol / |p̄|`).
+    pub(crate) fn scaled_weight(&self, i: usize, v: f64, scale: f64) -> f64 {
+        1.0 / (self.fraction * (self.rtol * v.abs() + self.atol[i] / scale))
+    }
+
+    /// Whether component i takes part in the local error test (not a suppressed algebraic
+    /// component).
+    pub(crate) fn in_error_test(&self, i: usize) -> bool {
+        !(self.suppress_algebraic && !self.differential[i])
+    }
+
     /// Sets the error weights from the solution y (IDA's `IDAEwtSet`).
     pub(crate) fn set(&mut self, y: &[f64]) {
         for (i, &yi) in y.iter().enumerate() {
