@@ -246,8 +246,13 @@ impl History {
         }
         if self.ns <= self.kk {
             let mut inv = [1.0; N_PHI];
-            for j in self.ns..=self.kk {
-                inv[j] = 1.0 / self.beta[j];
+            for (v, beta) in inv
+                .iter_mut()
+                .zip(&self.beta)
+                .take(self.kk + 1)
+                .skip(self.ns)
+            {
+                *v = 1.0 / beta;
             }
             scale_blocks(&mut self.phi, self.n, self.ns..=self.kk, &inv);
             scale_blocks(&mut self.phi_s, self.sens_width, self.ns..=self.kk, &inv);

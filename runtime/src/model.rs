@@ -135,21 +135,15 @@ pub trait LowRankJacobian: Jacobian {
 /// (∂F/∂y s + ∂F/∂y′ s′ + ∂F/∂p = 0) and the B, C and D of a linearisation are made of.
 ///
 /// The columns that belong to parameters and inputs are numbered together: column k <
-/// n_params is ∂/∂p_k (the parameter [`DaeModel::param`] reads with index k), column n_params
-/// + m is ∂/∂u_m (input m of [`ModelInfo::inputs`], a perturbation u_m = u₀ + δu_m of the
+/// n_params is ∂/∂p_k (the parameter [`DaeModel::param`] reads with index k), column
+/// n_params + m is ∂/∂u_m (input m of [`ModelInfo::inputs`], a perturbation u_m = u₀ + δu_m of the
 /// value the model gives it, taken at δu_m = 0). Every matrix is dense, and every entry is
 /// written (zeros included). A derivative with respect to a parameter is the total one: it
 /// includes the parameter's effect through every derived quantity and through the inputs'
 /// values u₀(t, p).
 pub trait ParameterJacobian: DaeModel {
     /// Writes ∂F/∂(p, u) at (t, y, y′) into `dfdp` (n × (n_params + n_inputs)).
-    fn residual_parameter_derivatives(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        dfdp: MatMut<'_, f64>,
-    );
+    fn residual_parameter_derivatives(&self, t: f64, y: &[f64], yp: &[f64], dfdp: MatMut<'_, f64>);
 
     /// Writes ∂y(t₀)/∂(p, u) of the initial state that [`DaeModel::initial_state`] writes
     /// into `dy0dp` (n × (n_params + n_inputs); the inputs' columns are zero): where the

@@ -736,6 +736,7 @@ impl OutputSensitivities {
     /// # Panics
     ///
     /// When a matrix's dimensions do not match the model and the columns.
+    #[allow(clippy::too_many_arguments)]
     pub fn evaluate(
         &mut self,
         model: &dyn ParameterJacobian,

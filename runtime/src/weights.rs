@@ -92,7 +92,7 @@ impl Weights {
     /// Whether component i takes part in the local error test (not a suppressed algebraic
     /// component).
     pub(crate) fn in_error_test(&self, i: usize) -> bool {
-        !(self.suppress_algebraic && !self.differential[i])
+        !self.suppress_algebraic || self.differential[i]
     }
 
     /// Sets the error weights from the solution y (IDA's `IDAEwtSet`).

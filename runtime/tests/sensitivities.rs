@@ -737,7 +737,7 @@ fn hybrid_carries_sensitivities_over_stop_times_and_refuses_events() {
     let switched = Model::new(SwitchedDecay);
     let mut hybrid = HybridSolver::with_sensitivities(&switched, 0.0, &config(1e-8, 1e-10), &sens)
         .expect("solver");
-    let err = hybrid.step_to(1.0).err().expect("refused at the event");
+    let err = hybrid.step_to(1.0).expect_err("refused at the event");
     assert!(
         matches!(err, SolveError::SensitivitiesAcrossEvent { t, switch_idx: 0, .. } if t == 0.5),
         "{err:?}"
