@@ -102,7 +102,9 @@
 //! iteration matrix), `weights` (tolerances, error weights and norms), `linear` (the dense or
 //! sparse LU behind the iteration matrix, or the low-rank Woodbury solve, see
 //! [`LinearSolverKind`]), `ic`
-//! (consistent initial values), `roots` (event location), `hybrid` ([`HybridSolver`]: models
+//! (consistent initial values), `roots` (event location), `sensitivity` (forward parameter
+//! sensitivities s = ∂y/∂p by IDAS's staggered corrector: [`Solver::with_sensitivities`],
+//! [`SensitivityConfig`], [`OutputSensitivities`]), `hybrid` ([`HybridSolver`]: models
 //! with switches, restarted at every time and state event), `solve` (the convenience driver and
 //! [`Solution`]), `stats` and `error`. The public module [`analysis`] holds the linear analyses
 //! of a model at a point: steady states, linearisations E ẋ = A x and their modes.
