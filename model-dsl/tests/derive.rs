@@ -933,3 +933,79 @@ fn the_size_of_a_family_cannot_be_set() {
     );
     assert_eq!(errors[0].help, None, "no parameter is suggested for a let");
 }
+
+#[test]
+fn an_input_is_its_value_in_the_equations_and_keeps_its_derivatives() {
+    // dc_motor_arm: u_a = U drives the voltage equation, tau_load = 0 the arm's equation.
+    let mut system = compile("dc_motor_arm");
+    let names: Vec<&str> = system.inputs.iter().map(|u| u.name.as_str()).collect();
+    assert_eq!(names, ["u_a", "tau_load"]);
+    assert_eq!(system.inputs[0].unit, "V");
+    assert_eq!(
+        system.inputs[0].description.as_deref(),
+        Some("armature voltage")
+    );
+    // The value as written, no perturbation left anywhere (verify() refuses stray symbols).
+    system.verify().expect("no perturbation symbol survives");
+    let u = hand(&mut system, "U", &BTreeMap::new());
+    assert_eq!(system.pool.expand(system.inputs[0].value), u);
+    assert!(system.pool.is_zero(system.inputs[1].value));
+    let voltage = hand(
+        &mut system,
+        "L_a*der(der(q)) + K*der(theta) + R_a*der(q) - U",
+        &BTreeMap::new(),
+    );
+    assert_same(&mut system, "voltage equation of q", voltage);
+    // ∂F/∂u: −1 in the equation each input drives; the audit's −u i and −τ ω; nothing else.
+    for (k, (driven, other)) in [
+        ("voltage equation of q", "equation of motion of theta"),
+        ("equation of motion of theta", "voltage equation of q"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let equations: Vec<String> = system.equations.iter().map(|e| e.name.clone()).collect();
+        let row = |name: &str| equations.iter().position(|e| e == name).unwrap();
+        let derivatives = system.inputs[k].residual_derivatives.clone();
+        assert_eq!(derivatives.len(), system.equations.len());
+        let minus_one = system.pool.float(-1.0);
+        assert_eq!(system.pool.expand(derivatives[row(driven)]), minus_one);
+        assert!(system.pool.is_zero(derivatives[row(other)]));
+        let rate = if k == 0 { "-der(q)" } else { "-der(theta)" };
+        let audit = hand(&mut system, rate, &BTreeMap::new());
+        let audit_derivative = derivatives[row("supplied work")];
+        assert_numerically_same(&system, "∂(audit)/∂u", audit_derivative, audit, 1e-14);
+    }
+    // Outputs that do not read an input have zero derivatives.
+    assert!(
+        system.inputs[0]
+            .output_derivatives
+            .iter()
+            .take(2)
+            .all(|&d| system.pool.is_zero(d))
+    );
+}
+
+#[test]
+fn an_input_inside_a_momentum_is_refused() {
+    let source = r#"
+model bad_input "an input inside a momentum"
+param m = 1 [kg]
+param k = 100 [N/m]
+coord z [m]
+# d/dt of ∂T/∂der(z) would need the input's rate.
+input m_extra [kg] = 0 "an added mass"
+kinetic = 1/2*(m + m_extra)*der(z)^2
+potential = 1/2*k*z^2
+"#;
+    let Err(diagnostics) = model_dsl::compile(source, &DeriveOptions::default()) else {
+        panic!("an input in the kinetic energy's momentum should be refused");
+    };
+    let text = model_dsl::diagnostics::render(&diagnostics, "bad_input.lm", source);
+    assert!(
+        text.contains("the input `m_extra` appears in the momentum of `z`"),
+        "{text}"
+    );
+    assert!(text.contains("bad_input.lm:7:1"), "{text}");
+    assert!(text.contains("a `force`, a `voltage`"), "{text}");
+}

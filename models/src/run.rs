@@ -11,13 +11,14 @@
 //! on that grid). The solver serves them from its interpolating polynomial (it never shortens a
 //! step to land on one), so dense sampling costs no extra steps.
 
+use faer::Mat;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use runtime::{
-    Atol, BdfConfig, DaeModel, Formula, HybridSolver, ModelInfo, SolveError, Statistics,
-    SwitchEvent,
+    Atol, BdfConfig, DaeModel, Formula, HybridSolver, ModelInfo, OutputSensitivities,
+    SensitivityConfig, SolveError, Statistics, SwitchEvent,
 };
 use serde::{Serialize, Serializer};
 
@@ -196,6 +197,25 @@ pub enum RunError {
         /// The repeated name.
         name: String,
     },
+    /// `--sensitivity` names neither a parameter nor an input of the model.
+    #[error(
+        "--sensitivity {name}: model `{model}` has no parameter or input `{name}`; its parameters and inputs are: {}",
+        valid.join(", ")
+    )]
+    UnknownSensitivity {
+        /// The model.
+        model: String,
+        /// The name given.
+        name: String,
+        /// The model's parameters and inputs.
+        valid: Vec<String>,
+    },
+    /// `--sensitivity` names one parameter twice.
+    #[error("--sensitivity names `{name}` twice; give it once")]
+    SensitivityTwice {
+        /// The parameter.
+        name: String,
+    },
     /// Writing a result file failed.
     #[error(transparent)]
     Report(#[from] ReportError),
@@ -225,6 +245,12 @@ pub struct RunResult {
     pub statistics: Statistics,
     /// Every mode change of the model's switches, in time order (empty for a smooth model).
     pub events: Vec<SwitchEvent>,
+    /// The parameters (or inputs) whose sensitivities the run computed, in the order asked
+    /// for (empty without `--sensitivity`).
+    pub sensitivity_params: Vec<String>,
+    /// At each sample time, per entry of `sensitivity_params` p: d(state)/d(p) for every
+    /// state, then d(output)/d(p) for every output (the columns `d(NAME)/d(p)`).
+    pub sensitivities: Vec<Vec<f64>>,
     /// The wall-clock time of the integration (without writing files).
     pub wall_time: Duration,
     /// Why the run stopped before `t_end`; `None` for a complete run.
@@ -355,11 +381,27 @@ pub struct RunSummary {
 }
 
 impl RunResult {
-    /// The CSV header: `t`, the state names, the output names.
+    /// The CSV header: `t`, the state names, the output names, then the sensitivities'
+    /// `d(NAME)/d(P)` (states then outputs, parameter by parameter).
     pub fn header(&self) -> Vec<String> {
         std::iter::once("t".to_string())
             .chain(self.state_names.iter().cloned())
             .chain(self.output_names.iter().cloned())
+            .chain(self.sensitivity_names())
+            .collect()
+    }
+
+    /// The sensitivity columns' names, `d(NAME)/d(P)`, in the order of
+    /// [`RunResult::sensitivities`].
+    pub fn sensitivity_names(&self) -> Vec<String> {
+        self.sensitivity_params
+            .iter()
+            .flat_map(|p| {
+                self.state_names
+                    .iter()
+                    .chain(&self.output_names)
+                    .map(move |name| format!("d({name})/d({p})"))
+            })
             .collect()
     }
 
@@ -370,6 +412,9 @@ impl RunResult {
             row.push(self.t[k]);
             row.extend_from_slice(&self.y[k]);
             row.extend_from_slice(&self.outputs[k]);
+            if let Some(s) = self.sensitivities.get(k) {
+                row.extend_from_slice(s);
+            }
             row
         })
     }
@@ -379,8 +424,11 @@ impl RunResult {
         if let Some(idx) = self.state_names.iter().position(|n| n == name) {
             return Some(self.y.iter().map(|y| y[idx]).collect());
         }
-        let idx = self.output_names.iter().position(|n| n == name)?;
-        Some(self.outputs.iter().map(|o| o[idx]).collect())
+        if let Some(idx) = self.output_names.iter().position(|n| n == name) {
+            return Some(self.outputs.iter().map(|o| o[idx]).collect());
+        }
+        let idx = self.sensitivity_names().iter().position(|n| n == name)?;
+        Some(self.sensitivities.iter().map(|s| s[idx]).collect())
     }
 
     /// The names [`RunResult::column`] accepts.
@@ -389,6 +437,7 @@ impl RunResult {
             .iter()
             .chain(&self.output_names)
             .cloned()
+            .chain(self.sensitivity_names())
             .collect()
     }
 
@@ -667,7 +716,54 @@ pub fn simulate(
     settings: &RunSettings,
     progress: Option<&dyn Fn(f64)>,
 ) -> Result<RunResult, RunError> {
+    simulate_with_sensitivities(model, settings, &[], progress)
+}
+
+/// The columns of `runtime::ParameterJacobian` of the parameters or inputs `names` (a
+/// parameter first, then an input of that name), or the error listing the valid names.
+pub fn sensitivity_columns(
+    model: &dyn DaeModel,
+    model_name: &str,
+    names: &[String],
+) -> Result<Vec<usize>, RunError> {
+    let info = model.info();
+    let mut columns: Vec<usize> = Vec::new();
+    for name in names {
+        let column = match (info.param_index(name), info.input_index(name)) {
+            (Some(k), _) => k,
+            (None, Some(k)) => info.n_params() + k,
+            (None, None) => {
+                return Err(RunError::UnknownSensitivity {
+                    model: model_name.to_owned(),
+                    name: name.clone(),
+                    valid: info
+                        .param_names()
+                        .chain(info.inputs.iter().map(|u| u.name.as_str()))
+                        .map(str::to_owned)
+                        .collect(),
+                });
+            }
+        };
+        if columns.contains(&column) {
+            return Err(RunError::SensitivityTwice { name: name.clone() });
+        }
+        columns.push(column);
+    }
+    Ok(columns)
+}
+
+/// [`simulate`], with the forward sensitivities of every state and output with respect to
+/// the parameters (or inputs) `sensitivity` recorded at each sample
+/// ([`RunResult::sensitivities`]), solved with the states by the solver's staggered
+/// corrector (`runtime::SensitivityConfig`).
+pub fn simulate_with_sensitivities(
+    model: &mut dyn DaeModel,
+    settings: &RunSettings,
+    sensitivity: &[String],
+    progress: Option<&dyn Fn(f64)>,
+) -> Result<RunResult, RunError> {
     let atol = prepare(model, settings)?;
+    let columns = sensitivity_columns(model, &settings.model_name, sensitivity)?;
     let times = output_times(settings.t_end, settings.every)?;
     let model: &dyn DaeModel = model;
     let atol_used = atol.clone();
@@ -694,6 +790,8 @@ pub fn simulate(
         final_yp: Vec::new(),
         statistics: Statistics::default(),
         events: Vec::new(),
+        sensitivity_params: sensitivity.to_vec(),
+        sensitivities: Vec::new(),
         wall_time: Duration::ZERO,
         failure: None,
         warnings: Vec::new(),
@@ -712,10 +810,18 @@ pub fn simulate(
     };
     // The hybrid solver stops at the model's events and the user's stop times and restarts
     // there; for a smooth model without stop times it is the plain solver, call for call.
-    let mut solver = match HybridSolver::new(model, 0.0, &config) {
+    let created = if columns.is_empty() {
+        HybridSolver::new(model, 0.0, &config)
+    } else {
+        HybridSolver::with_sensitivities(model, 0.0, &config, &SensitivityConfig::new(&columns))
+    };
+    let mut solver = match created {
         Ok(solver) => solver,
         Err(e) => return Err(solve_error(result, None, e)),
     };
+    let mut output_sensitivities = OutputSensitivities::new(model.info(), &columns);
+    let n = model.info().n_states();
+    let mut dg = Mat::<f64>::zeros(n_outputs, columns.len());
     if let Err(e) = solver.add_stop_times(&settings.stop_at) {
         return Err(solve_error(result, Some(counters(&solver)), e));
     }
@@ -745,6 +851,19 @@ pub fn simulate(
                 value,
                 partial: into_partial(result, message, started, Some(counters(&solver))),
             });
+        }
+        if let (Some(s), Some(sp), Some(pj)) = (
+            solver.sensitivities(),
+            solver.sensitivity_derivatives(),
+            model.parameter_jacobian(),
+        ) {
+            output_sensitivities.evaluate(pj, t, solver.y(), solver.yp(), s, sp, dg.as_mut());
+            let mut row = Vec::with_capacity(columns.len() * (n + n_outputs));
+            for j in 0..columns.len() {
+                row.extend((0..n).map(|i| s[(i, j)]));
+                row.extend((0..n_outputs).map(|k| dg[(k, j)]));
+            }
+            result.sensitivities.push(row);
         }
         result.t.push(t);
         result.y.push(solver.y().to_vec());

@@ -128,13 +128,18 @@ impl ResolvedModel {
         }
         if !self.lets.is_empty() {
             let _ = writeln!(out, "lets (dependency order):");
-            for l in &self.lets {
+            for (i, l) in self.lets.iter().enumerate() {
+                let input = if self.inputs.contains(&i) {
+                    "input "
+                } else {
+                    ""
+                };
                 let allow = l
                     .allow_units
                     .as_ref()
                     .map(|r| format!("  allow units \"{r}\""))
                     .unwrap_or_default();
-                let prefix = format!("  {} [{}] = ", l.name, l.unit);
+                let prefix = format!("  {input}{} [{}] = ", l.name, l.unit);
                 let text = self.wrapped(prefix.chars().count(), &l.expr);
                 let _ = writeln!(out, "{prefix}{text}{allow}");
             }

@@ -327,7 +327,7 @@ impl RunOptions {
 #[derive(Args, Clone, Debug, PartialEq)]
 #[command(
     allow_hyphen_values = true,
-    after_help = "Example:\n  lmc simulate frms --set f=20 --t-end 0.5 --out out/f20.csv --plot out/f20.svg --plot-outputs speed_rpm\n  lmc simulate models/rlc.lm --set R=2 --t-end 0.01 --every 1e-5"
+    after_help = "Example:\n  lmc simulate frms --set f=20 --t-end 0.5 --out out/f20.csv --plot out/f20.svg --plot-outputs speed_rpm\n  lmc simulate models/rlc.lm --set R=2 --t-end 0.01 --every 1e-5\n  lmc simulate frms --t-end 0.5 --sensitivity R,L_s --out out/frms_sens.csv"
 )]
 pub struct SimulateArgs {
     /// A built-in model (e.g. `frms`, `frms_m3`) or a model file `FILE.lm` (interpreted).
@@ -344,6 +344,11 @@ pub struct SimulateArgs {
     /// The states or outputs to plot, comma-separated (default: the first output).
     #[arg(long, value_name = "A,B", value_delimiter = ',', requires = "plot")]
     pub plot_outputs: Vec<String>,
+    /// Also compute the forward sensitivities with respect to these parameters (or inputs),
+    /// comma-separated: columns `d(NAME)/d(P)` for every state and output, solved with the
+    /// states (a staggered corrector, as SUNDIALS IDAS).
+    #[arg(long, value_name = "P,Q", value_delimiter = ',')]
+    pub sensitivity: Vec<String>,
 }
 
 /// `lmc paper`: the paper reproduction (Fig. 3, Fig. 4, Table 2).
@@ -566,7 +571,12 @@ pub fn run_simulate(
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let report_progress = |fraction: f64| progress::set_fraction(&bar, fraction);
-    let result = run::simulate(model.as_mut(), &settings, Some(&report_progress));
+    let result = run::simulate_with_sensitivities(
+        model.as_mut(),
+        &settings,
+        &args.sensitivity,
+        Some(&report_progress),
+    );
     bar.finish_and_clear();
     let result = match result {
         Ok(result) => result,
