@@ -232,6 +232,7 @@ fn the_rlc_bode_plot_is_the_series_admittance() {
         .descendants()
         .filter(|n| n.has_tag_name("text"))
         .filter_map(|n| n.text())
+        .map(str::trim)
         .collect();
     for label in ["magnitude [dB re 1 A/V]", "phase [deg]", "frequency [Hz]"] {
         assert!(labels.contains(&label), "{label} in {labels:?}");

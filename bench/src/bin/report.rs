@@ -85,7 +85,11 @@ const READING_MARK: &str = "## Reading";
 
 /// The sections that `cargo run --release -p bench --bin chain` and `--bin quasi_static`
 /// write, kept verbatim too.
-const KEPT_SECTIONS: [&str; 2] = ["## Sparse chains", "## Quasi-static modes"];
+const KEPT_SECTIONS: [&str; 3] = [
+    "## Sparse chains",
+    "## Quasi-static modes",
+    "## Forward sensitivities",
+];
 
 fn progress(what: &str) {
     eprintln!("[report] {what}");

@@ -1,0 +1,101 @@
+//! The cost of forward sensitivities on frms: one run with k sensitivities
+//! (`models::run::simulate_with_sensitivities`, the staggered corrector of `runtime`) against
+//! the k + 1 runs that forward differences need (and the 2k + 1 of central differences), with
+//! the solver's counters of each. Writes the section "Forward sensitivities" of BENCHMARKS.md,
+//! or with `--print` only prints it.
+//!
+//! ```text
+//! cargo run --release -p bench --bin sensitivities
+//! ```
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use models::registry;
+use models::run::{RunResult, RunSettings, simulate_with_sensitivities};
+
+/// The heading of the section this program owns in BENCHMARKS.md.
+const HEADING: &str = "## Forward sensitivities";
+/// The parameters, in the order they are added.
+const PARAMETERS: [&str; 4] = ["R", "L_s", "U_ref", "J_R"];
+/// Repetitions of every measurement; the fastest counts (the machine is shared).
+const REPEAT: usize = 3;
+
+fn settings() -> RunSettings {
+    RunSettings {
+        model_name: "frms".to_owned(),
+        t_end: 0.5,
+        rtol: 1e-8,
+        atol: 1e-10,
+        every: 1e-3,
+        ..RunSettings::default()
+    }
+}
+
+/// The fastest of [`REPEAT`] runs of frms with the sensitivities of `names`, and its result.
+fn timed(names: &[&str]) -> anyhow::Result<(f64, RunResult)> {
+    let names: Vec<String> = names.iter().map(|&n| n.to_owned()).collect();
+    let mut best: Option<(f64, RunResult)> = None;
+    for _ in 0..REPEAT {
+        let mut model = registry::builtin("frms").ok_or_else(|| anyhow::anyhow!("no frms"))?;
+        let started = Instant::now();
+        let result = simulate_with_sensitivities(model.as_mut(), &settings(), &names, None)?;
+        let seconds = started.elapsed().as_secs_f64();
+        if best.as_ref().is_none_or(|(b, _)| seconds < *b) {
+            best = Some((seconds, result));
+        }
+    }
+    best.ok_or_else(|| anyhow::anyhow!("no run"))
+}
+
+fn main() -> anyhow::Result<()> {
+    let print_only = std::env::args().any(|a| a == "--print");
+    let (plain_time, plain) = timed(&[])?;
+    eprintln!(
+        "[sensitivities] plain: {} steps, {plain_time:.3} s",
+        plain.statistics.steps
+    );
+    let mut section = String::new();
+    writeln!(
+        section,
+        "{HEADING}\n\n\
+         frms (4 beam modes, compiled) from rest over [0, 0.5] s at rtol 1e-8, atol 1e-10, \
+         through `lmc simulate --sensitivity`'s path: one run with the sensitivities of k \
+         parameters against k + 1 runs (forward differences; central differences need 2k + 1 \
+         and are accurate only to about √rtol of the largest sensitivity, forward ones to \
+         rtol^(1/2) at best). Fastest of {REPEAT} runs each, one process, on the machine \
+         above (other work was running: the ratios matter, not the times). The plain run: {} \
+         steps, {} Newton iterations (one linear solve each), {} factorisations, {plain_time:.3} s. Regenerate with \
+         `cargo run --release -p bench --bin sensitivities`.\n\n\
+         | k | parameters | steps | sensitivity solves | factorisations | time | time / plain run | time / (k + 1) plain runs |\n\
+         |---:|---|---:|---:|---:|---:|---:|---:|",
+        plain.statistics.steps, plain.statistics.newton_iters, plain.statistics.lu_factorizations,
+    )?;
+    for k in [1, 2, 4] {
+        let names = &PARAMETERS[..k];
+        let (seconds, result) = timed(names)?;
+        eprintln!(
+            "[sensitivities] k = {k}: {} steps, {seconds:.3} s",
+            result.statistics.steps
+        );
+        writeln!(
+            section,
+            "| {k} | {} | {} | {} | {} | {seconds:.3} s | {:.2} | {:.2} |",
+            names.join(", "),
+            result.statistics.steps,
+            result.statistics.sens_linear_solves,
+            result.statistics.lu_factorizations,
+            seconds / plain_time,
+            seconds / ((k + 1) as f64 * plain_time),
+        )?;
+    }
+    writeln!(
+        section,
+        "\nThe sensitivities reuse the state's step sizes, orders and iteration matrices (no \
+         factorisation of their own); each costs about one linear solve per step, one \
+         evaluation of ∂F/∂p per step for all of them, and the products ∂F/∂y s and ∂F/∂y′ s′ \
+         of the corrector. Their accuracy: 1e-6 relative against central differences of two \
+         runs at rtol 1e-12 (`models/tests/sensitivities.rs`)."
+    )?;
+    bench::sections::publish(HEADING, &section, print_only)
+}
