@@ -120,9 +120,9 @@ pub enum AnalysesError {
     /// A frequency response was asked at a frequency where jωE − A is singular (a pole on the
     /// imaginary axis).
     #[error(
-        "the frequency response of `{model}` is infinite at {frequency_hz} Hz: jωE − A is \
-         singular there (an undamped mode at that frequency); choose a frequency grid that \
-         avoids it"
+        "the frequency response of `{model}` is not finite at {frequency_hz} Hz: jωE − A is \
+         singular there (an undamped mode at that frequency) or the frequency is out of range \
+         for the model's scales; choose a frequency grid that avoids it"
     )]
     OnPole {
         /// The model.

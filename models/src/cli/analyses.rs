@@ -150,7 +150,8 @@ pub struct BodeArgs {
     /// The number of frequencies (at least 2).
     #[arg(long, value_name = "N", default_value_t = 200)]
     pub points: usize,
-    /// Where to write the CSV (default: standard output).
+    /// Where to write the CSV (default, or `-`: standard output, with the summary on standard
+    /// error).
     #[arg(long, value_name = "FILE")]
     pub out: Option<std::path::PathBuf>,
     /// Where to write the Bode plot (SVG).
@@ -1043,14 +1044,26 @@ pub fn run_bode(
     let phase = analyses::unwrapped_phase_deg(&response);
     let (in_info, out_info) = (&info.inputs[input], &info.outputs[output]);
     let unit = transfer_unit(&out_info.unit, &in_info.unit);
-    let mut csv = String::from("frequency_hz,magnitude,magnitude_db,phase_deg,real,imag\n");
-    for k in 0..frequencies.len() {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{}",
-            frequencies[k], magnitude[k], magnitude_db[k], phase[k], response[k].re, response[k].im
-        );
-    }
+    let header: Vec<String> = [
+        "frequency_hz",
+        "magnitude",
+        "magnitude_db",
+        "phase_deg",
+        "real",
+        "imag",
+    ]
+    .map(str::to_owned)
+    .to_vec();
+    let rows = (0..frequencies.len()).map(|k| {
+        vec![
+            frequencies[k],
+            magnitude[k],
+            magnitude_db[k],
+            phase[k],
+            response[k].re,
+            response[k].im,
+        ]
+    });
     let title = format!(
         "{}: {} → {} ({})",
         resolved.name,
@@ -1101,14 +1114,15 @@ pub fn run_bode(
         let _ = writeln!(summary, "  plot: {}", path.display());
     }
     match &args.out {
-        Some(path) => {
-            crate::report::write_text(path, &csv)?;
+        Some(path) if path.as_os_str() != "-" => {
+            crate::report::write_csv(path, &header, rows)?;
             let _ = writeln!(summary, "  csv: {}", path.display());
             print_out(&summary)
         }
-        None => {
+        _ => {
             eprint!("{summary}");
-            print_out(&csv)
+            crate::report::write_csv(std::path::Path::new("-"), &header, rows)?;
+            Ok(())
         }
     }
 }
