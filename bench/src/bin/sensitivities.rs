@@ -19,7 +19,7 @@ const HEADING: &str = "## Forward sensitivities";
 /// The parameters, in the order they are added.
 const PARAMETERS: [&str; 4] = ["R", "L_s", "U_ref", "J_R"];
 /// Repetitions of every measurement; the fastest counts (the machine is shared).
-const REPEAT: usize = 3;
+const REPEAT: usize = 7;
 
 fn settings() -> RunSettings {
     RunSettings {
@@ -61,15 +61,17 @@ fn main() -> anyhow::Result<()> {
         "{HEADING}\n\n\
          frms (4 beam modes, compiled) from rest over [0, 0.5] s at rtol 1e-8, atol 1e-10, \
          through `lmc simulate --sensitivity`'s path: one run with the sensitivities of k \
-         parameters against k + 1 runs (forward differences; central differences need 2k + 1 \
-         and are accurate only to about √rtol of the largest sensitivity, forward ones to \
-         rtol^(1/2) at best). Fastest of {REPEAT} runs each, one process, on the machine \
+         parameters against the k + 1 runs of forward differences (accurate to about √rtol at \
+         best; central differences need 2k + 1 runs for about rtol^(2/3)). Fastest of {REPEAT} runs each, one process, on the machine \
          above (other work was running: the ratios matter, not the times). The plain run: {} \
-         steps, {} Newton iterations (one linear solve each), {} factorisations, {plain_time:.3} s. Regenerate with \
+         steps, {} Newton iterations (one linear solve each), {} factorisations, {:.2} ms. Regenerate with \
          `cargo run --release -p bench --bin sensitivities`.\n\n\
          | k | parameters | steps | sensitivity solves | factorisations | time | time / plain run | time / (k + 1) plain runs |\n\
          |---:|---|---:|---:|---:|---:|---:|---:|",
-        plain.statistics.steps, plain.statistics.newton_iters, plain.statistics.lu_factorizations,
+        plain.statistics.steps,
+        plain.statistics.newton_iters,
+        plain.statistics.lu_factorizations,
+        plain_time * 1e3,
     )?;
     for k in [1, 2, 4] {
         let names = &PARAMETERS[..k];
@@ -80,21 +82,33 @@ fn main() -> anyhow::Result<()> {
         );
         writeln!(
             section,
-            "| {k} | {} | {} | {} | {} | {seconds:.3} s | {:.2} | {:.2} |",
+            "| {k} | {} | {} | {} | {} | {:.2} ms | {:.2} | {:.2} |",
             names.join(", "),
             result.statistics.steps,
             result.statistics.sens_linear_solves,
             result.statistics.lu_factorizations,
+            seconds * 1e3,
             seconds / plain_time,
             seconds / ((k + 1) as f64 * plain_time),
         )?;
     }
     writeln!(
         section,
-        "\nThe sensitivities reuse the state's step sizes, orders and iteration matrices (no \
-         factorisation of their own); each costs about one linear solve per step, one \
-         evaluation of ∂F/∂p per step for all of them, and the products ∂F/∂y s and ∂F/∂y′ s′ \
-         of the corrector. Their accuracy: 1e-6 relative against central differences of two \
+        "\nThe sensitivities reuse the state's step sizes, orders and factorised iteration \
+         matrices; each costs about one linear solve per step and the products ∂F/∂y s and \
+         ∂F/∂y′ s′ of its corrector, and one evaluation of ∂F/∂p per step serves all of them. \
+         The step counts differ from the plain run's because the sensitivities' corrector \
+         re-forms G at the converged point when its iteration with the old G stalls, and \
+         retries the step smaller when that fails too: the factorisations above the plain \
+         run's are those, and the state then follows a slightly different step sequence (at \
+         the same tolerance). What a step costs more: the corrector's residual \
+         ∂F/∂y s + ∂F/∂y′ s′ + ∂F/∂p needs ∂F/∂y, ∂F/∂y′ and every column of ∂F/∂p at the new \
+         point, two evaluations of the size of an iteration matrix on every step, where the \
+         plain run forms its matrix once in about fifty steps; that is why one run with k \
+         sensitivities costs more than the k + 1 runs of forward differences on this \
+         small model (the last column), not less. What it buys is accuracy: forward differences at this \
+         tolerance are good to about 1e-4, the sensitivities to the solution's own accuracy. \
+         Their accuracy: 1e-6 relative against central differences of two \
          runs at rtol 1e-12 (`models/tests/sensitivities.rs`)."
     )?;
     bench::sections::publish(HEADING, &section, print_only)
