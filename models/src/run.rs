@@ -216,6 +216,17 @@ pub enum RunError {
         /// The parameter.
         name: String,
     },
+    /// Explicit sample times ([`simulate_at`]) that are not finite, not increasing, or
+    /// outside [0, t_end].
+    #[error("sample time {index} (t = {t}) {requirement}")]
+    BadSampleTime {
+        /// Its index in the list (0 for the first).
+        index: usize,
+        /// The time.
+        t: f64,
+        /// What it fails.
+        requirement: &'static str,
+    },
     /// Writing a result file failed.
     #[error(transparent)]
     Report(#[from] ReportError),
@@ -763,8 +774,60 @@ pub fn simulate_with_sensitivities(
     progress: Option<&dyn Fn(f64)>,
 ) -> Result<RunResult, RunError> {
     let atol = prepare(model, settings)?;
-    let columns = sensitivity_columns(model, &settings.model_name, sensitivity)?;
     let times = output_times(settings.t_end, settings.every)?;
+    run_at(model, settings, atol, &times, sensitivity, progress)
+}
+
+/// [`simulate_with_sensitivities`] sampled at the given `times` instead of the grid of
+/// `settings.every` (which is then unused): measured data's times, which need not be uniform.
+/// The run integrates over [0, `settings.t_end`]; the times must be finite, strictly
+/// increasing and within [0, `settings.t_end`], and the last sample is at the last time given.
+///
+/// # Errors
+/// [`RunError::BadSampleTime`] naming the first offending time, and every error of
+/// [`simulate_with_sensitivities`].
+pub fn simulate_at(
+    model: &mut dyn DaeModel,
+    settings: &RunSettings,
+    times: &[f64],
+    sensitivity: &[String],
+    progress: Option<&dyn Fn(f64)>,
+) -> Result<RunResult, RunError> {
+    let atol = prepare(model, settings)?;
+    for (index, &t) in times.iter().enumerate() {
+        let requirement = if !t.is_finite() {
+            Some("is not finite")
+        } else if t < 0.0 {
+            Some("is before the start t = 0")
+        } else if t > settings.t_end {
+            Some("is after the end of the run, t_end")
+        } else if index > 0 && t <= times[index - 1] {
+            Some("is not after the time before it: the times must be strictly increasing")
+        } else {
+            None
+        };
+        if let Some(requirement) = requirement {
+            return Err(RunError::BadSampleTime {
+                index,
+                t,
+                requirement,
+            });
+        }
+    }
+    run_at(model, settings, atol, times, sensitivity, progress)
+}
+
+/// The run itself, after [`prepare`], sampled at `times` (checked: increasing, within
+/// [0, t_end]).
+fn run_at(
+    model: &mut dyn DaeModel,
+    settings: &RunSettings,
+    atol: Vec<f64>,
+    times: &[f64],
+    sensitivity: &[String],
+    progress: Option<&dyn Fn(f64)>,
+) -> Result<RunResult, RunError> {
+    let columns = sensitivity_columns(model, &settings.model_name, sensitivity)?;
     let model: &dyn DaeModel = model;
     let atol_used = atol.clone();
     let config = BdfConfig {
@@ -871,7 +934,7 @@ pub fn simulate_with_sensitivities(
         if let Some(report) = progress
             && (k % stride == 0 || k + 1 == times.len())
         {
-            report(t / settings.t_end);
+            report(t / times.last().copied().unwrap_or(settings.t_end));
         }
     }
     result.final_yp = solver.yp().to_vec();

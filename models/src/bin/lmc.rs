@@ -29,7 +29,8 @@ use runtime::{DaeModel, StateKind};
                   lmc residual rlc --t 0.1 --y 0,0.5,0 --yp 0.5,0,0 --set R=20\n  lmc states frms --modes 2\n  \
                   lmc simulate frms --set f=30 --modes 3 --out out/frms.csv\n  lmc paper --out out/paper\n  \
                   lmc sweep frms --vary f=20:50:4 --metric speed_rpm\n  \
-                  lmc steady dc_motor_arm\n  lmc linearize rlc --json\n  lmc modes frms --modes 3 --count 3"
+                  lmc steady dc_motor_arm\n  lmc linearize rlc --json\n  lmc modes frms --modes 3 --count 3\n  \
+                  lmc fit frms --free R,L_s --data measured.csv"
 )]
 struct Cli {
     /// What to do; without a subcommand, `lmc` reproduces the paper (`lmc paper`).
@@ -85,6 +86,10 @@ enum Command {
     /// The frequency response from an input to an output of that linearisation: magnitude and
     /// phase as CSV, and a Bode plot (SVG, logarithmic frequency axis).
     Bode(models::cli::analyses::BodeArgs),
+    /// Fit free parameters to measured data or to scalar targets of several runs
+    /// (Levenberg–Marquardt with the forward sensitivities as the Jacobian): fitted values,
+    /// standard errors, correlations.
+    Fit(models::cli::fit::FitArgs),
 }
 
 /// Which model: a built-in name or a path to a `.lm` file.
@@ -199,6 +204,7 @@ fn main() -> ExitCode {
         Command::Bode(args) => {
             models::cli::analyses::run_bode(&args, &resolve_runnable, &check_overrides)
         }
+        Command::Fit(args) => models::cli::fit::run_fit(&args, &resolve_runnable, &check_overrides),
         Command::List => list(),
         Command::Equations(args) => equations(&args),
         Command::Check(args) => check(&args),

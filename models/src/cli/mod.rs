@@ -1,5 +1,5 @@
-//! The command-line edge of `simulate`, `paper`, `sweep` and the analyses (`steady`,
-//! `linearize`, `modes`, in [`analyses`]): clap argument structs, progress
+//! The command-line edge of `simulate`, `paper`, `sweep`, the analyses (`steady`,
+//! `linearize`, `modes`, in [`analyses`]) and `fit` (in [`fit`]): clap argument structs, progress
 //! bars, terminal summaries and `anyhow` context.
 //!
 //! This module owns only the translation between the command line and the library
@@ -8,6 +8,7 @@
 //! `.lm` path interpreted) and holds no numerics.
 
 pub mod analyses;
+pub mod fit;
 mod progress;
 
 use std::path::PathBuf;
