@@ -361,7 +361,18 @@ pub struct FitSettings {
     /// The most model evaluations (each a run with sensitivities, or one per distinct run of a
     /// target fit) before the fit gives up.
     pub max_evaluations: usize,
+    /// MINPACK's `ftol` and `xtol`: the fit has converged when the relative reduction of the
+    /// sum of squares, or the relative size of the step, falls below it. Keep it above the
+    /// solver's accuracy: the residuals carry the solver's error (about `rtol`), and below it
+    /// the minimiser chases that noise until `max_evaluations` (default 1e-6).
+    pub tolerance: f64,
 }
+
+/// Checks the parameter values of a run before it is made (`lmc fit` derives the model again
+/// with them, so that a trial point the model file's checks refuse, such as an inductance
+/// matrix that is not positive definite, is rejected in milliseconds instead of by a failing
+/// run); the error says which check fails.
+pub type CheckPoint<'a> = dyn Fn(&[(String, f64)]) -> Result<(), String> + Sync + 'a;
 
 /// Why a fit could not be made or did not converge; every variant names the model's terms.
 #[derive(Debug, thiserror::Error)]
@@ -536,14 +547,14 @@ enum Transform {
 }
 
 impl Transform {
-    fn to_param(self, u: f64) -> f64 {
+    fn u_to_param(self, u: f64) -> f64 {
         match self {
             Transform::Scaled(s) => s * u,
             Transform::Bounded(lo, hi) => lo + (hi - lo) * (1.0 + u.sin()) / 2.0,
         }
     }
 
-    fn from_param(self, p: f64) -> f64 {
+    fn param_to_u(self, p: f64) -> f64 {
         match self {
             Transform::Scaled(s) => p / s,
             Transform::Bounded(lo, hi) => {
@@ -560,9 +571,15 @@ impl Transform {
     }
 }
 
+/// A function from the physical parameters to an evaluation, or the run's failure in words.
+type Evaluate<'e, X> = dyn FnMut(&[f64]) -> Result<Evaluation<X>, String> + 'e;
+
+/// One distinct run of a target fit: its `sets` and the indices of its targets.
+pub type TargetRun = (Vec<(String, f64)>, Vec<usize>);
+
 /// The problem the minimiser sees: u ↦ r, with the evaluation at the current u cached.
 struct Problem<'e, X> {
-    evaluate: &'e mut dyn FnMut(&[f64]) -> Result<Evaluation<X>, String>,
+    evaluate: &'e mut Evaluate<'e, X>,
     names: &'e [String],
     transforms: Vec<Transform>,
     u: Vec<f64>,
@@ -581,7 +598,7 @@ impl<X: Clone> Problem<'_, X> {
         self.transforms
             .iter()
             .zip(u)
-            .map(|(t, &u)| t.to_param(u))
+            .map(|(t, &u)| t.u_to_param(u))
             .collect()
     }
 
@@ -693,6 +710,17 @@ fn prepare_free(
             "--free names no parameter; give the parameters to fit, e.g. --free R,L_s".into(),
         ));
     }
+    if !(settings.tolerance > 0.0 && settings.tolerance < 1.0) {
+        return Err(FitError::BadInput(format!(
+            "--tolerance {}: must lie in (0, 1), e.g. 1e-6",
+            settings.tolerance
+        )));
+    }
+    if settings.max_evaluations == 0 {
+        return Err(FitError::BadInput(
+            "--max-evaluations 0: the fit needs at least one evaluation".into(),
+        ));
+    }
     let mut start = Vec::new();
     let mut transforms = Vec::new();
     run::apply_sets(model, name, &settings.run.sets)
@@ -742,11 +770,11 @@ fn prepare_free(
 
 /// Runs the minimiser on `evaluate` from `start`.
 fn minimise<X: Clone>(
-    evaluate: &mut dyn FnMut(&[f64]) -> Result<Evaluation<X>, String>,
+    evaluate: &mut Evaluate<'_, X>,
     names: &[String],
     start: &[f64],
     transforms: Vec<Transform>,
-    max_evaluations: usize,
+    (max_evaluations, tolerance): (usize, f64),
     start_error: &dyn Fn(String) -> FitError,
 ) -> Result<Minimised<X>, FitError> {
     let start_evaluation = evaluate(start).map_err(start_error)?;
@@ -754,7 +782,7 @@ fn minimise<X: Clone>(
     let u0: Vec<f64> = transforms
         .iter()
         .zip(start)
-        .map(|(t, &p)| t.from_param(p))
+        .map(|(t, &p)| t.param_to_u(p))
         .collect();
     let n = start.len();
     let mut problem = Problem {
@@ -786,6 +814,8 @@ fn minimise<X: Clone>(
     let patience = max_evaluations.div_ceil(n + 1).max(1);
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(patience)
+        .with_ftol(tolerance)
+        .with_xtol(tolerance)
         .minimize(problem);
     let iterations = problem.jacobians.get();
     let converged = report.termination.was_successful()
@@ -795,10 +825,10 @@ fn minimise<X: Clone>(
         );
     let termination = match &report.termination {
         TerminationReason::Converged { ftol: true, .. } => {
-            "converged: the relative reduction of the sum of squares is below 1.5e-8".to_string()
+            format!("converged: the relative reduction of the sum of squares is below {tolerance:e}")
         }
         TerminationReason::Converged { .. } => {
-            "converged: the relative change of the parameters is below 1.5e-8".to_string()
+            format!("converged: the relative change of the parameters is below {tolerance:e}")
         }
         TerminationReason::Orthogonal => {
             "converged: the residuals are orthogonal to the Jacobian's columns (the gradient is zero)".to_string()
@@ -1052,7 +1082,8 @@ fn valid_columns(model: &dyn DaeModel) -> Vec<String> {
     run::column_names(model.info())
 }
 
-/// Fits the free parameters of `model` to `data`.
+/// Fits the free parameters of `model` to `data`. `check`, when given, vets each point's
+/// parameter values before its run ([`CheckPoint`]).
 ///
 /// # Errors
 /// Bad free parameters, bounds or columns, data that are not finite or not sorted, a model
@@ -1062,6 +1093,7 @@ pub fn fit_data(
     model: &mut dyn DaeModel,
     settings: &FitSettings,
     data: &DataSet,
+    check: Option<&CheckPoint<'_>>,
 ) -> Result<FitReport, FitError> {
     let model_name = settings.run.model_name.clone();
     let (start, transforms) = prepare_free(model, settings)?;
@@ -1126,6 +1158,9 @@ pub fn fit_data(
     let mut evaluate = |p: &[f64]| -> Result<Evaluation<RunResult>, String> {
         let mut s = run_settings.clone();
         s.sets = merged_sets(&base_sets, &[], &names, p);
+        if let Some(check) = check {
+            check(&s.sets).map_err(|e| format!("the model's checks refuse it: {e}"))?;
+        }
         let result = match run::simulate_at(model, &s, &data.t, &names, None) {
             Ok(result) => result,
             Err(error) => {
@@ -1170,7 +1205,7 @@ pub fn fit_data(
         &names,
         &start,
         transforms,
-        settings.max_evaluations,
+        (settings.max_evaluations, settings.tolerance),
         &on_start_failure,
     );
     if let Some(fatal) = fatal {
@@ -1301,8 +1336,8 @@ fn finish<X>(
 
 /// The distinct runs of a target fit (targets with the same `sets` share one), in first-seen
 /// order: each run's sets and the indices of its targets.
-pub fn target_runs(targets: &[Target]) -> Vec<(Vec<(String, f64)>, Vec<usize>)> {
-    let mut runs: Vec<(Vec<(String, f64)>, Vec<usize>)> = Vec::new();
+pub fn target_runs(targets: &[Target]) -> Vec<TargetRun> {
+    let mut runs: Vec<TargetRun> = Vec::new();
     for (i, target) in targets.iter().enumerate() {
         match runs.iter_mut().find(|(sets, _)| *sets == target.sets) {
             Some((_, members)) => members.push(i),
@@ -1405,6 +1440,7 @@ pub fn fit_targets(
     mut models: Vec<Box<dyn DaeModel + Send>>,
     settings: &FitSettings,
     targets: &[Target],
+    check: Option<&CheckPoint<'_>>,
 ) -> Result<FitReport, FitError> {
     let runs = target_runs(targets);
     assert_eq!(models.len(), runs.len(), "one model per distinct run");
@@ -1504,6 +1540,14 @@ pub fn fit_targets(
                 runs_made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let mut s = settings.run.clone();
                 s.sets = merged_sets(&base_sets, run_sets, &names, p);
+                if let Some(check) = check {
+                    check(&s.sets).map_err(|e| {
+                        format!(
+                            "the run with {}: the model's checks refuse it: {e}",
+                            describe_sets(run_sets)
+                        )
+                    })?;
+                }
                 run::simulate_at(model.as_mut(), &s, times, &names, None).map_err(|error| {
                     let described = describe_sets(run_sets);
                     let message = format!("the run with {described}: {}", error_chain(&error));
@@ -1546,7 +1590,7 @@ pub fn fit_targets(
         &names,
         &start,
         transforms,
-        settings.max_evaluations,
+        (settings.max_evaluations, settings.tolerance),
         &on_start_failure,
     );
     if let Some(fatal) = fatal.into_inner().ok().flatten() {

@@ -107,8 +107,9 @@ fn fit_synthetic(noise: f64, name: &str) -> FitReport {
         free: free(&["R", "L_s"]),
         weighting: Weighting::Rms,
         max_evaluations: 60,
+        tolerance: 1e-8,
     };
-    let report = fit::fit_data(model.as_mut(), &settings, &data).expect("the fit runs");
+    let report = fit::fit_data(model.as_mut(), &settings, &data, None).expect("the fit runs");
     let _ = std::fs::remove_dir_all(&dir);
     eprintln!("{}", report.text());
     report
@@ -179,6 +180,7 @@ fn table2_settings(free_names: &[&str], max_evaluations: usize) -> FitSettings {
         free: free(free_names),
         weighting: Weighting::Rms,
         max_evaluations,
+        tolerance: 1e-6,
     }
 }
 
@@ -194,7 +196,7 @@ fn the_table2_targets_fit_reports_that_the_inductances_are_not_determined_separa
         .map(|_| registry::builtin("frms").expect("frms is built in"))
         .collect();
     let settings = table2_settings(&["R", "L_s", "M", "psi_f"], 40);
-    let report = fit::fit_targets(models, &settings, &targets).expect("the target fit runs");
+    let report = fit::fit_targets(models, &settings, &targets, None).expect("the target fit runs");
     eprintln!("{}", report.text());
     eprintln!("{}", report.to_json());
     assert_eq!(report.parameters.len(), 4);
@@ -242,7 +244,7 @@ fn bad_input_is_refused_with_the_models_names() {
         columns: vec![("speed_rpm".to_owned(), vec![0.0, 1.0, 2.0])],
     };
     let mut settings = table2_settings(&["Rs"], 10);
-    let error = fit::fit_data(model.as_mut(), &settings, &data).expect_err("no parameter Rs");
+    let error = fit::fit_data(model.as_mut(), &settings, &data, None).expect_err("no parameter Rs");
     assert!(
         matches!(error, FitError::UnknownParameter { .. }),
         "{error}"
@@ -257,14 +259,14 @@ fn bad_input_is_refused_with_the_models_names() {
         name: "R".to_owned(),
         bounds: Some((4.0, 5.0)),
     }];
-    let error = fit::fit_data(model.as_mut(), &settings, &data).expect_err("start outside");
+    let error = fit::fit_data(model.as_mut(), &settings, &data, None).expect_err("start outside");
     let message = error.to_string();
     assert!(
         message.contains("strictly inside the bounds") && message.contains("3.201"),
         "{message}"
     );
     settings.free[0].bounds = Some((5.0, 1.0));
-    let message = fit::fit_data(model.as_mut(), &settings, &data)
+    let message = fit::fit_data(model.as_mut(), &settings, &data, None)
         .expect_err("reversed bounds")
         .to_string();
     assert!(message.contains("below the upper"), "{message}");
@@ -274,7 +276,8 @@ fn bad_input_is_refused_with_the_models_names() {
         t: data.t.clone(),
         columns: vec![("speed".to_owned(), vec![0.0, 1.0, 2.0])],
     };
-    let error = fit::fit_data(model.as_mut(), &settings, &wrong).expect_err("no column speed");
+    let error =
+        fit::fit_data(model.as_mut(), &settings, &wrong, None).expect_err("no column speed");
     assert!(matches!(error, FitError::UnknownColumn { .. }), "{error}");
     assert!(error.to_string().contains("speed_rpm"), "{error}");
 
@@ -321,6 +324,44 @@ fn bad_input_is_refused_with_the_models_names() {
         "{message}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_model_with_events_is_refused_with_the_solvers_message() {
+    // The ball first reaches the floor at √(2 h0/g) = 0.45 s: a state event after t = 0,
+    // across which the sensitivities are not yet carried.
+    let mut model = registry::builtin("bouncing_ball").expect("bouncing_ball is built in");
+    let settings = RunSettings {
+        model_name: "bouncing_ball".to_owned(),
+        t_end: 0.6,
+        every: 0.01,
+        ..RunSettings::default()
+    };
+    let result = run::simulate(model.as_mut(), &settings, None).expect("the ball bounces");
+    let data = DataSet {
+        t: result.t.clone(),
+        columns: vec![(
+            "height".to_owned(),
+            result.column("height").expect("an output"),
+        )],
+    };
+    let settings = FitSettings {
+        run: RunSettings {
+            sets: vec![("e".to_owned(), 0.7)],
+            ..settings
+        },
+        free: free(&["e"]),
+        weighting: Weighting::Rms,
+        max_evaluations: 10,
+        tolerance: 1e-6,
+    };
+    let error = fit::fit_data(model.as_mut(), &settings, &data, None).expect_err("events");
+    assert!(matches!(error, FitError::Events { .. }), "{error}");
+    let message = error.to_string();
+    assert!(
+        message.contains("bouncing_ball") && message.contains("events"),
+        "{message}"
+    );
 }
 
 fn lmc(args: &[&str]) -> (bool, String, String) {
@@ -390,6 +431,32 @@ fn lmc_fit_prints_json_writes_the_fitted_run_and_refuses_bad_arguments() {
     args.extend(["--free", "R", "--bounds", "R=1:2"]);
     let (ok, _, stderr) = lmc(&args);
     assert!(!ok && stderr.contains("strictly inside"), "{stderr}");
+    // A target fit through the command line: the shipped Table 2 targets, two parameters.
+    let (ok, stdout, stderr) = lmc(&[
+        "fit",
+        "frms",
+        "--free",
+        "R,psi_f",
+        "--target",
+        "data/table2_targets.csv",
+        "--t-end",
+        "0.15",
+        "--every",
+        "5e-4",
+        "--json",
+    ]);
+    assert!(ok, "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("the report is JSON");
+    assert_eq!(json["kind"], "targets", "{stdout}");
+    assert_eq!(
+        json["targets"].as_array().map(Vec::len),
+        Some(4),
+        "{stdout}"
+    );
+    assert!(
+        json["parameters"]["psi_f"]["std_error"].as_f64().is_some(),
+        "{stdout}"
+    );
     // Too few evaluations to converge: the best point is printed and the status is 1.
     let mut args = common.to_vec();
     args.extend(["--free", "R,L_s", "--max-evaluations", "2"]);

@@ -59,6 +59,11 @@ pub struct FitArgs {
     /// distinct `sets` per evaluation).
     #[arg(long, value_name = "N", default_value_t = 200)]
     pub max_evaluations: usize,
+    /// The fit has converged when the relative reduction of the sum of squares, or the
+    /// relative step of the parameters, is below this (MINPACK's ftol and xtol). Keep it
+    /// above --rtol: the residuals carry the solver's error.
+    #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
+    pub tolerance: f64,
     #[command(flatten)]
     pub run: RunOptions,
     /// Print the report as JSON on standard output.
@@ -301,6 +306,7 @@ pub fn run_fit(
             WeightsArg::None => Weighting::None,
         },
         max_evaluations: args.max_evaluations,
+        tolerance: args.tolerance,
     };
     check_sets(&resolved, &settings.run.sets, check_overrides)?;
     if args.target.is_some() && args.out.is_some() {
@@ -337,6 +343,11 @@ pub fn run_fit(
     for (_, path) in &outputs {
         report::preflight(path)?;
     }
+    // Every trial point gets the model file's checks (a derivation, some milliseconds).
+    let source = resolved.source.clone();
+    let check = |sets: &[(String, f64)]| {
+        check_overrides(&source, sets).map_err(|error| super::one_line(&format!("{error:#}")))
+    };
     let report = if let Some(target_path) = &args.target {
         let targets = read_targets(target_path)?;
         let runs = fit::target_runs(&targets);
@@ -344,14 +355,14 @@ pub fn run_fit(
         for _ in 1..runs.len() {
             models.push(resolve_model(&args.model, args.run.modes)?.model);
         }
-        fit::fit_targets(models, &settings, &targets)?
+        fit::fit_targets(models, &settings, &targets, Some(&check))?
     } else {
         let Some(data_path) = &args.data else {
             bail!("give --data FILE.csv or --target FILE.csv");
         };
         let model_columns = run::column_names(resolved.model.info());
         let data = read_data(data_path, &args.columns, &model_columns)?;
-        fit::fit_data(resolved.model.as_mut(), &settings, &data)?
+        fit::fit_data(resolved.model.as_mut(), &settings, &data, Some(&check))?
     };
     let mut note = String::new();
     let mut written = Vec::new();
