@@ -1882,3 +1882,96 @@ impl FitReport {
         text
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn references_parse_and_evaluate_with_the_runs_parameters() {
+        let expr = Expr::parse("60*f/p").expect("a product");
+        let params = vec![("f".to_string(), 20.0), ("p".to_string(), 4.0)];
+        assert_eq!(expr.eval(&params), 300.0);
+        assert_eq!(expr.params(), vec!["f", "p"]);
+        let expr = Expr::parse("-(1.5e-3 + x) * 2").expect("unary minus and exponents");
+        assert_eq!(expr.eval(&[("x".to_string(), 0.5e-3)]), -4e-3);
+        assert!(Expr::parse("60*").is_err());
+        assert!(Expr::parse("60 f").is_err());
+        assert!(Expr::parse("(1").is_err());
+        assert!(Expr::parse("a $ b").is_err());
+    }
+
+    #[test]
+    fn metrics_parse_with_errors_that_list_the_forms() {
+        assert_eq!(
+            "peak(speed_rpm)".parse::<Metric>(),
+            Ok(Metric::Peak("speed_rpm".into()))
+        );
+        assert_eq!(
+            " value_at( torque , 0.05 )".parse::<Metric>(),
+            Ok(Metric::ValueAt {
+                column: "torque".into(),
+                t: 0.05
+            })
+        );
+        let overshoot: Metric = "overshoot(speed_rpm, 60*f/p)"
+            .parse()
+            .expect("an overshoot");
+        assert_eq!(overshoot.column(), "speed_rpm");
+        for bad in [
+            "mean(x)",
+            "peak(x, 2)",
+            "overshoot(x)",
+            "peak()",
+            "value_at(x, soon)",
+            "x",
+        ] {
+            let error = bad.parse::<Metric>().expect_err(bad);
+            assert!(error.contains(bad.trim()), "{error}");
+        }
+    }
+
+    #[test]
+    fn the_bounded_transform_maps_every_u_inside_the_bounds_and_back() {
+        let t = Transform::Bounded(1.0, 5.0);
+        for p in [1.5, 3.0, 4.99] {
+            let u = t.param_to_u(p);
+            assert!((t.u_to_param(u) - p).abs() < 1e-12);
+        }
+        for u in [-10.0, -1.0, 0.0, 2.0, 100.0] {
+            let p = t.u_to_param(u);
+            assert!((1.0..=5.0).contains(&p), "{p}");
+        }
+        let h = 1e-6;
+        let u = 0.3;
+        let numeric = (t.u_to_param(u + h) - t.u_to_param(u - h)) / (2.0 * h);
+        assert!((numeric - t.derivative(u)).abs() < 1e-8);
+    }
+
+    #[test]
+    fn opposite_columns_are_reported_as_not_determined_separately() {
+        // r = a·(x − y) + b·z: x and y enter only as their difference.
+        let names = ["x", "y", "z"].map(String::from);
+        let jacobian: Vec<Vec<f64>> = (0..5)
+            .map(|i| {
+                let a = 1.0 + i as f64;
+                vec![a, -a, (i as f64).sin() + 2.0]
+            })
+            .collect();
+        let stats = statistics(&names, &[1.0, 1.0, 1.0], &jacobian, 1.0);
+        assert!(stats.condition_number.is_infinite());
+        assert!(stats.std_errors[0].is_infinite() && stats.std_errors[1].is_infinite());
+        assert!(stats.std_errors[2].is_finite());
+        // Along the free direction x and y move together: correlation +1.
+        assert!(
+            (stats.correlation[0][1] - 1.0).abs() < 1e-9,
+            "{:?}",
+            stats.correlation
+        );
+        assert!(
+            stats.warnings.iter().any(|w| w.contains("x and y")),
+            "{:?}",
+            stats.warnings
+        );
+    }
+}
