@@ -136,34 +136,43 @@ fn resistance_and_inductance_are_recovered_from_exact_data() {
 
 #[test]
 fn resistance_and_inductance_are_recovered_from_noisy_data_within_their_standard_errors() {
-    // Noise of 0.5 % of the speed's RMS on 201 samples. The seed is fixed, so the outcome is
-    // deterministic; 3 standard errors hold for 99.7 % of seeds if the errors are right (and
-    // the fit unbiased), which is what this checks: too small standard errors would fail it.
-    // The values themselves are then within 1 % (the standard errors are a few 0.1 %), not
-    // the 0.1 % of exact data: noise of this size does not allow more.
-    let report = fit_synthetic(5e-3, "noisy");
-    assert!(report.converged, "{}", report.termination);
-    for (name, truth) in [("R", TRUE_R), ("L_s", TRUE_L_S)] {
-        let p = report.parameter(name).expect("a fitted parameter");
+    // Noise of 0.5 % and of 0.05 % of the speed's RMS on 201 samples. The seed is fixed, so
+    // the outcome is deterministic; 3 standard errors hold for 99.7 % of seeds if the errors
+    // are right (and the fit unbiased), which is what this checks: too small standard errors
+    // would fail it. At 0.5 % the standard error of L_s is 0.35 %, so the values are checked
+    // to 1 %; at 0.05 % it is ten times smaller, and the values are within the 0.1 % the
+    // issue asks for (3 standard errors of L_s are then 0.1 %).
+    for (noise, within, name) in [(5e-3, 1e-2, "noisy"), (5e-4, 1e-3, "slightly_noisy")] {
+        let report = fit_synthetic(noise, name);
+        assert!(report.converged, "{}", report.termination);
+        for (param, truth) in [("R", TRUE_R), ("L_s", TRUE_L_S)] {
+            let p = report.parameter(param).expect("a fitted parameter");
+            assert!(
+                p.std_error.is_finite() && p.std_error > 0.0,
+                "{param}: {p:?}"
+            );
+            let deviation = (p.value - truth).abs();
+            assert!(
+                deviation < 3.0 * p.std_error,
+                "{param} = {} is {:.2} standard errors ({:e}) from {truth} at noise {noise}",
+                p.value,
+                deviation / p.std_error,
+                p.std_error
+            );
+            assert!(
+                relative(&report, param, truth) < within,
+                "{param} at noise {noise}: {p:?}"
+            );
+        }
+        let c = report.correlation_of("R", "L_s").expect("two parameters");
+        assert!(c.abs() < 1.0 && report.correlation_of("R", "R") == Some(1.0));
+        // σ̂² estimates the noise: the scaled noise is `noise`, so σ̂ ≈ noise.
+        let sigma = report.sigma2.sqrt();
         assert!(
-            p.std_error.is_finite() && p.std_error > 0.0,
-            "{name}: {p:?}"
+            (0.6 * noise..1.6 * noise).contains(&sigma),
+            "σ̂ = {sigma} at noise {noise}"
         );
-        let deviation = (p.value - truth).abs();
-        assert!(
-            deviation < 3.0 * p.std_error,
-            "{name} = {} is {:.2} standard errors ({:e}) from {truth}",
-            p.value,
-            deviation / p.std_error,
-            p.std_error
-        );
-        assert!(relative(&report, name, truth) < 1e-2, "{name}: {p:?}");
     }
-    let c = report.correlation_of("R", "L_s").expect("two parameters");
-    assert!(c.abs() < 1.0 && report.correlation_of("R", "R") == Some(1.0));
-    // σ̂² estimates the noise: the scaled noise is 0.5 %, so σ̂ ≈ 5e-3.
-    let sigma = report.sigma2.sqrt();
-    assert!((3e-3..8e-3).contains(&sigma), "σ̂ = {sigma}");
 }
 
 fn table2_settings(free_names: &[&str], max_evaluations: usize) -> FitSettings {
