@@ -1,20 +1,10 @@
 //! `lmc` end to end: `lmc equations` of every model (snapshots), the JSON of `lmc residual`
 //! against the compiled model, and one-line errors listing the valid choices.
 
-use std::process::Command;
+#[path = "harness/mod.rs"]
+mod common;
 
-fn lmc(args: &[&str]) -> (bool, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_lmc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("lmc runs");
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
+use common::lmc;
 
 #[test]
 fn equations_of_every_model() {

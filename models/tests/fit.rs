@@ -2,8 +2,12 @@
 //! noise), the Table 2 target fit of frms's electrical parameters (which the targets cannot
 //! determine uniquely, and the report must say so), and the errors of bad input.
 
+#[path = "harness/mod.rs"]
+mod common;
+
+use common::lmc;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use models::cli::fit::{read_data, read_targets};
 use models::fit::{self, DataSet, FitError, FitReport, FitSettings, FreeParameter, Weighting};
@@ -371,19 +375,6 @@ fn a_model_with_events_is_refused_with_the_solvers_message() {
         message.contains("bouncing_ball") && message.contains("events"),
         "{message}"
     );
-}
-
-fn lmc(args: &[&str]) -> (bool, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_lmc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("lmc runs");
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -5,52 +5,8 @@
 #[path = "harness/mod.rs"]
 mod common;
 
-use std::process::Command;
-
-use common::TestDir;
+use common::{TestDir, lmc, lmc_error, lmc_json, matrix};
 use serde_json::Value;
-
-fn lmc(args: &[&str]) -> (bool, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_lmc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("lmc runs");
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
-
-fn lmc_json(args: &[&str]) -> Value {
-    let (ok, stdout, stderr) = lmc(args);
-    assert!(ok, "lmc {args:?} failed: {stderr}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("lmc {args:?}: {e}\n{stdout}"))
-}
-
-fn lmc_error(args: &[&str]) -> String {
-    let (ok, stdout, stderr) = lmc(args);
-    assert!(!ok, "lmc {args:?} should fail; printed {stdout}");
-    assert!(stderr.starts_with("error: "), "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    stderr
-}
-
-fn matrix(value: &Value) -> Vec<Vec<f64>> {
-    value
-        .as_array()
-        .expect("rows")
-        .iter()
-        .map(|row| {
-            row.as_array()
-                .expect("a row")
-                .iter()
-                .map(|x| x.as_f64().expect("a number"))
-                .collect()
-        })
-        .collect()
-}
 
 fn names(value: &Value) -> Vec<String> {
     value

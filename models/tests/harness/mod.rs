@@ -123,3 +123,48 @@ impl Drop for TestDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// Runs the `lmc` binary in the crate's directory: (success, stdout, stderr).
+pub fn lmc(args: &[&str]) -> (bool, String, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_lmc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("lmc runs");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// Runs `lmc` and parses its standard output as JSON.
+pub fn lmc_json(args: &[&str]) -> serde_json::Value {
+    let (ok, stdout, stderr) = lmc(args);
+    assert!(ok, "lmc {args:?} failed: {stderr}");
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("lmc {args:?}: {e}\n{stdout}"))
+}
+
+/// Runs `lmc` expecting it to fail; returns its standard error.
+pub fn lmc_error(args: &[&str]) -> String {
+    let (ok, stdout, stderr) = lmc(args);
+    assert!(!ok, "lmc {args:?} should fail; printed {stdout}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+pub fn matrix(value: &serde_json::Value) -> Vec<Vec<f64>> {
+    value
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|row| {
+            row.as_array()
+                .expect("a row")
+                .iter()
+                .map(|x| x.as_f64().expect("a number"))
+                .collect()
+        })
+        .collect()
+}
