@@ -166,6 +166,21 @@ pub(crate) struct SensitivityState<'m> {
     out_sp: Vec<f64>,
 }
 
+/// Whether every entry of `v` is finite, in one branch-free pass: x·0 is ±0 for a finite x
+/// and NaN for an infinite or NaN one, so the sum of the products is zero exactly when every
+/// entry is finite (four partial sums, so that the loop vectorises).
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0_f64; 4];
+    let chunks = v.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().map(|x| x * 0.0).sum();
+    for chunk in chunks {
+        for (a, x) in acc.iter_mut().zip(chunk) {
+            *a += x * 0.0;
+        }
+    }
+    acc.iter().sum::<f64>() + tail == 0.0
+}
+
 impl<'m> SensitivityState<'m> {
     /// Checks that `model` can give sensitivities for `config` and sizes the state.
     pub(crate) fn new<M: DaeModel + ?Sized>(
@@ -303,16 +318,25 @@ impl<'m> SensitivityState<'m> {
             yp,
             MatMut::from_column_major_slice_mut(&mut self.dfdp, n, self.n_cols),
         );
-        if first_non_finite(&self.dfdy)
-            .or_else(|| first_non_finite(&self.dfdyp))
-            .is_some()
+        let used = |c: usize| c * n..(c + 1) * n;
+        if all_finite(&self.dfdy)
+            && all_finite(&self.dfdyp)
+            && self
+                .columns
+                .iter()
+                .all(|&c| all_finite(&self.dfdp[used(c)]))
         {
-            // A non-finite derivative: blame the first row that has one.
-            return (0..n)
-                .find(|&row| (0..self.n_cols).any(|c| !self.dfdp[c * n + row].is_finite()))
-                .or(Some(0));
+            return None;
         }
-        first_non_finite(&self.dfdp).map(|idx| idx % n.max(1))
+        // A non-finite derivative (rare: the step is then retried): blame the first row of a
+        // used column of ∂F/∂p that has one, else the first equation.
+        (0..n)
+            .find(|&row| {
+                self.columns
+                    .iter()
+                    .any(|&c| !self.dfdp[used(c)][row].is_finite())
+            })
+            .or(Some(0))
     }
 
     /// res_j = ∂F/∂y s_j + ∂F/∂y′ s′_j + ∂F/∂p_{c_j} for every sensitivity j, from the
@@ -324,10 +348,14 @@ impl<'m> SensitivityState<'m> {
             let res = &mut self.res[j * n..(j + 1) * n];
             res.copy_from_slice(&self.dfdp[c * n..(c + 1) * n]);
             let (s, sp) = (&s[j * n..(j + 1) * n], &sp[j * n..(j + 1) * n]);
-            for col in 0..n {
-                let (a, b) = (s[col], sp[col]);
-                for pos in col_ptr[col]..col_ptr[col + 1] {
-                    res[row_idx[pos]] += self.dfdy[pos] * a + self.dfdyp[pos] * b;
+            for (col, (&a, &b)) in s.iter().zip(sp).enumerate() {
+                let range = col_ptr[col]..col_ptr[col + 1];
+                let entries = row_idx[range.clone()]
+                    .iter()
+                    .zip(&self.dfdy[range.clone()])
+                    .zip(&self.dfdyp[range]);
+                for ((&row, &dy), &dyp) in entries {
+                    res[row] += dy * a + dyp * b;
                 }
             }
         }

@@ -101,12 +101,16 @@ fn main() -> anyhow::Result<()> {
          re-forms G at the converged point when its iteration with the old G stalls, and \
          retries the step smaller when that fails too: the factorisations above the plain \
          run's are those, and the state then follows a slightly different step sequence (at \
-         the same tolerance). What a step costs more: the corrector's residual \
-         ∂F/∂y s + ∂F/∂y′ s′ + ∂F/∂p needs ∂F/∂y, ∂F/∂y′ and every column of ∂F/∂p at the new \
-         point, two evaluations of the size of an iteration matrix on every step, where the \
-         plain run forms its matrix once in about fifty steps; that is why one run with k \
-         sensitivities costs more than the k + 1 runs of forward differences on this \
-         small model (the last column), not less. What it buys is accuracy: forward differences at this \
+         the same tolerance). Where the time goes (valgrind's cachegrind over \
+         this whole program, 2.76 billion instructions, 2026-12-25): the dense triangular \
+         solves 29 % (each sensitivity adds about one per step to the state's one or two), the \
+         solver's step 13 %, the sensitivity corrector's residual products ∂F/∂y s + ∂F/∂y′ s′ \
+         11 %, the history's prediction and update, which carry n·k more values, 11 %, the \
+         model's ∂F/∂p 4 % and its residual 2 %: the cost is the solver's per-sensitivity \
+         vector work, not the model. That is why one run with k sensitivities costs about as much as \
+         the k + 1 runs of forward differences on this small model (the last column), not \
+         much less; a check of every ∂F/∂p column for non-finite values (now only the columns in \
+         use, in one branch-free pass) took a further 10 % before. What it buys is accuracy: forward differences at this \
          tolerance are good to about 1e-4, the sensitivities to the solution's own accuracy. \
          Their accuracy: 1e-6 relative against central differences of two \
          runs at rtol 1e-12 (`models/tests/sensitivities.rs`)."
