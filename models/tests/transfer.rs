@@ -270,6 +270,30 @@ fn unknown_inputs_and_outputs_and_bad_bode_options_are_refused_with_the_valid_ch
         stderr.contains("from a lower to a higher frequency"),
         "{stderr}"
     );
+    // No output overwrites the model file or another output.
+    let dir = TestDir::new("bode-paths");
+    let model = dir.path().join("rlc.lm");
+    std::fs::copy(format!("{}/rlc.lm", env!("CARGO_MANIFEST_DIR")), &model).unwrap();
+    let model_s = model.to_str().unwrap();
+    let (ok, _, stderr) = lmc(&[
+        "bode", model_s, "--input", "u_s", "--output", "i", "--out", model_s,
+    ]);
+    assert!(!ok && stderr.contains("and the model file"), "{stderr}");
+    assert!(
+        std::fs::read_to_string(&model)
+            .unwrap()
+            .starts_with("model rlc")
+    );
+    let same = dir.path().join("same.svg");
+    let same_s = same.to_str().unwrap();
+    let stderr = lmc_error(&[
+        "bode", "rlc", "--input", "u_s", "--output", "i", "--out", same_s, "--plot", same_s,
+    ]);
+    assert!(
+        stderr.contains("--out") && stderr.contains("--plot"),
+        "{stderr}"
+    );
+    assert!(!same.exists());
     let stderr = lmc_error(&[
         "bode", "rlc", "--input", "u_s", "--output", "i", "--points", "1",
     ]);

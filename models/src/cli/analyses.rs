@@ -1007,15 +1007,23 @@ pub fn run_bode(
     {
         bail!("--from {from} --to {to}: the band must go from a lower to a higher frequency");
     }
-    // Every output path is checked before the work starts.
     if let Some(path) = &args.plot {
         check_svg_path(path)?;
-        crate::report::OutputTarget::of(path)?;
-    }
-    if let Some(path) = &args.out {
-        crate::report::OutputTarget::of(path)?;
     }
     let mut resolved = resolve(&args.model, resolve_model, check_overrides)?;
+    // Every output path is checked before the work starts: each one writable, no two the same
+    // file, none the model file.
+    let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(path) = args.out.as_deref().filter(|p| p.as_os_str() != "-") {
+        outputs.push(("--out", path));
+    }
+    if let Some(path) = &args.plot {
+        outputs.push(("--plot", path));
+    }
+    for (_, path) in &outputs {
+        crate::report::OutputTarget::of(path)?;
+    }
+    crate::report::check_outputs(&outputs, &super::inputs(&resolved))?;
     let info = resolved.model.info().clone();
     let selection = analyses::select_io(
         &info,
