@@ -56,6 +56,17 @@ fn bad_command_lines_and_failing_runs() {
             &["simulate", "frms", "--tolerance-fraction", "2"],
         ),
         ("unknown_variant", &["simulate", "frms", "--modes", "9"]),
+        (
+            "plot_not_svg",
+            &[
+                "simulate",
+                "rlc",
+                "--out",
+                "../target/bad_runs/rlc.csv",
+                "--plot",
+                "../target/bad_runs/rlc.png",
+            ],
+        ),
         ("bad_vary", &["sweep", "frms", "--vary", "f=20:50"]),
         ("missing_file", &["check", "tests/data/bad/no_such_file.lm"]),
         (

@@ -968,21 +968,6 @@ fn transfer_unit(output: &str, input: &str) -> String {
     }
 }
 
-/// Checks that a plot path is an SVG file name (the plot is always SVG).
-fn check_svg_path(path: &std::path::Path) -> anyhow::Result<()> {
-    let is_svg = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    if !is_svg {
-        bail!(
-            "--plot {}: the Bode plot is written as SVG; give a file name ending in .svg",
-            path.display()
-        );
-    }
-    Ok(())
-}
-
 /// Runs `lmc bode`.
 pub fn run_bode(
     args: &BodeArgs,
@@ -1008,7 +993,7 @@ pub fn run_bode(
         bail!("--from {from} --to {to}: the band must go from a lower to a higher frequency");
     }
     if let Some(path) = &args.plot {
-        check_svg_path(path)?;
+        super::check_svg_path(path)?;
     }
     let mut resolved = resolve(&args.model, resolve_model, check_overrides)?;
     // Every output path is checked before the work starts: each one writable, no two the same

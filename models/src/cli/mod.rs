@@ -409,6 +409,22 @@ fn note_interpreted(name: &str, interpreted: bool) {
 }
 
 /// The model file as an input that no output may replace.
+/// Checks that a plot path names an SVG file: plots are written as SVG, and a `.png` name
+/// must not receive SVG text.
+pub(crate) fn check_svg_path(path: &std::path::Path) -> anyhow::Result<()> {
+    let is_svg = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if !is_svg {
+        anyhow::bail!(
+            "--plot {}: plots are written as SVG; give a file name ending in .svg",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 fn inputs(resolved: &ResolvedModel) -> Vec<(&'static str, &std::path::Path)> {
     resolved
         .file
@@ -560,6 +576,7 @@ pub fn run_simulate(
         outputs.push(("the JSON beside --out", json));
     }
     if let Some(plot) = &args.plot {
+        check_svg_path(plot)?;
         outputs.push(("--plot", plot));
     }
     report::check_outputs(&outputs, &inputs(&resolved))?;
