@@ -576,10 +576,12 @@ pub fn run_simulate(
         outputs.push(("the JSON beside --out", json));
     }
     if let Some(plot) = &args.plot {
-        check_svg_path(plot)?;
         outputs.push(("--plot", plot));
     }
     report::check_outputs(&outputs, &inputs(&resolved))?;
+    if let Some(plot) = &args.plot {
+        check_svg_path(plot)?;
+    }
     for (_, path) in &outputs {
         report::preflight(path)?;
     }
